@@ -1,0 +1,230 @@
+"""The kernel decomposition of L and of the closed loop.
+
+L is a sum over robots, bodies and obstacles of small terms, and its
+gradient follows the same structure (reverse mode, done by hand at the level
+of whole terms).  Each kernel below is one such term: a few inputs, built
+from :mod:`mmgen.model` with a backend's symbols, differentiated exactly by
+that backend, and emitted as a small C function.  The emitted C runs loops
+over robots, bodies and obstacles around the kernels (templates/solver.c.j2),
+which keeps the code size independent of N, q and z.
+
+The adjoint of the body centres is the one idea that makes this exact: the
+loops accumulate lambda_im = dL/d(x_im, y_im) over every term that reads
+body m of robot i (each already multiplied by the F_j that owns it), and the
+robot kernel differentiates
+
+    Phi_i(q_i, e_i) = F_i (1 + R_i) + (F_i + eps) R_i^lim(th_i, e_i)
+                      + sum_r e_ir + sum_m lambda_im . c_im(q_i)
+
+with R_i and lambda_im held at their current values: grad Phi_i equals
+grad L restricted to robot i's coordinates, so G = J^T grad_q L, the g terms
+and the controls of Theorem 1 are exact.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from . import model
+from .layout import terms_layout
+from .shape import Shape
+
+
+@dataclass(frozen=True)
+class KernelSpec:
+    name: str
+    doc: str
+    inputs: tuple          # ((name, size), ...)
+    outputs: tuple         # ((name, size), ...)
+    build: Callable        # build(ops, grad, inputs: dict[str, list]) -> dict[str, list]
+
+
+def _radii(shape: Shape) -> KernelSpec:
+    B = shape.bodies
+
+    def build(ops, grad, a):
+        r = model.protective_radii(ops, a["link_length"], a["platform_width"][0], a["clearance"])
+        return {"radius": r}
+
+    return KernelSpec(
+        "radii", "protective radii r_0..r_n of the bodies",
+        (("link_length", B), ("platform_width", 1), ("clearance", 3)),
+        (("radius", B),), build)
+
+
+def _ellipse_frame(shape: Shape) -> KernelSpec:
+    def build(ops, grad, a):
+        return {"frame": list(model.ellipse_frame(ops, a["ellipse"][4]))}
+
+    return KernelSpec(
+        "ellipse_frame", "cos and sin of an ellipse's rotation, once per ellipse",
+        (("ellipse", 5),), (("frame", 2),), build)
+
+
+def _robot_kinematics(shape: Shape) -> KernelSpec:
+    n, B = shape.n, shape.bodies
+
+    def build(ops, grad, a):
+        q = a["state"][: n + 3]
+        centres = model.body_centres(ops, q[0], q[1], a["link_length"], q[2:n + 3])
+        flat = [coord for c in centres for coord in c]
+        return {"centres": flat, "attraction": [model.target_attraction(q[0], q[1], a["target"])]}
+
+    return KernelSpec(
+        "robot_kinematics", "body centres (x_im, y_im) and F_i of one robot",
+        (("state", shape.robot_state_size), ("link_length", B), ("target", 2)),
+        (("centres", 2 * B), ("attraction", 1)), build)
+
+
+def _body_wall(shape: Shape) -> KernelSpec:
+    def build(ops, grad, a):
+        cx, cy = a["centre"]
+        W = model.wall_avoidance(cx, cy, a["radius"][0], *a["eta"])
+        value = model.inverse_sum(a["alpha"], W)
+        return {"value": [value], "adjoint": grad(a["weight"][0] * value, a["centre"]),
+                "avoidance": W}
+
+    return KernelSpec(
+        "body_wall", "sum_s alpha_is / W_is of one body, weighted gradient in its centre",
+        (("centre", 2), ("radius", 1), ("eta", 2), ("alpha", 4), ("weight", 1)),
+        (("value", 1), ("adjoint", 2), ("avoidance", 4)), build)
+
+
+def _body_ellipse(shape: Shape) -> KernelSpec:
+    def build(ops, grad, a):
+        cx, cy = a["centre"]
+        o1, o2, A, B = a["ellipse"][:4]
+        EO = model.ellipse_avoidance(cx, cy, a["radius"][0], o1, o2, A, B, *a["frame"])
+        value = a["gamma"][0] / EO
+        return {"value": [value], "adjoint": grad(a["weight"][0] * value, a["centre"]),
+                "avoidance": [EO]}
+
+    return KernelSpec(
+        "body_ellipse", "gamma_iml / EO_iml of one body and one ellipse",
+        (("centre", 2), ("radius", 1), ("ellipse", 5), ("frame", 2), ("gamma", 1), ("weight", 1)),
+        (("value", 1), ("adjoint", 2), ("avoidance", 1)), build)
+
+
+def _body_rod(shape: Shape) -> KernelSpec:
+    def build(ops, grad, a):
+        cx, cy = a["centre"]
+        RO = model.rod_avoidance(ops, cx, cy, a["radius"][0], *a["rod"])
+        value = a["sigma"][0] / RO
+        return {"value": [value], "adjoint": grad(a["weight"][0] * value, a["centre"]),
+                "avoidance": [RO]}
+
+    return KernelSpec(
+        "body_rod", "sigma_imk / RO_imk of one body and one rod",
+        (("centre", 2), ("radius", 1), ("rod", 4), ("sigma", 1), ("weight", 1)),
+        (("value", 1), ("adjoint", 2), ("avoidance", 1)), build)
+
+
+def _body_pair(shape: Shape) -> KernelSpec:
+    def build(ops, grad, a):
+        MO = model.pair_avoidance(*a["centre_a"], a["radius_a"][0], *a["centre_b"], a["radius_b"][0])
+        value_a = a["phi_ab"][0] / MO
+        value_b = a["phi_ba"][0] / MO
+        weighted = a["weight_a"][0] * value_a + a["weight_b"][0] * value_b
+        return {"value_a": [value_a], "value_b": [value_b],
+                "adjoint_a": grad(weighted, a["centre_a"]),
+                "adjoint_b": grad(weighted, a["centre_b"]),
+                "avoidance": [MO]}
+
+    return KernelSpec(
+        "body_pair", "phi_muij / MO_muij and phi_umji / MO_muij of two bodies of two robots",
+        (("centre_a", 2), ("radius_a", 1), ("centre_b", 2), ("radius_b", 1),
+         ("phi_ab", 1), ("phi_ba", 1), ("weight_a", 1), ("weight_b", 1)),
+        (("value_a", 1), ("value_b", 1), ("adjoint_a", 2), ("adjoint_b", 2), ("avoidance", 1)),
+        build)
+
+
+class _LimitsView:
+    """Adapts the robot kernel's ``limits`` input to model.limit_barriers."""
+
+    def __init__(self, link_length, limits, n):
+        self.link_length = link_length
+        self.vmax, self.phi_max = limits[0], limits[1]
+        self.wmax = limits[2:2 + n]
+
+
+def _robot_closure(shape: Shape) -> KernelSpec:
+    n, B = shape.n, shape.bodies
+    terms = terms_layout(shape)
+
+    def build(ops, grad, a):
+        state, ll = a["state"], a["link_length"]
+        q = state[: n + 3]
+        nu = state[n + 3:]
+        e = a["kinetic"]                       # independent symbols, replaced by nu^2/2 below
+        limits = _LimitsView(ll, a["limits"], n)
+        floor = a["limits"][2 + n]
+        theta = q[2:]
+        F = model.target_attraction(q[0], q[1], a["target"])
+        lim, U, S = model.limit_barriers(ops, e, theta, limits, a["beta"], a["xi"])
+        local = F * (1 + a["barrier"][0]) + (F + floor) * lim + model.sum_list(e)
+        centres = model.body_centres(ops, q[0], q[1], ll, theta)
+        coupling = 0
+        for m, (cx, cy) in enumerate(centres):
+            coupling = coupling + a["adjoint"][2 * m] * cx + a["adjoint"][2 * m + 1] * cy
+        phi_total = local + coupling
+        grad_q = grad(phi_total, q)
+        g = grad(phi_total, e)
+        direct = grad(local, q)                  # body centres held fixed
+        J = model.velocity_map(ops, ll, theta)
+        G = [model.sum_list([J[r][c] * grad_q[r] for r in range(n + 3)]) for c in range(n + 2)]
+        delta = a["delta"]
+        u = [-(delta[c] * nu[c] + G[c]) / g[c] for c in range(n + 2)]
+        qdot = [model.sum_list([J[r][c] * nu[c] for c in range(n + 2)]) for r in range(n + 3)]
+        named = [0] * terms.size
+        named[terms["f_1"].offset] = direct[0]
+        named[terms["f_2"].offset] = direct[1]
+        for k in range(2 * B):
+            named[terms["f_body"].offset + k] = a["adjoint"][k]
+        for m in range(B):
+            named[terms["g_theta"].offset + m] = direct[2 + m]
+            named[terms["g_omega"].offset + m] = g[1 + m]
+            named[terms["G_omega"].offset + m] = G[1 + m]
+        named[terms["g_v"].offset] = g[0]
+        named[terms["G_1"].offset] = G[0]
+        return {
+            "xdot": qdot + u,
+            "gradient": list(grad_q) + [nu[c] * g[c] for c in range(n + 2)],
+            "controls": u,
+            "terms": named,
+            "lyapunov": [local],
+            "speed": U,
+            "joint": S,
+        }
+
+    return KernelSpec(
+        "robot_closure",
+        "exact G = J^T grad_q L, g terms, controls of Theorem 1 and xdot of one robot",
+        (("state", shape.robot_state_size), ("link_length", B), ("limits", n + 3),
+         ("target", 2), ("beta", n + 2), ("xi", 2 * n - 1), ("delta", n + 2),
+         ("barrier", 1), ("adjoint", 2 * B), ("kinetic", n + 2)),
+        (("xdot", shape.robot_state_size), ("gradient", shape.robot_state_size),
+         ("controls", n + 2), ("terms", terms.size), ("lyapunov", 1),
+         ("speed", n + 2), ("joint", 2 * n - 1)),
+        build)
+
+
+# Inputs that are not arguments of the emitted C function but symbols the
+# backend eliminates after differentiation: kernel -> (input, replacement).
+KINETIC_SUBSTITUTION = {"robot_closure": ("kinetic", "state")}
+
+
+def kernel_specs(shape: Shape) -> list[KernelSpec]:
+    specs = [_radii(shape), _robot_kinematics(shape), _body_wall(shape)]
+    if shape.q:
+        specs += [_ellipse_frame(shape), _body_ellipse(shape)]
+    if shape.z:
+        specs.append(_body_rod(shape))
+    if shape.N > 1:
+        specs.append(_body_pair(shape))
+    specs.append(_robot_closure(shape))
+    return specs
+
+
+def kinetic_of_state(shape: Shape, state):
+    """e = nu^2/2 from a robot's state symbols (the substitution above)."""
+    return model.kinetic_variables(state[shape.n + 3:])

@@ -1,0 +1,197 @@
+"""Flat vector layouts: parameters p, state x, named terms, avoidance values.
+
+One :class:`Layout` object per vector names every slot.  The generator reads
+offsets from it, the C header prints it as macros and a table, the Python
+wrapper and the scenario loader pack and unpack with it.  Nothing else in the
+project computes an offset by hand.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import product
+from math import prod
+
+from .shape import Shape
+
+
+@dataclass(frozen=True)
+class Field:
+    name: str            # C-friendly identifier, e.g. "gamma"
+    dims: tuple          # ((index name, extent), ...), row-major, may be empty
+    doc: str
+    offset: int = 0
+
+    @property
+    def size(self) -> int:
+        return prod(extent for _, extent in self.dims) if self.dims else 1
+
+    @property
+    def extents(self) -> tuple[int, ...]:
+        return tuple(extent for _, extent in self.dims)
+
+    def index(self, *idx: int) -> int:
+        """Flat offset of element ``idx`` (zero-based, row-major)."""
+        if len(idx) != len(self.dims):
+            raise IndexError(f"{self.name} takes {len(self.dims)} indices, got {len(idx)}")
+        flat = 0
+        for (label, extent), k in zip(self.dims, idx):
+            if not 0 <= k < extent:
+                raise IndexError(f"{self.name}: {label}={k} outside 0..{extent - 1}")
+            flat = flat * extent + k
+        return self.offset + flat
+
+    def slot_names(self) -> list[str]:
+        if not self.dims:
+            return [self.name]
+        ranges = [range(extent) for extent in self.extents]
+        labels = [label for label, _ in self.dims]
+        return [
+            self.name + "[" + ",".join(f"{lab}={k}" for lab, k in zip(labels, ks)) + "]"
+            for ks in product(*ranges)
+        ]
+
+
+class Layout:
+    """An ordered set of fields packed back to back into one double array."""
+
+    def __init__(self, title: str, fields: list[Field]):
+        self.title = title
+        placed = []
+        offset = 0
+        for field in fields:
+            placed.append(Field(field.name, field.dims, field.doc, offset))
+            offset += field.size
+        self.fields = placed
+        self.size = offset
+        self._by_name = {f.name: f for f in placed}
+        if len(self._by_name) != len(placed):
+            raise ValueError(f"duplicate field names in layout {title}")
+
+    def __getitem__(self, name: str) -> Field:
+        return self._by_name[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._by_name
+
+    def __iter__(self):
+        return iter(self.fields)
+
+    def slot_names(self) -> list[str]:
+        names: list[str] = []
+        for field in self.fields:
+            names.extend(field.slot_names())
+        return names
+
+    def describe(self) -> list[dict]:
+        return [
+            {
+                "name": f.name,
+                "offset": f.offset,
+                "size": f.size,
+                "dims": [list(d) for d in f.dims],
+                "doc": f.doc,
+            }
+            for f in self.fields
+        ]
+
+
+def parameter_layout(shape: Shape) -> Layout:
+    """Every scenario quantity the solver reads at run time."""
+    N, n, q, z, B = shape.N, shape.n, shape.q, shape.z, shape.bodies
+    fields = [
+        Field("eta", (("axis", 2),), "workspace size: eta1 (x extent), eta2 (y extent)"),
+        Field("link_length", (("body", B),), "l_0 (platform length), l_1..l_n (link lengths)"),
+        Field("platform_width", (), "b_0, platform width"),
+        Field("clearance", (("k", 3),), "e1, e2 (platform clearances), e3 (gripper safety)"),
+        Field("vmax", (), "maximal platform speed |v| < vmax"),
+        Field("phi_max", (), "maximal steering angle (rad); |w_0| < vmax tan(phi_max) / l_0"),
+        Field("wmax", (("link", n),), "maximal angular speed of links 1..n"),
+        Field("limit_floor", (),
+              "eps >= 0 added to F_i in the speed- and joint-limit barriers; 0 is the paper's L"),
+        Field("target", (("robot", N), ("axis", 2)), "target centre (p_i1, p_i2) per robot"),
+        Field("ellipse", (("ellipse", q), ("k", 5)),
+              "per ellipse: centre o_l1, o_l2, semi-axes A_l, B_l, rotation psi_l (rad)"),
+        Field("rod", (("rod", z), ("k", 4)), "per rod: end points a_k1, b_k1, a_k2, b_k2"),
+        Field("alpha", (("robot", N), ("s", 4 * B)),
+              "wall weights alpha_is, s = 4m+1..4m+4 stored at 4m..4m+3 (left, lower, right, upper)"),
+        Field("gamma", (("robot", N), ("body", B), ("ellipse", q)), "ellipse weights gamma_iml"),
+        Field("sigma", (("robot", N), ("body", B), ("rod", z)), "rod weights sigma_imk"),
+        Field("phi", (("robot", N), ("other", N), ("body", B), ("other_body", B)),
+              "inter-robot weights phi_muij: body m of robot i against body u of robot j"
+              " (entries with j == i are unused)"),
+        Field("beta", (("robot", N), ("r", n + 2)), "speed-limit weights beta_ir, r = 1..n+2"),
+        Field("xi", (("robot", N), ("p", 2 * n - 1)), "joint-limit weights xi_ip, p = 1..2n-1"),
+        Field("delta", (("robot", N), ("h", n + 2)), "convergence parameters delta_ih, h = 1..n+2"),
+    ]
+    return Layout("parameters", fields)
+
+
+def robot_state_layout(shape: Shape) -> Layout:
+    n = shape.n
+    return Layout("robot state", [
+        Field("x", (), "end-effector x"),
+        Field("y", (), "end-effector y"),
+        Field("theta", (("body", n + 1),),
+              "th_0 platform heading, th_m (m >= 1) angle of link m relative to body m-1"),
+        Field("v", (), "platform translational speed"),
+        Field("omega", (("body", n + 1),), "angular velocities w_0..w_n"),
+    ])
+
+
+def state_layout(shape: Shape) -> Layout:
+    """x = (x_1, ..., x_N), each robot's block laid out as robot_state_layout."""
+    return Layout("state", [
+        Field("robot", (("robot", shape.N), ("k", shape.robot_state_size)),
+              "per robot: x, y, th_0..th_n, v, w_0..w_n"),
+    ])
+
+
+def state_slot_names(shape: Shape) -> list[str]:
+    per_robot = robot_state_layout(shape).slot_names()
+    return [f"robot{i + 1}.{name}" for i in range(shape.N) for name in per_robot]
+
+
+def terms_layout(shape: Shape) -> Layout:
+    """The paper's named terms of Section IV.B for one robot, derived from L.
+
+    f_1, f_2: partials of L in the end-effector position with body centres held
+    fixed; f_body: partials in the body centres (x_im, y_im), i.e. f_i,2m+3 and
+    f_i,2m+4; g_theta: direct partials in th_im (g_i0 = 0); g_v = g_i,n+1 and
+    g_omega = g_i,n+m+2 (dL/dv = g_v v, dL/dw_m = g_omega_m w_m); G_1 and
+    G_omega = G_i,m+2, the coefficients of v and w_m in dL/dt.
+    """
+    B = shape.bodies
+    return Layout("named terms (per robot)", [
+        Field("f_1", (), "f_i1 = dL/dx_i with body centres held fixed"),
+        Field("f_2", (), "f_i2 = dL/dy_i with body centres held fixed"),
+        Field("f_body", (("body", B), ("axis", 2)), "f_i,2m+3 = dL/dx_im, f_i,2m+4 = dL/dy_im"),
+        Field("g_theta", (("body", B),), "g_im = direct dL/dth_im (g_i0 = 0)"),
+        Field("g_v", (), "g_i,n+1: dL/dv = g_i,n+1 v"),
+        Field("g_omega", (("body", B),), "g_i,n+m+2: dL/dw_im = g_i,n+m+2 w_im"),
+        Field("G_1", (), "G_i1: coefficient of v_i in dL/dt"),
+        Field("G_omega", (("body", B),), "G_i,m+2: coefficient of w_im in dL/dt"),
+    ])
+
+
+def avoidance_layout(shape: Shape) -> Layout:
+    """Every avoidance function of L (each must stay > 0 inside the domain)."""
+    N, B, q, z, n = shape.N, shape.bodies, shape.q, shape.z, shape.n
+    return Layout("avoidance functions", [
+        Field("wall", (("robot", N), ("body", B), ("side", 4)),
+              "W_i,4m+1..4m+4: left, lower, right, upper wall clearance"),
+        Field("ellipse", (("robot", N), ("body", B), ("ellipse", q)), "EO_iml"),
+        Field("rod", (("robot", N), ("body", B), ("rod", z)), "RO_imk"),
+        Field("robot_pair", (("pair", shape.pairs), ("body", B), ("other_body", B)),
+              "MO_muij for pairs i < j in order (1,2), (1,3), ..., (N-1,N)"),
+        Field("speed", (("robot", N), ("r", n + 2)), "U_i1 (v), U_i2 (w_0), U_i,m+2 (w_m)"),
+        Field("joint", (("robot", N), ("p", 2 * n - 1)),
+              "S_i,2m-3 = |th_m|, S_i,2m-2 = pi - |th_m| (m = 2..n), S_i,2n-1 (link 1)"),
+    ])
+
+
+AVOIDANCE_FAMILIES = ("wall", "ellipse", "rod", "robot_pair", "speed", "joint")
+
+
+def robot_pairs(N: int) -> list[tuple[int, int]]:
+    """Unordered pairs (i, j), i < j, in the order the avoidance layout uses."""
+    return [(i, j) for i in range(N) for j in range(i + 1, N)]

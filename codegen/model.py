@@ -1,0 +1,389 @@
+"""The model of the paper, written once.
+
+Kinematics (system (1)), body centres (equations (2)-(3)), protective radii,
+every avoidance function and the Lyapunov function L(x) of Section IV.A.
+Each function takes an ``ops`` object from :mod:`mmgen.mathops` and scalars
+(floats, CasADi SX or sympy expressions), so the symbolic backends, the
+emitted C kernels, the printed-equation check, the scenario validation and
+the plots all evaluate this one copy of the physics.
+
+Conventions (see ../shared/paper/NOTES.md):
+- robot state x_i = (x, y, th_0..th_n, v, w_0..w_n); (x, y) is the
+  end-effector; th_m (m >= 1) is relative to body m-1;
+- body m = 0 is the platform, m = 1..n the links;
+- the kinetic variables e = (v^2/2, w_0^2/2, ..., w_n^2/2): L depends on the
+  speeds only through them, which is what makes dL/dv = g_i,n+1 v exact with
+  g_i,n+1 = dL/de_v (the paper's g terms).
+"""
+from __future__ import annotations
+
+from .layout import parameter_layout, robot_pairs
+from .shape import Shape
+
+
+# --------------------------------------------------------------- kinematics
+
+def absolute_angles(theta):
+    """S_k = th_0 + ... + th_k, the absolute angle of body k."""
+    angles = [theta[0]]
+    for th in theta[1:]:
+        angles.append(angles[-1] + th)
+    return angles
+
+
+def velocity_map(ops, link_length, theta):
+    """J(q) with qdot = J(q) (v, w_0..w_n), q = (x, y, th_0..th_n) (system (1)).
+
+    Returned as a list of n+3 rows of n+2 entries.
+    """
+    n = len(theta) - 1
+    S = absolute_angles(theta)
+    sin_s = [ops.sin(s) for s in S]
+    cos_s = [ops.cos(s) for s in S]
+    # a_m = sum_{k>=m} l_k sin S_k, b_m = sum_{k>=m} l_k cos S_k (tail sums)
+    a = [None] * (n + 1)
+    b = [None] * (n + 1)
+    a[n] = link_length[n] * sin_s[n]
+    b[n] = link_length[n] * cos_s[n]
+    for m in range(n - 1, -1, -1):
+        a[m] = a[m + 1] + link_length[m] * sin_s[m]
+        b[m] = b[m + 1] + link_length[m] * cos_s[m]
+    row_x = [cos_s[0]] + [-a[m] for m in range(n + 1)]
+    row_y = [sin_s[0]] + [b[m] for m in range(n + 1)]
+    rows = [row_x, row_y]
+    for m in range(n + 1):
+        rows.append([0] * (m + 1) + [1] + [0] * (n - m))
+    return rows
+
+
+def body_centres(ops, x, y, link_length, theta):
+    """(x_im, y_im) for m = 0..n, equations (2) and (3).
+
+    Body m's centre lies half of body m plus all of bodies m+1..n back from
+    the end-effector: the paper's factor 1/2^floor((m+1)/(k+1)).
+    """
+    n = len(theta) - 1
+    S = absolute_angles(theta)
+    cos_s = [ops.cos(s) for s in S]
+    sin_s = [ops.sin(s) for s in S]
+    centres = []
+    for m in range(n + 1):
+        cx, cy = x, y
+        for k in range(m, n + 1):
+            factor = 0.5 if k == m else 1.0
+            cx = cx - factor * link_length[k] * cos_s[k]
+            cy = cy - factor * link_length[k] * sin_s[k]
+        centres.append((cx, cy))
+    return centres
+
+
+def protective_radii(ops, link_length, platform_width, clearance):
+    """r_0 for the platform, r_k = l_k/2 for links, r_n = l_n/2 + e3 (gripper)."""
+    n = len(link_length) - 1
+    e1, e2, e3 = clearance
+    r = [0.5 * ops.sqrt((link_length[0] + 2 * e1) ** 2 + (platform_width + 2 * e2) ** 2)]
+    for k in range(1, n + 1):
+        r.append(0.5 * link_length[k] + (e3 if k == n else 0))
+    return r
+
+
+# ----------------------------------------------------- avoidance functions
+
+def wall_avoidance(x_c, y_c, r, eta1, eta2):
+    """W_i,4m+1..4m+4: left, lower, right and upper boundary of the workspace."""
+    return [x_c - r, y_c - r, eta1 - (r + x_c), eta2 - (r + y_c)]
+
+
+def ellipse_frame(ops, psi):
+    """(cos psi, sin psi) of an ellipse: per obstacle, not per body."""
+    return ops.cos(psi), ops.sin(psi)
+
+
+def ellipse_avoidance(x_c, y_c, r, o1, o2, A, B, cos_psi, sin_psi):
+    """EO_iml: > 0 outside the ellipse grown by the body radius."""
+    dx, dy = x_c - o1, y_c - o2
+    along = dx * cos_psi + dy * sin_psi
+    across = -dx * sin_psi + dy * cos_psi
+    return 0.5 * (along ** 2 / (A + r) ** 2 + across ** 2 / (B + r) ** 2 - 1)
+
+
+def rod_avoidance(ops, x_c, y_c, r, a1, b1, a2, b2):
+    """RO_imk by the minimum distance technique with the saturated lambda."""
+    da, db = a2 - a1, b2 - b1
+    length_sq = da ** 2 + db ** 2
+    q1, q2 = da / length_sq, db / length_sq
+    lam = ops.clip01((x_c - a1) * q1 + (y_c - b1) * q2)
+    c, d = a1 + lam * da, b1 + lam * db
+    return 0.5 * ((x_c - c) ** 2 + (y_c - d) ** 2 - r ** 2)
+
+
+def pair_avoidance(x_a, y_a, r_a, x_b, y_b, r_b):
+    """MO_muij between body m of robot i and body u of robot j."""
+    return 0.5 * ((x_a - x_b) ** 2 + (y_a - y_b) ** 2 - (r_a + r_b) ** 2)
+
+
+def speed_avoidance(ops, kinetic, vmax, phi_max, l0, wmax):
+    """U_i1, U_i2, U_i,m+2 written in the kinetic variables e = nu^2/2.
+
+    U_i2 bounds |w_0| by vmax / rho_min with rho_min = l_0 / tan(phi_max).
+    """
+    w0_max = vmax * ops.tan(phi_max) / l0
+    limits = [vmax, w0_max] + list(wmax)
+    return [0.5 * lim ** 2 - e for lim, e in zip(limits, kinetic)]
+
+
+def joint_avoidance(ops, theta):
+    """S_i,1..S_i,2n-1: links m = 2..n neither stretched nor folded; link 1 in (-pi/2, pi/2)."""
+    n = len(theta) - 1
+    values = []
+    for m in range(2, n + 1):
+        values.append(ops.fabs(theta[m]))
+        values.append(ops.pi - ops.fabs(theta[m]))
+    values.append(0.5 * (ops.pi / 2 - theta[1]) * (ops.pi / 2 + theta[1]))
+    return values
+
+
+def target_attraction(x, y, target):
+    """F_i = ((x - p_i1)^2 + (y - p_i2)^2) / 2, the auxiliary function."""
+    return 0.5 * ((x - target[0]) ** 2 + (y - target[1]) ** 2)
+
+
+def kinetic_variables(nu):
+    return [0.5 * s ** 2 for s in nu]
+
+
+def inverse_sum(weights, values):
+    """sum_k weight_k / value_k, the repulsive potential of one family."""
+    total = 0
+    for w, a in zip(weights, values):
+        total = total + w / a
+    return total
+
+
+def limit_barriers(ops, kinetic, theta, geometry, beta, xi):
+    """sum_r beta_ir/U_ir + sum_p xi_ip/S_ip: the robot's dynamic-constraint potential."""
+    U = speed_avoidance(ops, kinetic, geometry.vmax, geometry.phi_max,
+                        geometry.link_length[0], geometry.wmax)
+    S = joint_avoidance(ops, theta)
+    return inverse_sum(beta, U) + inverse_sum(xi, S), U, S
+
+
+# ----------------------------------------------------- parameter access
+
+class Scenario:
+    """Typed view of a flat parameter vector p (floats or symbols).
+
+    Slicing goes through the one parameter layout, so the model, the
+    generator and the wrapper can never disagree about an offset.
+    """
+
+    def __init__(self, shape: Shape, p, layout=None):
+        self.shape = shape
+        self.layout = layout or parameter_layout(shape)
+        self.p = p
+
+    def _get(self, name, *idx):
+        return self.p[self.layout[name].index(*idx)]
+
+    def _vec(self, name, *prefix):
+        field = self.layout[name]
+        last = field.extents[len(prefix)]
+        return [self.p[field.index(*prefix, k)] for k in range(last)]
+
+    @property
+    def eta(self):
+        return self._vec("eta")
+
+    @property
+    def link_length(self):
+        return self._vec("link_length")
+
+    @property
+    def platform_width(self):
+        return self._get("platform_width")
+
+    @property
+    def clearance(self):
+        return self._vec("clearance")
+
+    @property
+    def vmax(self):
+        return self._get("vmax")
+
+    @property
+    def phi_max(self):
+        return self._get("phi_max")
+
+    @property
+    def wmax(self):
+        return self._vec("wmax")
+
+    @property
+    def limit_floor(self):
+        return self._get("limit_floor")
+
+    def target(self, i):
+        return self._vec("target", i)
+
+    def ellipse(self, l):
+        return self._vec("ellipse", l)
+
+    def rod(self, k):
+        return self._vec("rod", k)
+
+    def alpha(self, i, m):
+        return self._vec("alpha", i)[4 * m:4 * m + 4]
+
+    def gamma(self, i, m, l):
+        return self._get("gamma", i, m, l)
+
+    def sigma(self, i, m, k):
+        return self._get("sigma", i, m, k)
+
+    def phi(self, i, j, m, u):
+        return self._get("phi", i, j, m, u)
+
+    def beta(self, i):
+        return self._vec("beta", i)
+
+    def xi(self, i):
+        return self._vec("xi", i)
+
+    def delta(self, i):
+        return self._vec("delta", i)
+
+    def radii(self, ops):
+        return protective_radii(ops, self.link_length, self.platform_width, self.clearance)
+
+
+def split_robot_state(shape: Shape, x, i):
+    """(x, y, theta[0..n], v, omega[0..n]) of robot i from the flat state."""
+    n, base = shape.n, i * shape.robot_state_size
+    xs = [x[base + k] for k in range(shape.robot_state_size)]
+    return xs[0], xs[1], xs[2:n + 3], xs[n + 3], xs[n + 4:2 * n + 5]
+
+
+# ------------------------------------------------------ Lyapunov function
+
+def robot_obstacle_potential(ops, scenario, i, centres, radii, frames):
+    """Walls, ellipses and rods of robot i: (barrier sum, avoidance values)."""
+    sh = scenario.shape
+    eta1, eta2 = scenario.eta
+    total = 0
+    walls, ellipses, rods = [], [], []
+    for m, (cx, cy) in enumerate(centres):
+        W = wall_avoidance(cx, cy, radii[m], eta1, eta2)
+        walls.append(W)
+        total = total + inverse_sum(scenario.alpha(i, m), W)
+        row = []
+        for l in range(sh.q):
+            o1, o2, A, B, _psi = scenario.ellipse(l)
+            EO = ellipse_avoidance(cx, cy, radii[m], o1, o2, A, B, *frames[l])
+            row.append(EO)
+            total = total + scenario.gamma(i, m, l) / EO
+        ellipses.append(row)
+        row = []
+        for k in range(sh.z):
+            RO = rod_avoidance(ops, cx, cy, radii[m], *scenario.rod(k))
+            row.append(RO)
+            total = total + scenario.sigma(i, m, k) / RO
+        rods.append(row)
+    return total, walls, ellipses, rods
+
+
+def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p):
+    """L(q, e) and every avoidance value, with q and e as independent inputs.
+
+    ``q_state[i]`` is robot i's (x, y, th_0..th_n), ``kinetic[i]`` its
+    (v^2/2, w_0^2/2, ..., w_n^2/2).  Returns (L, values) where values maps
+    each avoidance family of :func:`mmgen.layout.avoidance_layout` to nested
+    lists.
+
+    L = sum_i { V_i + F_i R_i + (F_i + eps) R_i^lim }, with R_i the walls,
+    ellipses, rods and other robots, R_i^lim the speed and joint limits and
+    eps = p.limit_floor (0 gives the paper's L exactly).
+    """
+    sc = Scenario(shape, p)
+    N, n = shape.N, shape.n
+    radii = sc.radii(ops)
+    frames = [ellipse_frame(ops, sc.ellipse(l)[4]) for l in range(shape.q)]
+    centres, attraction, barrier = [], [], []
+    values = {"wall": [], "ellipse": [], "rod": [], "robot_pair": [], "speed": [], "joint": []}
+    for i in range(N):
+        x, y, theta = q_state[i][0], q_state[i][1], list(q_state[i][2:n + 3])
+        c = body_centres(ops, x, y, sc.link_length, theta)
+        centres.append(c)
+        attraction.append(target_attraction(x, y, sc.target(i)))
+        total, W, E, R = robot_obstacle_potential(ops, sc, i, c, radii, frames)
+        barrier.append(total)
+        values["wall"].append(W)
+        values["ellipse"].append(E)
+        values["rod"].append(R)
+    for i, j in robot_pairs(N):
+        block = []
+        for m in range(n + 1):
+            row = []
+            for u in range(n + 1):
+                MO = pair_avoidance(*centres[i][m], radii[m], *centres[j][u], radii[u])
+                row.append(MO)
+                barrier[i] = barrier[i] + sc.phi(i, j, m, u) / MO
+                barrier[j] = barrier[j] + sc.phi(j, i, u, m) / MO
+            block.append(row)
+        values["robot_pair"].append(block)
+    L = 0
+    for i in range(N):
+        theta = list(q_state[i][2:n + 3])
+        lim, U, S = limit_barriers(ops, kinetic[i], theta, sc, sc.beta(i), sc.xi(i))
+        values["speed"].append(U)
+        values["joint"].append(S)
+        F = attraction[i]
+        V = F + sum_list(kinetic[i])
+        L = L + V + F * barrier[i] + (F + sc.limit_floor) * lim
+    return L, values
+
+
+def sum_list(items):
+    total = 0
+    for item in items:
+        total = total + item
+    return total
+
+
+def split_state(shape: Shape, x):
+    """(q per robot, nu per robot) from a flat state."""
+    q_state, nu = [], []
+    for i in range(shape.N):
+        xe, ye, theta, v, omega = split_robot_state(shape, x, i)
+        q_state.append([xe, ye] + list(theta))
+        nu.append([v] + list(omega))
+    return q_state, nu
+
+
+def lyapunov(ops, shape: Shape, x, p):
+    """L(x) of the paper for the flat state x and parameters p."""
+    q_state, nu = split_state(shape, x)
+    return lyapunov_parts(ops, shape, q_state, [kinetic_variables(s) for s in nu], p)[0]
+
+
+def avoidance_values(ops, shape: Shape, x, p):
+    """Every avoidance function, flattened in avoidance_layout order."""
+    q_state, nu = split_state(shape, x)
+    _, values = lyapunov_parts(ops, shape, q_state, [kinetic_variables(s) for s in nu], p)
+    return flatten_avoidance(values)
+
+
+def flatten_avoidance(values):
+    from .layout import AVOIDANCE_FAMILIES
+
+    flat = []
+
+    def walk(item):
+        if isinstance(item, (list, tuple)):
+            for sub in item:
+                walk(sub)
+        else:
+            flat.append(item)
+
+    for family in AVOIDANCE_FAMILIES:
+        walk(values[family])
+    return flat
