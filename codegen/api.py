@@ -79,7 +79,8 @@ def generate(robots: int = 4, links: int = 3, ellipses: int = 7, rods: int = 7, 
     if compile:
         if progress:
             progress("compiling")
-        build = compile_solver(directory, config.prefix)
+        build = compile_solver(directory, config.prefix,
+                               sources=[name for name in solver.files if name.endswith(".c")])
         report.library = build.library
         report.rebuilt = build.rebuilt
         timings["compile"] = build.seconds

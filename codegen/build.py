@@ -41,7 +41,8 @@ def library_name(prefix: str) -> str:
     return f"lib{prefix}.so"
 
 
-def compile_solver(directory: Path, prefix: str, compiler: str | None = None) -> BuildResult:
+def compile_solver(directory: Path, prefix: str, compiler: str | None = None,
+                   sources: list | None = None) -> BuildResult:
     """Build lib<prefix>.so from <prefix>.c unless an identical build exists.
 
     The stamp holds a hash of the sources, the compiler and the flags, so a
@@ -51,12 +52,17 @@ def compile_solver(directory: Path, prefix: str, compiler: str | None = None) ->
 
     directory = Path(directory)
     compiler = compiler or find_compiler()
-    source = directory / f"{prefix}.c"
-    header = directory / f"{prefix}.h"
+    if sources is None:
+        sources = [p.name for p in directory.glob(f"{prefix}*.c")]
+    sources = [directory / name for name in sorted(sources)]
+    headers = sorted(directory.glob(f"{prefix}*.h"))
+    if not sources:
+        raise CompilerError(f"no C sources for {prefix} in {directory}")
     library = directory / library_name(prefix)
     stamp = directory / f".{library.name}.hash"
     digest = hashlib.sha256()
-    for part in (source.read_bytes(), header.read_bytes(), compiler.encode(), " ".join(FLAGS).encode()):
+    parts = [path.name.encode() + b"\0" + path.read_bytes() for path in sources + headers]
+    for part in (*parts, compiler.encode(), " ".join(FLAGS).encode()):
         digest.update(part)
         digest.update(b"\0")
     key = digest.hexdigest()
@@ -64,13 +70,14 @@ def compile_solver(directory: Path, prefix: str, compiler: str | None = None) ->
         return BuildResult(library, False, 0.0, compiler)
     started = time.perf_counter()
     temporary = library.with_name(library.name + ".tmp")
-    command = [compiler, *FLAGS, "-o", str(temporary), str(source), "-lm"]
+    command = [compiler, *FLAGS, "-o", str(temporary), *map(str, sources), "-lm"]
     try:
         proc = subprocess.run(command, capture_output=True, text=True)
     except OSError as exc:
         raise CompilerError(f"cannot run {compiler}: {exc}") from None
     if proc.returncode != 0:
-        raise CompilerError(f"{compiler} failed on {source}:\n{proc.stderr.strip()}")
+        raise CompilerError(f"{compiler} failed on {', '.join(p.name for p in sources)} in "
+                            f"{directory}:\n{proc.stderr.strip()}")
     # Replace atomically: a process that has the old library loaded keeps it.
     os.replace(temporary, library)
     stamp.write_text(key + "\n")

@@ -24,6 +24,15 @@ CONTROLLERS = {
 }
 
 
+# (template, emitted file name).  Every emitted .c file is compiled into the
+# solver's library (mmgen.build), so a template added here is built and shipped.
+FILE_TEMPLATES = [
+    ("solver.h.j2", "{prefix}.h"),
+    ("solver.c.j2", "{prefix}.c"),
+    ("wrapper.py.j2", "{prefix}.py"),
+]
+
+
 @dataclass(frozen=True)
 class CodegenConfig:
     """Everything that decides the generated text (and nothing else does)."""
@@ -134,9 +143,10 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
     }
     env = _environment()
     files = {
-        f"{prefix}.h": env.get_template("solver.h.j2").render(context),
-        f"{prefix}.c": env.get_template("solver.c.j2").render(context),
-        f"{prefix}.py": env.get_template("wrapper.py.j2").render(context),
+        target.format(prefix=prefix): env.get_template(template).render(context)
+        for template, target in FILE_TEMPLATES
+    }
+    files.update({
         f"{prefix}_layout.json": json.dumps({
             "name": prefix,
             "shape": {"robots": shape.N, "links": shape.n, "ellipses": shape.q, "rods": shape.z},
@@ -148,7 +158,7 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
             "avoidance": avoidance.describe(),
             "work_size": context["work_size"],
         }, indent=1) + "\n",
-    }
+    })
     rendered = time.perf_counter()
     return GeneratedSolver(config, files, kernels,
                            {"derive": derived - started, "emit": rendered - derived})

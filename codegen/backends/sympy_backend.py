@@ -5,6 +5,8 @@ the two solvers is a real check of both derivations.
 """
 from __future__ import annotations
 
+import math
+
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
@@ -67,6 +69,8 @@ def derive(spec: KernelSpec, shape) -> KernelCode:
         for k, v in enumerate(outputs[name]):
             flat.append(v)
             targets.append(f"{name}[{k}]")
+    # pi as a double literal: C99 has no M_PI, and sympy would print M_PI_2.
+    flat = [v.xreplace({sp.pi: sp.Float(math.pi, 17)}) for v in flat]
     names = sp.numbered_symbols("t")
     replacements, reduced = sp.cse(flat, symbols=names, order="canonical")
     printer = _KernelPrinter()
