@@ -22,7 +22,7 @@ SUBCOMMANDS = {
                  "run a scenario (default: the paper's) and report, save, plot"),
     "scenario": ("mmgen.runtime.commands", "add_scenario_arguments", "run_scenario",
                  "write the paper's scenario or a random feasible one to a TOML file"),
-    "export-params": ("mmgen.runtime.commands", "add_export_arguments", "run_export",
+    "export-params": ("mmgen.runtime.export", "add_arguments", "run",
                       "write a scenario's parameter vector and initial state for C programs"),
 }
 

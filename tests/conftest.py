@@ -1,0 +1,40 @@
+"""Shared fixtures: compiled solvers are built once per test session."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="session")
+def solver_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("solvers")
+
+
+@pytest.fixture(scope="session")
+def make_solver(solver_dir):
+    """make_solver(N, n, q, z, backend="casadi", controller="exact") -> loaded Solver (cached)."""
+    import mmgen
+
+    cache = {}
+
+    def make(robots, links, ellipses=0, rods=0, backend="casadi", controller="exact"):
+        key = (robots, links, ellipses, rods, backend, controller)
+        if key not in cache:
+            cache[key] = mmgen.solver(robots, links, ellipses, rods, backend=backend,
+                                      controller=controller, output=solver_dir)
+        return cache[key]
+
+    return make
+
+
+def run_mmgen(*args, cwd=None, timeout=600):
+    """Run the installed `mmgen` command as a user would (a subprocess)."""
+    command = [sys.executable, "-m", "mmgen.cli", *map(str, args)]
+    env = dict(os.environ)
+    return subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
