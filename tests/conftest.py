@@ -35,6 +35,8 @@ def make_solver(solver_dir):
 
 def run_mmgen(*args, cwd=None, timeout=600):
     """Run the installed `mmgen` command as a user would (a subprocess)."""
-    command = [sys.executable, "-m", "mmgen.cli", *map(str, args)]
+    script = Path(sys.executable).parent / "mmgen"
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "mmgen.cli"]
+    command += [str(a) for a in args]
     env = dict(os.environ)
     return subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
