@@ -1,0 +1,147 @@
+"""The generator as a user meets it: the CLI, the Python API, the emitted files."""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import mmgen
+from mmgen import build, sampling
+from mmgen.emit import CodegenConfig, render
+from mmgen.layout import avoidance_layout, parameter_layout
+
+from conftest import run_mmgen
+
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-c"]
+
+
+def compilers():
+    return [c for c in ("gcc", "clang") if shutil.which(c)]
+
+
+@pytest.mark.parametrize("shape_tuple", [(1, 1, 0, 0), (1, 2, 0, 3), (2, 1, 4, 0), (3, 4, 2, 2)])
+@pytest.mark.parametrize("backend", ["casadi", "sympy"])
+def test_emitted_c_is_warning_free_c99(tmp_path, shape_tuple, backend):
+    config = CodegenConfig(mmgen.Shape(*shape_tuple), backend)
+    for name, text in render(config).files.items():
+        (tmp_path / name).write_text(text)
+    for compiler in compilers():
+        for source in sorted(tmp_path.glob("*.c")):
+            proc = subprocess.run([compiler, *STRICT, str(source), "-o", str(tmp_path / "x.o")],
+                                  capture_output=True, text=True)
+            assert proc.returncode == 0, f"{compiler} {source.name}:\n{proc.stderr}"
+
+
+def test_generation_is_deterministic():
+    config = CodegenConfig(mmgen.Shape(3, 2, 2, 1))
+    assert render(config).files == render(config).files
+
+
+def test_header_documents_the_layout_the_wrapper_uses(tmp_path):
+    shape = mmgen.Shape(2, 3, 1, 2)
+    report = mmgen.generate(2, 3, 1, 2, output=tmp_path, compile=False)
+    header = (report.directory / f"{report.config.prefix}.h").read_text()
+    prefix = report.config.prefix.upper()
+    for field in parameter_layout(shape):
+        assert f"#define {prefix}_P_{field.name.upper()} {field.offset}\n" in header
+    for field in avoidance_layout(shape):
+        assert f"#define {prefix}_A_{field.name.upper()} {field.offset}\n" in header
+    assert f"#define {prefix}_PARAM_SIZE {parameter_layout(shape).size}\n" in header
+    assert f"#define {prefix}_STATE_SIZE {shape.state_size}\n" in header
+    assert "malloc" not in (report.directory / f"{report.config.prefix}.c").read_text()
+
+
+def test_kernel_comments_carry_operation_counts(tmp_path):
+    report = mmgen.generate(2, 2, 1, 1, output=tmp_path, compile=False)
+    source = (report.directory / f"{report.config.prefix}.c").read_text()
+    counts = re.findall(r"\* (\d+) operations after CSE", source)
+    assert len(counts) >= 6 and all(int(c) > 0 for c in counts)
+    total = int(re.search(r"Operations per right-hand side .*: (\d+)", source).group(1))
+    assert total == report.operations > 0
+
+
+def test_cli_generates_compiles_and_reuses(tmp_path):
+    out = tmp_path / "out"
+    first = run_mmgen("--links", 2, "--robots", 2, "--ellipses", 1, "--rods", 1, "--output", out)
+    assert first.returncode == 0, first.stderr
+    folder = out / "mm_N2_n2_q1_z1"
+    for name in ("mm_N2_n2_q1_z1.h", "mm_N2_n2_q1_z1.c", "mm_N2_n2_q1_z1.py",
+                 "mm_N2_n2_q1_z1_layout.json", "libmm_N2_n2_q1_z1.so"):
+        assert (folder / name).stat().st_size > 0, name
+        assert name in first.stdout or name.startswith("lib")
+    assert "compiled libmm_N2_n2_q1_z1.so" in first.stdout
+    second = run_mmgen("--links", 2, "--robots", 2, "--ellipses", 1, "--rods", 1, "--output", out)
+    assert second.returncode == 0
+    assert "up to date" in second.stdout
+
+
+def test_cli_default_is_the_papers_shape(tmp_path):
+    proc = run_mmgen("--links", 3, "--robots", 4, "--no-compile", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "generated" / "mm_N4_n3_q7_z7" / "mm_N4_n3_q7_z7.c").exists()
+    assert not (tmp_path / "generated" / "mm_N4_n3_q7_z7" / "libmm_N4_n3_q7_z7.so").exists()
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--links", "0"], "--links"),
+    (["--robots", "0"], "--robots"),
+    (["--robots", "2.5"], "integer"),
+    (["--ellipses", "-1"], "--ellipses"),
+    (["--rods", "x"], "--rods"),
+    (["--backend", "maple"], "--backend"),
+    (["--output", "/proc/forbidden"], "output folder"),
+    (["frobnicate"], "unknown command"),
+])
+def test_cli_bad_input_gives_one_line_and_exit_2(tmp_path, args, needle):
+    proc = run_mmgen(*args, "--no-compile", cwd=tmp_path) if args[0] != "frobnicate" \
+        else run_mmgen(*args, cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_python_api_returns_a_loaded_solver(tmp_path):
+    solver = mmgen.solver(robots=1, links=2, ellipses=1, rods=0, output=tmp_path)
+    shape = mmgen.Shape(1, 2, 1, 0)
+    p, (x,) = sampling.random_problem(shape, seed=0)
+    assert solver.rhs(x, p).shape == (shape.state_size,)
+    assert solver.report.library.exists()
+    again = mmgen.solver(robots=1, links=2, ellipses=1, rods=0, output=tmp_path)
+    assert again.report.rebuilt is False
+
+
+def test_wrapper_rejects_bad_shapes_and_dtypes(make_solver):
+    solver = make_solver(1, 1)
+    shape = mmgen.Shape(1, 1)
+    p, (x,) = sampling.random_problem(shape, seed=0)
+    error = solver.module.SolverError
+    with pytest.raises(error, match=r"state x must have shape \(7,\)"):
+        solver.rhs(x[:-1], p)
+    with pytest.raises(error, match="parameters p must have shape"):
+        solver.rhs(x, p[:-1])
+    with pytest.raises(error, match="real numbers"):
+        solver.rhs(np.array(["a"] * 7), p)
+    with pytest.raises(error, match="parameters p must have shape"):
+        solver.rhs(x, np.stack([p, p]))
+    np.testing.assert_array_equal(solver.rhs(x.astype(np.float32), p),
+                                  solver.rhs(x.astype(np.float32).astype(float), p))
+
+
+def test_missing_compiler_is_explained(monkeypatch):
+    monkeypatch.setenv("CC", "")
+    monkeypatch.setattr(build.shutil, "which", lambda name: None)
+    with pytest.raises(build.CompilerError, match="no C compiler found.*install"):
+        build.find_compiler()
+
+
+def test_shape_rejects_bad_counts():
+    with pytest.raises(mmgen.ShapeError, match="links"):
+        mmgen.Shape(1, 0)
+    with pytest.raises(mmgen.ShapeError, match="rods"):
+        mmgen.Shape(1, 1, 0, -2)
+    with pytest.raises(mmgen.ShapeError, match="robots"):
+        mmgen.Shape(True, 1)
