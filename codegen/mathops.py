@@ -70,7 +70,10 @@ class CasadiOps:
         return self._ca.fabs(x)
 
     def clip01(self, x):
-        return self._ca.fmin(self._ca.fmax(x, 0), 1)
+        # if_else rather than fmin/fmax: CasADi differentiates fmin/fmax into
+        # tie-splitting subgradients (two extra divisions per rod and body).
+        ca = self._ca
+        return ca.if_else(x < 0, 0, ca.if_else(x > 1, 1, x))
 
 
 class SympyOps:
