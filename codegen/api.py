@@ -1,6 +1,7 @@
 """The Python entry points: generate a solver's files, or get it loaded."""
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import os
 import sys
@@ -92,7 +93,8 @@ def generate(robots: int = 4, links: int = 3, ellipses: int = 7, rods: int = 7, 
 def load_wrapper(directory: Path, prefix: str):
     """Import the generated ctypes wrapper module from its folder."""
     path = Path(directory) / f"{prefix}.py"
-    module_name = f"mmgen_generated_{prefix}_{abs(hash(str(path.resolve())))}"
+    digest = hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:12]
+    module_name = f"mmgen_generated_{prefix}_{digest}"
     if module_name in sys.modules:
         return sys.modules[module_name]
     spec = importlib.util.spec_from_file_location(module_name, path)
