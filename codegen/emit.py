@@ -21,6 +21,8 @@ from .shape import Shape
 
 CONTROLLERS = {
     "exact": "exact derivative of L (G = J^T grad_q L, g = dL/de)",
+    "printed": "the paper's printed equations of Section IV.B (mmgen.printed): named terms, g, G"
+               " and controls as printed; L, its gradient and system (1) exact",
 }
 
 
@@ -88,7 +90,9 @@ def kernel_calls(shape: Shape) -> dict:
     N, B = shape.N, shape.bodies
     return {"radii": 1, "ellipse_frame": shape.q, "robot_kinematics": N, "body_wall": N * B,
             "body_ellipse": N * B * shape.q, "body_rod": N * B * shape.z,
-            "body_pair": shape.pairs * B * B, "robot_closure": N}
+            "body_pair": shape.pairs * B * B, "robot_closure": N,
+            "printed_body_wall": N * B, "printed_body_ellipse": N * B * shape.q,
+            "printed_body_rod": N * B * shape.z, "printed_body_pair": shape.pairs * B * B}
 
 
 def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
@@ -104,7 +108,7 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
 
     started = time.perf_counter()
     kernels = []
-    for spec in kernel_specs(shape):
+    for spec in kernel_specs(shape, config.controller):
         if progress:
             progress(f"deriving kernel {spec.name}")
         kernels.append(backend.derive(spec, shape))
@@ -139,7 +143,8 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "robot_state_rows": _rows(robot_state_layout(shape)),
         "kernels": kernels,
         "total_operations": total_operations,
-        "work_size": shape.bodies + 2 * shape.q + shape.N * (4 * shape.bodies + 2),
+        "work_size": shape.bodies + 2 * shape.q + shape.N * (4 * shape.bodies + 2)
+                     + (2 * shape.N * shape.bodies if config.controller == "printed" else 0),
     }
     env = _environment()
     files = {

@@ -25,7 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from . import model
+from . import model, printed
 from .layout import terms_layout
 from .shape import Shape
 
@@ -147,7 +147,7 @@ class _LimitsView:
         self.wmax = limits[2:2 + n]
 
 
-def _robot_closure(shape: Shape) -> KernelSpec:
+def _robot_closure(shape: Shape, controller: str = "exact") -> KernelSpec:
     n, B = shape.n, shape.bodies
     terms = terms_layout(shape)
 
@@ -186,6 +186,8 @@ def _robot_closure(shape: Shape) -> KernelSpec:
             named[terms["G_omega"].offset + m] = G[1 + m]
         named[terms["g_v"].offset] = g[0]
         named[terms["G_1"].offset] = G[0]
+        if controller == "printed":
+            u, named = _printed_closure(ops, shape, a, F, U, S)
         return {
             "xdot": qdot + u,
             "gradient": list(grad_q) + [nu[c] * g[c] for c in range(n + 2)],
@@ -196,12 +198,16 @@ def _robot_closure(shape: Shape) -> KernelSpec:
             "joint": S,
         }
 
+    inputs = (("state", shape.robot_state_size), ("link_length", B), ("limits", n + 3),
+              ("target", 2), ("beta", n + 2), ("xi", 2 * n - 1), ("delta", n + 2),
+              ("barrier", 1), ("adjoint", 2 * B))
+    doc = "exact G = J^T grad_q L, g terms, controls of Theorem 1 and xdot of one robot"
+    if controller == "printed":
+        inputs += (("printed_adjoint", 2 * B),)
+        doc = ("exact L and gradient; the paper's printed terms, G, g and controls of Theorem 1"
+               " and the xdot they give, of one robot")
     return KernelSpec(
-        "robot_closure",
-        "exact G = J^T grad_q L, g terms, controls of Theorem 1 and xdot of one robot",
-        (("state", shape.robot_state_size), ("link_length", B), ("limits", n + 3),
-         ("target", 2), ("beta", n + 2), ("xi", 2 * n - 1), ("delta", n + 2),
-         ("barrier", 1), ("adjoint", 2 * B), ("kinetic", n + 2)),
+        "robot_closure", doc, inputs + (("kinetic", n + 2),),
         (("xdot", shape.robot_state_size), ("gradient", shape.robot_state_size),
          ("controls", n + 2), ("terms", terms.size), ("lyapunov", 1),
          ("speed", n + 2), ("joint", 2 * n - 1)),
@@ -213,7 +219,7 @@ def _robot_closure(shape: Shape) -> KernelSpec:
 KINETIC_SUBSTITUTION = {"robot_closure": ("kinetic", "state")}
 
 
-def kernel_specs(shape: Shape) -> list[KernelSpec]:
+def kernel_specs(shape: Shape, controller: str = "exact") -> list[KernelSpec]:
     specs = [_radii(shape), _robot_kinematics(shape), _body_wall(shape)]
     if shape.q:
         specs += [_ellipse_frame(shape), _body_ellipse(shape)]
@@ -221,8 +227,110 @@ def kernel_specs(shape: Shape) -> list[KernelSpec]:
         specs.append(_body_rod(shape))
     if shape.N > 1:
         specs.append(_body_pair(shape))
-    specs.append(_robot_closure(shape))
+    if controller == "printed":
+        specs += _printed_body_kernels(shape)
+    specs.append(_robot_closure(shape, controller))
     return specs
+
+
+# ---------------------------------------------------------------------------
+# The "printed" controller: the same loops, with the paper's printed f_i,2m+3,
+# f_i,2m+4 summands (mmgen.printed) accumulated per body beside the exact
+# adjoints, and the robot kernel composing the printed g, G and controls.
+
+def _printed_body_kernels(shape: Shape) -> list[KernelSpec]:
+    def wall(ops, grad, a):
+        cx, cy = a["centre"]
+        W = model.wall_avoidance(cx, cy, a["radius"][0], *a["eta"])
+        F = a["weight"][0]
+        return {"printed": [-F * printed.wall_brace_x(a["alpha"], W),
+                            -F * printed.wall_brace_y(a["alpha"], W)]}
+
+    def ellipse(ops, grad, a):
+        cx, cy = a["centre"]
+        r = a["radius"][0]
+        o1, o2, A, B = a["ellipse"][:4]
+        EO = model.ellipse_avoidance(cx, cy, r, o1, o2, A, B, *a["frame"])
+        view = printed.EllipseView(a["gamma"][0], EO, o1, o2, A, B, *a["frame"])
+        F = a["weight"][0]
+        return {"printed": [-F * printed.ellipse_brace_x(view, cx, cy, r),
+                            -F * printed.ellipse_brace_y(view, cx, cy, r)]}
+
+    def rod(ops, grad, a):
+        cx, cy = a["centre"]
+        RO = model.rod_avoidance(ops, cx, cy, a["radius"][0], *a["rod"])
+        c, d, q1, q2 = model.rod_closest_point(ops, cx, cy, *a["rod"])
+        view = printed.RodView(a["sigma"][0], RO, c, d, *a["rod"], q1, q2)
+        F = a["weight"][0]
+        return {"printed": [printed.rod_term_x(F, view, cx, cy), printed.rod_term_y(F, view, cx, cy)]}
+
+    def pair(ops, grad, a):
+        (xa, ya), (xb, yb) = a["centre_a"], a["centre_b"]
+        MO = model.pair_avoidance(xa, ya, a["radius_a"][0], xb, yb, a["radius_b"][0])
+        Fa, Fb = a["weight_a"][0], a["weight_b"][0]
+        seen_by_a = printed.PartnerView(Fb, xb, yb, a["phi_ab"][0], a["phi_ba"][0], MO)
+        seen_by_b = printed.PartnerView(Fa, xa, ya, a["phi_ba"][0], a["phi_ab"][0], MO)
+        return {"printed_a": [printed.partner_term_x(Fa, seen_by_a, xa),
+                              printed.partner_term_y(Fa, seen_by_a, ya)],
+                "printed_b": [printed.partner_term_x(Fb, seen_by_b, xb),
+                              printed.partner_term_y(Fb, seen_by_b, yb)]}
+
+    specs = [KernelSpec(
+        "printed_body_wall", "printed wall summands of f_i,2m+3 and f_i,2m+4 of one body",
+        (("centre", 2), ("radius", 1), ("eta", 2), ("alpha", 4), ("weight", 1)),
+        (("printed", 2),), wall)]
+    if shape.q:
+        specs.append(KernelSpec(
+            "printed_body_ellipse", "printed ellipse summands of f_i,2m+3 and f_i,2m+4",
+            (("centre", 2), ("radius", 1), ("ellipse", 5), ("frame", 2), ("gamma", 1), ("weight", 1)),
+            (("printed", 2),), ellipse))
+    if shape.z:
+        specs.append(KernelSpec(
+            "printed_body_rod", "printed rod summands of f_i,2m+3 and f_i,2m+4",
+            (("centre", 2), ("radius", 1), ("rod", 4), ("sigma", 1), ("weight", 1)),
+            (("printed", 2),), rod))
+    if shape.N > 1:
+        specs.append(KernelSpec(
+            "printed_body_pair", "printed other-robot summands of f_i,2m+3, f_i,2m+4 for both bodies",
+            (("centre_a", 2), ("radius_a", 1), ("centre_b", 2), ("radius_b", 1),
+             ("phi_ab", 1), ("phi_ba", 1), ("weight_a", 1), ("weight_b", 1)),
+            (("printed_a", 2), ("printed_b", 2)), pair))
+    return specs
+
+
+def _printed_closure(ops, shape: Shape, a, F, U, S):
+    """(controls, named terms) of one robot from the printed equations.
+
+    ``a['barrier']`` is the robot's sum_s alpha/W + sum_m (gamma/EO + sigma/RO
+    + phi/MO), ``a['printed_adjoint']`` its printed f_i,2m+3, f_i,2m+4 per body.
+    """
+    n, B = shape.n, shape.bodies
+    terms = terms_layout(shape)
+    state = a["state"]
+    q, nu = state[: n + 3], state[n + 3:]
+    view = printed.RobotView(q[0], q[1], list(q[2:]), nu[0], list(nu[1:]), a["target"], F,
+                             a["link_length"], [], a["beta"], U, a["xi"], S, a["delta"])
+    joints, speeds = model.inverse_sum(a["xi"], S), model.inverse_sum(a["beta"], U)
+    f1 = printed.f_i1(q[0], a["target"][0], a["barrier"][0], 0, joints, speeds)
+    f2 = printed.f_i2(q[1], a["target"][1], a["barrier"][0], 0, joints, speeds)
+    f_x = [a["printed_adjoint"][2 * m] for m in range(B)]
+    f_y = [a["printed_adjoint"][2 * m + 1] for m in range(B)]
+    g = printed.g_theta(ops, view)
+    g_v = printed.g_i_n1(F, a["beta"][0], U[0])
+    g_w = [printed.g_i_nm2(F, a["beta"][m + 1], U[m + 1]) for m in range(B)]
+    out = printed.composed_terms(ops, view, f1, f2, f_x, f_y, g, g_v, g_w)
+    named = [0] * terms.size
+    named[terms["f_1"].offset] = f1
+    named[terms["f_2"].offset] = f2
+    for m in range(B):
+        named[terms["f_body"].index(m, 0)] = f_x[m]
+        named[terms["f_body"].index(m, 1)] = f_y[m]
+        named[terms["g_theta"].offset + m] = g[m]
+        named[terms["g_omega"].offset + m] = g_w[m]
+        named[terms["G_omega"].offset + m] = out["G_omega"][m]
+    named[terms["g_v"].offset] = g_v
+    named[terms["G_1"].offset] = out["G_1"]
+    return out["controls"], named
 
 
 def kinetic_of_state(shape: Shape, state):

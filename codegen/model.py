@@ -107,13 +107,21 @@ def ellipse_avoidance(x_c, y_c, r, o1, o2, A, B, cos_psi, sin_psi):
     return 0.5 * (along ** 2 / (A + r) ** 2 + across ** 2 / (B + r) ** 2 - 1)
 
 
-def rod_avoidance(ops, x_c, y_c, r, a1, b1, a2, b2):
-    """RO_imk by the minimum distance technique with the saturated lambda."""
+def rod_closest_point(ops, x_c, y_c, a1, b1, a2, b2):
+    """(c_imk, d_imk, q_k1, q_k2): the rod's point closest to (x_c, y_c), saturated lambda.
+
+    q_k = direction / squared length; exposed because the printed f terms read them.
+    """
     da, db = a2 - a1, b2 - b1
     length_sq = da ** 2 + db ** 2
     q1, q2 = da / length_sq, db / length_sq
     lam = ops.clip01((x_c - a1) * q1 + (y_c - b1) * q2)
-    c, d = a1 + lam * da, b1 + lam * db
+    return a1 + lam * da, b1 + lam * db, q1, q2
+
+
+def rod_avoidance(ops, x_c, y_c, r, a1, b1, a2, b2):
+    """RO_imk by the minimum distance technique with the saturated lambda."""
+    c, d, _, _ = rod_closest_point(ops, x_c, y_c, a1, b1, a2, b2)
     return 0.5 * ((x_c - c) ** 2 + (y_c - d) ** 2 - r ** 2)
 
 
@@ -291,7 +299,7 @@ def robot_obstacle_potential(ops, scenario, i, centres, radii, frames):
     return total, walls, ellipses, rods
 
 
-def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p):
+def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p, centres=None):
     """L(q, e) and every avoidance value, with q and e as independent inputs.
 
     ``q_state[i]`` is robot i's (x, y, th_0..th_n), ``kinetic[i]`` its
@@ -302,16 +310,21 @@ def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p):
     L = sum_i { V_i + F_i R_i + (F_i + eps) R_i^lim }, with R_i the walls,
     ellipses, rods and other robots, R_i^lim the speed and joint limits and
     eps = p.limit_floor (0 gives the paper's L exactly).
+
+    ``centres[i][m]``, if given, replaces equations (2)-(3) for (x_im, y_im):
+    L as a function of independent body centres, whose partials are the
+    paper's f_i1, f_i2 (centres held fixed) and f_i,2m+3, f_i,2m+4.
     """
     sc = Scenario(shape, p)
     N, n = shape.N, shape.n
     radii = sc.radii(ops)
     frames = [ellipse_frame(ops, sc.ellipse(l)[4]) for l in range(shape.q)]
+    given = centres
     centres, attraction, barrier = [], [], []
     values = {"wall": [], "ellipse": [], "rod": [], "robot_pair": [], "speed": [], "joint": []}
     for i in range(N):
         x, y, theta = q_state[i][0], q_state[i][1], list(q_state[i][2:n + 3])
-        c = body_centres(ops, x, y, sc.link_length, theta)
+        c = body_centres(ops, x, y, sc.link_length, theta) if given is None else given[i]
         centres.append(c)
         attraction.append(target_attraction(x, y, sc.target(i)))
         total, W, E, R = robot_obstacle_potential(ops, sc, i, c, radii, frames)
