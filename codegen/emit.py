@@ -32,6 +32,8 @@ FILE_TEMPLATES = [
     ("solver.h.j2", "{prefix}.h"),
     ("solver.c.j2", "{prefix}.c"),
     ("wrapper.py.j2", "{prefix}.py"),
+    ("integrator.h.j2", "{prefix}_integrator.h"),
+    ("integrator.c.j2", "{prefix}_integrator.c"),
 ]
 
 

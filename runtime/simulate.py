@@ -1,0 +1,284 @@
+"""Running a scenario: the closed loop integrated inside the domain of L.
+
+``simulate(scenario)`` compiles (or reuses) the scenario shape's solver and
+integrates xdot = f(x, p) from the scenario's initial state with
+
+- ``method="c"``: the generated Dormand-Prince 5(4) integrator
+  (templates/integrator.c.j2), the whole run in C, called in chunks of
+  step attempts so that a progress bar moves and Ctrl-C stops it between
+  chunks with everything up to there kept;
+- ``method="scipy"``: one of scipy.integrate.solve_ivp's methods (RK45,
+  DOP853, Radau, BDF, LSODA, RK23) on the compiled right-hand side.  The
+  method object is stepped the way solve_ivp steps it, so that each step can
+  be checked like the C integrator checks it and, if it fails, rejected and
+  retried smaller from the last accepted state.
+
+Both paths apply the same acceptance rules (see the integrator header): a
+step whose stages, end or output samples leave the domain of L (any
+avoidance value <= 0, or a joint angle th_m, m >= 2, changing sign), or
+along which L rises by more than round-off, is never accepted.  Both record
+samples on the grid k * output_interval from the method's dense output.
+
+The result (:class:`SimulationResult`) holds the samples, how the run ended
+and why, and saves itself as .npz and CSV.
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mmgen import model
+from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, parameter_layout, robot_pairs
+from mmgen.mathops import FloatOps
+from mmgen.shape import Shape
+
+from .c_integrator import CHUNK_STEPS, CIntegrator
+from .integration import LYAPUNOV_RTOL, Run, SimulationError
+from .result import (FAMILY_NAMES, STATUSES, SimulationResult, describe_avoidance, load_result,
+                     state_component_name)
+from .scipy_integrator import SCIPY_METHODS, ScipyIntegrator
+
+__all__ = ["simulate", "SimulationResult", "load_result", "SimulationError", "load_solver",
+           "default_solver_dir", "STATUSES", "FAMILY_NAMES", "SCIPY_METHODS", "CIntegrator", "ScipyIntegrator"]
+
+# A robot that has not arrived has stalled when, over the last STALL_WINDOW
+# of the run, its end-effector came no closer to its target than it had been
+# before, by more than STALL_FRACTION of the remaining distance: it rests or
+# swings about a point away from the target (a local minimum of L).
+STALL_WINDOW = 0.1
+STALL_FRACTION = 0.01
+
+
+# ------------------------------------------------------------ the solver
+
+def default_solver_dir() -> Path:
+    """Where compiled solvers are cached: $MMGEN_CACHE_DIR, else the user's cache folder."""
+    if os.environ.get("MMGEN_CACHE_DIR"):
+        return Path(os.environ["MMGEN_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "mmgen" / "solvers"
+
+
+_SOLVERS: dict = {}
+
+
+def load_solver(shape: Shape, solver_output=None):
+    """The compiled solver of ``shape`` (generated into the cache folder once)."""
+    import mmgen
+
+    directory = Path(solver_output) if solver_output is not None else default_solver_dir()
+    key = (shape.as_tuple(), str(directory.resolve()))
+    if key not in _SOLVERS:
+        _SOLVERS[key] = mmgen.solver(*shape.as_tuple(), output=directory)
+    return _SOLVERS[key]
+
+
+def _check_settings(scenario):
+    s = scenario.settings
+    shape = scenario.shape
+    problems = []
+    if not (math.isfinite(s.end_time) and s.end_time > 0):
+        problems.append(f"settings.end_time must be a finite number > 0, got {s.end_time}")
+    if not (math.isfinite(s.output_interval) and s.output_interval > 0):
+        problems.append(f"settings.output_interval must be > 0, got {s.output_interval}")
+    if not (s.rtol >= 0 and s.atol >= 0 and s.rtol + s.atol > 0):
+        problems.append(f"settings.rtol, atol must be >= 0 and not both 0, got {s.rtol}, {s.atol}")
+    if not (math.isfinite(s.min_step) and s.min_step > 0):
+        problems.append(f"settings.min_step must be > 0, got {s.min_step}")
+    if not s.arrival_speed >= 0:
+        problems.append(f"settings.arrival_speed must be >= 0, got {s.arrival_speed}")
+    if np.asarray(scenario.initial_state).shape != (shape.state_size,):
+        problems.append(f"initial_state must have {shape.state_size} values, got "
+                        f"{np.asarray(scenario.initial_state).shape}")
+    if np.asarray(scenario.target_radius).shape != (shape.N,):
+        problems.append(f"target_radius must have {shape.N} values, got {np.asarray(scenario.target_radius).shape}")
+    if problems:
+        raise SimulationError("; ".join(problems))
+
+
+# ------------------------------------------------------------ the outcome in words
+
+def _distance_to_target(shape, p_view, x):
+    rs = shape.robot_state_size
+    return np.array([math.hypot(x[i * rs] - p_view.target(i)[0], x[i * rs + 1] - p_view.target(i)[1])
+                     for i in range(shape.N)])
+
+
+def _rejection_text(shape, rejection) -> tuple[str, dict]:
+    """Why steps were rejected, in words, and the structured failure record."""
+    reason, index = rejection["reason"], rejection["index"]
+    failure = dict(rejection)
+    if reason in ("domain", "joint", "lyapunov") and index >= 0:
+        what = describe_avoidance(shape, index)
+        failure.update(family=what["family"], robots=[r + 1 for r in what["robots"]], where=what["text"])
+        if reason == "domain":
+            text = f"the steps kept leaving the domain of L: {what['text']} (value {rejection['value']:.3g})"
+        elif reason == "joint":
+            text = f"the steps kept crossing a joint singularity: {what['text']}"
+        else:
+            text = (f"L kept rising ({rejection['rise']:.3g} times its round-off allowance); smallest "
+                    f"avoidance value there: {what['text']} ({rejection['value']:.3g})")
+    elif reason == "error" and index >= 0:
+        text = f"the local error of {state_component_name(shape, index)} could not be controlled"
+        failure.update(robots=[index // shape.robot_state_size + 1], where=state_component_name(shape, index))
+    else:
+        text = "the local error could not be controlled"
+    if rejection.get("message"):
+        text = f"{rejection['message']}; last rejected step: {text}"
+    return text, failure
+
+
+def _stalled_robots(shape, p_view, t, states, arrived, radius):
+    """(robot, distance to its target) of robots that have stalled (see STALL_WINDOW)."""
+    if len(t) < 3:
+        return []
+    window = t >= t[-1] - STALL_WINDOW * (t[-1] - t[0])
+    if window.all() or not window.any():
+        return []
+    rs = shape.robot_state_size
+    stalled = []
+    for i in range(shape.N):
+        tx, ty = p_view.target(i)
+        distance = np.hypot(states[:, i * rs] - tx, states[:, i * rs + 1] - ty)
+        if arrived[i] or distance[-1] < radius[i]:       # arrived, or inside and settling
+            continue
+        before, recent = distance[~window].min(), distance[window].min()
+        if recent > before - STALL_FRACTION * max(distance[-1] - radius[i], 0.0):
+            stalled.append((i, float(distance[-1])))
+    return stalled
+
+
+def _obstacle_weights(shape: Shape, p) -> np.ndarray:
+    """The weight of each wall, ellipse, rod and robot-pair value in L (avoidance order; 0 elsewhere)."""
+    params = parameter_layout(shape)
+    layout = avoidance_layout(shape)
+    p = np.asarray(p, float)
+    N, B = shape.N, shape.bodies
+    field = lambda name: p[params[name].offset:params[name].offset + params[name].size]  # noqa: E731
+    weights = np.zeros(layout.size)
+    weights[layout["wall"].offset:][:layout["wall"].size] = field("alpha")
+    weights[layout["ellipse"].offset:][:layout["ellipse"].size] = field("gamma")
+    weights[layout["rod"].offset:][:layout["rod"].size] = field("sigma")
+    phi = field("phi").reshape(N, N, B, B)
+    pairs = [phi[i, j] + phi[j, i].T for i, j in robot_pairs(N)]
+    if pairs:
+        weights[layout["robot_pair"].offset:][:layout["robot_pair"].size] = np.ravel(pairs)
+    return weights
+
+
+def _blocking_obstacle(shape, x, p_list, robot) -> str:
+    """The wall, ellipse, rod or robot body pushing hardest on ``robot``: largest weight / value."""
+    values = np.array(model.avoidance_values(FloatOps, shape, [float(v) for v in x], p_list))
+    weights = _obstacle_weights(shape, p_list)
+    best, text = 0.0, ""
+    for k in np.flatnonzero(weights):
+        what = describe_avoidance(shape, int(k))
+        if robot in what["robots"] and values[k] > 0 and weights[k] / values[k] > best:
+            best, text = weights[k] / values[k], f"{what['text']}, value {values[k]:.3g}"
+    return text or "none"
+
+
+def _build_result(scenario, run: Run, method: str, wall_time: float) -> SimulationResult:
+    shape = scenario.shape
+    p = np.asarray(scenario.parameters, float)
+    p_list = [float(v) for v in p]
+    p_view = model.Scenario(shape, p_list)
+    radius = np.asarray(scenario.target_radius, float)
+    x_final = run.states[-1]
+    t_final = float(run.t[-1])
+    distance = _distance_to_target(shape, p_view, x_final)
+    arrival = np.where(run.arrived, run.arrival_time, np.nan)
+    failure = None
+    outcome = run.outcome
+    status = outcome
+    far = ", ".join(f"robot {i + 1} {distance[i]:.3g}" for i in range(shape.N))
+    if outcome == "arrived":
+        message = (f"every robot inside its target with speeds below {scenario.settings.arrival_speed:g} "
+                   f"at t = {t_final:.4g}")
+    elif outcome in ("step_collapse", "max_steps"):
+        status = "step_collapse"
+        text, failure = (_rejection_text(shape, run.rejection) if run.rejection else
+                         (f"no step was rejected, the error control shrank the step to "
+                          f"{run.statistics.get('last_step', float('nan')):.3g}", {}))
+        failure["distance_to_target"] = distance.tolist()
+        head = (f"step size fell below min_step = {scenario.settings.min_step:g}" if outcome == "step_collapse"
+                else f"gave up after max_steps = {scenario.settings.max_steps} step attempts")
+        when = run.rejection["time"] if run.rejection else t_final
+        message = f"{head} at t = {when:.6g}: {text}; distance to target: {far}"
+        failure["outcome"] = outcome
+    elif outcome == "left_domain":
+        text, failure = _rejection_text(shape, run.rejection)
+        message = f"the initial state is not inside the domain of L: {failure.get('where', '?')} " \
+                  f"(value {run.rejection['value']:.3g})"
+    elif outcome == "interrupted":
+        message = f"interrupted at t = {t_final:.6g} (of {scenario.settings.end_time:g}); distance to target: {far}"
+    else:
+        stalled = _stalled_robots(shape, p_view, run.t, run.states, run.arrived, radius)
+        pending = [i for i in range(shape.N) if not run.arrived[i]]
+        if stalled:
+            status = "stalled"
+            parts = []
+            for i, _ in stalled:
+                rs = shape.robot_state_size
+                parts.append(f"robot {i + 1} stalled at ({x_final[i * rs]:.3f}, {x_final[i * rs + 1]:.3f}), "
+                             f"{distance[i]:.3g} from its target, no closer over the last "
+                             f"{STALL_WINDOW:.0%} of the run (held by {_blocking_obstacle(shape, x_final, p_list, i)}): "
+                             f"a local minimum of L")
+            failure = {"stalled": [i + 1 for i, _ in stalled], "distance_to_target": distance.tolist()}
+            message = "; ".join(parts)
+        else:
+            rs, n = shape.robot_state_size, shape.n
+            parts = []
+            for i in pending:
+                speed = float(np.abs(x_final[i * rs + n + 3:(i + 1) * rs]).max())
+                parts.append(f"robot {i + 1} ({distance[i]:.3g} from its target, largest speed {speed:.3g})"
+                             if distance[i] >= radius[i] else
+                             f"robot {i + 1} (inside its target, largest speed {speed:.3g} >= "
+                             f"{scenario.settings.arrival_speed:g})")
+            message = f"end time {t_final:g} reached; not arrived: " + ", ".join(parts)
+    clearance = {family: run.clearance[:, k] for k, family in enumerate(AVOIDANCE_FAMILIES)
+                 if avoidance_layout(shape)[family].size}
+    return SimulationResult(t=np.asarray(run.t), states=np.asarray(run.states), controls=np.asarray(run.controls),
+                            lyapunov=np.asarray(run.lyapunov), clearance=clearance, status=status,
+                            message=message, arrival_time=arrival, final_error=distance, scenario=scenario,
+                            method=method, wall_time=wall_time, lyapunov_scale=np.asarray(run.scale),
+                            statistics=run.statistics, failure=failure)
+
+
+# ------------------------------------------------------------ entry point
+
+def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=None, solver_output=None,
+             *, lyapunov_rtol: float = LYAPUNOV_RTOL, max_step: float = 0.0,
+             chunk_steps: int = CHUNK_STEPS) -> SimulationResult:
+    """Integrate ``scenario`` from its initial state; see the module docstring.
+
+    ``progress``: an object with ``.update(t)`` (e.g. mmgen.runtime.progress's
+    bar over the end time) or a callable taking t.  ``solver_output``: folder of
+    the compiled solvers (default :func:`default_solver_dir`).  ``max_step``
+    bounds the step size (0: none).  Ctrl-C returns the run so far with status
+    "interrupted".
+    """
+    if method not in ("c", "scipy"):
+        raise SimulationError(f"unknown method {method!r}: expected 'c' or 'scipy'")
+    _check_settings(scenario)
+    shape = scenario.shape
+    started = time.perf_counter()
+    solver = load_solver(shape, solver_output)
+    setup = time.perf_counter() - started
+    if method == "c":
+        integrator = CIntegrator(solver, shape)
+        started = time.perf_counter()
+        run = integrator.run(scenario, progress, lyapunov_rtol, chunk_steps, max_step)
+        label = "c (Dormand-Prince 5(4))"
+    else:
+        integrator = ScipyIntegrator(solver, shape, scipy_method)
+        started = time.perf_counter()
+        run = integrator.run(scenario, progress, lyapunov_rtol, max_step if max_step > 0 else np.inf)
+        label = f"scipy ({scipy_method})"
+    wall_time = time.perf_counter() - started
+    run.statistics["setup_time"] = setup
+    return _build_result(scenario, run, label, wall_time)

@@ -1,0 +1,454 @@
+"""The integrators over the generated rhs: accuracy, the domain of L, reports, saving.
+
+Every claim is checked against something computed independently: a tight
+scipy DOP853 solution of the compiled rhs, the model evaluated with plain
+floats (mmgen.model with FloatOps), or plain solve_ivp showing that the case
+at hand really is one where an unchecked integrator goes wrong.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import mmgen
+from mmgen import model
+from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, parameter_layout
+from mmgen.mathops import FloatOps
+from mmgen.runtime import simulate as sim
+from mmgen.sampling import random_problem
+
+from conftest import run_mmgen
+
+SMALL = (2, 2, 1, 1)
+# A random problem of this shape and seed where robot 2 reaches its target
+# and its platform turning rate w_0 then runs into its speed limit U_2 = 0:
+# with the paper's exact L the limit barrier fades as F_2 -> 0 (measured:
+# plain RK45 accepts a state beyond the limit at t ~ 2.095).
+CROSSING = ((2, 3, 1, 1), 0)
+
+
+def run_settings(**values):
+    from mmgen.runtime.scenario import RunSettings
+
+    defaults = dict(end_time=40.0, rtol=1e-6, atol=1e-9, output_interval=0.1, arrival_speed=0.02,
+                    min_step=1e-10, max_steps=200000)
+    defaults.update(values)
+    return RunSettings(**defaults)
+
+
+def make_scenario(shape_tuple, seed, radius=0.2, **settings):
+    """A feasible random problem (mmgen.sampling) as a Scenario."""
+    from mmgen.runtime.scenario import Scenario
+
+    shape = mmgen.Shape(*shape_tuple)
+    p, (x0,) = random_problem(shape, seed=seed)
+    return Scenario(name=f"random-{shape.name}-seed{seed}", description="random feasible problem",
+                    shape=shape, parameters=p, initial_state=x0, target_radius=np.full(shape.N, radius),
+                    settings=run_settings(**settings))
+
+
+def model_avoidance(scenario, x):
+    return np.array(model.avoidance_values(FloatOps, scenario.shape, [float(v) for v in x],
+                                           [float(v) for v in scenario.parameters]))
+
+
+def model_lyapunov(scenario, x):
+    return model.lyapunov(FloatOps, scenario.shape, [float(v) for v in x],
+                          [float(v) for v in scenario.parameters])
+
+
+@pytest.fixture(scope="module")
+def small(solver_dir):
+    scenario = make_scenario(SMALL, seed=0)
+    return scenario, sim.simulate(scenario, "c", solver_output=solver_dir)
+
+
+# ------------------------------------------------------------------ accuracy
+
+def test_c_integrator_matches_a_tight_reference_and_converges(small, solver_dir, make_solver):
+    scenario, result = small
+    assert result.status == "arrived", result.message
+    solver = make_solver(*SMALL)
+    p = scenario.parameters
+    grid = result.t
+    reference = solve_ivp(lambda t, x: solver.rhs(x, p), (0.0, grid[-1]), scenario.initial_state,
+                          method="DOP853", rtol=1e-12, atol=1e-13, t_eval=grid).y.T
+    errors = []
+    for rtol in (1e-6, 1e-9):
+        tight = dataclasses.replace(scenario, settings=dataclasses.replace(
+            scenario.settings, rtol=rtol, atol=rtol * 1e-3, end_time=float(grid[-1])))
+        run = sim.simulate(tight, "c", solver_output=solver_dir)
+        n = min(len(run.t), len(grid)) - 1     # the grid samples both runs have
+        np.testing.assert_allclose(run.t[:n], grid[:n], rtol=0, atol=1e-12)
+        errors.append(np.abs(run.states[:n] - reference[:n]).max())
+    # measured: 3.1e-5 and 2.8e-7 (a 5th-order method's error scales like tol^(5/6)...tol)
+    assert errors[0] < 2e-4
+    assert errors[1] < errors[0] / 30
+
+
+def test_c_and_scipy_paths_agree(small, solver_dir):
+    scenario, c_run = small
+    scipy_run = sim.simulate(scenario, "scipy", solver_output=solver_dir)
+    assert scipy_run.status == c_run.status == "arrived"
+    n = min(len(c_run.t), len(scipy_run.t)) - 1
+    np.testing.assert_allclose(scipy_run.t[:n], c_run.t[:n], atol=1e-12)
+    assert np.abs(scipy_run.states[:n] - c_run.states[:n]).max() < 2e-4
+    np.testing.assert_allclose(scipy_run.arrival_time, c_run.arrival_time, atol=0.05)
+
+
+def test_recorded_outputs_are_the_model_at_the_recorded_states(small, make_solver):
+    scenario, result = small
+    solver = make_solver(*SMALL)
+    p = scenario.parameters
+    layout = avoidance_layout(scenario.shape)
+    for k in range(0, len(result.t), 7):
+        x = result.states[k]
+        assert result.lyapunov[k] == pytest.approx(model_lyapunov(scenario, x), rel=1e-12)
+        np.testing.assert_allclose(result.controls[k], solver.controls(x, p), rtol=1e-12, atol=1e-12)
+        values = model_avoidance(scenario, x)
+        for family, series in result.clearance.items():
+            f = layout[family]
+            assert series[k] == pytest.approx(values[f.offset:f.offset + f.size].min(), rel=1e-10, abs=1e-12)
+    assert set(result.clearance) == {f for f in AVOIDANCE_FAMILIES if layout[f].size}
+
+
+def test_samples_lie_on_the_output_grid_and_arrival_is_real(small):
+    scenario, result = small
+    dt = scenario.settings.output_interval
+    on_grid = result.t[:-1]
+    np.testing.assert_allclose(on_grid, dt * np.arange(len(on_grid)), atol=1e-12)
+    assert result.t[-1] > on_grid[-1]          # the arrival state, off the grid
+    shape, p = scenario.shape, model.Scenario(scenario.shape, list(scenario.parameters))
+    rs, n = shape.robot_state_size, shape.n
+    x = result.states[-1]
+    for i in range(shape.N):
+        distance = math.hypot(x[i * rs] - p.target(i)[0], x[i * rs + 1] - p.target(i)[1])
+        assert distance < scenario.target_radius[i]
+        assert result.final_error[i] == pytest.approx(distance)
+        assert np.all(np.abs(x[i * rs + n + 3:(i + 1) * rs]) < scenario.settings.arrival_speed)
+        assert 0 < result.arrival_time[i] <= result.t[-1]
+    assert result.arrival_time.max() == pytest.approx(result.t[-1])
+
+
+# ------------------------------------------------------------------ the domain of L
+
+@pytest.mark.parametrize("shape_tuple,seed", [((3, 2, 2, 2), 1), ((2, 3, 2, 1), 5), ((1, 3, 0, 2), 2)])
+def test_random_feasible_scenario_stays_inside_the_domain(shape_tuple, seed, solver_dir):
+    scenario = make_scenario(shape_tuple, seed, end_time=30.0)
+    result = sim.simulate(scenario, "c", solver_output=solver_dir)
+    assert result.status in ("arrived", "end_time", "stalled", "step_collapse"), result.message
+    assert len(result.t) > 10
+    for x in result.states:
+        assert model_avoidance(scenario, x).min() > 0.0
+    for series in result.clearance.values():
+        assert np.all(series > 0.0)
+    assert result.lyapunov_non_increasing()
+    # independently: L from the model is non-increasing along the samples
+    L = np.array([model_lyapunov(scenario, x) for x in result.states])
+    assert np.all(np.diff(L) <= 1e-12 * L[:-1] * 100)
+
+
+def test_a_step_beyond_a_limit_is_never_accepted_and_the_failure_is_reported(solver_dir, make_solver):
+    shape_tuple, seed = CROSSING
+    scenario = make_scenario(shape_tuple, seed, end_time=30.0)
+    solver = make_solver(*shape_tuple)
+    p = scenario.parameters
+    # plain solve_ivp does step across the barrier here: the case is real
+    plain = solve_ivp(lambda t, x: solver.rhs(x, p), (0.0, 4.0), scenario.initial_state, rtol=1e-6, atol=1e-9)
+    assert max(solver.outside_count(x, p) for x in plain.y.T) > 0
+    for method in ("c", "scipy"):
+        result = sim.simulate(scenario, method, solver_output=solver_dir)
+        assert result.status == "step_collapse", result.message
+        for x in result.states:
+            assert model_avoidance(scenario, x).min() > 0.0
+        assert result.lyapunov_non_increasing()
+        failure = result.failure
+        assert failure["family"] == "speed" and failure["robots"] == [2]
+        assert failure["where"] == "robot 2 speed limit on w_0 (platform turning rate)"
+        assert failure["distance_to_target"][1] < 1e-3 < failure["distance_to_target"][0]
+        assert failure["time"] == pytest.approx(2.114, abs=0.01)
+        assert "robot 2 speed limit on w_0" in result.message and "min_step" in result.message
+        assert f"robot 2 {failure['distance_to_target'][1]:.3g}" in result.message
+        assert result.statistics["rejected_domain"] > 0
+
+
+def test_limit_floor_variant_arrives_where_the_exact_form_collapses(solver_dir):
+    shape_tuple, seed = CROSSING
+    scenario = make_scenario(shape_tuple, seed, end_time=30.0)
+    p = scenario.parameters.copy()
+    p[parameter_layout(scenario.shape)["limit_floor"].offset] = 0.01
+    result = sim.simulate(dataclasses.replace(scenario, parameters=p), "c", solver_output=solver_dir)
+    assert result.status == "arrived", result.message
+
+
+def test_initial_state_outside_the_domain_is_reported(solver_dir):
+    scenario = make_scenario(SMALL, seed=0)
+    x0 = scenario.initial_state.copy()
+    n = scenario.shape.n
+    vmax = scenario.parameters[parameter_layout(scenario.shape)["vmax"].offset]
+    x0[n + 3] = 1.01 * vmax                      # robot 1 faster than vmax
+    for method in ("c", "scipy"):
+        result = sim.simulate(dataclasses.replace(scenario, initial_state=x0), method, solver_output=solver_dir)
+        assert result.status == "left_domain"
+        assert "robot 1 speed limit on v (platform speed)" in result.message
+        assert len(result.t) == 1
+
+
+def stuck_scenario():
+    """One 1-link robot on the axis through an ellipse and its target behind it.
+
+    By symmetry it never leaves the axis, so it stops in front of the ellipse:
+    a local minimum of L.  (The rod lies on the axis behind the start, keeping the symmetry.)
+    """
+    from mmgen.runtime.scenario import Scenario
+
+    shape = mmgen.Shape(1, 1, 1, 1)
+    layout = parameter_layout(shape)
+    p = np.zeros(layout.size)
+    values = {"eta": [20, 10], "link_length": [0.8, 0.5], "platform_width": 0.5, "clearance": [0.05, 0.05, 0.05],
+              "vmax": 1.0, "phi_max": 0.7, "wmax": [1.0], "target": [17, 5], "ellipse": [10, 5, 1.5, 1.5, 0],
+              "rod": [1, 5, 2, 5], "sigma": 0.05, "phi": 0.05,
+              "alpha": 0.05, "gamma": 1.0, "beta": 0.05, "xi": 0.05, "delta": 1.5}
+    for name, value in values.items():
+        f = layout[name]
+        p[f.offset:f.offset + f.size] = value
+    x0 = np.array([4.0, 5.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    return Scenario(name="stuck", description="symmetric trap", shape=shape, parameters=p, initial_state=x0,
+                    target_radius=np.array([0.2]), settings=run_settings(end_time=80.0))
+
+
+def test_a_robot_in_a_local_minimum_is_reported_as_stalled(solver_dir):
+    scenario = stuck_scenario()
+    result = sim.simulate(scenario, "c", solver_output=solver_dir)
+    assert result.status == "stalled", result.message
+    x = result.states[-1]
+    assert 4.0 < x[0] < 10.0 - 1.5 and abs(x[1] - 5.0) < 1e-9
+    assert result.failure["stalled"] == [1]
+    assert "robot 1 stalled at (" in result.message
+    assert f"{result.final_error[0]:.3g} from its target" in result.message
+    assert "ellipse 1" in result.message and "local minimum" in result.message
+    assert math.isnan(result.arrival_time[0])
+
+
+def test_max_steps_ends_the_run_with_a_report(solver_dir):
+    scenario = make_scenario(SMALL, seed=0, max_steps=25)
+    result = sim.simulate(scenario, "c", solver_output=solver_dir)
+    assert result.status == "step_collapse"
+    assert result.statistics["attempts"] == 25
+    assert "max_steps = 25" in result.message
+
+
+def test_bad_settings_are_one_clear_error(solver_dir):
+    scenario = make_scenario(SMALL, seed=0, output_interval=0.0)
+    with pytest.raises(sim.SimulationError, match="output_interval must be > 0, got 0.0"):
+        sim.simulate(scenario, "c", solver_output=solver_dir)
+    with pytest.raises(sim.SimulationError, match="unknown scipy method 'RK99'"):
+        sim.simulate(make_scenario(SMALL, seed=0), "scipy", scipy_method="RK99", solver_output=solver_dir)
+
+
+# ------------------------------------------------------------------ C properties
+
+def test_runs_are_deterministic_and_reentrant(solver_dir):
+    """Two runs interleaved chunk by chunk give the results of two runs alone."""
+    a, b = make_scenario(SMALL, seed=0), make_scenario(SMALL, seed=3)
+    alone = [sim.simulate(s, "c", solver_output=solver_dir) for s in (a, b)]
+    solver = sim.load_solver(a.shape, solver_dir)
+    integrators = [sim.CIntegrator(solver, a.shape) for _ in range(2)]
+    import threading
+
+    results = [None, None]
+
+    def go(k, scenario):
+        results[k] = integrators[k].run(scenario, chunk_steps=3)
+
+    threads = [threading.Thread(target=go, args=(k, s)) for k, s in enumerate((a, b))]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    for run, reference in zip(results, alone):
+        np.testing.assert_array_equal(run.states, reference.states)
+        np.testing.assert_array_equal(run.lyapunov, reference.lyapunov)
+
+
+@pytest.mark.parametrize("shape_tuple", [(1, 1, 0, 0), (2, 2, 1, 1), (3, 3, 0, 2)])
+def test_integrator_source_compiles_without_warnings(shape_tuple, tmp_path):
+    from mmgen.build import find_compiler
+
+    report = mmgen.generate(*shape_tuple, output=tmp_path, compile=False)
+    prefix = report.config.prefix
+    source = report.directory / f"{prefix}_integrator.c"
+    proc = subprocess.run([find_compiler(), "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2",
+                           "-c", str(source), "-o", str(tmp_path / "integrator.o")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+# ------------------------------------------------------------------ interruption and saving
+
+class InterruptAfter:
+    """A progress object that presses Ctrl-C at its n-th update."""
+
+    def __init__(self, n):
+        self.n, self.values = n, []
+
+    def update(self, value):
+        self.values.append(value)
+        if len(self.values) == self.n:
+            raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize("method", ["c", "scipy"])
+def test_ctrl_c_keeps_the_run_so_far(method, solver_dir, tmp_path):
+    scenario = make_scenario(SMALL, seed=0)
+    result = sim.simulate(scenario, method, progress=InterruptAfter(3), solver_output=solver_dir, chunk_steps=20)
+    assert result.status == "interrupted"
+    assert 0 < result.t[-1] < 6.0
+    assert "interrupted at t = " in result.message
+    full = sim.simulate(scenario, method, solver_output=solver_dir)
+    n = len(result.t) - 1                        # the last row is the state where it stopped
+    np.testing.assert_array_equal(result.states[:n], full.states[:n])
+    loaded = sim.load_result(result.save_npz(tmp_path / "run.npz"))
+    assert loaded.status == "interrupted" and len(loaded.t) == len(result.t)
+
+
+def test_npz_round_trip_and_csv(small, tmp_path):
+    scenario, result = small
+    loaded = sim.load_result(result.save_npz(tmp_path / "deep" / "run.npz"))
+    for name in ("t", "states", "controls", "lyapunov", "arrival_time", "final_error"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(result, name))
+    assert loaded.clearance.keys() == result.clearance.keys()
+    assert (loaded.status, loaded.message, loaded.method) == (result.status, result.message, result.method)
+    np.testing.assert_array_equal(loaded.scenario.parameters, scenario.parameters)
+    assert loaded.scenario.shape == scenario.shape and loaded.scenario.settings == scenario.settings
+    assert loaded.summary() == result.summary()
+    trajectory, robots = result.save_csv(tmp_path / "csv")
+    header = trajectory.read_text().splitlines()[0].split(",")
+    table = np.loadtxt(trajectory, delimiter=",", skiprows=1)
+    assert header[:3] == ["t", "robot1.x", "robot1.y"] and header[-1] == "clearance.joint"
+    assert table.shape == (len(result.t), len(header))
+    np.testing.assert_array_equal(table[:, 0], result.t)
+    np.testing.assert_array_equal(table[:, header.index("L")], result.lyapunov)
+    np.testing.assert_array_equal(table[:, header.index("robot2.v")],
+                                  result.states[:, scenario.shape.robot_state_size + scenario.shape.n + 3])
+    lines = robots.read_text().splitlines()
+    assert lines[0] == "robot,arrived,arrival_time,final_error" and len(lines) == 1 + scenario.shape.N
+
+
+def test_summary_names_arrivals_families_and_lyapunov(small):
+    scenario, result = small
+    text = result.summary()
+    assert "status: arrived" in text
+    for i in range(scenario.shape.N):
+        assert f"{result.arrival_time[i]:.3f}" in text
+    for family in result.clearance:
+        assert sim.FAMILY_NAMES[family] in text
+    assert "L non-increasing: yes" in text
+
+
+# ------------------------------------------------------------------ the command
+
+def write_toml(scenario, path):
+    from mmgen.runtime.scenario import scenario_to_toml
+
+    path.write_text(scenario_to_toml(scenario))
+    return path
+
+
+def test_command_runs_a_scenario_file_and_saves(solver_dir, tmp_path):
+    scenario_file = write_toml(make_scenario(SMALL, seed=0), tmp_path / "small.toml")
+    proc = run_mmgen("simulate", scenario_file, "--output", tmp_path / "out.npz", "--csv", tmp_path / "csv",
+                     "--solver-dir", solver_dir, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "status: arrived" in proc.stdout and "L non-increasing: yes" in proc.stdout
+    result = sim.load_result(tmp_path / "out.npz")
+    assert result.status == "arrived" and result.scenario.shape == mmgen.Shape(*SMALL)
+    assert (tmp_path / "csv" / "trajectory.csv").stat().st_size > 0
+    assert (tmp_path / "csv" / "robots.csv").exists()
+
+
+def test_command_reports_a_collapse_and_exits_1(solver_dir, tmp_path):
+    shape_tuple, seed = CROSSING
+    scenario_file = write_toml(make_scenario(shape_tuple, seed, end_time=30.0), tmp_path / "crossing.toml")
+    proc = run_mmgen("simulate", scenario_file, "--solver-dir", solver_dir, cwd=tmp_path)
+    assert proc.returncode == 1, proc.stderr
+    assert "status: step_collapse: step size fell below min_step" in proc.stdout
+    assert "robot 2 speed limit on w_0" in proc.stdout
+    saved = sorted(tmp_path.glob("*.npz"))
+    assert len(saved) == 1 and sim.load_result(saved[0]).status == "step_collapse"
+
+
+def test_command_bad_input_is_one_line_exit_2(tmp_path):
+    proc = run_mmgen("simulate", tmp_path / "missing.toml", cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == f"mmgen simulate: error: scenario file {tmp_path / 'missing.toml'} does not exist"
+    proc = run_mmgen("simulate", "--method", "fortran", cwd=tmp_path)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in proc.stderr
+
+
+def test_command_bad_scenario_lists_every_problem(tmp_path):
+    scenario = make_scenario(SMALL, seed=0)
+    x0 = scenario.initial_state.copy()
+    n = scenario.shape.n
+    x0[n + 3] = 5.0                                     # robot 1 far above vmax
+    x0[scenario.shape.robot_state_size + 1] = -50.0    # robot 2 outside the workspace
+    scenario_file = write_toml(dataclasses.replace(scenario, initial_state=x0), tmp_path / "bad.toml")
+    proc = run_mmgen("simulate", scenario_file, cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) >= 2 and all(line.startswith("mmgen simulate: error: ") for line in lines)
+    assert "Traceback" not in proc.stderr
+
+
+def test_command_ctrl_c_writes_the_run_so_far(solver_dir, tmp_path):
+    import signal
+    import time
+
+    scenario_file = write_toml(stuck_scenario(), tmp_path / "stuck.toml")
+    command = [sys.executable, "-m", "mmgen.cli", "simulate", str(scenario_file), "--method", "scipy",
+               "--end-time", "20000", "--output", str(tmp_path / "stopped.npz"), "--solver-dir", str(solver_dir)]
+    proc = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    started = time.perf_counter()
+    line = proc.stderr.readline()                       # "simulating ..." once the solver is loaded
+    assert line.startswith("simulating stuck"), line
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert time.perf_counter() - started < 60
+    assert proc.returncode == 130, stderr
+    assert "interrupted at t = " in stderr and "stopped.npz" in stderr
+    result = sim.load_result(tmp_path / "stopped.npz")
+    assert result.status == "interrupted" and 0 < result.t[-1] < 20000
+    assert np.all(np.diff(result.t) > 0)
+
+
+def test_command_plots_and_animation(solver_dir, tmp_path):
+    scenario_file = write_toml(make_scenario(SMALL, seed=0), tmp_path / "small.toml")
+    proc = run_mmgen("simulate", "--animate", scenario_file, "--plots", tmp_path / "figures", "--quiet",
+                     "--solver-dir", solver_dir, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    pngs = sorted((tmp_path / "figures").glob("*.png"))
+    assert len(pngs) >= 3 and all(path.stat().st_size > 1000 for path in pngs)
+    assert (tmp_path / "figures" / "animation.gif").stat().st_size > 1000
+
+
+def test_default_command_runs_the_paper_scenario_and_scipy_agrees(solver_dir, tmp_path):
+    proc = run_mmgen("simulate", "--quiet", "--output", tmp_path / "paper.npz", "--solver-dir", solver_dir,
+                     cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    c_run = sim.load_result(tmp_path / "paper.npz")
+    assert c_run.status == "arrived" and c_run.scenario.name == "paper"
+    assert c_run.wall_time < 1.0                      # measured 0.05 s on 2 cores
+    scipy_run = sim.simulate(c_run.scenario, "scipy", solver_output=solver_dir)
+    assert scipy_run.status == "arrived"
+    n = min(len(c_run.t), len(scipy_run.t)) - 1
+    np.testing.assert_allclose(scipy_run.t[:n], c_run.t[:n], atol=1e-9)
+    assert np.abs(scipy_run.states[:n] - c_run.states[:n]).max() < 1e-3
+    np.testing.assert_allclose(scipy_run.arrival_time, c_run.arrival_time, atol=0.05)
