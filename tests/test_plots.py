@@ -1,0 +1,182 @@
+"""Figures of a run: the bodies are drawn where the model puts them, every PNG and the GIF are written."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from PIL import Image
+
+import mmgen
+from conftest import run_mmgen
+from mmgen.layout import parameter_layout
+from mmgen.runtime import plots
+from mmgen.runtime.scenario import Scenario, random_scenario, scenario_to_toml
+from mmgen.runtime.simulate import SimulationResult, simulate
+
+SHAPE = (2, 2, 1, 1)
+PER_ROBOT = ["platform_velocities", "link_velocities", "orientations", "platform_controls", "link_controls"]
+
+
+@pytest.fixture(scope="module")
+def run(solver_dir):
+    """A real run: a random feasible scenario (its robots arrive by t ~ 18) through the C integrator."""
+    result = simulate(random_scenario(mmgen.Shape(*SHAPE), seed=0), method="c", solver_output=solver_dir)
+    assert result.status == "arrived"
+    assert result.t.size > plots.MAX_FRAMES, "the run should be longer than the animation's frame cap"
+    return result
+
+
+def one_robot_scenario():
+    """One 2-link robot, l_0 = 0.8, b_0 = 0.5, l_1 = l_2 = 0.5, e = (0.05, 0.05, 0.1)."""
+    shape = mmgen.Shape(1, 2, 0, 0)
+    layout = parameter_layout(shape)
+    p = np.zeros(layout.size)
+    for name, value in {"eta": [10, 8], "link_length": [0.8, 0.5, 0.5], "platform_width": 0.5,
+                        "clearance": [0.05, 0.05, 0.1], "vmax": 1, "phi_max": 0.7, "wmax": [1, 1],
+                        "target": [7, 6]}.items():
+        field = layout[name]
+        p[field.offset:field.offset + field.size] = value
+    return Scenario(name="one robot", description="", shape=shape, parameters=p,
+                    initial_state=np.zeros(shape.state_size), target_radius=np.array([0.4]))
+
+
+def test_bodies_are_drawn_where_the_kinematics_put_them():
+    # End-effector at (3, 2), th = (0, pi/2, -pi/2): platform heading +x, link 1 up, link 2 along +x.
+    # By hand: link 2 spans (2.5, 2)-(3, 2), link 1 (2.5, 1.5)-(2.5, 2), the front axle is at (2.5, 1.5)
+    # and the platform centre 0.4 behind it at (2.1, 1.5).
+    scenario = one_robot_scenario()
+    state = [3.0, 2.0, 0.0, math.pi / 2, -math.pi / 2, 0.0, 0.0, 0.0, 0.0]
+    workspace = plots.Workspace.from_scenario(scenario)
+    figure = Figure()
+    FigureCanvasAgg(figure)
+    drawing = plots.RobotDrawing(figure.add_subplot(), workspace, 0, state)
+
+    centres = [tuple(c.center) for c in drawing.circles]
+    np.testing.assert_allclose(centres, [(2.1, 1.5), (2.5, 1.75), (2.75, 2.0)], atol=1e-12)
+    radii = [c.radius for c in drawing.circles]
+    np.testing.assert_allclose(radii, [0.5 * math.hypot(0.9, 0.6), 0.25, 0.35], atol=1e-12)
+    corners = np.asarray(drawing.platform.get_xy())[:4]
+    np.testing.assert_allclose(sorted(map(tuple, corners.round(12))),
+                               [(1.7, 1.25), (1.7, 1.75), (2.5, 1.25), (2.5, 1.75)], atol=1e-12)
+    arm = np.column_stack(drawing.links.get_data())
+    np.testing.assert_allclose(arm, [(2.5, 1.5), (2.5, 2.0), (3.0, 2.0)], atol=1e-12)
+
+
+def test_platform_rectangle_turns_with_the_heading():
+    # heading 90 degrees: the 0.8 x 0.5 rectangle stands upright around its centre
+    corners = plots.platform_outline((1.0, 1.0), math.pi / 2, 0.8, 0.5)
+    np.testing.assert_allclose(corners, [(1.25, 0.6), (1.25, 1.4), (0.75, 1.4), (0.75, 0.6)], atol=1e-12)
+
+
+def test_snapshot_times_are_evenly_spread_and_keep_both_ends():
+    t = np.linspace(0.0, 10.0, 201)
+    idx = plots._sample_indices(t, 5)
+    np.testing.assert_allclose(t[idx], [0.0, 2.5, 5.0, 7.5, 10.0])
+    short = np.array([0.0, 1.0, 2.0])
+    assert list(plots._sample_indices(short, 5)) == [0, 1, 2]
+
+
+def test_robot_figures_plot_the_columns_the_state_layout_names():
+    # Every state column j holds the constant j + 1, every control column c holds 100 + c, so a
+    # curve's value tells which column it came from. Robot 2 of (2 robots, 2 links) owns state
+    # columns 9..17 = (x, y, th_0, th_1, th_2, v, w_0, w_1, w_2) and controls 4..7 = (u_1 .. u_4).
+    shape = mmgen.Shape(*SHAPE)
+    K = 3
+    result = SimulationResult(
+        t=np.arange(K, dtype=float), states=np.tile(np.arange(1.0, shape.state_size + 1), (K, 1)),
+        controls=np.tile(100.0 + np.arange(shape.N * (shape.n + 2)), (K, 1)), lyapunov=np.ones(K),
+        clearance={}, status="end_time", message="", arrival_time=np.full(shape.N, np.nan),
+        final_error=np.zeros(shape.N), scenario=random_scenario(shape, seed=0), method="test", wall_time=0.0)
+    expected = {
+        "robot2_platform_velocities.png": [15, 16],          # v_2, w_20
+        "robot2_link_velocities.png": [17, 18],              # w_21, w_22
+        "robot2_orientations.png": [12, 13, 14],             # th_20, th_21, th_22
+        "robot2_platform_controls.png": [104, 105],          # u_21, u_22
+        "robot2_link_controls.png": [106, 107],              # u_23, u_24
+    }
+    figures = dict(plots.robot_figures(result, 1))
+    assert list(figures) == list(expected)
+    for name, values in expected.items():
+        curves = [line for line in figures[name].axes[0].get_lines() if not line.get_label().startswith("_")]
+        assert [float(line.get_ydata()[0]) for line in curves] == values, name
+    x, y = plots.end_effector_path(shape, result.states, 1)
+    assert (x[0], y[0]) == (10.0, 11.0)
+
+
+def expected_pixels(kind):
+    width, height = plots.FIGURE_SIZE[kind]
+    return round(width * plots.DPI), round(height * plots.DPI)
+
+
+def test_plot_run_writes_every_figure(run, tmp_path):
+    paths = plots.plot_run(run, tmp_path / "figures")
+    names = [p.name for p in paths]
+    assert names == ["workspace.png", "lyapunov.png", "clearances.png"] + [
+        f"robot{r}_{kind}.png" for r in (1, 2) for kind in PER_ROBOT]
+    for path in paths:
+        assert path.exists() and path.stat().st_size > 10_000, path
+        with Image.open(path) as image:
+            assert image.format == "PNG"
+            kind = {"workspace.png": "workspace", "clearances.png": "clearances"}.get(path.name, "series")
+            assert image.size == expected_pixels(kind), path.name
+            pixels = np.asarray(image.convert("RGB"))
+            drawn = np.mean(np.any(pixels < 200, axis=2))
+            assert drawn > 0.01, f"{path.name} is nearly blank ({drawn:.3%} dark pixels)"
+
+
+def test_workspace_figure_shows_each_robot_in_its_colour(run, tmp_path):
+    path = plots.plot_workspace(run, tmp_path / "workspace.png")
+    pixels = np.asarray(Image.open(path).convert("RGB")).reshape(-1, 3).astype(int)
+    for i in range(run.scenario.shape.N):
+        colour = np.round(np.array(plots.robot_colour(i)[:3]) * 255).astype(int)
+        matches = np.sum(np.all(np.abs(pixels - colour) <= 2, axis=1))
+        assert matches > 200, f"robot {i + 1}'s colour covers only {matches} pixels"
+
+
+def test_animation_is_a_small_gif_of_moving_robots(run, tmp_path):
+    path = plots.animate_run(run, tmp_path / "anim" / "run.gif", max_frames=24)
+    assert path.exists() and path.stat().st_size > 10_000
+    with Image.open(path) as gif:
+        assert gif.format == "GIF"
+        assert gif.n_frames == 24
+        assert gif.size == tuple(round(s * plots.ANIMATION_DPI) for s in plots.ANIMATION_SIZE)
+        gif.seek(0)
+        first = np.asarray(gif.convert("RGB")).copy()
+        gif.seek(gif.n_frames - 1)
+        last = np.asarray(gif.convert("RGB"))
+    # below the title (which carries the clock): only the scene can differ there
+    scene = slice(first.shape[0] // 10, None)
+    changed = np.mean(np.any(first[scene] != last[scene], axis=2))
+    assert changed > 0.001, "the robots did not move between the first and the last frame"
+
+
+def test_animation_never_exceeds_the_frame_cap(run, tmp_path):
+    path = plots.animate_run(run, tmp_path / "run.gif")
+    with Image.open(path) as gif:
+        assert gif.n_frames == plots.MAX_FRAMES
+
+
+def test_simulate_command_writes_the_figures_and_the_animation(solver_dir, tmp_path):
+    scenario_file = tmp_path / "small.toml"
+    scenario_file.write_text(scenario_to_toml(random_scenario(mmgen.Shape(*SHAPE), seed=1)))
+    figures = tmp_path / "figures"
+    done = run_mmgen("simulate", scenario_file, "--plots", figures, "--animate", "--quiet",
+                     "--solver-dir", solver_dir, "--output", tmp_path / "run.npz", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    written = sorted(p.name for p in figures.iterdir())
+    assert written == sorted(["animation.gif", "workspace.png", "lyapunov.png", "clearances.png"] + [
+        f"robot{r}_{kind}.png" for r in (1, 2) for kind in PER_ROBOT])
+    for path in figures.iterdir():
+        with Image.open(path) as image:
+            assert image.format == ("GIF" if path.suffix == ".gif" else "PNG")
+            assert path.stat().st_size > 10_000
+
+
+def test_same_run_gives_byte_identical_files(run, tmp_path):
+    first = [plots.plot_workspace(run, tmp_path / "a.png"), plots.animate_run(run, tmp_path / "a.gif", 12)]
+    second = [plots.plot_workspace(run, tmp_path / "b.png"), plots.animate_run(run, tmp_path / "b.gif", 12)]
+    for a, b in zip(first, second):
+        assert a.read_bytes() == b.read_bytes(), a.name
