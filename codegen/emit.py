@@ -90,7 +90,8 @@ def _check_contiguous(layout, names):
 def kernel_calls(shape: Shape) -> dict:
     """How often each kernel runs per right-hand side (for the op count)."""
     N, B = shape.N, shape.bodies
-    return {"radii": 1, "ellipse_frame": shape.q, "robot_kinematics": N, "body_wall": N * B,
+    return {"radii": 1, "ellipse_frame": shape.q, "ellipse_scale": shape.q * B,
+            "rod_frame": shape.z, "robot_kinematics": N, "body_wall": N * B,
             "body_ellipse": N * B * shape.q, "body_rod": N * B * shape.z,
             "body_pair": shape.pairs * B * B, "robot_closure": N,
             "printed_body_wall": N * B, "printed_body_ellipse": N * B * shape.q,
@@ -145,7 +146,8 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "robot_state_rows": _rows(robot_state_layout(shape)),
         "kernels": kernels,
         "total_operations": total_operations,
-        "work_size": shape.bodies + 2 * shape.q + shape.N * (4 * shape.bodies + 2)
+        "work_size": shape.bodies + 2 * shape.q * (1 + shape.bodies) + 4 * shape.z
+                     + shape.N * (4 * shape.bodies + 2)
                      + (2 * shape.N * shape.bodies if config.controller == "printed" else 0),
     }
     env = _environment()

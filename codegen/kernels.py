@@ -93,29 +93,49 @@ def _body_wall(shape: Shape) -> KernelSpec:
 def _body_ellipse(shape: Shape) -> KernelSpec:
     def build(ops, grad, a):
         cx, cy = a["centre"]
-        o1, o2, A, B = a["ellipse"][:4]
-        EO = model.ellipse_avoidance(cx, cy, a["radius"][0], o1, o2, A, B, *a["frame"])
+        o1, o2 = a["ellipse"][:2]
+        EO = model.ellipse_avoidance_scaled(cx, cy, o1, o2, *a["frame"], *a["scale"])
         value = a["gamma"][0] / EO
         return {"value": [value], "adjoint": grad(a["weight"][0] * value, a["centre"]),
                 "avoidance": [EO]}
 
     return KernelSpec(
         "body_ellipse", "gamma_iml / EO_iml of one body and one ellipse",
-        (("centre", 2), ("radius", 1), ("ellipse", 5), ("frame", 2), ("gamma", 1), ("weight", 1)),
+        (("centre", 2), ("ellipse", 5), ("frame", 2), ("scale", 2), ("gamma", 1), ("weight", 1)),
         (("value", 1), ("adjoint", 2), ("avoidance", 1)), build)
+
+
+def _ellipse_scale(shape: Shape) -> KernelSpec:
+    def build(ops, grad, a):
+        A, B = a["ellipse"][2:4]
+        return {"scale": list(model.ellipse_scales(A, B, a["radius"][0]))}
+
+    return KernelSpec(
+        "ellipse_scale", "1/(A_l + r_m)^2 and 1/(B_l + r_m)^2, once per ellipse and body",
+        (("ellipse", 5), ("radius", 1)), (("scale", 2),), build)
+
+
+def _rod_frame(shape: Shape) -> KernelSpec:
+    def build(ops, grad, a):
+        return {"frame": list(model.rod_frame(*a["rod"]))}
+
+    return KernelSpec(
+        "rod_frame", "a rod's direction and direction / squared length q_k, once per rod",
+        (("rod", 4),), (("frame", 4),), build)
 
 
 def _body_rod(shape: Shape) -> KernelSpec:
     def build(ops, grad, a):
         cx, cy = a["centre"]
-        RO = model.rod_avoidance(ops, cx, cy, a["radius"][0], *a["rod"])
+        a1, b1 = a["rod"][:2]
+        RO = model.rod_avoidance_in_frame(ops, cx, cy, a["radius"][0], a1, b1, *a["frame"])
         value = a["sigma"][0] / RO
         return {"value": [value], "adjoint": grad(a["weight"][0] * value, a["centre"]),
                 "avoidance": [RO]}
 
     return KernelSpec(
         "body_rod", "sigma_imk / RO_imk of one body and one rod",
-        (("centre", 2), ("radius", 1), ("rod", 4), ("sigma", 1), ("weight", 1)),
+        (("centre", 2), ("radius", 1), ("rod", 4), ("frame", 4), ("sigma", 1), ("weight", 1)),
         (("value", 1), ("adjoint", 2), ("avoidance", 1)), build)
 
 
@@ -222,9 +242,9 @@ KINETIC_SUBSTITUTION = {"robot_closure": ("kinetic", "state")}
 def kernel_specs(shape: Shape, controller: str = "exact") -> list[KernelSpec]:
     specs = [_radii(shape), _robot_kinematics(shape), _body_wall(shape)]
     if shape.q:
-        specs += [_ellipse_frame(shape), _body_ellipse(shape)]
+        specs += [_ellipse_frame(shape), _ellipse_scale(shape), _body_ellipse(shape)]
     if shape.z:
-        specs.append(_body_rod(shape))
+        specs += [_rod_frame(shape), _body_rod(shape)]
     if shape.N > 1:
         specs.append(_body_pair(shape))
     if controller == "printed":

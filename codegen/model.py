@@ -99,12 +99,35 @@ def ellipse_frame(ops, psi):
     return ops.cos(psi), ops.sin(psi)
 
 
-def ellipse_avoidance(x_c, y_c, r, o1, o2, A, B, cos_psi, sin_psi):
-    """EO_iml: > 0 outside the ellipse grown by the body radius."""
+def ellipse_scales(A, B, r):
+    """(1/(A_l + r_m)^2, 1/(B_l + r_m)^2): one pair per ellipse and body, shared by all robots."""
+    return 1 / (A + r) ** 2, 1 / (B + r) ** 2
+
+
+def ellipse_avoidance_scaled(x_c, y_c, o1, o2, cos_psi, sin_psi, scale_a, scale_b):
+    """EO_iml with the grown semi-axes given as ellipse_scales."""
     dx, dy = x_c - o1, y_c - o2
     along = dx * cos_psi + dy * sin_psi
     across = -dx * sin_psi + dy * cos_psi
-    return 0.5 * (along ** 2 / (A + r) ** 2 + across ** 2 / (B + r) ** 2 - 1)
+    return 0.5 * (along ** 2 * scale_a + across ** 2 * scale_b - 1)
+
+
+def ellipse_avoidance(x_c, y_c, r, o1, o2, A, B, cos_psi, sin_psi):
+    """EO_iml: > 0 outside the ellipse grown by the body radius."""
+    return ellipse_avoidance_scaled(x_c, y_c, o1, o2, cos_psi, sin_psi, *ellipse_scales(A, B, r))
+
+
+def rod_frame(a1, b1, a2, b2):
+    """(a_k2 - a_k1, b_k2 - b_k1, q_k1, q_k2): direction and direction / squared length, per rod."""
+    da, db = a2 - a1, b2 - b1
+    length_sq = da ** 2 + db ** 2
+    return da, db, da / length_sq, db / length_sq
+
+
+def rod_closest_point_in_frame(ops, x_c, y_c, a1, b1, da, db, q1, q2):
+    """(c_imk, d_imk): the rod's point closest to (x_c, y_c), with the saturated lambda."""
+    lam = ops.clip01((x_c - a1) * q1 + (y_c - b1) * q2)
+    return a1 + lam * da, b1 + lam * db
 
 
 def rod_closest_point(ops, x_c, y_c, a1, b1, a2, b2):
@@ -112,17 +135,20 @@ def rod_closest_point(ops, x_c, y_c, a1, b1, a2, b2):
 
     q_k = direction / squared length; exposed because the printed f terms read them.
     """
-    da, db = a2 - a1, b2 - b1
-    length_sq = da ** 2 + db ** 2
-    q1, q2 = da / length_sq, db / length_sq
-    lam = ops.clip01((x_c - a1) * q1 + (y_c - b1) * q2)
-    return a1 + lam * da, b1 + lam * db, q1, q2
+    da, db, q1, q2 = rod_frame(a1, b1, a2, b2)
+    c, d = rod_closest_point_in_frame(ops, x_c, y_c, a1, b1, da, db, q1, q2)
+    return c, d, q1, q2
+
+
+def rod_avoidance_in_frame(ops, x_c, y_c, r, a1, b1, da, db, q1, q2):
+    """RO_imk with the rod's rod_frame computed once for every body."""
+    c, d = rod_closest_point_in_frame(ops, x_c, y_c, a1, b1, da, db, q1, q2)
+    return 0.5 * ((x_c - c) ** 2 + (y_c - d) ** 2 - r ** 2)
 
 
 def rod_avoidance(ops, x_c, y_c, r, a1, b1, a2, b2):
     """RO_imk by the minimum distance technique with the saturated lambda."""
-    c, d, _, _ = rod_closest_point(ops, x_c, y_c, a1, b1, a2, b2)
-    return 0.5 * ((x_c - c) ** 2 + (y_c - d) ** 2 - r ** 2)
+    return rod_avoidance_in_frame(ops, x_c, y_c, r, a1, b1, *rod_frame(a1, b1, a2, b2))
 
 
 def pair_avoidance(x_a, y_a, r_a, x_b, y_b, r_b):

@@ -60,6 +60,25 @@ def build_function(spec: KernelSpec, shape):
     return fn, arguments
 
 
+def _shared_divisors(fn):
+    """Divisions by the same value (same work slot, same assignment) more than once.
+
+    Reverse mode differentiates a / c into another division by c, so every
+    barrier term w / A and its gradient divide by A in a chain; one reciprocal
+    and multiplications take the divisions off the critical path.
+    """
+    version, uses = {}, {}
+    for k in range(fn.n_instructions()):
+        op = fn.instruction_id(k)
+        ins, outs = fn.instruction_input(k), fn.instruction_output(k)
+        if op == ca.OP_DIV:
+            key = (ins[1], version.get(ins[1], 0))
+            uses[key] = uses.get(key, 0) + 1
+        if op != ca.OP_OUTPUT:
+            version[outs[0]] = version.get(outs[0], 0) + 1
+    return {key for key, count in uses.items() if count > 1}
+
+
 def derive(spec: KernelSpec, shape) -> KernelCode:
     fn, arguments = build_function(spec, shape)
     sizes = dict(spec.inputs)
@@ -67,10 +86,25 @@ def derive(spec: KernelSpec, shape) -> KernelCode:
     out_names = [name for name, _ in spec.outputs]
     statements, used_inputs, work = [], set(), set()
     operations = 0
+    shared = _shared_divisors(fn)
+    reciprocal, version = {}, {}
     for k in range(fn.n_instructions()):
         op = fn.instruction_id(k)
         ins = fn.instruction_input(k)
         outs = fn.instruction_output(k)
+        if op == ca.OP_DIV and (ins[1], version.get(ins[1], 0)) in shared:
+            key = (ins[1], version.get(ins[1], 0))
+            if key not in reciprocal:
+                reciprocal[key] = f"r{len(reciprocal)}"
+                statements.append(f"{reciprocal[key]} = 1.0 / w{ins[1]};")
+                operations += 1
+            statements.append(f"w{outs[0]} = w{ins[0]} * {reciprocal[key]};")
+            work.add(outs[0])
+            operations += 1
+            version[outs[0]] = version.get(outs[0], 0) + 1
+            continue
+        if op != ca.OP_OUTPUT:
+            version[outs[0]] = version.get(outs[0], 0) + 1
         if op == ca.OP_INPUT:
             used_inputs.add(in_names[ins[0]])
             statements.append(f"w{outs[0]} = {in_names[ins[0]]}[{ins[1]}];")
@@ -93,6 +127,7 @@ def derive(spec: KernelSpec, shape) -> KernelCode:
     return KernelCode(
         name=spec.name, doc=spec.doc,
         inputs=[(a, sizes[a]) for a in arguments], outputs=list(spec.outputs),
-        locals=[f"w{k}" for k in sorted(work)], statements=statements,
+        locals=[f"w{k}" for k in sorted(work)] + sorted(reciprocal.values(), key=lambda r: int(r[1:])),
+        statements=statements,
         operations=operations,
         unused_inputs=[a for a in arguments if a not in used_inputs])

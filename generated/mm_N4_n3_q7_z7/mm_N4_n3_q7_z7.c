@@ -11,7 +11,7 @@
  * the chain rule through the body centres, so the gradient, the g and G terms
  * and the controls are the exact derivative of the full L.
  *
- * Operations per right-hand side (kernel operations x calls): 13743.
+ * Operations per right-hand side (kernel operations x calls): 13159.
  */
 #include "mm_N4_n3_q7_z7.h"
 
@@ -137,44 +137,48 @@ static void k_robot_kinematics(const double *restrict state, const double *restr
 }
 
 /* body_wall: sum_s alpha_is / W_is of one body, weighted gradient in its centre.
- * 23 operations after CSE. */
+ * 27 operations after CSE. */
 static void k_body_wall(const double *restrict centre, const double *restrict radius, const double *restrict eta, const double *restrict alpha, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7;
-    double w8, w9, w10;
+    double w8, w9, w10, r0, r1, r2, r3;
     w0 = alpha[0];
     w1 = centre[0];
     w2 = radius[0];
     w3 = w1 - w2;
-    w0 = w0 / w3;
+    r0 = 1.0 / w3;
+    w0 = w0 * r0;
     w4 = alpha[1];
     w5 = centre[1];
     w6 = w5 - w2;
-    w4 = w4 / w6;
+    r1 = 1.0 / w6;
+    w4 = w4 * r1;
     w7 = w0 + w4;
     w8 = alpha[2];
     w9 = eta[0];
     w1 = w2 + w1;
     w9 = w9 - w1;
-    w8 = w8 / w9;
+    r2 = 1.0 / w9;
+    w8 = w8 * r2;
     w7 = w7 + w8;
     w1 = alpha[3];
     w10 = eta[1];
     w2 = w2 + w5;
     w10 = w10 - w2;
-    w1 = w1 / w10;
+    r3 = 1.0 / w10;
+    w1 = w1 * r3;
     w7 = w7 + w1;
     value[0] = w7;
-    w8 = w8 / w9;
+    w8 = w8 * r2;
     w7 = weight[0];
     w8 = w8 * w7;
-    w0 = w0 / w3;
+    w0 = w0 * r0;
     w0 = w0 * w7;
     w8 = w8 - w0;
     adjoint[0] = w8;
-    w1 = w1 / w10;
+    w1 = w1 * r3;
     w1 = w1 * w7;
-    w4 = w4 / w6;
+    w4 = w4 * r1;
     w4 = w4 * w7;
     w1 = w1 - w4;
     adjoint[1] = w1;
@@ -196,12 +200,30 @@ static void k_ellipse_frame(const double *restrict ellipse, double *restrict fra
     frame[1] = w0;
 }
 
+/* ellipse_scale: 1/(A_l + r_m)^2 and 1/(B_l + r_m)^2, once per ellipse and body.
+ * 6 operations after CSE. */
+static void k_ellipse_scale(const double *restrict ellipse, const double *restrict radius, double *restrict scale)
+{
+    double w0, w1;
+    w0 = ellipse[2];
+    w1 = radius[0];
+    w0 = w0 + w1;
+    w0 = w0 * w0;
+    w0 = 1.0 / w0;
+    scale[0] = w0;
+    w0 = ellipse[3];
+    w0 = w0 + w1;
+    w0 = w0 * w0;
+    w0 = 1.0 / w0;
+    scale[1] = w0;
+}
+
 /* body_ellipse: gamma_iml / EO_iml of one body and one ellipse.
- * 36 operations after CSE. */
-static void k_body_ellipse(const double *restrict centre, const double *restrict radius, const double *restrict ellipse, const double *restrict frame, const double *restrict gamma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
+ * 33 operations after CSE. */
+static void k_body_ellipse(const double *restrict centre, const double *restrict ellipse, const double *restrict frame, const double *restrict scale, const double *restrict gamma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7;
-    double w8, w9, w10;
+    double w8, w9, r0;
     w0 = gamma[0];
     w1 = 0.5;
     w2 = centre[0];
@@ -216,39 +238,35 @@ static void k_body_ellipse(const double *restrict centre, const double *restrict
     w7 = w5 * w6;
     w4 = w4 + w7;
     w7 = w4 * w4;
-    w8 = ellipse[2];
-    w9 = radius[0];
-    w8 = w8 + w9;
-    w8 = w8 * w8;
-    w7 = w7 / w8;
+    w8 = scale[0];
+    w7 = w7 * w8;
     w5 = w5 * w3;
     w2 = w2 * w6;
     w5 = w5 - w2;
     w2 = w5 * w5;
-    w10 = ellipse[3];
-    w10 = w10 + w9;
-    w10 = w10 * w10;
-    w2 = w2 / w10;
+    w9 = scale[1];
+    w2 = w2 * w9;
     w7 = w7 + w2;
     w2 = 1.0;
     w7 = w7 - w2;
     w7 = w1 * w7;
-    w0 = w0 / w7;
+    r0 = 1.0 / w7;
+    w0 = w0 * r0;
     value[0] = w0;
     w5 = 2.0 * w5;
-    w0 = w0 / w7;
+    w0 = w0 * r0;
     w2 = weight[0];
     w0 = w0 * w2;
     w1 = w1 * w0;
-    w10 = w1 / w10;
-    w5 = w5 * w10;
-    w10 = w6 * w5;
+    w9 = w9 * w1;
+    w5 = w5 * w9;
+    w9 = w6 * w5;
     w4 = 2.0 * w4;
-    w1 = w1 / w8;
-    w4 = w4 * w1;
-    w1 = w3 * w4;
-    w10 = w10 - w1;
-    adjoint[0] = w10;
+    w8 = w8 * w1;
+    w4 = w4 * w8;
+    w8 = w3 * w4;
+    w9 = w9 - w8;
+    adjoint[0] = w9;
     w3 = w3 * w5;
     w6 = w6 * w4;
     w3 = w3 + w6;
@@ -257,87 +275,106 @@ static void k_body_ellipse(const double *restrict centre, const double *restrict
     avoidance[0] = w7;
 }
 
+/* rod_frame: a rod's direction and direction / squared length q_k, once per rod.
+ * 8 operations after CSE. */
+static void k_rod_frame(const double *restrict rod, double *restrict frame)
+{
+    double w0, w1, w2, w3, r0;
+    w0 = rod[2];
+    w1 = rod[0];
+    w0 = w0 - w1;
+    frame[0] = w0;
+    w1 = rod[3];
+    w2 = rod[1];
+    w1 = w1 - w2;
+    frame[1] = w1;
+    w2 = w0 * w0;
+    w3 = w1 * w1;
+    w2 = w2 + w3;
+    r0 = 1.0 / w2;
+    w0 = w0 * r0;
+    frame[2] = w0;
+    w1 = w1 * r0;
+    frame[3] = w1;
+}
+
 /* body_rod: sigma_imk / RO_imk of one body and one rod.
- * 52 operations after CSE. */
-static void k_body_rod(const double *restrict centre, const double *restrict radius, const double *restrict rod, const double *restrict sigma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
+ * 46 operations after CSE. */
+static void k_body_rod(const double *restrict centre, const double *restrict radius, const double *restrict rod, const double *restrict frame, const double *restrict sigma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7;
-    double w8, w9, w10, w11, w12, w13;
+    double w8, w9, w10, w11, w12, r0;
     w0 = sigma[0];
     w1 = 0.5;
     w2 = centre[0];
     w3 = rod[0];
     w4 = w2 - w3;
-    w5 = rod[2];
-    w5 = w5 - w3;
-    w6 = w5 * w5;
-    w7 = rod[3];
-    w8 = rod[1];
-    w7 = w7 - w8;
-    w9 = w7 * w7;
-    w6 = w6 + w9;
-    w9 = w5 / w6;
-    w4 = w4 * w9;
-    w10 = centre[1];
-    w11 = w10 - w8;
-    w6 = w7 / w6;
-    w11 = w11 * w6;
-    w4 = w4 + w11;
-    w11 = 0.0;
-    w11 = (double)(w4 < w11);
+    w5 = frame[2];
+    w4 = w4 * w5;
+    w6 = centre[1];
+    w7 = rod[1];
+    w8 = w6 - w7;
+    w9 = frame[3];
+    w8 = w8 * w9;
+    w4 = w4 + w8;
+    w8 = 0.0;
+    w8 = (double)(w4 < w8);
+    w8 = (double)(!w8);
+    w10 = 1.0;
+    w11 = (double)(w10 < w4);
+    w10 = (w11 ? w10 : 0.0);
     w11 = (double)(!w11);
-    w12 = 1.0;
-    w13 = (double)(w12 < w4);
-    w12 = (w13 ? w12 : 0.0);
-    w13 = (double)(!w13);
-    w4 = (w13 ? w4 : 0.0);
-    w12 = w12 + w4;
-    w4 = w12 * w5;
     w4 = (w11 ? w4 : 0.0);
-    w3 = w3 + w4;
+    w10 = w10 + w4;
+    w4 = frame[0];
+    w12 = w10 * w4;
+    w12 = (w8 ? w12 : 0.0);
+    w3 = w3 + w12;
     w2 = w2 - w3;
     w3 = w2 * w2;
-    w12 = w12 * w7;
-    w12 = (w11 ? w12 : 0.0);
-    w8 = w8 + w12;
-    w10 = w10 - w8;
-    w8 = w10 * w10;
-    w3 = w3 + w8;
-    w8 = radius[0];
-    w8 = w8 * w8;
-    w3 = w3 - w8;
+    w12 = frame[1];
+    w10 = w10 * w12;
+    w10 = (w8 ? w10 : 0.0);
+    w7 = w7 + w10;
+    w6 = w6 - w7;
+    w7 = w6 * w6;
+    w3 = w3 + w7;
+    w7 = radius[0];
+    w7 = w7 * w7;
+    w3 = w3 - w7;
     w3 = w1 * w3;
-    w0 = w0 / w3;
+    r0 = 1.0 / w3;
+    w0 = w0 * r0;
     value[0] = w0;
-    w10 = 2.0 * w10;
-    w0 = w0 / w3;
-    w8 = weight[0];
-    w0 = w0 * w8;
+    w6 = 2.0 * w6;
+    w0 = w0 * r0;
+    w7 = weight[0];
+    w0 = w0 * w7;
     w1 = w1 * w0;
-    w10 = w10 * w1;
-    w7 = w7 * w10;
+    w6 = w6 * w1;
+    w12 = w12 * w6;
     w2 = 2.0 * w2;
     w2 = w2 * w1;
-    w5 = w5 * w2;
-    w7 = w7 + w5;
-    w9 = w9 * w7;
-    w9 = (w11 ? w9 : 0.0);
-    w9 = (w13 ? w9 : 0.0);
-    w9 = w9 - w2;
-    adjoint[0] = w9;
-    w6 = w6 * w7;
-    w11 = (w11 ? w6 : 0.0);
-    w13 = (w13 ? w11 : 0.0);
-    w13 = w13 - w10;
-    adjoint[1] = w13;
+    w4 = w4 * w2;
+    w12 = w12 + w4;
+    w5 = w5 * w12;
+    w5 = (w8 ? w5 : 0.0);
+    w5 = (w11 ? w5 : 0.0);
+    w5 = w5 - w2;
+    adjoint[0] = w5;
+    w9 = w9 * w12;
+    w8 = (w8 ? w9 : 0.0);
+    w11 = (w11 ? w8 : 0.0);
+    w11 = w11 - w6;
+    adjoint[1] = w11;
     avoidance[0] = w3;
 }
 
 /* body_pair: phi_muij / MO_muij and phi_umji / MO_muij of two bodies of two robots.
- * 23 operations after CSE. */
+ * 24 operations after CSE. */
 static void k_body_pair(const double *restrict centre_a, const double *restrict radius_a, const double *restrict centre_b, const double *restrict radius_b, const double *restrict phi_ab, const double *restrict phi_ba, const double *restrict weight_a, const double *restrict weight_b, double *restrict value_a, double *restrict value_b, double *restrict adjoint_a, double *restrict adjoint_b, double *restrict avoidance)
 {
-    double w0, w1, w2, w3, w4, w5, w6;
+    double w0, w1, w2, w3, w4, w5, w6, r0;
     w0 = phi_ab[0];
     w1 = 0.5;
     w2 = centre_a[0];
@@ -355,16 +392,17 @@ static void k_body_pair(const double *restrict centre_a, const double *restrict 
     w5 = w5 * w5;
     w3 = w3 - w5;
     w3 = w1 * w3;
-    w0 = w0 / w3;
+    r0 = 1.0 / w3;
+    w0 = w0 * r0;
     value_a[0] = w0;
     w5 = phi_ba[0];
-    w5 = w5 / w3;
+    w5 = w5 * r0;
     value_b[0] = w5;
     w2 = 2.0 * w2;
-    w5 = w5 / w3;
+    w5 = w5 * r0;
     w6 = weight_b[0];
     w5 = w5 * w6;
-    w0 = w0 / w3;
+    w0 = w0 * r0;
     w6 = weight_a[0];
     w0 = w0 * w6;
     w5 = w5 + w0;
@@ -382,7 +420,7 @@ static void k_body_pair(const double *restrict centre_a, const double *restrict 
 }
 
 /* robot_closure: exact G = J^T grad_q L, g terms, controls of Theorem 1 and xdot of one robot.
- * 266 operations after CSE. */
+ * 276 operations after CSE. */
 static void k_robot_closure(const double *restrict state, const double *restrict link_length, const double *restrict limits, const double *restrict target, const double *restrict beta, const double *restrict xi, const double *restrict delta, const double *restrict barrier, const double *restrict adjoint, double *restrict xdot, double *restrict gradient, double *restrict controls, double *restrict terms, double *restrict lyapunov, double *restrict speed, double *restrict joint)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7;
@@ -394,7 +432,8 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     double w48, w49, w50, w51, w52, w53, w54, w55;
     double w56, w57, w58, w59, w60, w61, w62, w63;
     double w64, w65, w66, w67, w68, w69, w70, w71;
-    double w72, w73, w74, w75, w76;
+    double w72, w73, w74, w75, w76, r0, r1, r2;
+    double r3, r4, r5, r6, r7, r8, r9;
     w0 = state[2];
     w1 = cos(w0);
     w2 = state[6];
@@ -478,7 +517,8 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w40 = w2 * w2;
     w40 = w36 * w40;
     w39 = w39 - w40;
-    w37 = w37 / w39;
+    r0 = 1.0 / w39;
+    w37 = w37 * r0;
     w41 = beta[1];
     w42 = limits[1];
     w42 = tan(w42);
@@ -489,7 +529,8 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w42 = w21 * w21;
     w42 = w36 * w42;
     w38 = w38 - w42;
-    w41 = w41 / w38;
+    r1 = 1.0 / w38;
+    w41 = w41 * r1;
     w43 = w37 + w41;
     w44 = beta[2];
     w45 = limits[2];
@@ -498,7 +539,8 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w46 = w22 * w22;
     w46 = w36 * w46;
     w45 = w45 - w46;
-    w44 = w44 / w45;
+    r2 = 1.0 / w45;
+    w44 = w44 * r2;
     w43 = w43 + w44;
     w47 = beta[3];
     w48 = limits[3];
@@ -507,7 +549,8 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w49 = w23 * w23;
     w49 = w36 * w49;
     w48 = w48 - w49;
-    w47 = w47 / w48;
+    r3 = 1.0 / w48;
+    w47 = w47 * r3;
     w43 = w43 + w47;
     w50 = beta[4];
     w51 = limits[4];
@@ -516,23 +559,28 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w52 = w24 * w24;
     w52 = w36 * w52;
     w51 = w51 - w52;
-    w50 = w50 / w51;
+    r4 = 1.0 / w51;
+    w50 = w50 * r4;
     w43 = w43 + w50;
     w53 = xi[0];
     w54 = fabs(w7);
-    w53 = w53 / w54;
+    r5 = 1.0 / w54;
+    w53 = w53 * r5;
     w55 = xi[1];
     w56 = 3.141592653589793;
     w57 = w56 - w54;
-    w55 = w55 / w57;
+    r6 = 1.0 / w57;
+    w55 = w55 * r6;
     w58 = w53 + w55;
     w59 = xi[2];
     w60 = fabs(w9);
-    w59 = w59 / w60;
+    r7 = 1.0 / w60;
+    w59 = w59 * r7;
     w58 = w58 + w59;
     w61 = xi[3];
     w56 = w56 - w60;
-    w61 = w61 / w56;
+    r8 = 1.0 / w56;
+    w61 = w61 * r8;
     w58 = w58 + w61;
     w62 = xi[4];
     w63 = 1.5707963267948966;
@@ -540,7 +588,8 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w64 = w36 * w64;
     w63 = w63 + w5;
     w5 = w64 * w63;
-    w62 = w62 / w5;
+    r9 = 1.0 / w5;
+    w62 = w62 * r9;
     w58 = w58 + w62;
     w43 = w43 + w58;
     w58 = 1.0;
@@ -567,7 +616,7 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w66 = w0 * w70;
     w67 = w67 + w66;
     w3 = w3 + w67;
-    w37 = w37 / w39;
+    w37 = w37 * r0;
     w34 = w34 * w34;
     w73 = w73 * w73;
     w34 = w34 + w73;
@@ -637,7 +686,7 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w1 = w1 + w0;
     w28 = w28 + w1;
     w66 = w66 + w28;
-    w41 = w41 / w38;
+    w41 = w41 * r1;
     w41 = w41 * w73;
     w41 = w58 + w41;
     w66 = w66 / w41;
@@ -648,7 +697,7 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w27 = w27 * w70;
     w18 = w18 * w31;
     w27 = w27 - w18;
-    w62 = w62 / w5;
+    w62 = w62 * r9;
     w62 = w62 * w73;
     w64 = w64 * w62;
     w6 = w6 - w64;
@@ -657,7 +706,7 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w6 = w6 + w36;
     w27 = w27 + w6;
     w0 = w0 + w27;
-    w44 = w44 / w45;
+    w44 = w44 * r2;
     w44 = w44 * w73;
     w44 = w58 + w44;
     w0 = w0 / w44;
@@ -669,17 +718,17 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w15 = w15 * w31;
     w26 = w26 - w15;
     w7 = (w7 > 0.0 ? 1.0 : (w7 < 0.0 ? -1.0 : 0.0));
-    w55 = w55 / w57;
+    w55 = w55 * r6;
     w55 = w55 * w73;
     w55 = w7 * w55;
     w8 = w8 + w55;
-    w53 = w53 / w54;
+    w53 = w53 * r5;
     w53 = w53 * w73;
     w7 = w7 * w53;
     w8 = w8 - w7;
     w26 = w26 + w8;
     w63 = w63 + w26;
-    w47 = w47 / w48;
+    w47 = w47 * r3;
     w47 = w47 * w73;
     w47 = w58 + w47;
     w63 = w63 / w47;
@@ -691,17 +740,17 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w12 = w12 * w31;
     w25 = w25 - w12;
     w9 = (w9 > 0.0 ? 1.0 : (w9 < 0.0 ? -1.0 : 0.0));
-    w61 = w61 / w56;
+    w61 = w61 * r8;
     w61 = w61 * w73;
     w61 = w9 * w61;
     w11 = w11 + w61;
-    w59 = w59 / w60;
+    w59 = w59 * r7;
     w59 = w59 * w73;
     w9 = w9 * w59;
     w11 = w11 - w9;
     w25 = w25 + w11;
     w53 = w53 + w25;
-    w50 = w50 / w51;
+    w50 = w50 * r4;
     w50 = w50 * w73;
     w58 = w58 + w50;
     w53 = w53 / w58;
@@ -803,10 +852,15 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
     enum { N = 4, B = 4, Q = 7, Z = 7,
            RS = 11, NC = 5, NJ = 5,
            NT = 24 };
-    /* work: radius[B] | frame[Q][2] | centre[N][B][2] | attraction[N] | barrier[N] | adjoint[N][B][2] */
+    /* work: radius[B] | frame[Q][2] | scale[Q][B][2] | rod_frame[Z][4] | centre[N][B][2]
+     *       | attraction[N] | barrier[N] | adjoint[N][B][2]
+     * The obstacle tables depend on p only; computing them once per call keeps
+     * trigonometry and divisions out of the robot-body-obstacle loops. */
     double *restrict radius = work;
     double *restrict frame = radius + B;
-    double *restrict centre = frame + 2 * Q;
+    double *restrict scale = frame + 2 * Q;
+    double *restrict rod_frame = scale + 2 * Q * B;
+    double *restrict centre = rod_frame + 4 * Z;
     double *restrict attraction = centre + 2 * N * B;
     double *restrict barrier = attraction + N;
     double *restrict adjoint = barrier + N;
@@ -824,6 +878,12 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
     k_radii(p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH, p + MM_N4_N3_Q7_Z7_P_CLEARANCE, radius);
     for (k = 0; k < Q; ++k) {
         k_ellipse_frame(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k);
+        for (m = 0; m < B; ++m) {
+            k_ellipse_scale(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, radius + m, scale + 2 * (B * k + m));
+        }
+    }
+    for (k = 0; k < Z; ++k) {
+        k_rod_frame(p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k);
     }
     for (i = 0; i < N; ++i) {
         k_robot_kinematics(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
@@ -849,7 +909,7 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
                 copy_values(avoidance + MM_N4_N3_Q7_Z7_A_WALL + 4 * (B * i + m), wall, 4);
             }
             for (k = 0; k < Q; ++k) {
-                k_body_ellipse(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k,
+                k_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (B * k + m),
                                p + MM_N4_N3_Q7_Z7_P_GAMMA + Q * (B * i + m) + k, attraction + i,
                                &value, grad, &single);
                 barrier[i] += value;
@@ -861,7 +921,7 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
                 }
             }
             for (k = 0; k < Z; ++k) {
-                k_body_rod(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k,
+                k_body_rod(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
                            p + MM_N4_N3_Q7_Z7_P_SIGMA + Z * (B * i + m) + k, attraction + i,
                            &value, grad, &single);
                 barrier[i] += value;

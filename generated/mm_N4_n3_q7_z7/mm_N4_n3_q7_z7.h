@@ -85,7 +85,7 @@
 #define MM_N4_N3_Q7_Z7_TERMS_PER_ROBOT 24
 #define MM_N4_N3_Q7_Z7_TERMS_SIZE 96
 #define MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE 424
-#define MM_N4_N3_Q7_Z7_WORK_SIZE 90
+#define MM_N4_N3_Q7_Z7_WORK_SIZE 174
 
 /* Parameter field offsets into p. */
 #define MM_N4_N3_Q7_Z7_P_ETA 0

@@ -22,7 +22,7 @@ CONTROL_SIZE = 20
 TERMS_PER_ROBOT = 24
 TERMS_SIZE = 96
 AVOIDANCE_SIZE = 424
-WORK_SIZE = 90
+WORK_SIZE = 174
 CONTROLLER = "exact"
 # name -> (offset, dims): the parameter, term and avoidance layouts of the header.
 PARAMETERS = {
