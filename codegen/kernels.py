@@ -37,6 +37,9 @@ class KernelSpec:
     inputs: tuple          # ((name, size), ...)
     outputs: tuple         # ((name, size), ...)
     build: Callable        # build(ops, grad, inputs: dict[str, list]) -> dict[str, list]
+    # Inputs that are symbols during differentiation only: after it the backend
+    # replaces each by eliminate[name](ops, inputs) and drops it from the C arguments.
+    eliminate: tuple = ()  # ((input name, replacement(ops, inputs) -> list), ...)
 
 
 def _radii(shape: Shape) -> KernelSpec:
@@ -126,17 +129,29 @@ def _rod_frame(shape: Shape) -> KernelSpec:
 
 def _body_rod(shape: Shape) -> KernelSpec:
     def build(ops, grad, a):
+        # lambda is a symbol while differentiating: dRO/dlambda = 0 where lambda is
+        # interior (the closest point minimises the distance) and dlambda/dx = 0 where
+        # it is clamped, so holding it fixed gives the exact gradient without
+        # differentiating through the saturation.
         cx, cy = a["centre"]
         a1, b1 = a["rod"][:2]
-        RO = model.rod_avoidance_in_frame(ops, cx, cy, a["radius"][0], a1, b1, *a["frame"])
+        da, db = a["frame"][:2]
+        c, d = model.rod_point(a1, b1, da, db, a["lambda"][0])
+        RO = model.rod_distance(cx, cy, a["radius"][0], c, d)
         value = a["sigma"][0] / RO
         return {"value": [value], "adjoint": grad(a["weight"][0] * value, a["centre"]),
                 "avoidance": [RO]}
 
+    def saturated_lambda(ops, a):
+        q1, q2 = a["frame"][2:4]
+        return [model.rod_parameter(ops, *a["centre"], *a["rod"][:2], q1, q2)]
+
     return KernelSpec(
         "body_rod", "sigma_imk / RO_imk of one body and one rod",
-        (("centre", 2), ("radius", 1), ("rod", 4), ("frame", 4), ("sigma", 1), ("weight", 1)),
-        (("value", 1), ("adjoint", 2), ("avoidance", 1)), build)
+        (("centre", 2), ("radius", 1), ("rod", 4), ("frame", 4), ("sigma", 1), ("weight", 1),
+         ("lambda", 1)),
+        (("value", 1), ("adjoint", 2), ("avoidance", 1)), build,
+        eliminate=(("lambda", saturated_lambda),))
 
 
 def _body_pair(shape: Shape) -> KernelSpec:
@@ -231,12 +246,8 @@ def _robot_closure(shape: Shape, controller: str = "exact") -> KernelSpec:
         (("xdot", shape.robot_state_size), ("gradient", shape.robot_state_size),
          ("controls", n + 2), ("terms", terms.size), ("lyapunov", 1),
          ("speed", n + 2), ("joint", 2 * n - 1)),
-        build)
-
-
-# Inputs that are not arguments of the emitted C function but symbols the
-# backend eliminates after differentiation: kernel -> (input, replacement).
-KINETIC_SUBSTITUTION = {"robot_closure": ("kinetic", "state")}
+        build,
+        eliminate=(("kinetic", lambda ops, a: kinetic_of_state(shape, a["state"])),))
 
 
 def kernel_specs(shape: Shape, controller: str = "exact") -> list[KernelSpec]:
@@ -354,5 +365,5 @@ def _printed_closure(ops, shape: Shape, a, F, U, S):
 
 
 def kinetic_of_state(shape: Shape, state):
-    """e = nu^2/2 from a robot's state symbols (the substitution above)."""
+    """e = nu^2/2 from a robot's state symbols (the robot kernel's elimination)."""
     return model.kinetic_variables(state[shape.n + 3:])

@@ -124,10 +124,24 @@ def rod_frame(a1, b1, a2, b2):
     return da, db, da / length_sq, db / length_sq
 
 
+def rod_parameter(ops, x_c, y_c, a1, b1, q1, q2):
+    """lambda_imk, saturated to [0, 1]: where on the rod the closest point lies."""
+    return ops.clip01((x_c - a1) * q1 + (y_c - b1) * q2)
+
+
+def rod_point(a1, b1, da, db, lam):
+    """(c_imk, d_imk) = (a_k1, b_k1) + lambda (a_k2 - a_k1, b_k2 - b_k1)."""
+    return a1 + lam * da, b1 + lam * db
+
+
+def rod_distance(x_c, y_c, r, c, d):
+    """RO_imk from the closest point (c, d)."""
+    return 0.5 * ((x_c - c) ** 2 + (y_c - d) ** 2 - r ** 2)
+
+
 def rod_closest_point_in_frame(ops, x_c, y_c, a1, b1, da, db, q1, q2):
     """(c_imk, d_imk): the rod's point closest to (x_c, y_c), with the saturated lambda."""
-    lam = ops.clip01((x_c - a1) * q1 + (y_c - b1) * q2)
-    return a1 + lam * da, b1 + lam * db
+    return rod_point(a1, b1, da, db, rod_parameter(ops, x_c, y_c, a1, b1, q1, q2))
 
 
 def rod_closest_point(ops, x_c, y_c, a1, b1, a2, b2):
@@ -143,7 +157,7 @@ def rod_closest_point(ops, x_c, y_c, a1, b1, a2, b2):
 def rod_avoidance_in_frame(ops, x_c, y_c, r, a1, b1, da, db, q1, q2):
     """RO_imk with the rod's rod_frame computed once for every body."""
     c, d = rod_closest_point_in_frame(ops, x_c, y_c, a1, b1, da, db, q1, q2)
-    return 0.5 * ((x_c - c) ** 2 + (y_c - d) ** 2 - r ** 2)
+    return rod_distance(x_c, y_c, r, c, d)
 
 
 def rod_avoidance(ops, x_c, y_c, r, a1, b1, a2, b2):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from ..kernels import KINETIC_SUBSTITUTION, KernelSpec, kinetic_of_state
+from ..kernels import KernelSpec
 from ..mathops import CasadiOps
 from . import KernelCode, c_double
 
@@ -50,9 +50,8 @@ def build_function(spec: KernelSpec, shape):
     outputs = spec.build(ops, _gradient, lists)
     out_exprs = [ca.vertcat(*[ca.SX(v) for v in outputs[name]]) for name, _ in spec.outputs]
     arguments = [name for name, _ in spec.inputs]
-    if spec.name in KINETIC_SUBSTITUTION:
-        eliminated, source = KINETIC_SUBSTITUTION[spec.name]
-        replacement = ca.vertcat(*kinetic_of_state(shape, lists[source]))
+    for eliminated, replace in spec.eliminate:
+        replacement = ca.vertcat(*[ca.SX(v) for v in replace(ops, lists)])
         out_exprs = ca.substitute(out_exprs, [symbols[eliminated]], [replacement])
         arguments.remove(eliminated)
     fn = ca.Function(spec.name, [symbols[a] for a in arguments], out_exprs,

@@ -10,7 +10,7 @@ import math
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from ..kernels import KINETIC_SUBSTITUTION, KernelSpec, kinetic_of_state
+from ..kernels import KernelSpec
 from ..mathops import SympyOps
 from . import KernelCode, c_double
 
@@ -54,9 +54,8 @@ def build_expressions(spec: KernelSpec, shape):
     outputs = spec.build(ops, _gradient, lists)
     outputs = {name: [sp.sympify(v) for v in outputs[name]] for name, _ in spec.outputs}
     arguments = [name for name, _ in spec.inputs]
-    if spec.name in KINETIC_SUBSTITUTION:
-        eliminated, source = KINETIC_SUBSTITUTION[spec.name]
-        replacement = dict(zip(lists[eliminated], kinetic_of_state(shape, lists[source])))
+    for eliminated, replace in spec.eliminate:
+        replacement = dict(zip(lists[eliminated], replace(ops, lists)))
         outputs = {name: [v.xreplace(replacement) for v in vals] for name, vals in outputs.items()}
         arguments.remove(eliminated)
     return arguments, lists, outputs

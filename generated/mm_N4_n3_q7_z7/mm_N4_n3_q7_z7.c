@@ -11,7 +11,7 @@
  * the chain rule through the body centres, so the gradient, the g and G terms
  * and the controls are the exact derivative of the full L.
  *
- * Operations per right-hand side (kernel operations x calls): 13159.
+ * Operations per right-hand side (kernel operations x calls): 12151.
  */
 #include "mm_N4_n3_q7_z7.h"
 
@@ -299,11 +299,11 @@ static void k_rod_frame(const double *restrict rod, double *restrict frame)
 }
 
 /* body_rod: sigma_imk / RO_imk of one body and one rod.
- * 46 operations after CSE. */
+ * 37 operations after CSE. */
 static void k_body_rod(const double *restrict centre, const double *restrict radius, const double *restrict rod, const double *restrict frame, const double *restrict sigma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7;
-    double w8, w9, w10, w11, w12, r0;
+    double w8, w9, r0;
     w0 = sigma[0];
     w1 = 0.5;
     w2 = centre[0];
@@ -311,62 +311,53 @@ static void k_body_rod(const double *restrict centre, const double *restrict rad
     w4 = w2 - w3;
     w5 = frame[2];
     w4 = w4 * w5;
-    w6 = centre[1];
-    w7 = rod[1];
-    w8 = w6 - w7;
-    w9 = frame[3];
-    w8 = w8 * w9;
-    w4 = w4 + w8;
-    w8 = 0.0;
-    w8 = (double)(w4 < w8);
-    w8 = (double)(!w8);
-    w10 = 1.0;
-    w11 = (double)(w10 < w4);
-    w10 = (w11 ? w10 : 0.0);
-    w11 = (double)(!w11);
-    w4 = (w11 ? w4 : 0.0);
-    w10 = w10 + w4;
-    w4 = frame[0];
-    w12 = w10 * w4;
-    w12 = (w8 ? w12 : 0.0);
-    w3 = w3 + w12;
+    w5 = centre[1];
+    w6 = rod[1];
+    w7 = w5 - w6;
+    w8 = frame[3];
+    w7 = w7 * w8;
+    w4 = w4 + w7;
+    w7 = 0.0;
+    w7 = (double)(w4 < w7);
+    w7 = (double)(!w7);
+    w8 = 1.0;
+    w9 = (double)(w8 < w4);
+    w8 = (w9 ? w8 : 0.0);
+    w9 = (double)(!w9);
+    w9 = (w9 ? w4 : 0.0);
+    w8 = w8 + w9;
+    w9 = frame[0];
+    w9 = w8 * w9;
+    w9 = (w7 ? w9 : 0.0);
+    w3 = w3 + w9;
     w2 = w2 - w3;
     w3 = w2 * w2;
-    w12 = frame[1];
-    w10 = w10 * w12;
-    w10 = (w8 ? w10 : 0.0);
-    w7 = w7 + w10;
-    w6 = w6 - w7;
-    w7 = w6 * w6;
-    w3 = w3 + w7;
-    w7 = radius[0];
-    w7 = w7 * w7;
-    w3 = w3 - w7;
+    w9 = frame[1];
+    w8 = w8 * w9;
+    w7 = (w7 ? w8 : 0.0);
+    w6 = w6 + w7;
+    w5 = w5 - w6;
+    w6 = w5 * w5;
+    w3 = w3 + w6;
+    w6 = radius[0];
+    w6 = w6 * w6;
+    w3 = w3 - w6;
     w3 = w1 * w3;
     r0 = 1.0 / w3;
     w0 = w0 * r0;
     value[0] = w0;
-    w6 = 2.0 * w6;
-    w0 = w0 * r0;
-    w7 = weight[0];
-    w0 = w0 * w7;
-    w1 = w1 * w0;
-    w6 = w6 * w1;
-    w12 = w12 * w6;
     w2 = 2.0 * w2;
+    w0 = w0 * r0;
+    w6 = weight[0];
+    w0 = w0 * w6;
+    w1 = w1 * w0;
     w2 = w2 * w1;
-    w4 = w4 * w2;
-    w12 = w12 + w4;
-    w5 = w5 * w12;
-    w5 = (w8 ? w5 : 0.0);
-    w5 = (w11 ? w5 : 0.0);
-    w5 = w5 - w2;
-    adjoint[0] = w5;
-    w9 = w9 * w12;
-    w8 = (w8 ? w9 : 0.0);
-    w11 = (w11 ? w8 : 0.0);
-    w11 = w11 - w6;
-    adjoint[1] = w11;
+    w2 = -w2;
+    adjoint[0] = w2;
+    w5 = 2.0 * w5;
+    w5 = w5 * w1;
+    w5 = -w5;
+    adjoint[1] = w5;
     avoidance[0] = w3;
 }
 
