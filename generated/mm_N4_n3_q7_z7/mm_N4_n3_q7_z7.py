@@ -64,7 +64,9 @@ AVOIDANCE = {
     "joint": (404, [4, 5]),
 }
 
-_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+# Raw addresses (c_void_p) rather than POINTER(c_double): ndarray.ctypes.data_as
+# costs microseconds per argument, more than the C rhs of a small solver.
+_ADDRESS = ctypes.c_void_p
 
 
 class SolverError(RuntimeError):
@@ -83,7 +85,8 @@ def _library_path(directory):
 
 
 def _ptr(array):
-    return array.ctypes.data_as(_DOUBLE_P) if array is not None else None
+    """Address of a C-contiguous float64 array (the callers guarantee both), or NULL."""
+    return array.ctypes.data if array is not None else None
 
 
 class Solver:
@@ -104,10 +107,10 @@ class Solver:
         self.library_path = path
         self._evaluate = self._lib.mm_N4_n3_q7_z7_evaluate
         self._evaluate.restype = ctypes.c_int
-        self._evaluate.argtypes = [_DOUBLE_P] * 9
+        self._evaluate.argtypes = [_ADDRESS] * 9
         self._batch = self._lib.mm_N4_n3_q7_z7_rhs_batch
         self._batch.restype = ctypes.c_int
-        self._batch.argtypes = [ctypes.c_size_t] + [_DOUBLE_P] * 4
+        self._batch.argtypes = [ctypes.c_size_t] + [_ADDRESS] * 4
         self._work = np.zeros(WORK_SIZE)
 
     # ------------------------------------------------------------ checks
