@@ -234,7 +234,7 @@ def bench_mmgen(shape, args, directory: Path, compiler: str) -> dict:
         compile_seconds.append(m.seconds)
         compile_mib.append(m.peak_mib)
     calls = kernel_calls(config.shape)
-    operations = sum(k.operations * calls[k.name] for k in solver.kernels)
+    operations = solver.operations
 
     # What the researcher types: a cold `mmgen` run into an empty folder.
     cli_dir = directory / "cli"
@@ -391,7 +391,7 @@ def sympy_rhs(shape):
     kinetic = [[e[i * (n + 2) + r] for r in range(n + 2)] for i in range(N)]
     started = time.perf_counter()
     L, _ = model.lyapunov_parts(ops, shape, q_state, kinetic, list(p))
-    sc = model.Scenario(shape, list(p))
+    sc = model.ParameterView(shape, list(p))
     built = time.perf_counter()
     xdot = []
     for i in range(N):

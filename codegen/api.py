@@ -73,10 +73,7 @@ def generate(robots: int = 4, links: int = 3, ellipses: int = 7, rods: int = 7, 
     files = write_files(directory, solver.files)
     timings["write"] = time.perf_counter() - t0
     report = GenerationReport(config, directory, files, timings)
-    from .emit import kernel_calls
-
-    calls = kernel_calls(config.shape)
-    report.operations = sum(k.operations * calls[k.name] for k in solver.kernels)
+    report.operations = solver.operations
     if compile:
         if progress:
             progress("compiling")

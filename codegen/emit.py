@@ -60,6 +60,7 @@ class GeneratedSolver:
     config: CodegenConfig
     files: dict                      # file name -> text
     kernels: list
+    operations: int                  # arithmetic operations per right-hand side
     timings: dict = field(default_factory=dict)
 
 
@@ -169,5 +170,5 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         }, indent=1) + "\n",
     })
     rendered = time.perf_counter()
-    return GeneratedSolver(config, files, kernels,
+    return GeneratedSolver(config, files, kernels, total_operations,
                            {"derive": derived - started, "emit": rendered - derived})
