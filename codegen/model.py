@@ -218,7 +218,7 @@ def limit_barriers(ops, kinetic, theta, geometry, beta, xi):
 
 # ----------------------------------------------------- parameter access
 
-class Scenario:
+class ParameterView:
     """Typed view of a flat parameter vector p (floats or symbols).
 
     Slicing goes through the one parameter layout, so the model, the
@@ -355,7 +355,7 @@ def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p, centres=None):
     L as a function of independent body centres, whose partials are the
     paper's f_i1, f_i2 (centres held fixed) and f_i,2m+3, f_i,2m+4.
     """
-    sc = Scenario(shape, p)
+    sc = ParameterView(shape, p)
     N, n = shape.N, shape.n
     radii = sc.radii(ops)
     frames = [ellipse_frame(ops, sc.ellipse(l)[4]) for l in range(shape.q)]

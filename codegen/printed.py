@@ -119,7 +119,7 @@ def robot_views(ops, shape: Shape, x, p, centres=None):
     symbols for the symbolic check); otherwise equations (2)-(3) give them.
     """
     N, n = shape.N, shape.n
-    sc = model.Scenario(shape, p)
+    sc = model.ParameterView(shape, p)
     q_state, nu = model.split_state(shape, x)
     kinetic = [model.kinetic_variables(s) for s in nu]
     _, values = model.lyapunov_parts(ops, shape, q_state, kinetic, p, centres=centres)

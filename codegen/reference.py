@@ -35,7 +35,7 @@ def full_functions(shape: Shape):
     kinetic = [[e[i * (n + 2) + r] for r in range(n + 2)] for i in range(N)]
     p_list = [p[k] for k in range(p.shape[0])]
     L, values = model.lyapunov_parts(ops, shape, q_state, kinetic, p_list)
-    sc = model.Scenario(shape, p_list)
+    sc = model.ParameterView(shape, p_list)
     q_index = [i * shape.robot_state_size + k for i in range(N) for k in range(n + 3)]
     q_vec = ca.vertcat(*[x[k] for k in q_index])
     grad_q = ca.gradient(L, q_vec)

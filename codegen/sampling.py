@@ -93,7 +93,7 @@ def cell_centres(shape: Shape) -> list:
 def random_robot_state(shape: Shape, p: np.ndarray, i: int, rng: np.random.Generator) -> np.ndarray:
     """Robot i somewhere in its own cell, angles away from the singularities."""
     n = shape.n
-    sc = model.Scenario(shape, p)
+    sc = model.ParameterView(shape, p)
     theta = [rng.uniform(-math.pi, math.pi), rng.uniform(-1.2, 1.2)]
     for _ in range(2, n + 1):
         theta.append(rng.choice([-1.0, 1.0]) * rng.uniform(0.3, math.pi - 0.3))

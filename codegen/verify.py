@@ -291,7 +291,7 @@ class _Context:
 
 def _lite_views(shape: Shape, states, p):
     """RobotViews with only what G and u read (angles, speeds, link lengths, delta)."""
-    sc = model.Scenario(shape, p)
+    sc = model.ParameterView(shape, p)
     out = []
     for x in states:
         robots = []
@@ -425,7 +425,7 @@ def _centre_rates_function(shape: Shape):
 
 def _printed_ldot(shape, states, xdot, term_sets, p, rates_fn):
     """The printed Ldot (proof of Theorem 2) at each state, with the given named terms."""
-    sc = model.Scenario(shape, p)
+    sc = model.ParameterView(shape, p)
     n, rs = shape.n, shape.robot_state_size
     values = np.zeros(len(states))
     for s, x in enumerate(states):
@@ -443,7 +443,7 @@ def _printed_ldot(shape, states, xdot, term_sets, p, rates_fn):
 
 
 def _theorem2_targets(shape, states, p):
-    sc = model.Scenario(shape, p)
+    sc = model.ParameterView(shape, p)
     out = np.zeros(len(states))
     for s, x in enumerate(states):
         for i in range(shape.N):
@@ -720,7 +720,7 @@ class SymbolicCheck:
         self.q_state, self.nu = q_state, nu
         self.kinetic = {self.e[i][r]: nu[i][r] ** 2 / 2 for i in range(N) for r in range(n + 2)}
         # the witness point: a sampled state, its body centres, its parameters
-        sc = model.Scenario(shape, list(p_value))
+        sc = model.ParameterView(shape, list(p_value))
         point = {s: sp.Rational(float(v)) for s, v in zip(self.p, p_value) if s.is_Symbol}
         point.update({s: sp.Rational(float(v)) for s, v in zip(self.x, x_value)})
         qv, _ = model.split_state(shape, list(x_value))

@@ -88,7 +88,7 @@ class Workspace:
     @classmethod
     def from_scenario(cls, scenario) -> "Workspace":
         shape = scenario.shape
-        view = model.Scenario(shape, [float(v) for v in np.asarray(scenario.parameters)])
+        view = scenario.view()
         radii = model.protective_radii(FloatOps, view.link_length, view.platform_width, view.clearance)
         return cls(
             shape=shape,

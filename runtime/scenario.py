@@ -69,9 +69,9 @@ class Scenario:
     target_radius: np.ndarray         # (N,) arrival disk radius rt_i
     settings: RunSettings = field(default_factory=RunSettings)
 
-    def view(self) -> model.Scenario:
+    def view(self) -> model.ParameterView:
         """Typed access to the parameters (targets, ellipses, weights ...)."""
-        return model.Scenario(self.shape, [float(v) for v in np.asarray(self.parameters)])
+        return model.ParameterView(self.shape, [float(v) for v in np.asarray(self.parameters)])
 
     def with_parameters(self, **values) -> "Scenario":
         """A copy with some parameter fields replaced (scalars broadcast), e.g. limit_floor=1.0."""

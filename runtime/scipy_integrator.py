@@ -86,7 +86,7 @@ class ScipyIntegrator:
         s = scenario.settings
         nu = shape.N * (shape.n + 2)
         p = np.ascontiguousarray(scenario.parameters, dtype=float)
-        p_view = model.Scenario(shape, [float(v) for v in p])
+        p_view = model.ParameterView(shape, [float(v) for v in p])
         radius = np.asarray(scenario.target_radius, float)
         x = np.array(scenario.initial_state, dtype=float)
         end, dt = float(s.end_time), float(s.output_interval)

@@ -186,7 +186,7 @@ def _build_result(scenario, run: Run, method: str, wall_time: float) -> Simulati
     shape = scenario.shape
     p = np.asarray(scenario.parameters, float)
     p_list = [float(v) for v in p]
-    p_view = model.Scenario(shape, p_list)
+    p_view = model.ParameterView(shape, p_list)
     radius = np.asarray(scenario.target_radius, float)
     x_final = run.states[-1]
     t_final = float(run.t[-1])

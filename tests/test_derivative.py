@@ -125,7 +125,7 @@ def test_named_terms_are_consistent_with_the_gradient(make_solver):
     solver = make_solver(2, 2, 1, 1)
     layout = terms_layout(shape)
     p, states = sampling.random_problem(shape, seed=8, states=3)
-    sc = model.Scenario(shape, p)
+    sc = model.ParameterView(shape, p)
     n, rs = shape.n, shape.robot_state_size
     for x in states:
         terms = solver.terms(x, p).reshape(shape.N, layout.size)
@@ -160,7 +160,7 @@ def test_state_outside_the_domain_is_reported(make_solver):
     solver = make_solver(1, 1, 1, 0)
     p, (x,) = sampling.random_problem(shape, seed=1)
     assert solver.outside_count(x, p) == 0
-    sc = model.Scenario(shape, p)
+    sc = model.ParameterView(shape, p)
     centres = model.body_centres(FloatOps, x[0], x[1], sc.link_length, list(x[2:4]))
     ellipse = parameter_layout(shape)["ellipse"]
     p_bad = p.copy()

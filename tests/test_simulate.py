@@ -124,7 +124,7 @@ def test_samples_lie_on_the_output_grid_and_arrival_is_real(small):
     on_grid = result.t[:-1]
     np.testing.assert_allclose(on_grid, dt * np.arange(len(on_grid)), atol=1e-12)
     assert result.t[-1] > on_grid[-1]          # the arrival state, off the grid
-    shape, p = scenario.shape, model.Scenario(scenario.shape, list(scenario.parameters))
+    shape, p = scenario.shape, model.ParameterView(scenario.shape, list(scenario.parameters))
     rs, n = shape.robot_state_size, shape.n
     x = result.states[-1]
     for i in range(shape.N):

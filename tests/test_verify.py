@@ -132,7 +132,7 @@ def test_composition_gaps_are_the_numeric_difference(make_solver):
     assert gaps.is_zero(0) and gaps.is_zero(1 + shape.n)
     assert not any(gaps.is_zero(1 + m) for m in range(shape.n))
     p, states = sampling.random_problem(shape, seed=5, states=3)
-    sc = mmgen.model.Scenario(shape, list(p))
+    sc = mmgen.model.ParameterView(shape, list(p))
     for x in states:
         terms = exact.terms(x, p).reshape(shape.N, -1)
         for i in range(shape.N):
