@@ -241,12 +241,13 @@ def _load(path):
     from mmgen.cli import UsageError
 
     if path is None:
-        from mmgen.runtime.paper import paper_scenario
+        from mmgen.runtime.builders.paper import paper_scenario
 
         return paper_scenario()
     import tomllib
 
-    from mmgen.runtime.scenario import ScenarioError, load_scenario
+    from mmgen.runtime.scenario import ScenarioError
+    from mmgen.runtime.toml_io import load_scenario
 
     if not Path(path).is_file():
         raise UsageError(f"scenario file {path} does not exist")

@@ -1,7 +1,7 @@
 """The outcome of a run: samples, status, saving (.npz, CSV), summary text.
 
-Also the names of things in words (which robot, which body, which
-avoidance function), shared by the summary and the integrators' reports.
+The names of things in words (which robot, which body, which avoidance
+function) come from mmgen.runtime.names, shared with the scenario checks.
 """
 from __future__ import annotations
 
@@ -12,11 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from mmgen import model
-from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, robot_pairs
+from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout
 from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
 
 from .integration import LYAPUNOV_RTOL
+from .names import body_name, describe_avoidance, state_component_name  # noqa: F401 (shared names)
 
 STATUSES = ("arrived", "end_time", "step_collapse", "left_domain", "interrupted", "stalled")
 
@@ -28,61 +29,6 @@ FAMILY_NAMES = {
     "speed": "speed limits",
     "joint": "joint limits",
 }
-
-
-# ------------------------------------------------------------ naming
-
-def body_name(m: int) -> str:
-    return "platform" if m == 0 else f"link {m}"
-
-
-def _speed_name(r: int) -> str:
-    return {0: "v (platform speed)", 1: "w_0 (platform turning rate)"}.get(r, f"w_{r - 1} (link {r - 1})")
-
-
-def _joint_name(shape: Shape, k: int) -> str:
-    if k == 2 * shape.n - 2:
-        return "link 1 within +-pi/2 of the platform"
-    m = 2 + k // 2
-    return f"link {m} not straight (|th_{m}| > 0)" if k % 2 == 0 else f"link {m} not folded (|th_{m}| < pi)"
-
-
-def describe_avoidance(shape: Shape, index: int) -> dict:
-    """What avoidance value ``index`` (avoidance layout order) measures.
-
-    Returns {"family", "robots" (0-based indices), "text"}.
-    """
-    for f in avoidance_layout(shape):
-        if f.offset <= index < f.offset + f.size:
-            idx = [int(v) for v in np.unravel_index(index - f.offset, f.extents)]
-            break
-    else:
-        raise IndexError(f"avoidance index {index} outside 0..{avoidance_layout(shape).size - 1}")
-    family = f.name
-    if family == "robot_pair":
-        i, j = robot_pairs(shape.N)[idx[0]]
-        return {"family": family, "robots": (i, j),
-                "text": f"robot {i + 1} {body_name(idx[1])} against robot {j + 1} {body_name(idx[2])}"}
-    i = idx[0]
-    if family == "wall":
-        side = ("left", "lower", "right", "upper")[idx[2]]
-        text = f"robot {i + 1} {body_name(idx[1])} against the {side} wall"
-    elif family == "ellipse":
-        text = f"robot {i + 1} {body_name(idx[1])} against ellipse {idx[2] + 1}"
-    elif family == "rod":
-        text = f"robot {i + 1} {body_name(idx[1])} against rod {idx[2] + 1}"
-    elif family == "speed":
-        text = f"robot {i + 1} speed limit on {_speed_name(idx[1])}"
-    else:
-        text = f"robot {i + 1} joint limit: {_joint_name(shape, idx[1])}"
-    return {"family": family, "robots": (i,), "text": text}
-
-
-def state_component_name(shape: Shape, j: int) -> str:
-    i, k = divmod(j, shape.robot_state_size)
-    n = shape.n
-    names = ["x", "y"] + [f"th_{m}" for m in range(n + 1)] + ["v"] + [f"w_{m}" for m in range(n + 1)]
-    return f"robot {i + 1} {names[k]}"
 
 
 def _state_columns(shape: Shape) -> list[str]:
@@ -274,7 +220,7 @@ class SimulationResult:
 
 def load_result(path) -> SimulationResult:
     """A result saved by :meth:`SimulationResult.save_npz`, with its scenario."""
-    from mmgen.runtime.scenario import RunSettings, Scenario
+    from .scenario import RunSettings, Scenario
 
     with np.load(Path(path), allow_pickle=False) as data:
         shape = Shape(*[int(v) for v in data["scenario_shape"]])

@@ -51,7 +51,8 @@ def _shape_given(args) -> bool:
 
 def _check(path: str) -> int:
     from mmgen.cli import UsageError
-    from mmgen.runtime.scenario import ScenarioError, load_scenario
+    from mmgen.runtime.scenario import ScenarioError
+    from mmgen.runtime.toml_io import load_scenario
 
     if not Path(path).is_file():
         raise UsageError(f"scenario file {path} does not exist")
@@ -70,7 +71,9 @@ def _check(path: str) -> int:
 
 def run(args) -> int:
     from mmgen.cli import UsageError
-    from mmgen.runtime.scenario import ScenarioError, random_scenario, scenario_to_toml
+    from mmgen.runtime.builders.random import random_scenario
+    from mmgen.runtime.scenario import ScenarioError
+    from mmgen.runtime.toml_io import scenario_to_toml
 
     if args.check is not None:
         if _shape_given(args) or args.seed is not None or args.output is not None:
@@ -95,7 +98,7 @@ def run(args) -> int:
                              "--robots/--links/--ellipses/--rods go with --random")
         if args.seed is not None:
             raise UsageError("--seed goes with --random (the paper's scenario has its own fixed seed)")
-        from mmgen.runtime.paper import paper_scenario
+        from mmgen.runtime.builders.paper import paper_scenario
 
         scenario = paper_scenario()
     sh = scenario.shape

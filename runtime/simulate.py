@@ -78,24 +78,10 @@ def load_solver(shape: Shape, solver_output=None):
 
 
 def _check_settings(scenario):
-    s = scenario.settings
-    shape = scenario.shape
-    problems = []
-    if not (math.isfinite(s.end_time) and s.end_time > 0):
-        problems.append(f"settings.end_time must be a finite number > 0, got {s.end_time}")
-    if not (math.isfinite(s.output_interval) and s.output_interval > 0):
-        problems.append(f"settings.output_interval must be > 0, got {s.output_interval}")
-    if not (s.rtol >= 0 and s.atol >= 0 and s.rtol + s.atol > 0):
-        problems.append(f"settings.rtol, atol must be >= 0 and not both 0, got {s.rtol}, {s.atol}")
-    if not (math.isfinite(s.min_step) and s.min_step > 0):
-        problems.append(f"settings.min_step must be > 0, got {s.min_step}")
-    if not s.arrival_speed >= 0:
-        problems.append(f"settings.arrival_speed must be >= 0, got {s.arrival_speed}")
-    if np.asarray(scenario.initial_state).shape != (shape.state_size,):
-        problems.append(f"initial_state must have {shape.state_size} values, got "
-                        f"{np.asarray(scenario.initial_state).shape}")
-    if np.asarray(scenario.target_radius).shape != (shape.N,):
-        problems.append(f"target_radius must have {shape.N} values, got {np.asarray(scenario.target_radius).shape}")
+    """Sizes and ranges of the scenario's arrays (its RunSettings checked themselves when made)."""
+    from .checks import value_problems
+
+    problems = value_problems(scenario)
     if problems:
         raise SimulationError("; ".join(problems))
 

@@ -65,10 +65,11 @@ def _load(path):
     from mmgen.cli import UsageError
 
     if path is None:
-        from mmgen.runtime.paper import paper_scenario
+        from mmgen.runtime.builders.paper import paper_scenario
 
         return paper_scenario(), None
-    from mmgen.runtime.scenario import ScenarioError, load_scenario
+    from mmgen.runtime.scenario import ScenarioError
+    from mmgen.runtime.toml_io import load_scenario
 
     path = Path(path)
     if not path.is_file():

@@ -173,7 +173,7 @@ def test_a_file_on_disk_loads_and_a_missing_one_is_one_line(tmp_path):
     assert load_scenario(path).name == "small"
     with pytest.raises(ScenarioError) as info:
         load_scenario(tmp_path / "absent.toml")
-    assert info.value.problems == ["cannot read the scenario file: No such file or directory"]
+    assert info.value.problems == ["the scenario file does not exist"]
 
 
 # ------------------------------------------------------------ structure rules, one test each

@@ -245,9 +245,14 @@ def test_max_steps_ends_the_run_with_a_report(solver_dir):
 
 
 def test_bad_settings_are_one_clear_error(solver_dir):
-    scenario = make_scenario(SMALL, seed=0, output_interval=0.0)
-    with pytest.raises(sim.SimulationError, match="output_interval must be > 0, got 0.0"):
-        sim.simulate(scenario, "c", solver_output=solver_dir)
+    from mmgen.runtime.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match="settings output_interval: expected a number > 0, got 0"):
+        make_scenario(SMALL, seed=0, output_interval=0.0)
+    scenario = make_scenario(SMALL, seed=0)
+    with pytest.raises(sim.SimulationError, match="initial_state: expected"):
+        sim.simulate(dataclasses.replace(scenario, initial_state=scenario.initial_state[:-1]), "c",
+                     solver_output=solver_dir)
     with pytest.raises(sim.SimulationError, match="unknown scipy method 'RK99'"):
         sim.simulate(make_scenario(SMALL, seed=0), "scipy", scipy_method="RK99", solver_output=solver_dir)
 

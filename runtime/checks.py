@@ -1,0 +1,396 @@
+"""Every problem that keeps a scenario from running, one line each.
+
+:func:`validate` checks in three steps, each only when the one before found
+nothing (a later step would only repeat an earlier problem in other words):
+
+1. the values: array sizes for the shape, every parameter in its range;
+2. the start, with the model: every avoidance value finite and > 0 (each
+   body strictly inside the workspace, outside every ellipse, rod and other
+   robot, speeds below their limits, joints away from the singularities),
+   and L(x(0)) finite, with the term that overflows named;
+3. the targets: each reachable, with room for the gripper in its whole
+   target disk (clearance rt_i + l_n + e3 from walls, ellipses, rods and
+   other targets).
+
+The model is evaluated in numpy doubles with floating-point errors silenced:
+a value of 1e308 or 5e-324 gives inf or nan, which is reported by name,
+never an OverflowError.  :func:`solver_start_problems` adds what needs the
+compiled solver: the controls and xdot at x(0).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mmgen import model
+from mmgen.layout import parameter_layout, robot_pairs
+from mmgen.shape import Shape
+
+from .names import WALL_SIDES, body_name, describe_avoidance, fmt, point, speed_name, state_component_name
+from .scenario import RunSettings, Scenario
+
+
+class QuietOps:
+    """The model's math interface in numpy doubles: inf and nan instead of exceptions."""
+
+    name = "numpy"
+    pi = np.float64(math.pi)
+    sin, cos, tan, sqrt, fabs = np.sin, np.cos, np.tan, np.sqrt, np.fabs
+
+    @staticmethod
+    def clip01(x):
+        return np.clip(x, 0.0, 1.0)
+
+
+def _doubles(values) -> list:
+    return [np.float64(v) for v in np.asarray(values, dtype=float).ravel()]
+
+
+# ------------------------------------------------------------ 1. values
+
+_RULES = {"eta": "> 0", "link_length": "> 0", "platform_width": "> 0", "clearance": ">= 0",
+          "vmax": "> 0", "phi_max": "(0, pi/2)", "wmax": "> 0", "limit_floor": ">= 0",
+          "target": "finite", "ellipse": "finite", "rod": "finite", "alpha": "> 0", "gamma": "> 0",
+          "sigma": "> 0", "phi": "> 0", "beta": "> 0", "xi": "> 0", "delta": "> 0"}
+
+
+def _array(value, what: str, problems: list) -> np.ndarray | None:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        problems.append(f"{what}: expected an array of numbers, got {type(value).__name__}")
+        return None
+
+
+def value_problems(scenario: Scenario) -> list[str]:
+    """Sizes and ranges of every parameter, the state and the target radii."""
+    shape, problems = scenario.shape, []
+    if not isinstance(shape, Shape):
+        return [f"shape: expected a mmgen.Shape, got {type(shape).__name__}"]
+    if not isinstance(scenario.settings, RunSettings):
+        problems.append(f"settings: expected a RunSettings, got {type(scenario.settings).__name__}")
+    layout = parameter_layout(shape)
+    p = _array(scenario.parameters, "parameters", problems)
+    x0 = _array(scenario.initial_state, "initial_state", problems)
+    radius = _array(scenario.target_radius, "target_radius", problems)
+    if problems:
+        return problems
+    if p.shape != (layout.size,):
+        return [f"parameters: expected {layout.size} values for {shape.name}, got shape {p.shape}"]
+    if x0.shape != (shape.state_size,):
+        return [f"initial_state: expected {shape.state_size} values for {shape.name}, got shape {x0.shape}"]
+    if radius.shape != (shape.N,):
+        return [f"target_radius: expected {shape.N} values, got shape {radius.shape}"]
+    for f in layout:
+        values = p[f.offset:f.offset + f.size]
+        rule = _RULES[f.name]
+        ok = np.isfinite(values)
+        if rule == "> 0":
+            ok &= values > 0
+        elif rule == ">= 0":
+            ok &= values >= 0
+        elif rule == "(0, pi/2)":
+            ok &= (values > 0) & (values < math.pi / 2)
+        if f.name == "phi":      # entries of a robot against itself are unused
+            N, B = shape.N, shape.bodies
+            unused = np.zeros((N, N, B, B), bool)
+            for i in range(N):
+                unused[i, i] = True
+            ok |= unused.ravel()
+        if not ok.all():
+            bad = np.flatnonzero(~ok)
+            names = f.slot_names()
+            first = ", ".join(f"{names[k]} = {fmt(values[k])}" for k in bad[:3])
+            more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
+            problems.append(f"parameter {f.name} must be {rule}: {first}{more}")
+    if layout["ellipse"].size:
+        axes = p[layout["ellipse"].offset:][:layout["ellipse"].size].reshape(shape.q, 5)[:, 2:4]
+        for l in np.flatnonzero(~(axes > 0).all(axis=1)):
+            problems.append(f"ellipse {l + 1}: semi-axes must be > 0, got {fmt(axes[l, 0])}, {fmt(axes[l, 1])}")
+    if layout["rod"].size:
+        rods = p[layout["rod"].offset:][:layout["rod"].size].reshape(shape.z, 4)
+        same = (rods[:, 0] == rods[:, 2]) & (rods[:, 1] == rods[:, 3])
+        for k in np.flatnonzero(same):
+            problems.append(f"rod {k + 1}: start and end are the same point; a rod needs length > 0")
+    for k in np.flatnonzero(~np.isfinite(x0)):
+        problems.append(f"initial_state[{k}] ({state_component_name(shape, int(k))}) must be finite, "
+                        f"got {x0[k]}")
+    for i in np.flatnonzero(~(np.isfinite(radius) & (radius > 0))):
+        problems.append(f"robot {i + 1} target_radius must be > 0, got {fmt(radius[i])}")
+    return problems
+
+
+# ------------------------------------------------------------ 2. the start
+
+class _Start:
+    """The model at x(0) in quiet doubles: L, avoidance values, body centres and radii."""
+
+    def __init__(self, scenario: Scenario):
+        shape = self.shape = scenario.shape
+        self.p = _doubles(scenario.parameters)
+        self.view = model.ParameterView(shape, self.p)
+        with np.errstate(all="ignore"):
+            self.q_state, self.nu = model.split_state(shape, _doubles(scenario.initial_state))
+            self.kinetic = [model.kinetic_variables(s) for s in self.nu]
+            self.L, self.values = model.lyapunov_parts(QuietOps, shape, self.q_state, self.kinetic, self.p)
+            self.radii = self.view.radii(QuietOps)
+            self.centres = [model.body_centres(QuietOps, q[0], q[1], self.view.link_length, list(q[2:]))
+                            for q in self.q_state]
+
+
+_INPUTS = {
+    "wall": "its position and angles, the body radius ([geometry]) or the workspace size",
+    "ellipse": "its position and angles, the body radius or the ellipse's centre, semi_axes",
+    "rod": "its position and angles, the body radius or the rod's start and end",
+    "robot_pair": "the two robots' positions and angles or the body radii",
+    "speed": "its v, omega or the limits vmax, phi_max, wmax, platform_length",
+    "joint": "its theta",
+}
+
+
+def _nonfinite_avoidance(start: _Start) -> list[str]:
+    values = np.asarray(model.flatten_avoidance(start.values), dtype=float)
+    problems = []
+    for k in np.flatnonzero(~np.isfinite(values)):
+        what = describe_avoidance(start.shape, int(k))
+        problems.append(f"{what['text']}: its avoidance value at the start is {values[k]} (must be finite; "
+                        f"a value among {_INPUTS[what['family']]} is too large or too small)")
+    return problems
+
+
+def _joint_problem(i: int, theta, k: int, n: int) -> str:
+    """Words for joint-limit value k (S_i,k+1) of robot i being <= 0."""
+    if k == 2 * n - 2:
+        return (f"robot {i + 1} theta[1] (th_1) = {fmt(theta[1])}: link 1 must stay strictly within "
+                f"(-pi/2, pi/2) of the platform")
+    m = 2 + k // 2
+    what = "straight (th_m = 0)" if k % 2 == 0 else "folded back (|th_m| = pi)"
+    return (f"robot {i + 1} theta[{m}] (th_{m}) = {fmt(theta[m])}: link {m} is {what}, a singularity; "
+            f"links 2..n need 0 < |th_m| < pi")
+
+
+def _domain_problems(start: _Start) -> list[str]:
+    """Every avoidance function of L at the initial state that is not > 0, in words."""
+    shape, view, values, radii, centres = start.shape, start.view, start.values, start.radii, start.centres
+    problems = []
+    sides = [f"{side} wall: {formula}" for side, formula in
+             zip(WALL_SIDES, ("x_c - r", "y_c - r", "eta1 - (x_c + r)", "eta2 - (y_c + r)"))]
+    for i in range(shape.N):
+        for m in range(shape.bodies):
+            body = f"robot {i + 1} {body_name(shape, m)}"
+            for s, value in enumerate(values["wall"][i][m]):
+                if not value > 0:
+                    problems.append(f"{body} starts outside the workspace: its protective circle "
+                                    f"(radius {fmt(radii[m])}) at {point(centres[i][m])} crosses the "
+                                    f"{sides[s]} = {fmt(value)} (must be > 0)")
+            for l, value in enumerate(values["ellipse"][i][m]):
+                if not value > 0:
+                    problems.append(f"{body} starts inside ellipse {l + 1} (grown by the body radius "
+                                    f"{fmt(radii[m])}): EO = {fmt(value)} (must be > 0)")
+            for k, value in enumerate(values["rod"][i][m]):
+                if not value > 0:
+                    problems.append(f"{body} starts on rod {k + 1}: its centre {point(centres[i][m])} is "
+                                    f"closer to the rod than its radius {fmt(radii[m])} "
+                                    f"(RO = {fmt(value)}, must be > 0)")
+    for pair, (i, j) in enumerate(robot_pairs(shape.N)):
+        for m in range(shape.bodies):
+            for u in range(shape.bodies):
+                value = values["robot_pair"][pair][m][u]
+                if not value > 0:
+                    a, b = centres[i][m], centres[j][u]
+                    distance = np.hypot(a[0] - b[0], a[1] - b[1])
+                    problems.append(f"robot {i + 1} {body_name(shape, m)} overlaps robot {j + 1} "
+                                    f"{body_name(shape, u)}: centres {fmt(distance)} apart, "
+                                    f"radii sum {fmt(radii[m] + radii[u])} (MO = {fmt(value)}, must be > 0)")
+    with np.errstate(all="ignore"):
+        w0_max = view.vmax * np.tan(view.phi_max) / view.link_length[0]
+    limits = [("v", "vmax", view.vmax), ("omega[0] (w_0)", "vmax tan(phi_max) / l_0", w0_max)]
+    limits += [(f"omega[{m}] (w_{m})", f"wmax[{m - 1}]", view.wmax[m - 1]) for m in range(1, shape.n + 1)]
+    for i in range(shape.N):
+        for r, value in enumerate(values["speed"][i]):
+            if not value > 0:
+                label, limit_name, limit = limits[r]
+                problems.append(f"robot {i + 1} {label} = {fmt(start.nu[i][r])}: its size must be below "
+                                f"{limit_name} = {fmt(limit)}")
+        theta = [float(t) for t in start.q_state[i][2:]]
+        for k, value in enumerate(values["joint"][i]):
+            if not value > 0:
+                problems.append(_joint_problem(i, theta, k, shape.n))
+    return problems
+
+
+def _barrier_terms(start: _Start):
+    """(robot, words, weight name, weight, value name, value) of every barrier term w / a of L."""
+    shape, view, values = start.shape, start.view, start.values
+    for i in range(shape.N):
+        for m in range(shape.bodies):
+            body = f"robot {i + 1} {body_name(shape, m)}"
+            for s, a in enumerate(values["wall"][i][m]):
+                yield i, f"{body} against the {WALL_SIDES[s]} wall", "alpha", view.alpha(i, m)[s], "W", a
+            for l, a in enumerate(values["ellipse"][i][m]):
+                yield i, f"{body} against ellipse {l + 1}", "gamma", view.gamma(i, m, l), "EO", a
+            for k, a in enumerate(values["rod"][i][m]):
+                yield i, f"{body} against rod {k + 1}", "sigma", view.sigma(i, m, k), "RO", a
+        for r, a in enumerate(values["speed"][i]):
+            yield i, f"robot {i + 1} speed limit on {speed_name(r)}", "beta", view.beta(i)[r], "U", a
+        for k, a in enumerate(values["joint"][i]):
+            yield i, f"robot {i + 1} joint limit {k + 1}", "xi", view.xi(i)[k], "S", a
+    for pair, (i, j) in enumerate(robot_pairs(shape.N)):
+        for m in range(shape.bodies):
+            for u in range(shape.bodies):
+                a = values["robot_pair"][pair][m][u]
+                text = f"robot {i + 1} {body_name(shape, m)} against robot {j + 1} {body_name(shape, u)}"
+                yield i, text, "phi", view.phi(i, j, m, u), "MO", a
+                yield j, text, "phi", view.phi(j, i, u, m), "MO", a
+
+
+def _lyapunov_problems(start: _Start) -> list[str]:
+    """Why L(x(0)) is not finite: the terms that overflow, by name (empty when it is finite)."""
+    if np.isfinite(start.L):
+        return []
+    shape, view = start.shape, start.view
+    problems = []
+    barrier = [np.float64(0.0)] * shape.N
+    limit = [np.float64(0.0)] * shape.N
+    with np.errstate(all="ignore"):
+        for i, text, weight_name, w, value_name, a in _barrier_terms(start):
+            term = w / a
+            if weight_name in ("beta", "xi"):
+                limit[i] = limit[i] + term
+            else:
+                barrier[i] = barrier[i] + term
+            if not np.isfinite(term):
+                problems.append(f"L(x(0)) is not finite: {text}: {weight_name} / {value_name} = "
+                                f"{fmt(w)} / {fmt(a)} = {term} (a weight too large or a value too close to 0)")
+        if problems:
+            return problems[:5] + ([f"... and {len(problems) - 5} more terms of L that overflow"]
+                                   if len(problems) > 5 else [])
+        for i in range(shape.N):
+            x, y = start.q_state[i][0], start.q_state[i][1]
+            target = view.target(i)
+            F = model.target_attraction(x, y, target)
+            kinetic = sum(start.kinetic[i])
+            parts = [("F_i = |end-effector - target|^2 / 2",
+                      F, f"end-effector {point((x, y))}, target {point(target)}"),
+                     ("the kinetic energy (v^2 + |w|^2) / 2", kinetic, "v and omega too large"),
+                     ("F_i R_i (attraction times the obstacle barriers)", F * barrier[i],
+                      f"F_i = {fmt(F)}, R_i = {fmt(barrier[i])}"),
+                     ("(F_i + limit_floor) R_i^lim (the speed and joint barriers)",
+                      (F + view.limit_floor) * limit[i],
+                      f"F_i + limit_floor = {fmt(F + view.limit_floor)}, R_i^lim = {fmt(limit[i])}")]
+            for what, value, why in parts:
+                if not np.isfinite(value):
+                    problems.append(f"L(x(0)) is not finite: robot {i + 1} {what} = {value} ({why})")
+                    break
+    return problems or [f"L(x(0)) = {start.L}: the sum of its finite terms overflows"]
+
+
+def start_problems(scenario: Scenario) -> list[str]:
+    """Step 2 of :func:`validate` (assumes step 1 passed)."""
+    start = _Start(scenario)
+    problems = _nonfinite_avoidance(start)
+    if problems:
+        return problems
+    return _domain_problems(start) or _lyapunov_problems(start)
+
+
+# ------------------------------------------------------------ 3. the targets
+
+def target_clearance_radius(scenario: Scenario) -> np.ndarray:
+    """rt_i + l_n + e3: the gripper's circle fits around any point of target disk i."""
+    view = scenario.view()
+    return np.asarray(scenario.target_radius, float) + view.link_length[-1] + view.clearance[2]
+
+
+def _closest(target, rod):
+    a1, b1, a2, b2 = rod
+    da, db = a2 - a1, b2 - b1
+    lam = min(max(((target[0] - a1) * da + (target[1] - b1) * db) / (da * da + db * db), 0.0), 1.0)
+    return a1 + lam * da, b1 + lam * db
+
+
+def target_problems(scenario: Scenario) -> list[str]:
+    shape = scenario.shape
+    view = model.ParameterView(shape, _doubles(scenario.parameters))
+    eta1, eta2 = view.eta
+    with np.errstate(all="ignore"):
+        reach = _doubles(target_clearance_radius(scenario))
+    problems = []
+    needs = "rt + l_n + e3"
+    with np.errstate(all="ignore"):
+        for i in range(shape.N):
+            target, R = view.target(i), reach[i]
+            where = f"robot {i + 1} target {point(target)}"
+            if not (0 < target[0] < eta1 and 0 < target[1] < eta2):
+                problems.append(f"{where} is outside the workspace [0, {fmt(eta1)}] x [0, {fmt(eta2)}]")
+                continue
+            walls = model.wall_avoidance(target[0], target[1], R, eta1, eta2)
+            if not min(walls) > 0:
+                problems.append(f"{where} is too close to a wall: the gripper anywhere in the target disk "
+                                f"needs {needs} = {fmt(R)} from every wall, it has {fmt(min(walls) + R)}")
+            for l in range(shape.q):
+                o1, o2, A, B, psi = view.ellipse(l)
+                frame = model.ellipse_frame(QuietOps, psi)
+                if not model.ellipse_avoidance(target[0], target[1], R, o1, o2, A, B, *frame) > 0:
+                    inside = not model.ellipse_avoidance(target[0], target[1], 0.0, o1, o2, A, B, *frame) > 0
+                    problems.append(f"{where} is {'inside' if inside else 'too close to'} ellipse {l + 1}: "
+                                    f"the gripper anywhere in the target disk needs clearance {needs} = {fmt(R)}")
+            for k in range(shape.z):
+                rod = view.rod(k)
+                if not model.rod_avoidance(QuietOps, target[0], target[1], R, *rod) > 0:
+                    c, d = _closest(target, rod)
+                    problems.append(f"{where} is too close to rod {k + 1}: "
+                                    f"{fmt(np.hypot(target[0] - c, target[1] - d))} from it, the gripper "
+                                    f"anywhere in the target disk needs {needs} = {fmt(R)}")
+        for i, j in robot_pairs(shape.N):
+            a, b = view.target(i), view.target(j)
+            distance, need = np.hypot(a[0] - b[0], a[1] - b[1]), reach[i] + reach[j]
+            if not distance > need:
+                problems.append(f"robots {i + 1} and {j + 1} have targets {fmt(distance)} apart: both "
+                                f"grippers fit only if they are more than {fmt(need)} apart")
+    return problems
+
+
+# ------------------------------------------------------------ all of it
+
+def validate(scenario: Scenario) -> list[str]:
+    """Every problem that keeps ``scenario`` from running, one line each (empty: it can run)."""
+    problems = value_problems(scenario)
+    if problems:
+        return problems
+    problems = start_problems(scenario)
+    return problems + target_problems(scenario)
+
+
+def solver_start_problems(scenario: Scenario, solver) -> list[str]:
+    """What the compiled solver finds non-finite at x(0): L, avoidance values, controls, xdot.
+
+    For a scenario :func:`validate` accepted; the generated code computes the
+    controls from the exact derivative of L, which the Python model does not
+    differentiate, so a control that overflows (a length of 1e-300) shows here.
+    """
+    shape = scenario.shape
+    with np.errstate(all="ignore"):
+        out = solver.evaluate(np.asarray(scenario.initial_state, float), np.asarray(scenario.parameters, float))
+    problems = []
+    if not np.isfinite(out["lyapunov"]).all():
+        problems.append(f"L(x(0)) computed by the solver is {float(np.ravel(out['lyapunov'])[0])} (must be finite)")
+    for k in np.flatnonzero(~np.isfinite(out["avoidance"])):
+        problems.append(f"{describe_avoidance(shape, int(k))['text']}: the solver's avoidance value at the "
+                        f"start is {out['avoidance'][k]} (must be finite)")
+    controls = np.asarray(out["controls"], float)
+    per_robot = shape.n + 2
+    for k in np.flatnonzero(~np.isfinite(controls)):
+        i, r = divmod(int(k), per_robot)
+        problems.append(f"robot {i + 1} control u_{r + 1} at the start is {controls[k]} (must be finite: "
+                        f"a length, weight or angle is too large or too small for doubles)")
+    if not problems:
+        for k in np.flatnonzero(~np.isfinite(out["xdot"])):
+            problems.append(f"xdot of {state_component_name(shape, int(k))} at the start is {out['xdot'][k]} "
+                            f"(must be finite)")
+    return problems
+
+
+__all__ = ["validate", "value_problems", "start_problems", "target_problems", "target_clearance_radius",
+           "solver_start_problems", "QuietOps"]

@@ -1,0 +1,624 @@
+"""The scenario file: TOML read with every problem at once, and written back exactly.
+
+A scenario is the parameter vector p (laid out by
+:func:`mmgen.layout.parameter_layout`), the initial state, each robot's
+target radius and the run settings.  The shape (N, n, q, z) is not written in
+the file: it is the number of ``[[robot]]`` tables, of link lengths, of
+``[[ellipse]]`` and of ``[[rod]]`` tables.
+
+The tables (a commented example: ``scenarios/two_robots.toml`` beside this
+module, written by ``mmgen scenario --example``; lengths in workspace units,
+angles in radians):
+
+- ``[workspace]`` size = [eta1, eta2];
+- ``[geometry]`` platform_length (l_0), platform_width (b_0), links
+  (l_1..l_n), clearance (e1, e2, e3);
+- ``[limits]`` vmax, phi_max, wmax (one number or n), limit_floor (eps, default 0);
+- ``[weights]`` alpha, beta, gamma, sigma, phi, xi, delta for every robot,
+  each as one number or in a longer form (see :func:`_weight_forms`);
+- ``[run]`` the :class:`RunSettings` fields and the default target_radius;
+- ``[[robot]]`` position (end-effector), theta (th_0..th_n), v and omega
+  (default 0), target, target_radius, and ``[robot.weights]`` overrides;
+- ``[[ellipse]]`` centre, semi_axes, rotation; ``[[rod]]`` start, end.
+
+Loading checks the file in three passes and reports every problem of a pass
+at once, one line each: the bytes (a readable UTF-8 text file, a UTF-8 BOM is
+accepted; UTF-16, Latin-1, binary data, a folder or an unreadable name get one
+line saying so), then the structure and the value ranges (which key, what was
+expected, what was found; a missing ``[geometry] links`` or ``[[robot]]``
+table does not hide the rest: the file is read on with a provisional shape),
+then, when those are sound, the physics with the model
+(:func:`mmgen.runtime.checks.validate`).
+"""
+from __future__ import annotations
+
+import codecs
+import errno
+import math
+import os
+import tomllib
+from dataclasses import asdict, fields
+from pathlib import Path
+
+import numpy as np
+
+from mmgen.exits import ENVIRONMENT
+from mmgen.fileio import atomic_write_text
+from mmgen.layout import parameter_layout
+from mmgen.shape import Shape, ShapeError
+
+from .checks import validate
+from .names import fmt, inside, interval, kind, point
+from .scenario import NONNEGATIVE, POSITIVE, RunSettings, Scenario, ScenarioError, as_real, setting_problem
+
+_TOP_KEYS = {"name", "description", "workspace", "geometry", "limits", "weights", "run",
+             "robot", "ellipse", "rod"}
+_WEIGHT_KEYS = ("alpha", "beta", "gamma", "sigma", "phi", "xi", "delta")
+_ROBOT_KEYS = {"position", "theta", "v", "omega", "target", "target_radius", "weights"}
+
+
+class _Reader:
+    """Walks the TOML tables, converting values and collecting problems."""
+
+    def __init__(self):
+        self.problems: list[str] = []
+
+    def problem(self, text: str):
+        self.problems.append(text)
+
+    def keys(self, table: dict, allowed, where: str):
+        for key in table:
+            if key not in allowed:
+                self.problem(f"{where}: unknown key {key!r} (expected one of: {', '.join(sorted(allowed))})")
+
+    def table(self, data: dict, key: str, required: bool = True) -> dict | None:
+        if key not in data:
+            if required:
+                self.problem(f"missing table [{key}]")
+            return None
+        value = data[key]
+        if not isinstance(value, dict):
+            self.problem(f"{key}: expected a table [{key}], got {kind(value)}")
+            return None
+        return value
+
+    def tables(self, data: dict, key: str) -> list:
+        value = data.get(key, [])
+        if isinstance(value, dict):
+            value = [value]
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            self.problem(f"{key}: expected [[{key}]] tables, got {kind(value)}")
+            return []
+        return value
+
+    def number(self, value, where: str, low=None, high=None, low_open=True, high_open=True,
+               what: str | None = None) -> float:
+        """A finite real in the given interval, or nan after recording a problem."""
+        expected = what or interval(low, high, low_open, high_open)
+        real = as_real(value)
+        if real is None:
+            self.problem(f"{where}: expected {expected}, got {kind(value)}")
+            return math.nan
+        if not inside(real, low, high, low_open, high_open):
+            self.problem(f"{where}: expected {expected}, got {fmt(real)}")
+            return math.nan
+        return real
+
+    def vector(self, value, count: int, where: str, meaning: str, **bounds) -> list[float]:
+        """Exactly ``count`` numbers; ``meaning`` says what they are (for the message)."""
+        if not isinstance(value, list) or len(value) != count or any(isinstance(v, list) for v in value):
+            if not isinstance(value, list):
+                got = kind(value)
+            elif any(isinstance(v, list) for v in value):
+                got = "a nested list"
+            else:
+                got = f"{len(value)} numbers"
+            self.problem(f"{where}: expected a list of {count} numbers ({meaning}), got {got}")
+            return [math.nan] * count
+        return [self.number(v, f"{where}[{k}]", **bounds) for k, v in enumerate(value)]
+
+    def required(self, table: dict, key: str, where: str, expected: str):
+        if key not in table:
+            self.problem(f"{where}: missing {key!r} ({expected})")
+            return None
+        return table[key]
+
+    def weight(self, value, forms, where: str, **bounds) -> np.ndarray:
+        """A weight in one of its accepted forms, broadcast to the full per-robot block.
+
+        ``forms``: [(shape of the written value, description, function to the full block)].
+        """
+        array = _numeric_array(value)
+        if array is not None:
+            for shape, _, expand in forms:
+                if array.shape == shape:
+                    flat = [self.number(array[idx], where + "".join(f"[{k}]" for k in idx), **bounds)
+                            for idx in np.ndindex(*shape)]
+                    return expand(np.array(flat, dtype=float).reshape(shape))
+        described = "; or ".join(text for _, text, _ in forms)
+        self.problem(f"{where}: expected {described}; got {_describe_value(value)}")
+        return forms[0][2](np.float64(math.nan))
+
+
+def _describe_value(value) -> str:
+    array = _numeric_array(value)
+    if array is None:
+        return kind(value)
+    if array.ndim == 0:
+        return f"the number {array.item()}"
+    return "an array of shape " + " x ".join(str(s) for s in array.shape)
+
+
+def _numeric_array(value):
+    """A rectangular nested list of numbers as an array (object dtype kept for the checks), else None."""
+    try:
+        array = np.array(value, dtype=object)
+    except ValueError:
+        return None
+    if any(isinstance(v, (list, dict, str)) for v in array.ravel()) and array.ndim > 0:
+        return None
+    if array.ndim == 0 and not isinstance(value, (int, float)):
+        return None
+    return array
+
+
+def _weight_forms(shape: Shape, name: str):
+    """Accepted written shapes of weight ``name`` for one robot, each with its expansion
+    to the robot's full block (the first form, one number, sets every entry)."""
+    B, n, q, z, N = shape.bodies, shape.n, shape.q, shape.z, shape.N
+    if name == "alpha":
+        full = (B, 4)
+        forms = [((4,), "4 numbers (left, lower, right, upper wall; every body)",
+                  lambda a: np.tile(a, (B, 1))),
+                 ((B, 4), f"{B} rows of 4 (body x wall side)", lambda a: a)]
+    elif name in ("beta", "delta"):
+        full = (n + 2,)
+        label = "speed limits of v, w_0, w_1..w_n" if name == "beta" else "h = 1..n+2: v, w_0, w_1..w_n"
+        forms = [((n + 2,), f"{n + 2} numbers ({label})", lambda a: a)]
+    elif name == "xi":
+        full = (2 * n - 1,)
+        forms = [((2 * n - 1,), f"{2 * n - 1} numbers (joint limits p = 1..2n-1)", lambda a: a)]
+    elif name in ("gamma", "sigma"):
+        count, what = (q, "ellipse") if name == "gamma" else (z, "rod")
+        full = (B, count)
+        forms = [((count,), f"{count} numbers (one per {what}, every body)", lambda a: np.tile(a, (B, 1))),
+                 ((B, count), f"{B} rows of {count} (body x {what})", lambda a: a)]
+    else:  # phi: body m of this robot against body u of another
+        full = (N, B, B)
+        forms = [((B, B), f"{B} rows of {B} (this robot's body x the other's body; every other robot)",
+                  lambda a: np.broadcast_to(a, (N, B, B)).copy()),
+                 ((N, B, B), f"{N} blocks of {B} x {B} (other robot x body x body)", lambda a: a)]
+    return [((), "one number (every entry)", lambda a: np.full(full, float(a)))] + forms
+
+
+def _weight_block_shape(shape: Shape, name: str) -> tuple:
+    """The full per-robot block of weight ``name`` (what the one-number form expands to)."""
+    return _weight_forms(shape, name)[0][2](np.float64(0)).shape
+
+
+def _read_weights(reader: _Reader, table: dict, shape: Shape, where: str) -> dict:
+    reader.keys(table, _WEIGHT_KEYS, where)
+    values = {}
+    for name in _WEIGHT_KEYS:
+        if name in table:
+            values[name] = reader.weight(table[name], _weight_forms(shape, name), f"{where} {name}",
+                                         **POSITIVE)
+    return values
+
+
+def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
+    """A Scenario from a TOML document already read into ``data``; raises ScenarioError."""
+    reader = _Reader()
+    reader.keys(data, _TOP_KEYS, "top level")
+    title = data.get("name", Path(source).stem if source else "scenario")
+    if not isinstance(title, str) or not title.strip():
+        reader.problem(f"name: expected a non-empty string, got {kind(title)}")
+        title = "scenario"
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        reader.problem(f"description: expected a string, got {kind(description)}")
+        description = ""
+
+    workspace = reader.table(data, "workspace") or {}
+    geometry = reader.table(data, "geometry") or {}
+    limits = reader.table(data, "limits") or {}
+    weights = reader.table(data, "weights", required=False) or {}
+    run = reader.table(data, "run", required=False) or {}
+    robots = reader.tables(data, "robot")
+    ellipses = reader.tables(data, "ellipse")
+    rods = reader.tables(data, "rod")
+
+    reader.keys(geometry, {"platform_length", "platform_width", "links", "clearance"}, "[geometry]")
+    links_value = reader.required(geometry, "links", "[geometry]", "a list of n >= 1 link lengths l_1..l_n")
+    if links_value is not None and not (isinstance(links_value, list) and links_value):
+        reader.problem(f"[geometry] links: expected a list of n >= 1 link lengths l_1..l_n, "
+                       f"got {kind(links_value)}")
+        links_value = None
+    if not robots:
+        reader.problem("no [[robot]] table: expected one per robot (N >= 1)")
+    # Without the links or the robots the shape is not known; the file is read
+    # on with a provisional one, so that its other problems are reported too.
+    provisional = links_value is None or not robots
+    try:
+        shape = Shape(max(1, len(robots)), len(links_value) if links_value is not None
+                      else _links_from_robots(robots), len(ellipses), len(rods))
+    except ShapeError as exc:
+        reader.problem(f"the shape counted from the tables: {exc}")
+        raise ScenarioError(reader.problems, source) from None
+    N, n = shape.N, shape.n
+    layout = parameter_layout(shape)
+    p = np.full(layout.size, math.nan)
+
+    def put(field_name, value, *index):
+        f = layout[field_name]
+        if f.size == 0:          # e.g. gamma without ellipses
+            return
+        if index:
+            start = f.index(*index, *([0] * (len(f.dims) - len(index))))
+            block = int(np.prod(f.extents[len(index):])) if len(f.dims) > len(index) else 1
+            p[start:start + block] = np.ravel(value)
+        else:
+            p[f.offset:f.offset + f.size] = np.ravel(value)
+
+    # workspace and robot geometry
+    reader.keys(workspace, {"size"}, "[workspace]")
+    size = reader.required(workspace, "size", "[workspace]", "[eta1, eta2], the x and y extent")
+    put("eta", reader.vector(size, 2, "[workspace] size", "eta1, eta2", **POSITIVE)
+        if size is not None else [math.nan] * 2)
+    l0 = reader.required(geometry, "platform_length", "[geometry]", "l_0, a number > 0")
+    put("link_length", [reader.number(l0, "[geometry] platform_length", **POSITIVE) if l0 is not None
+                        else math.nan]
+        + ([reader.number(v, f"[geometry] links[{k}]", **POSITIVE) for k, v in enumerate(links_value)]
+           if links_value is not None else [math.nan] * n))
+    b0 = reader.required(geometry, "platform_width", "[geometry]", "b_0, a number > 0")
+    put("platform_width", reader.number(b0, "[geometry] platform_width", **POSITIVE) if b0 is not None
+        else math.nan)
+    clearance = reader.required(geometry, "clearance", "[geometry]", "[e1, e2, e3], numbers >= 0")
+    put("clearance", reader.vector(clearance, 3, "[geometry] clearance", "e1, e2, e3", **NONNEGATIVE)
+        if clearance is not None else [math.nan] * 3)
+
+    # limits
+    reader.keys(limits, {"vmax", "phi_max", "wmax", "limit_floor"}, "[limits]")
+    vmax = reader.required(limits, "vmax", "[limits]", "a number > 0")
+    put("vmax", reader.number(vmax, "[limits] vmax", **POSITIVE) if vmax is not None else math.nan)
+    phi_max = reader.required(limits, "phi_max", "[limits]", "the steering limit in (0, pi/2) rad")
+    put("phi_max", reader.number(phi_max, "[limits] phi_max", low=0.0, high=math.pi / 2,
+                                 what="a steering angle in (0, pi/2) rad")
+        if phi_max is not None else math.nan)
+    wmax = reader.required(limits, "wmax", "[limits]", f"a number > 0 or a list of {n}")
+    if wmax is None:
+        put("wmax", [math.nan] * n)
+    elif isinstance(wmax, list):
+        put("wmax", reader.vector(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE))
+    else:
+        put("wmax", [reader.number(wmax, "[limits] wmax", **POSITIVE)] * n)
+    put("limit_floor", reader.number(limits.get("limit_floor", 0.0), "[limits] limit_floor", **NONNEGATIVE))
+
+    # obstacles
+    for l, table in enumerate(ellipses):
+        where = f"ellipse {l + 1}"
+        reader.keys(table, {"centre", "semi_axes", "rotation"}, where)
+        centre = reader.required(table, "centre", where, "[x, y]")
+        axes = reader.required(table, "semi_axes", where, "[A, B], numbers > 0")
+        values = (reader.vector(centre, 2, f"{where} centre", "x, y") if centre is not None else [math.nan] * 2)
+        values += (reader.vector(axes, 2, f"{where} semi_axes", "A, B", **POSITIVE)
+                   if axes is not None else [math.nan] * 2)
+        values.append(reader.number(table.get("rotation", 0.0), f"{where} rotation"))
+        put("ellipse", values, l)
+    for k, table in enumerate(rods):
+        where = f"rod {k + 1}"
+        reader.keys(table, {"start", "end"}, where)
+        start = reader.required(table, "start", where, "[x, y] of one end")
+        end = reader.required(table, "end", where, "[x, y] of the other end")
+        a = reader.vector(start, 2, f"{where} start", "x, y") if start is not None else [math.nan] * 2
+        b = reader.vector(end, 2, f"{where} end", "x, y") if end is not None else [math.nan] * 2
+        if all(math.isfinite(v) for v in a + b) and a == b:
+            reader.problem(f"{where}: start and end are the same point {point(a)}; a rod needs length > 0")
+        put("rod", a + b, k)
+
+    # run settings
+    reader.keys(run, {f.name for f in fields(RunSettings)} | {"target_radius"}, "[run]")
+    settings = {}
+    for f in fields(RunSettings):
+        if f.name in run:
+            problem = setting_problem(f.name, run[f.name])
+            if problem:
+                reader.problem(f"[run] {f.name}: {problem}")
+            else:
+                settings[f.name] = run[f.name]
+    default_radius = (reader.number(run["target_radius"], "[run] target_radius", **POSITIVE)
+                      if "target_radius" in run else None)
+
+    # weights for every robot, then each robot
+    defaults = _read_weights(reader, weights, shape, "[weights]")
+    radius = np.full(N, math.nan)
+    x0 = np.full(shape.state_size, math.nan)
+    missing: dict[str, list[int]] = {}
+    for i, table in enumerate(robots):
+        where = f"robot {i + 1}"
+        reader.keys(table, _ROBOT_KEYS, where)
+        position = reader.required(table, "position", where, "[x, y] of the end-effector")
+        theta = reader.required(table, "theta", where, f"{n + 1} angles th_0..th_{n} (rad)")
+        target = reader.required(table, "target", where, "[x, y] of the target centre")
+        state = reader.vector(position, 2, f"{where} position", "end-effector x, y") \
+            if position is not None else [math.nan] * 2
+        state += reader.vector(theta, n + 1, f"{where} theta", f"th_0 heading, th_1..th_{n} relative, rad") \
+            if theta is not None else [math.nan] * (n + 1)
+        state.append(reader.number(table.get("v", 0.0), f"{where} v"))
+        state += reader.vector(table.get("omega", [0.0] * (n + 1)), n + 1, f"{where} omega", f"w_0..w_{n}")
+        x0[i * shape.robot_state_size:(i + 1) * shape.robot_state_size] = state
+        put("target", reader.vector(target, 2, f"{where} target", "x, y") if target is not None
+            else [math.nan] * 2, i)
+        if "target_radius" in table:
+            radius[i] = reader.number(table["target_radius"], f"{where} target_radius", **POSITIVE)
+        elif default_radius is not None:
+            radius[i] = default_radius
+        else:
+            reader.problem(f"{where}: missing 'target_radius' (a number > 0; or give one for every "
+                           f"robot as [run] target_radius)")
+        own = table.get("weights", {})
+        if not isinstance(own, dict):
+            reader.problem(f"{where} weights: expected a table [robot.weights], got {kind(own)}")
+            own = {}
+        own = _read_weights(reader, own, shape, f"{where} [robot.weights]")
+        for name in _WEIGHT_KEYS:
+            value = own.get(name, defaults.get(name))
+            if value is None:
+                missing.setdefault(name, []).append(i + 1)
+                value = np.full(_weight_block_shape(shape, name), math.nan)
+            put(name, value, i)
+    for name, which in missing.items():
+        needed = not ((name == "gamma" and shape.q == 0) or (name == "sigma" and shape.z == 0)
+                      or (name == "phi" and N == 1))
+        if not needed:
+            put(name, np.ones(layout[name].size))      # no such terms in L: any value
+        elif len(which) == N:
+            reader.problem(f"[weights] {name}: missing (give it in [weights] for every robot, or in "
+                           f"each robot's [robot.weights])")
+        else:
+            reader.problem(f"robot{'s' if len(which) > 1 else ''} {', '.join(map(str, which))}: no weight "
+                           f"{name!r} (not in [weights] nor in the robot's [robot.weights])")
+
+    if reader.problems or provisional:
+        raise ScenarioError(reader.problems, source)
+    scenario = Scenario(name=title, description=description, shape=shape, parameters=p,
+                        initial_state=x0, target_radius=radius, settings=RunSettings(**settings))
+    problems = validate(scenario)
+    if problems:
+        raise ScenarioError(problems, source)
+    return scenario
+
+
+def _links_from_robots(robots) -> int:
+    """n as the robots' theta lists give it (th_0..th_n), for reading on without [geometry] links."""
+    for table in robots:
+        theta = table.get("theta")
+        if isinstance(theta, list) and len(theta) >= 2:
+            return len(theta) - 1
+    return 1
+
+
+# ------------------------------------------------------------ reading a file
+
+MAX_FILE_BYTES = 64 * 2 ** 20     # a scenario of the largest shapes a solver is built for is a few MiB
+MAX_NESTING = 16                  # tables and arrays; the deepest value a scenario needs is 4 (phi)
+
+_BOMS = ((codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"),
+         (codecs.BOM_UTF16_LE, "UTF-16"), (codecs.BOM_UTF16_BE, "UTF-16"))
+
+
+def _shown(path: Path) -> str:
+    """The path as messages print it: very long names shortened, so the message stays one line."""
+    text = str(path)
+    return text if len(text) <= 100 else f"{text[:60]}...{text[-20:]} ({len(text)} characters)"
+
+
+def _read_error(path: Path, exc: OSError) -> ScenarioError:
+    name, code = path.name, exc.errno
+    if code == errno.ENOENT:
+        return ScenarioError(["the scenario file does not exist"], _shown(path))
+    if code == errno.EISDIR:
+        return ScenarioError(["is a folder, expected a scenario TOML file"], _shown(path))
+    if code == errno.ENAMETOOLONG:
+        return ScenarioError([f"the file name is too long for the file system ({len(name)} characters in "
+                              f"its last part, {len(str(path))} in all)"], _shown(path))
+    if code == errno.ENOTDIR:
+        return ScenarioError(["a part of the path before the file name is not a folder"], _shown(path))
+    if code == errno.ELOOP:
+        return ScenarioError(["the path has a symbolic link loop"], _shown(path))
+    return ScenarioError([f"cannot read the scenario file: {exc.strerror or exc}"], _shown(path),
+                         exit_status=ENVIRONMENT)
+
+
+def read_scenario_bytes(path) -> bytes:
+    """The bytes of a scenario file; one-line ScenarioError when it is not a readable file."""
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR))
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise _read_error(path, exc) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ScenarioError([f"is larger than {MAX_FILE_BYTES // 2 ** 20} MiB: not a scenario file"], _shown(path))
+    return data
+
+
+def decode_scenario(data: bytes, source: str = "<bytes>") -> str:
+    """UTF-8 text of a scenario file (a UTF-8 BOM dropped); one-line ScenarioError otherwise."""
+    for bom, encoding in _BOMS:
+        if data.startswith(bom):
+            raise ScenarioError([f"is {encoding} text (it starts with the byte-order mark "
+                                 f"{bom.hex(' ').upper()}); save it as UTF-8"], source)
+    if data.startswith(codecs.BOM_UTF8):
+        data = data[len(codecs.BOM_UTF8):]
+    zero = data.find(b"\0")
+    if zero >= 0:
+        raise ScenarioError([f"is not a text file (a NUL byte at offset {zero}); a scenario is UTF-8 "
+                             "TOML text"], source)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ScenarioError([f"is not UTF-8 text: byte 0x{data[exc.start]:02X} at line {line}, column "
+                             f"{column} (Latin-1 or another encoding?); save it as UTF-8"], source) from None
+
+
+def _nesting_problem(data: dict) -> str | None:
+    """Where the document nests deeper than MAX_NESTING, or None (walked without recursion)."""
+    stack = [(data, 1, "")]
+    while stack:
+        value, depth, where = stack.pop()
+        if depth > MAX_NESTING:
+            return (f"{where or 'top level'}: nested more than {MAX_NESTING} levels deep (the deepest "
+                    f"scenario value, phi, has 4)")
+        if isinstance(value, dict):
+            stack += [(v, depth + 1, f"{where}.{k}" if where else str(k)) for k, v in value.items()]
+        elif isinstance(value, list):
+            stack += [(v, depth + 1, f"{where}[{k}]") for k, v in enumerate(value)]
+    return None
+
+
+def scenario_from_toml(text: str, source: str = "<string>") -> Scenario:
+    """A Scenario from TOML text; raises ScenarioError listing every problem found."""
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([f"not valid TOML: {exc}"], source) from None
+    except RecursionError:
+        raise ScenarioError([f"not valid TOML here: arrays or inline tables nested too deeply (a scenario "
+                             f"nests at most {MAX_NESTING} levels)"], source) from None
+    problem = _nesting_problem(data)
+    if problem:
+        raise ScenarioError([problem], source)
+    return parse_scenario(data, source)
+
+
+def load_scenario(path) -> Scenario:
+    """Read and check a scenario file; raises ScenarioError listing every problem found."""
+    path = Path(path)
+    source = _shown(path)
+    return scenario_from_toml(decode_scenario(read_scenario_bytes(path), source), source)
+
+
+# ------------------------------------------------------------ TOML writing
+
+def _toml_value(value) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    array = np.asarray(value)
+    if array.ndim == 0:
+        item = array.item()
+        if isinstance(item, (bool, np.bool_)):
+            return "true" if item else "false"
+        if isinstance(item, int):
+            return str(item)
+        return repr(float(item))
+    if array.ndim >= 2 and array.size > 8:      # one row per line, readable and diffable
+        rows = ",\n".join("    " + _toml_value(row) for row in array)
+        return "[\n" + rows + ",\n]"
+    return "[" + ", ".join(_toml_value(v) for v in array) + "]"
+
+
+def _compress(block: np.ndarray, forms):
+    """The smallest written form of one robot's weight block that expands back to it exactly."""
+    for shape, _, expand in forms:
+        if shape == ():
+            candidate = np.asarray(block.ravel()[0]) if block.size else None
+        elif len(shape) < block.ndim and block.shape[-len(shape):] == shape:
+            candidate = block.reshape(-1, *shape)[0]
+        elif block.shape == shape:
+            candidate = block
+        else:
+            continue
+        if candidate is not None and np.array_equal(expand(np.asarray(candidate, float)), block):
+            return candidate
+    return block
+
+
+def _block(scenario: Scenario, name: str, i: int) -> np.ndarray:
+    shape = scenario.shape
+    f = parameter_layout(shape)[name]
+    p = np.asarray(scenario.parameters, float)
+    per_robot = f.size // shape.N
+    full = _weight_block_shape(shape, name)
+    return p[f.offset + i * per_robot:f.offset + (i + 1) * per_robot].reshape(full)
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """The TOML text of ``scenario``; :func:`scenario_from_toml` reads it back exactly."""
+    shape, view = scenario.shape, scenario.view()
+    n, rs = shape.n, shape.robot_state_size
+    x0 = np.asarray(scenario.initial_state, float)
+    out = ["# mmgen scenario: lengths in workspace units, angles in radians, times in time units.",
+           f"# Shape N={shape.N} robots, n={n} links, q={shape.q} ellipses, z={shape.z} rods "
+           "(counted from the tables below).",
+           f"name = {_toml_value(scenario.name)}"]
+    if scenario.description:
+        # a multi-line basic string: the newline after the opening quotes is not part of it
+        text = scenario.description.replace("\\", "\\\\").replace('"', '\\"')
+        out.append(f'description = """\n{text}"""')
+    out += ["", "[workspace]", f"size = {_toml_value(view.eta)}  # eta1 (x extent), eta2 (y extent)",
+            "", "[geometry]",
+            f"platform_length = {_toml_value(view.link_length[0])}  # l_0",
+            f"platform_width = {_toml_value(view.platform_width)}  # b_0",
+            f"links = {_toml_value(view.link_length[1:])}  # l_1..l_{n}",
+            f"clearance = {_toml_value(view.clearance)}  # e1, e2 (platform), e3 (gripper)",
+            "", "[limits]",
+            f"vmax = {_toml_value(view.vmax)}  # |v| < vmax",
+            f"phi_max = {_toml_value(view.phi_max)}  # steering limit (rad): |w_0| < vmax tan(phi_max) / l_0",
+            f"wmax = {_toml_value(view.wmax)}  # |w_m| < wmax[m-1], m = 1..{n}",
+            f"limit_floor = {_toml_value(view.limit_floor)}  # eps added to F_i in the speed and joint "
+            "barriers; 0 = the paper's L"]
+    shared, own = {}, {i: {} for i in range(shape.N)}
+    for name in _WEIGHT_KEYS:
+        if parameter_layout(shape)[name].size == 0:
+            continue
+        forms = _weight_forms(shape, name)
+        blocks = [_block(scenario, name, i) for i in range(shape.N)]
+        if all(np.array_equal(b, blocks[0]) for b in blocks):
+            shared[name] = _compress(blocks[0], forms)
+        else:
+            for i, b in enumerate(blocks):
+                own[i][name] = _compress(b, forms)
+    notes = {"alpha": "walls", "beta": "speed limits v, w_0, w_1..w_n", "gamma": "ellipses",
+             "sigma": "rods", "phi": "other robots", "xi": "joint limits", "delta": "convergence, h = 1..n+2"}
+    out += ["", "[weights]  # every robot; a robot's [robot.weights] overrides"]
+    out += [f"{name} = {_toml_value(value)}  # {notes[name]}" for name, value in shared.items()]
+    settings = asdict(scenario.settings)
+    radius = np.asarray(scenario.target_radius, float)
+    common_radius = bool(np.all(radius == radius[0]))
+    out += ["", "[run]"] + [f"{key} = {_toml_value(value)}" for key, value in settings.items()]
+    if common_radius:
+        out.append(f"target_radius = {_toml_value(radius[0])}  # every robot's arrival disk")
+    for i in range(shape.N):
+        state = x0[i * rs:(i + 1) * rs]
+        out += ["", "[[robot]]",
+                f"position = {_toml_value(state[:2])}  # end-effector",
+                f"theta = {_toml_value(state[2:n + 3])}  # th_0 heading, th_1..th_{n} relative",
+                f"v = {_toml_value(state[n + 3])}",
+                f"omega = {_toml_value(state[n + 4:])}",
+                f"target = {_toml_value(view.target(i))}"]
+        if not common_radius:
+            out.append(f"target_radius = {_toml_value(radius[i])}")
+        if own[i]:
+            out += ["", "[robot.weights]"] + [f"{name} = {_toml_value(value)}" for name, value in own[i].items()]
+    for l in range(shape.q):
+        o1, o2, A, B, psi = view.ellipse(l)
+        out += ["", "[[ellipse]]", f"centre = {_toml_value([o1, o2])}", f"semi_axes = {_toml_value([A, B])}",
+                f"rotation = {_toml_value(psi)}"]
+    for k in range(shape.z):
+        a1, b1, a2, b2 = view.rod(k)
+        out += ["", "[[rod]]", f"start = {_toml_value([a1, b1])}", f"end = {_toml_value([a2, b2])}"]
+    return "\n".join(out) + "\n"
+
+
+def save_scenario(scenario: Scenario, path) -> Path:
+    """Write ``scenario`` as TOML to ``path``, atomically (the old file or the new one, never a part)."""
+    path = Path(path)
+    atomic_write_text(path, scenario_to_toml(scenario))
+    return path

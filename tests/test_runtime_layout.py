@@ -1,0 +1,152 @@
+"""The scenario modules' layout and the data classes that check themselves.
+
+names -> scenario -> checks -> toml_io -> builders.paper -> builders.random:
+each imports only the ones before it (a test reads the imports, including
+those inside functions), and the names code used to import from the single
+``mmgen.runtime.scenario`` still resolve there, to the same objects.
+"""
+from __future__ import annotations
+
+import ast
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from mmgen.runtime import checks, toml_io
+from mmgen.runtime.builders import paper as paper_builder, random as random_builder
+from mmgen.runtime.scenario import RunSettings, Scenario, ScenarioError
+
+RUNTIME = Path(__file__).resolve().parent.parent / "runtime"
+ORDER = ["names", "scenario", "checks", "toml_io", "builders.paper", "builders.random"]
+
+
+def _runtime_imports(module: str) -> set[str]:
+    """The mmgen.runtime modules ``module`` imports anywhere in its source (relative or absolute)."""
+    path = RUNTIME / (module.replace(".", "/") + ".py")
+    package = module.rsplit(".", 1)[0] if "." in module else ""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".") if package else []
+                base = base[:len(base) - (node.level - 1)] if node.level > 1 else base
+                target = ".".join(base + ([node.module] if node.module else []))
+                names = [target] if node.module else [f"{'.'.join(base + [a.name])}".strip(".")
+                                                      for a in node.names]
+            elif (node.module or "").startswith("mmgen.runtime."):
+                names = [node.module[len("mmgen.runtime."):]]
+            else:
+                continue
+            found.update(n.strip(".") for n in names)
+        elif isinstance(node, ast.Import):
+            found.update(a.name[len("mmgen.runtime."):] for a in node.names
+                         if a.name.startswith("mmgen.runtime."))
+    return found
+
+
+@pytest.mark.parametrize("position", range(len(ORDER)))
+def test_each_scenario_module_imports_only_earlier_ones(position):
+    module = ORDER[position]
+    imported = _runtime_imports(module) - {"builders"}
+    later_or_unknown = {m for m in imported if m not in ORDER[:position]}
+    assert not later_or_unknown, f"{module} imports {sorted(later_or_unknown)}"
+
+
+def test_the_single_module_names_still_import_from_scenario():
+    from mmgen.runtime import scenario
+    from mmgen.runtime.scenario import (load_scenario, parse_scenario, random_scenario, save_scenario,
+                                        scenario_from_toml, scenario_to_toml, target_clearance_radius,
+                                        validate)
+
+    assert validate is checks.validate and target_clearance_radius is checks.target_clearance_radius
+    assert (load_scenario, parse_scenario, save_scenario, scenario_from_toml, scenario_to_toml) == (
+        toml_io.load_scenario, toml_io.parse_scenario, toml_io.save_scenario, toml_io.scenario_from_toml,
+        toml_io.scenario_to_toml)
+    assert random_scenario is random_builder.random_scenario
+    with pytest.raises(AttributeError, match="no attribute 'nothing_here'"):
+        scenario.nothing_here   # noqa: B018
+
+
+def test_the_old_paper_module_is_the_builder():
+    from mmgen.runtime import paper
+
+    assert paper.paper_scenario is paper_builder.paper_scenario
+    assert paper.random_layout is random_builder.random_scenario
+    assert paper.PAPER_SEED == paper_builder.PAPER_SEED
+
+
+def test_result_and_checks_name_bodies_alike():
+    from mmgen.runtime import names, result
+
+    assert result.describe_avoidance is names.describe_avoidance
+    assert result.body_name is names.body_name
+
+
+# ------------------------------------------------------------ RunSettings checks itself
+
+FIELDS = [f.name for f in dataclasses.fields(RunSettings)]
+bad_reals = st.one_of(st.just(0.0), st.just(-1e-300), st.floats(max_value=0.0, exclude_max=False),
+                      st.just(math.inf), st.just(-math.inf), st.just(math.nan), st.just(10 ** 400),
+                      st.text(max_size=5), st.booleans(), st.none(), st.lists(st.floats(), max_size=2))
+
+
+@settings(max_examples=150, deadline=None)
+@given(name=st.sampled_from([f for f in FIELDS if f not in ("arrival_speed", "max_steps")]), value=bad_reals)
+def test_a_bad_setting_cannot_be_made(name, value):
+    with pytest.raises(ScenarioError) as info:
+        RunSettings(**{name: value})
+    assert len(info.value.problems) == 1
+    assert info.value.problems[0].startswith(f"settings {name}: expected a number > 0, got ")
+
+
+@settings(max_examples=60, deadline=None)
+@given(value=st.one_of(st.integers(max_value=0), st.floats(), st.booleans(), st.text(max_size=3)))
+def test_max_steps_is_a_positive_integer(value):
+    if isinstance(value, int) and not isinstance(value, bool) and value >= 1:
+        return
+    with pytest.raises(ScenarioError, match="settings max_steps: expected an integer >= 1"):
+        RunSettings(max_steps=value)
+
+
+def test_settings_are_frozen_normalised_and_every_problem_is_listed():
+    s = RunSettings(end_time=50, max_steps=np.int64(10))
+    assert s.end_time == 50.0 and type(s.end_time) is float and type(s.max_steps) is int
+    assert s == RunSettings(end_time=50.0, max_steps=10) and hash(s) == hash(RunSettings(end_time=50.0,
+                                                                                         max_steps=10))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.end_time = 1.0
+    with pytest.raises(ScenarioError) as info:
+        RunSettings(end_time=-1, rtol="x", arrival_speed=-0.5)
+    assert [p.split(":")[0] for p in info.value.problems] == ["settings end_time", "settings rtol",
+                                                               "settings arrival_speed"]
+    with pytest.raises(ScenarioError, match="unknown setting 'end'"):
+        s.replace(end=3)
+    assert s.replace(rtol=1e-8).rtol == 1e-8
+
+
+# ------------------------------------------------------------ Scenario.with_parameters
+
+def test_with_parameters_sets_weight_families_and_refuses_unknown_names():
+    scenario = paper_builder.paper_scenario()
+    shape, layout = scenario.shape, __import__("mmgen.layout", fromlist=["x"]).parameter_layout(scenario.shape)
+    block = np.arange(1, shape.bodies * shape.q + 1, dtype=float).reshape(shape.bodies, shape.q) / 100
+    changed = scenario.with_parameters(gamma=block, xi=0.25)
+    view = changed.view()
+    assert all(view.gamma(i, m, l) == block[m, l] for i in range(shape.N) for m in range(shape.bodies)
+               for l in range(shape.q))
+    assert view.xi(2) == [0.25] * (2 * shape.n - 1)
+    untouched = [f.name for f in layout if f.name not in ("gamma", "xi")]
+    for name in untouched:
+        f = layout[name]
+        assert np.array_equal(changed.parameters[f.offset:f.offset + f.size],
+                              scenario.parameters[f.offset:f.offset + f.size])
+    assert checks.validate(changed) == []
+    with pytest.raises(ScenarioError, match="unknown parameter 'gama'"):
+        scenario.with_parameters(gama=1.0)
+    with pytest.raises(ScenarioError, match="parameter gamma: expected a number or an array that broadcasts"):
+        scenario.with_parameters(gamma=np.ones(5))
+    assert isinstance(changed, Scenario) and changed.settings is scenario.settings
