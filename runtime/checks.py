@@ -27,7 +27,8 @@ from mmgen import model
 from mmgen.layout import parameter_layout, robot_pairs
 from mmgen.shape import Shape
 
-from .names import WALL_SIDES, body_name, describe_avoidance, fmt, point, speed_name, state_component_name
+from .names import (WALL_SIDES, body_name, describe_avoidance, fmt, joint_name, point, speed_name,
+                    state_component_name)
 from .scenario import RunSettings, Scenario
 
 
@@ -152,7 +153,7 @@ _INPUTS = {
 def _nonfinite_avoidance(start: _Start) -> list[str]:
     values = np.asarray(model.flatten_avoidance(start.values), dtype=float)
     problems = []
-    for k in np.flatnonzero(~np.isfinite(values)):
+    for k in np.flatnonzero(np.isnan(values) | (values == np.inf)):     # -inf is outside: _domain_problems
         what = describe_avoidance(start.shape, int(k))
         problems.append(f"{what['text']}: its avoidance value at the start is {values[k]} (must be finite; "
                         f"a value among {_INPUTS[what['family']]} is too large or too small)")
@@ -171,7 +172,7 @@ def _joint_problem(i: int, theta, k: int, n: int) -> str:
 
 
 def _domain_problems(start: _Start) -> list[str]:
-    """Every avoidance function of L at the initial state that is not > 0, in words."""
+    """Every avoidance function of L at the initial state that is <= 0, in words (nan: _nonfinite_avoidance)."""
     shape, view, values, radii, centres = start.shape, start.view, start.values, start.radii, start.centres
     problems = []
     sides = [f"{side} wall: {formula}" for side, formula in
@@ -180,16 +181,16 @@ def _domain_problems(start: _Start) -> list[str]:
         for m in range(shape.bodies):
             body = f"robot {i + 1} {body_name(shape, m)}"
             for s, value in enumerate(values["wall"][i][m]):
-                if not value > 0:
+                if value <= 0:
                     problems.append(f"{body} starts outside the workspace: its protective circle "
                                     f"(radius {fmt(radii[m])}) at {point(centres[i][m])} crosses the "
                                     f"{sides[s]} = {fmt(value)} (must be > 0)")
             for l, value in enumerate(values["ellipse"][i][m]):
-                if not value > 0:
+                if value <= 0:
                     problems.append(f"{body} starts inside ellipse {l + 1} (grown by the body radius "
                                     f"{fmt(radii[m])}): EO = {fmt(value)} (must be > 0)")
             for k, value in enumerate(values["rod"][i][m]):
-                if not value > 0:
+                if value <= 0:
                     problems.append(f"{body} starts on rod {k + 1}: its centre {point(centres[i][m])} is "
                                     f"closer to the rod than its radius {fmt(radii[m])} "
                                     f"(RO = {fmt(value)}, must be > 0)")
@@ -197,7 +198,7 @@ def _domain_problems(start: _Start) -> list[str]:
         for m in range(shape.bodies):
             for u in range(shape.bodies):
                 value = values["robot_pair"][pair][m][u]
-                if not value > 0:
+                if value <= 0:
                     a, b = centres[i][m], centres[j][u]
                     distance = np.hypot(a[0] - b[0], a[1] - b[1])
                     problems.append(f"robot {i + 1} {body_name(shape, m)} overlaps robot {j + 1} "
@@ -209,13 +210,13 @@ def _domain_problems(start: _Start) -> list[str]:
     limits += [(f"omega[{m}] (w_{m})", f"wmax[{m - 1}]", view.wmax[m - 1]) for m in range(1, shape.n + 1)]
     for i in range(shape.N):
         for r, value in enumerate(values["speed"][i]):
-            if not value > 0:
+            if value <= 0:
                 label, limit_name, limit = limits[r]
                 problems.append(f"robot {i + 1} {label} = {fmt(start.nu[i][r])}: its size must be below "
                                 f"{limit_name} = {fmt(limit)}")
         theta = [float(t) for t in start.q_state[i][2:]]
         for k, value in enumerate(values["joint"][i]):
-            if not value > 0:
+            if value <= 0:
                 problems.append(_joint_problem(i, theta, k, shape.n))
     return problems
 
@@ -235,7 +236,7 @@ def _barrier_terms(start: _Start):
         for r, a in enumerate(values["speed"][i]):
             yield i, f"robot {i + 1} speed limit on {speed_name(r)}", "beta", view.beta(i)[r], "U", a
         for k, a in enumerate(values["joint"][i]):
-            yield i, f"robot {i + 1} joint limit {k + 1}", "xi", view.xi(i)[k], "S", a
+            yield i, f"robot {i + 1} joint limit ({joint_name(shape, k)})", "xi", view.xi(i)[k], "S", a
     for pair, (i, j) in enumerate(robot_pairs(shape.N)):
         for m in range(shape.bodies):
             for u in range(shape.bodies):
@@ -253,19 +254,28 @@ def _lyapunov_problems(start: _Start) -> list[str]:
     problems = []
     barrier = [np.float64(0.0)] * shape.N
     limit = [np.float64(0.0)] * shape.N
+    largest: dict = {}           # (robot, "barrier" or "limit") -> (term, words) of its largest term
     with np.errstate(all="ignore"):
         for i, text, weight_name, w, value_name, a in _barrier_terms(start):
             term = w / a
-            if weight_name in ("beta", "xi"):
+            words = f"{text}: {weight_name} / {value_name} = {fmt(w)} / {fmt(a)}"
+            family = "limit" if weight_name in ("beta", "xi") else "barrier"
+            if family == "limit":
                 limit[i] = limit[i] + term
             else:
                 barrier[i] = barrier[i] + term
             if not np.isfinite(term):
-                problems.append(f"L(x(0)) is not finite: {text}: {weight_name} / {value_name} = "
-                                f"{fmt(w)} / {fmt(a)} = {term} (a weight too large or a value too close to 0)")
+                problems.append(f"L(x(0)) is not finite: {words} = {term} (a weight too large or a value "
+                                f"too close to 0)")
+            elif (i, family) not in largest or abs(term) > largest[i, family][0]:
+                largest[i, family] = (abs(term), words)
         if problems:
             return problems[:5] + ([f"... and {len(problems) - 5} more terms of L that overflow"]
                                    if len(problems) > 5 else [])
+
+        def biggest(i, family):
+            return f"; its largest term: {largest[i, family][1]}" if (i, family) in largest else ""
+
         for i in range(shape.N):
             x, y = start.q_state[i][0], start.q_state[i][1]
             target = view.target(i)
@@ -275,10 +285,11 @@ def _lyapunov_problems(start: _Start) -> list[str]:
                       F, f"end-effector {point((x, y))}, target {point(target)}"),
                      ("the kinetic energy (v^2 + |w|^2) / 2", kinetic, "v and omega too large"),
                      ("F_i R_i (attraction times the obstacle barriers)", F * barrier[i],
-                      f"F_i = {fmt(F)}, R_i = {fmt(barrier[i])}"),
+                      f"F_i = {fmt(F)}, R_i = {fmt(barrier[i])}{biggest(i, 'barrier')}"),
                      ("(F_i + limit_floor) R_i^lim (the speed and joint barriers)",
                       (F + view.limit_floor) * limit[i],
-                      f"F_i + limit_floor = {fmt(F + view.limit_floor)}, R_i^lim = {fmt(limit[i])}")]
+                      f"F_i + limit_floor = {fmt(F + view.limit_floor)}, R_i^lim = {fmt(limit[i])}"
+                      f"{biggest(i, 'limit')}")]
             for what, value, why in parts:
                 if not np.isfinite(value):
                     problems.append(f"L(x(0)) is not finite: robot {i + 1} {what} = {value} ({why})")
@@ -289,10 +300,8 @@ def _lyapunov_problems(start: _Start) -> list[str]:
 def start_problems(scenario: Scenario) -> list[str]:
     """Step 2 of :func:`validate` (assumes step 1 passed)."""
     start = _Start(scenario)
-    problems = _nonfinite_avoidance(start)
-    if problems:
-        return problems
-    return _domain_problems(start) or _lyapunov_problems(start)
+    problems = _nonfinite_avoidance(start) + _domain_problems(start)
+    return problems or _lyapunov_problems(start)
 
 
 # ------------------------------------------------------------ 3. the targets

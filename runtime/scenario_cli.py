@@ -1,4 +1,4 @@
-"""``mmgen scenario``: write the paper's scenario or a random feasible one as TOML.
+"""``mmgen scenario``: write the paper's scenario or a random feasible one as TOML, or check a file.
 
     mmgen scenario -o paper.toml                      # the built-in paper scenario
     mmgen scenario --random -N 2 -n 2 -q 3 -z 1 --seed 5 -o mine.toml
@@ -6,26 +6,43 @@
     mmgen scenario --check mine.toml                  # every problem of an edited file
 
 The file is meant to be edited and run with ``mmgen simulate FILE.toml``.
+Exit status (mmgen.exits): 0 written, or checked and sound; 2 bad usage or a
+file with problems (each printed on its own line); 3 the environment (a file
+that cannot be read or written).  Like every mmgen command, it replaces an
+output file that exists (atomically).
 """
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
-EXIT_OK, EXIT_INVALID = 0, 1
+from mmgen.exits import DONE, ENVIRONMENT, USAGE
+
+from . import cli_values
+
 EXAMPLE = "scenarios/two_robots.toml"
+EPILOG = """exit status: 0 written, or checked and sound; 2 bad usage or a scenario with problems
+(one line each); 3 environment (a file that cannot be read or written).
+An output file that exists is replaced (atomically); --force is accepted and changes nothing."""
+
+# the exit statuses this command used to have (kept for code that imported them)
+EXIT_OK, EXIT_INVALID = DONE, USAGE
 
 
 def example_text() -> str:
     """The commented example scenario shipped with the package."""
     from importlib.resources import files
 
-    return files("mmgen.runtime").joinpath(EXAMPLE).read_text()
+    return files("mmgen.runtime").joinpath(EXAMPLE).read_text(encoding="utf-8")
 
 
 def add_arguments(parser) -> None:
-    from mmgen.cli import add_shape_arguments, count
+    from mmgen.cli import add_shape_arguments
 
+    parser.epilog = EPILOG
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    cli_values.accept_negative_values(parser)
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--paper", action="store_true",
                        help="the reconstruction of the paper's Section V (the default)")
@@ -34,60 +51,84 @@ def add_arguments(parser) -> None:
     which.add_argument("--example", action="store_true",
                        help="a small commented scenario (two 2-link robots) to start a new file from")
     which.add_argument("--check", metavar="FILE.toml", default=None,
-                       help="read FILE.toml and report every problem (exit 1 if there is one)")
+                       help="read FILE.toml and report every problem (exit 2 if there is one); the "
+                            "controls at the start are checked with the compiled solver when one can be had")
     add_shape_arguments(parser)
+    cli_values.use_ascii_integers(parser, {"robots": 1, "links": 1, "ellipses": 0, "rods": 0})
     # None tells "not given" apart from the defaults, so that --paper can refuse them
     parser.set_defaults(robots=None, links=None, ellipses=None, rods=None)
-    parser.add_argument("--seed", type=count, default=None, metavar="S",
+    parser.add_argument("--seed", type=cli_values.seed, default=None, metavar="S",
                         help="random seed for --random (default 0)")
     parser.add_argument("--output", "-o", default=None, metavar="FILE.toml",
-                        help="where to write the scenario (default: standard output)")
-    parser.add_argument("--force", "-f", action="store_true", help="overwrite FILE.toml if it exists")
+                        help="where to write the scenario (default: standard output); replaced if it exists")
+    parser.add_argument("--force", "-f", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--solver-dir", default=None, metavar="DIR",
+                        help="for --check: folder of the compiled solvers (default: $MMGEN_CACHE_DIR or "
+                             "~/.cache/mmgen/solvers)")
 
 
 def _shape_given(args) -> bool:
     return any(getattr(args, k) is not None for k in ("robots", "links", "ellipses", "rods"))
 
 
-def _check(path: str) -> int:
-    from mmgen.cli import UsageError
+def _controls_problems(scenario, solver_dir) -> list[str]:
+    """What the compiled solver finds non-finite at x(0); a note instead when no solver can be had."""
+    from mmgen.runtime.checks import solver_start_problems
+    from mmgen.runtime.simulate import load_solver
+
+    try:
+        solver = load_solver(scenario.shape, solver_dir)
+    except Exception as exc:          # no compiler, unwritable cache: the model checks still hold
+        print(f"note: the controls at the start were not checked (no compiled solver: "
+              f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__})", file=sys.stderr)
+        return []
+    return solver_start_problems(scenario, solver)
+
+
+def _check(path: str, solver_dir) -> int:
     from mmgen.runtime.scenario import ScenarioError
     from mmgen.runtime.toml_io import load_scenario
 
-    if not Path(path).is_file():
-        raise UsageError(f"scenario file {path} does not exist")
     try:
         scenario = load_scenario(path)
+        problems = _controls_problems(scenario, solver_dir)
+        if problems:
+            raise ScenarioError(problems, path)
     except ScenarioError as exc:
+        where = exc.source or path
         for line in exc.problems:
-            print(f"{path}: {line}", file=sys.stderr)
-        print(f"{path}: {len(exc.problems)} problem{'s' if len(exc.problems) != 1 else ''}", file=sys.stderr)
-        return EXIT_INVALID
+            print(f"{where}: {line}", file=sys.stderr)
+        if len(exc.problems) > 1:
+            print(f"{where}: {len(exc.problems)} problems", file=sys.stderr)
+        return exc.exit_status
     sh = scenario.shape
     print(f"{path}: ok, scenario {scenario.name!r} (N={sh.N}, n={sh.n}, q={sh.q}, z={sh.z}) starts inside "
-          f"the domain of L and every target is reachable")
-    return EXIT_OK
+          f"the domain of L, L, the controls and every avoidance value are finite there, and every target "
+          f"is reachable")
+    return DONE
 
 
 def run(args) -> int:
     from mmgen.cli import UsageError
-    from mmgen.runtime.builders.random import random_scenario
     from mmgen.runtime.scenario import ScenarioError
-    from mmgen.runtime.toml_io import scenario_to_toml
 
     if args.check is not None:
         if _shape_given(args) or args.seed is not None or args.output is not None:
             raise UsageError("--check FILE takes no other options")
-        return _check(args.check)
+        return _check(args.check, args.solver_dir)
     if args.example:
         if _shape_given(args) or args.seed is not None:
             raise UsageError("--example takes no shape or seed (it is a fixed file to edit)")
         return _write(example_text(), args, "the example scenario 'two robots' (N=2, n=2, q=1, z=1)")
     if args.random:
-        from mmgen.shape import Shape
+        from mmgen.runtime.builders.random import random_scenario
+        from mmgen.shape import Shape, ShapeError
 
-        shape = Shape(4 if args.robots is None else args.robots, 3 if args.links is None else args.links,
-                      7 if args.ellipses is None else args.ellipses, 7 if args.rods is None else args.rods)
+        try:
+            shape = Shape(4 if args.robots is None else args.robots, 3 if args.links is None else args.links,
+                          7 if args.ellipses is None else args.ellipses, 7 if args.rods is None else args.rods)
+        except ShapeError as exc:
+            raise UsageError(str(exc)) from None
         try:
             scenario = random_scenario(shape, 0 if args.seed is None else args.seed)
         except ScenarioError as exc:
@@ -101,24 +142,33 @@ def run(args) -> int:
         from mmgen.runtime.builders.paper import paper_scenario
 
         scenario = paper_scenario()
+    from mmgen.runtime.toml_io import scenario_to_toml
+
     sh = scenario.shape
     return _write(scenario_to_toml(scenario), args,
                   f"scenario {scenario.name!r} (N={sh.N}, n={sh.n}, q={sh.q}, z={sh.z})")
 
 
 def _write(text: str, args, what: str) -> int:
-    from mmgen.cli import UsageError
+    from mmgen.fileio import atomic_write_text
+    from mmgen.runtime.outputs import Output, exit_status, output_problems, prepare
+    from mmgen.runtime.signals import signals_deferred
 
     if args.output is None or args.output == "-":
         sys.stdout.write(text)
-        return EXIT_OK
+        return DONE
     path = Path(args.output)
-    if path.exists() and not args.force:
-        raise UsageError(f"{path} exists; use --force to overwrite it")
+    problems = output_problems([Output("--output", path)])
+    if problems:
+        for problem in problems:
+            print(f"mmgen scenario: error: {problem.line}", file=sys.stderr)
+        return exit_status(problems)
     try:
-        path.write_text(text)
+        with signals_deferred():
+            atomic_write_text(prepare(path), text)
     except OSError as exc:
-        raise UsageError(f"cannot write {path}: {exc.strerror}") from None
+        print(f"mmgen scenario: error: cannot write {path}: {exc.strerror or exc}", file=sys.stderr)
+        return ENVIRONMENT
     print(f"wrote {path}: {what}; edit it, check it with 'mmgen scenario --check {path}', "
           f"run it with 'mmgen simulate {path}'")
-    return EXIT_OK
+    return DONE

@@ -1,38 +1,41 @@
 """``mmgen simulate [SCENARIO]``: run a scenario, print the summary, save, plot.
 
 Without SCENARIO it runs the built-in reconstruction of the paper's
-Section V (mmgen.runtime.paper).  The result always goes to an .npz file
-(--output, default ``<scenario name>.npz``), also when the run fails or is
-interrupted with Ctrl-C: whatever was computed up to there is kept.
+Section V (mmgen.runtime.builders.paper).  The result always goes to an .npz
+file (--output, default ``<scenario name>.npz``), also when the run fails or
+is interrupted with Ctrl-C or SIGTERM: whatever was computed up to there is
+kept, and a second Ctrl-C while it is saved waits until the file is whole.
+Every output path is checked before the run starts (mmgen.runtime.outputs).
 
-Exit status: 0 when every robot arrived, 1 when the run ended otherwise
-(stalled, step-size collapse, end time, initial state outside the domain),
-2 for bad input, 130 when interrupted.
+Exit status (mmgen.exits): 0 every robot arrived; 1 the run ended otherwise
+(stalled, step-size collapse, end time, left the domain); 2 bad input or
+usage, nothing run; 3 the environment (no C compiler, a file that cannot be
+read or written); 128 + N stopped by signal N (130 Ctrl-C, 143 SIGTERM),
+the run so far saved.
 """
 from __future__ import annotations
 
-import math
+import argparse
 import re
 import sys
 from pathlib import Path
 
-EXIT_ARRIVED, EXIT_NOT_CONVERGED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+from mmgen.exits import DONE, ENVIRONMENT, NOT_CONVERGED, USAGE
 
+from . import cli_values
 
-def _positive(text: str) -> float:
-    import argparse
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
+EPILOG = """exit status: 0 every robot arrived, 1 the run ended otherwise (not converged),
+2 bad input or usage (nothing was run), 3 environment (no C compiler, cannot read or write a file),
+130 / 143 stopped by Ctrl-C / SIGTERM (the run so far is saved).
+Outputs that exist are replaced (atomically); missing folders are created."""
 
 
 def add_arguments(parser) -> None:
     from mmgen.runtime.simulate import SCIPY_METHODS
+
+    parser.epilog = EPILOG
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    cli_values.accept_negative_values(parser)
 
     parser.add_argument("scenario", nargs="?", default=None, metavar="SCENARIO",
                         help="scenario TOML file (default: the built-in paper scenario)")
@@ -49,72 +52,128 @@ def add_arguments(parser) -> None:
     parser.add_argument("--animate", action="store_true",
                         help="write an animation: DIR/animation.gif with --plots, else <scenario name>.gif")
     parser.add_argument("--gif", default=None, metavar="FILE.gif", help="the animation's file (implies --animate)")
-    parser.add_argument("--end-time", type=_positive, default=None, metavar="T",
+    parser.add_argument("--end-time", type=cli_values.positive, default=None, metavar="T",
                         help="stop at T at the latest (default: the scenario's end_time)")
-    parser.add_argument("--rtol", type=_positive, default=None, help="relative tolerance (default: the scenario's)")
-    parser.add_argument("--atol", type=_positive, default=None, help="absolute tolerance (default: the scenario's)")
-    parser.add_argument("--max-step", type=_positive, default=None, metavar="H",
+    parser.add_argument("--rtol", type=cli_values.positive, default=None, help="relative tolerance (default: the scenario's)")
+    parser.add_argument("--atol", type=cli_values.positive, default=None, help="absolute tolerance (default: the scenario's)")
+    parser.add_argument("--max-step", type=cli_values.positive, default=None, metavar="H",
                         help="largest step size (default: none)")
     parser.add_argument("--solver-dir", default=None, metavar="DIR",
                         help="folder of the compiled solvers (default: $MMGEN_CACHE_DIR or ~/.cache/mmgen/solvers)")
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar and no summary")
 
 
+def _error(line: str) -> None:
+    print(f"mmgen simulate: error: {line}", file=sys.stderr)
+
+
 def _load(path):
-    """(scenario, None) or (None, [problem lines])."""
-    from mmgen.cli import UsageError
-
-    if path is None:
-        from mmgen.runtime.builders.paper import paper_scenario
-
-        return paper_scenario(), None
+    """(scenario, None, None) or (None, [problem lines], exit status)."""
     from mmgen.runtime.scenario import ScenarioError
-    from mmgen.runtime.toml_io import load_scenario
 
-    path = Path(path)
-    if not path.is_file():
-        raise UsageError(f"scenario file {path} does not exist")
     try:
-        return load_scenario(path), None
+        if path is None:
+            from mmgen.runtime.builders.paper import paper_scenario
+
+            return paper_scenario(), None, None
+        from mmgen.runtime.toml_io import load_scenario
+
+        return load_scenario(path), None, None
     except ScenarioError as exc:
-        return None, list(exc.problems) or [str(exc)]
+        prefix = f"{exc.source}: " if exc.source else ""
+        return None, [prefix + line for line in exc.problems] or [str(exc)], exc.exit_status
 
 
 def _file_stem(name: str) -> str:
     stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", str(name)).strip("._")
-    return stem or "simulation"
+    return stem[:100] or "simulation"
 
 
 def _override(scenario, args):
-    import dataclasses
-
     changes = {k: v for k, v in (("end_time", args.end_time), ("rtol", args.rtol), ("atol", args.atol))
                if v is not None}
-    if changes:
-        scenario = dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings, **changes))
-    return scenario
+    return scenario.with_settings(**changes) if changes else scenario
+
+
+def _outputs(args, stem: str):
+    """(npz path, gif path or None, the list of every output) as the options name them."""
+    from mmgen.runtime.outputs import Output
+
+    output = Path(args.output) if args.output else Path(f"{stem}.npz")
+    outputs = [Output("--output" if args.output else "the default output", output)]
+    if args.csv:
+        outputs.append(Output("--csv", Path(args.csv), folder=True))
+    if args.plots is not None:
+        outputs.append(Output("--plots", Path(args.plots), folder=True))
+    gif = None
+    if args.animate or args.gif is not None:
+        gif = Path(args.gif) if args.gif else (
+            Path(args.plots) / "animation.gif" if args.plots is not None else Path(f"{stem}.gif"))
+        outputs.append(Output("--gif" if args.gif else "the animation", gif))
+    return output, gif, outputs
+
+
+def _solver(scenario, args):
+    """(solver, None) or (None, exit status) after printing why it cannot be had."""
+    from mmgen.api import OutputError
+    from mmgen.build import CompilerError
+    from mmgen.runtime.simulate import load_solver
+    from mmgen.shape import ShapeError
+
+    try:
+        return load_solver(scenario.shape, args.solver_dir), None
+    except ShapeError as exc:
+        _error(str(exc))
+        return None, USAGE
+    except (OutputError, CompilerError, OSError) as exc:
+        _error(str(exc))
+        return None, ENVIRONMENT
 
 
 def run(args) -> int:
-    from mmgen.runtime.simulate import SimulationError, load_solver, simulate
+    from mmgen.runtime.signals import stop_on_signals
 
-    scenario, problems = _load(args.scenario)
+    with stop_on_signals(ignore_after=True) as received:
+        try:
+            return _run(args, received)
+        except KeyboardInterrupt:
+            print("mmgen simulate: interrupted before the run; nothing was saved", file=sys.stderr)
+            return received.exit_status()
+
+
+def _run(args, received) -> int:
+    from mmgen.runtime.checks import solver_start_problems
+    from mmgen.runtime.outputs import exit_status, output_problems
+    from mmgen.runtime.scenario import ScenarioError
+    from mmgen.runtime.simulate import SimulationError, simulate
+
+    scenario, problems, status = _load(args.scenario)
     if problems:
         for line in problems:
-            print(f"mmgen simulate: error: {line}", file=sys.stderr)
-        return EXIT_USAGE
-    scenario = _override(scenario, args)
-    stem = _file_stem(scenario.name)
-    output = Path(args.output) if args.output else Path(f"{stem}.npz")
-    # generate and compile first (once per shape), so that the run below is only the run
-    from mmgen.api import OutputError
-    from mmgen.build import CompilerError
-
+            _error(line)
+        return status
     try:
-        load_solver(scenario.shape, args.solver_dir)
-    except (OutputError, CompilerError) as exc:
-        print(f"mmgen simulate: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE if isinstance(exc, OutputError) else EXIT_NOT_CONVERGED
+        scenario = _override(scenario, args)
+    except ScenarioError as exc:
+        for line in exc.problems:
+            _error(line)
+        return USAGE
+    stem = _file_stem(scenario.name)
+    output, gif, outputs = _outputs(args, stem)
+    problems = output_problems(outputs, inputs=[args.scenario])
+    if problems:
+        for problem in problems:
+            _error(problem.line)
+        return exit_status(problems)
+    # generate and compile first (once per shape), so that the run below is only the run
+    solver, status = _solver(scenario, args)
+    if solver is None:
+        return status
+    problems = solver_start_problems(scenario, solver)
+    if problems:
+        for line in problems:
+            _error(line)
+        return USAGE
     if not args.quiet:
         print(f"simulating {scenario.name} (N={scenario.shape.N}, n={scenario.shape.n}, "
               f"q={scenario.shape.q}, z={scenario.shape.z}) up to t = {scenario.settings.end_time:g} "
@@ -122,41 +181,82 @@ def run(args) -> int:
     try:
         if args.quiet:
             result = simulate(scenario, method=args.method, scipy_method=args.scipy_method,
-                              solver_output=args.solver_dir, max_step=args.max_step or 0.0)
+                              progress=received.running(), solver_output=args.solver_dir,
+                              max_step=args.max_step or 0.0)
         else:
             from mmgen.runtime.progress import progress_bar
 
             with progress_bar(scenario.settings.end_time, f"t / {scenario.settings.end_time:g}") as bar:
                 result = simulate(scenario, method=args.method, scipy_method=args.scipy_method,
-                                  progress=bar, solver_output=args.solver_dir,
+                                  progress=received.running(bar), solver_output=args.solver_dir,
                                   max_step=args.max_step or 0.0)
     except SimulationError as exc:
-        from mmgen.cli import UsageError
-
-        raise UsageError(str(exc)) from None
-    try:
-        saved = [result.save_npz(output)]
-        if args.csv:
-            saved += result.save_csv(args.csv)
-    except OSError as exc:
-        print(f"mmgen simulate: error: cannot write the result: {exc}", file=sys.stderr)
-        return EXIT_NOT_CONVERGED
+        _error(str(exc))
+        return USAGE
+    finally:
+        received.hold()
+    saved, status = _save(result, output, args, received)
+    if status is not None:
+        return status
     if not args.quiet:
         print(result.summary())
-    animate = args.animate or args.gif is not None
-    if args.plots is not None or animate:
-        from mmgen.runtime.plots import animate_run, plot_run
-
-        if args.plots is not None:
-            saved += plot_run(result, Path(args.plots))
-        if animate:
-            gif = Path(args.gif) if args.gif else (
-                Path(args.plots) / "animation.gif" if args.plots is not None else Path(f"{stem}.gif"))
-            saved.append(animate_run(result, gif))
+    try:
+        saved += _figures(result, args, gif)
+    except OSError as exc:
+        _error(f"cannot write the figures: {exc}")
+        return ENVIRONMENT
+    except KeyboardInterrupt:
+        print(f"mmgen simulate: interrupted while drawing; the run is in {output}", file=sys.stderr)
+        return received.exit_status()
     if not args.quiet:
         for path in saved:
             print(f"  wrote {path}")
     if result.status == "interrupted":
         print(f"mmgen simulate: {result.message}; the run so far is in {output}", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    return EXIT_ARRIVED if result.status == "arrived" else EXIT_NOT_CONVERGED
+        return received.exit_status()
+    if received.signal is not None:       # came as the run ended: the run is whole, the user wants out
+        return received.exit_status()
+    return DONE if result.status == "arrived" else NOT_CONVERGED
+
+
+def _save(result, output: Path, args, received):
+    """(files written, None) or (files, exit status): the .npz and CSV, never cut by a signal.
+
+    Every signal since the end of the run is held (``received`` is holding)
+    until the files are whole, then ends the command with the status of the
+    first.
+    """
+    from mmgen.runtime.outputs import prepare
+
+    saved = []
+    try:
+        try:
+            saved.append(result.save_npz(prepare(output)))
+            if args.csv:
+                saved += result.save_csv(prepare(args.csv, folder=True))
+        finally:
+            received.release()
+    except OSError as exc:
+        _error(f"cannot write the result: {exc}")
+        return saved, ENVIRONMENT
+    except KeyboardInterrupt:
+        for path in saved:
+            print(f"  wrote {path}", file=sys.stderr)
+        print(f"mmgen simulate: interrupted; the run is in {output}", file=sys.stderr)
+        return saved, received.exit_status()
+    return saved, None
+
+
+def _figures(result, args, gif) -> list:
+    if args.plots is None and gif is None:
+        return []
+    from mmgen.runtime.plots import animate_run, plot_run
+
+    saved = []
+    if args.plots is not None:
+        saved += plot_run(result, Path(args.plots))
+    if gif is not None:
+        from mmgen.runtime.outputs import prepare
+
+        saved.append(animate_run(result, prepare(gif)))
+    return saved

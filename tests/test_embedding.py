@@ -165,13 +165,17 @@ def test_export_reads_a_scenario_file(workdir):
 
 @pytest.mark.parametrize("args, message", [
     (["missing.toml", "-o", "out.txt"], "does not exist"),
-    (["-o", "out.txt", "--step", "0"], "--step must be a finite number > 0"),
-    (["-o", "out.txt", "--end-time", "nan"], "--end-time must be a finite number > 0"),
+    (["-o", "out.txt", "--step", "0"], "argument --step: expected a positive number, got 0"),
+    (["-o", "out.txt", "--end-time", "nan"], "argument --end-time: expected a positive number, got nan"),
+    (["-o", "out.txt", "--end-time", "-inf"], "argument --end-time: expected a positive number, got -inf"),
+    (["-o", "out.txt", "--arrival-speed", "\u0661"], "argument --arrival-speed: expected a number >= 0, got"),
     (["-o", "out.txt", "--end-time", "0.001", "--step", "0.01"], "longer than the end time"),
     (["-o", "out.txt", "--step", "1e-9"], "the C example counts at most"),
-    (["-o", "no/such/folder/out.txt"], "cannot write"),
+    (["-o", "a-file/out.txt"], "a-file is not a folder"),
+    (["-o", "x" * 300 + ".txt"], "bytes long, the file system allows"),
 ])
 def test_export_rejects_bad_input_in_one_line(tmp_path, args, message):
+    (tmp_path / "a-file").write_text("")
     proc = run_mmgen("export-params", *args, cwd=tmp_path)
     assert proc.returncode == 2
     assert message in proc.stderr

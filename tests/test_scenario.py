@@ -433,42 +433,45 @@ def test_command_without_output_prints_the_toml(tmp_path):
     assert scenario_from_toml(proc.stdout).name == "paper"
 
 
-def test_command_check_lists_every_problem_and_exits_1(tmp_path):
+def test_command_check_lists_every_problem_and_exits_2(tmp_path, solver_dir):
     bad = tmp_path / "bad.toml"
     bad.write_text(to_toml(edited(**{"robot.0.v": 9.0, "robot.1.target": [30.0, 3.0]})))
-    proc = run_mmgen("scenario", "--check", bad, cwd=tmp_path)
-    assert proc.returncode == 1
+    proc = run_mmgen("scenario", "--check", bad, "--solver-dir", solver_dir, cwd=tmp_path)
+    assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert lines == [f"{bad}: robot 1 v = 9: its size must be below vmax = 5",
                      f"{bad}: robot 2 target (30, 3) is outside the workspace [0, 20] x [0, 12]",
                      f"{bad}: 2 problems"]
     good = tmp_path / "good.toml"
     good.write_text(to_toml(base_document()))
-    proc = run_mmgen("scenario", "--check", good, cwd=tmp_path)
-    assert proc.returncode == 0 and "ok" in proc.stdout
+    proc = run_mmgen("scenario", "--check", good, "--solver-dir", solver_dir, cwd=tmp_path)
+    assert proc.returncode == 0 and "ok" in proc.stdout, proc.stderr
 
 
 @pytest.mark.parametrize("args, message", [
     (["--paper", "--robots", "3"], "the paper's scenario has the fixed shape N=4, n=3, q=7, z=7"),
     (["--seed", "2"], "--seed goes with --random"),
     (["--random", "--links", "0"], "argument --links/-n: expected an integer >= 1, got 0"),
-    (["--check", "nowhere.toml"], "scenario file nowhere.toml does not exist"),
+    (["--check", "nowhere.toml"], "nowhere.toml: the scenario file does not exist"),
 ])
 def test_command_bad_input_is_one_line_exit_2(tmp_path, args, message):
     proc = run_mmgen("scenario", *args, cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"mmgen scenario: error: {message}"), proc.stderr
+    assert len(lines) == 1 and (lines[0].startswith(f"mmgen scenario: error: {message}")
+                                or lines[0] == message), proc.stderr
 
 
-def test_command_does_not_overwrite_without_force(tmp_path):
+def test_command_replaces_an_existing_output_like_every_command(tmp_path):
     target = tmp_path / "s.toml"
-    target.write_text("keep me")
+    target.write_text("an older file")
     proc = run_mmgen("scenario", "-o", target, cwd=tmp_path)
-    assert proc.returncode == 2 and "exists; use --force" in proc.stderr
-    assert target.read_text() == "keep me"
-    assert run_mmgen("scenario", "-o", target, "--force", cwd=tmp_path).returncode == 0
+    assert proc.returncode == 0, proc.stderr
     assert load_scenario(target).name == "paper"
+    # --force is still accepted (scripts written for the old refusal keep working) and changes nothing
+    assert run_mmgen("scenario", "--example", "-o", target, "--force", cwd=tmp_path).returncode == 0
+    assert load_scenario(target).name == "two robots"
+    assert [p.name for p in tmp_path.iterdir()] == ["s.toml"]      # no temporary left beside it
 
 
 def test_the_shipped_example_is_valid_and_converges(tmp_path, solver_dir):

@@ -392,7 +392,7 @@ def test_command_reports_a_collapse_and_exits_1(solver_dir, tmp_path):
 def test_command_bad_input_is_one_line_exit_2(tmp_path):
     proc = run_mmgen("simulate", tmp_path / "missing.toml", cwd=tmp_path)
     assert proc.returncode == 2
-    assert proc.stderr.strip() == f"mmgen simulate: error: scenario file {tmp_path / 'missing.toml'} does not exist"
+    assert proc.stderr.strip() == f"mmgen simulate: error: {tmp_path / 'missing.toml'}: the scenario file does not exist"
     proc = run_mmgen("simulate", "--method", "fortran", cwd=tmp_path)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
     assert "Traceback" not in proc.stderr

@@ -1,0 +1,143 @@
+"""Ctrl-C and SIGTERM for the commands: a run stops the same way for both, a save is never cut.
+
+Two context managers, for the main thread of a command (elsewhere they do
+nothing, as Python only delivers signals there):
+
+- :func:`stop_on_signals` gives SIGTERM the meaning of Ctrl-C and records
+  which came first, for the exit status 128 + signal (130, 143) that shells
+  expect.  Where the first one acts depends on the phase:
+
+  * before the run (loading, compiling): it raises KeyboardInterrupt (for
+    SIGTERM :class:`Terminated`, a KeyboardInterrupt) at once;
+  * during the run (:meth:`Received.running`): it is only recorded, and the
+    progress object the integrator calls between steps raises it there.  A
+    KeyboardInterrupt raised at an arbitrary point can land inside an import
+    or a library's cleanup, where it turns into another exception and loses
+    the run; raised from the progress call it always reaches the
+    integrator's handler, which keeps every sample so far (status
+    "interrupted");
+  * every signal after the first is held until :meth:`Received.release`
+    (called when the run so far is saved): pressing Ctrl-C again and again
+    while the command saves cannot lose the run.
+
+- :func:`signals_deferred`: inside it SIGINT and SIGTERM are only recorded;
+  when it ends the first one is delivered again.  For a save after a run
+  that was not interrupted.  (The files themselves are written atomically,
+  so even SIGKILL leaves the old file or the new one.)
+"""
+from __future__ import annotations
+
+import signal
+import threading
+from contextlib import contextmanager
+from typing import Iterator
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C raises KeyboardInterrupt."""
+
+
+def _interrupt(signum: int) -> KeyboardInterrupt:
+    return Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
+class Received:
+    """The stop signals seen inside :func:`stop_on_signals`: the first (None: none), those held after it."""
+
+    def __init__(self):
+        self.signal: int | None = None
+        self.held: list[int] = []
+        self.phase = "setup"             # setup -> running -> holding -> released
+        self._raised_in_run = False
+
+    def exit_status(self, default: int = 128 + signal.SIGINT) -> int:
+        """128 + the first signal's number, the shell's convention for "stopped by a signal"."""
+        return 128 + self.signal if self.signal is not None else default
+
+    def handle(self, signum: int) -> None:
+        first = self.signal is None
+        if first:
+            self.signal = signum
+        if self.phase == "running":
+            if not first:
+                self.held.append(signum)
+            return                        # the first is raised by the next progress call
+        if self.phase == "holding":
+            self.held.append(signum)
+            return
+        self.phase = "holding"            # stopping now: the ones after this wait for release()
+        raise _interrupt(signum)
+
+    def running(self, progress=None):
+        """A progress object for the integrator: passes positions on to ``progress`` (an object
+        with ``.update(t)``, a callable or None) and raises the stop signal there."""
+        self.phase = "running"
+        received = self
+
+        class Progress:
+            def update(self, value):
+                if progress is not None:
+                    progress.update(value) if hasattr(progress, "update") else progress(value)
+                if received.signal is not None and not received._raised_in_run:
+                    received._raised_in_run = True
+                    raise _interrupt(received.signal)
+
+        return Progress()
+
+    def hold(self) -> None:
+        """After the run: every signal is held until :meth:`release`."""
+        self.phase = "holding"
+
+    def release(self) -> None:
+        """Stop holding; a signal held meanwhile is raised now (KeyboardInterrupt or Terminated)."""
+        self.phase = "released"
+        if self.held:
+            signum = self.held[0]
+            self.held.clear()
+            raise _interrupt(signum)
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+@contextmanager
+def stop_on_signals(ignore_after: bool = False) -> Iterator[Received]:
+    """SIGINT and SIGTERM stop the command as described above; yields the :class:`Received` record.
+
+    ``ignore_after``: once a signal was received, leave both ignored instead of
+    restoring the previous handlers (a command that is returning its exit
+    status should not be killed on its way out by the next Ctrl-C).
+    """
+    received = Received()
+    if not _main_thread():
+        yield received
+        return
+    previous = {s: signal.signal(s, lambda signum, frame: received.handle(signum)) for s in STOP_SIGNALS}
+    try:
+        yield received
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, signal.SIG_IGN if ignore_after and received.signal is not None else handler)
+
+
+@contextmanager
+def signals_deferred() -> Iterator[list]:
+    """SIGINT and SIGTERM are held until the block ends, then the first is delivered again.
+
+    Yields the list of signals held so far.
+    """
+    pending: list[int] = []
+    if not _main_thread():
+        yield pending
+        return
+    previous = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in STOP_SIGNALS}
+    try:
+        yield pending
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if pending:
+            signal.raise_signal(pending[0])
