@@ -400,7 +400,8 @@ def robot_figures(result, i: int) -> list[tuple[str, Figure]]:
 
 
 def plot_robot(result, i: int, directory: Path) -> list[Path]:
-    """Write robot i's figures (see :func:`robot_figures`) into `directory`."""
+    """Write robot i's figures (see :func:`robot_figures`) into `directory` (created)."""
+    Path(directory).mkdir(parents=True, exist_ok=True)
     return [_save(figure, Path(directory) / name) for name, figure in robot_figures(result, i)]
 
 

@@ -54,7 +54,9 @@ class Received:
 
     def exit_status(self, default: int = 128 + signal.SIGINT) -> int:
         """128 + the first signal's number, the shell's convention for "stopped by a signal"."""
-        return 128 + self.signal if self.signal is not None else default
+        from mmgen.exits import stopped_by
+
+        return stopped_by(self.signal) if self.signal is not None else default
 
     def handle(self, signum: int) -> None:
         first = self.signal is None

@@ -454,3 +454,61 @@ def test_a_stop_signal_then_a_storm_of_them_still_saves_the_whole_run(tmp_path, 
         assert result.status == "interrupted" and 0 < result.t[-1] < 20000
         assert (tmp_path / "csv" / "trajectory.csv").is_file()
         assert not list(tmp_path.glob(".stopped*")) and not list((tmp_path / "csv").glob(".*"))
+
+
+# ------------------------------------------------------------ item 2: a write that fails leaves the old file
+
+def _limit_file_size(limit: int):
+    import resource
+
+    def apply():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)       # a write past the limit fails with EFBIG
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return apply
+
+
+@pytest.mark.parametrize("command", [["scenario", "-o", "out.txt"], ["export-params", "-o", "out.txt"]])
+def test_a_write_that_fails_midway_keeps_the_old_file_and_exits_3(tmp_path, command):
+    old = "the old file\n"
+    (tmp_path / "out.txt").write_text(old)
+    script = Path(sys.executable).parent / "mmgen"
+    proc = subprocess.run([str(script), *command], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                          preexec_fn=_limit_file_size(4096))
+    assert proc.returncode == 3, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot write out.txt" in lines[0] and "File too large" in lines[0], lines
+    assert (tmp_path / "out.txt").read_text() == old
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]       # the temporary is gone
+
+
+def test_save_scenario_replaces_atomically(tmp_path):
+    from mmgen.runtime.toml_io import save_scenario
+
+    target = tmp_path / "s.toml"
+    target.write_text("old")
+    save_scenario(scenario_from_toml(EXAMPLE), target)
+    assert load_scenario(target).name == "two robots"
+    assert [p.name for p in tmp_path.iterdir()] == ["s.toml"]
+
+
+# ------------------------------------------------------------ item 11: what a new user hits
+
+def test_plot_robot_creates_a_missing_folder(tmp_path, solver_dir):
+    from mmgen.runtime.plots import plot_robot
+    from mmgen.runtime.simulate import simulate
+
+    result = simulate(scenario_from_toml(EXAMPLE).with_settings(end_time=0.5), solver_output=solver_dir)
+    written = plot_robot(result, 0, tmp_path / "not" / "yet")
+    assert written and all(path.is_file() and path.parent == tmp_path / "not" / "yet" for path in written)
+
+
+def test_the_license_is_mit_and_declared_the_current_way():
+    import importlib.metadata
+
+    from conftest import REPO
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
+    assert (REPO / "LICENSE").read_text().startswith("MIT License")
+    assert importlib.metadata.metadata("mmgen")["License-Expression"] == "MIT"
