@@ -24,6 +24,8 @@ SUBCOMMANDS = {
                  "write the paper's scenario or a random feasible one to a TOML file"),
     "export-params": ("mmgen.runtime.export", "add_arguments", "run",
                       "write a scenario's parameter vector and initial state for C programs"),
+    "campaign": ("mmgen.runtime.campaign.cli", "add_arguments", "run",
+                 "many runs from one campaign file, here or on a Dask cluster, into a Parquet table"),
 }
 
 EXIT_USAGE = 2

@@ -1,0 +1,301 @@
+"""``mmgen campaign``: run a campaign file, show one run's scenario, rewrite the report.
+
+    mmgen campaign --example -o mine.toml                 # a commented campaign file
+    mmgen campaign mine.toml --output DIR [--workers K] [--scheduler ADDRESS] [--resume]
+    mmgen campaign show DIR RUN -o run.toml               # then: mmgen simulate run.toml
+    mmgen campaign report DIR                             # the summary and report again
+
+Exit status: 0 every run has its row (whatever its status), 1 some runs
+raised (rows with status "error"), 2 bad input (every problem of the file
+listed), 3 environment (no compiler, cluster unreachable, folder unwritable),
+130 interrupted (the rows so far are kept; ``--resume`` does the rest).
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+from mmgen import exits
+
+EXAMPLE = "example.toml"
+INTERRUPTED = 130
+
+
+def example_text() -> str:
+    from importlib.resources import files
+
+    return files("mmgen.runtime.campaign").joinpath(EXAMPLE).read_text()
+
+
+def add_arguments(parser) -> None:
+    from mmgen.cli import count
+
+    parser.add_argument("items", nargs="*", metavar="FILE | show DIR RUN | report DIR",
+                        help="a campaign file to run; 'show DIR RUN' writes run RUN's scenario; "
+                             "'report DIR' rewrites DIR/report.md and the figures")
+    parser.add_argument("--example", action="store_true", help="write a commented campaign file")
+    parser.add_argument("--output", "-o", default=None, metavar="DIR | FILE",
+                        help="the campaign folder (running); the scenario file (show); the file (--example)")
+    parser.add_argument("--workers", "-w", type=count, default=None, metavar="K",
+                        help="worker processes of a local Dask cluster (default: one per core); "
+                             "0 runs everything in this process")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="use a running Dask cluster, e.g. tcp://head:8786 (see README)")
+    parser.add_argument("--resume", action="store_true", help="run only the runs missing from DIR")
+    parser.add_argument("--batch-size", type=count, default=None, metavar="B",
+                        help="runs per Dask task (default: about a quarter of a worker's share, at most 64)")
+    parser.add_argument("--force", "-f", action="store_true", help="overwrite FILE (show, --example)")
+    parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar and no summary")
+
+
+def run(args) -> int:
+    from mmgen.cli import UsageError
+
+    items = list(args.items)
+    if args.example:
+        if items:
+            raise UsageError("--example takes no file (it writes one)")
+        return _write(example_text(), args.output, args.force, "the example campaign")
+    if not items:
+        raise UsageError("expected a campaign FILE (or show DIR RUN, report DIR, --example)")
+    if items[0] == "show" and not Path("show").is_file():
+        if len(items) != 3:
+            raise UsageError("usage: mmgen campaign show DIR RUN [-o run.toml]")
+        return _show(items[1], items[2], args)
+    if items[0] == "report" and not Path("report").is_file():
+        if len(items) != 2:
+            raise UsageError("usage: mmgen campaign report DIR")
+        return _report(items[1], args)
+    if len(items) != 1:
+        raise UsageError(f"expected one campaign file, got {len(items)} arguments")
+    return _run(items[0], args)
+
+
+def _problems(path, exc) -> int:
+    for line in exc.problems:
+        print(f"{path}: {line}", file=sys.stderr)
+    print(f"{path}: {len(exc.problems)} problem{'s' if len(exc.problems) != 1 else ''}", file=sys.stderr)
+    return exits.USAGE
+
+
+def _write(text: str, output, force: bool, what: str) -> int:
+    from mmgen.cli import UsageError
+    from mmgen.fileio import atomic_write_text
+
+    if output is None or output == "-":
+        sys.stdout.write(text)
+        return exits.DONE
+    path = Path(output)
+    if path.exists() and not force:
+        raise UsageError(f"{path} exists; use --force to overwrite it")
+    try:
+        atomic_write_text(path, text)
+    except OSError as exc:
+        print(f"mmgen campaign: error: cannot write {path}: {exc.strerror}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    print(f"wrote {path}: {what}", file=sys.stderr)
+    return exits.DONE
+
+
+def _show(directory, run_id, args) -> int:
+    from .spec import CampaignError
+    from .store import StoreError, load_campaign_folder
+    from ..scenario import scenario_to_toml
+
+    try:
+        spec, _ = load_campaign_folder(directory)
+    except StoreError as exc:
+        print(f"mmgen campaign: error: {exc}", file=sys.stderr)
+        return exits.USAGE
+    except CampaignError as exc:
+        return _problems(Path(directory) / "campaign.toml", exc)
+    try:
+        run = spec.run(run_id)
+    except KeyError:
+        print(f"mmgen campaign: error: no run {run_id!r} in {directory} (runs 000000..{len(spec.runs()) - 1:06d})",
+              file=sys.stderr)
+        return exits.USAGE
+    text = scenario_to_toml(run.scenario())
+    code = _write(text, args.output, args.force, f"run {run.run_id} of campaign {spec.name!r}")
+    if code == exits.DONE and args.output not in (None, "-"):
+        print(f"reproduce it: mmgen simulate {args.output}{run.simulate_flags}", file=sys.stderr)
+    return code
+
+
+def _report(directory, args) -> int:
+    from .report import summary_lines, write_report
+    from .spec import CampaignError
+    from .store import StoreError, load_campaign_folder
+
+    try:
+        spec, store = load_campaign_folder(directory)
+    except StoreError as exc:
+        print(f"mmgen campaign: error: {exc}", file=sys.stderr)
+        return exits.USAGE
+    except CampaignError as exc:
+        return _problems(Path(directory) / "campaign.toml", exc)
+    rows = store.rows()
+    write_report(spec, rows, directory)
+    if not args.quiet:
+        print("\n".join(summary_lines(spec, rows, directory)))
+    return exits.DONE
+
+
+class _Progress:
+    """A bar over the campaign's runs with the running success rate (quiet off a terminal)."""
+
+    def __init__(self, total: int, done_rows, quiet: bool):
+        from tqdm import tqdm
+
+        self.successes = sum(bool(r) for r in done_rows)
+        self.count = len(done_rows)
+        self.bar = tqdm(total=total, initial=self.count, desc="runs", unit="run", file=sys.stderr,
+                        disable=quiet or not sys.stderr.isatty(), dynamic_ncols=True, mininterval=0.2)
+        self._postfix()
+
+    def _postfix(self):
+        if self.count:
+            self.bar.set_postfix_str(f"success {100 * self.successes / self.count:.1f}% of {self.count}",
+                                     refresh=False)
+
+    def __call__(self, rows):
+        self.count += len(rows)
+        self.successes += sum(bool(r["success"]) for r in rows)
+        self._postfix()
+        self.bar.update(len(rows))
+
+    def close(self):
+        self.bar.close()
+
+
+def _run(path, args) -> int:
+    from filelock import FileLock, Timeout
+
+    from mmgen.cli import UsageError
+
+    from .report import summary_lines, write_report
+    from .runner import run_campaign
+    from .spec import CampaignError, read_campaign
+    from .store import StoreError, open_campaign_folder
+
+    if args.output is None:
+        raise UsageError("--output DIR is required: the folder of the results")
+    if args.scheduler is not None and args.workers is not None:
+        raise UsageError("--workers starts a local cluster; --scheduler uses a running one: give one of them")
+    if not Path(path).is_file():
+        raise UsageError(f"campaign file {path} does not exist")
+    try:
+        spec = read_campaign(path)
+    except CampaignError as exc:
+        return _problems(path, exc)
+    directory = Path(args.output)
+    try:
+        store = open_campaign_folder(directory, spec, args.resume)
+    except StoreError as exc:
+        print(f"mmgen campaign: error: {exc}", file=sys.stderr)
+        return exits.USAGE
+    lock = FileLock(str(directory / ".campaign.lock"))
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        print(f"mmgen campaign: error: {directory} is in use by another mmgen campaign", file=sys.stderr)
+        return exits.USAGE
+    try:
+        return _execute(spec, store, directory, args, run_campaign, summary_lines, write_report)
+    finally:
+        lock.release()
+
+
+def _execute(spec, store, directory, args, run_campaign, summary_lines, write_report) -> int:
+    runs = spec.runs()
+    done = store.done()
+    todo = [r for r in runs if r.run_id not in done]
+    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
+    where = (f"the cluster at {args.scheduler}" if args.scheduler else
+             "this process" if workers == 0 else f"a local cluster of {workers} worker process"
+             f"{'es' if workers != 1 else ''}")
+    if not args.quiet:
+        print(f"campaign {spec.name}: {len(runs)} runs, {len(done)} done, {len(todo)} to run on {where}; "
+              f"results in {directory}", file=sys.stderr)
+    interrupted = False
+    started = time.perf_counter()
+    if todo:
+        if not args.scheduler:
+            code = _build_solvers(todo)
+            if code:
+                return code
+        previous = [bool(r) for r in store.table().column("success").to_pylist()] if done else []
+        progress = _Progress(len(runs), previous, args.quiet)
+        try:
+            if args.scheduler or workers > 0:
+                code = _on_cluster(spec, store, todo, args, workers, progress, run_campaign)
+                if code:
+                    return code
+            else:
+                run_campaign(todo, store, None, on_rows=progress)
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            progress.close()
+    rows = store.rows()
+    elapsed = time.perf_counter() - started
+    try:
+        write_report(spec, rows, directory, len(runs))
+    except OSError as exc:
+        print(f"mmgen campaign: error: cannot write the report: {exc}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    if not args.quiet:
+        print("\n".join(summary_lines(spec, rows, directory, len(runs))))
+        print(f"{len(rows) - len(done)} runs in {elapsed:.1f} s; table: {directory / 'runs'} (Parquet), "
+              f"report: {directory / 'report.md'}", file=sys.stderr)
+    if interrupted:
+        print(f"mmgen campaign: interrupted: {len(rows)} of {len(runs)} runs stored in {directory}; "
+              f"'mmgen campaign {args.items[0]} --output {directory} --resume' runs the rest", file=sys.stderr)
+        return INTERRUPTED
+    if len(rows) < len(runs):
+        print(f"mmgen campaign: error: {len(runs) - len(rows)} runs have no row", file=sys.stderr)
+        return exits.ENVIRONMENT
+    return exits.NOT_CONVERGED if any(r["status"] == "error" for r in rows) else exits.DONE
+
+
+def _build_solvers(todo) -> int:
+    """Generate and compile each shape's solver here first, so workers on this machine only load it."""
+    from mmgen.api import OutputError
+    from mmgen.build import CompilerError
+
+    from .local import ensure_solver
+
+    shapes = {}
+    for run in todo:
+        try:
+            shapes.setdefault(run.shape.as_tuple(), run.shape)
+        except Exception:                   # noqa: BLE001 - the run will be an error row
+            continue
+    for shape in shapes.values():
+        try:
+            ensure_solver(shape)
+        except (OutputError, CompilerError, OSError) as exc:
+            print(f"mmgen campaign: error: cannot build the solver of {shape.name}: {exc}", file=sys.stderr)
+            return exits.ENVIRONMENT
+    return 0
+
+
+def _on_cluster(spec, store, todo, args, workers, progress, run_campaign) -> int:
+    from . import dask as executor
+
+    try:
+        context = executor.connect(args.scheduler) if args.scheduler else executor.local_cluster(workers)
+        client = context.__enter__()
+    except (OSError, TimeoutError) as exc:
+        print(f"mmgen campaign: error: cannot reach the Dask scheduler {args.scheduler}: {exc}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    try:
+        link = executor.dashboard_address(client)
+        if link and not args.quiet:
+            print(f"Dask dashboard: {link}", file=sys.stderr)
+        run_campaign(todo, store, client, batch_size=args.batch_size or None, on_rows=progress)
+    finally:
+        context.__exit__(None, None, None)
+    return 0

@@ -1,0 +1,171 @@
+"""The results on disk: a Parquet dataset of part files, written as runs finish.
+
+Layout of a campaign folder DIR:
+
+- ``DIR/runs/part-<first run id>-<random>.parquet``: rows, one file per
+  finished batch, each written to a temporary name beside it and renamed
+  into place (:func:`mmgen.fileio.atomic_path`), so a crash or Ctrl-C loses
+  at most the runs in flight and never leaves a torn file.  Temporaries
+  start with a dot, which pyarrow's and pandas' dataset readers skip:
+  ``pandas.read_parquet("DIR/runs")`` reads the table while it grows.
+- ``DIR/results/<run id>.npz``: whole results, when the campaign records them;
+- ``DIR/campaign.toml``, ``DIR/base.toml``, ``DIR/manifest.json``: the campaign
+  as run (so ``--resume`` and ``show`` need nothing else);
+- ``DIR/report.md``, ``DIR/figures/``: see :mod:`.report`.
+
+A run id is written at most once: :meth:`Store.write` drops rows whose id
+is already stored, so retries, a rerun batch or ``--resume`` never
+duplicate a row.
+"""
+from __future__ import annotations
+
+import json
+import threading
+import uuid
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from mmgen.fileio import atomic_path, atomic_write_bytes, atomic_write_text
+
+from .schema import SCHEMA_VERSION, VERSION_KEY, arrow_schema
+
+
+class StoreError(RuntimeError):
+    """A campaign folder that cannot be used as asked (one line)."""
+
+
+class Store:
+    """The rows of one campaign under ``directory``; ``columns`` are its varied values [(name, integer?)]."""
+
+    def __init__(self, directory, columns=()):
+        self.directory = Path(directory)
+        self.parts = self.directory / "runs"
+        self.results = self.directory / "results"
+        self.schema = arrow_schema(columns)
+        self._lock = threading.Lock()
+        self._done: set | None = None
+
+    def _part_files(self) -> list:
+        if not self.parts.is_dir():
+            return []
+        return sorted(p for p in self.parts.glob("part-*.parquet") if not p.name.startswith("."))
+
+    def done(self) -> set:
+        """Ids of the runs already stored."""
+        with self._lock:
+            if self._done is None:
+                done = set()
+                for path in self._part_files():
+                    done.update(pq.read_table(path, columns=["run_id"]).column("run_id").to_pylist())
+                self._done = done
+            return set(self._done)
+
+    def write(self, rows) -> int:
+        """Store the rows not stored yet as one part file; returns how many were new."""
+        self.done()
+        with self._lock:
+            fresh, seen = [], set()
+            for row in rows:
+                if row["run_id"] in self._done or row["run_id"] in seen:
+                    continue
+                seen.add(row["run_id"])
+                fresh.append(row)
+            if not fresh:
+                return 0
+            self.parts.mkdir(parents=True, exist_ok=True)
+            clean = []
+            for row in fresh:
+                row = dict(row)
+                blob = row.pop("_result", None)
+                if blob is not None:
+                    self.results.mkdir(parents=True, exist_ok=True)
+                    atomic_write_bytes(self.results / f"{row['run_id']}.npz", blob)
+                clean.append(row)
+            table = pa.Table.from_pylist(clean, schema=self.schema)
+            target = self.parts / f"part-{clean[0]['run_id']}-{uuid.uuid4().hex[:8]}.parquet"
+            with atomic_path(target) as temporary:
+                pq.write_table(table, temporary)
+            self._done.update(seen)
+            return len(clean)
+
+    def table(self) -> pa.Table:
+        """Every stored row (in no particular order)."""
+        files = self._part_files()
+        if not files:
+            return self.schema.empty_table()
+        tables = [pq.read_table(path) for path in files]
+        return pa.concat_tables(tables, promote_options="permissive")
+
+    def rows(self) -> list:
+        return self.table().to_pylist()
+
+    def __len__(self) -> int:
+        return len(self.done())
+
+
+# ------------------------------------------------------------ campaign folders
+
+MANIFEST = "manifest.json"
+
+
+def open_campaign_folder(directory, spec, resume: bool) -> Store:
+    """The Store of campaign ``spec`` in ``directory``: new, or (``resume``) the same campaign's.
+
+    Refuses (StoreError) a folder that holds another campaign, or this one's
+    rows without ``resume``.
+    """
+    directory = Path(directory)
+    manifest_path = directory / MANIFEST
+    store = Store(directory, spec.columns)
+    if manifest_path.exists():
+        try:
+            manifest = json.loads(manifest_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise StoreError(f"{manifest_path} is unreadable ({exc}); use another --output") from None
+        if manifest.get("digest") != spec.digest:
+            raise StoreError(f"{directory} holds campaign {manifest.get('name')!r} from a different campaign "
+                             f"file (or base scenario); use another --output")
+        if manifest.get("schema_version") != SCHEMA_VERSION:
+            raise StoreError(f"{directory} was written with results schema {manifest.get('schema_version')}, "
+                             f"this mmgen writes {SCHEMA_VERSION}; use another --output")
+        if len(store) and not resume:
+            raise StoreError(f"{directory} already holds {len(store)} of the {len(spec.runs())} runs of this "
+                             f"campaign; add --resume to run only the missing ones")
+        return store
+    if directory.exists() and any(directory.iterdir()):
+        raise StoreError(f"{directory} exists and is not a campaign folder; use a new or empty --output")
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(directory / "campaign.toml", spec.text)
+        if spec.base_text:
+            atomic_write_text(directory / "base.toml", spec.base_text)
+        atomic_write_text(manifest_path, json.dumps({
+            "name": spec.name, "digest": spec.digest, "schema_version": SCHEMA_VERSION,
+            "runs": len(spec.runs()), "base": spec.base_kind,
+            "source": spec.source}, indent=2) + "\n")
+    except OSError as exc:
+        raise StoreError(f"cannot write the campaign folder {directory}: {exc.strerror or exc}") from None
+    return store
+
+
+def load_campaign_folder(directory):
+    """(spec, store) of a campaign folder written by :func:`open_campaign_folder`."""
+    from .spec import campaign_from_toml
+
+    directory = Path(directory)
+    if not (directory / MANIFEST).is_file():
+        raise StoreError(f"{directory} is not a campaign folder (no {MANIFEST})")
+    text = (directory / "campaign.toml").read_text()
+    base = directory / "base.toml"
+    spec = campaign_from_toml(text, str(directory / "campaign.toml"), base_dir=directory,
+                              base_text=base.read_text() if base.exists() else None)
+    return spec, Store(directory, spec.columns)
+
+
+def schema_version(path) -> int | None:
+    """The results schema version a part file was written with."""
+    metadata = pq.read_schema(path).metadata or {}
+    value = metadata.get(VERSION_KEY)
+    return int(value) if value is not None else None
