@@ -609,8 +609,9 @@ def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_
             axes.append(axis)
     if base_kind == "random":
         varied = {a.key for a in axes if a.kind == "shape"}
+        written = base["random"] if isinstance(base["random"], dict) else {}
         for key in ("robots", "links"):
-            if key not in base_shape and key not in varied:
+            if key not in written and key not in varied:
                 problems.append(f"[base] random: missing {key!r} (an integer >= 1, or vary it in [vary])")
         for key in ("ellipses", "rods"):
             if key in varied and f"{key}_per_robot" in base_shape:

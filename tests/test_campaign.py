@@ -1,0 +1,232 @@
+"""Campaigns without a cluster: files, expansion, the store, the CLI as a user runs it."""
+from __future__ import annotations
+
+import math
+import textwrap
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from conftest import run_mmgen
+from mmgen.runtime.campaign import (CampaignError, Store, campaign_from_toml, make_runs, run_campaign,
+                                    untimed)
+from mmgen.runtime.campaign.report import wilson
+from mmgen.runtime.result import load_result
+from mmgen.runtime.scenario import random_scenario
+from mmgen.shape import Shape
+
+SMALL = Shape(1, 1, 1, 0)
+
+
+def small_campaign(seeds=4, extra="", end_time=20.0) -> str:
+    return textwrap.dedent(f"""\
+        name = "small"
+        seed = 7
+        [base]
+        random = {{ robots = 1, links = 1, ellipses = 1, rods = 0 }}
+        [vary]
+        seed = {{ range = [0, {seeds}] }}
+        limit_floor = [0.0, 0.5]
+        [run]
+        end_time = {end_time}
+        """) + extra
+
+
+def canonical(rows):
+    """Rows without timing, NaN made comparable, sorted by run id."""
+    def clean(value):
+        if isinstance(value, float) and math.isnan(value):
+            return "nan"
+        if isinstance(value, list):
+            return [clean(v) for v in value]
+        return value
+    return sorted(({k: clean(v) for k, v in untimed(r).items()} for r in rows), key=lambda r: r["run_id"])
+
+
+@pytest.fixture
+def cache_env(solver_dir, monkeypatch):
+    monkeypatch.setenv("MMGEN_CACHE_DIR", str(solver_dir))
+    return solver_dir
+
+
+# ------------------------------------------------------------ the file
+
+def test_grid_and_replicates_expand_in_order_with_ids():
+    spec = campaign_from_toml(small_campaign(3, "[sampling]\nreplicates = 2\n"))
+    runs = spec.runs()
+    assert len(runs) == 3 * 2 * 2
+    assert [r.run_id for r in runs[:3]] == ["000000", "000001", "000002"]
+    cells = [(dict(r.values)["seed"], dict(r.values)["limit_floor"], r.replicate) for r in runs]
+    assert cells[:4] == [(0, 0.0, 0), (0, 0.0, 1), (0, 0.5, 0), (0, 0.5, 1)]
+    assert all(r.seed == dict(r.values)["seed"] for r in runs)
+
+
+def test_draws_depend_on_the_run_id_only():
+    text = textwrap.dedent("""\
+        seed = 3
+        [base]
+        random = { robots = 1, links = 1 }
+        [vary]
+        vmax = { log_uniform = [2.0, 8.0] }
+        alpha = { uniform = [0.01, 0.1] }
+        [sampling]
+        replicates = 50
+        """)
+    runs = campaign_from_toml(text).runs()
+    again = campaign_from_toml(text).runs()
+    vmax = [dict(r.values)["vmax"] for r in runs]
+    assert vmax == [dict(r.values)["vmax"] for r in again]
+    assert all(2.0 <= v <= 8.0 for v in vmax) and len(set(vmax)) == 50
+    # run k draws from SeedSequence(3, spawn_key=(k,)) whatever else the campaign holds
+    k = 17
+    draw = np.random.default_rng(np.random.SeedSequence(3, spawn_key=(k,)).spawn(2)[1])
+    assert vmax[k] == math.exp(draw.uniform(math.log(2.0), math.log(8.0)))
+    # layout seeds are drawn per run too (the seed is not varied): distinct layouts
+    assert len({r.seed for r in runs}) == 50
+
+
+def test_bad_campaign_lists_every_problem_at_once(tmp_path, cache_env):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(textwrap.dedent("""\
+        seeed = 1
+        [base]
+        random = { robots = 0, links = 1 }
+        [vary]
+        seed = { range = [0, 0] }
+        speed = [1, 2]
+        limit_floor = { log_uniform = [-1.0, 2.0] }
+        [run]
+        end_time = "long"
+        method = "euler"
+        """))
+    result = run_mmgen("campaign", bad, "--output", tmp_path / "out")
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    for expected in ("unknown key 'seeed'", "[base] random robots: expected an integer >= 1",
+                     "[vary] seed range: [0, 0] holds no value", "[vary] speed: unknown key",
+                     "[vary] limit_floor log_uniform: low must be > 0", "[run] end_time: expected a finite number",
+                     "[run] method: expected one of c,"):
+        assert any(expected in line for line in lines), (expected, lines)
+    assert lines[-1].endswith("7 problems") and "Traceback" not in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_values_the_model_refuses_are_reported_by_the_scenario_validation():
+    text = small_campaign(2).replace("limit_floor = [0.0, 0.5]", "limit_floor = [-1.0, 0.5]\nvmax = [0.0]")
+    with pytest.raises(CampaignError) as caught:
+        campaign_from_toml(text)
+    problems = caught.value.problems
+    assert any(p.startswith("[vary] limit_floor = -1.0") and "parameter limit_floor must be >= 0" in p
+               for p in problems), problems
+    assert any(p.startswith("[vary] vmax = 0.0") and "parameter vmax must be > 0" in p for p in problems), problems
+
+
+def test_a_scenario_base_reports_the_scenario_files_problems(tmp_path):
+    from mmgen.runtime.scenario_cli import example_text
+
+    text = example_text()
+    assert "size = [20.0, 12.0]" in text
+    (tmp_path / "base.toml").write_text(text.replace("size = [20.0, 12.0]", "size = [20.0, -1.0]"))
+    with pytest.raises(CampaignError) as caught:
+        campaign_from_toml('[base]\nscenario = "base.toml"\n', base_dir=tmp_path)
+    assert any("[base] scenario base.toml:" in p and "size[1]" in p for p in caught.value.problems)
+
+
+def test_wilson_interval_closed_forms():
+    # p = 0: the upper end is z^2 / (n + z^2); p = 1/2 is symmetric about 1/2
+    z = 1.959963984540054
+    assert wilson(0, 20) == (0.0, pytest.approx(z * z / (20 + z * z), rel=1e-12))
+    low, high = wilson(10, 20)
+    assert low + high == pytest.approx(1.0, abs=1e-12)
+    assert wilson(0, 0) == (0.0, 1.0)
+
+
+# ------------------------------------------------------------ runs and the store
+
+def test_resume_runs_only_the_missing_and_never_duplicates(tmp_path, solver_dir):
+    runs = make_runs([random_scenario(SMALL, s) for s in range(5)], settings={"end_time": 10.0})
+    store = Store(tmp_path / "s", [(k, False) for k, _ in runs[0].values])
+    run_campaign(runs[:2], store, solver_output=solver_dir)
+    seen = []
+    run_campaign(runs, store, solver_output=solver_dir, on_rows=lambda rows: seen.extend(r["run_id"] for r in rows))
+    assert seen == [r.run_id for r in runs[2:]]
+    run_campaign(runs, store, solver_output=solver_dir)              # nothing left
+    ids = Store(tmp_path / "s").table().column("run_id").to_pylist()
+    assert sorted(ids) == [r.run_id for r in runs]
+    assert store.write(store.rows()) == 0                               # a row is stored once
+
+
+def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path, solver_dir):
+    good = make_runs([random_scenario(SMALL, 0), random_scenario(SMALL, 1)], settings={"end_time": 5.0})
+    broken = make_runs([random_scenario(SMALL, 2)], method="nonsense", ids=["broken"])
+    store = run_campaign([good[0], broken[0], good[1]], Store(tmp_path / "s"), solver_output=solver_dir)
+    rows = {r["run_id"]: r for r in store.rows()}
+    assert set(rows) == {"000000", "000001", "broken"}
+    assert rows["broken"]["status"] == "error" and "nonsense" in rows["broken"]["message"]
+    assert rows["000000"]["status"] != "error" and rows["000001"]["status"] != "error"
+
+
+def test_row_is_the_whole_run(tmp_path, solver_dir):
+    """Row numbers against the saved result of the same run, recomputed here from its samples."""
+    from mmgen.runtime.simulate import simulate
+
+    scenario = random_scenario(Shape(2, 2, 1, 1), 3)
+    run = make_runs([scenario], settings={"end_time": 30.0})[0]
+    row = run_campaign([run], Store(tmp_path / "s"), solver_output=solver_dir).rows()[0]
+    result = simulate(run.scenario(), solver_output=solver_dir)
+    assert row["steps"] == result.statistics["accepted"] and row["rhs_calls"] == result.statistics["evaluations"]
+    assert row["lyapunov_start"] == result.lyapunov[0] and row["lyapunov_end"] == result.lyapunov[-1]
+    assert row["min_rod"] == result.clearance["rod"].min()
+    assert row["min_clearance"] == min(result.clearance[f].min() for f in ("wall", "ellipse", "rod", "robot_pair"))
+    u = np.abs(result.controls).reshape(len(result.t), 2, 4)
+    assert row["peak_control"] == [u[:, 0].max(), u[:, 1].max()]
+    assert row["final_x"] == [result.states[-1][0], result.states[-1][9]]     # 2n + 5 = 9 per robot
+    assert row["success"] == (result.status == "arrived")
+
+
+# ------------------------------------------------------------ the command
+
+def test_campaign_command_then_show_reproduces_a_row_bit_for_bit(tmp_path, cache_env):
+    (tmp_path / "c.toml").write_text(small_campaign(2, '[record]\nresults = "all"\n'))
+    out = tmp_path / "out"
+    result = run_mmgen("campaign", tmp_path / "c.toml", "--output", out, "--workers", "0")
+    assert result.returncode == 0, result.stderr
+    assert "success" in result.stdout and (out / "report.md").is_file()
+    assert (out / "figures" / "success_vs_limit_floor.png").is_file()
+    rows = {r["run_id"]: r for r in pq.read_table(out / "runs").to_pylist()}
+    assert sorted(rows) == ["000000", "000001", "000002", "000003"]
+    row = rows["000003"]
+    shown = run_mmgen("campaign", "show", out, "3", "-o", tmp_path / "run3.toml")
+    assert shown.returncode == 0, shown.stderr
+    sim = run_mmgen("simulate", tmp_path / "run3.toml", "-o", tmp_path / "run3.npz", "-q")
+    assert sim.returncode in (0, 1), sim.stderr
+    again = load_result(tmp_path / "run3.npz")
+    kept = load_result(out / "results" / "000003.npz")
+    for result_ in (again, kept):
+        assert list(result_.arrival_time) == pytest.approx(row["arrival_time"], abs=0, nan_ok=True)
+        assert list(result_.final_error) == row["final_error"]
+        assert result_.statistics["accepted"] == row["steps"]
+        assert float(result_.t[-1]) == row["final_time"]
+    assert np.array_equal(again.states, kept.states)
+
+
+def test_a_second_run_into_the_same_folder_needs_resume(tmp_path, cache_env):
+    (tmp_path / "c.toml").write_text(small_campaign(1, end_time=5.0))
+    out = tmp_path / "out"
+    assert run_mmgen("campaign", tmp_path / "c.toml", "-o", out, "-w", "0", "-q").returncode == 0
+    refused = run_mmgen("campaign", tmp_path / "c.toml", "-o", out, "-w", "0", "-q")
+    assert refused.returncode == 2 and "--resume" in refused.stderr
+    (tmp_path / "d.toml").write_text(small_campaign(2, end_time=5.0))
+    other = run_mmgen("campaign", tmp_path / "d.toml", "-o", out, "-w", "0", "-q", "--resume")
+    assert other.returncode == 2 and "different campaign" in other.stderr
+    resumed = run_mmgen("campaign", tmp_path / "c.toml", "-o", out, "-w", "0", "-q", "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    assert len(pq.read_table(out / "runs")) == 2
+
+
+def test_example_campaign_is_valid(tmp_path):
+    result = run_mmgen("campaign", "--example", "-o", tmp_path / "e.toml")
+    assert result.returncode == 0, result.stderr
+    spec = campaign_from_toml((tmp_path / "e.toml").read_text())
+    assert len(spec.runs()) == 40
