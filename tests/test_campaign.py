@@ -13,7 +13,7 @@ from mmgen.runtime.campaign import (CampaignError, Store, campaign_from_toml, ma
                                     untimed)
 from mmgen.runtime.campaign.report import wilson
 from mmgen.runtime.result import load_result
-from mmgen.runtime.scenario import random_scenario
+from mmgen.runtime.builders.random import random_scenario
 from mmgen.shape import Shape
 
 SMALL = Shape(1, 1, 1, 0)
@@ -105,7 +105,7 @@ def test_bad_campaign_lists_every_problem_at_once(tmp_path, cache_env):
     lines = result.stderr.strip().splitlines()
     for expected in ("unknown key 'seeed'", "[base] random robots: expected an integer >= 1",
                      "[vary] seed range: [0, 0] holds no value", "[vary] speed: unknown key",
-                     "[vary] limit_floor log_uniform: low must be > 0", "[run] end_time: expected a finite number",
+                     "[vary] limit_floor log_uniform: low must be > 0", "[run] end_time: expected a number > 0, got the string",
                      "[run] method: expected one of c,"):
         assert any(expected in line for line in lines), (expected, lines)
     assert lines[-1].endswith("7 problems") and "Traceback" not in result.stderr

@@ -102,7 +102,7 @@ def _write(text: str, output, force: bool, what: str) -> int:
 def _show(directory, run_id, args) -> int:
     from .spec import CampaignError
     from .store import StoreError, load_campaign_folder
-    from ..scenario import scenario_to_toml
+    from ..toml_io import scenario_to_toml
 
     try:
         spec, _ = load_campaign_folder(directory)

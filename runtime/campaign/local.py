@@ -57,7 +57,7 @@ def run_one(spec, solver_output=None) -> dict:
     started = time.perf_counter()
     worker = worker_name()
     try:
-        from ..scenario import validate
+        from ..checks import validate
         from ..simulate import simulate
 
         scenario = spec.scenario()

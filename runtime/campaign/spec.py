@@ -49,7 +49,9 @@ import numpy as np
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 
-from ..scenario import RunSettings, Scenario, ScenarioError, load_scenario, scenario_from_toml, validate
+from ..checks import validate
+from ..scenario import RunSettings, Scenario, ScenarioError, setting_problem
+from ..toml_io import scenario_from_toml
 
 TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "record")
 SHAPE_KEYS = ("robots", "links", "ellipses", "rods")
@@ -294,7 +296,7 @@ class RunSpec:
         if isinstance(self.base, Scenario):
             return self.base.shape
         if self.base[0] == "paper":
-            from ..paper import PAPER_SHAPE
+            from ..builders.paper import PAPER_SHAPE
 
             return PAPER_SHAPE
         return self.base[1]
@@ -308,11 +310,11 @@ class RunSpec:
         if isinstance(self.base, Scenario):
             scenario = self.base
         elif self.base[0] == "paper":
-            from ..paper import PAPER_SEED, paper_scenario
+            from ..builders.paper import PAPER_SEED, paper_scenario
 
             scenario = paper_scenario(PAPER_SEED if self.seed is None else self.seed)
         else:
-            from ..scenario import random_scenario
+            from ..builders.random import random_scenario
 
             scenario = random_scenario(self.base[1], self.seed)
         if self.parameters:
@@ -327,7 +329,7 @@ class RunSpec:
         settings = dict(self.settings)
         radius = settings.pop("target_radius", None)
         if settings:
-            scenario = replace(scenario, settings=replace(scenario.settings, **settings))
+            scenario = scenario.with_settings(**settings)
         if radius is not None:
             scenario = replace(scenario, target_radius=np.full(scenario.shape.N, float(radius)))
         description = scenario.description
@@ -634,15 +636,13 @@ def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_
                 method = value
         elif key not in SETTING_KEYS:
             problems.append(f"[run]: unknown key {key!r} (expected one of: method, {', '.join(SETTING_KEYS)})")
-        elif key in INTEGER_SETTINGS:
-            if not _is_integer(value):
-                problems.append(f"[run] {key}: expected an integer >= 1, got {_kind(value)}")
-            else:
-                settings[key] = value
-        elif not _is_number(value):
-            problems.append(f"[run] {key}: expected a finite number, got {_kind(value)}")
         else:
-            settings[key] = float(value)
+            problem = (setting_problem(key, value) if key != "target_radius" else
+                       None if _is_number(value) and value > 0 else f"expected a number > 0, got {_kind(value)}")
+            if problem:
+                problems.append(f"[run] {key}: {problem}")
+            else:
+                settings[key] = value if key in INTEGER_SETTINGS else float(value)
     for key in record:
         if key != "results":
             problems.append(f"[record]: unknown key {key!r} (expected: results)")
