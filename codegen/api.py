@@ -5,17 +5,17 @@ import hashlib
 import importlib.util
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .build import compile_solver
+from .build import OutputError, acquire, compile_solver, solver_lock
 from .emit import CodegenConfig, render
+from .fileio import atomic_write_bytes
 from .shape import Shape
 
-
-class OutputError(RuntimeError):
-    """The output folder cannot be created or written."""
+__all__ = ["generate", "solver", "load_wrapper", "write_files", "GenerationReport", "OutputError"]
 
 
 @dataclass
@@ -33,25 +33,45 @@ def default_output() -> Path:
     return Path.cwd() / "generated"
 
 
-def write_files(directory: Path, files: dict) -> list:
-    """Write only files whose content changed (keeps timestamps and builds stable)."""
+def changed_files(directory: Path, files: dict) -> list:
+    """Names of ``files`` whose content differs from what ``directory`` holds."""
+    changed = []
+    for name, text in sorted(files.items()):
+        try:
+            same = (directory / name).read_bytes() == text.encode()
+        except OSError:
+            same = False
+        if not same:
+            changed.append(name)
+    return changed
+
+
+def make_folder(directory: Path) -> None:
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise OutputError(f"cannot create output folder {directory}: {exc.strerror}") from None
-    if not os.access(directory, os.W_OK):
-        raise OutputError(f"output folder {directory} is not writable")
+        raise OutputError(f"cannot create output folder {directory}: {exc.strerror or exc}") from None
+
+
+def write_files(directory: Path, files: dict) -> list:
+    """Write only files whose content changed (keeps timestamps and builds stable).
+
+    Each file is replaced atomically (mmgen.fileio): a reader, a compiler or
+    an interrupted run sees the old file or the new one, never a mix.
+    """
+    changed = set(changed_files(directory, files))
+    if changed:
+        make_folder(directory)
     written = []
     for name, text in sorted(files.items()):
         path = directory / name
         data = text.encode()
-        changed = not path.exists() or path.read_bytes() != data
-        if changed:
+        if name in changed:
             try:
-                path.write_bytes(data)
+                atomic_write_bytes(path, data)
             except OSError as exc:
-                raise OutputError(f"cannot write {path}: {exc.strerror}") from None
-        written.append((path, len(data), changed))
+                raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+        written.append((path, len(data), name in changed))
     return written
 
 
@@ -70,15 +90,23 @@ def generate(robots: int = 4, links: int = 3, ellipses: int = 7, rods: int = 7, 
     solver = render(config, progress=progress)
     timings = dict(solver.timings)
     t0 = time.perf_counter()
-    files = write_files(directory, solver.files)
-    timings["write"] = time.perf_counter() - t0
+    sources = [name for name in solver.files if name.endswith(".c")]
+    if compile and changed_files(directory, solver.files):
+        # Writing and building under the folder's lock: a process building
+        # the same solver never compiles a half-replaced set of sources.
+        make_folder(directory)
+        with acquire(solver_lock(directory, config.prefix), directory):
+            files = write_files(directory, solver.files)
+            timings["write"] = time.perf_counter() - t0
+            build = _build(directory, config.prefix, sources, progress)
+    else:
+        # Unchanged sources (a warm cache, perhaps read-only) need no lock.
+        files = write_files(directory, solver.files)
+        timings["write"] = time.perf_counter() - t0
+        build = _build(directory, config.prefix, sources, progress) if compile else None
     report = GenerationReport(config, directory, files, timings)
     report.operations = solver.operations
-    if compile:
-        if progress:
-            progress("compiling")
-        build = compile_solver(directory, config.prefix,
-                               sources=[name for name in solver.files if name.endswith(".c")])
+    if build is not None:
         report.library = build.library
         report.rebuilt = build.rebuilt
         timings["compile"] = build.seconds
@@ -87,18 +115,28 @@ def generate(robots: int = 4, links: int = 3, ellipses: int = 7, rods: int = 7, 
     return report
 
 
+def _build(directory: Path, prefix: str, sources: list, progress):
+    if progress:
+        progress("compiling")
+    return compile_solver(directory, prefix, sources=sources)
+
+
+_WRAPPERS_LOCK = threading.Lock()
+
+
 def load_wrapper(directory: Path, prefix: str):
     """Import the generated ctypes wrapper module from its folder."""
     path = Path(directory) / f"{prefix}.py"
     digest = hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:12]
     module_name = f"mmgen_generated_{prefix}_{digest}"
-    if module_name in sys.modules:
-        return sys.modules[module_name]
-    spec = importlib.util.spec_from_file_location(module_name, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    sys.modules[module_name] = module
-    return module
+    with _WRAPPERS_LOCK:    # threads loading one solver get one module
+        if module_name in sys.modules:
+            return sys.modules[module_name]
+        spec = importlib.util.spec_from_file_location(module_name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        sys.modules[module_name] = module
+        return module
 
 
 def solver(robots: int = 4, links: int = 3, ellipses: int = 7, rods: int = 7, *,
