@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import time
 from pathlib import Path
 
@@ -64,6 +65,11 @@ def default_solver_dir() -> Path:
 
 
 _SOLVERS: dict = {}
+# Threads asking for one solver at once (Dask workers, optuna's n_jobs) build
+# and load it once, under that solver's lock; the Solver itself is safe to
+# share (per-thread work arrays).
+_SOLVER_LOCKS: dict = {}
+_SOLVER_LOCKS_LOCK = threading.Lock()
 
 
 def load_solver(shape: Shape, solver_output=None):
@@ -72,9 +78,12 @@ def load_solver(shape: Shape, solver_output=None):
 
     directory = Path(solver_output) if solver_output is not None else default_solver_dir()
     key = (shape.as_tuple(), str(directory.resolve()))
-    if key not in _SOLVERS:
-        _SOLVERS[key] = mmgen.solver(*shape.as_tuple(), output=directory)
-    return _SOLVERS[key]
+    with _SOLVER_LOCKS_LOCK:
+        lock = _SOLVER_LOCKS.setdefault(key, threading.Lock())
+    with lock:
+        if key not in _SOLVERS:
+            _SOLVERS[key] = mmgen.solver(*shape.as_tuple(), output=directory)
+        return _SOLVERS[key]
 
 
 def _check_settings(scenario):
