@@ -827,6 +827,16 @@ static int count_outside(const double *restrict values, int size)
     return outside;
 }
 
+/* Counts values that are NaN or infinite. */
+static int count_nonfinite(const double *restrict values, int size)
+{
+    int k, bad = 0;
+    for (k = 0; k < size; ++k) {
+        bad += !isfinite(values[k]);
+    }
+    return bad;
+}
+
 static void copy_values(double *restrict dst, const double *restrict src, int size)
 {
     int k;
@@ -952,19 +962,33 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
         }
     }
 
+    /* A NaN or infinity anywhere in p counts as outside.  Every slot but
+     * phi[i][i] (unused) reaches L or the controls, whose finiteness is
+     * checked below (tests/test_nonfinite.py puts a NaN in each slot); the
+     * unused ones are checked here.  Checking all of p instead would cost
+     * about 15% of a right-hand side. */
+    for (i = 0; i < N; ++i) {
+        outside += count_nonfinite(p + MM_N4_N3_Q7_Z7_P_PHI + B * B * (N * i + i), B * B) != 0;
+    }
+
     /* Each robot: chain rule through its body centres, g, G, controls, xdot. */
     for (i = 0; i < N; ++i) {
+        double *restrict robot_rate = xdot ? xdot + RS * i : robot_xdot;
         k_robot_closure(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_VMAX,
                         p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i, p + MM_N4_N3_Q7_Z7_P_BETA + NC * i,
                         p + MM_N4_N3_Q7_Z7_P_XI + NJ * i, p + MM_N4_N3_Q7_Z7_P_DELTA + NC * i,
                         barrier + i, adjoint + 2 * B * i,
-                        xdot ? xdot + RS * i : robot_xdot,
+                        robot_rate,
                         gradient ? gradient + RS * i : robot_gradient,
                         controls ? controls + NC * i : robot_controls,
                         terms ? terms + NT * i : robot_terms,
                         &robot_lyapunov, robot_speed, robot_joint);
         total += robot_lyapunov;
         outside += count_outside(robot_speed, NC) + count_outside(robot_joint, NJ);
+        /* A NaN in p (or an overflow) that the avoidance values do not show
+         * leaves L or the controls non-finite; the rest of xdot (the
+         * kinematics) is finite once x is, which the avoidance values check. */
+        outside += (!isfinite(robot_lyapunov) || count_nonfinite(robot_rate + RS - NC, NC) != 0);
         if (avoidance) {
             copy_values(avoidance + MM_N4_N3_Q7_Z7_A_SPEED + NC * i, robot_speed, NC);
             copy_values(avoidance + MM_N4_N3_Q7_Z7_A_JOINT + NJ * i, robot_joint, NJ);
@@ -1022,4 +1046,39 @@ int mm_N4_n3_q7_z7_avoidance(const double *restrict x, const double *restrict p,
     double *restrict avoidance, double *restrict work)
 {
     return mm_N4_n3_q7_z7_evaluate(x, p, NULL, NULL, NULL, NULL, NULL, avoidance, work);
+}
+
+long mm_N4_n3_q7_z7_work_size(void)
+{
+    return MM_N4_N3_Q7_Z7_WORK_SIZE;
+}
+
+long mm_N4_n3_q7_z7_state_size(void)
+{
+    return MM_N4_N3_Q7_Z7_STATE_SIZE;
+}
+
+long mm_N4_n3_q7_z7_param_size(void)
+{
+    return MM_N4_N3_Q7_Z7_PARAM_SIZE;
+}
+
+long mm_N4_n3_q7_z7_control_size(void)
+{
+    return MM_N4_N3_Q7_Z7_CONTROL_SIZE;
+}
+
+long mm_N4_n3_q7_z7_terms_size(void)
+{
+    return MM_N4_N3_Q7_Z7_TERMS_SIZE;
+}
+
+long mm_N4_n3_q7_z7_avoidance_size(void)
+{
+    return MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE;
+}
+
+const char *mm_N4_n3_q7_z7_layout_digest(void)
+{
+    return MM_N4_N3_Q7_Z7_LAYOUT_DIGEST;
 }

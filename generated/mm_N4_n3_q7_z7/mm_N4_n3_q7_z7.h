@@ -16,10 +16,20 @@
  * Controller: exact derivative of L (G = J^T grad_q L, g = dL/de)
  *
  * Every function is reentrant: no globals, no allocation.  Each call takes a
- * caller-owned work array of MM_N4_N3_Q7_Z7_WORK_SIZE doubles (one per thread) and
- * returns the number of avoidance functions that are <= 0 (or NaN) at x:
- * 0 means x lies inside the domain of L, where every value is meaningful.
- * Link with -lm only.
+ * caller-owned work array of MM_N4_N3_Q7_Z7_WORK_SIZE doubles, which it overwrites:
+ * THREADS may call any function at once, but each thread (each call in
+ * flight) needs its own work array; x and p may be shared, outputs not.
+ *
+ * Each function returns how many values at (x, p) say "outside": avoidance
+ * functions that are <= 0 or NaN, plus one per robot whose L or xdot is not
+ * finite (a NaN or infinity in p or x, or an overflow).  0 means x lies
+ * inside the domain of L, where every output is meaningful; any other value
+ * means the outputs must not be used.  Link with -lm only.
+ *
+ * A loader that binds the library at run time can ask it what it was
+ * generated for (mm_N4_n3_q7_z7_work_size() and the other size functions, and
+ * mm_N4_n3_q7_z7_layout_digest(), the SHA-256 of mm_N4_n3_q7_z7_layout.json) and
+ * refuse a library that does not match its own constants.
  *
  * STATE x[MM_N4_N3_Q7_Z7_STATE_SIZE]: robot i (0-based) occupies
  * x[i*MM_N4_N3_Q7_Z7_ROBOT_STATE_SIZE ... ], laid out as
@@ -73,6 +83,14 @@
 
 #include <stddef.h>
 
+/* C99 restrict qualifies the pointer arguments; C++ has no restrict, so the
+ * header compiles in a C++ translation unit too (the extern "C" block below). */
+#if defined(__cplusplus)
+#define MM_N4_N3_Q7_Z7_RESTRICT
+#else
+#define MM_N4_N3_Q7_Z7_RESTRICT restrict
+#endif
+
 #define MM_N4_N3_Q7_Z7_ROBOTS 4
 #define MM_N4_N3_Q7_Z7_LINKS 3
 #define MM_N4_N3_Q7_Z7_BODIES 4
@@ -86,6 +104,8 @@
 #define MM_N4_N3_Q7_Z7_TERMS_SIZE 96
 #define MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE 424
 #define MM_N4_N3_Q7_Z7_WORK_SIZE 174
+/* SHA-256 of mm_N4_n3_q7_z7_layout.json: shape, backend, controller, every layout. */
+#define MM_N4_N3_Q7_Z7_LAYOUT_DIGEST "58f3c0d216c46697a5327b7b3db59b08672f46497439193a877096c178d7645d"
 
 /* Parameter field offsets into p. */
 #define MM_N4_N3_Q7_Z7_P_ETA 0
@@ -122,39 +142,49 @@ extern "C" {
 /* Everything at once; any output pointer may be NULL to skip it.
  * xdot, gradient: STATE_SIZE; controls: CONTROL_SIZE; terms: TERMS_SIZE;
  * lyapunov: 1; avoidance: AVOIDANCE_SIZE. */
-int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
-    double *restrict xdot, double *restrict gradient, double *restrict controls,
-    double *restrict terms, double *restrict lyapunov, double *restrict avoidance,
-    double *restrict work);
+int mm_N4_n3_q7_z7_evaluate(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT p,
+    double *MM_N4_N3_Q7_Z7_RESTRICT xdot, double *MM_N4_N3_Q7_Z7_RESTRICT gradient,
+    double *MM_N4_N3_Q7_Z7_RESTRICT controls, double *MM_N4_N3_Q7_Z7_RESTRICT terms,
+    double *MM_N4_N3_Q7_Z7_RESTRICT lyapunov, double *MM_N4_N3_Q7_Z7_RESTRICT avoidance,
+    double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
 /* Closed-loop right-hand side xdot = f(x, p). */
-int mm_N4_n3_q7_z7_rhs(const double *restrict x, const double *restrict p,
-    double *restrict xdot, double *restrict work);
+int mm_N4_n3_q7_z7_rhs(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT p,
+    double *MM_N4_N3_Q7_Z7_RESTRICT xdot, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
 /* The right-hand side at `count` states stored one after the other; returns
  * how many of them lie outside the domain of L. */
-int mm_N4_n3_q7_z7_rhs_batch(size_t count, const double *restrict x, const double *restrict p,
-    double *restrict xdot, double *restrict work);
+int mm_N4_n3_q7_z7_rhs_batch(size_t count, const double *MM_N4_N3_Q7_Z7_RESTRICT x,
+    const double *MM_N4_N3_Q7_Z7_RESTRICT p, double *MM_N4_N3_Q7_Z7_RESTRICT xdot, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
 /* The acceleration controls of Theorem 1. */
-int mm_N4_n3_q7_z7_controls(const double *restrict x, const double *restrict p,
-    double *restrict controls, double *restrict work);
+int mm_N4_n3_q7_z7_controls(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT p,
+    double *MM_N4_N3_Q7_Z7_RESTRICT controls, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
 /* L(x). */
-int mm_N4_n3_q7_z7_lyapunov(const double *restrict x, const double *restrict p,
-    double *restrict lyapunov, double *restrict work);
+int mm_N4_n3_q7_z7_lyapunov(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT p,
+    double *MM_N4_N3_Q7_Z7_RESTRICT lyapunov, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
 /* grad L(x), in the state layout. */
-int mm_N4_n3_q7_z7_gradient(const double *restrict x, const double *restrict p,
-    double *restrict gradient, double *restrict work);
+int mm_N4_n3_q7_z7_gradient(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT p,
+    double *MM_N4_N3_Q7_Z7_RESTRICT gradient, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
 /* The paper's named terms f, g, G (layout above). */
-int mm_N4_n3_q7_z7_terms(const double *restrict x, const double *restrict p,
-    double *restrict terms, double *restrict work);
+int mm_N4_n3_q7_z7_terms(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT p,
+    double *MM_N4_N3_Q7_Z7_RESTRICT terms, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
 /* Every avoidance function (layout above). */
-int mm_N4_n3_q7_z7_avoidance(const double *restrict x, const double *restrict p,
-    double *restrict avoidance, double *restrict work);
+int mm_N4_n3_q7_z7_avoidance(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT p,
+    double *MM_N4_N3_Q7_Z7_RESTRICT avoidance, double *MM_N4_N3_Q7_Z7_RESTRICT work);
+
+/* What the library was generated for: the macros above, as functions. */
+long mm_N4_n3_q7_z7_work_size(void);
+long mm_N4_n3_q7_z7_state_size(void);
+long mm_N4_n3_q7_z7_param_size(void);
+long mm_N4_n3_q7_z7_control_size(void);
+long mm_N4_n3_q7_z7_terms_size(void);
+long mm_N4_n3_q7_z7_avoidance_size(void);
+const char *mm_N4_n3_q7_z7_layout_digest(void);
 
 #ifdef __cplusplus
 }

@@ -7,9 +7,14 @@ Standalone: needs numpy and libmm_N4_n3_q7_z7.so (built next to this file by
 mmgen, or by the Makefile).  Every method takes one state (shape
 (44,)) or a batch (shape (K, 44)) and
 the parameter vector p (shape (691,)).
+
+Threads may share one Solver: the C functions keep their scratch in a work
+array the caller owns, and ctypes releases the GIL during a call, so each
+thread gets its own work array (created on its first call).
 """
 import ctypes
 import os
+import threading
 
 import numpy as np
 
@@ -23,6 +28,8 @@ TERMS_PER_ROBOT = 24
 TERMS_SIZE = 96
 AVOIDANCE_SIZE = 424
 WORK_SIZE = 174
+# SHA-256 of mm_N4_n3_q7_z7_layout.json; the library reports the one it was built from.
+LAYOUT_DIGEST = "58f3c0d216c46697a5327b7b3db59b08672f46497439193a877096c178d7645d"
 CONTROLLER = "exact"
 # name -> (offset, dims): the parameter, term and avoidance layouts of the header.
 PARAMETERS = {
@@ -73,15 +80,45 @@ class SolverError(RuntimeError):
     """The library could not be loaded or was called with bad arguments."""
 
 
+_REBUILD = "'mmgen --robots 4 --links 3 --ellipses 7 --rods 7' (or 'make' in the solver's folder)"
+
+
 def _library_path(directory):
     for name in ("libmm_N4_n3_q7_z7.so", "libmm_N4_n3_q7_z7.dylib", "mm_N4_n3_q7_z7.dll"):
         path = os.path.join(directory, name)
         if os.path.exists(path):
             return path
-    raise SolverError(
-        f"no compiled library for {NAME} in {directory}: build it with "
-        f"'mmgen --links 3 --robots 4 --ellipses 7 --rods 7'"
-        " or 'make' in that folder")
+    raise SolverError(f"no compiled library for {NAME} in {directory}: build it with {_REBUILD}")
+
+
+# What the library must say about itself: its functions and this module's constants.
+_DESCRIPTION = {"work_size": WORK_SIZE, "state_size": STATE_SIZE, "param_size": PARAM_SIZE,
+                "control_size": CONTROL_SIZE, "terms_size": TERMS_SIZE,
+                "avoidance_size": AVOIDANCE_SIZE}
+
+
+def _check_library(lib, path):
+    """Refuse a library generated for another shape or layout (stale or foreign)."""
+    try:
+        digest = getattr(lib, f"{NAME}_layout_digest")
+        sizes = {name: getattr(lib, f"{NAME}_{name}") for name in _DESCRIPTION}
+    except AttributeError:
+        raise SolverError(f"{path} is not a library of {NAME} from this mmgen version (it does "
+                          f"not export {NAME}_layout_digest): rebuild it with {_REBUILD}") from None
+    digest.restype = ctypes.c_char_p
+    digest.argtypes = []
+    found = (digest() or b"").decode("ascii", "replace")
+    if found != LAYOUT_DIGEST:
+        raise SolverError(f"{path} was generated for another layout than this wrapper (layout "
+                          f"digest {found[:12]}, expected {LAYOUT_DIGEST[:12]}): a stale or "
+                          f"foreign library; rebuild it with {_REBUILD}")
+    for name, expected in _DESCRIPTION.items():
+        function = sizes[name]
+        function.restype = ctypes.c_long
+        function.argtypes = []
+        if function() != expected:
+            raise SolverError(f"{path} reports {name} {function()}, this wrapper expects "
+                              f"{expected}: rebuild it with {_REBUILD}")
 
 
 def _ptr(array):
@@ -104,6 +141,7 @@ class Solver:
             self._lib = ctypes.CDLL(path)
         except OSError as exc:
             raise SolverError(f"cannot load {path}: {exc}") from None
+        _check_library(self._lib, path)
         self.library_path = path
         self._evaluate = self._lib.mm_N4_n3_q7_z7_evaluate
         self._evaluate.restype = ctypes.c_int
@@ -111,7 +149,16 @@ class Solver:
         self._batch = self._lib.mm_N4_n3_q7_z7_rhs_batch
         self._batch.restype = ctypes.c_int
         self._batch.argtypes = [ctypes.c_size_t] + [_ADDRESS] * 4
-        self._work = np.zeros(WORK_SIZE)
+        self._scratch = threading.local()
+
+    def _work(self):
+        """Address of the calling thread's work array (the C code overwrites it)."""
+        try:
+            return self._scratch.address
+        except AttributeError:
+            self._scratch.array = np.zeros(WORK_SIZE)
+            self._scratch.address = self._scratch.array.ctypes.data
+            return self._scratch.address
 
     # ------------------------------------------------------------ checks
     @staticmethod
@@ -141,11 +188,11 @@ class Solver:
                  "terms": TERMS_SIZE, "lyapunov": 1, "avoidance": AVOIDANCE_SIZE}
         out = {k: np.empty((states.shape[0], sizes[k])) for k, wanted in outputs.items() if wanted}
         outside = np.empty(states.shape[0], dtype=np.int64)
+        work = self._work()
         for s in range(states.shape[0]):
             rows = [out[k][s] if k in out else None
                     for k in ("xdot", "gradient", "controls", "terms", "lyapunov", "avoidance")]
-            outside[s] = self._evaluate(_ptr(states[s]), _ptr(p), *[_ptr(r) for r in rows],
-                                        _ptr(self._work))
+            outside[s] = self._evaluate(_ptr(states[s]), _ptr(p), *[_ptr(r) for r in rows], work)
         if not batched:
             out = {k: v[0] for k, v in out.items()}
             outside = int(outside[0])
@@ -158,10 +205,10 @@ class Solver:
         p = self._params(p)
         xdot = np.empty_like(x)
         if batched:
-            self._batch(x.shape[0], _ptr(x), _ptr(p), _ptr(xdot), _ptr(self._work))
+            self._batch(x.shape[0], _ptr(x), _ptr(p), _ptr(xdot), self._work())
         else:
             self._evaluate(_ptr(x), _ptr(p), _ptr(xdot), None, None, None, None, None,
-                           _ptr(self._work))
+                           self._work())
         return xdot
 
     def controls(self, x, p):
