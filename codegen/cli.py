@@ -12,6 +12,8 @@ import sys
 import threading
 import time
 
+from . import exits
+
 # name -> (module, function adding the arguments, function running, one-line help)
 SUBCOMMANDS = {
     "generate": ("mmgen.cli", "add_generate_arguments", "run_generate",
@@ -26,11 +28,11 @@ SUBCOMMANDS = {
                       "write a scenario's parameter vector and initial state for C programs"),
 }
 
-EXIT_USAGE = 2
+EXIT_USAGE = exits.USAGE   # kept for the subcommands that import it from here
 
 
 class UsageError(Exception):
-    """Bad command-line input: printed as one line, exit status 2."""
+    """Bad command-line input: printed as one line, exit status mmgen.exits.USAGE (2)."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -110,9 +112,16 @@ def _size(nbytes: int) -> str:
 
 
 def run_generate(args) -> int:
-    from .api import OutputError, generate
-    from .build import CompilerError
+    """Exit status (mmgen.exits): 0 generated, 2 a shape that cannot be built,
+    3 no usable compiler or an output folder that cannot be written."""
+    from .api import generate
+    from .build import CompilerError, OutputError
+    from .shape import Shape, ShapeError
 
+    try:
+        Shape(args.robots, args.links, args.ellipses, args.rods)    # before any work
+    except ShapeError as exc:
+        raise UsageError(str(exc)) from None
     progress = Progress()
     try:
         report = generate(args.robots, args.links, args.ellipses, args.rods,
@@ -121,7 +130,7 @@ def run_generate(args) -> int:
     except (OutputError, CompilerError) as exc:
         progress.done()
         print(f"mmgen: error: {exc}", file=sys.stderr)
-        return 1 if isinstance(exc, CompilerError) else EXIT_USAGE
+        return exits.ENVIRONMENT
     progress.done()
     sh = report.config.shape
     t = report.timings
@@ -135,7 +144,7 @@ def run_generate(args) -> int:
         verb = "compiled" if report.rebuilt else "up to date"
         line += f", {verb} {report.library.name} in {t['compile']:.2f} s with {t['compiler']}"
     print(line + f", total {t['total']:.2f} s")
-    return 0
+    return exits.DONE
 
 
 def _build_parser(command: str):
@@ -173,7 +182,7 @@ def main(argv=None) -> int:
     elif argv and not argv[0].startswith("-"):
         print(f"mmgen: error: unknown command {argv[0]!r} (expected one of "
               f"{', '.join(SUBCOMMANDS)})", file=sys.stderr)
-        return EXIT_USAGE
+        return exits.USAGE
     try:
         parser, run = _build_parser(command)
         args = parser.parse_args(argv)
@@ -181,7 +190,7 @@ def main(argv=None) -> int:
     except UsageError as exc:
         print(f"mmgen {command}: error: {exc}" if command != "generate" else f"mmgen: error: {exc}",
               file=sys.stderr)
-        return EXIT_USAGE
+        return exits.USAGE
     except KeyboardInterrupt:
         print("mmgen: interrupted", file=sys.stderr)
         return 130

@@ -6,7 +6,15 @@ parameter.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+
+# The generated C indexes its arrays with int.
+INDEX_LIMIT = 2**31 - 1
+# The robot kernels grow as n^2 (measured: about 4 n^2 operations per robot,
+# 17,000 at n = 64); at 500 links that is a million operations, tens of
+# megabytes of C and minutes of compiling.  Beyond it nothing useful fits.
+MAX_LINKS = 500
 
 
 class ShapeError(ValueError):
@@ -38,6 +46,40 @@ class Shape:
         object.__setattr__(self, "links", _count("links (n)", self.links, 1))
         object.__setattr__(self, "ellipses", _count("ellipses (q)", self.ellipses, 0))
         object.__setattr__(self, "rods", _count("rods (z)", self.rods, 0))
+        problem = self._size_problem()
+        if problem:
+            raise ShapeError(problem)
+
+    def array_sizes(self) -> dict:
+        """Lengths of the arrays a solver of this shape indexes (parameters,
+        avoidance values, state, work: the sizes layout.py and emit.py lay
+        out; tests/test_shape_bounds.py holds them equal)."""
+        N, n, q, z, B = self.robots, self.links, self.ellipses, self.rods, self.links + 1
+        return {
+            "parameters": 9 + B + n + 2 * N + 5 * q + 4 * z + N * B * (4 + q + z)
+                          + N * N * B * B + N * (4 * n + 3),
+            "avoidance values": N * B * (4 + q + z) + N * (N - 1) // 2 * B * B + N * (3 * n + 1),
+            "state": N * (2 * n + 5),
+            "work": B + 2 * q * (1 + B) + 4 * z + N * (4 * B + 2) + 2 * N * B,
+        }
+
+    def _size_problem(self) -> str | None:
+        """Why a solver of this shape cannot be built or run (None if it can)."""
+        label = f"shape N={self.robots}, n={self.links}, q={self.ellipses}, z={self.rods}"
+        if self.links > MAX_LINKS:
+            return (f"{label} is too large: links (n) must be <= {MAX_LINKS} (the generated "
+                    f"kernels grow as n^2, about {4 * self.links ** 2:.2g} operations per robot)")
+        sizes = self.array_sizes()
+        name, largest = max(sizes.items(), key=lambda item: item[1])
+        if largest > INDEX_LIMIT:
+            return (f"{label} is too large: its {name} would have {largest:.3g} entries, more "
+                    f"than a C int index reaches ({INDEX_LIMIT:,})")
+        needed = 8 * sum(sizes.values())
+        available = _physical_memory()
+        if available and needed > available:
+            return (f"{label} is too large: one evaluation needs {needed / 2**30:.1f} GiB of "
+                    f"arrays, more than this machine's {available / 2**30:.1f} GiB of memory")
+        return None
 
     # Short names used throughout the model, matching the paper's letters.
     @property
@@ -81,3 +123,10 @@ class Shape:
 
     def as_tuple(self) -> tuple[int, int, int, int]:
         return (self.robots, self.links, self.ellipses, self.rods)
+
+
+def _physical_memory() -> int | None:
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None

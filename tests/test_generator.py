@@ -92,7 +92,8 @@ def test_cli_default_is_the_papers_shape(tmp_path):
     (["--ellipses", "-1"], "--ellipses"),
     (["--rods", "x"], "--rods"),
     (["--backend", "maple"], "--backend"),
-    (["--output", "/proc/forbidden"], "output folder"),
+    (["--robots", "3000000000"], "too large"),
+    (["--links", "1000000000"], "too large"),
     (["frobnicate"], "unknown command"),
 ])
 def test_cli_bad_input_gives_one_line_and_exit_2(tmp_path, args, needle):
@@ -102,6 +103,13 @@ def test_cli_bad_input_gives_one_line_and_exit_2(tmp_path, args, needle):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_cli_unwritable_output_is_an_environment_error(tmp_path):
+    proc = run_mmgen("--output", "/proc/forbidden", "--no-compile", cwd=tmp_path)
+    assert proc.returncode == 3
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "output folder" in lines[0], proc.stderr
 
 
 def test_python_api_returns_a_loaded_solver(tmp_path):
