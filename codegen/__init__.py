@@ -3,22 +3,39 @@ n-link nonholonomic mobile manipulators (Singh, Sharma, Vanualailai, Prasad).
 
 The repository folder ``codegen/`` is this package: the model, the symbolic
 derivation and the C emission.  ``mmgen.runtime`` integrates and plots.
+
+``mmgen.solver`` and ``mmgen.generate`` are :func:`mmgen.api.solver` and
+:func:`mmgen.api.generate` themselves (real signatures in ``help()``), and
+every submodule is an attribute (``mmgen.layout``, ``mmgen.model``, ...);
+both are imported on first use, so ``import mmgen`` (and ``mmgen --help``)
+stays fast.
 """
+from __future__ import annotations
+
+import importlib
+
 from .shape import Shape, ShapeError
 
-__all__ = ["Shape", "ShapeError", "solver", "generate"]
 __version__ = "0.1.0"
 
+_FUNCTIONS = {"solver": "api", "generate": "api"}
+_SUBMODULES = ("api", "backends", "build", "cli", "emit", "exits", "fileio", "kernels",
+               "layout", "mathops", "model", "printed", "reference", "runtime", "sampling",
+               "shape", "templates", "verify")
 
-def solver(*args, **kwargs):
-    """Generate (or reuse) a compiled solver and return it loaded; see :func:`mmgen.api.solver`."""
-    from .api import solver as _solver
-
-    return _solver(*args, **kwargs)
+__all__ = ["Shape", "ShapeError", "solver", "generate"]
 
 
-def generate(*args, **kwargs):
-    """Generate (and compile) a solver's files; see :func:`mmgen.api.generate`."""
-    from .api import generate as _generate
+def __getattr__(name: str):
+    if name in _FUNCTIONS:
+        value = getattr(importlib.import_module(f".{_FUNCTIONS[name]}", __name__), name)
+    elif name in _SUBMODULES:
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
 
-    return _generate(*args, **kwargs)
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__) | set(_SUBMODULES))
