@@ -144,12 +144,18 @@ def solver(robots: int = 4, links: int = 3, ellipses: int = 7, rods: int = 7, *,
     """Generate and compile (or reuse) a solver and return it loaded.
 
     >>> import mmgen
+    >>> from mmgen import sampling
     >>> s = mmgen.solver(robots=2, links=2, ellipses=1, rods=1)   # doctest: +SKIP
-    >>> xdot = s.rhs(x, p)                                          # doctest: +SKIP
+    >>> p, (x,) = sampling.random_problem(mmgen.Shape(2, 2, 1, 1), seed=0)
+    >>> s.rhs(x, p).shape                                           # doctest: +SKIP
+    (18,)
 
     The returned object is the generated wrapper's ``Solver`` (methods rhs,
     controls, lyapunov, gradient, terms, avoidance, evaluate), with
-    ``.report`` holding the generation report.
+    ``.report`` holding the generation report.  One Solver may be shared by
+    threads (each gets its own work array).  Raises ShapeError (a shape
+    that cannot be built), CompilerError (no usable compiler) or OutputError
+    (a folder that cannot be written).
     """
     report = generate(robots, links, ellipses, rods, backend=backend, controller=controller,
                       output=output, compile=True, progress=progress)

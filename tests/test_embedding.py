@@ -538,3 +538,55 @@ def test_thread_sanitizer_finds_no_race_and_sees_a_planted_one(threads_program, 
                                                                    "-DSHARE_WORK"])
     proc = run([shared, data], env={"TSAN_OPTIONS": "halt_on_error=1"}, check=False)
     assert proc.returncode != 0 and "data race" in proc.stderr
+
+
+# ------------------------------------------------------------------- C++
+
+CXX_COMPILERS = [pytest.param(name, marks=pytest.mark.skipif(
+    shutil.which(name) is None, reason=f"{name} is not installed")) for name in ("g++", "clang++")]
+
+CPLUSPLUS = string.Template(r"""
+// A C++ translation unit using the generated headers: they must compile as
+// C++ (restrict is not a C++ keyword) and link against the C objects.
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <vector>
+
+#include "$prefix.h"
+#include "${prefix}_integrator.h"
+
+static_assert(${P}_STATE_SIZE > 0, "sizes are constant expressions in C++ too");
+
+int main()
+{
+    std::vector<double> x(${P}_STATE_SIZE, 0.0), p(${P}_PARAM_SIZE, NAN), xdot(${P}_STATE_SIZE);
+    std::vector<double> work(${P}_WORK_SIZE), integrator_work(${P}_INTEGRATOR_WORK_SIZE);
+    const int outside = ${prefix}_rhs(x.data(), p.data(), xdot.data(), work.data());
+    std::printf("work_size %ld\ndigest %s\nmacro_digest_matches %d\nnan_outside %d\n",
+                ${prefix}_work_size(), ${prefix}_layout_digest(),
+                std::strcmp(${prefix}_layout_digest(), ${P}_LAYOUT_DIGEST) == 0, outside > 0);
+    return 0;
+}
+""")
+
+
+@pytest.mark.parametrize("cxx", CXX_COMPILERS)
+def test_headers_compile_as_cplusplus_and_link_with_the_c_objects(cxx, tmp_path):
+    cc = {"g++": "gcc", "clang++": "clang"}[cxx]
+    if shutil.which(cc) is None:
+        pytest.skip(f"{cc} is not installed")
+    source = tmp_path / "uses_solver.cpp"
+    source.write_text(CPLUSPLUS.substitute(prefix=SOLVER, P=MACROS))
+    objects = []
+    for c_source in solver_sources():
+        objects.append(tmp_path / f"{c_source.stem}.o")
+        run([cc, *STRICT, "-O2", "-c", c_source, "-o", objects[-1]])
+    program = tmp_path / "uses_solver"
+    run([cxx, "-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", f"-I{SOLVER_DIR}",
+         source, *objects, "-lm", "-o", program])
+    lines = dict(line.split(" ", 1) for line in run([program]).stdout.splitlines())
+    module = mmgen.api.load_wrapper(SOLVER_DIR, SOLVER)
+    assert int(lines["work_size"]) == module.WORK_SIZE
+    assert lines["digest"] == module.LAYOUT_DIGEST
+    assert lines["macro_digest_matches"] == "1" and lines["nan_outside"] == "1"

@@ -4,6 +4,7 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -153,3 +154,29 @@ def test_shape_rejects_bad_counts():
         mmgen.Shape(1, 1, 0, -2)
     with pytest.raises(mmgen.ShapeError, match="robots"):
         mmgen.Shape(True, 1)
+
+
+def test_python_api_shows_real_signatures():
+    import inspect
+    import pydoc
+
+    from mmgen import api
+
+    for name in ("solver", "generate"):
+        function = getattr(mmgen, name)
+        assert function is getattr(api, name)
+        parameters = inspect.signature(function).parameters
+        assert list(parameters)[:4] == ["robots", "links", "ellipses", "rods"]
+        assert not any(p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in parameters.values())
+    assert "(robots: 'int' = 4, links: 'int' = 3" in pydoc.render_doc(mmgen.solver, renderer=pydoc.plaintext)
+
+
+def test_submodules_are_attributes_of_a_fresh_import():
+    code = ("import sys, mmgen; assert 'mmgen.layout' not in sys.modules; "
+            "print(mmgen.layout.parameter_layout(mmgen.Shape(1, 1)).size, mmgen.solver.__module__)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["33", "mmgen.api"]
+    proc = subprocess.run([sys.executable, "-c", "import mmgen; mmgen.nonsense"],
+                          capture_output=True, text=True)
+    assert "has no attribute 'nonsense'" in proc.stderr

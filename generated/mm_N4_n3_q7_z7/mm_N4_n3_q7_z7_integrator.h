@@ -146,14 +146,14 @@ long mm_N4_n3_q7_z7_sample_capacity(const mm_N4_n3_q7_z7_integrator_settings *se
  * status->code; for LEFT_DOMAIN last_rejection_index names the smallest
  * avoidance value). */
 int mm_N4_n3_q7_z7_integrator_start(const mm_N4_n3_q7_z7_integrator_settings *settings,
-    mm_N4_n3_q7_z7_integrator_status *status, double t0, const double *restrict x,
-    const double *restrict p, double *restrict work);
+    mm_N4_n3_q7_z7_integrator_status *status, double t0, const double *MM_N4_N3_Q7_Z7_RESTRICT x,
+    const double *MM_N4_N3_Q7_Z7_RESTRICT p, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
 /* Advances x from status->t by at most `budget` step attempts (<= 0: no
  * limit), recording samples.  Returns status->code. */
 int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
-    mm_N4_n3_q7_z7_integrator_status *status, double *restrict x, const double *restrict p,
-    long budget, mm_N4_n3_q7_z7_samples *samples, double *restrict work);
+    mm_N4_n3_q7_z7_integrator_status *status, double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT p,
+    long budget, mm_N4_n3_q7_z7_samples *samples, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
 #ifdef __cplusplus
 }
