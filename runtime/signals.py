@@ -5,7 +5,8 @@ nothing, as Python only delivers signals there):
 
 - :func:`stop_on_signals` gives SIGTERM the meaning of Ctrl-C and records
   which came first, for the exit status 128 + signal (130, 143) that shells
-  expect.  Where the first one acts depends on the phase:
+  expect (143 whenever a SIGTERM came).  Where the first one acts depends
+  on the phase:
 
   * before the run (loading, compiling): it raises KeyboardInterrupt (for
     SIGTERM :class:`Terminated`, a KeyboardInterrupt) at once;
@@ -49,16 +50,25 @@ class Received:
     def __init__(self):
         self.signal: int | None = None
         self.held: list[int] = []
+        self.seen: set[int] = set()
         self.phase = "setup"             # setup -> running -> holding -> released
         self._raised_in_run = False
 
     def exit_status(self, default: int = 128 + signal.SIGINT) -> int:
-        """128 + the first signal's number, the shell's convention for "stopped by a signal"."""
+        """128 + the signal's number, the shell's convention for "stopped by a signal".
+
+        SIGTERM wins over SIGINT whenever both came: a supervisor asked the
+        command to end, and when both are pending at once Python runs the
+        handlers in signal-number order, so "first" cannot be told anyway.
+        """
         from mmgen.exits import stopped_by
 
+        if signal.SIGTERM in self.seen:
+            return stopped_by(signal.SIGTERM)
         return stopped_by(self.signal) if self.signal is not None else default
 
     def handle(self, signum: int) -> None:
+        self.seen.add(signum)
         first = self.signal is None
         if first:
             self.signal = signum

@@ -115,8 +115,7 @@ def _outputs(args, stem: str):
 
 def _solver(scenario, args):
     """(solver, None) or (None, exit status) after printing why it cannot be had."""
-    from mmgen.api import OutputError
-    from mmgen.build import CompilerError
+    from mmgen.build import CompilerError, OutputError
     from mmgen.runtime.simulate import load_solver
     from mmgen.shape import ShapeError
 

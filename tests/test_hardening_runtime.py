@@ -417,6 +417,19 @@ def test_during_the_run_the_signal_is_raised_by_the_progress_call_only():
     assert seen == [1.0, 2.0, 3.0] and received.exit_status() == 143
 
 
+def test_a_sigterm_decides_the_exit_status_even_after_a_ctrl_c():
+    with stop_on_signals() as received:
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1)
+        assert received.exit_status() == 130
+        os.kill(os.getpid(), signal.SIGTERM)         # held, and a supervisor asked the command to end
+        time.sleep(0.05)
+        assert received.exit_status() == 143
+        with pytest.raises(Terminated):
+            received.release()
+
+
 def _stuck_file(tmp_path) -> Path:
     from test_simulate import stuck_scenario, write_toml
 
@@ -442,7 +455,6 @@ def test_a_stop_signal_then_a_storm_of_them_still_saves_the_whole_run(tmp_path, 
         proc = _start(tmp_path, solver_dir, output)
         time.sleep(0.5 + 0.2 * attempt)
         proc.send_signal(signum)
-        time.sleep(0.3)             # (both pending at once, Python handles SIGINT first: 130, not 143)
         deadline = time.monotonic() + 60
         while proc.poll() is None and time.monotonic() < deadline:     # Ctrl-C pressed again and again
             proc.send_signal(signal.SIGINT)
