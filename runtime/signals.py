@@ -17,9 +17,12 @@ nothing, as Python only delivers signals there):
     the run; raised from the progress call it always reaches the
     integrator's handler, which keeps every sample so far (status
     "interrupted");
-  * every signal after the first is held until :meth:`Received.release`
-    (called when the run so far is saved): pressing Ctrl-C again and again
-    while the command saves cannot lose the run.
+  * after the run, while the command saves it (:meth:`Received.hold` until
+    :meth:`Received.release`), a first signal waits for the save;
+  * every signal after the first is only recorded: the command is already
+    stopping (it saves the run so far and ends, drawing no figures), so
+    pressing Ctrl-C again and again cannot lose the run or change the exit
+    status on the way out.
 
 - :func:`signals_deferred`: inside it SIGINT and SIGTERM are only recorded;
   when it ends the first one is delivered again.  For a save after a run
@@ -69,17 +72,12 @@ class Received:
 
     def handle(self, signum: int) -> None:
         self.seen.add(signum)
-        first = self.signal is None
-        if first:
-            self.signal = signum
-        if self.phase == "running":
-            if not first:
-                self.held.append(signum)
-            return                        # the first is raised by the next progress call
-        if self.phase == "holding":
-            self.held.append(signum)
+        if self.signal is not None:
+            self.held.append(signum)      # the command is already stopping: nothing more to interrupt
             return
-        self.phase = "holding"            # stopping now: the ones after this wait for release()
+        self.signal = signum
+        if self.phase in ("running", "holding"):
+            return                        # raised by the next progress call, or the save ends first
         raise _interrupt(signum)
 
     def running(self, progress=None):
@@ -99,16 +97,12 @@ class Received:
         return Progress()
 
     def hold(self) -> None:
-        """After the run: every signal is held until :meth:`release`."""
+        """After the run: a first signal waits until :meth:`release`."""
         self.phase = "holding"
 
     def release(self) -> None:
-        """Stop holding; a signal held meanwhile is raised now (KeyboardInterrupt or Terminated)."""
+        """Stop holding (the run is saved); from now on a first signal raises at once."""
         self.phase = "released"
-        if self.held:
-            signum = self.held[0]
-            self.held.clear()
-            raise _interrupt(signum)
 
 
 def _main_thread() -> bool:

@@ -199,6 +199,13 @@ def _run(args, received) -> int:
         return status
     if not args.quiet:
         print(result.summary())
+    if received.signal is not None:       # the command is stopping: the run is saved, no figures
+        for path in saved:
+            print(f"  wrote {path}", file=sys.stderr)
+        what = result.message if result.status == "interrupted" else "interrupted as the run ended"
+        skipped = "; no figures drawn" if args.plots is not None or gif is not None else ""
+        print(f"mmgen simulate: {what}; the run so far is in {output}{skipped}", file=sys.stderr)
+        return received.exit_status()
     try:
         saved += _figures(result, args, gif)
     except OSError as exc:
@@ -210,39 +217,27 @@ def _run(args, received) -> int:
     if not args.quiet:
         for path in saved:
             print(f"  wrote {path}")
-    if result.status == "interrupted":
-        print(f"mmgen simulate: {result.message}; the run so far is in {output}", file=sys.stderr)
-        return received.exit_status()
-    if received.signal is not None:       # came as the run ended: the run is whole, the user wants out
-        return received.exit_status()
     return DONE if result.status == "arrived" else NOT_CONVERGED
 
 
 def _save(result, output: Path, args, received):
-    """(files written, None) or (files, exit status): the .npz and CSV, never cut by a signal.
+    """(files written, None) or (files, exit status 3): the .npz and CSV, never cut by a signal.
 
-    Every signal since the end of the run is held (``received`` is holding)
-    until the files are whole, then ends the command with the status of the
-    first.
+    ``received`` holds any signal from the end of the run until the files are
+    whole; the caller then ends the command if one came.
     """
     from mmgen.runtime.outputs import prepare
 
     saved = []
     try:
-        try:
-            saved.append(result.save_npz(prepare(output)))
-            if args.csv:
-                saved += result.save_csv(prepare(args.csv, folder=True))
-        finally:
-            received.release()
+        saved.append(result.save_npz(prepare(output)))
+        if args.csv:
+            saved += result.save_csv(prepare(args.csv, folder=True))
     except OSError as exc:
         _error(f"cannot write the result: {exc}")
         return saved, ENVIRONMENT
-    except KeyboardInterrupt:
-        for path in saved:
-            print(f"  wrote {path}", file=sys.stderr)
-        print(f"mmgen simulate: interrupted; the run is in {output}", file=sys.stderr)
-        return saved, received.exit_status()
+    finally:
+        received.release()
     return saved, None
 
 

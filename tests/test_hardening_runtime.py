@@ -385,16 +385,15 @@ def test_signals_deferred_holds_a_signal_until_the_block_ends():
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
-def test_stop_on_signals_raises_terminated_for_sigterm_and_holds_the_rest():
+def test_stop_on_signals_raises_terminated_for_sigterm_and_records_the_rest():
     with stop_on_signals() as received:
         with pytest.raises(Terminated):               # before the run: at once
             os.kill(os.getpid(), signal.SIGTERM)
             time.sleep(1)
-        os.kill(os.getpid(), signal.SIGINT)          # held: the command is stopping (saving)
+        os.kill(os.getpid(), signal.SIGINT)          # recorded: the command is already stopping
         time.sleep(0.05)
         assert received.signal == signal.SIGTERM and received.held == [signal.SIGINT]
-        with pytest.raises(KeyboardInterrupt):
-            received.release()
+        received.release()
         assert received.exit_status() == 143
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 
@@ -412,9 +411,25 @@ def test_during_the_run_the_signal_is_raised_by_the_progress_call_only():
             progress.update(2.0)
         progress.update(3.0)                        # raised once: the integrator is stopping
         received.hold()
-        with pytest.raises(KeyboardInterrupt):
-            received.release()                      # the SIGINT held since
-    assert seen == [1.0, 2.0, 3.0] and received.exit_status() == 143
+        received.release()
+    assert seen == [1.0, 2.0, 3.0] and received.exit_status() == 143 and received.held == [signal.SIGINT]
+
+
+def test_a_first_signal_during_the_save_waits_for_it_and_one_after_the_save_raises():
+    with stop_on_signals() as received:
+        received.running()
+        received.hold()
+        os.kill(os.getpid(), signal.SIGINT)         # the save goes on
+        time.sleep(0.05)
+        received.release()
+        assert received.signal == signal.SIGINT and received.exit_status() == 130
+    with stop_on_signals() as received:
+        received.running()
+        received.hold()
+        received.release()
+        with pytest.raises(KeyboardInterrupt):      # drawing figures: stops at once
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1)
 
 
 def test_a_sigterm_decides_the_exit_status_even_after_a_ctrl_c():
@@ -423,11 +438,9 @@ def test_a_sigterm_decides_the_exit_status_even_after_a_ctrl_c():
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(1)
         assert received.exit_status() == 130
-        os.kill(os.getpid(), signal.SIGTERM)         # held, and a supervisor asked the command to end
+        os.kill(os.getpid(), signal.SIGTERM)         # recorded: a supervisor asked the command to end
         time.sleep(0.05)
         assert received.exit_status() == 143
-        with pytest.raises(Terminated):
-            received.release()
 
 
 def _stuck_file(tmp_path) -> Path:
