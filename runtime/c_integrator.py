@@ -2,7 +2,14 @@
 
 One call into C advances the run by at most ``chunk_steps`` step attempts;
 between calls the progress object is updated and Ctrl-C can land, so an
-interrupted run keeps every sample recorded so far.
+interrupted run keeps every row recorded so far.  The rows (grid samples and
+step rows) go into buffers that are drained into chunks whenever the
+integrator asks for room, so memory grows with what the run records, never
+with end_time / output_interval up front.
+
+The library describes itself: the names of its return codes and rejection
+reasons come from ``<prefix>_integrator_outcome`` / ``_rejection``, and the
+sizes of its structs are checked against the declarations below on load.
 """
 from __future__ import annotations
 
@@ -20,12 +27,15 @@ from .result import family_minima
 # Step attempts per call into C: about 5-10 ms on the paper's shape, so the
 # progress bar moves and Ctrl-C is seen promptly.
 CHUNK_STEPS = 200
-
-REJECTIONS = {0: None, 1: "error", 2: "domain", 3: "joint", 4: "lyapunov"}
-C_OUTCOMES = {1: "arrived", 2: "end_time", 3: "step_collapse", 4: "max_steps", 5: "left_domain"}
+# Rows a buffer starts with; it is drained when full and grown only when one
+# step needs more rows than it holds.
+INITIAL_ROWS = 4096
+ROW_FIELDS = ("t", "x", "controls", "lyapunov", "lyapunov_scale", "clearance")
 
 
 def _c_types(N: int):
+    double_p = ctypes.POINTER(ctypes.c_double)
+
     class Settings(ctypes.Structure):
         _fields_ = [("end_time", ctypes.c_double), ("output_interval", ctypes.c_double),
                     ("rtol", ctypes.c_double), ("atol", ctypes.c_double),
@@ -35,26 +45,70 @@ def _c_types(N: int):
                     ("max_steps", ctypes.c_long)]
 
     class Status(ctypes.Structure):
-        _fields_ = [("t0", ctypes.c_double), ("t", ctypes.c_double), ("h", ctypes.c_double),
-                    ("lyapunov", ctypes.c_double), ("lyapunov_scale", ctypes.c_double),
-                    ("error_memory", ctypes.c_double), ("next_sample", ctypes.c_long),
-                    ("attempts", ctypes.c_long), ("accepted", ctypes.c_long), ("rejected", ctypes.c_long),
-                    ("rejected_error", ctypes.c_long), ("rejected_domain", ctypes.c_long),
-                    ("rejected_lyapunov", ctypes.c_long), ("evaluations", ctypes.c_long),
-                    ("code", ctypes.c_int), ("last_rejection", ctypes.c_int),
-                    ("last_rejection_index", ctypes.c_int), ("last_rejection_value", ctypes.c_double),
-                    ("last_rejection_time", ctypes.c_double), ("last_rejection_step", ctypes.c_double),
-                    ("last_rejection_rise", ctypes.c_double), ("arrived", ctypes.c_int * N),
-                    ("arrival_time", ctypes.c_double * N)]
-
-    double_p = ctypes.POINTER(ctypes.c_double)
+        _fields_ = ([(name, ctypes.c_double) for name in
+                     ("t0", "t", "h", "lyapunov", "lyapunov_scale", "lyapunov_start", "largest_rise",
+                      "error_memory", "last_sample_time")]
+                    + [(name, ctypes.c_long) for name in
+                       ("next_sample", "attempts", "accepted", "rejected", "rejected_error", "rejected_domain",
+                        "rejected_lyapunov", "evaluations", "located_evaluations", "searches",
+                        "samples_needed", "steps_needed")]
+                    + [("code", ctypes.c_int), ("last_rejection", ctypes.c_int),
+                       ("last_rejection_index", ctypes.c_int), ("last_rejection_value", ctypes.c_double),
+                       ("last_rejection_time", ctypes.c_double), ("last_rejection_step", ctypes.c_double),
+                       ("last_rejection_rise", ctypes.c_double), ("arrived", ctypes.c_int * N),
+                       ("arrival_time", ctypes.c_double * N)])
 
     class Samples(ctypes.Structure):
-        _fields_ = [("capacity", ctypes.c_long), ("count", ctypes.c_long), ("t", double_p),
-                    ("x", double_p), ("controls", double_p), ("lyapunov", double_p),
-                    ("lyapunov_scale", double_p), ("clearance", double_p)]
+        _fields_ = [("capacity", ctypes.c_long), ("count", ctypes.c_long)] + [
+            (name, double_p) for name in ROW_FIELDS]
 
-    return Settings, Status, Samples
+    class Extrema(ctypes.Structure):
+        _fields_ = [("value", double_p), ("time", double_p)]
+
+    return Settings, Status, Samples, Extrema
+
+
+def _names(function) -> dict:
+    """code -> name from a <prefix>_integrator_outcome/_rejection function."""
+    function.restype = ctypes.c_char_p
+    function.argtypes = [ctypes.c_int]
+    names, code = {}, 0
+    while (name := function(code)) is not None:
+        names[code] = name.decode()
+        code += 1
+    return names
+
+
+class RowBuffer:
+    """Caller-owned rows for the C integrator, drained into chunks on demand."""
+
+    def __init__(self, struct_type, shape: Shape, capacity: int):
+        self.widths = {"t": 0, "x": shape.state_size, "controls": shape.N * (shape.n + 2),
+                       "lyapunov": 0, "lyapunov_scale": 0, "clearance": len(AVOIDANCE_FAMILIES)}
+        self.struct = struct_type()
+        self.chunks = []
+        self._allocate(capacity)
+
+    def _allocate(self, capacity: int):
+        self.arrays = {name: np.zeros((capacity, w) if w else capacity) for name, w in self.widths.items()}
+        self.struct.capacity, self.struct.count = capacity, 0
+        for name, array in self.arrays.items():
+            setattr(self.struct, name, array.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+
+    def drain(self, room: int = 0):
+        """Move the written rows into a chunk; grow the buffer if it holds fewer than ``room`` rows."""
+        count = self.struct.count
+        if count:
+            self.chunks.append({name: array[:count].copy() for name, array in self.arrays.items()})
+        self.struct.count = 0
+        if room > self.struct.capacity:
+            self._allocate(max(room, 2 * self.struct.capacity))
+
+    def rows(self) -> dict:
+        self.drain()
+        if not self.chunks:
+            return {name: np.zeros((0, w) if w else 0) for name, w in self.widths.items()}
+        return {name: np.concatenate([c[name] for c in self.chunks]) for name in self.widths}
 
 
 class CIntegrator:
@@ -65,7 +119,17 @@ class CIntegrator:
         self.shape = shape
         prefix = solver.name
         lib = ctypes.CDLL(solver.library_path)
-        self.Settings, self.Status, self.Samples = _c_types(shape.N)
+        self.Settings, self.Status, self.Samples, self.Extrema = _c_types(shape.N)
+        struct_size = getattr(lib, f"{prefix}_integrator_struct_size")
+        struct_size.restype, struct_size.argtypes = ctypes.c_long, [ctypes.c_int]
+        for which, struct in enumerate((self.Settings, self.Status, self.Samples, self.Extrema)):
+            if struct_size(which) != ctypes.sizeof(struct):
+                raise RuntimeError(f"{solver.library_path}: its {struct.__name__} struct has "
+                                   f"{struct_size(which)} bytes, this binding expects {ctypes.sizeof(struct)}: "
+                                   f"the library is from another mmgen version; regenerate it")
+        self.outcomes = _names(getattr(lib, f"{prefix}_integrator_outcome"))
+        self.rejections = _names(getattr(lib, f"{prefix}_integrator_rejection"))
+        self.code = {name: code for code, name in self.outcomes.items()}
         double_p = ctypes.POINTER(ctypes.c_double)
         self._start = getattr(lib, f"{prefix}_integrator_start")
         self._start.restype = ctypes.c_int
@@ -75,13 +139,14 @@ class CIntegrator:
         self._integrate.restype = ctypes.c_int
         self._integrate.argtypes = [ctypes.POINTER(self.Settings), ctypes.POINTER(self.Status),
                                     double_p, double_p, ctypes.c_long, ctypes.POINTER(self.Samples),
-                                    double_p]
+                                    ctypes.POINTER(self.Samples), ctypes.POINTER(self.Extrema), double_p]
         self._capacity = getattr(lib, f"{prefix}_sample_capacity")
         self._capacity.restype = ctypes.c_long
         self._capacity.argtypes = [ctypes.POINTER(self.Settings), ctypes.c_double]
         work_size = getattr(lib, f"{prefix}_integrator_work_size")
         work_size.restype = ctypes.c_long
         self.work_size = int(work_size())
+        self.extrema_size = int(getattr(solver.module, "AVOIDANCE_SIZE")) + 2 * shape.N * (shape.n + 2) + shape.N
 
     def settings(self, scenario, lyapunov_rtol, max_step=0.0):
         s = scenario.settings
@@ -102,60 +167,55 @@ class CIntegrator:
     def run(self, scenario, progress=None, lyapunov_rtol=LYAPUNOV_RTOL, chunk_steps=CHUNK_STEPS,
             max_step=0.0) -> Run:
         shape = self.shape
-        nx, nu, nf = shape.state_size, shape.N * (shape.n + 2), len(AVOIDANCE_FAMILIES)
         settings = self.settings(scenario, lyapunov_rtol, max_step)
         status = self.Status()
         x = np.array(scenario.initial_state, dtype=float)
         p = np.ascontiguousarray(scenario.parameters, dtype=float)
         work = np.zeros(self.work_size)
-        capacity = int(self._capacity(ctypes.byref(settings), 0.0))
-        buffers = {"t": np.zeros(capacity), "x": np.zeros((capacity, nx)), "controls": np.zeros((capacity, nu)),
-                   "lyapunov": np.zeros(capacity), "lyapunov_scale": np.zeros(capacity),
-                   "clearance": np.zeros((capacity, nf))}
-        samples = self.Samples()
-        samples.capacity, samples.count = capacity, 0
-        for name, array in buffers.items():
-            setattr(samples, name, array.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        grid_rows = int(self._capacity(ctypes.byref(settings), 0.0))
+        samples = RowBuffer(self.Samples, shape, max(2, min(grid_rows, INITIAL_ROWS)))
+        steps = RowBuffer(self.Samples, shape, INITIAL_ROWS)
+        extrema_value, extrema_time = np.full(self.extrema_size, np.inf), np.full(self.extrema_size, np.nan)
+        extrema = self.Extrema(extrema_value.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                               extrema_time.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
         ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
         code = self._start(ctypes.byref(settings), ctypes.byref(status), 0.0, ptr(x), ptr(p), ptr(work))
-        if code == 7:
+        if code == self.code["bad_settings"]:
             raise SimulationError("the integrator rejected the run settings (end_time, output_interval, "
                                   "rtol/atol, min_step, arrival_speed or a target radius out of range)")
         outcome = None
-        if code == 5:
+        if code == self.code["left_domain"]:
             outcome = "left_domain"
         else:
+            running = (self.code["running"], self.code["need_room"])
             try:
                 while True:
                     code = self._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p),
-                                           chunk_steps, ctypes.byref(samples), ptr(work))
+                                           chunk_steps, ctypes.byref(samples.struct), ctypes.byref(steps.struct),
+                                           ctypes.byref(extrema), ptr(work))
+                    if code == self.code["need_room"]:
+                        samples.drain(int(status.samples_needed))
+                        steps.drain(int(status.steps_needed))
                     notify(progress, status.t)
-                    if code != 0:
+                    if code not in running:
                         break
             except KeyboardInterrupt:
                 outcome = "interrupted"
-            if code == 6:
-                raise RuntimeError(f"internal error: sample buffers of {capacity} rows too small")
-        count = samples.count
-        rows = {name: array[:count].copy() for name, array in buffers.items()}
+        rows, step_rows = samples.rows(), steps.rows()
         if outcome is None:
-            outcome = C_OUTCOMES[code]
-        if outcome == "interrupted" and (count == 0 or rows["t"][-1] < status.t):
-            # the state at status.t is accepted: keep it as the last sample
-            controls, L, scale, clearance = _sample_row(self.solver, shape, x, p)
-            rows = {"t": np.append(rows["t"], status.t), "x": np.vstack([rows["x"], x]),
-                    "controls": np.vstack([rows["controls"], controls]),
-                    "lyapunov": np.append(rows["lyapunov"], L), "lyapunov_scale": np.append(rows["lyapunov_scale"], scale),
-                    "clearance": np.vstack([rows["clearance"], clearance])}
-        if outcome == "left_domain":
-            controls, L, scale, clearance = _sample_row(self.solver, shape, x, p)
-            rows = {"t": np.array([0.0]), "x": x[None, :], "controls": controls[None, :],
-                    "lyapunov": np.array([L]), "lyapunov_scale": np.array([scale]),
-                    "clearance": clearance[None, :]}
+            outcome = self.outcomes[code]
+        if outcome in ("interrupted", "left_domain") and (not len(rows["t"]) or rows["t"][-1] < status.t):
+            # the state at status.t is accepted (or the initial state): keep it as the last sample
+            last = _sample_row(self.solver, shape, x, p, status.t)
+            rows = {name: np.concatenate([rows[name], last[name]]) for name in ROW_FIELDS}
+            if not len(step_rows["t"]) or step_rows["t"][-1] < status.t:
+                step_rows = {name: np.concatenate([step_rows[name], last[name]]) for name in ROW_FIELDS}
+        if outcome == "left_domain" or not np.isfinite(extrema_value).any():
+            extrema_value, extrema_time = None, None
         arrived = np.array([bool(v) for v in status.arrived])
-        reason = REJECTIONS.get(status.last_rejection)
+        reason = self.rejections.get(status.last_rejection)
         rejection = None
-        if reason is not None:
+        if reason not in (None, "none"):
             rejection = {"reason": reason, "index": int(status.last_rejection_index),
                          "value": float(status.last_rejection_value),
                          "time": float(status.last_rejection_time), "step": float(status.last_rejection_step),
@@ -163,16 +223,24 @@ class CIntegrator:
         statistics = {"accepted": status.accepted, "rejected": status.rejected,
                       "rejected_error": status.rejected_error, "rejected_domain": status.rejected_domain,
                       "rejected_lyapunov": status.rejected_lyapunov, "evaluations": status.evaluations,
+                      "located_evaluations": status.located_evaluations, "searches": status.searches,
                       "attempts": status.attempts, "last_step": float(status.h),
                       "final_time": float(status.t), "lyapunov_rtol": float(lyapunov_rtol)}
+        order = np.argsort(step_rows["t"], kind="stable")
         return Run(rows["t"], rows["x"], rows["controls"], rows["lyapunov"], rows["lyapunov_scale"],
                    rows["clearance"], outcome, arrived,
-                   np.array([float(v) for v in status.arrival_time]), statistics, rejection)
+                   np.array([float(v) for v in status.arrival_time]), statistics, rejection,
+                   steps={name: step_rows[name][order] for name in ROW_FIELDS},
+                   extrema_value=extrema_value, extrema_time=extrema_time,
+                   lyapunov_start=float(status.lyapunov_start),
+                   largest_rise=float(status.largest_rise) if status.accepted else 0.0)
 
 
-def _sample_row(solver, shape, x, p):
-    """(controls, L, round-off scale, family minima) at x from the compiled solver."""
+def _sample_row(solver, shape, x, p, t) -> dict:
+    """One row (ROW_FIELDS) at state x and time t from the compiled solver."""
     out = solver.evaluate(x, p)
     L = float(np.ravel(out["lyapunov"])[0])
     scale = abs(L) + float(np.sum(np.abs(x * out["gradient"])))
-    return out["controls"], L, scale, family_minima(shape, out["avoidance"])
+    return {"t": np.array([t]), "x": np.array(x)[None, :], "controls": np.asarray(out["controls"])[None, :],
+            "lyapunov": np.array([L]), "lyapunov_scale": np.array([scale]),
+            "clearance": family_minima(shape, out["avoidance"])[None, :]}

@@ -7,6 +7,7 @@ joint-sign test are written here once for the Python side.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +43,72 @@ class Run:
     arrival_time: np.ndarray
     statistics: dict
     rejection: dict | None   # the last rejected step: reason, index, value, time, step, rise
+    steps: dict | None = None            # step rows: t, x, controls, lyapunov, lyapunov_scale, clearance
+    extrema_value: np.ndarray | None = None   # EXTREMA layout (see extrema_values), run minima
+    extrema_time: np.ndarray | None = None
+    lyapunov_start: float = math.nan
+    largest_rise: float = 0.0                 # max (L_b - L_a) / max(s_a, s_b) over accepted comparisons
+
+
+# The extremum search of both paths (the C values are in <prefix>_integrator.h,
+# and tests/test_simulate.py checks that these match them).
+EXTREMA_DEPTH = 2.0
+EXTREMA_GAIN = 1e-6
+EXTREMA_EVALUATIONS = 8
+EXTREMA_TOLERANCE = 1e-3
+EXTREMA_BRACKET = 0.15
+RATE_STEP = 1e-6
+ARRIVAL_TOLERANCE = 1e-10
+
+
+def extrema_size(shape: Shape) -> int:
+    """Entries of the EXTREMA layout: avoidance values, -|u|, -|speed|, -|xdot_i|."""
+    return avoidance_layout(shape).size + 2 * shape.N * (shape.n + 2) + shape.N
+
+
+def extrema_values(shape: Shape, x, xdot, controls, avoidance) -> np.ndarray:
+    """The EXTREMA layout at one state (see <prefix>_integrator.h): every entry is minimised."""
+    rs, ns = shape.robot_state_size, shape.n + 2
+    x = np.asarray(x, float).reshape(shape.N, rs)
+    xdot = np.asarray(xdot, float).reshape(shape.N, rs)
+    return np.concatenate([np.asarray(avoidance, float), -np.abs(np.asarray(controls, float)),
+                           -np.abs(x[:, rs - ns:]).ravel(), -np.sqrt(np.sum(xdot * xdot, axis=1))])
+
+
+def hermite_searches(f0, r0, f1, r1, h: float, running) -> list[tuple[int, float]]:
+    """(entry, theta) of every entry to search inside a step of size h (the C account_step rule).
+
+    f0, r0, f1, r1: the EXTREMA layout and its time derivative at the step's
+    start and end; running: the run's minima including the end.  The cubic
+    Hermite model of each entry over the step must have an interior local
+    minimum that lowers the value by more than EXTREMA_GAIN of it, and that,
+    EXTREMA_DEPTH times deeper, would reach the running minimum; theta is
+    the model's minimiser (a step fraction).
+    """
+    f0, f1 = np.asarray(f0, float), np.asarray(f1, float)
+    d0, d1 = h * np.asarray(r0, float), h * np.asarray(r1, float)
+    a = 2.0 * (f0 - f1) + d0 + d1
+    b = 3.0 * (f1 - f0) - 2.0 * d0 - d1
+    c = d0
+    best_s = np.full(f0.shape, np.nan)
+    best_v = np.full(f0.shape, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        disc = b * b - 3.0 * a * c
+        root = np.sqrt(np.where(disc >= 0, disc, np.nan))
+        q = -(b + np.where(b >= 0, root, -root))
+        cubic = np.abs(a) >= 1e-300
+        candidates = [np.where(cubic, q / (3.0 * a), np.where(b > 0, -c / (2.0 * b), np.nan)),
+                      np.where(cubic & (q != 0), c / q, np.nan)]
+        for s_ in candidates:
+            ok = (s_ > 0) & (s_ < 1) & (6.0 * a * s_ + 2.0 * b > 0)
+            v = ((a * s_ + b) * s_ + c) * s_ + f0
+            better = ok & (v < best_v)
+            best_s, best_v = np.where(better, s_, best_s), np.where(better, v, best_v)
+        ends = np.minimum(f0, f1)
+        gain = ends - best_v
+        search = (np.isfinite(best_v) & ((d0 < 0) | (d1 > 0)) & (gain > EXTREMA_GAIN * np.abs(ends))
+                  & (best_v - (EXTREMA_DEPTH - 1.0) * gain <= running))
+    return [(int(e), float(best_s[e])) for e in np.flatnonzero(search)]
 
 
 def robot_arrival(shape: Shape, x, p_view, radius, speed_tolerance):

@@ -1,4 +1,13 @@
-"""The outcome of a run: samples, status, saving (.npz, CSV), summary text.
+"""The outcome of a run: samples, status, exact accounts, saving (.npz, CSV), summary text.
+
+Two kinds of data come out of a run:
+
+- rows for plotting: the grid samples every output_interval (``t``,
+  ``states``, ...), and the step rows (``steps``: the start, every accepted
+  step's end and the located extremum points: the solution as computed);
+- :class:`RunAccount`: what the run reports (closest approaches, peak
+  controls and speeds, arrival times, L, step counts), taken over the whole
+  solution by the integrator, never from the rows.
 
 Also the names of things in words (which robot, which body, which
 avoidance function), shared by the summary and the integrators' reports.
@@ -11,14 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
-from mmgen import model
+from mmgen.fileio import atomic_path
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, robot_pairs
-from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
 
 from .integration import LYAPUNOV_RTOL
 
 STATUSES = ("arrived", "end_time", "step_collapse", "left_domain", "interrupted", "stalled")
+# The status in words, as the summary prints it.
+STATUS_WORDS = {"arrived": "arrived", "end_time": "time limit", "step_collapse": "step size collapse",
+                "left_domain": "outside the domain of L", "interrupted": "interrupted", "stalled": "stalled"}
 
 FAMILY_NAMES = {
     "wall": "walls",
@@ -105,16 +116,198 @@ def family_minima(shape: Shape, avoidance) -> np.ndarray:
     return out
 
 
+# ------------------------------------------------------------ the exact account
+
+@dataclass(frozen=True)
+class Extremum:
+    """One extremum of the run: its value, when, which entry of its layout and what that is."""
+
+    value: float
+    time: float
+    index: int               # into the avoidance layout, or into the controls layout (peaks)
+    text: str                # e.g. "robot 1 link 3 against ellipse 4", "robot 1 u_1,2"
+    robots: tuple            # 0-based robots it concerns
+
+
+def _control_name(shape: Shape, k: int) -> str:
+    i, r = divmod(k, shape.n + 2)
+    return f"robot {i + 1} u_{i + 1},{r + 1}"
+
+
+def _speed_component_name(shape: Shape, k: int) -> str:
+    i, r = divmod(k, shape.n + 2)
+    return f"robot {i + 1} {_speed_name(r).split(' ')[0]}"
+
+
+def avoidance_robots(shape: Shape) -> np.ndarray:
+    """(AVOIDANCE_SIZE, 2) robots each avoidance value concerns (second = first unless a robot pair)."""
+    layout = avoidance_layout(shape)
+    out = np.zeros((layout.size, 2), dtype=np.int64)
+    for f in layout:
+        if not f.size:
+            continue
+        rows = np.arange(f.size)
+        if f.name == "robot_pair":
+            pairs = np.array(robot_pairs(shape.N), dtype=np.int64).reshape(-1, 2)
+            out[f.offset:f.offset + f.size] = pairs[rows // (f.size // len(pairs))]
+        else:
+            robot = rows // (f.size // shape.N)
+            out[f.offset:f.offset + f.size] = np.stack([robot, robot], axis=1)
+    return out
+
+
+@dataclass(frozen=True)
+class RunAccount:
+    """What a run reports, taken over the whole solution (see the integrator header).
+
+    Stable fields (a campaign reads them; :meth:`row` flattens them):
+
+    - ``status``: one of :data:`STATUSES`; ``final_time``;
+    - ``arrival_time`` (N,): located arrival time of each robot, NaN if it has not arrived;
+    - ``avoidance_minimum``, ``avoidance_minimum_time`` (AVOIDANCE_SIZE,): the
+      smallest value of every avoidance function over the run, and when;
+    - ``control_peak``, ``control_peak_time`` (CONTROL_SIZE,): max |u_k|;
+    - ``speed_peak``, ``speed_peak_time`` (CONTROL_SIZE,): max |v_i|, |w_i0|, ..., |w_in|;
+    - ``rate_peak``, ``rate_peak_time`` (N,): max |xdot_i| (Euclidean norm of robot i's block);
+    - ``lyapunov_start``, ``lyapunov_end``: L(x(0)), L(x(final_time));
+    - ``lyapunov_largest_rise``: the largest rise of L between two compared
+      points of accepted steps over its round-off allowance (<= 1: L never
+      rose beyond round-off; negative: it fell everywhere);
+    - ``steps_accepted``, ``steps_rejected`` (None if the method does not
+      tell), ``rhs_evaluations`` (integration), ``located_evaluations``
+      (extremum searches and their nodes).
+    """
+
+    shape: Shape
+    status: str
+    final_time: float
+    arrival_time: np.ndarray
+    avoidance_minimum: np.ndarray
+    avoidance_minimum_time: np.ndarray
+    control_peak: np.ndarray
+    control_peak_time: np.ndarray
+    speed_peak: np.ndarray
+    speed_peak_time: np.ndarray
+    rate_peak: np.ndarray
+    rate_peak_time: np.ndarray
+    lyapunov_start: float
+    lyapunov_end: float
+    lyapunov_largest_rise: float
+    steps_accepted: int
+    steps_rejected: int | None
+    rhs_evaluations: int
+    located_evaluations: int
+
+    ARRAYS = ("arrival_time", "avoidance_minimum", "avoidance_minimum_time", "control_peak", "control_peak_time",
+              "speed_peak", "speed_peak_time", "rate_peak", "rate_peak_time")
+    SCALARS = ("status", "final_time", "lyapunov_start", "lyapunov_end", "lyapunov_largest_rise",
+               "steps_accepted", "steps_rejected", "rhs_evaluations", "located_evaluations")
+
+    @classmethod
+    def from_extrema(cls, shape: Shape, value, time, **scalars) -> "RunAccount":
+        """From the integrators' EXTREMA layout (maxima stored negated)."""
+        na, nu = avoidance_layout(shape).size, shape.N * (shape.n + 2)
+        value, time = np.asarray(value, float), np.asarray(time, float)
+        cut = np.cumsum([na, nu, nu])
+        avoid, control, speed, rate = np.split(value, cut)
+        t_avoid, t_control, t_speed, t_rate = np.split(time, cut)
+        return cls(shape=shape, avoidance_minimum=avoid, avoidance_minimum_time=t_avoid,
+                   control_peak=-control, control_peak_time=t_control, speed_peak=-speed,
+                   speed_peak_time=t_speed, rate_peak=-rate, rate_peak_time=t_rate, **scalars)
+
+    def family_minimum(self) -> dict:
+        """family -> :class:`Extremum` for every family the shape has (AVOIDANCE_FAMILIES order)."""
+        out = {}
+        for f in avoidance_layout(self.shape):
+            if f.size:
+                k = f.offset + int(np.argmin(self.avoidance_minimum[f.offset:f.offset + f.size]))
+                what = describe_avoidance(self.shape, k)
+                out[f.name] = Extremum(float(self.avoidance_minimum[k]), float(self.avoidance_minimum_time[k]), k,
+                                       what["text"], tuple(what["robots"]))
+        return out
+
+    def robot_family_minimum(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(value, time, avoidance index) arrays of shape (N, len(AVOIDANCE_FAMILIES)); +inf / NaN / -1 if empty.
+
+        A robot-pair value counts for both robots of the pair.
+        """
+        shape = self.shape
+        value = np.full((shape.N, len(AVOIDANCE_FAMILIES)), np.inf)
+        time = np.full(value.shape, np.nan)
+        index = np.full(value.shape, -1, dtype=np.int64)
+        robots = avoidance_robots(shape)
+        for c, f in enumerate(avoidance_layout(shape)):
+            if not f.size:
+                continue
+            k = np.arange(f.offset, f.offset + f.size)
+            for side in (0, 1):
+                for i in range(shape.N):
+                    mine = k[robots[k, side] == i]
+                    if mine.size:
+                        best = mine[np.argmin(self.avoidance_minimum[mine])]
+                        if self.avoidance_minimum[best] < value[i, c]:
+                            value[i, c], time[i, c], index[i, c] = (self.avoidance_minimum[best],
+                                                                    self.avoidance_minimum_time[best], best)
+        return value, time, index
+
+    def peak_control(self, robot: int) -> Extremum:
+        """The largest |u_i,r| of robot i (0-based) over the run."""
+        ns = self.shape.n + 2
+        k = robot * ns + int(np.argmax(self.control_peak[robot * ns:(robot + 1) * ns]))
+        return Extremum(float(self.control_peak[k]), float(self.control_peak_time[k]), k,
+                        _control_name(self.shape, k), (robot,))
+
+    def peak_speed(self, robot: int) -> Extremum:
+        """The largest |v_i| or |w_im| of robot i (0-based) over the run."""
+        ns = self.shape.n + 2
+        k = robot * ns + int(np.argmax(self.speed_peak[robot * ns:(robot + 1) * ns]))
+        return Extremum(float(self.speed_peak[k]), float(self.speed_peak_time[k]), k,
+                        _speed_component_name(self.shape, k), (robot,))
+
+    def row(self) -> dict:
+        """Flat scalars (one table row): the stable fields above, per family and per robot."""
+        out = {name: getattr(self, name) for name in self.SCALARS}
+        for family, e in self.family_minimum().items():
+            out[f"min_{family}"] = e.value
+            out[f"min_{family}_time"] = e.time
+            out[f"min_{family}_pair"] = e.text
+        for i in range(self.shape.N):
+            out[f"arrival_time_{i + 1}"] = float(self.arrival_time[i])
+            peak = self.peak_control(i)
+            out[f"peak_control_{i + 1}"] = peak.value
+            out[f"peak_control_{i + 1}_time"] = peak.time
+            out[f"peak_speed_{i + 1}"] = self.peak_speed(i).value
+            out[f"peak_rate_{i + 1}"] = float(self.rate_peak[i])
+        return out
+
+    def to_arrays(self) -> dict:
+        """npz-ready arrays (prefix ``account_``)."""
+        out = {f"account_{name}": np.asarray(getattr(self, name), float) for name in self.ARRAYS}
+        out["account_scalars"] = np.str_(json.dumps({name: getattr(self, name) for name in self.SCALARS}))
+        return out
+
+    @classmethod
+    def from_arrays(cls, shape: Shape, data) -> "RunAccount | None":
+        if "account_scalars" not in data:
+            return None
+        return cls(shape=shape, **{name: data[f"account_{name}"].copy() for name in cls.ARRAYS},
+                   **json.loads(str(data["account_scalars"])))
+
+
 # ------------------------------------------------------------ the result
 
 @dataclass
 class SimulationResult:
-    """Samples of one run and how it ended.
+    """Rows of one run, its exact account, and how it ended.
 
-    ``clearance`` maps each avoidance family the shape has (walls, ellipses,
-    rods, other robots, speed limits, joint limits) to its smallest value at
-    each sample.  ``status`` is one of :data:`STATUSES`; ``message`` says why
-    in words (which robot, which constraint, when, how far from its target).
+    ``t``, ``states``, ``controls``, ``lyapunov``, ``clearance`` are the grid
+    samples (every output_interval, for plotting and export); ``clearance``
+    maps each avoidance family the shape has to its smallest value at each
+    sample.  ``steps`` holds the step rows (t, x, controls, lyapunov,
+    lyapunov_scale, clearance as arrays; see the module docstring).
+    ``account`` (:class:`RunAccount`) is what the run reports.  ``status``
+    is one of :data:`STATUSES`; ``message`` says why in words (which robot,
+    which constraint, when, how far from its target).
     """
 
     t: np.ndarray
@@ -132,6 +325,8 @@ class SimulationResult:
     lyapunov_scale: np.ndarray | None = None
     statistics: dict = field(default_factory=dict)
     failure: dict | None = None
+    steps: dict | None = None
+    account: RunAccount | None = None
 
     # ------------------------------------------------------- derived
     @property
@@ -139,10 +334,11 @@ class SimulationResult:
         return self.status == "arrived"
 
     def lyapunov_rise(self) -> tuple[float, int]:
-        """Largest rise of L between consecutive samples over its allowance, and where.
+        """Largest rise of L between consecutive grid samples over its allowance, and where.
 
         The allowance is lyapunov_rtol times L's round-off scale (or times L
         when the scale was not recorded); a ratio <= 1 means non-increasing.
+        The whole-run figure is ``account.lyapunov_largest_rise``.
         """
         L = np.asarray(self.lyapunov, dtype=float)
         if L.size < 2:
@@ -157,62 +353,60 @@ class SimulationResult:
         return float(ratio[k]), k
 
     def lyapunov_non_increasing(self) -> bool:
+        if self.account is not None:
+            return self.account.lyapunov_largest_rise <= 1.0
         return self.lyapunov_rise()[0] <= 1.0
 
     def closest_approach(self) -> dict:
-        """family -> {"value", "time", "text"}: the smallest value over the run and whose it is."""
-        out = {}
-        if not len(self.t):
-            return out
-        shape = self.scenario.shape
-        p = [float(v) for v in np.asarray(self.scenario.parameters)]
-        layout = avoidance_layout(shape)
-        for family, values in self.clearance.items():
-            values = np.asarray(values, dtype=float)
-            k = int(np.argmin(values))
-            f = layout[family]
-            avoidance = model.avoidance_values(FloatOps, shape, [float(v) for v in self.states[k]], p)
-            local = int(np.argmin(avoidance[f.offset:f.offset + f.size]))
-            out[family] = {"value": float(values[k]), "time": float(self.t[k]),
-                           "text": describe_avoidance(shape, f.offset + local)["text"]}
-        return out
+        """family -> {"value", "time", "text"}: the smallest value over the whole run and whose it is."""
+        if self.account is None:
+            return {}
+        return {family: {"value": e.value, "time": e.time, "text": e.text}
+                for family, e in self.account.family_minimum().items()}
 
     def summary(self) -> str:
-        """A few lines for a terminal: outcome, per robot, per family, L."""
+        """A few lines for a terminal: outcome, per robot, per family, L; every number from the account."""
         sc = self.scenario
         shape = sc.shape
         stats = self.statistics
+        account = self.account
         lines = [f"scenario {sc.name}: N={shape.N}, n={shape.n}, q={shape.q}, z={shape.z}; "
                  f"method {self.method}; integration {self.wall_time:.3f} s"]
         if stats:
+            rejected = stats.get("rejected_error")
+            error = "error rejections not counted by this method" if rejected is None else f"{rejected} error"
             lines.append(f"  {stats.get('accepted', 0)} steps accepted, {stats.get('rejected', 0)} rejected "
-                         f"({stats.get('rejected_error', 0)} error, {stats.get('rejected_domain', 0)} domain, "
+                         f"({error}, {stats.get('rejected_domain', 0)} domain, "
                          f"{stats.get('rejected_lyapunov', 0)} L rising), "
-                         f"{stats.get('evaluations', 0)} right-hand side evaluations")
-        lines.append(f"status: {self.status}: {self.message}")
-        lines.append("  robot  arrival time  final error (end-effector to target)")
+                         f"{stats.get('evaluations', 0)} right-hand side evaluations, "
+                         f"{stats.get('located_evaluations', 0)} more to locate extrema")
+        lines.append(f"status: {STATUS_WORDS.get(self.status, self.status)}: {self.message}")
+        if account is None:
+            return "\n".join(lines)
+        lines.append("  robot  arrival time  final error  peak control (when)         peak speed (when)")
         for i in range(shape.N):
-            arrival = "-" if not np.isfinite(self.arrival_time[i]) else f"{self.arrival_time[i]:.3f}"
-            lines.append(f"  {i + 1:>5}  {arrival:>12}  {self.final_error[i]:.4g}")
-        lines.append("closest approach (smallest avoidance value over the run; > 0 is clear):")
-        for family, info in self.closest_approach().items():
-            lines.append(f"  {FAMILY_NAMES[family]:<13} {info['value']:>11.4g} at t = {info['time']:<8.4g} "
-                         f"({info['text']})")
-        ratio, k = self.lyapunov_rise()
-        if len(self.t) >= 2:
-            L = np.asarray(self.lyapunov)
-            if ratio <= 1.0:
-                detail = ("it decreased between every two samples" if ratio <= 0 else
-                          f"largest rise between samples {ratio:.2g} of the round-off allowance")
-                verdict = f"yes, from {L[0]:.6g} to {L[-1]:.6g} ({detail})"
-            else:
-                verdict = (f"NO: rose by {L[k + 1] - L[k]:.3g} between t = {self.t[k]:.4g} and "
-                           f"{self.t[k + 1]:.4g} ({ratio:.3g} times the round-off allowance)")
-            lines.append(f"L non-increasing: {verdict}")
+            arrival = "-" if not np.isfinite(account.arrival_time[i]) else f"{account.arrival_time[i]:.6f}"
+            control, speed = account.peak_control(i), account.peak_speed(i)
+            lines.append(f"  {i + 1:>5}  {arrival:>12}  {self.final_error[i]:>11.4g}  "
+                         f"{control.value:>8.4g} |u_{i + 1},{control.index % (shape.n + 2) + 1}| "
+                         f"(t = {control.time:<8.5g}) {speed.value:>8.4g} "
+                         f"{speed.text.split(' ', 2)[2]} (t = {speed.time:.5g})")
+        lines.append("closest approach over the whole run (smallest avoidance value; > 0 is clear):")
+        for family, e in account.family_minimum().items():
+            lines.append(f"  {FAMILY_NAMES[family]:<13} {e.value:>11.6g} at t = {e.time:<9.6g} ({e.text})")
+        ratio = account.lyapunov_largest_rise / float(stats.get("lyapunov_rtol", LYAPUNOV_RTOL) or 1.0)
+        if ratio <= 1.0:
+            detail = ("it fell between every two compared points of every step" if ratio <= 0 else
+                      f"largest rise {ratio:.2g} of the round-off allowance")
+            verdict = f"yes, from {account.lyapunov_start:.6g} to {account.lyapunov_end:.6g} ({detail})"
+        else:
+            verdict = f"NO: it rose by {ratio:.3g} times the round-off allowance"
+        lines.append(f"L non-increasing: {verdict}")
         return "\n".join(lines)
 
     # ------------------------------------------------------- saving
     def save_npz(self, path) -> Path:
+        """Everything in one .npz (numpy reads it), written atomically."""
         path = Path(path)
         if path.parent and not path.parent.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -245,7 +439,11 @@ class SimulationResult:
         }
         for family, values in self.clearance.items():
             arrays[f"clearance_{family}"] = np.asarray(values, float)
-        with open(path, "wb") as handle:
+        for name, values in (self.steps or {}).items():
+            arrays[f"steps_{name}"] = np.asarray(values, float)
+        if self.account is not None:
+            arrays.update(self.account.to_arrays())
+        with atomic_path(path) as temporary, open(temporary, "wb") as handle:
             np.savez_compressed(handle, **arrays)
         return path
 
@@ -262,13 +460,21 @@ class SimulationResult:
         columns += [np.asarray(self.clearance[f])[:, None] for f in families]
         table = np.hstack(columns) if len(self.t) else np.zeros((0, len(header)))
         trajectory = directory / "trajectory.csv"
-        np.savetxt(trajectory, table, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+        with atomic_path(trajectory) as temporary:
+            np.savetxt(temporary, table, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
         robots = directory / "robots.csv"
-        with open(robots, "w") as handle:
-            handle.write("robot,arrived,arrival_time,final_error\n")
+        account = self.account
+        with atomic_path(robots) as temporary, open(temporary, "w") as handle:
+            handle.write("robot,arrived,arrival_time,final_error,peak_control,peak_control_time,"
+                         "peak_speed,peak_speed_time\n")
             for i in range(shape.N):
                 arrived = bool(np.isfinite(self.arrival_time[i]))
-                handle.write(f"{i + 1},{int(arrived)},{self.arrival_time[i]:.17g},{self.final_error[i]:.17g}\n")
+                control = account.peak_control(i) if account else None
+                speed = account.peak_speed(i) if account else None
+                peaks = (f"{control.value:.17g},{control.time:.17g},{speed.value:.17g},{speed.time:.17g}"
+                         if account else "nan,nan,nan,nan")
+                handle.write(f"{i + 1},{int(arrived)},{self.arrival_time[i]:.17g},{self.final_error[i]:.17g},"
+                             f"{peaks}\n")
         return [trajectory, robots]
 
 
@@ -284,6 +490,7 @@ def load_result(path) -> SimulationResult:
                             target_radius=data["scenario_target_radius"].copy(),
                             settings=RunSettings(**json.loads(str(data["scenario_settings"]))))
         scale = data["lyapunov_scale"].copy()
+        steps = {name[len("steps_"):]: data[name].copy() for name in data.files if name.startswith("steps_")}
         return SimulationResult(
             t=data["t"].copy(), states=data["states"].copy(), controls=data["controls"].copy(),
             lyapunov=data["lyapunov"].copy(),
@@ -292,4 +499,5 @@ def load_result(path) -> SimulationResult:
             arrival_time=data["arrival_time"].copy(), final_error=data["final_error"].copy(),
             scenario=scenario, method=str(data["method"]), wall_time=float(data["wall_time"]),
             lyapunov_scale=None if np.all(np.isnan(scale)) else scale,
-            statistics=json.loads(str(data["statistics"])), failure=json.loads(str(data["failure"])))
+            statistics=json.loads(str(data["statistics"])), failure=json.loads(str(data["failure"])),
+            steps=steps or None, account=RunAccount.from_arrays(shape, data))

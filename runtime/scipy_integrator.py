@@ -1,4 +1,12 @@
-"""The scipy path: a solve_ivp method on the compiled rhs, with the C integrator's rules."""
+"""The scipy path: a solve_ivp method on the compiled rhs, with the C integrator's rules.
+
+It keeps the same accounts as the C integrator: step rows, the run's extrema
+of the EXTREMA layout (every accepted step's end, and a bounded Brent search
+on the dense output where an entry's cubic Hermite model over the step dips
+near its running minimum; see mmgen.runtime.integration.hermite_searches),
+arrival times located by bisection on the dense output, and rejected steps,
+its own and (for the explicit Runge-Kutta methods) scipy's.
+"""
 from __future__ import annotations
 
 import ctypes
@@ -9,10 +17,13 @@ import numpy as np
 from mmgen import model
 from mmgen.shape import Shape
 
-from .integration import LYAPUNOV_RTOL, Run, SimulationError, joint_crossing, notify, robot_arrival
+from .integration import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_EVALUATIONS, EXTREMA_TOLERANCE,
+                          LYAPUNOV_RTOL, RATE_STEP, Run, SimulationError, extrema_values, hermite_searches,
+                          joint_crossing, notify, robot_arrival)
 from .result import family_minima
 
 SCIPY_METHODS = ("RK45", "DOP853", "RK23", "Radau", "BDF", "LSODA")
+ROW_FIELDS = ("t", "x", "controls", "lyapunov", "lyapunov_scale", "clearance")
 
 
 class ScipyIntegrator:
@@ -25,6 +36,11 @@ class ScipyIntegrator:
     sign, or L rising beyond round-off rejects the step: the method restarts
     from the last accepted state with half the step as first step and as
     step cap, and the cap is lifted after ``RELEASE`` accepted steps.
+
+    scipy's own error rejections happen inside ``step()``: for the explicit
+    Runge-Kutta methods each attempt calls the rhs ``n_stages`` times, so
+    they are counted from the calls; the implicit methods do not expose them
+    (statistics["rejected_error"] is None).
     """
 
     RELEASE = 10
@@ -36,6 +52,7 @@ class ScipyIntegrator:
             raise SimulationError(f"unknown scipy method {method!r}: expected one of {', '.join(SCIPY_METHODS)}")
         self.method_class = getattr(scipy.integrate, method)
         self.method = method
+        self.stages = getattr(self.method_class, "n_stages", None)
         self.solver = solver
         self.shape = shape
         lib = ctypes.CDLL(solver.library_path)
@@ -49,7 +66,9 @@ class ScipyIntegrator:
         self._work = np.zeros(module.WORK_SIZE)
         self._avoidance = np.zeros(module.AVOIDANCE_SIZE)
         self._gradient = np.zeros(module.STATE_SIZE)
+        self._xdot = np.zeros(module.STATE_SIZE)
         self.evaluations = 0
+        self.located_evaluations = 0
         self.outside_seen = 0
         self.outside_state = None
 
@@ -71,15 +90,57 @@ class ScipyIntegrator:
         return fun
 
     def evaluate(self, x, p, controls):
-        """(outside count, L, round-off scale, avoidance) at x; controls written in place."""
+        """(outside count, L, round-off scale, avoidance) at x; controls written in place, xdot in self._xdot."""
         x = np.ascontiguousarray(x, dtype=float)
         L = np.zeros(1)
-        outside = self._evaluate(x.ctypes.data, p.ctypes.data, None, self._gradient.ctypes.data,
+        outside = self._evaluate(x.ctypes.data, p.ctypes.data, self._xdot.ctypes.data, self._gradient.ctypes.data,
                                  controls.ctypes.data, None, L.ctypes.data, self._avoidance.ctypes.data,
                                  self._work.ctypes.data)
         self.evaluations += 1
         scale = abs(L[0]) + float(np.sum(np.abs(x * self._gradient)))
         return outside, float(L[0]), scale, self._avoidance
+
+    def _row(self, t, y, p, controls=None, L=None, scale=None, avoidance=None) -> tuple:
+        if controls is None:
+            controls = np.zeros(self.shape.N * (self.shape.n + 2))
+            _, L, scale, avoidance = self.evaluate(y, p, controls)
+        return (t, np.array(y), controls.copy(), L, scale, family_minima(self.shape, avoidance))
+
+    def _values_at(self, y, p) -> np.ndarray:
+        controls = np.zeros(self.shape.N * (self.shape.n + 2))
+        _, _, _, avoidance = self.evaluate(y, p, controls)
+        return extrema_values(self.shape, y, self._xdot, controls, avoidance)
+
+    def _rate(self, y, xdot, values, h, p) -> np.ndarray:
+        """Time derivative of the EXTREMA layout along the solution at y (forward difference)."""
+        dt = RATE_STEP * h
+        self.located_evaluations += 1
+        return (self._values_at(y + dt * xdot, p) - values) / dt
+
+    def _account_step(self, t, h, dense, start, end, p, extrema, step_rows):
+        """Folds the step into the extrema: its end, then Brent searches where the Hermite model dips."""
+        from scipy.optimize import minimize_scalar
+
+        value, when = extrema
+        better = end[0] < value
+        value[better], when[better] = end[0][better], t + h
+        searches = hermite_searches(start[0], start[1], end[0], end[1], h, value)
+        for e, theta in searches:
+            before = value[e]
+
+            def along(s_, e=e):
+                values = self._values_at(dense(t + s_ * h), p)
+                self.located_evaluations += 1
+                better = values < value
+                value[better], when[better] = values[better], t + s_ * h
+                return values[e]
+
+            found = minimize_scalar(along, bounds=(max(0.0, theta - EXTREMA_BRACKET), min(1.0, theta + EXTREMA_BRACKET)),
+                                    method="bounded",
+                                    options={"xatol": EXTREMA_TOLERANCE, "maxiter": EXTREMA_EVALUATIONS})
+            if value[e] < before:
+                step_rows.append(self._row(t + found.x * h, dense(t + found.x * h), p))
+        return len(searches)
 
     def run(self, scenario, progress=None, lyapunov_rtol=LYAPUNOV_RTOL, max_step=np.inf) -> Run:
         shape = self.shape
@@ -93,22 +154,19 @@ class ScipyIntegrator:
         last_index = int(math.floor(end / dt + 1e-9))
         grid = lambda k: min(k * dt, end)  # noqa: E731
         fun = self.rhs_function(p)
-        stats = {"accepted": 0, "rejected": 0, "rejected_error": 0, "rejected_domain": 0,
-                 "rejected_lyapunov": 0, "attempts": 0, "lyapunov_rtol": float(lyapunov_rtol)}
-        rows = {"t": [], "x": [], "controls": [], "lyapunov": [], "scale": [], "clearance": []}
+        stats = {"accepted": 0, "rejected": 0, "rejected_error": 0 if self.stages else None, "rejected_domain": 0,
+                 "rejected_lyapunov": 0, "attempts": 0, "searches": 0, "lyapunov_rtol": float(lyapunov_rtol)}
+        rows, step_rows = [], []
         rejection = None
-
-        def record(t, y, controls, L, scale, avoidance):
-            rows["t"].append(t)
-            rows["x"].append(np.array(y))
-            rows["controls"].append(controls.copy())
-            rows["lyapunov"].append(L)
-            rows["scale"].append(scale)
-            rows["clearance"].append(family_minima(shape, avoidance))
 
         controls = np.zeros(nu)
         outside, L, scale, avoidance = self.evaluate(x, p, controls)
-        record(0.0, x, controls, L, scale, avoidance)
+        rows.append(self._row(0.0, x, p, controls, L, scale, avoidance))
+        step_rows.append(rows[-1])
+        values = extrema_values(shape, x, self._xdot, controls, avoidance)
+        start = (values, None, self._xdot.copy())      # values, rate (computed with the first step), xdot
+        extrema = (values.copy(), np.zeros(values.size))
+        L_start, largest_rise = L, -math.inf
         arrived = np.zeros(shape.N, dtype=bool)
         arrival_time = np.zeros(shape.N)
         outcome = None
@@ -137,7 +195,14 @@ class ScipyIntegrator:
                     break
                 stats["attempts"] += 1
                 self.outside_seen = 0
+                calls = self.evaluations
                 message = integrator.step()
+                if self.stages:
+                    # each attempt inside step() is n_stages rhs calls; all but the last were rejected
+                    attempts = max(1, (self.evaluations - calls) // self.stages)
+                    stats["rejected_error"] += attempts - 1
+                    stats["rejected"] += attempts - 1
+                    stats["attempts"] += attempts - 1
                 if integrator.status == "failed":
                     # scipy gave up on its own; keep our last rejection as the likely cause
                     outcome = "step_collapse"
@@ -148,14 +213,16 @@ class ScipyIntegrator:
                 t_new, y_new, h = integrator.t, integrator.y.copy(), integrator.t - integrator.t_old
                 reason, index, value, rise = None, -1, 0.0, 0.0
                 pending = []
+                step_rise = -math.inf
                 if self.outside_seen:
                     _, _, _, avoidance = self.evaluate(self.outside_state, p, np.zeros(nu))
                     reason, index = "domain", int(np.argmin(avoidance))
                     value = float(avoidance[index])
-                out_new, L_new, scale_new, avoidance = (None, None, None, None)
                 if reason is None:
                     controls_new = np.zeros(nu)
                     out_new, L_new, scale_new, avoidance = self.evaluate(y_new, p, controls_new)
+                    end_values = extrema_values(shape, y_new, self._xdot, controls_new, avoidance)
+                    xdot_new = self._xdot.copy()
                     crossing = joint_crossing(shape, x, y_new)
                     if out_new:
                         reason, index = "domain", int(np.argmin(avoidance))
@@ -183,7 +250,8 @@ class ScipyIntegrator:
                             value = float(avoidance[index])
                             rise = (L_s - l_prev) / (lyapunov_rtol * max(s_prev, scale_s) or 1.0)
                             break
-                        pending.append((ts, np.array(ys), c_s, L_s, scale_s, avoidance.copy()))
+                        step_rise = max(step_rise, (L_s - l_prev) / (max(s_prev, scale_s) or 1.0))
+                        pending.append(self._row(ts, ys, p, c_s, L_s, scale_s, avoidance))
                         l_prev, s_prev = L_s, scale_s
                         k += 1
                     if reason is None and not L_new - l_prev <= lyapunov_rtol * max(s_prev, scale_new):
@@ -204,12 +272,20 @@ class ScipyIntegrator:
                     continue
                 # accepted
                 stats["accepted"] += 1
-                for row in pending:
-                    record(*row)
+                step_rise = max(step_rise, (L_new - l_prev) / (max(s_prev, scale_new) or 1.0))
+                largest_rise = max(largest_rise, step_rise)
+                rows.extend(pending)
+                step_rows.append(self._row(t_new, y_new, p, controls_new, L_new, scale_new, avoidance_new))
+                if start[1] is None:
+                    start = (start[0], self._rate(x, start[2], start[0], h, p), start[2])
+                finish = (end_values, self._rate(y_new, xdot_new, end_values, h, p), xdot_new)
+                stats["searches"] += self._account_step(t, h, dense, start, finish, p, extrema, step_rows)
+                start = finish
                 next_sample += len(pending)
+                now = robot_arrival(shape, y_new, p_view, radius, s.arrival_speed)
+                for i in np.flatnonzero(now & ~arrived):
+                    arrival_time[i] = self._locate_arrival(shape, dense, t, h, p_view, radius, s.arrival_speed, i)
                 t, x, L, scale = t_new, y_new, L_new, scale_new
-                now = robot_arrival(shape, x, p_view, radius, s.arrival_speed)
-                arrival_time = np.where(now & ~arrived, t, arrival_time)
                 arrived = now
                 since_rejection += 1
                 if since_rejection == self.RELEASE:
@@ -227,13 +303,28 @@ class ScipyIntegrator:
             notify(progress, t)
         except KeyboardInterrupt:
             outcome = "interrupted"
-        if rows["t"][-1] < t:
-            controls = np.zeros(nu)
-            _, L_f, scale_f, avoidance = self.evaluate(x, p, controls)
-            record(t, x, controls, L_f, scale_f, avoidance)
-        stats["evaluations"] = self.evaluations
+        if rows[-1][0] < t:
+            rows.append(self._row(t, x, p))
+        stats["evaluations"] = self.evaluations - self.located_evaluations
+        stats["located_evaluations"] = self.located_evaluations
         stats["final_time"] = float(t)
         stats["last_step"] = float(integrator.step_size or 0.0) if integrator is not None else 0.0
-        return Run(np.array(rows["t"]), np.array(rows["x"]), np.array(rows["controls"]),
-                   np.array(rows["lyapunov"]), np.array(rows["scale"]), np.array(rows["clearance"]),
-                   outcome, arrived, arrival_time, stats, rejection)
+        columns = [np.array(c) for c in zip(*rows)]
+        order = np.argsort([r[0] for r in step_rows], kind="stable")
+        steps = {name: np.array([step_rows[k][j] for k in order]) for j, name in enumerate(ROW_FIELDS)}
+        left = outcome == "left_domain"
+        return Run(*columns, outcome, arrived, arrival_time, stats, rejection, steps=steps,
+                   extrema_value=None if left else extrema[0], extrema_time=None if left else extrema[1],
+                   lyapunov_start=L_start, largest_rise=largest_rise if stats["accepted"] else 0.0)
+
+    @staticmethod
+    def _locate_arrival(shape, dense, t, h, p_view, radius, speed, i) -> float:
+        """When robot i starts to pass the arrival test inside the step [t, t + h] (bisection)."""
+        lo, hi = 0.0, 1.0
+        while (hi - lo) * h > ARRIVAL_TOLERANCE and hi - lo > 1e-15:
+            middle = 0.5 * (lo + hi)
+            if robot_arrival(shape, dense(t + middle * h), p_view, radius, speed)[i]:
+                hi = middle
+            else:
+                lo = middle
+        return t + hi * h

@@ -17,10 +17,15 @@ Both paths apply the same acceptance rules (see the integrator header): a
 step whose stages, end or output samples leave the domain of L (any
 avoidance value <= 0, or a joint angle th_m, m >= 2, changing sign), or
 along which L rises by more than round-off, is never accepted.  Both record
-samples on the grid k * output_interval from the method's dense output.
+samples on the grid k * output_interval from the method's dense output (for
+plotting), step rows (every accepted step), and the run's exact account:
+extrema of every avoidance value, control, speed and |xdot| over the whole
+solution and arrival times located on the dense output (see the integrator
+header).
 
-The result (:class:`SimulationResult`) holds the samples, how the run ended
-and why, and saves itself as .npz and CSV.
+The result (:class:`SimulationResult`) holds the rows, the account
+(:class:`RunAccount`), how the run ended and why, and saves itself as .npz
+and CSV.
 """
 from __future__ import annotations
 
@@ -33,24 +38,31 @@ import numpy as np
 
 from mmgen import model
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, parameter_layout, robot_pairs
-from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
 
 from .c_integrator import CHUNK_STEPS, CIntegrator
-from .integration import LYAPUNOV_RTOL, Run, SimulationError
-from .result import (FAMILY_NAMES, STATUSES, SimulationResult, describe_avoidance, load_result,
-                     state_component_name)
+from .integration import LYAPUNOV_RTOL, Run, SimulationError, extrema_values
+from .result import (FAMILY_NAMES, STATUS_WORDS, STATUSES, RunAccount, SimulationResult, avoidance_robots,
+                     describe_avoidance, load_result, state_component_name)
 from .scipy_integrator import SCIPY_METHODS, ScipyIntegrator
 
-__all__ = ["simulate", "SimulationResult", "load_result", "SimulationError", "load_solver",
+__all__ = ["simulate", "SimulationResult", "RunAccount", "STATUS_WORDS", "load_result", "SimulationError", "load_solver",
            "default_solver_dir", "STATUSES", "FAMILY_NAMES", "SCIPY_METHODS", "CIntegrator", "ScipyIntegrator"]
 
-# A robot that has not arrived has stalled when, over the last STALL_WINDOW
-# of the run, its end-effector came no closer to its target than it had been
-# before, by more than STALL_FRACTION of the remaining distance: it rests or
-# swings about a point away from the target (a local minimum of L).
+# Stalled, in words that are true.  At the time limit, a robot that has not
+# arrived has stalled when over the last STALL_WINDOW of the simulated time
+# (a fraction of the run, at least STALL_MIN_WINDOW time units) its
+# end-effector came no closer to its target than it had been before, by more
+# than STALL_FRACTION of the remaining distance; otherwise the run was cut
+# while it made progress ("time limit").  A stalled robot sits at a local
+# minimum of L only if the gradient of L over its configuration (x, y,
+# th_0..th_n) at the end is below LOCAL_MINIMUM_GRADIENT times its value at
+# the start; otherwise it is "no progress: held by" the obstacle term pushing
+# hardest on it.  All of this reads the step rows (the solution), not the grid.
 STALL_WINDOW = 0.1
+STALL_MIN_WINDOW = 1.0
 STALL_FRACTION = 0.01
+LOCAL_MINIMUM_GRADIENT = 1e-3
 
 
 # ------------------------------------------------------------ the solver
@@ -134,21 +146,23 @@ def _rejection_text(shape, rejection) -> tuple[str, dict]:
 
 def _stalled_robots(shape, p_view, t, states, arrived, radius):
     """(robot, distance to its target) of robots that have stalled (see STALL_WINDOW)."""
+    t = np.asarray(t, float)
     if len(t) < 3:
         return []
-    window = t >= t[-1] - STALL_WINDOW * (t[-1] - t[0])
+    duration = t[-1] - t[0]
+    window = t >= t[-1] - max(STALL_WINDOW * duration, STALL_MIN_WINDOW)
     if window.all() or not window.any():
         return []
     rs = shape.robot_state_size
+    targets = np.array([p_view.target(i) for i in range(shape.N)])
+    distance = np.hypot(states[:, 0::rs][:, :shape.N] - targets[:, 0], states[:, 1::rs][:, :shape.N] - targets[:, 1])
+    before, recent = distance[~window].min(axis=0), distance[window].min(axis=0)
     stalled = []
     for i in range(shape.N):
-        tx, ty = p_view.target(i)
-        distance = np.hypot(states[:, i * rs] - tx, states[:, i * rs + 1] - ty)
-        if arrived[i] or distance[-1] < radius[i]:       # arrived, or inside and settling
+        if arrived[i] or distance[-1, i] < radius[i]:       # arrived, or inside and settling
             continue
-        before, recent = distance[~window].min(), distance[window].min()
-        if recent > before - STALL_FRACTION * max(distance[-1] - radius[i], 0.0):
-            stalled.append((i, float(distance[-1])))
+        if recent[i] > before[i] - STALL_FRACTION * max(distance[-1, i] - radius[i], 0.0):
+            stalled.append((i, float(distance[-1, i])))
     return stalled
 
 
@@ -170,26 +184,34 @@ def _obstacle_weights(shape: Shape, p) -> np.ndarray:
     return weights
 
 
-def _blocking_obstacle(shape, x, p_list, robot) -> str:
+def _blocking_obstacle(shape, avoidance, p, robot) -> str:
     """The wall, ellipse, rod or robot body pushing hardest on ``robot``: largest weight / value."""
-    values = np.array(model.avoidance_values(FloatOps, shape, [float(v) for v in x], p_list))
-    weights = _obstacle_weights(shape, p_list)
-    best, text = 0.0, ""
-    for k in np.flatnonzero(weights):
-        what = describe_avoidance(shape, int(k))
-        if robot in what["robots"] and values[k] > 0 and weights[k] / values[k] > best:
-            best, text = weights[k] / values[k], f"{what['text']}, value {values[k]:.3g}"
-    return text or "none"
+    values = np.asarray(avoidance, float)
+    weights = _obstacle_weights(shape, p)
+    robots = avoidance_robots(shape)
+    mine = ((robots[:, 0] == robot) | (robots[:, 1] == robot)) & (weights > 0) & (values > 0)
+    if not mine.any():
+        return "none"
+    push = np.where(mine, weights / np.where(values > 0, values, 1.0), -np.inf)
+    k = int(np.argmax(push))
+    return f"{describe_avoidance(shape, k)['text']}, value {values[k]:.3g}"
 
 
-def _build_result(scenario, run: Run, method: str, wall_time: float) -> SimulationResult:
+def _configuration_gradient(shape, gradient, robot) -> float:
+    """|dL/d(x, y, th_0..th_n)| of one robot."""
+    rs = shape.robot_state_size
+    return float(np.linalg.norm(np.asarray(gradient)[robot * rs:robot * rs + shape.n + 3]))
+
+
+def _build_result(scenario, run: Run, method: str, wall_time: float, solver) -> SimulationResult:
     shape = scenario.shape
     p = np.asarray(scenario.parameters, float)
-    p_list = [float(v) for v in p]
-    p_view = model.ParameterView(shape, p_list)
+    p_view = model.ParameterView(shape, [float(v) for v in p])
     radius = np.asarray(scenario.target_radius, float)
-    x_final = run.states[-1]
-    t_final = float(run.t[-1])
+    solution = run.steps if run.steps is not None and len(run.steps["t"]) else {"t": run.t, "x": run.states}
+    x_final = np.asarray(solution["x"][-1])
+    t_final = float(solution["t"][-1])
+    final = solver.evaluate(x_final, p)
     distance = _distance_to_target(shape, p_view, x_final)
     arrival = np.where(run.arrived, run.arrival_time, np.nan)
     failure = None
@@ -198,7 +220,7 @@ def _build_result(scenario, run: Run, method: str, wall_time: float) -> Simulati
     far = ", ".join(f"robot {i + 1} {distance[i]:.3g}" for i in range(shape.N))
     if outcome == "arrived":
         message = (f"every robot inside its target with speeds below {scenario.settings.arrival_speed:g} "
-                   f"at t = {t_final:.4g}")
+                   f"at t = {t_final:.6f}")
     elif outcome in ("step_collapse", "max_steps"):
         status = "step_collapse"
         text, failure = (_rejection_text(shape, run.rejection) if run.rejection else
@@ -217,21 +239,28 @@ def _build_result(scenario, run: Run, method: str, wall_time: float) -> Simulati
     elif outcome == "interrupted":
         message = f"interrupted at t = {t_final:.6g} (of {scenario.settings.end_time:g}); distance to target: {far}"
     else:
-        stalled = _stalled_robots(shape, p_view, run.t, run.states, run.arrived, radius)
+        stalled = _stalled_robots(shape, p_view, solution["t"], np.asarray(solution["x"]), run.arrived, radius)
         pending = [i for i in range(shape.N) if not run.arrived[i]]
+        rs, n = shape.robot_state_size, shape.n
         if stalled:
             status = "stalled"
+            start_gradient = solver.evaluate(np.asarray(scenario.initial_state, float), p)["gradient"]
             parts = []
             for i, _ in stalled:
-                rs = shape.robot_state_size
+                held = _blocking_obstacle(shape, final["avoidance"], p, i)
+                ratio = _configuration_gradient(shape, final["gradient"], i) / max(
+                    _configuration_gradient(shape, start_gradient, i), np.finfo(float).tiny)
+                verdict = (f"a local minimum of L (|grad L| of its configuration {ratio:.2g} of its start "
+                           f"value; held by {held})" if ratio <= LOCAL_MINIMUM_GRADIENT else
+                           f"no progress: held by {held} (|grad L| of its configuration still {ratio:.2g} of "
+                           f"its start value, so not a local minimum)")
+                window = max(STALL_WINDOW * t_final, STALL_MIN_WINDOW)
                 parts.append(f"robot {i + 1} stalled at ({x_final[i * rs]:.3f}, {x_final[i * rs + 1]:.3f}), "
-                             f"{distance[i]:.3g} from its target, no closer over the last "
-                             f"{STALL_WINDOW:.0%} of the run (held by {_blocking_obstacle(shape, x_final, p_list, i)}): "
-                             f"a local minimum of L")
+                             f"{distance[i]:.3g} from its target, no closer over the last {window:.3g} time "
+                             f"units: {verdict}")
             failure = {"stalled": [i + 1 for i, _ in stalled], "distance_to_target": distance.tolist()}
-            message = "; ".join(parts)
+            message = f"time limit t = {t_final:g} reached; " + "; ".join(parts)
         else:
-            rs, n = shape.robot_state_size, shape.n
             parts = []
             for i in pending:
                 speed = float(np.abs(x_final[i * rs + n + 3:(i + 1) * rs]).max())
@@ -239,14 +268,30 @@ def _build_result(scenario, run: Run, method: str, wall_time: float) -> Simulati
                              if distance[i] >= radius[i] else
                              f"robot {i + 1} (inside its target, largest speed {speed:.3g} >= "
                              f"{scenario.settings.arrival_speed:g})")
-            message = f"end time {t_final:g} reached; not arrived: " + ", ".join(parts)
+            message = (f"time limit t = {t_final:g} reached while the robots still made progress; not arrived: "
+                       + ", ".join(parts))
     clearance = {family: run.clearance[:, k] for k, family in enumerate(AVOIDANCE_FAMILIES)
                  if avoidance_layout(shape)[family].size}
+    if run.extrema_value is not None:
+        value, time_ = run.extrema_value, run.extrema_time
+    else:       # no step taken (outside the domain at the start): the initial state is the whole run
+        start = solver.evaluate(np.asarray(scenario.initial_state, float), p)
+        value = extrema_values(shape, scenario.initial_state, start["xdot"], start["controls"], start["avoidance"])
+        time_ = np.zeros(value.size)
+    account = RunAccount.from_extrema(
+        shape, value, time_, status=status, final_time=t_final, arrival_time=arrival,
+        lyapunov_start=float(run.lyapunov_start if np.isfinite(run.lyapunov_start) else run.lyapunov[0]),
+        lyapunov_end=float(np.ravel(final["lyapunov"])[0]), lyapunov_largest_rise=float(run.largest_rise),
+        steps_accepted=int(run.statistics.get("accepted", 0)),
+        steps_rejected=(None if run.statistics.get("rejected_error", 0) is None
+                        else int(run.statistics.get("rejected", 0))),
+        rhs_evaluations=int(run.statistics.get("evaluations", 0)),
+        located_evaluations=int(run.statistics.get("located_evaluations", 0)))
     return SimulationResult(t=np.asarray(run.t), states=np.asarray(run.states), controls=np.asarray(run.controls),
                             lyapunov=np.asarray(run.lyapunov), clearance=clearance, status=status,
                             message=message, arrival_time=arrival, final_error=distance, scenario=scenario,
                             method=method, wall_time=wall_time, lyapunov_scale=np.asarray(run.scale),
-                            statistics=run.statistics, failure=failure)
+                            statistics=run.statistics, failure=failure, steps=run.steps, account=account)
 
 
 # ------------------------------------------------------------ entry point
@@ -281,4 +326,7 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
         label = f"scipy ({scipy_method})"
     wall_time = time.perf_counter() - started
     run.statistics["setup_time"] = setup
-    return _build_result(scenario, run, label, wall_time)
+    started = time.perf_counter()
+    result = _build_result(scenario, run, label, wall_time, solver)
+    run.statistics["accounting_time"] = time.perf_counter() - started
+    return result

@@ -14,7 +14,16 @@
 #include <math.h>
 
 enum { NX = MM_N4_N3_Q7_Z7_STATE_SIZE, NA = MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE, NR = 4,
-       RS = 11, NS = 5, NJ = 5 };
+       RS = 11, NS = 5, NJ = 5,
+       NU = MM_N4_N3_Q7_Z7_CONTROL_SIZE, NE = MM_N4_N3_Q7_Z7_EXTREMA_SIZE };
+
+/* Work array: 14 state-sized vectors (k1..k7, stage, end, dense, difference,
+ * gradient, interpolated state, its derivative), the avoidance values, the
+ * controls, NODES + 1 extrema-sized vectors (the values at the step's nodes,
+ * and at a located point), then the solver's own work. */
+#define SCRATCH_STATES 14
+#define NODES 6
+#define SCRATCH_SIZE (SCRATCH_STATES * NX + NA + NU + (NODES + 1) * NE)
 
 /* Butcher tableau (a_ij, b_j = a_7j since the method is FSAL). */
 #define A21 (1.0 / 5.0)
@@ -76,6 +85,30 @@ static double grid_time(const mm_N4_n3_q7_z7_integrator_settings *settings, doub
 long mm_N4_n3_q7_z7_integrator_work_size(void)
 {
     return MM_N4_N3_Q7_Z7_INTEGRATOR_WORK_SIZE;
+}
+
+const char *mm_N4_n3_q7_z7_integrator_outcome(int code)
+{
+    static const char *const names[] = {"running", "arrived", "end_time", "step_collapse",
+                                        "max_steps", "left_domain", "need_room", "bad_settings"};
+    return code >= 0 && code < (int)(sizeof names / sizeof names[0]) ? names[code] : NULL;
+}
+
+const char *mm_N4_n3_q7_z7_integrator_rejection(int reason)
+{
+    static const char *const names[] = {"none", "error", "domain", "joint", "lyapunov"};
+    return reason >= 0 && reason < (int)(sizeof names / sizeof names[0]) ? names[reason] : NULL;
+}
+
+long mm_N4_n3_q7_z7_integrator_struct_size(int which)
+{
+    switch (which) {
+    case 0: return (long)sizeof(mm_N4_n3_q7_z7_integrator_settings);
+    case 1: return (long)sizeof(mm_N4_n3_q7_z7_integrator_status);
+    case 2: return (long)sizeof(mm_N4_n3_q7_z7_samples);
+    case 3: return (long)sizeof(mm_N4_n3_q7_z7_extrema);
+    default: return -1;
+    }
 }
 
 long mm_N4_n3_q7_z7_sample_capacity(const mm_N4_n3_q7_z7_integrator_settings *settings, double t0)
@@ -173,25 +206,30 @@ static int evaluate_sample(const double *restrict xs, const double *restrict p,
     return outside;
 }
 
-/* Arrival test of every robot at time t; returns 1 when all have arrived. */
-static int update_arrival(const mm_N4_n3_q7_z7_integrator_settings *settings,
+/* The arrival test of robot i at state x (see the header). */
+static int robot_arrived(const mm_N4_n3_q7_z7_integrator_settings *settings, const double *restrict x,
+    const double *restrict p, int i)
+{
+    const double *robot = x + RS * i;
+    double dx = robot[0] - p[MM_N4_N3_Q7_Z7_P_TARGET + 2 * i];
+    double dy = robot[1] - p[MM_N4_N3_Q7_Z7_P_TARGET + 2 * i + 1];
+    double radius = settings->target_radius[i];
+    int r, now = dx * dx + dy * dy < radius * radius;
+    for (r = 0; r < NS && now; ++r) {
+        now = fabs(robot[RS - NS + r]) < settings->arrival_speed;
+    }
+    return now;
+}
+
+/* The arrival test of every robot at the start state; returns 1 when all have arrived. */
+static int start_arrival(const mm_N4_n3_q7_z7_integrator_settings *settings,
     mm_N4_n3_q7_z7_integrator_status *status, const double *restrict x, const double *restrict p)
 {
-    int i, r, all = 1;
+    int i, all = 1;
     for (i = 0; i < NR; ++i) {
-        const double *robot = x + RS * i;
-        double dx = robot[0] - p[MM_N4_N3_Q7_Z7_P_TARGET + 2 * i];
-        double dy = robot[1] - p[MM_N4_N3_Q7_Z7_P_TARGET + 2 * i + 1];
-        double radius = settings->target_radius[i];
-        int now = dx * dx + dy * dy < radius * radius;
-        for (r = 0; r < NS && now; ++r) {
-            now = fabs(robot[RS - NS + r]) < settings->arrival_speed;
-        }
-        if (now && !status->arrived[i]) {
-            status->arrival_time[i] = status->t;
-        }
-        status->arrived[i] = now;
-        all = all && now;
+        status->arrived[i] = robot_arrived(settings, x, p, i);
+        status->arrival_time[i] = status->t;
+        all = all && status->arrived[i];
     }
     return all;
 }
@@ -266,8 +304,8 @@ int mm_N4_n3_q7_z7_integrator_start(const mm_N4_n3_q7_z7_integrator_settings *se
     double *restrict f1 = work + NX;
     double *restrict probe = work + 2 * NX;
     double *restrict gradient = work + 3 * NX;
-    double *restrict avoidance = work + 12 * NX;
-    double *restrict solver_work = avoidance + NA;
+    double *restrict avoidance = work + SCRATCH_STATES * NX;
+    double *restrict solver_work = work + SCRATCH_SIZE;
     double hmax;
     int i, outside;
 
@@ -276,8 +314,13 @@ int mm_N4_n3_q7_z7_integrator_start(const mm_N4_n3_q7_z7_integrator_settings *se
     status->h = 0.0;
     status->lyapunov = 0.0;
     status->lyapunov_scale = 0.0;
+    status->lyapunov_start = 0.0;
+    status->largest_rise = -HUGE_VAL;
     status->error_memory = 1e-4;
+    status->last_sample_time = -HUGE_VAL;
     status->next_sample = 0;
+    status->located_evaluations = status->searches = 0;
+    status->samples_needed = status->steps_needed = 0;
     status->attempts = status->accepted = status->rejected = 0;
     status->rejected_error = status->rejected_domain = status->rejected_lyapunov = 0;
     status->evaluations = 0;
@@ -299,6 +342,7 @@ int mm_N4_n3_q7_z7_integrator_start(const mm_N4_n3_q7_z7_integrator_settings *se
                                   solver_work);
     status->evaluations = 1;
     status->lyapunov_scale = roundoff_scale(status->lyapunov, x, gradient);
+    status->lyapunov_start = status->lyapunov;
     if (outside) {
         status->last_rejection = MM_N4_N3_Q7_Z7_REJECT_DOMAIN;
         status->last_rejection_index = smallest_index(avoidance, NA);
@@ -353,119 +397,425 @@ static void stage_state(int s, double h, const double *restrict y, double *const
     }
 }
 
-/* Records (t, x) as the next row unless the last row already holds time t. */
-static int record_final(const double *restrict x, const double *restrict p, double t,
-    mm_N4_n3_q7_z7_samples *samples, double *restrict gradient, double *restrict avoidance,
-    double *restrict solver_work)
+/* Scratch vectors carved out of the work array (layout at SCRATCH_SIZE). */
+typedef struct {
+    double *k[7];
+    double *stage, *end, *dense, *difference, *gradient, *interpolated, *rate;
+    double *avoidance, *controls;
+    double *node[NODES];       /* extrema-layout values at the step's nodes */
+    double *located;           /* extrema-layout values at a located point */
+    double *solver;
+} scratch;
+
+static void carve(double *work, scratch *w)
 {
-    long row = samples->count;
-    double scale;
+    int s;
+    for (s = 0; s < 7; ++s) {
+        w->k[s] = work + s * NX;
+    }
+    w->stage = work + 7 * NX;
+    w->end = work + 8 * NX;
+    w->dense = work + 9 * NX;
+    w->difference = work + 10 * NX;
+    w->gradient = work + 11 * NX;
+    w->interpolated = work + 12 * NX;
+    w->rate = work + 13 * NX;
+    w->avoidance = work + SCRATCH_STATES * NX;
+    w->controls = w->avoidance + NA;
+    for (s = 0; s < NODES; ++s) {
+        w->node[s] = w->controls + NU + s * NE;
+    }
+    w->located = w->controls + NU + NODES * NE;
+    w->solver = work + SCRATCH_SIZE;
+}
+
+/* Step fractions of the nodes: start, stages 2..5 (screening only), end. */
+static const double NODE_THETA[NODES] = {0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0};
+
+/* The extrema-layout values at state xs (its avoidance values already in
+ * out[0..NA)): -|u_k|, -|speed|, -|xdot_i|. */
+static void fill_extrema_values(const double *restrict xs, const double *restrict xdot,
+    const double *restrict controls, double *restrict out)
+{
+    int i, r, j;
+    for (j = 0; j < NU; ++j) {
+        out[MM_N4_N3_Q7_Z7_X_CONTROL + j] = -fabs(controls[j]);
+    }
+    for (i = 0; i < NR; ++i) {
+        double norm = 0.0;
+        for (r = 0; r < NS; ++r) {
+            out[MM_N4_N3_Q7_Z7_X_SPEED + NS * i + r] = -fabs(xs[RS * i + RS - NS + r]);
+        }
+        for (j = 0; j < RS; ++j) {
+            norm += xdot[RS * i + j] * xdot[RS * i + j];
+        }
+        out[MM_N4_N3_Q7_Z7_X_RATE + i] = -sqrt(norm);
+    }
+}
+
+/* The dense-output state at step fraction theta, components [from, to). */
+static void interpolate(double theta, double h, const double *restrict x, const scratch *w,
+    int from, int to, double *restrict out)
+{
+    const double *k1 = w->k[0], *k7 = w->k[6];
+    double theta1 = 1.0 - theta;
     int j;
-    if (row > 0 && samples->t[row - 1] >= t) {
-        return 1;
+    for (j = from; j < to; ++j) {
+        double ydiff = w->difference[j];
+        double bspl = h * k1[j] - ydiff;
+        out[j] = theta >= 1.0 ? w->end[j]
+            : x[j] + theta * (ydiff + theta1 * (bspl + theta * ((ydiff - h * k7[j] - bspl)
+                                                               + theta1 * w->dense[j])));
     }
-    if (row >= samples->capacity) {
-        return 0;
-    }
-    samples->t[row] = t;
+}
+
+/* Writes one row; the caller has checked the room. */
+static void write_row(mm_N4_n3_q7_z7_samples *rows, double t, const double *restrict xs,
+    const double *restrict controls, double lyapunov, double scale,
+    const double *restrict avoidance)
+{
+    long row = rows->count;
+    int j;
+    rows->t[row] = t;
     for (j = 0; j < NX; ++j) {
-        samples->x[NX * row + j] = x[j];
+        rows->x[NX * row + j] = xs[j];
     }
-    evaluate_sample(x, p, samples->controls + MM_N4_N3_Q7_Z7_CONTROL_SIZE * row,
-                    samples->clearance + MM_N4_N3_Q7_Z7_FAMILIES * row, samples->lyapunov + row, &scale,
-                    gradient, avoidance, solver_work);
-    if (samples->lyapunov_scale) {
-        samples->lyapunov_scale[row] = scale;
+    for (j = 0; j < NU; ++j) {
+        rows->controls[NU * row + j] = controls[j];
     }
-    samples->count = row + 1;
-    return 1;
+    rows->lyapunov[row] = lyapunov;
+    if (rows->lyapunov_scale) {
+        rows->lyapunov_scale[row] = scale;
+    }
+    family_minima(avoidance, rows->clearance + MM_N4_N3_Q7_Z7_FAMILIES * row);
+    rows->count = row + 1;
+}
+
+/* Evaluates state xs at time t into a row of `rows` (if not NULL). */
+static void record_state(mm_N4_n3_q7_z7_samples *rows, double t, const double *restrict xs,
+    const double *restrict p, const scratch *w)
+{
+    double lyapunov;
+    if (!rows) {
+        return;
+    }
+    mm_N4_n3_q7_z7_evaluate(xs, p, NULL, w->gradient, w->controls, NULL, &lyapunov, w->avoidance,
+                        w->solver);
+    write_row(rows, t, xs, w->controls, lyapunov, roundoff_scale(lyapunov, xs, w->gradient),
+              w->avoidance);
+}
+
+/* Records the final state as a sample unless the last sample holds time t. */
+static void record_final(mm_N4_n3_q7_z7_integrator_status *status, const double *restrict x,
+    const double *restrict p, mm_N4_n3_q7_z7_samples *samples, const scratch *w)
+{
+    if (status->t <= status->last_sample_time) {
+        return;
+    }
+    record_state(samples, status->t, x, p, w);
+    status->last_sample_time = status->t;
 }
 
 static int finish(mm_N4_n3_q7_z7_integrator_status *status, int code, const double *restrict x,
-    const double *restrict p, mm_N4_n3_q7_z7_samples *samples, double *restrict gradient,
-    double *restrict avoidance, double *restrict solver_work)
+    const double *restrict p, mm_N4_n3_q7_z7_samples *samples, const scratch *w)
 {
-    status->code = record_final(x, p, status->t, samples, gradient, avoidance, solver_work)
-        ? code : MM_N4_N3_Q7_Z7_BUFFER_FULL;
+    record_final(status, x, p, samples, w);
+    status->code = code;
     return status->code;
+}
+
+/* Values of the extrema layout along the interpolant at theta: evaluates
+ * there, writes them into w->located and lowers every running minimum they
+ * beat.  Returns entry e's value. */
+static double located_value(double theta, double t, double h, const double *restrict x,
+    const double *restrict p, const scratch *w, mm_N4_n3_q7_z7_extrema *extrema,
+    mm_N4_n3_q7_z7_integrator_status *status, int e)
+{
+    double when = t + theta * h;
+    int k;
+    interpolate(theta, h, x, w, 0, NX, w->interpolated);
+    mm_N4_n3_q7_z7_evaluate(w->interpolated, p, w->rate, NULL, w->controls, NULL, NULL, w->located,
+                        w->solver);
+    ++status->located_evaluations;
+    fill_extrema_values(w->interpolated, w->rate, w->controls, w->located);
+    for (k = 0; k < NE; ++k) {
+        if (w->located[k] < extrema->value[k]) {
+            extrema->value[k] = w->located[k];
+            extrema->time[k] = when;
+        }
+    }
+    return w->located[e];
+}
+
+/* Brent's minimisation (golden section with parabolic steps) of entry e
+ * along the interpolant over [a, b], starting at guess; returns the best theta. */
+static double search_minimum(int e, double a, double b, double guess, double t, double h,
+    const double *restrict x, const double *restrict p, const scratch *w,
+    mm_N4_n3_q7_z7_extrema *extrema, mm_N4_n3_q7_z7_integrator_status *status)
+{
+    const double golden = 0.3819660112501051;
+    double v, wv, xv, fv, fw, fx, d = 0.0, step = 0.0;
+    int it;
+    xv = wv = v = guess;
+    fx = fw = fv = located_value(xv, t, h, x, p, w, extrema, status, e);
+    for (it = 1; it < MM_N4_N3_Q7_Z7_EXTREMA_EVALUATIONS; ++it) {
+        double middle = 0.5 * (a + b), tol = MM_N4_N3_Q7_Z7_EXTREMA_TOLERANCE, u, fu;
+        if (fabs(xv - middle) <= 2.0 * tol - 0.5 * (b - a)) {
+            break;
+        }
+        if (fabs(step) > tol) {
+            double r = (xv - wv) * (fx - fv), q = (xv - v) * (fx - fw), pp = (xv - v) * q - (xv - wv) * r;
+            double last = step;
+            q = 2.0 * (q - r);
+            if (q > 0.0) {
+                pp = -pp;
+            }
+            q = fabs(q);
+            step = d;
+            if (fabs(pp) >= fabs(0.5 * q * last) || pp <= q * (a - xv) || pp >= q * (b - xv)) {
+                step = xv >= middle ? a - xv : b - xv;
+                d = golden * step;
+            } else {
+                d = pp / q;
+                u = xv + d;
+                if (u - a < 2.0 * tol || b - u < 2.0 * tol) {
+                    d = xv < middle ? tol : -tol;
+                }
+            }
+        } else {
+            step = xv >= middle ? a - xv : b - xv;
+            d = golden * step;
+        }
+        u = fabs(d) >= tol ? xv + d : xv + (d > 0.0 ? tol : -tol);
+        fu = located_value(u, t, h, x, p, w, extrema, status, e);
+        if (fu <= fx) {
+            if (u >= xv) a = xv; else b = xv;
+            v = wv; fv = fw;
+            wv = xv; fw = fx;
+            xv = u; fx = fu;
+        } else {
+            if (u < xv) a = u; else b = u;
+            if (fu <= fw || wv == xv) {
+                v = wv; fv = fw;
+                wv = u; fw = fu;
+            } else if (fu <= fv || v == xv || v == wv) {
+                v = u; fv = fu;
+            }
+        }
+    }
+    return xv;
+}
+
+/* Vertex of the parabola through (a, fa), (b, fb), (c, fc), and its value;
+ * returns 0 if the parabola does not open upwards. */
+static int parabola_vertex(double a, double fa, double b, double fb, double c, double fc,
+    double *vertex, double *value)
+{
+    double d1 = (fb - fa) / (b - a), d2 = (fc - fb) / (c - b), curvature = (d2 - d1) / (c - a);
+    if (!(curvature > 0.0)) {
+        return 0;
+    }
+    /* f = fa + d1 (s - a) + curvature (s - a)(s - b) */
+    *vertex = 0.5 * (a + b) - 0.5 * d1 / curvature;
+    *value = fa + d1 * (*vertex - a) + curvature * (*vertex - a) * (*vertex - b);
+    return 1;
+}
+
+/* Folds an accepted step [t, t + h] into the extrema: its end point, then a
+ * search along the interpolant for every entry that dips inside the step
+ * near its running minimum (see the header); located points become step rows. */
+static void account_step(double t, double h, const double *restrict x, const double *restrict p,
+    const scratch *w, mm_N4_n3_q7_z7_extrema *extrema, mm_N4_n3_q7_z7_integrator_status *status,
+    mm_N4_n3_q7_z7_samples *steps)
+{
+    const double *end = w->node[NODES - 1];
+    long rows = 0;
+    int e, n;
+    for (e = 0; e < NE; ++e) {
+        if (end[e] < extrema->value[e]) {
+            extrema->value[e] = end[e];
+            extrema->time[e] = t + h;
+        }
+    }
+    for (e = 0; e < NE; ++e) {
+        double f[NODES], running = extrema->value[e], vertex = 0.0, estimate = 0.0, near;
+        int low = 0, a, found;
+        for (n = 0; n < NODES; ++n) {
+            f[n] = w->node[n][e];
+            if (f[n] < f[low]) {
+                low = n;
+            }
+        }
+        near = running + MM_N4_N3_Q7_Z7_EXTREMA_NEAR * fabs(running);
+        if (!(f[low] <= near)) {
+            continue;
+        }
+        a = low == 0 ? 0 : (low == NODES - 1 ? NODES - 3 : low - 1);
+        found = parabola_vertex(NODE_THETA[a], f[a], NODE_THETA[a + 1], f[a + 1], NODE_THETA[a + 2],
+                                f[a + 2], &vertex, &estimate);
+        if (low == 0 || low == NODES - 1) {
+            /* an end node is lowest: search only if the parabola dips inside the end interval */
+            double lo = low == 0 ? 0.0 : NODE_THETA[NODES - 2], hi = low == 0 ? NODE_THETA[1] : 1.0;
+            found = found && vertex > lo && vertex < hi;
+        } else {
+            vertex = vertex < NODE_THETA[low - 1] ? NODE_THETA[low - 1]
+                : (vertex > NODE_THETA[low + 1] ? NODE_THETA[low + 1] : vertex);
+            found = 1;
+        }
+        {
+            double ends = f[0] < f[NODES - 1] ? f[0] : f[NODES - 1];
+            double gain = ends - (estimate < f[low] ? estimate : f[low]);
+            /* a dip too shallow to matter at the reported precision is not searched */
+            if (!found || !(gain > MM_N4_N3_Q7_Z7_EXTREMA_GAIN * fabs(ends))) {
+                continue;
+            }
+        }
+        {
+            double lo = low == 0 ? 0.0 : NODE_THETA[low - 1];
+            double hi = low == NODES - 1 ? 1.0 : NODE_THETA[low + 1];
+            double before = extrema->value[e], theta;
+            ++status->searches;
+            theta = search_minimum(e, lo, hi, vertex, t, h, x, p, w, extrema, status);
+            if (steps && extrema->value[e] < before && rows < MM_N4_N3_Q7_Z7_LOCATED_ROWS
+                && steps->count < steps->capacity) {
+                interpolate(theta, h, x, w, 0, NX, w->interpolated);
+                record_state(steps, t + theta * h, w->interpolated, p, w);
+                ++rows;
+            }
+        }
+    }
+}
+
+/* Arrival of robot i inside the step: it fails the test at the start and
+ * passes at the end; bisection on the interpolant for when it starts to. */
+static double locate_arrival(const mm_N4_n3_q7_z7_integrator_settings *settings, double t, double h,
+    const double *restrict x, const double *restrict p, const scratch *w, int i)
+{
+    double lo = 0.0, hi = 1.0;
+    while ((hi - lo) * h > MM_N4_N3_Q7_Z7_ARRIVAL_TOLERANCE && (hi - lo) > 1e-15) {
+        double middle = 0.5 * (lo + hi);
+        interpolate(middle, h, x, w, RS * i, RS * (i + 1), w->interpolated);
+        if (robot_arrived(settings, w->interpolated, p, i)) {
+            hi = middle;
+        } else {
+            lo = middle;
+        }
+    }
+    return t + hi * h;
+}
+
+/* Grid samples the step [t, t_new] writes, plus the final one. */
+static long rows_for_step(const mm_N4_n3_q7_z7_integrator_settings *settings,
+    const mm_N4_n3_q7_z7_integrator_status *status, double t_new, long last_index)
+{
+    long last = (long)floor((t_new - status->t0) / settings->output_interval + 1e-9);
+    if (last > last_index) {
+        last = last_index;
+    }
+    return (last >= status->next_sample ? last - status->next_sample + 1 : 0) + 1;
 }
 
 int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
     mm_N4_n3_q7_z7_integrator_status *status, double *restrict x, const double *restrict p,
-    long budget, mm_N4_n3_q7_z7_samples *samples, double *restrict work)
+    long budget, mm_N4_n3_q7_z7_samples *samples, mm_N4_n3_q7_z7_samples *steps,
+    mm_N4_n3_q7_z7_extrema *extrema, double *restrict work)
 {
-    double *k[7];
-    double *restrict ystage = work + 7 * NX;
-    double *restrict ynew = work + 8 * NX;
-    double *restrict dense = work + 9 * NX;
-    double *restrict ydiff = work + 10 * NX;
-    double *restrict gradient = work + 11 * NX;
-    double *restrict avoidance = work + 12 * NX;
-    double *restrict solver_work = avoidance + NA;
+    scratch w;
+    double **k = w.k;
     const double end = settings->end_time;
     const long last_index = last_grid_index(settings, status->t0);
+    const int track = extrema != NULL || steps != NULL;
     double hmax = settings->max_step > 0.0 ? settings->max_step : HUGE_VAL;
     long used = 0;
-    int j, s, previous_rejected = 0;
+    int i, j, s, previous_rejected = 0;
 
-    for (s = 0; s < 7; ++s) {
-        k[s] = work + s * NX;
+    carve(work, &w);
+    if (status->code == MM_N4_N3_Q7_Z7_NEED_ROOM) {
+        status->code = MM_N4_N3_Q7_Z7_RUNNING;
     }
     if (status->code != MM_N4_N3_Q7_Z7_RUNNING) {
         return status->code;
     }
+    if (samples->capacity - samples->count < 2 || (steps && steps->capacity - steps->count < 2)) {
+        status->samples_needed = 2;
+        status->steps_needed = 2;
+        status->code = MM_N4_N3_Q7_Z7_NEED_ROOM;
+        return status->code;
+    }
     /* FSAL: the derivative at x is recomputed per call, so work is scratch. */
-    mm_N4_n3_q7_z7_rhs(x, p, k[0], solver_work);
+    mm_N4_n3_q7_z7_evaluate(x, p, k[0], NULL, track ? w.controls : NULL, NULL, NULL,
+                        track ? w.node[0] : NULL, w.solver);
+    if (track) {
+        fill_extrema_values(x, k[0], w.controls, w.node[0]);
+    }
     ++status->evaluations;
     if (status->next_sample == 0) {
-        if (!record_final(x, p, status->t, samples, gradient, avoidance, solver_work)) {
-            status->code = MM_N4_N3_Q7_Z7_BUFFER_FULL;
-            return status->code;
+        record_final(status, x, p, samples, &w);
+        record_state(steps, status->t, x, p, &w);
+        if (extrema) {
+            for (j = 0; j < NE; ++j) {
+                extrema->value[j] = w.node[0][j];
+                extrema->time[j] = status->t;
+            }
         }
         status->next_sample = 1;
-        if (update_arrival(settings, status, x, p)) {
-            return finish(status, MM_N4_N3_Q7_Z7_ARRIVED, x, p, samples, gradient, avoidance, solver_work);
+        if (start_arrival(settings, status, x, p)) {
+            return finish(status, MM_N4_N3_Q7_Z7_ARRIVED, x, p, samples, &w);
         }
     }
 
     while (budget <= 0 || used < budget) {
         double h = status->h < hmax ? status->h : hmax;
         double t = status->t, t_new, err = 0.0, worst = -1.0, lyapunov_new = 0.0, scale_new = 0.0;
-        double l_prev = status->lyapunov, s_prev = status->lyapunov_scale;
-        int last = 0, reason = MM_N4_N3_Q7_Z7_REJECT_NONE, index = -1, outside, crossing;
+        double l_prev = status->lyapunov, s_prev = status->lyapunov_scale, step_rise = -HUGE_VAL;
+        int last = 0, reason = MM_N4_N3_Q7_Z7_REJECT_NONE, index = -1, outside, crossing, all;
         double value = 0.0, rise = 0.0;
-        long pending = 0;
+        long pending = 0, needed;
 
-        if (settings->max_steps > 0 && status->attempts >= settings->max_steps) {
-            return finish(status, MM_N4_N3_Q7_Z7_MAX_STEPS, x, p, samples, gradient, avoidance, solver_work);
-        }
         if (t + 1.01 * h >= end) {
             h = end - t;
             last = 1;
         }
         t_new = last ? end : t + h;
+        needed = rows_for_step(settings, status, t_new, last_index);
+        if (samples->capacity - samples->count < needed
+            || (steps && steps->capacity - steps->count < 2 + MM_N4_N3_Q7_Z7_LOCATED_ROWS)) {
+            status->samples_needed = needed;
+            status->steps_needed = 2 + MM_N4_N3_Q7_Z7_LOCATED_ROWS;
+            status->code = MM_N4_N3_Q7_Z7_NEED_ROOM;
+            return status->code;
+        }
+        if (settings->max_steps > 0 && status->attempts >= settings->max_steps) {
+            return finish(status, MM_N4_N3_Q7_Z7_MAX_STEPS, x, p, samples, &w);
+        }
         ++status->attempts;
         ++used;
 
-        /* Stages 2..7; stage 7 is the end state (FSAL), evaluated with L. */
+        /* Stages 2..7; stage 7 is the end state (FSAL), evaluated with L.  The
+         * values at stages 2..5 and the end are kept as nodes for the extrema. */
         for (s = 2; s <= 7; ++s) {
-            double *target = s == 7 ? ynew : ystage;
+            double *target = s == 7 ? w.end : w.stage;
+            double *node = track && s != 6 ? w.node[s == 7 ? NODES - 1 : s - 1] : NULL;
             stage_state(s, h, x, k, target);
             if (s == 7) {
-                outside = mm_N4_n3_q7_z7_evaluate(ynew, p, k[6], gradient, NULL, NULL, &lyapunov_new,
-                                              NULL, solver_work);
-                scale_new = roundoff_scale(lyapunov_new, ynew, gradient);
+                outside = mm_N4_n3_q7_z7_evaluate(w.end, p, k[6], w.gradient, node ? w.controls : NULL,
+                                              NULL, &lyapunov_new, node, w.solver);
+                scale_new = roundoff_scale(lyapunov_new, w.end, w.gradient);
             } else {
-                outside = mm_N4_n3_q7_z7_rhs(target, p, k[s - 1], solver_work);
+                outside = mm_N4_n3_q7_z7_evaluate(target, p, k[s - 1], NULL, node ? w.controls : NULL,
+                                              NULL, NULL, node, w.solver);
+            }
+            if (node) {
+                fill_extrema_values(target, k[s - 1], w.controls, node);
             }
             ++status->evaluations;
             crossing = joint_crossing(x, target);
             if (outside || crossing >= 0) {
                 if (outside) {
-                    mm_N4_n3_q7_z7_avoidance(target, p, avoidance, solver_work);
+                    mm_N4_n3_q7_z7_avoidance(target, p, w.avoidance, w.solver);
                     reason = MM_N4_N3_Q7_Z7_REJECT_DOMAIN;
-                    index = smallest_index(avoidance, NA);
-                    value = avoidance[index];
+                    index = smallest_index(w.avoidance, NA);
+                    value = w.avoidance[index];
                 } else {
                     reason = MM_N4_N3_Q7_Z7_REJECT_JOINT;
                     index = crossing;
@@ -480,7 +830,7 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
         if (reason == MM_N4_N3_Q7_Z7_REJECT_NONE) {
             double *k1 = k[0], *k3 = k[2], *k4 = k[3], *k5 = k[4], *k6 = k[5], *k7 = k[6];
             for (j = 0; j < NX; ++j) {
-                double a = fabs(x[j]), b = fabs(ynew[j]);
+                double a = fabs(x[j]), b = fabs(w.end[j]);
                 double sk = settings->atol + settings->rtol * (a > b ? a : b);
                 double e = h * (E1 * k1[j] + E3 * k3[j] + E4 * k4[j] + E5 * k5[j] + E6 * k6[j]
                                 + E7 * k7[j]) / sk;
@@ -503,42 +853,31 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
         if (reason == MM_N4_N3_Q7_Z7_REJECT_NONE) {
             double *k1 = k[0], *k3 = k[2], *k4 = k[3], *k5 = k[4], *k6 = k[5], *k7 = k[6];
             for (j = 0; j < NX; ++j) {
-                ydiff[j] = ynew[j] - x[j];
-                dense[j] = h * (D1 * k1[j] + D3 * k3[j] + D4 * k4[j] + D5 * k5[j] + D6 * k6[j]
-                                + D7 * k7[j]);
+                w.difference[j] = w.end[j] - x[j];
+                w.dense[j] = h * (D1 * k1[j] + D3 * k3[j] + D4 * k4[j] + D5 * k5[j] + D6 * k6[j]
+                                  + D7 * k7[j]);
             }
             while (status->next_sample + pending <= last_index) {
                 long row = samples->count + pending;
                 double ts = grid_time(settings, status->t0, status->next_sample + pending);
-                double theta, theta1, lyapunov_s, scale_s;
+                double lyapunov_s, scale_s;
                 double *xs;
                 if (ts > t_new) {
                     break;
                 }
-                if (row >= samples->capacity) {
-                    status->code = MM_N4_N3_Q7_Z7_BUFFER_FULL;
-                    return status->code;
-                }
                 xs = samples->x + NX * row;
-                theta = (ts - t) / h;
-                theta1 = 1.0 - theta;
-                for (j = 0; j < NX; ++j) {
-                    double bspl = h * k1[j] - ydiff[j];
-                    xs[j] = theta >= 1.0 ? ynew[j]
-                        : x[j] + theta * (ydiff[j] + theta1 * (bspl + theta * ((ydiff[j] - h * k7[j] - bspl)
-                                                                           + theta1 * dense[j])));
-                }
+                interpolate((ts - t) / h, h, x, &w, 0, NX, xs);
                 samples->t[row] = ts;
-                outside = evaluate_sample(xs, p, samples->controls + MM_N4_N3_Q7_Z7_CONTROL_SIZE * row,
+                outside = evaluate_sample(xs, p, samples->controls + NU * row,
                                           samples->clearance + MM_N4_N3_Q7_Z7_FAMILIES * row,
-                                          samples->lyapunov + row, &scale_s, gradient, avoidance,
-                                          solver_work);
+                                          samples->lyapunov + row, &scale_s, w.gradient, w.avoidance,
+                                          w.solver);
                 ++status->evaluations;
                 crossing = joint_crossing(x, xs);
                 if (outside) {
                     reason = MM_N4_N3_Q7_Z7_REJECT_DOMAIN;
-                    index = smallest_index(avoidance, NA);
-                    value = avoidance[index];
+                    index = smallest_index(w.avoidance, NA);
+                    value = w.avoidance[index];
                     break;
                 }
                 if (crossing >= 0) {
@@ -554,10 +893,14 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
                 }
                 if (!lyapunov_ok(settings->lyapunov_rtol, l_prev, s_prev, lyapunov_s, scale_s)) {
                     reason = MM_N4_N3_Q7_Z7_REJECT_LYAPUNOV;
-                    index = smallest_index(avoidance, NA);
-                    value = avoidance[index];
+                    index = smallest_index(w.avoidance, NA);
+                    value = w.avoidance[index];
                     rise = (lyapunov_s - l_prev) / (s_prev > scale_s ? s_prev : scale_s);
                     break;
+                }
+                {
+                    double r = (lyapunov_s - l_prev) / (s_prev > scale_s ? s_prev : scale_s);
+                    step_rise = r > step_rise ? r : step_rise;
                 }
                 l_prev = lyapunov_s;
                 s_prev = scale_s;
@@ -566,10 +909,10 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
         }
         if (reason == MM_N4_N3_Q7_Z7_REJECT_NONE
             && !lyapunov_ok(settings->lyapunov_rtol, l_prev, s_prev, lyapunov_new, scale_new)) {
-            mm_N4_n3_q7_z7_avoidance(ynew, p, avoidance, solver_work);
+            mm_N4_n3_q7_z7_avoidance(w.end, p, w.avoidance, w.solver);
             reason = MM_N4_N3_Q7_Z7_REJECT_LYAPUNOV;
-            index = smallest_index(avoidance, NA);
-            value = avoidance[index];
+            index = smallest_index(w.avoidance, NA);
+            value = w.avoidance[index];
             rise = (lyapunov_new - l_prev) / (s_prev > scale_new ? s_prev : scale_new);
         }
 
@@ -597,13 +940,35 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
             previous_rejected = 1;
             status->h = h_next;
             if (h_next < settings->min_step) {
-                return finish(status, MM_N4_N3_Q7_Z7_STEP_COLLAPSE, x, p, samples, gradient, avoidance,
-                              solver_work);
+                return finish(status, MM_N4_N3_Q7_Z7_STEP_COLLAPSE, x, p, samples, &w);
             }
             continue;
         }
 
-        /* Accepted: PI step-size control, then move to the end of the step. */
+        /* Accepted: the step's extrema, arrivals located inside it, its row. */
+        {
+            double r = (lyapunov_new - l_prev) / (s_prev > scale_new ? s_prev : scale_new);
+            step_rise = r > step_rise ? r : step_rise;
+            status->largest_rise = step_rise > status->largest_rise ? step_rise : status->largest_rise;
+        }
+        if (steps) {
+            /* w.controls still holds the end's controls (stage 7) */
+            write_row(steps, t_new, w.end, w.controls, lyapunov_new, scale_new, w.node[NODES - 1]);
+        }
+        if (extrema) {
+            account_step(t, h, x, p, &w, extrema, status, steps);
+        }
+        all = 1;
+        for (i = 0; i < NR; ++i) {
+            int now = robot_arrived(settings, w.end, p, i);
+            if (now && !status->arrived[i]) {
+                status->arrival_time[i] = locate_arrival(settings, t, h, x, p, &w, i);
+            }
+            status->arrived[i] = now;
+            all = all && now;
+        }
+
+        /* PI step-size control, then move to the end of the step. */
         {
             double fac11 = pow(err, EXPONENT);
             double fac = fac11 / pow(status->error_memory, BETA) / SAFETY;
@@ -623,27 +988,35 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
             status->error_memory = err > 1e-4 ? err : 1e-4;
             status->h = h_next;
             for (j = 0; j < NX; ++j) {
-                x[j] = ynew[j];
+                x[j] = w.end[j];
             }
             swap = k[0];
             k[0] = k[6];
             k[6] = swap;
+            if (track) {
+                swap = w.node[0];
+                w.node[0] = w.node[NODES - 1];
+                w.node[NODES - 1] = swap;
+            }
             status->t = t_new;
             status->lyapunov = lyapunov_new;
             status->lyapunov_scale = scale_new;
             status->next_sample += pending;
             samples->count += pending;
+            if (pending > 0) {
+                status->last_sample_time = samples->t[samples->count - 1];
+            }
             ++status->accepted;
         }
-        if (update_arrival(settings, status, x, p)) {
-            return finish(status, MM_N4_N3_Q7_Z7_ARRIVED, x, p, samples, gradient, avoidance, solver_work);
+        if (all) {
+            return finish(status, MM_N4_N3_Q7_Z7_ARRIVED, x, p, samples, &w);
         }
         if (last) {
-            return finish(status, MM_N4_N3_Q7_Z7_END_TIME, x, p, samples, gradient, avoidance, solver_work);
+            return finish(status, MM_N4_N3_Q7_Z7_END_TIME, x, p, samples, &w);
         }
         /* accepted steps can shrink below the floor too (errors just under tolerance) */
         if (status->h < settings->min_step) {
-            return finish(status, MM_N4_N3_Q7_Z7_STEP_COLLAPSE, x, p, samples, gradient, avoidance, solver_work);
+            return finish(status, MM_N4_N3_Q7_Z7_STEP_COLLAPSE, x, p, samples, &w);
         }
     }
     return status->code;

@@ -34,18 +34,43 @@
  * interpolant), so the step size is not tied to the output interval.  Each
  * sample holds t, x, the controls, L and the smallest avoidance value of each
  * family.  When the run ends off the grid, one last sample holds the final
- * state.  mm_N4_n3_q7_z7_sample_capacity() tells how many rows to provide.
+ * state.  The grid decides only what is saved for plotting: nothing the run
+ * reports is read off it.
  *
- * The run stops when every robot has arrived (end-effector within its target
- * radius of the target centre and |v|, |w_0|, ..., |w_n| all below
- * arrival_speed, checked at the end of each accepted step) or at end_time.
+ * Step rows (optional, `steps`): the same columns at the start, at the end of
+ * every accepted step and at each located extremum (below), in the order they
+ * are found (sort by t).  They are the solution as the method computed it.
+ *
+ * Extrema (optional, `extrema`): the smallest value over the whole run of
+ * every quantity of the EXTREMA layout below, and when it was taken, where
+ * maxima (peak |control|, |speed|, |xdot|) are stored negated so that every
+ * entry is a minimum.  Each accepted step contributes its end point, and, for
+ * a quantity whose values at the step's stage states dip below its values at
+ * both ends (or whose parabola through the last three nodes dips inside the
+ * end interval), and whose dip comes within EXTREMA_NEAR of its running
+ * minimum, a Brent search (golden section with parabolic steps) for the
+ * minimum of the quantity along the step's dense-output interpolant.  Stage
+ * states only point the search: every reported value is taken at a point
+ * of the interpolant (a step end or a located point).
+ *
+ * Arrival: robot i has arrived when its end-effector is within its target
+ * radius of the target centre and |v|, |w_0|, ..., |w_n| are all below
+ * arrival_speed, tested at the end of each accepted step.  When the test
+ * first holds at a step end, the time it started to hold is located by
+ * bisection on the step's interpolant (to ARRIVAL_TOLERANCE in t).  The run
+ * stops when every robot has arrived, or at end_time.
  *
  * Usage: fill the settings, call mm_N4_n3_q7_z7_integrator_start() once, then
  * mm_N4_n3_q7_z7_integrate() until it returns something other than
- * MM_N4_N3_Q7_Z7_RUNNING.  The `budget` argument bounds the step attempts of one
- * call, so a caller can run in chunks (to update a progress bar, or to let
- * Ctrl-C in; everything up to the last call is kept).  The state x and the
- * status must be passed unchanged between calls; the work array is scratch.
+ * MM_N4_N3_Q7_Z7_RUNNING or MM_N4_N3_Q7_Z7_NEED_ROOM.  The `budget` argument bounds the step
+ * attempts of one call, so a caller can run in chunks (to update a progress
+ * bar, or to let Ctrl-C in; everything up to the last call is kept).
+ * MM_N4_N3_Q7_Z7_NEED_ROOM means a buffer has fewer free rows than the next step may
+ * write (status.samples_needed, status.steps_needed): copy the rows out and
+ * reset count to 0, or provide larger buffers, then call again; the run goes
+ * on exactly as if the buffers had been large enough.  The state x, the
+ * status and the extrema must be passed unchanged between calls; the work
+ * array is scratch.
  * Reentrant: no globals, no allocation; one work array per thread.
  */
 
@@ -60,10 +85,34 @@
 #define MM_N4_N3_Q7_Z7_FAMILY_SPEED 4
 #define MM_N4_N3_Q7_Z7_FAMILY_JOINT 5
 
-/* Doubles of scratch space an integrator call needs. */
-#define MM_N4_N3_Q7_Z7_INTEGRATOR_WORK_SIZE (12 * MM_N4_N3_Q7_Z7_STATE_SIZE + MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE + MM_N4_N3_Q7_Z7_WORK_SIZE)
+/* EXTREMA layout: what extrema->value[k] is the run's minimum of.
+ *   [X_AVOIDANCE, +AVOIDANCE_SIZE)  every avoidance value (avoidance layout)
+ *   [X_CONTROL, +CONTROL_SIZE)      -|u_k| (controls layout): peak control
+ *   [X_SPEED, +CONTROL_SIZE)        -|v_i|, -|w_i0|, ..., -|w_in| per robot: peak speed
+ *   [X_RATE, +ROBOTS)               -|xdot_i| (Euclidean norm of robot i's block of xdot) */
+#define MM_N4_N3_Q7_Z7_X_AVOIDANCE 0
+#define MM_N4_N3_Q7_Z7_X_CONTROL MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE
+#define MM_N4_N3_Q7_Z7_X_SPEED (MM_N4_N3_Q7_Z7_X_CONTROL + MM_N4_N3_Q7_Z7_CONTROL_SIZE)
+#define MM_N4_N3_Q7_Z7_X_RATE (MM_N4_N3_Q7_Z7_X_SPEED + MM_N4_N3_Q7_Z7_CONTROL_SIZE)
+#define MM_N4_N3_Q7_Z7_EXTREMA_SIZE (MM_N4_N3_Q7_Z7_X_RATE + MM_N4_N3_Q7_Z7_ROBOTS)
 
-/* Return codes (status.code). */
+/* A dip is searched for when it comes within this fraction of |running minimum|. */
+#define MM_N4_N3_Q7_Z7_EXTREMA_NEAR 0.01
+/* A dip is searched for only if it may lower the value by this fraction of it. */
+#define MM_N4_N3_Q7_Z7_EXTREMA_GAIN 1e-7
+/* Interpolant evaluations per Brent search, and its tolerance in step fractions. */
+#define MM_N4_N3_Q7_Z7_EXTREMA_EVALUATIONS 12
+#define MM_N4_N3_Q7_Z7_EXTREMA_TOLERANCE 1e-6
+/* Located points saved as step rows per step, at most. */
+#define MM_N4_N3_Q7_Z7_LOCATED_ROWS 8
+/* Bisection of an arrival time stops below this (absolute, in t). */
+#define MM_N4_N3_Q7_Z7_ARRIVAL_TOLERANCE 1e-10
+
+/* Doubles of scratch space an integrator call needs. */
+#define MM_N4_N3_Q7_Z7_INTEGRATOR_WORK_SIZE (14 * MM_N4_N3_Q7_Z7_STATE_SIZE + MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE \
+    + MM_N4_N3_Q7_Z7_CONTROL_SIZE + 7 * MM_N4_N3_Q7_Z7_EXTREMA_SIZE + MM_N4_N3_Q7_Z7_WORK_SIZE)
+
+/* Return codes (status.code); mm_N4_n3_q7_z7_integrator_outcome() names them. */
 enum {
     MM_N4_N3_Q7_Z7_RUNNING = 0,        /* not finished: call mm_N4_n3_q7_z7_integrate() again */
     MM_N4_N3_Q7_Z7_ARRIVED = 1,        /* every robot has arrived */
@@ -71,11 +120,11 @@ enum {
     MM_N4_N3_Q7_Z7_STEP_COLLAPSE = 3,  /* the step size fell below min_step: see last_rejection */
     MM_N4_N3_Q7_Z7_MAX_STEPS = 4,      /* max_steps step attempts made */
     MM_N4_N3_Q7_Z7_LEFT_DOMAIN = 5,    /* the initial state is not inside the domain of L */
-    MM_N4_N3_Q7_Z7_BUFFER_FULL = 6,    /* the sample buffers are too small */
+    MM_N4_N3_Q7_Z7_NEED_ROOM = 6,      /* a buffer needs free rows: drain or grow it and call again */
     MM_N4_N3_Q7_Z7_BAD_SETTINGS = 7    /* a setting is out of range (see mm_N4_n3_q7_z7_integrator_start) */
 };
 
-/* Why a step was rejected (status.last_rejection). */
+/* Why a step was rejected (status.last_rejection); mm_N4_n3_q7_z7_integrator_rejection() names them. */
 enum {
     MM_N4_N3_Q7_Z7_REJECT_NONE = 0,
     MM_N4_N3_Q7_Z7_REJECT_ERROR = 1,   /* local error too large; index: the state component with the largest error */
@@ -103,11 +152,18 @@ typedef struct {
     double h;                  /* step size the next attempt starts from */
     double lyapunov;           /* L(x) */
     double lyapunov_scale;     /* round-off scale of L at x (see above) */
+    double lyapunov_start;     /* L(x(t0)) */
+    double largest_rise;       /* max over accepted comparisons of (L_b - L_a) / max(s_a, s_b) */
     double error_memory;       /* step-size controller memory */
+    double last_sample_time;   /* time of the last grid or final sample recorded */
     long next_sample;          /* grid index k of the next sample to record */
     long attempts, accepted, rejected;
     long rejected_error, rejected_domain, rejected_lyapunov;
-    long evaluations;          /* right-hand side evaluations */
+    long evaluations;          /* right-hand side evaluations (integration) */
+    long located_evaluations;  /* interpolant evaluations of the extremum searches */
+    long searches;             /* extremum searches made */
+    long samples_needed;       /* NEED_ROOM: free sample rows the next step needs */
+    long steps_needed;         /* NEED_ROOM: free step rows the next step needs */
     int code;                  /* MM_N4_N3_Q7_Z7_RUNNING or how the run ended */
     int last_rejection;        /* MM_N4_N3_Q7_Z7_REJECT_* of the latest rejected step */
     int last_rejection_index;  /* see the REJECT codes; -1 if none */
@@ -116,13 +172,13 @@ typedef struct {
     double last_rejection_step;   /* its size */
     double last_rejection_rise;   /* REJECT_LYAPUNOV: the rise of L over the allowed rise */
     int arrived[4];         /* robot i satisfies the arrival test at t */
-    double arrival_time[4]; /* when it last started to (valid if arrived) */
+    double arrival_time[4]; /* when it last started to (located; valid if arrived) */
 } mm_N4_n3_q7_z7_integrator_status;
 
 /* Caller-owned output rows; count is advanced by the integrator. */
 typedef struct {
     long capacity;             /* rows available in every buffer */
-    long count;                /* rows written so far (0 before the first call) */
+    long count;                /* rows written so far (the caller may reset it to 0) */
     double *t;                 /* [capacity] */
     double *x;                 /* [capacity][MM_N4_N3_Q7_Z7_STATE_SIZE] */
     double *controls;          /* [capacity][MM_N4_N3_Q7_Z7_CONTROL_SIZE] */
@@ -131,6 +187,12 @@ typedef struct {
     double *clearance;         /* [capacity][MM_N4_N3_Q7_Z7_FAMILIES]; +inf for a family the shape lacks */
 } mm_N4_n3_q7_z7_samples;
 
+/* Caller-owned extrema of the run (EXTREMA layout); filled on the first call. */
+typedef struct {
+    double *value;             /* [MM_N4_N3_Q7_Z7_EXTREMA_SIZE] smallest value so far */
+    double *time;              /* [MM_N4_N3_Q7_Z7_EXTREMA_SIZE] when it was taken */
+} mm_N4_n3_q7_z7_extrema;
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -138,8 +200,19 @@ extern "C" {
 /* MM_N4_N3_Q7_Z7_INTEGRATOR_WORK_SIZE, for callers that bind the library at run time. */
 long mm_N4_n3_q7_z7_integrator_work_size(void);
 
-/* Rows a run from t0 to settings->end_time records at most. */
+/* Grid samples a run from t0 to settings->end_time records at most (a buffer
+ * this large never needs draining; smaller ones work too, see NEED_ROOM). */
 long mm_N4_n3_q7_z7_sample_capacity(const mm_N4_n3_q7_z7_integrator_settings *settings, double t0);
+
+/* The name of a return code ("arrived", "end_time", ...), or NULL past the last. */
+const char *mm_N4_n3_q7_z7_integrator_outcome(int code);
+
+/* The name of a rejection reason ("error", "domain", ...), or NULL past the last. */
+const char *mm_N4_n3_q7_z7_integrator_rejection(int reason);
+
+/* sizeof the settings (0), status (1), samples (2) and extrema (3) structs, so
+ * that a binding can check its declarations; -1 otherwise. */
+long mm_N4_n3_q7_z7_integrator_struct_size(int which);
 
 /* Checks the settings and the initial state and prepares the status.
  * Returns MM_N4_N3_Q7_Z7_RUNNING, MM_N4_N3_Q7_Z7_BAD_SETTINGS or MM_N4_N3_Q7_Z7_LEFT_DOMAIN (also stored in
@@ -150,10 +223,12 @@ int mm_N4_n3_q7_z7_integrator_start(const mm_N4_n3_q7_z7_integrator_settings *se
     const double *restrict p, double *restrict work);
 
 /* Advances x from status->t by at most `budget` step attempts (<= 0: no
- * limit), recording samples.  Returns status->code. */
+ * limit), recording samples, step rows and extrema; `steps` and `extrema`
+ * may be NULL (not kept, and cheaper).  Returns status->code. */
 int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
     mm_N4_n3_q7_z7_integrator_status *status, double *restrict x, const double *restrict p,
-    long budget, mm_N4_n3_q7_z7_samples *samples, double *restrict work);
+    long budget, mm_N4_n3_q7_z7_samples *samples, mm_N4_n3_q7_z7_samples *steps,
+    mm_N4_n3_q7_z7_extrema *extrema, double *restrict work);
 
 #ifdef __cplusplus
 }
