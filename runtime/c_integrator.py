@@ -46,21 +46,22 @@ def _c_types(N: int):
 
     class Status(ctypes.Structure):
         _fields_ = ([(name, ctypes.c_double) for name in
-                     ("t0", "t", "h", "lyapunov", "lyapunov_scale", "lyapunov_start", "largest_rise",
+                     ("t0", "t", "h", "last_step", "lyapunov", "lyapunov_scale", "lyapunov_start", "largest_rise",
                       "error_memory", "last_sample_time")]
                     + [(name, ctypes.c_long) for name in
                        ("next_sample", "attempts", "accepted", "rejected", "rejected_error", "rejected_domain",
                         "rejected_lyapunov", "evaluations", "located_evaluations", "searches",
                         "samples_needed", "steps_needed")]
                     + [("code", ctypes.c_int), ("last_rejection", ctypes.c_int),
-                       ("last_rejection_index", ctypes.c_int), ("last_rejection_value", ctypes.c_double),
+                       ("last_rejection_index", ctypes.c_int), ("previous_rejected", ctypes.c_int),
+                       ("last_rejection_value", ctypes.c_double),
                        ("last_rejection_time", ctypes.c_double), ("last_rejection_step", ctypes.c_double),
                        ("last_rejection_rise", ctypes.c_double), ("arrived", ctypes.c_int * N),
                        ("arrival_time", ctypes.c_double * N)])
 
     class Samples(ctypes.Structure):
         _fields_ = [("capacity", ctypes.c_long), ("count", ctypes.c_long)] + [
-            (name, double_p) for name in ROW_FIELDS]
+            (name, double_p) for name in ROW_FIELDS + ("dense",)]
 
     class Extrema(ctypes.Structure):
         _fields_ = [("value", double_p), ("time", double_p)]
@@ -82,9 +83,11 @@ def _names(function) -> dict:
 class RowBuffer:
     """Caller-owned rows for the C integrator, drained into chunks on demand."""
 
-    def __init__(self, struct_type, shape: Shape, capacity: int):
+    def __init__(self, struct_type, shape: Shape, capacity: int, dense: bool = False):
         self.widths = {"t": 0, "x": shape.state_size, "controls": shape.N * (shape.n + 2),
                        "lyapunov": 0, "lyapunov_scale": 0, "clearance": len(AVOIDANCE_FAMILIES)}
+        if dense:
+            self.widths["dense"] = 5 * shape.state_size
         self.struct = struct_type()
         self.chunks = []
         self._allocate(capacity)
@@ -165,7 +168,8 @@ class CIntegrator:
         return c
 
     def run(self, scenario, progress=None, lyapunov_rtol=LYAPUNOV_RTOL, chunk_steps=CHUNK_STEPS,
-            max_step=0.0) -> Run:
+            max_step=0.0, keep_dense=True) -> Run:
+        """The whole run; ``keep_dense``: also keep each step's dense-output coefficients."""
         shape = self.shape
         settings = self.settings(scenario, lyapunov_rtol, max_step)
         status = self.Status()
@@ -174,7 +178,7 @@ class CIntegrator:
         work = np.zeros(self.work_size)
         grid_rows = int(self._capacity(ctypes.byref(settings), 0.0))
         samples = RowBuffer(self.Samples, shape, max(2, min(grid_rows, INITIAL_ROWS)))
-        steps = RowBuffer(self.Samples, shape, INITIAL_ROWS)
+        steps = RowBuffer(self.Samples, shape, INITIAL_ROWS, dense=keep_dense)
         extrema_value, extrema_time = np.full(self.extrema_size, np.inf), np.full(self.extrema_size, np.nan)
         extrema = self.Extrema(extrema_value.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
                                extrema_time.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
@@ -209,7 +213,9 @@ class CIntegrator:
             last = _sample_row(self.solver, shape, x, p, status.t)
             rows = {name: np.concatenate([rows[name], last[name]]) for name in ROW_FIELDS}
             if not len(step_rows["t"]) or step_rows["t"][-1] < status.t:
-                step_rows = {name: np.concatenate([step_rows[name], last[name]]) for name in ROW_FIELDS}
+                if keep_dense:
+                    last["dense"] = np.full((1, 5 * shape.state_size), np.nan)
+                step_rows = {name: np.concatenate([step_rows[name], last[name]]) for name in step_rows}
         if outcome == "left_domain" or not np.isfinite(extrema_value).any():
             extrema_value, extrema_time = None, None
         arrived = np.array([bool(v) for v in status.arrived])
@@ -230,7 +236,7 @@ class CIntegrator:
         return Run(rows["t"], rows["x"], rows["controls"], rows["lyapunov"], rows["lyapunov_scale"],
                    rows["clearance"], outcome, arrived,
                    np.array([float(v) for v in status.arrival_time]), statistics, rejection,
-                   steps={name: step_rows[name][order] for name in ROW_FIELDS},
+                   steps={name: values[order] for name, values in step_rows.items()},
                    extrema_value=extrema_value, extrema_time=extrema_time,
                    lyapunov_start=float(status.lyapunov_start),
                    largest_rise=float(status.largest_rise) if status.accepted else 0.0)

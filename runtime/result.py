@@ -240,6 +240,34 @@ class RunAccount:
                    **json.loads(str(data["account_scalars"])))
 
 
+class Solution:
+    """The run's solution at any time: the dense output of every accepted step.
+
+    Built from the step rows' ``dense`` coefficients (the C integrator
+    records them): ``solution(t)`` evaluates the same 4th-order interpolant
+    the integrator used, at one time or an array of times inside the run.
+    """
+
+    def __init__(self, steps: dict):
+        dense = np.asarray(steps["dense"], float)
+        t = np.asarray(steps["t"], float)
+        ends = np.flatnonzero(np.isfinite(dense[:, 0]))
+        if not ends.size:
+            raise ValueError("the run kept no dense output")
+        nx = dense.shape[1] // 5
+        self.end = t[ends]
+        self.start = np.concatenate([[t[0]], self.end[:-1]])
+        self.coefficients = dense[ends].reshape(-1, 5, nx)
+
+    def __call__(self, t):
+        t = np.asarray(t, float)
+        k = np.clip(np.searchsorted(self.end, t, side="left"), 0, len(self.end) - 1)
+        s = ((t - self.start[k]) / (self.end[k] - self.start[k]))[..., None]
+        r = self.coefficients[k]
+        r1, r2, r3, r4, r5 = (r[..., j, :] for j in range(5))
+        return r1 + s * (r2 + (1 - s) * (r3 + s * (r4 + (1 - s) * r5)))
+
+
 # ------------------------------------------------------------ the result
 
 @dataclass
@@ -297,6 +325,12 @@ class SimulationResult:
             ratio = np.where(allowance > 0, rise / allowance, np.where(rise > 0, np.inf, 0.0))
         k = int(np.argmax(ratio))
         return float(ratio[k]), k
+
+    def solution(self) -> Solution | None:
+        """The solution at any time (:class:`Solution`), if the run kept its dense output."""
+        if not self.steps or "dense" not in self.steps or not np.isfinite(self.steps["dense"][:, 0]).any():
+            return None
+        return Solution(self.steps)
 
     def lyapunov_non_increasing(self) -> bool:
         if self.account is not None:

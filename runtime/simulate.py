@@ -284,14 +284,15 @@ def _build_result(scenario, run: Run, method: str, wall_time: float, solver) -> 
 
 def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=None, solver_output=None,
              *, lyapunov_rtol: float = LYAPUNOV_RTOL, max_step: float = 0.0,
-             chunk_steps: int = CHUNK_STEPS) -> SimulationResult:
+             chunk_steps: int = CHUNK_STEPS, keep_dense: bool = True) -> SimulationResult:
     """Integrate ``scenario`` from its initial state; see the module docstring.
 
     ``progress``: an object with ``.update(t)`` (e.g. mmgen.runtime.progress's
     bar over the end time) or a callable taking t.  ``solver_output``: folder of
     the compiled solvers (default :func:`default_solver_dir`).  ``max_step``
-    bounds the step size (0: none).  Ctrl-C returns the run so far with status
-    "interrupted".
+    bounds the step size (0: none).  ``keep_dense``: keep every step's dense
+    output (C path), so that ``result.solution()`` evaluates the solution at
+    any time.  Ctrl-C returns the run so far with status "interrupted".
     """
     if method not in ("c", "scipy"):
         raise SimulationError(f"unknown method {method!r}: expected 'c' or 'scipy'")
@@ -303,7 +304,7 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
     if method == "c":
         integrator = CIntegrator(solver, shape)
         started = time.perf_counter()
-        run = integrator.run(scenario, progress, lyapunov_rtol, chunk_steps, max_step)
+        run = integrator.run(scenario, progress, lyapunov_rtol, chunk_steps, max_step, keep_dense)
         label = "c (Dormand-Prince 5(4))"
     else:
         integrator = ScipyIntegrator(solver, shape, scipy_method)

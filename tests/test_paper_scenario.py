@@ -121,3 +121,16 @@ def test_underdamped_exact_form_collapses_at_the_first_arrival(solver_dir):
     robot = result.failure["robots"][0] - 1
     assert result.failure["distance_to_target"][robot] < 0.1      # measured 0.016, at t = 17.2
     assert np.all(np.isnan(result.arrival_time))
+
+
+def test_reported_extrema_are_those_of_a_brute_force_evaluation_of_the_solution(paper_run, make_solver):
+    """The closest approaches and peaks the summary prints, against the saved solution evaluated every 1e-3
+    (and every 1e-5 near each extremum) with the compiled model; the 0.1 samples are far off."""
+    from test_simulate import account_by_brute_force, assert_account_matches
+
+    scenario, result = paper_run
+    assert_account_matches(result.account, account_by_brute_force(result, make_solver(4, 3, 7, 7)))
+    closest = result.account.family_minimum()
+    # measured: the ellipse minimum is 0.015236 at t = 4.9327, the 0.1 samples say 0.0697 at t = 5.3
+    assert np.min(result.clearance["ellipse"]) > 4 * closest["ellipse"].value
+    assert closest["ellipse"].text == "robot 1 link 3 (gripper) against ellipse 4"

@@ -133,7 +133,8 @@ def test_samples_lie_on_the_output_grid_and_arrival_is_real(small):
         assert result.final_error[i] == pytest.approx(distance)
         assert np.all(np.abs(x[i * rs + n + 3:(i + 1) * rs]) < scenario.settings.arrival_speed)
         assert 0 < result.arrival_time[i] <= result.t[-1]
-    assert result.arrival_time.max() == pytest.approx(result.t[-1])
+    # the last robot arrived inside the last accepted step, where the run stopped
+    assert result.steps["t"][-2] < result.arrival_time.max() <= result.steps["t"][-1] == result.t[-1]
 
 
 # ------------------------------------------------------------------ the domain of L
@@ -343,7 +344,12 @@ def test_npz_round_trip_and_csv(small, tmp_path):
     np.testing.assert_array_equal(table[:, header.index("robot2.v")],
                                   result.states[:, scenario.shape.robot_state_size + scenario.shape.n + 3])
     lines = robots.read_text().splitlines()
-    assert lines[0] == "robot,arrived,arrival_time,final_error" and len(lines) == 1 + scenario.shape.N
+    assert lines[0].startswith("robot,arrived,arrival_time,final_error,peak_control")
+    assert len(lines) == 1 + scenario.shape.N
+    for name in ("avoidance_minimum", "avoidance_minimum_time", "control_peak", "speed_peak", "rate_peak"):
+        np.testing.assert_array_equal(getattr(loaded.account, name), getattr(result.account, name))
+    assert loaded.account.row() == result.account.row()
+    np.testing.assert_array_equal(loaded.steps["x"], result.steps["x"])
 
 
 def test_summary_names_arrivals_families_and_lyapunov(small):
@@ -351,9 +357,10 @@ def test_summary_names_arrivals_families_and_lyapunov(small):
     text = result.summary()
     assert "status: arrived" in text
     for i in range(scenario.shape.N):
-        assert f"{result.arrival_time[i]:.3f}" in text
-    for family in result.clearance:
-        assert sim.FAMILY_NAMES[family] in text
+        assert f"{result.arrival_time[i]:.6f}" in text
+        assert f"{result.account.peak_control(i).value:.4g}" in text
+    for family, e in result.account.family_minimum().items():
+        assert f"{sim.FAMILY_NAMES[family]:<13} {e.value:>11.6g} at t = {e.time:<9.6g} ({e.text})" in text
     assert "L non-increasing: yes" in text
 
 
@@ -383,7 +390,7 @@ def test_command_reports_a_collapse_and_exits_1(solver_dir, tmp_path):
     scenario_file = write_toml(make_scenario(shape_tuple, seed, end_time=30.0), tmp_path / "crossing.toml")
     proc = run_mmgen("simulate", scenario_file, "--solver-dir", solver_dir, cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr
-    assert "status: step_collapse: step size fell below min_step" in proc.stdout
+    assert "status: step size collapse: step size fell below min_step" in proc.stdout
     assert "robot 2 speed limit on w_0" in proc.stdout
     saved = sorted(tmp_path.glob("*.npz"))
     assert len(saved) == 1 and sim.load_result(saved[0]).status == "step_collapse"
@@ -457,3 +464,173 @@ def test_default_command_runs_the_paper_scenario_and_scipy_agrees(solver_dir, tm
     np.testing.assert_allclose(scipy_run.t[:n], c_run.t[:n], atol=1e-9)
     assert np.abs(scipy_run.states[:n] - c_run.states[:n]).max() < 1e-3
     np.testing.assert_allclose(scipy_run.arrival_time, c_run.arrival_time, atol=0.05)
+
+
+# ------------------------------------------------------------------ exact accounting
+
+def account_by_brute_force(result, solver, spacing=1e-3, fine=1e-5, halo=1.5e-3):
+    """What the account should say, by evaluating the saved solution (result.solution()) with the compiled
+    model on a grid of ``spacing`` over the run, then on a ``fine`` grid within ``halo`` of each coarse
+    extremum (a control spike narrower than the grid would otherwise be cut): per family the minimum and
+    its avoidance index; per robot the peak |u|, |speed| and |xdot_i|."""
+    shape = result.scenario.shape
+    p = np.asarray(result.scenario.parameters, float)
+    families = [f for f in avoidance_layout(shape) if f.size]
+    rs, ns = shape.robot_state_size, shape.n + 2
+    solution = result.solution()
+    t0, t1 = result.steps["t"][0], result.steps["t"][-1]
+
+    def quantities(times):
+        """(values to minimise: family minima, -peaks per robot; the avoidance index of each family minimum)."""
+        values, where = [], []
+        for x in solution(times):
+            out = solver.evaluate(x, p)
+            avoidance = np.asarray(out["avoidance"])
+            k = [f.offset + int(np.argmin(avoidance[f.offset:f.offset + f.size])) for f in families]
+            rates = np.linalg.norm(np.asarray(out["xdot"]).reshape(shape.N, rs), axis=1)
+            speeds = np.abs(x.reshape(shape.N, rs)[:, rs - ns:]).max(axis=1)
+            controls = np.abs(np.asarray(out["controls"]).reshape(shape.N, ns)).max(axis=1)
+            values.append(np.concatenate([avoidance[k], -controls, -speeds, -rates]))
+            where.append(k)
+        return np.array(values), np.array(where)
+
+    grid = np.append(np.arange(t0, t1, spacing), t1)
+    values, where = quantities(grid)
+    columns = np.arange(values.shape[1])
+    best, best_where = values.min(axis=0), where[np.argmin(values[:, :len(families)], axis=0), range(len(families))]
+    for c, k in zip(columns, np.argmin(values, axis=0)):
+        fine_values, fine_where = quantities(np.clip(np.arange(grid[k] - halo, grid[k] + halo, fine), t0, t1))
+        j = int(np.argmin(fine_values[:, c]))
+        if fine_values[j, c] < best[c]:
+            best[c] = fine_values[j, c]
+            if c < len(families):
+                best_where[c] = fine_where[j, c]
+    n = len(families)
+    return ({f.name: (float(best[c]), int(best_where[c])) for c, f in enumerate(families)},
+            -best[n:n + shape.N], -best[n + shape.N:n + 2 * shape.N], -best[n + 2 * shape.N:])
+
+
+def assert_account_matches(account, brute, rel=1e-3):
+    families, controls, speeds, rates = brute
+    for family, e in account.family_minimum().items():
+        value, index = families[family]
+        # the account is a minimum over the same solution: above the brute force's by no more than
+        # the search's stopping rule (EXTREMA_GAIN, 1e-6 of the value) ...
+        assert e.value <= value + 1e-6 * abs(value), (family, e, value)
+        # ... and the brute force comes within 1e-3 of it, for the same pair
+        assert value - e.value <= rel * abs(e.value), (family, e, value)
+        assert index == e.index, (family, e, index)
+    for i in range(account.shape.N):
+        for peak, sampled in ((account.peak_control(i).value, controls[i]), (account.peak_speed(i).value, speeds[i]),
+                              (account.rate_peak[i], rates[i])):
+            assert sampled <= peak * (1 + 1e-6) and peak - sampled <= rel * peak, (i, peak, sampled)
+
+
+@pytest.mark.parametrize("shape_tuple,seed", [(SMALL, 0), ((3, 2, 2, 2), 1), ((2, 3, 2, 1), 5)])
+def test_reported_extrema_are_those_of_a_brute_force_evaluation_of_the_solution(shape_tuple, seed, solver_dir,
+                                                                                make_solver):
+    scenario = make_scenario(shape_tuple, seed, end_time=12.0)
+    result = sim.simulate(scenario, "c", solver_output=solver_dir)
+    fine = sim.simulate(dataclasses.replace(scenario, settings=dataclasses.replace(
+        scenario.settings, output_interval=1e-3)), "c", solver_output=solver_dir)
+    # the output interval decides what is saved, never what is reported
+    for name in ("avoidance_minimum", "control_peak", "speed_peak", "rate_peak", "arrival_time"):
+        np.testing.assert_array_equal(getattr(result.account, name), getattr(fine.account, name))
+    # the saved solution is the grid samples' solution too
+    np.testing.assert_allclose(fine.solution()(fine.t), fine.states, rtol=0, atol=1e-13)
+    assert_account_matches(result.account, account_by_brute_force(result, make_solver(*shape_tuple)))
+    # what the 0.1 samples say is not what the run did (the reason for the account)
+    assert any(np.min(result.clearance[f]) - e.value > 1e-3 * abs(e.value)
+               for f, e in result.account.family_minimum().items())
+
+
+def test_scipy_path_keeps_the_same_account(small, solver_dir):
+    scenario, c_run = small
+    scipy_run = sim.simulate(scenario, "scipy", solver_output=solver_dir)
+    for family, e in c_run.account.family_minimum().items():
+        other = scipy_run.account.family_minimum()[family]
+        assert other.index == e.index and other.value == pytest.approx(e.value, rel=2e-3)
+        assert other.time == pytest.approx(e.time, abs=5e-3)
+    np.testing.assert_allclose(scipy_run.account.control_peak, c_run.account.control_peak, rtol=5e-3, atol=1e-6)
+
+
+def arrived_at(scenario, x, i):
+    """The arrival test of robot i, from the scenario alone."""
+    p = model.ParameterView(scenario.shape, list(scenario.parameters))
+    rs, n = scenario.shape.robot_state_size, scenario.shape.n
+    inside = math.hypot(x[i * rs] - p.target(i)[0], x[i * rs + 1] - p.target(i)[1]) < scenario.target_radius[i]
+    return inside and bool(np.all(np.abs(x[i * rs + n + 3:(i + 1) * rs]) < scenario.settings.arrival_speed))
+
+
+@pytest.mark.parametrize("method", ["c", "scipy"])
+def test_arrival_times_agree_with_a_bisection_on_a_tight_reference(method, solver_dir, make_solver):
+    scenario = make_scenario(SMALL, seed=0, rtol=1e-11, atol=1e-13)
+    result = sim.simulate(scenario, method, solver_output=solver_dir)
+    assert result.status == "arrived"
+    solver = make_solver(*SMALL)
+    reference = solve_ivp(lambda t, x: solver.rhs(x, scenario.parameters), (0.0, result.t[-1]),
+                          scenario.initial_state, method="DOP853", rtol=1e-13, atol=1e-14, dense_output=True).sol
+    for i in range(scenario.shape.N):
+        reported = result.arrival_time[i]
+        lo, hi = reported - 0.05, reported + 0.05
+        assert not arrived_at(scenario, reference(lo), i) and arrived_at(scenario, reference(hi), i)
+        while hi - lo > 1e-10:
+            middle = 0.5 * (lo + hi)
+            lo, hi = (lo, middle) if arrived_at(scenario, reference(middle), i) else (middle, hi)
+        assert abs(hi - reported) < 1e-6, (i, hi, reported)
+        # and it is not a grid time: the 0.1 samples would say a multiple of 0.1
+        assert abs(reported / 0.1 - round(reported / 0.1)) > 1e-3
+
+
+def test_output_chunks_and_row_growth_do_not_change_the_run(small, solver_dir, monkeypatch):
+    from mmgen.runtime import c_integrator
+
+    scenario, reference = small
+    monkeypatch.setattr(c_integrator, "INITIAL_ROWS", 3)       # drained and grown many times
+    run = sim.simulate(scenario, "c", solver_output=solver_dir, chunk_steps=7)
+    np.testing.assert_array_equal(run.t, reference.t)
+    np.testing.assert_array_equal(run.states, reference.states)
+    np.testing.assert_array_equal(run.steps["x"], reference.steps["x"])
+    np.testing.assert_array_equal(run.account.avoidance_minimum, reference.account.avoidance_minimum)
+    # a far end time allocates nothing up front: the run stops at arrival with what it recorded
+    far = sim.simulate(dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings, end_time=1e7)),
+                       "c", solver_output=solver_dir)
+    assert far.status == "arrived" and len(far.t) == len(reference.t)
+
+
+def test_a_run_cut_by_the_end_time_says_time_limit(solver_dir, tmp_path):
+    proc = run_mmgen("simulate", "--end-time", "12", "--output", tmp_path / "cut.npz", "--solver-dir", solver_dir,
+                     cwd=tmp_path)
+    assert proc.returncode == 1, proc.stderr
+    assert "status: time limit: time limit t = 12 reached while the robots still made progress" in proc.stdout
+    assert "stalled" not in proc.stdout
+    assert sim.load_result(tmp_path / "cut.npz").account.status == "end_time"
+
+
+def test_scipy_counts_its_own_rejected_steps(small, solver_dir, monkeypatch):
+    from scipy.integrate._ivp import rk
+
+    scenario, _ = small
+    attempts = []
+    original = rk.rk_step
+    monkeypatch.setattr(rk, "rk_step", lambda *args: attempts.append(1) or original(*args))
+    run = sim.simulate(scenario, "scipy", solver_output=solver_dir)
+    stats = run.statistics
+    # every rk_step call is one attempt: accepted, rejected by scipy's error control, or by our rules
+    assert stats["accepted"] + stats["rejected"] == len(attempts)
+    assert stats["rejected_error"] > 0 and stats["rejected"] == (
+        stats["rejected_error"] + stats["rejected_domain"] + stats["rejected_lyapunov"])
+    assert f"{stats['rejected']} rejected ({stats['rejected_error']} error" in run.summary()
+
+
+def test_the_scipy_path_uses_the_header_constants(tmp_path):
+    import re
+
+    from mmgen.runtime import integration
+
+    report = mmgen.generate(1, 1, output=tmp_path, compile=False)
+    header = (report.directory / f"{report.config.prefix}_integrator.h").read_text()
+    for name in ("EXTREMA_DEPTH", "EXTREMA_GAIN", "EXTREMA_EVALUATIONS", "EXTREMA_TOLERANCE", "EXTREMA_BRACKET",
+                 "RATE_STEP", "ARRIVAL_TOLERANCE"):
+        value = re.search(rf"#define \w+_{name} (\S+)", header).group(1)
+        assert float(value) == getattr(integration, name), name

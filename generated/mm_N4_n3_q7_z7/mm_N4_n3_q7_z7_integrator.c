@@ -19,11 +19,10 @@ enum { NX = MM_N4_N3_Q7_Z7_STATE_SIZE, NA = MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE, NR = 
 
 /* Work array: 14 state-sized vectors (k1..k7, stage, end, dense, difference,
  * gradient, interpolated state, its derivative), the avoidance values, the
- * controls, NODES + 1 extrema-sized vectors (the values at the step's nodes,
- * and at a located point), then the solver's own work. */
+ * controls, 5 extrema-sized vectors (values and rates at the step's start
+ * and end, values at a located point), then the solver's own work. */
 #define SCRATCH_STATES 14
-#define NODES 6
-#define SCRATCH_SIZE (SCRATCH_STATES * NX + NA + NU + (NODES + 1) * NE)
+#define SCRATCH_SIZE (SCRATCH_STATES * NX + NA + NU + 5 * NE)
 
 /* Butcher tableau (a_ij, b_j = a_7j since the method is FSAL). */
 #define A21 (1.0 / 5.0)
@@ -312,6 +311,7 @@ int mm_N4_n3_q7_z7_integrator_start(const mm_N4_n3_q7_z7_integrator_settings *se
     status->t0 = t0;
     status->t = t0;
     status->h = 0.0;
+    status->last_step = 0.0;
     status->lyapunov = 0.0;
     status->lyapunov_scale = 0.0;
     status->lyapunov_start = 0.0;
@@ -320,6 +320,7 @@ int mm_N4_n3_q7_z7_integrator_start(const mm_N4_n3_q7_z7_integrator_settings *se
     status->last_sample_time = -HUGE_VAL;
     status->next_sample = 0;
     status->located_evaluations = status->searches = 0;
+    status->previous_rejected = 0;
     status->samples_needed = status->steps_needed = 0;
     status->attempts = status->accepted = status->rejected = 0;
     status->rejected_error = status->rejected_domain = status->rejected_lyapunov = 0;
@@ -402,8 +403,9 @@ typedef struct {
     double *k[7];
     double *stage, *end, *dense, *difference, *gradient, *interpolated, *rate;
     double *avoidance, *controls;
-    double *node[NODES];       /* extrema-layout values at the step's nodes */
-    double *located;           /* extrema-layout values at a located point */
+    double *start_values, *start_rate;  /* extrema layout and its time derivative at the step's start */
+    double *end_values, *end_rate;      /* ... and at its end */
+    double *located;                    /* extrema layout at a located point */
     double *solver;
 } scratch;
 
@@ -422,15 +424,13 @@ static void carve(double *work, scratch *w)
     w->rate = work + 13 * NX;
     w->avoidance = work + SCRATCH_STATES * NX;
     w->controls = w->avoidance + NA;
-    for (s = 0; s < NODES; ++s) {
-        w->node[s] = w->controls + NU + s * NE;
-    }
-    w->located = w->controls + NU + NODES * NE;
+    w->start_values = w->controls + NU;
+    w->start_rate = w->start_values + NE;
+    w->end_values = w->start_rate + NE;
+    w->end_rate = w->end_values + NE;
+    w->located = w->end_rate + NE;
     w->solver = work + SCRATCH_SIZE;
 }
-
-/* Step fractions of the nodes: start, stages 2..5 (screening only), end. */
-static const double NODE_THETA[NODES] = {0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0};
 
 /* The extrema-layout values at state xs (its avoidance values already in
  * out[0..NA)): -|u_k|, -|speed|, -|xdot_i|. */
@@ -488,7 +488,32 @@ static void write_row(mm_N4_n3_q7_z7_samples *rows, double t, const double *rest
         rows->lyapunov_scale[row] = scale;
     }
     family_minima(avoidance, rows->clearance + MM_N4_N3_Q7_Z7_FAMILIES * row);
+    if (rows->dense) {
+        for (j = 0; j < 5 * NX; ++j) {
+            rows->dense[5 * NX * row + j] = NAN;
+        }
+    }
     rows->count = row + 1;
+}
+
+/* The dense-output coefficients of the step [t, t + h] into the last row:
+ * x(t + s h) = r1 + s (r2 + (1 - s) (r3 + s (r4 + (1 - s) r5))). */
+static void write_dense(mm_N4_n3_q7_z7_samples *rows, double h, const double *restrict x, const scratch *w)
+{
+    double *out;
+    int j;
+    if (!rows->dense) {
+        return;
+    }
+    out = rows->dense + 5 * NX * (rows->count - 1);
+    for (j = 0; j < NX; ++j) {
+        double bspl = h * w->k[0][j] - w->difference[j];
+        out[j] = x[j];
+        out[NX + j] = w->difference[j];
+        out[2 * NX + j] = bspl;
+        out[3 * NX + j] = w->difference[j] - h * w->k[6][j] - bspl;
+        out[4 * NX + j] = w->dense[j];
+    }
 }
 
 /* Evaluates state xs at time t into a row of `rows` (if not NULL). */
@@ -606,82 +631,107 @@ static double search_minimum(int e, double a, double b, double guess, double t, 
     return xv;
 }
 
-/* Vertex of the parabola through (a, fa), (b, fb), (c, fc), and its value;
- * returns 0 if the parabola does not open upwards. */
-static int parabola_vertex(double a, double fa, double b, double fb, double c, double fc,
-    double *vertex, double *value)
+/* The time derivative of the extrema layout along the solution at x
+ * (values `values`, derivative xdot), by a forward difference along the
+ * tangent over RATE_STEP * h; round-off in it is ~1e-10 of the values. */
+static void extrema_rate(const double *restrict x, const double *restrict xdot, double h,
+    const double *restrict values, const double *restrict p, const scratch *w,
+    double *restrict rate, mm_N4_n3_q7_z7_integrator_status *status)
 {
-    double d1 = (fb - fa) / (b - a), d2 = (fc - fb) / (c - b), curvature = (d2 - d1) / (c - a);
-    if (!(curvature > 0.0)) {
-        return 0;
+    double dt = MM_N4_N3_Q7_Z7_RATE_STEP * h;
+    int j;
+    for (j = 0; j < NX; ++j) {
+        w->interpolated[j] = x[j] + dt * xdot[j];
     }
-    /* f = fa + d1 (s - a) + curvature (s - a)(s - b) */
-    *vertex = 0.5 * (a + b) - 0.5 * d1 / curvature;
-    *value = fa + d1 * (*vertex - a) + curvature * (*vertex - a) * (*vertex - b);
-    return 1;
+    mm_N4_n3_q7_z7_evaluate(w->interpolated, p, w->rate, NULL, w->controls, NULL, NULL, rate, w->solver);
+    ++status->located_evaluations;
+    fill_extrema_values(w->interpolated, w->rate, w->controls, rate);
+    for (j = 0; j < NE; ++j) {
+        rate[j] = (rate[j] - values[j]) / dt;
+    }
+}
+
+/* The lowest interior point of the cubic Hermite interpolant on [0, 1] of
+ * (f0, d0) and (f1, d1) (d: derivatives in step fractions): returns 1 and
+ * its theta and value if the cubic has a local minimum inside. */
+static int hermite_minimum(double f0, double d0, double f1, double d1, double *theta, double *value)
+{
+    double a = 2.0 * (f0 - f1) + d0 + d1, b = 3.0 * (f1 - f0) - 2.0 * d0 - d1, c = d0;
+    double roots[2], disc;
+    int count = 0, r, found = 0;
+    /* p(s) = a s^3 + b s^2 + c s + f0; p'(s) = 3a s^2 + 2b s + c */
+    if (fabs(a) < 1e-300) {
+        if (b > 0.0) {
+            roots[count++] = -c / (2.0 * b);
+        }
+    } else {
+        disc = b * b - 3.0 * a * c;
+        if (disc >= 0.0) {
+            double q = -(b + (b >= 0.0 ? sqrt(disc) : -sqrt(disc)));
+            roots[count++] = q / (3.0 * a);
+            if (q != 0.0) {
+                roots[count++] = c / q;
+            }
+        }
+    }
+    for (r = 0; r < count; ++r) {
+        double s = roots[r];
+        if (s > 0.0 && s < 1.0 && 6.0 * a * s + 2.0 * b > 0.0) {
+            double v = ((a * s + b) * s + c) * s + f0;
+            if (!found || v < *value) {
+                *theta = s;
+                *value = v;
+                found = 1;
+            }
+        }
+    }
+    return found;
 }
 
 /* Folds an accepted step [t, t + h] into the extrema: its end point, then a
- * search along the interpolant for every entry that dips inside the step
- * near its running minimum (see the header); located points become step rows. */
+ * Brent search along the interpolant for every entry whose cubic Hermite
+ * model (values and rates at both ends) has an interior minimum deep enough
+ * to matter and, EXTREMA_DEPTH times deeper, to reach the running minimum;
+ * located points become step rows. */
 static void account_step(double t, double h, const double *restrict x, const double *restrict p,
     const scratch *w, mm_N4_n3_q7_z7_extrema *extrema, mm_N4_n3_q7_z7_integrator_status *status,
     mm_N4_n3_q7_z7_samples *steps)
 {
-    const double *end = w->node[NODES - 1];
+    const double *f0 = w->start_values, *f1 = w->end_values, *r0 = w->start_rate, *r1 = w->end_rate;
     long rows = 0;
-    int e, n;
+    int e;
     for (e = 0; e < NE; ++e) {
-        if (end[e] < extrema->value[e]) {
-            extrema->value[e] = end[e];
+        if (f1[e] < extrema->value[e]) {
+            extrema->value[e] = f1[e];
             extrema->time[e] = t + h;
         }
     }
     for (e = 0; e < NE; ++e) {
-        double f[NODES], running = extrema->value[e], vertex = 0.0, estimate = 0.0, near;
-        int low = 0, a, found;
-        for (n = 0; n < NODES; ++n) {
-            f[n] = w->node[n][e];
-            if (f[n] < f[low]) {
-                low = n;
-            }
-        }
-        near = running + MM_N4_N3_Q7_Z7_EXTREMA_NEAR * fabs(running);
-        if (!(f[low] <= near)) {
+        double theta = 0.0, bottom = 0.0, ends, gain, before, best;
+        /* an interior minimum needs the entry falling at the start or rising at the end */
+        if (!(r0[e] < 0.0 || r1[e] > 0.0)
+            || !hermite_minimum(f0[e], h * r0[e], f1[e], h * r1[e], &theta, &bottom)) {
             continue;
         }
-        a = low == 0 ? 0 : (low == NODES - 1 ? NODES - 3 : low - 1);
-        found = parabola_vertex(NODE_THETA[a], f[a], NODE_THETA[a + 1], f[a + 1], NODE_THETA[a + 2],
-                                f[a + 2], &vertex, &estimate);
-        if (low == 0 || low == NODES - 1) {
-            /* an end node is lowest: search only if the parabola dips inside the end interval */
-            double lo = low == 0 ? 0.0 : NODE_THETA[NODES - 2], hi = low == 0 ? NODE_THETA[1] : 1.0;
-            found = found && vertex > lo && vertex < hi;
-        } else {
-            vertex = vertex < NODE_THETA[low - 1] ? NODE_THETA[low - 1]
-                : (vertex > NODE_THETA[low + 1] ? NODE_THETA[low + 1] : vertex);
-            found = 1;
+        ends = f0[e] < f1[e] ? f0[e] : f1[e];
+        gain = ends - bottom;
+        /* not searched: a dip too shallow to matter at the reported precision,
+         * or one that stays above the running minimum even if it were
+         * EXTREMA_DEPTH times deeper than the model predicts */
+        if (!(gain > MM_N4_N3_Q7_Z7_EXTREMA_GAIN * fabs(ends))
+            || !(bottom - (MM_N4_N3_Q7_Z7_EXTREMA_DEPTH - 1.0) * gain <= extrema->value[e])) {
+            continue;
         }
-        {
-            double ends = f[0] < f[NODES - 1] ? f[0] : f[NODES - 1];
-            double gain = ends - (estimate < f[low] ? estimate : f[low]);
-            /* a dip too shallow to matter at the reported precision is not searched */
-            if (!found || !(gain > MM_N4_N3_Q7_Z7_EXTREMA_GAIN * fabs(ends))) {
-                continue;
-            }
-        }
-        {
-            double lo = low == 0 ? 0.0 : NODE_THETA[low - 1];
-            double hi = low == NODES - 1 ? 1.0 : NODE_THETA[low + 1];
-            double before = extrema->value[e], theta;
-            ++status->searches;
-            theta = search_minimum(e, lo, hi, vertex, t, h, x, p, w, extrema, status);
-            if (steps && extrema->value[e] < before && rows < MM_N4_N3_Q7_Z7_LOCATED_ROWS
-                && steps->count < steps->capacity) {
-                interpolate(theta, h, x, w, 0, NX, w->interpolated);
-                record_state(steps, t + theta * h, w->interpolated, p, w);
-                ++rows;
-            }
+        before = extrema->value[e];
+        ++status->searches;
+        best = search_minimum(e, theta > MM_N4_N3_Q7_Z7_EXTREMA_BRACKET ? theta - MM_N4_N3_Q7_Z7_EXTREMA_BRACKET : 0.0,
+                              theta < 1.0 - MM_N4_N3_Q7_Z7_EXTREMA_BRACKET ? theta + MM_N4_N3_Q7_Z7_EXTREMA_BRACKET : 1.0,
+                              theta, t, h, x, p, w, extrema, status);
+        if (steps && extrema->value[e] < before && rows < MM_N4_N3_Q7_Z7_LOCATED_ROWS
+            && steps->count < steps->capacity) {
+            interpolate(best, h, x, w, 0, NX, w->interpolated);
+            record_state(steps, t + best * h, w->interpolated, p, w);
+            ++rows;
         }
     }
 }
@@ -727,7 +777,7 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
     const int track = extrema != NULL || steps != NULL;
     double hmax = settings->max_step > 0.0 ? settings->max_step : HUGE_VAL;
     long used = 0;
-    int i, j, s, previous_rejected = 0;
+    int i, j, s;
 
     carve(work, &w);
     if (status->code == MM_N4_N3_Q7_Z7_NEED_ROOM) {
@@ -744,17 +794,22 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
     }
     /* FSAL: the derivative at x is recomputed per call, so work is scratch. */
     mm_N4_n3_q7_z7_evaluate(x, p, k[0], NULL, track ? w.controls : NULL, NULL, NULL,
-                        track ? w.node[0] : NULL, w.solver);
-    if (track) {
-        fill_extrema_values(x, k[0], w.controls, w.node[0]);
-    }
+                        track ? w.start_values : NULL, w.solver);
     ++status->evaluations;
+    if (track) {
+        fill_extrema_values(x, k[0], w.controls, w.start_values);
+    }
+    if (extrema) {
+        /* the same difference step as at the end of the last step, so chunks do not matter */
+        extrema_rate(x, k[0], status->accepted ? status->last_step : status->h, w.start_values, p, &w,
+                     w.start_rate, status);
+    }
     if (status->next_sample == 0) {
         record_final(status, x, p, samples, &w);
         record_state(steps, status->t, x, p, &w);
         if (extrema) {
             for (j = 0; j < NE; ++j) {
-                extrema->value[j] = w.node[0][j];
+                extrema->value[j] = w.start_values[j];
                 extrema->time[j] = status->t;
             }
         }
@@ -791,22 +846,20 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
         ++status->attempts;
         ++used;
 
-        /* Stages 2..7; stage 7 is the end state (FSAL), evaluated with L.  The
-         * values at stages 2..5 and the end are kept as nodes for the extrema. */
+        /* Stages 2..7; stage 7 is the end state (FSAL), evaluated with L and,
+         * for the extrema and the step rows, with the controls and avoidance. */
         for (s = 2; s <= 7; ++s) {
             double *target = s == 7 ? w.end : w.stage;
-            double *node = track && s != 6 ? w.node[s == 7 ? NODES - 1 : s - 1] : NULL;
             stage_state(s, h, x, k, target);
             if (s == 7) {
-                outside = mm_N4_n3_q7_z7_evaluate(w.end, p, k[6], w.gradient, node ? w.controls : NULL,
-                                              NULL, &lyapunov_new, node, w.solver);
+                outside = mm_N4_n3_q7_z7_evaluate(w.end, p, k[6], w.gradient, track ? w.controls : NULL,
+                                              NULL, &lyapunov_new, track ? w.end_values : NULL, w.solver);
                 scale_new = roundoff_scale(lyapunov_new, w.end, w.gradient);
+                if (track) {
+                    fill_extrema_values(w.end, k[6], w.controls, w.end_values);
+                }
             } else {
-                outside = mm_N4_n3_q7_z7_evaluate(target, p, k[s - 1], NULL, node ? w.controls : NULL,
-                                              NULL, NULL, node, w.solver);
-            }
-            if (node) {
-                fill_extrema_values(target, k[s - 1], w.controls, node);
+                outside = mm_N4_n3_q7_z7_rhs(target, p, k[s - 1], w.solver);
             }
             ++status->evaluations;
             crossing = joint_crossing(x, target);
@@ -937,7 +990,7 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
                 }
                 h_next = h * DOMAIN_SHRINK;
             }
-            previous_rejected = 1;
+            status->previous_rejected = 1;
             status->h = h_next;
             if (h_next < settings->min_step) {
                 return finish(status, MM_N4_N3_Q7_Z7_STEP_COLLAPSE, x, p, samples, &w);
@@ -953,9 +1006,11 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
         }
         if (steps) {
             /* w.controls still holds the end's controls (stage 7) */
-            write_row(steps, t_new, w.end, w.controls, lyapunov_new, scale_new, w.node[NODES - 1]);
+            write_row(steps, t_new, w.end, w.controls, lyapunov_new, scale_new, w.end_values);
+            write_dense(steps, h, x, &w);
         }
         if (extrema) {
+            extrema_rate(w.end, k[6], h, w.end_values, p, &w, w.end_rate, status);
             account_step(t, h, x, p, &w, extrema, status, steps);
         }
         all = 1;
@@ -981,10 +1036,10 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
                 fac = 1.0 / GROW_MAX;
             }
             h_next = h / fac;
-            if (previous_rejected && h_next > h) {
+            if (status->previous_rejected && h_next > h) {
                 h_next = h;
             }
-            previous_rejected = 0;
+            status->previous_rejected = 0;
             status->error_memory = err > 1e-4 ? err : 1e-4;
             status->h = h_next;
             for (j = 0; j < NX; ++j) {
@@ -994,11 +1049,15 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
             k[0] = k[6];
             k[6] = swap;
             if (track) {
-                swap = w.node[0];
-                w.node[0] = w.node[NODES - 1];
-                w.node[NODES - 1] = swap;
+                swap = w.start_values;
+                w.start_values = w.end_values;
+                w.end_values = swap;
+                swap = w.start_rate;
+                w.start_rate = w.end_rate;
+                w.end_rate = swap;
             }
             status->t = t_new;
+            status->last_step = h;
             status->lyapunov = lyapunov_new;
             status->lyapunov_scale = scale_new;
             status->next_sample += pending;

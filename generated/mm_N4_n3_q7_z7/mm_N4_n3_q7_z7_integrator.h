@@ -39,19 +39,22 @@
  *
  * Step rows (optional, `steps`): the same columns at the start, at the end of
  * every accepted step and at each located extremum (below), in the order they
- * are found (sort by t).  They are the solution as the method computed it.
+ * are found (sort by t), and optionally each step's dense-output
+ * coefficients: the solution as the method computed it, everywhere.
  *
  * Extrema (optional, `extrema`): the smallest value over the whole run of
  * every quantity of the EXTREMA layout below, and when it was taken, where
  * maxima (peak |control|, |speed|, |xdot|) are stored negated so that every
- * entry is a minimum.  Each accepted step contributes its end point, and, for
- * a quantity whose values at the step's stage states dip below its values at
- * both ends (or whose parabola through the last three nodes dips inside the
- * end interval), and whose dip comes within EXTREMA_NEAR of its running
- * minimum, a Brent search (golden section with parabolic steps) for the
- * minimum of the quantity along the step's dense-output interpolant.  Stage
- * states only point the search: every reported value is taken at a point
- * of the interpolant (a step end or a located point).
+ * entry is a minimum.  Each accepted step contributes its end point; its
+ * values and their time derivatives at both ends (the derivative by a
+ * forward difference along the tangent, one evaluation per step) give a
+ * cubic Hermite model of each quantity over the step.  Where that model has
+ * an interior minimum that lowers the value by more than EXTREMA_GAIN of
+ * it, and that, EXTREMA_DEPTH times deeper than modelled, would reach the
+ * running minimum, a Brent search (golden section with parabolic steps)
+ * finds the minimum of the quantity along the step's dense-output
+ * interpolant.  Every reported value is taken at a point of the solution (a
+ * step end or a located point on the interpolant).
  *
  * Arrival: robot i has arrived when its end-effector is within its target
  * radius of the target centre and |v|, |w_0|, ..., |w_n| are all below
@@ -96,13 +99,18 @@
 #define MM_N4_N3_Q7_Z7_X_RATE (MM_N4_N3_Q7_Z7_X_SPEED + MM_N4_N3_Q7_Z7_CONTROL_SIZE)
 #define MM_N4_N3_Q7_Z7_EXTREMA_SIZE (MM_N4_N3_Q7_Z7_X_RATE + MM_N4_N3_Q7_Z7_ROBOTS)
 
-/* A dip is searched for when it comes within this fraction of |running minimum|. */
-#define MM_N4_N3_Q7_Z7_EXTREMA_NEAR 0.01
+/* A dip is searched for when, this many times deeper than its model predicts,
+ * it would reach the running minimum. */
+#define MM_N4_N3_Q7_Z7_EXTREMA_DEPTH 2.0
 /* A dip is searched for only if it may lower the value by this fraction of it. */
-#define MM_N4_N3_Q7_Z7_EXTREMA_GAIN 1e-7
+#define MM_N4_N3_Q7_Z7_EXTREMA_GAIN 1e-6
+/* Forward-difference step of the rates, as a fraction of the step size. */
+#define MM_N4_N3_Q7_Z7_RATE_STEP 1e-6
 /* Interpolant evaluations per Brent search, and its tolerance in step fractions. */
-#define MM_N4_N3_Q7_Z7_EXTREMA_EVALUATIONS 12
-#define MM_N4_N3_Q7_Z7_EXTREMA_TOLERANCE 1e-6
+#define MM_N4_N3_Q7_Z7_EXTREMA_EVALUATIONS 8
+#define MM_N4_N3_Q7_Z7_EXTREMA_TOLERANCE 1e-3
+/* The search brackets the model's minimum by this many step fractions each side. */
+#define MM_N4_N3_Q7_Z7_EXTREMA_BRACKET 0.15
 /* Located points saved as step rows per step, at most. */
 #define MM_N4_N3_Q7_Z7_LOCATED_ROWS 8
 /* Bisection of an arrival time stops below this (absolute, in t). */
@@ -110,7 +118,7 @@
 
 /* Doubles of scratch space an integrator call needs. */
 #define MM_N4_N3_Q7_Z7_INTEGRATOR_WORK_SIZE (14 * MM_N4_N3_Q7_Z7_STATE_SIZE + MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE \
-    + MM_N4_N3_Q7_Z7_CONTROL_SIZE + 7 * MM_N4_N3_Q7_Z7_EXTREMA_SIZE + MM_N4_N3_Q7_Z7_WORK_SIZE)
+    + MM_N4_N3_Q7_Z7_CONTROL_SIZE + 5 * MM_N4_N3_Q7_Z7_EXTREMA_SIZE + MM_N4_N3_Q7_Z7_WORK_SIZE)
 
 /* Return codes (status.code); mm_N4_n3_q7_z7_integrator_outcome() names them. */
 enum {
@@ -150,6 +158,7 @@ typedef struct {
     double t0;                 /* start time of the run */
     double t;                  /* time of the state x */
     double h;                  /* step size the next attempt starts from */
+    double last_step;          /* size of the last accepted step */
     double lyapunov;           /* L(x) */
     double lyapunov_scale;     /* round-off scale of L at x (see above) */
     double lyapunov_start;     /* L(x(t0)) */
@@ -167,6 +176,7 @@ typedef struct {
     int code;                  /* MM_N4_N3_Q7_Z7_RUNNING or how the run ended */
     int last_rejection;        /* MM_N4_N3_Q7_Z7_REJECT_* of the latest rejected step */
     int last_rejection_index;  /* see the REJECT codes; -1 if none */
+    int previous_rejected;     /* the latest attempt was rejected (the next step may not grow) */
     double last_rejection_value;  /* that avoidance value (REJECT_JOINT: th_m; REJECT_ERROR: scaled error) */
     double last_rejection_time;   /* start time of the rejected step */
     double last_rejection_step;   /* its size */
@@ -185,6 +195,10 @@ typedef struct {
     double *lyapunov;          /* [capacity] */
     double *lyapunov_scale;    /* [capacity]: round-off scale of L (NULL: not recorded) */
     double *clearance;         /* [capacity][MM_N4_N3_Q7_Z7_FAMILIES]; +inf for a family the shape lacks */
+    double *dense;             /* [capacity][5][MM_N4_N3_Q7_Z7_STATE_SIZE] (NULL: not recorded; step rows only):
+                                * at the end row of the step [t, t + h], its dense output
+                                * x(t + s h) = r1 + s (r2 + (1 - s) (r3 + s (r4 + (1 - s) r5)));
+                                * NaN in every other row */
 } mm_N4_n3_q7_z7_samples;
 
 /* Caller-owned extrema of the run (EXTREMA layout); filled on the first call. */
