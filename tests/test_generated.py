@@ -20,7 +20,7 @@ CHECKED_IN = REPO / "generated" / SOLVER
 COMMAND = ("--links", "3", "--robots", "4", "--no-compile")
 REFRESH = f"mmgen {' '.join(COMMAND)}"
 # What a build adds beside the sources (gitignored, never checked in).
-BUILD_ARTIFACTS = ("*.so", "*.dylib", "*.dll", ".lib*.hash", "__pycache__", "build")
+BUILD_ARTIFACTS = ("*.so", "*.dylib", "*.dll", ".lib*.hash", ".*.lock", "__pycache__", "build")
 
 
 def solver_files(directory: Path) -> dict:
