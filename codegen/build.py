@@ -201,6 +201,7 @@ def compile_solver(directory: Path, prefix: str, compiler: str | None = None,
         if built_with is not None:
             return BuildResult(library, False, 0.0, built_with)
         started = time.perf_counter()
+        _remove_dead_temporaries(library)
         try:
             with atomic_path(library) as temporary:
                 _compile(compiler, sources, temporary, directory)
@@ -217,6 +218,18 @@ def compile_solver(directory: Path, prefix: str, compiler: str | None = None,
                               f"({exc.strerror or exc}): the folder must be writable to rebuild a "
                               "missing, stale or damaged library") from None
     return BuildResult(library, True, time.perf_counter() - started, compiler)
+
+
+def _remove_dead_temporaries(library: Path) -> None:
+    """Temporaries of builds that were killed (SIGKILL, power loss) before they cleaned up.
+
+    Called under the folder's lock, so no live build of this library owns one.
+    """
+    for leftover in library.parent.glob(f".{library.name}.*{library.suffix}"):
+        try:
+            leftover.unlink()
+        except OSError:
+            pass
 
 
 def _compile(compiler: str, sources: list, output: Path, directory: Path) -> None:

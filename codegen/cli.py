@@ -149,11 +149,15 @@ def run_generate(args) -> int:
     return exits.DONE
 
 
+EXIT_STATUS_HELP = ("exit status: 0 done, 1 ran but did not converge, 2 bad input or usage, "
+                    "3 environment (no C compiler, a file or folder that cannot be read or written)")
+
+
 def _build_parser(command: str):
     module_name, add_name, run_name, help_text = SUBCOMMANDS[command]
     module = importlib.import_module(module_name)
     prog = "mmgen" if command == "generate" else f"mmgen {command}"
-    parser = _Parser(prog=prog, description=help_text)
+    parser = _Parser(prog=prog, description=help_text, epilog=EXIT_STATUS_HELP)
     getattr(module, add_name)(parser)
     return parser, getattr(module, run_name)
 
@@ -165,6 +169,8 @@ def _top_help() -> str:
         lines.append(f"  {name:<14} {text}")
     lines.append("")
     lines.append("'mmgen COMMAND --help' describes each command's options.")
+    lines.append("")
+    lines.append(EXIT_STATUS_HELP)
     return "\n".join(lines)
 
 

@@ -247,3 +247,35 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def test_a_build_removes_temporaries_of_killed_builds(built):
+    dead = folder(built) / f".lib{NAME}.so.k1ll3d.so"
+    dead.write_bytes(b"half a library")
+    assert load(built)["rebuilt"] is False          # a warm load touches nothing
+    assert dead.exists()
+    library(built).write_bytes(b"stale")
+    assert load(built)["rebuilt"] is True
+    assert not dead.exists() and temporaries(folder(built)) == []
+
+
+def test_a_killed_build_leaves_no_lock_behind(tmp_path):
+    """The lock is the kernel's (flock): a builder killed while holding it does not block the next."""
+    import signal
+
+    output = tmp_path / "cache"
+    slow = fake_compiler(tmp_path, "sleep 60")
+    proc = subprocess.Popen([sys.executable, "-m", "mmgen.cli", "--robots", "1", "--links", "1",
+                             "--ellipses", "1", "--rods", "0", "--output", str(output)],
+                            env=dict(os.environ, CC=str(slow)), stderr=subprocess.PIPE,
+                            start_new_session=True)
+    lock = folder(output) / f".{NAME}.lock"
+    deadline = time.time() + 60
+    while not lock.exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGKILL)      # the builder and its 'compiler'
+    proc.wait(timeout=30)
+    started = time.time()
+    assert load(output)["rebuilt"] is True
+    assert time.time() - started < 60

@@ -180,3 +180,14 @@ def test_submodules_are_attributes_of_a_fresh_import():
     proc = subprocess.run([sys.executable, "-c", "import mmgen; mmgen.nonsense"],
                           capture_output=True, text=True)
     assert "has no attribute 'nonsense'" in proc.stderr
+
+
+def test_help_states_the_exit_status_scheme():
+    from mmgen import exits
+
+    for args in (["--help"], ["generate", "--help"]):
+        proc = run_mmgen(*args)
+        assert proc.returncode == exits.DONE
+        text = " ".join(proc.stdout.split())
+        assert (f"exit status: {exits.DONE} done, {exits.NOT_CONVERGED} ran but did not converge, "
+                f"{exits.USAGE} bad input or usage, {exits.ENVIRONMENT} environment") in text
