@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 import threading
 import time
@@ -42,12 +43,15 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+_DECIMAL = re.compile(r"[+-]?[0-9]+")
+
+
 def _integer(minimum: int):
     def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
+        # ASCII digits only: int() would also take '٣', '4_000' and ' 4 '.
+        if not _DECIMAL.fullmatch(text):
             raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}")
+        value = int(text)
         if value < minimum:
             raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {value}")
         return value

@@ -92,6 +92,9 @@ def test_cli_default_is_the_papers_shape(tmp_path):
     (["--robots", "2.5"], "integer"),
     (["--ellipses", "-1"], "--ellipses"),
     (["--rods", "x"], "--rods"),
+    (["--robots", "\u0663"], "--robots"),          # an Arabic-Indic 3: int() would take it
+    (["--links", "1_000"], "--links"),
+    (["--ellipses", "1e3"], "--ellipses"),
     (["--backend", "maple"], "--backend"),
     (["--robots", "3000000000"], "too large"),
     (["--links", "1000000000"], "too large"),

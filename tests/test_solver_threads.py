@@ -102,3 +102,12 @@ def test_load_solver_from_threads_builds_once_and_shares_it(tmp_path):
     assert library.exists()
     leftovers = [p.name for p in library.parent.iterdir() if p.name.startswith(f".{library.name}.")]
     assert leftovers == [f".{library.name}.hash"]       # the stamp, no temporary
+
+
+def test_threads_building_one_fresh_solver_build_it_once(tmp_path):
+    """Without load_solver's cache: the folder's file lock also excludes threads of one process."""
+    shape = mmgen.Shape(1, 2, 0, 1)
+    p, (x,) = sampling.random_problem(shape, seed=0)
+    solvers = run_in_threads(lambda k: mmgen.solver(*shape.as_tuple(), output=tmp_path))
+    assert sum(s.report.rebuilt for s in solvers) == 1
+    assert all(np.array_equal(s.rhs(x, p), solvers[0].rhs(x, p)) for s in solvers)
