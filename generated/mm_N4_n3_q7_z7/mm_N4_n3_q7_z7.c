@@ -962,7 +962,7 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
         }
     }
 
-    /* A NaN or infinity anywhere in p counts as outside.  Every slot but
+    /* A NaN anywhere in p counts as outside.  Every slot but
      * phi[i][i] (unused) reaches L or the controls, whose finiteness is
      * checked below (tests/test_nonfinite.py puts a NaN in each slot); the
      * unused ones are checked here.  Checking all of p instead would cost

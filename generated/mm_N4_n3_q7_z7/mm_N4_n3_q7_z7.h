@@ -21,8 +21,9 @@
  * flight) needs its own work array; x and p may be shared, outputs not.
  *
  * Each function returns how many values at (x, p) say "outside": avoidance
- * functions that are <= 0 or NaN, plus one per robot whose L or xdot is not
- * finite (a NaN or infinity in p or x, or an overflow).  0 means x lies
+ * functions that are <= 0 or NaN, plus one per robot whose L or controls are
+ * not finite (a NaN anywhere in p or x, an overflow; an infinity in p counts
+ * where it makes L or a control infinite).  0 means x lies
  * inside the domain of L, where every output is meaningful; any other value
  * means the outputs must not be used.  Link with -lm only.
  *
