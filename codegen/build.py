@@ -192,14 +192,16 @@ def compile_solver(directory: Path, prefix: str, compiler: str | None = None,
     if built_with is not None:
         return BuildResult(library, False, 0.0, built_with)
 
-    compiler = compiler or find_compiler()
-    lock = solver_lock(directory, prefix)
-    with acquire(lock, directory):
-        # Another process may have built it while this one waited.
+    if compiler is None and requested is not None:
+        find_compiler()          # a $CC that names no compiler is the problem to report
+    with acquire(solver_lock(directory, prefix), directory):
+        # Another process may have built it while this one waited (or was
+        # between installing the library and its stamp when this one looked).
         key = _source_key(sources, headers)
         built_with = _warm(library, stamp, key, requested)
         if built_with is not None:
             return BuildResult(library, False, 0.0, built_with)
+        compiler = compiler or find_compiler()
         started = time.perf_counter()
         _remove_dead_temporaries(library)
         try:
