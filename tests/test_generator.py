@@ -92,6 +92,9 @@ def test_cli_default_is_the_papers_shape(tmp_path):
     (["--robots", "2.5"], "integer"),
     (["--ellipses", "-1"], "--ellipses"),
     (["--rods", "x"], "--rods"),
+    (["--robots", "\u0663"], "--robots"),          # an Arabic-Indic 3: int() would take it
+    (["--links", "1_000"], "--links"),
+    (["--ellipses", "1e3"], "--ellipses"),
     (["--backend", "maple"], "--backend"),
     (["--robots", "3000000000"], "too large"),
     (["--links", "1000000000"], "too large"),
@@ -180,3 +183,14 @@ def test_submodules_are_attributes_of_a_fresh_import():
     proc = subprocess.run([sys.executable, "-c", "import mmgen; mmgen.nonsense"],
                           capture_output=True, text=True)
     assert "has no attribute 'nonsense'" in proc.stderr
+
+
+def test_help_states_the_exit_status_scheme():
+    from mmgen import exits
+
+    for args in (["--help"], ["generate", "--help"]):
+        proc = run_mmgen(*args)
+        assert proc.returncode == exits.DONE
+        text = " ".join(proc.stdout.split())
+        assert (f"exit status: {exits.DONE} done, {exits.NOT_CONVERGED} ran but did not converge, "
+                f"{exits.USAGE} bad input or usage, {exits.ENVIRONMENT} environment") in text
