@@ -24,6 +24,7 @@ SUBCOMMANDS = {
                  "write the paper's scenario or a random feasible one to a TOML file"),
     "export-params": ("mmgen.runtime.export", "add_arguments", "run",
                       "write a scenario's parameter vector and initial state for C programs"),
+    "tune": ("mmgen.runtime.tuning.cli", "add_arguments", "run", "find the weights that bring every robot home"),
 }
 
 EXIT_USAGE = 2

@@ -1,0 +1,320 @@
+"""``mmgen tune``: find the weights that bring every robot home.
+
+    mmgen tune SCENARIO.toml -o TUNED.toml [--budget K] [--workers K | --scheduler ADDRESS] [--seed S]
+    mmgen tune --campaign CAMPAIGN.toml -o TUNED.toml [--train K] [--budget K] ...
+
+The search (CMA-ES over the weight families in log space, see
+:mod:`mmgen.runtime.tuning`) writes its journal, trials.csv, objective.png
+and report.md into the report folder (--report, default TUNED.tuning/);
+``--resume`` continues an interrupted search from its journal, exactly
+where it stopped.  Ctrl-C writes the best setting found so far.
+
+Exit status: 0 the tuned scenario brings every robot home (a fleet: every
+training layout), 1 the best setting found does not, 2 bad input, 3 a file
+that cannot be written or a cluster that cannot be reached, 130 interrupted
+(the best so far is written).
+"""
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+from mmgen import exits
+
+EXIT_INTERRUPTED = 130
+DEFAULT_BUDGET = 200
+
+
+def _count(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return value
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("scenario", nargs="?", default=None, metavar="SCENARIO.toml",
+                        help="the scenario to tune (its [tuning] table fixes or bounds families)")
+    parser.add_argument("--campaign", default=None, metavar="CAMPAIGN.toml",
+                        help="tune one setting for a campaign's layouts instead of one scenario")
+    parser.add_argument("--output", "-o", default=None, metavar="TUNED.toml",
+                        help="the tuned scenario (default: <scenario>-tuned.toml); with --campaign, the tuned "
+                             "setting applied to the first training layout")
+    parser.add_argument("--report", default=None, metavar="DIR",
+                        help="journal, trials.csv, objective.png, report.md (default: TUNED.tuning/)")
+    parser.add_argument("--budget", type=_count, default=DEFAULT_BUDGET, metavar="K",
+                        help=f"candidate settings to evaluate (default {DEFAULT_BUDGET}); one simulation each, "
+                             "one per training layout with --campaign")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_count, default=1, metavar="K",
+                       help="local worker processes (default 1: in this process)")
+    where.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="a running Dask scheduler (e.g. tcp://host:8786) to evaluate on")
+    parser.add_argument("--seed", type=_seed, default=0, metavar="S", help="the search's seed (default 0)")
+    parser.add_argument("--popsize", type=_count, default=None, metavar="K",
+                        help="CMA-ES population per round (default 4 + 3 ln(families))")
+    parser.add_argument("--train", type=_count, default=None, metavar="K",
+                        help="--campaign: the first K runs are the training layouts, the rest are held out "
+                             "(default: half)")
+    parser.add_argument("--resume", action="store_true", help="continue the search in the report folder's journal")
+    parser.add_argument("--force", "-f", action="store_true", help="overwrite TUNED.toml and start a new journal")
+    parser.add_argument("--solver-dir", default=None, metavar="DIR",
+                        help="folder of the compiled solvers (default: $MMGEN_CACHE_DIR or ~/.cache/mmgen/solvers)")
+    parser.add_argument("--quiet", "-q", action="store_true", help="print only errors")
+
+
+def _fail(problems, source=None) -> int:
+    prefix = f"{source}: " if source else ""
+    for line in problems:
+        print(f"mmgen tune: error: {prefix}{line}", file=sys.stderr)
+    return exits.USAGE
+
+
+def read_scenario_file(path: Path):
+    """(scenario, space) from a scenario file with an optional [tuning] table; raises ScenarioError/TuningError."""
+    import tomllib
+
+    from mmgen.runtime.scenario import ScenarioError, parse_scenario
+
+    from .space import TuningError, parse_space
+
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ScenarioError([f"cannot read the scenario file: {exc.strerror}"]) from None
+    except UnicodeDecodeError:
+        raise ScenarioError(["not a text file"]) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([f"not valid TOML: {exc}"]) from None
+    table = data.pop("tuning", None)
+    problems = []
+    scenario = space = None
+    try:
+        scenario = parse_scenario(data, str(path))
+    except ScenarioError as exc:
+        problems += exc.problems
+    if scenario is not None or table is not None:
+        try:
+            from mmgen.shape import Shape
+
+            shape = scenario.shape if scenario is not None else Shape(1, 1, 1, 1)
+            space = parse_space(table, shape)
+        except TuningError as exc:
+            problems += exc.problems
+    if problems:
+        raise TuningError(problems)
+    return scenario, space
+
+
+class _Printer:
+    """One line per round on stderr: the best so far."""
+
+    def __init__(self, quiet: bool, budget: int):
+        self.quiet, self.budget = quiet, budget
+        self.generation, self.best, self.count = None, None, 0
+
+    def __call__(self, trial):
+        if self.generation is not None and trial.generation != self.generation:
+            self.flush()
+        self.generation = trial.generation
+        self.count += 1
+        if self.best is None or (trial.cost, trial.number) < (self.best.cost, self.best.number):
+            self.best = trial
+
+    def flush(self):
+        if self.quiet or self.best is None:
+            return
+        b = self.best.record
+        what = b.get("status") or f"{b.get('arrived')}/{b.get('runs')} arrived"
+        arrival = f", all arrived by t = {b['arrival']:.4g}" if b.get("arrival") else ""
+        print(f"  round {self.generation}: {self.count}/{self.budget} evaluated; best cost {self.best.cost:.5g} "
+              f"(trial {self.best.number}: {what}{arrival})", file=sys.stderr, flush=True)
+
+
+def _evaluator(args):
+    from .evaluate import LocalEvaluator, ProcessEvaluator
+
+    if args.scheduler is not None:
+        from .evaluate import CampaignEvaluator
+
+        return CampaignEvaluator(address=args.scheduler, solver_output=args.solver_dir)
+    if args.workers > 1:
+        return ProcessEvaluator(args.workers, args.solver_dir)
+    return LocalEvaluator(args.solver_dir)
+
+
+def _command(args) -> str:
+    words = ["mmgen", "tune"]
+    if args.scenario:
+        words.append(args.scenario)
+    if args.campaign:
+        words += ["--campaign", args.campaign]
+    words += ["-o", str(args.output_path), "--budget", str(args.budget), "--seed", str(args.seed)]
+    if args.popsize:
+        words += ["--popsize", str(args.popsize)]
+    if args.train:
+        words += ["--train", str(args.train)]
+    return " ".join(shlex.quote(w) for w in words)
+
+
+def _tuned_text(scenario, settings: dict, source: str, cost: float) -> str:
+    from dataclasses import replace
+
+    from mmgen.runtime.scenario import scenario_to_toml
+
+    factors = ", ".join(f"{name} {'=' if name == 'limit_floor' else 'x'} {value:.6g}" for name, value in settings.items())
+    note = f"Tuned by mmgen tune from {source} ({factors}; cost {cost:.6g})."
+    tuned = replace(scenario, name=scenario.name if scenario.name.endswith("-tuned") else f"{scenario.name}-tuned",
+                    description=(scenario.description.rstrip() + "\n" + note).strip())
+    return scenario_to_toml(tuned)
+
+
+def _outcome_lines(outcome, result=None) -> list[str]:
+    lines = [f"status: {outcome.status}: {outcome.message}"]
+    if outcome.arrived:
+        lines.append(f"every robot arrived by t = {outcome.arrival:.6g}")
+    minima = ", ".join(f"{f} {outcome.minima[f]:.4g}" for f in ("wall", "ellipse", "rod", "robot_pair")
+                       if f in outcome.minima)
+    lines.append(f"closest approach per family (avoidance value): {minima}")
+    if result is not None:
+        lines += ["", "```", result.summary(), "```"]
+    return lines
+
+
+def run(args) -> int:
+    from mmgen.cli import UsageError
+
+    if (args.scenario is None) == (args.campaign is None):
+        raise UsageError("give a SCENARIO.toml or --campaign CAMPAIGN.toml (one of them)")
+    if args.campaign is None and args.train is not None:
+        raise UsageError("--train goes with --campaign")
+    source = Path(args.campaign or args.scenario)
+    if not source.is_file():
+        raise UsageError(f"{'campaign' if args.campaign else 'scenario'} file {source} does not exist")
+    output = Path(args.output) if args.output else source.with_name(f"{source.stem}-tuned.toml")
+    if output.suffix != ".toml":
+        raise UsageError(f"--output {output}: expected a .toml file name")
+    if not output.parent.is_dir():
+        raise UsageError(f"--output {output}: folder {output.parent} does not exist")
+    if output.resolve() == source.resolve():
+        raise UsageError(f"--output {output} would overwrite the input file")
+    if output.exists() and not (args.force or args.resume):
+        raise UsageError(f"{output} exists; use --force to overwrite it (or --resume to continue its search)")
+    report = Path(args.report) if args.report else output.with_suffix(".tuning")
+    journal = report / "journal.jsonl"
+    if journal.exists() and not (args.resume or args.force):
+        raise UsageError(f"{journal} exists: use --resume to continue that search or --force to start over")
+    args.output_path = output
+    if args.campaign:
+        from .fleet import run_fleet
+
+        return run_fleet(args, source, output, report, journal)
+    return _run_scenario(args, source, output, report, journal)
+
+
+def _run_scenario(args, source, output, report, journal) -> int:
+    from mmgen.runtime.scenario import ScenarioError
+    from mmgen.runtime.simulate import simulate
+
+    from .evaluate import Interrupted, run_outcome
+    from .objective import outcome_from_result, reference_clearances, run_cost
+    from .report import write_report
+    from .space import TuningError
+    from .study import JournalError
+    from .tune import ScenarioProblem, tune
+
+    try:
+        scenario, space = read_scenario_file(source)
+    except (ScenarioError, TuningError) as exc:
+        return _fail(exc.problems, str(source))
+    try:
+        report.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"mmgen tune: error: cannot create {report}: {exc.strerror}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    if args.force and journal.exists() and not args.resume:
+        journal.unlink()
+    quiet = args.quiet
+    try:
+        baseline = run_outcome(scenario, args.solver_dir)
+    except Interrupted:
+        print("mmgen tune: interrupted before the search started", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    reference = reference_clearances(baseline)
+    problem = ScenarioProblem(scenario, space, reference)
+    if not quiet:
+        sh = scenario.shape
+        print(f"tuning {scenario.name} (N={sh.N}, n={sh.n}, q={sh.q}, z={sh.z}): {len(space)} families, budget "
+              f"{args.budget}, seed {args.seed}; given weights: {baseline.status}"
+              + (f", all arrived by t = {baseline.arrival:.4g}" if baseline.arrived else ""), file=sys.stderr)
+    printer = _Printer(quiet, args.budget)
+    try:
+        evaluator = _evaluator(args)
+    except Exception as exc:           # noqa: BLE001 - a scheduler that cannot be reached
+        print(f"mmgen tune: error: cannot reach the scheduler {args.scheduler}: {exc}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    try:
+        run_ = tune(problem, evaluator, args.budget, args.seed, journal, args.popsize, printer)
+    except JournalError as exc:
+        return _fail([str(exc)])
+    finally:
+        evaluator.close()
+    printer.flush()
+    best = run_.best
+    if best is None:
+        print("mmgen tune: interrupted before any candidate was evaluated; nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    settings = space.settings(best.x)
+    tuned = problem.scenarios(best.x)[0]
+    try:
+        from mmgen.fileio import atomic_write_text
+
+        atomic_write_text(output, _tuned_text(tuned, settings, str(source), best.cost))
+    except OSError as exc:
+        print(f"mmgen tune: error: cannot write {output}: {exc.strerror}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    final_lines, final = [], None
+    if not run_.interrupted:
+        result = simulate(tuned, solver_output=args.solver_dir)
+        if result.status != "interrupted":
+            final = outcome_from_result(result)
+            final_lines = _outcome_lines(final, result)
+            again = run_cost(final, reference)
+            if again != best.cost:      # the search's cost must be the run's: determinism
+                final_lines.insert(0, f"WARNING: the tuned run costs {again!r}, the search saw {best.cost!r}")
+    if not final_lines:
+        final_lines = ["(interrupted: not run again; the best trial's record:)", "", f"`{best.record}`"]
+    paths = write_report(report, title=f"Tuning {scenario.name}", run=run_, space=space, command=_command(args),
+                         tuned_settings=settings, baseline=_outcome_lines(baseline), final=final_lines,
+                         figure_title=f"{scenario.name}: cost of each candidate over the budget")
+    if not quiet:
+        if final is not None:
+            print(result.summary())
+        print(f"wrote {output} and {', '.join(str(p) for p in paths)}")
+    if run_.interrupted:
+        print(f"mmgen tune: interrupted after {len(run_.trials)} of {args.budget} candidates; the best so far is in "
+              f"{output}; continue with --resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    arrived = final.arrived if final is not None else best.record.get("status") == "arrived"
+    return exits.DONE if arrived else exits.NOT_CONVERGED
+
+
+__all__ = ["add_arguments", "run", "read_scenario_file"]

@@ -1,0 +1,271 @@
+"""mmgen tune: the objective's order, the search space, the search (convergence, determinism, resume), the CLI.
+
+The stalling scenario is a random (1, 1, 1, 2) layout whose robot, with the
+layout's own weights, rests against rod 1 four units short of its target
+(asserted below, so the tests cannot pass on a scenario that never stalled).
+"""
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import run_mmgen
+from mmgen.layout import parameter_layout
+from mmgen.shape import Shape
+from mmgen.runtime.paper import random_layout
+from mmgen.runtime.scenario import load_scenario, scenario_to_toml
+from mmgen.runtime.simulate import simulate
+from mmgen.runtime.tuning import (Journal, JournalError, ScenarioProblem, TuningError, apply_settings, parse_space,
+                                  reference_clearances, tune)
+from mmgen.runtime.tuning.evaluate import LocalEvaluator, ProcessEvaluator, run_outcome
+from mmgen.runtime.tuning.objective import DEFAULT_CLEARANCE, RunOutcome, fleet_cost, run_cost
+
+STALL_SHAPE, STALL_SEED = Shape(1, 1, 1, 2), 2
+
+
+@pytest.fixture(scope="module")
+def stalling(solver_dir):
+    scenario = random_layout(STALL_SHAPE, STALL_SEED)
+    result = simulate(scenario, solver_output=solver_dir)
+    assert result.status == "stalled", result.message
+    return scenario
+
+
+@pytest.fixture
+def stalling_file(stalling, tmp_path):
+    path = tmp_path / "stalls.toml"
+    path.write_text(scenario_to_toml(stalling))
+    return path
+
+
+def _problem(scenario, solver_dir):
+    return ScenarioProblem(scenario, parse_space(None, scenario.shape),
+                           reference_clearances(run_outcome(scenario, solver_dir)))
+
+
+def _untimed(trials):
+    return [(t.number, t.generation, t.x, t.cost, t.record) for t in trials]
+
+
+# ------------------------------------------------------------ the objective
+
+def _outcome(status="arrived", arrival=(10.0, 20.0), final=(0.01, 0.01), initial=(10.0, 10.0), minima=None):
+    return RunOutcome(status=status, end_time=100.0, arrival_time=arrival, final_error=final,
+                      initial_error=initial, minima=minima or {"wall": 1.0, "rod": 1.0})
+
+
+def test_objective_ranks_arrival_then_clearance_then_progress():
+    reference = {"wall": 0.5, "rod": 0.5}
+    fast, slow = _outcome(arrival=(5.0, 30.0)), _outcome(arrival=(5.0, 60.0))
+    assert run_cost(fast, reference) == 0.3 and run_cost(slow, reference) == 0.6   # last arrival / end time
+    # a run 1 decade closer than the reference on rods: tier 1, s = 1 -> 1 + 1/2
+    close = _outcome(arrival=(1.0, 2.0), minima={"wall": 1.0, "rod": 0.05})
+    assert run_cost(close, reference) == pytest.approx(1.5, rel=1e-12)
+    # not arrived: 2 + mean remaining fraction; robot 1 arrived (0), robot 2 at 4 of 10 -> 2.2
+    stalled = _outcome(status="stalled", arrival=(3.0, math.nan), final=(0.0, 4.0))
+    nearly = _outcome(status="stalled", arrival=(3.0, math.nan), final=(0.0, 1.0))
+    assert run_cost(stalled, reference) == pytest.approx(2.2) and run_cost(nearly, reference) == pytest.approx(2.05)
+    error = RunOutcome.failure("boom", 2, 100.0)
+    order = sorted([error, stalled, close, slow, nearly, fast], key=lambda o: run_cost(o, reference))
+    assert order == [fast, slow, close, nearly, stalled, error]
+    # a fleet: fewer failures always wins, the mean cost breaks ties
+    assert fleet_cost([fast, stalled], reference) < fleet_cost([slow, nearly, error], reference)
+    assert fleet_cost([fast, fast], reference) < fleet_cost([fast, slow], reference) < 1.0
+
+
+def test_reference_is_the_given_runs_clearance_or_the_default():
+    arrived = _outcome(minima={"wall": 0.3, "ellipse": 0.2, "rod": 0.1, "robot_pair": 2.0, "speed": 1e-9})
+    assert reference_clearances(arrived) == {"wall": 0.3, "ellipse": 0.2, "rod": 0.1, "robot_pair": 2.0}
+    failed = _outcome(status="stalled")
+    assert set(reference_clearances(failed).values()) == {DEFAULT_CLEARANCE}
+
+
+# ------------------------------------------------------------ the search space
+
+def test_settings_scale_exactly_their_family(stalling):
+    space = parse_space({"alpha": "fixed", "xi": 0.5, "beta": [0.1, 10.0], "limit_floor": [1e-3, 1.0]},
+                        stalling.shape)
+    assert space.names == ("gamma", "sigma", "beta", "delta", "limit_floor")     # alpha, xi fixed; no phi
+    settings = {"sigma": 0.25, "delta": 4.0, "limit_floor": 0.125}
+    tuned = apply_settings(stalling, settings)
+    layout = parameter_layout(stalling.shape)
+    before, after = np.asarray(stalling.parameters), np.asarray(tuned.parameters)
+    for f in layout:
+        block = slice(f.offset, f.offset + f.size)
+        if f.name in ("sigma", "delta"):
+            np.testing.assert_array_equal(after[block], before[block] * settings[f.name])
+        elif f.name == "limit_floor":
+            assert after[block].tolist() == [0.125]
+        else:
+            np.testing.assert_array_equal(after[block], before[block])
+
+
+def test_tuning_table_fixes_and_bounds(stalling):
+    space = parse_space({"alpha": "fixed", "xi": 0.5, "beta": [0.1, 10.0], "limit_floor": [1e-3, 1.0]},
+                        stalling.shape)
+    assert "alpha" not in space.names and "xi" not in space.names
+    beta = space.dimensions[space.names.index("beta")]
+    assert (beta.low, beta.high) == (0.1, 10.0)
+    assert beta.value(0.0) == pytest.approx(0.1) and beta.value(1.0) == pytest.approx(10.0)
+    assert beta.value(beta.coordinate(1.0)) == pytest.approx(1.0)
+    assert space.settings([0.5] * len(space))["xi"] == 0.5
+    # phi has no terms for one robot: not searched
+    assert "phi" not in space.names
+    start = space.start(stalling)                            # the file's own setting: factor 1, eps at its floor
+    assert space.settings(start)["beta"] == pytest.approx(1.0)
+    assert space.settings(start)["limit_floor"] == pytest.approx(1e-3)
+
+
+@pytest.mark.parametrize("table, words", [
+    ({"alpa": "fixed"}, "unknown key 'alpa'"),
+    ({"beta": [10.0, 1.0]}, "beta: expected low <= high"),
+    ({"beta": [0.0, 1.0]}, "beta: expected [low, high] of numbers > 0"),
+    ({"delta": "loose"}, "delta: expected \"fixed\", a number > 0 or [low, high], got 'loose'"),
+    ({"xi": -1}, "xi: expected \"fixed\", a number > 0 or [low, high], got -1"),
+    ({f: "fixed" for f in ("alpha", "gamma", "sigma", "beta", "xi", "delta", "limit_floor")}, "every family is fixed"),
+])
+def test_bad_tuning_tables(stalling, table, words):
+    with pytest.raises(TuningError) as caught:
+        parse_space(table, stalling.shape)
+    assert len(caught.value.problems) == 1 and words in caught.value.problems[0]
+
+
+# ------------------------------------------------------------ the search
+
+def test_small_search_finds_a_converging_setting(stalling, solver_dir):
+    run = tune(_problem(stalling, solver_dir), LocalEvaluator(solver_dir), budget=20, seed=0)
+    best = run.best
+    assert best.record["status"] == "arrived" and best.cost < 2.0
+    # the tuned scenario, run on its own, arrives with the cost the search saw
+    result = simulate(run.best_scenarios()[0], solver_output=solver_dir)
+    assert result.status == "arrived"
+    assert run_cost(run_outcome(run.best_scenarios()[0], solver_dir), run.problem.reference) == best.cost
+
+
+def test_same_search_whatever_the_number_of_workers(stalling, solver_dir):
+    problem = _problem(stalling, solver_dir)
+    one = tune(problem, LocalEvaluator(solver_dir), budget=12, seed=3)
+    evaluator = ProcessEvaluator(2, solver_dir)
+    try:
+        two = tune(problem, evaluator, budget=12, seed=3)
+    finally:
+        evaluator.close()
+    assert _untimed(one.trials) == _untimed(two.trials)
+    other = tune(problem, LocalEvaluator(solver_dir), budget=12, seed=4)
+    assert _untimed(other.trials) != _untimed(one.trials)           # the seed matters
+
+
+class _Counting:
+    """A local evaluator that counts runs and can be interrupted after a number of them."""
+
+    def __init__(self, solver_dir, stop_after=None):
+        self.inner, self.runs, self.stop_after = LocalEvaluator(solver_dir), 0, stop_after
+
+    def __call__(self, requests, report):
+        def counted(k, outcome):
+            if self.stop_after is not None and self.runs >= self.stop_after:
+                raise KeyboardInterrupt
+            self.runs += 1
+            report(k, outcome)
+
+        self.inner(requests, counted)
+
+
+def test_resume_continues_the_same_search(stalling, solver_dir, tmp_path):
+    problem = _problem(stalling, solver_dir)
+    whole = tune(problem, LocalEvaluator(solver_dir), budget=14, seed=1, journal=tmp_path / "whole.jsonl")
+    journal = tmp_path / "cut.jsonl"
+    first = _Counting(solver_dir, stop_after=6)                     # Ctrl-C in the middle of round 0
+    cut = tune(problem, first, budget=14, seed=1, journal=journal)
+    assert cut.interrupted and len(cut.trials) == 6
+    with open(journal, "ab") as handle:                             # a crash mid-append: a torn line
+        handle.write(b'{"kind": "trial", "numb')
+    second = _Counting(solver_dir)
+    resumed = tune(problem, second, budget=14, seed=1, journal=journal)
+    assert not resumed.interrupted and second.runs == 14 - 6          # only what was missing ran
+    assert _untimed(resumed.trials) == _untimed(whole.trials)
+    assert len(Journal(journal).read()[1]) == 14
+    # a journal of another search is refused
+    with pytest.raises(JournalError, match="belongs to another search"):
+        tune(problem, LocalEvaluator(solver_dir), budget=14, seed=2, journal=journal)
+
+
+# ------------------------------------------------------------ the command
+
+def test_cli_tunes_a_stalling_scenario(stalling_file, solver_dir, tmp_path):
+    tuned = tmp_path / "tuned.toml"
+    done = run_mmgen("tune", stalling_file, "-o", tuned, "--budget", 20, "--solver-dir", solver_dir, "-q")
+    assert done.returncode == 0, done.stderr
+    tomllib.loads(tuned.read_text())                                # valid TOML
+    assert load_scenario(tuned).shape == STALL_SHAPE                # same format: mmgen reads it back
+    ran = run_mmgen("simulate", tuned, "-o", tmp_path / "run.npz", "--solver-dir", solver_dir, "-q")
+    assert ran.returncode == 0, ran.stderr                          # every robot arrives
+    report = tmp_path / "tuned.tuning"
+    text = (report / "report.md").read_text()
+    assert "## Best per round" in text and "status: arrived" in text and "status: stalled" in text
+    assert (report / "objective.png").stat().st_size > 0
+    lines = (report / "trials.csv").read_text().splitlines()
+    assert len(lines) == 21
+    again = run_mmgen("tune", stalling_file, "-o", tuned, "--budget", 20, "--solver-dir", solver_dir, "-q")
+    assert again.returncode == 2 and "exists" in again.stderr
+
+
+@pytest.mark.parametrize("edit, args, words", [
+    (None, ["--budget", "0"], "--budget: expected a whole number >= 1, got '0'"),
+    (None, ["--workers", "2", "--scheduler", "tcp://x:1"], "not allowed with argument"),
+    ("[tuning]\nbeta = [10.0, 1.0]\n", [], "[tuning] beta: expected low <= high, got [10, 1]"),
+    ("[tuning]\nwho = 1\n", [], "unknown key 'who'"),
+    ("[workspace]\nsize = [1.0]\n", [], "not valid TOML"),
+    ("missing", [], "does not exist"),
+    ("vmax = 5.0", [], "[limits] vmax: expected a number > 0, got -5"),
+    (None, ["--train", "3"], "--train goes with --campaign"),
+])
+def test_cli_bad_input_is_one_line_and_exit_2(stalling_file, tmp_path, solver_dir, edit, args, words):
+    path = stalling_file
+    if edit == "missing":
+        path = tmp_path / "nothing.toml"
+    elif edit is not None:
+        path = tmp_path / "edited.toml"
+        text = stalling_file.read_text()
+        edited = text.replace(edit, "vmax = -5.0") if edit in text else text + "\n" + edit
+        assert edited != text
+        path.write_text(edited)
+    done = run_mmgen("tune", path, "-o", tmp_path / "out.toml", "--solver-dir", solver_dir, *args)
+    assert done.returncode == 2
+    errors = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(errors) == 1 and words in errors[0] and "Traceback" not in done.stderr, done.stderr
+    assert not (tmp_path / "out.toml").exists()
+
+
+def test_cli_ctrl_c_keeps_the_best_so_far_and_resumes(stalling_file, solver_dir, tmp_path):
+    tuned = tmp_path / "tuned.toml"
+    journal = tmp_path / "tuned.tuning" / "journal.jsonl"
+    script = Path(sys.executable).parent / "mmgen"
+    process = subprocess.Popen([str(script), "tune", str(stalling_file), "-o", str(tuned), "--budget", "400",
+                                "--solver-dir", str(solver_dir), "-q"], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not journal.exists() or len(journal.read_text().splitlines()) < 4):
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert "the best so far is in" in stderr
+    kept = len(Journal(journal).read()[1])
+    assert 3 <= kept < 400
+    assert load_scenario(tuned).shape == STALL_SHAPE
+    resumed = run_mmgen("tune", stalling_file, "-o", tuned, "--budget", kept + 5, "--resume",
+                        "--solver-dir", solver_dir, "-q")
+    assert resumed.returncode in (0, 1), resumed.stderr
+    trials = Journal(journal).read()[1]
+    assert sorted(trials) == list(range(kept + 5))
+    rows = [json.loads(line) for line in journal.read_text().splitlines()]
+    assert sum(r["kind"] == "header" for r in rows) == 1
