@@ -52,7 +52,8 @@ from .names import fmt, inside, interval, kind, point
 from .scenario import NONNEGATIVE, POSITIVE, RunSettings, Scenario, ScenarioError, as_real, setting_problem
 
 _TOP_KEYS = {"name", "description", "workspace", "geometry", "limits", "weights", "run",
-             "robot", "ellipse", "rod"}
+             "robot", "ellipse", "rod",
+             "tuning"}      # what mmgen tune searches; read and checked by mmgen.runtime.tuning.space
 _WEIGHT_KEYS = ("alpha", "beta", "gamma", "sigma", "phi", "xi", "delta")
 _ROBOT_KEYS = {"position", "theta", "v", "omega", "target", "target_radius", "weights"}
 

@@ -21,8 +21,8 @@ import pytest
 from conftest import run_mmgen
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
-from mmgen.runtime.paper import random_layout
-from mmgen.runtime.scenario import load_scenario, scenario_to_toml
+from mmgen.runtime.builders.random import random_scenario
+from mmgen.runtime.toml_io import load_scenario, scenario_to_toml
 from mmgen.runtime.simulate import simulate
 from mmgen.runtime.tuning import (Journal, JournalError, ScenarioProblem, TuningError, apply_settings, parse_space,
                                   reference_clearances, tune)
@@ -34,7 +34,7 @@ STALL_SHAPE, STALL_SEED = Shape(1, 1, 1, 2), 2
 
 @pytest.fixture(scope="module")
 def stalling(solver_dir):
-    scenario = random_layout(STALL_SHAPE, STALL_SEED)
+    scenario = random_scenario(STALL_SHAPE, STALL_SEED)
     result = simulate(scenario, solver_output=solver_dir)
     assert result.status == "stalled", result.message
     return scenario
@@ -201,12 +201,23 @@ def test_resume_continues_the_same_search(stalling, solver_dir, tmp_path):
 
 # ------------------------------------------------------------ the command
 
-def test_cli_tunes_a_stalling_scenario(stalling_file, solver_dir, tmp_path):
+def test_cli_tunes_a_stalling_scenario(stalling, stalling_file, solver_dir, tmp_path):
     tuned = tmp_path / "tuned.toml"
+    with open(stalling_file, "a") as handle:
+        handle.write('\n[tuning]\nalpha = "fixed"\nxi = 0.5\nbeta = [0.1, 10.0]\n')
     done = run_mmgen("tune", stalling_file, "-o", tuned, "--budget", 20, "--solver-dir", solver_dir, "-q")
     assert done.returncode == 0, done.stderr
-    tomllib.loads(tuned.read_text())                                # valid TOML
-    assert load_scenario(tuned).shape == STALL_SHAPE                # same format: mmgen reads it back
+    data = tomllib.loads(tuned.read_text())                         # valid TOML
+    assert data["tuning"] == {"alpha": "fixed", "xi": "fixed", "beta": [0.1, 10.0]}   # xi's factor is baked in
+    result = load_scenario(tuned)                                   # same format: mmgen reads it back
+    assert result.shape == STALL_SHAPE
+    layout = parameter_layout(STALL_SHAPE)
+    given, got = np.asarray(stalling.parameters), np.asarray(result.parameters)
+    alpha, xi = layout["alpha"], layout["xi"]
+    np.testing.assert_array_equal(got[alpha.offset:alpha.offset + alpha.size],
+                                  given[alpha.offset:alpha.offset + alpha.size])
+    np.testing.assert_allclose(got[xi.offset:xi.offset + xi.size], 0.5 * given[xi.offset:xi.offset + xi.size],
+                               rtol=1e-15)
     ran = run_mmgen("simulate", tuned, "-o", tmp_path / "run.npz", "--solver-dir", solver_dir, "-q")
     assert ran.returncode == 0, ran.stderr                          # every robot arrives
     report = tmp_path / "tuned.tuning"

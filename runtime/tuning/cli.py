@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import shlex
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 from mmgen import exits
@@ -89,10 +90,11 @@ def _fail(problems, source=None) -> int:
 
 
 def read_scenario_file(path: Path):
-    """(scenario, space) from a scenario file with an optional [tuning] table; raises ScenarioError/TuningError."""
+    """(scenario, space, the [tuning] table or None) from a scenario file; raises ScenarioError/TuningError."""
     import tomllib
 
-    from mmgen.runtime.scenario import ScenarioError, parse_scenario
+    from mmgen.runtime.scenario import ScenarioError
+    from mmgen.runtime.toml_io import parse_scenario
 
     from .space import TuningError, parse_space
 
@@ -121,7 +123,22 @@ def read_scenario_file(path: Path):
             problems += exc.problems
     if problems:
         raise TuningError(problems)
-    return scenario, space
+    return scenario, space, table
+
+
+def tuning_table_text(table) -> str:
+    """The [tuning] table for the tuned file: bounds kept (factors on the tuned values), fixed factors baked in."""
+    if not table:
+        return ""
+    lines = ["", "[tuning]  # what mmgen tune searches (factors on this file's values)"]
+    for name, value in table.items():
+        if isinstance(value, list):
+            lines.append(f"{name} = [{float(value[0])!r}, {float(value[1])!r}]")
+        elif name == "limit_floor" and not isinstance(value, str):
+            lines.append(f"{name} = {float(value)!r}")
+        else:
+            lines.append(f'{name} = "fixed"')
+    return "\n".join(lines) + "\n"
 
 
 class _Printer:
@@ -149,16 +166,59 @@ class _Printer:
               f"(trial {self.best.number}: {what}{arrival})", file=sys.stderr, flush=True)
 
 
-def _evaluator(args):
-    from .evaluate import LocalEvaluator, ProcessEvaluator
+@contextmanager
+def open_evaluator(args, store=None):
+    """The evaluator of ``--workers``/``--scheduler`` on the campaign engine; None (after a message) if the
+    scheduler cannot be reached."""
+    from .evaluate import CampaignEvaluator, LocalEvaluator, ProcessEvaluator
 
-    if args.scheduler is not None:
-        from .evaluate import CampaignEvaluator
+    try:
+        from mmgen.runtime.campaign import dask as executor
+    except ImportError:             # no campaign engine: this process or a process pool
+        evaluator = ProcessEvaluator(args.workers, args.solver_dir) if args.workers > 1 else \
+            LocalEvaluator(args.solver_dir)
+        try:
+            yield evaluator
+        finally:
+            evaluator.close()
+        return
+    if args.scheduler is None and args.workers == 1:
+        yield CampaignEvaluator(None, store, args.solver_dir)
+        return
+    try:
+        context = executor.connect(args.scheduler) if args.scheduler else executor.local_cluster(args.workers)
+        client = context.__enter__()
+    except Exception as exc:        # noqa: BLE001 - whatever the cluster says, in one line
+        where = f"the scheduler {args.scheduler}" if args.scheduler else f"a local cluster of {args.workers} workers"
+        print(f"mmgen tune: error: cannot reach {where}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
+              file=sys.stderr)
+        yield None
+        return
+    try:
+        if not args.quiet and args.scheduler:
+            print(f"evaluating on {args.scheduler} (dashboard {executor.dashboard_address(client)})", file=sys.stderr)
+        yield CampaignEvaluator(client, store, args.solver_dir)
+    finally:
+        context.__exit__(None, None, None)
 
-        return CampaignEvaluator(address=args.scheduler, solver_output=args.solver_dir)
-    if args.workers > 1:
-        return ProcessEvaluator(args.workers, args.solver_dir)
-    return LocalEvaluator(args.solver_dir)
+
+def clear_search(report: Path):
+    """A new search in an old report folder: its journal and stored runs go."""
+    import shutil
+
+    journal = report / "journal.jsonl"
+    if journal.exists():
+        journal.unlink()
+    if (report / "runs").exists():
+        shutil.rmtree(report / "runs")
+
+
+def _store(report: Path):
+    try:
+        from mmgen.runtime.campaign import Store
+    except ImportError:
+        return None
+    return Store(report)
 
 
 def _command(args) -> str:
@@ -178,7 +238,7 @@ def _command(args) -> str:
 def _tuned_text(scenario, settings: dict, source: str, cost: float) -> str:
     from dataclasses import replace
 
-    from mmgen.runtime.scenario import scenario_to_toml
+    from mmgen.runtime.toml_io import scenario_to_toml
 
     factors = ", ".join(f"{name} {'=' if name == 'limit_floor' else 'x'} {value:.6g}" for name, value in settings.items())
     note = f"Tuned by mmgen tune from {source} ({factors}; cost {cost:.6g})."
@@ -232,9 +292,9 @@ def run(args) -> int:
 
 def _run_scenario(args, source, output, report, journal) -> int:
     from mmgen.runtime.scenario import ScenarioError
-    from mmgen.runtime.simulate import simulate
+    from mmgen.runtime.simulate import load_solver, simulate
 
-    from .evaluate import Interrupted, run_outcome
+    from .evaluate import evaluate_all
     from .objective import outcome_from_result, reference_clearances, run_cost
     from .report import write_report
     from .space import TuningError
@@ -242,7 +302,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
     from .tune import ScenarioProblem, tune
 
     try:
-        scenario, space = read_scenario_file(source)
+        scenario, space, table = read_scenario_file(source)
     except (ScenarioError, TuningError) as exc:
         return _fail(exc.problems, str(source))
     try:
@@ -250,33 +310,37 @@ def _run_scenario(args, source, output, report, journal) -> int:
     except OSError as exc:
         print(f"mmgen tune: error: cannot create {report}: {exc.strerror}", file=sys.stderr)
         return exits.ENVIRONMENT
-    if args.force and journal.exists() and not args.resume:
-        journal.unlink()
+    if args.force and not args.resume:
+        clear_search(report)
     quiet = args.quiet
-    try:
-        baseline = run_outcome(scenario, args.solver_dir)
-    except Interrupted:
-        print("mmgen tune: interrupted before the search started", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    reference = reference_clearances(baseline)
-    problem = ScenarioProblem(scenario, space, reference)
-    if not quiet:
-        sh = scenario.shape
-        print(f"tuning {scenario.name} (N={sh.N}, n={sh.n}, q={sh.q}, z={sh.z}): {len(space)} families, budget "
-              f"{args.budget}, seed {args.seed}; given weights: {baseline.status}"
-              + (f", all arrived by t = {baseline.arrival:.4g}" if baseline.arrived else ""), file=sys.stderr)
     printer = _Printer(quiet, args.budget)
-    try:
-        evaluator = _evaluator(args)
-    except Exception as exc:           # noqa: BLE001 - a scheduler that cannot be reached
-        print(f"mmgen tune: error: cannot reach the scheduler {args.scheduler}: {exc}", file=sys.stderr)
-        return exits.ENVIRONMENT
-    try:
-        run_ = tune(problem, evaluator, args.budget, args.seed, journal, args.popsize, printer)
-    except JournalError as exc:
-        return _fail([str(exc)])
-    finally:
-        evaluator.close()
+    with open_evaluator(args, _store(report)) as evaluator:
+        if evaluator is None:
+            return exits.ENVIRONMENT
+        try:
+            load_solver(scenario.shape, args.solver_dir)      # built here once, workers only load it
+            baseline = evaluate_all(evaluator, [scenario], {}, "given")[0]
+        except KeyboardInterrupt:
+            print("mmgen tune: interrupted before the search started", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        reference = reference_clearances(baseline)
+        problem = ScenarioProblem(scenario, space, reference)
+        if not quiet:
+            sh = scenario.shape
+            print(f"tuning {scenario.name} (N={sh.N}, n={sh.n}, q={sh.q}, z={sh.z}): {len(space)} families, "
+                  f"budget {args.budget}, seed {args.seed}; given weights: {baseline.status}"
+                  + (f", all arrived by t = {baseline.arrival:.4g}" if baseline.arrived else ""), file=sys.stderr)
+        try:
+            run_ = tune(problem, evaluator, args.budget, args.seed, journal, args.popsize, printer)
+        except JournalError as exc:
+            return _fail([str(exc)])
+        again = None
+        if not run_.interrupted and run_.best is not None:
+            try:        # the tuned setting once more, the same way: its cost must be the one the search saw
+                again = run_cost(evaluate_all(evaluator, [scenario], space.settings(run_.best.x), "final")[0],
+                                 reference)
+            except KeyboardInterrupt:
+                run_.interrupted = True
     printer.flush()
     best = run_.best
     if best is None:
@@ -287,7 +351,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
     try:
         from mmgen.fileio import atomic_write_text
 
-        atomic_write_text(output, _tuned_text(tuned, settings, str(source), best.cost))
+        atomic_write_text(output, _tuned_text(tuned, settings, str(source), best.cost) + tuning_table_text(table))
     except OSError as exc:
         print(f"mmgen tune: error: cannot write {output}: {exc.strerror}", file=sys.stderr)
         return exits.ENVIRONMENT
@@ -297,8 +361,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
         if result.status != "interrupted":
             final = outcome_from_result(result)
             final_lines = _outcome_lines(final, result)
-            again = run_cost(final, reference)
-            if again != best.cost:      # the search's cost must be the run's: determinism
+            if again is not None and again != best.cost:
                 final_lines.insert(0, f"WARNING: the tuned run costs {again!r}, the search saw {best.cost!r}")
     if not final_lines:
         final_lines = ["(interrupted: not run again; the best trial's record:)", "", f"`{best.record}`"]

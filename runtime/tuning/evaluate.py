@@ -25,7 +25,7 @@ class Request:
     settings: tuple         # ((family, factor or limit_floor value), ...)
 
     def scenario(self):
-        return apply_settings(self.layout, dict(self.settings))
+        return apply_settings(layout_scenario(self.layout), dict(self.settings))
 
 
 class Interrupted(KeyboardInterrupt):
@@ -92,3 +92,121 @@ class ProcessEvaluator:
 
 def _run_request(request, solver_output=None) -> RunOutcome:
     return run_outcome(request.scenario(), solver_output)
+
+
+def evaluate_all(evaluator, layouts, settings: dict, prefix: str) -> list[RunOutcome]:
+    """The outcomes of ``layouts`` under ``settings`` (run keys ``prefix-l0000`` ...), in layout order."""
+    from dataclasses import replace
+
+    from .objective import initial_errors
+
+    scenarios = [layout_scenario(layout) for layout in layouts]
+    requests = [Request(f"{prefix}-l{k:04d}", k, layout, tuple(sorted(settings.items())))
+                for k, layout in enumerate(layouts)]
+    outcomes: list = [None] * len(requests)
+
+    def report(k, outcome):
+        outcomes[k] = replace(outcome, end_time=float(scenarios[k].settings.end_time),
+                              initial_error=initial_errors(scenarios[k]))
+
+    evaluator(requests, report)
+    return outcomes
+
+
+# ------------------------------------------------------------ on the campaign engine
+
+def layout_scenario(layout):
+    """The Scenario of a layout: a Scenario itself, or a campaign run (its ``scenario()``)."""
+    return layout if hasattr(layout, "parameters") else layout.scenario()
+
+
+def run_spec(request):
+    """The campaign run of ``request``: its layout's run with the tuned factors (``scales``) on top."""
+    from dataclasses import replace
+
+    from mmgen.runtime.campaign import RunSpec
+
+    settings = dict(request.settings)
+    scales = tuple((name, float(value)) for name, value in sorted(settings.items()) if name != "limit_floor")
+    floor = (("limit_floor", float(settings["limit_floor"])),) if "limit_floor" in settings else ()
+    if isinstance(request.layout, RunSpec):
+        base = request.layout
+        parameters = tuple((k, v) for k, v in base.parameters if not (floor and k == "limit_floor")) + floor
+        return replace(base, run_id=request.key, scales=tuple(base.scales) + scales, parameters=parameters,
+                       values=(), record="none")
+    return RunSpec(run_id=request.key, base=request.layout, scales=scales, parameters=floor)
+
+
+def outcome_from_row(row) -> RunOutcome:
+    """The objective's view of a campaign row (end time and initial distances are the problem's to fill)."""
+    import math
+
+    from mmgen.layout import AVOIDANCE_FAMILIES
+
+    if row["status"] == "error" or row.get("arrival_time") is None:
+        n = int(row.get("N") or 0)
+        return RunOutcome.failure(str(row.get("message", "")), n)
+    minima = {}
+    for family in AVOIDANCE_FAMILIES:
+        value = row.get(f"min_{family}")
+        if value is not None and not math.isnan(value):
+            minima[family] = float(value)
+    return RunOutcome(status="arrived" if row["success"] else str(row["status"]), end_time=math.nan,
+                      arrival_time=tuple(float(v) for v in row["arrival_time"]),
+                      final_error=tuple(float(v) for v in row["final_error"]),
+                      initial_error=(), minima=minima, message=str(row.get("message") or ""))
+
+
+class _Sink:
+    """A store that keeps nothing (the API's default: the journal has what the search needs)."""
+
+    def done(self) -> set:
+        return set()
+
+    def write(self, rows) -> int:
+        return len(rows)
+
+
+class CampaignEvaluator:
+    """Requests as campaign runs: in this process (``client=None``) or on a Dask client's cluster.
+
+    ``store``: a :class:`mmgen.runtime.campaign.Store` keeping every row
+    (Parquet), or None.  Rows the store already holds (a search interrupted
+    between a run and its trial's journal line) are read back, not rerun.
+    """
+
+    def __init__(self, client=None, store=None, solver_output=None):
+        self.client = client
+        self.store = store if store is not None else _Sink()
+        self.solver_output = solver_output
+        self.workers = 1 if client is None else max(1, len(client.scheduler_info().get("workers", {})))
+
+    def __call__(self, requests, report):
+        from mmgen.runtime.campaign import run_campaign
+
+        runs = [run_spec(r) for r in requests]
+        where = {spec.run_id: k for k, spec in enumerate(runs)}
+        stored = self.store.done() & set(where)
+        if stored:
+            for row in self.store.rows():
+                if row["run_id"] in stored:
+                    report(where[row["run_id"]], outcome_from_row(row))
+
+        def arrived(rows):
+            for row in rows:
+                if row["run_id"] in where:
+                    report(where[row["run_id"]], outcome_from_row(row))
+
+        todo = [spec for spec in runs if spec.run_id not in stored]
+        if self.client is None:
+            from mmgen.runtime.campaign import run_one
+
+            for spec in todo:           # run_campaign's in-process path, with our solver folder
+                row = run_one(spec, self.solver_output)
+                self.store.write([row])
+                arrived([row])
+        elif todo:
+            run_campaign(todo, self.store, self.client, on_rows=arrived, solver_output=self.solver_output)
+
+    def close(self):
+        pass

@@ -109,13 +109,16 @@ def initial_errors(scenario) -> tuple:
 def outcome_from_result(result) -> RunOutcome:
     """The objective's view of a :class:`mmgen.runtime.result.SimulationResult`."""
     scenario = result.scenario
-    minima = {family: float(np.min(values)) for family, values in result.clearance.items()
-              if np.size(values)}
-    exact = getattr(result, "family_minima", None)      # exact accounting, when the result has it
-    if isinstance(exact, dict):
-        minima.update({k: float(v) for k, v in exact.items()})
+    account = getattr(result, "account", None)
+    if account is not None:         # the exact account: minima over every step, located arrivals
+        minima = {family: e.value for family, e in account.family_minimum().items()}
+        arrival = account.arrival_time
+    else:                           # minima over the output samples
+        minima = {family: float(np.min(values)) for family, values in result.clearance.items()
+                  if np.size(values)}
+        arrival = result.arrival_time
     return RunOutcome(status=str(result.status), end_time=float(scenario.settings.end_time),
-                      arrival_time=tuple(float(v) for v in result.arrival_time),
+                      arrival_time=tuple(float(v) for v in arrival),
                       final_error=tuple(float(v) for v in result.final_error),
                       initial_error=initial_errors(scenario), minima=minima, message=str(result.message))
 

@@ -142,14 +142,16 @@ def _strategy(settings: StudySettings, restart: int, x0):
 
 
 def search(settings: StudySettings, evaluate, budget: int, journal: Journal | None = None,
-           identity: dict | None = None, on_trial=None) -> list[Trial]:
+           identity: dict | None = None, on_trial=None, stop_below: float | None = None) -> list[Trial]:
     """Run (or resume) the search until ``budget`` candidates are evaluated; returns every trial.
 
     ``evaluate(xs, report, numbers)``: evaluates the coordinate vectors ``xs``
     (trial numbers ``numbers``; in any order, in parallel or not) and calls
     ``report(k, cost, record)`` for candidate k as soon as it is known.  ``on_trial(trial)`` is called for
     every trial, replayed ones included.  KeyboardInterrupt from ``evaluate``
-    propagates after every reported trial is in the journal.
+    propagates after every reported trial is in the journal.  ``stop_below``:
+    stop after the first round in which some trial cost less (whole rounds,
+    so where it stops does not depend on the order results arrive in).
     """
     identity = {**(identity or {}), **settings.identity()}
     known: dict = {}
@@ -209,8 +211,11 @@ def search(settings: StudySettings, evaluate, budget: int, journal: Journal | No
             generation += 1
             if take == len(xs):
                 es.tell(asked, [float(c) for c in costs])
-        best = min(trials, key=lambda t: (t.cost, t.number))
-        x0 = list(best.x)
+            if stop_below is not None and min(c for c in costs[:take]) < stop_below:
+                budget = number
+        if number >= budget:
+            break
+        x0 = list(best_trial(trials).x)
         restart += 1
     trials.sort(key=lambda t: t.number)
     return trials

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .evaluate import Request
+from .evaluate import Request, layout_scenario
 from .objective import (DEFAULT_CLEARANCE, OBSTACLE_FAMILIES, RunOutcome, fleet_cost, initial_errors, run_cost,
                         run_tier)
 from .space import SearchSpace
@@ -22,7 +22,7 @@ from .study import Journal, StudySettings, Trial, best_trial, search
 
 def scenario_digest(scenarios) -> str:
     """A digest of the scenarios' exact TOML text (a resumed search must tune the same problem)."""
-    from mmgen.runtime.scenario import scenario_to_toml
+    from mmgen.runtime.toml_io import scenario_to_toml
 
     digest = hashlib.sha256()
     for scenario in scenarios:
@@ -40,11 +40,17 @@ class _Problem:
     def scenarios(self, x) -> list:
         return [r.scenario() for r in self.requests(0, x)]
 
+    def layout_scenarios(self) -> list:
+        if not hasattr(self, "_scenarios"):
+            self._scenarios = [layout_scenario(layout) for layout in self.layouts]
+        return self._scenarios
+
     def complete(self, k: int, outcome: RunOutcome) -> RunOutcome:
-        """``outcome`` of layout k with its robots' initial distances (a campaign row lacks them)."""
+        """``outcome`` of layout k with its end time and robots' initial distances (a campaign row lacks them)."""
         if not hasattr(self, "_initial"):
-            self._initial = [initial_errors(s) for s in self.layouts]
-        return replace(outcome, initial_error=self._initial[k])
+            self._initial = [initial_errors(s) for s in self.layout_scenarios()]
+        scenario = self.layout_scenarios()[k]
+        return replace(outcome, initial_error=self._initial[k], end_time=float(scenario.settings.end_time))
 
 
 @dataclass
@@ -135,14 +141,17 @@ class TuningRun:
 
 
 def tune(problem, evaluator, budget: int, seed: int = 0, journal=None, popsize: int | None = None,
-         on_trial=None, identity: dict | None = None) -> TuningRun:
-    """Search ``problem`` with ``budget`` candidate evaluations; Ctrl-C returns what was found so far."""
+         on_trial=None, identity: dict | None = None, stop_below: float | None = None) -> TuningRun:
+    """Search ``problem`` with ``budget`` candidate evaluations; Ctrl-C returns what was found so far.
+
+    ``stop_below``: end after the first round with a cost below it (e.g. 2: a setting that arrives).
+    """
     space = problem.space
-    start = space.start(problem.layouts[0]) if len(problem.layouts) == 1 else [
-        float(np.mean(v)) for v in zip(*[space.start(s) for s in problem.layouts])]
+    scenarios = problem.layout_scenarios()
+    start = [float(np.mean(v)) for v in zip(*[space.start(s) for s in scenarios])]
     settings = StudySettings(seed=int(seed), dimension=len(space), x0=tuple(start), popsize=popsize)
     identity = {"space": space.identity(), "problem": type(problem).__name__,
-                "layouts": scenario_digest(problem.layouts),
+                "layouts": scenario_digest(scenarios),
                 "reference": {k: _json(v) for k, v in sorted(problem.reference.items())}, **(identity or {})}
     trials: list[Trial] = []
 
@@ -153,7 +162,7 @@ def tune(problem, evaluator, budget: int, seed: int = 0, journal=None, popsize: 
 
     journal = Journal(journal) if journal is not None and not isinstance(journal, Journal) else journal
     try:
-        search(settings, batch_evaluate(problem, evaluator), budget, journal, identity, collect)
+        search(settings, batch_evaluate(problem, evaluator), budget, journal, identity, collect, stop_below)
         interrupted = False
     except KeyboardInterrupt:
         interrupted = True

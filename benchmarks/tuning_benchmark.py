@@ -1,0 +1,301 @@
+#!/usr/bin/env python3
+"""What tuning reaches (issue 11, item 4), measured; a script, not a test.
+
+Stages (each prints a table and writes its records as JSON lines to --out):
+
+  cost    what one simulation costs, per shape, arriving and failing runs apart,
+          and the search's own cost per trial (CMA-ES ask/tell + journal);
+  single  (a): random layouts of a shape on which the layout's own weights do not
+          bring every robot home, found by scanning seeds 0, 1, 2, ...; each is tuned
+          with --budget candidates (one simulation each) and the search stops at the
+          end of the first round with a setting under which every robot arrives
+          (where a full search would also have found it: the search is deterministic);
+  fleet   (b): one setting for random layouts of a shape: tuned on --train layouts
+          (seeds from --first-seed), success rate of the default and the tuned setting
+          on --held-out other layouts with 95% Wilson intervals;
+  paper   (c): the paper scenario (hand-tuned weights, runtime/builders/paper.py)
+          against the tuned one: arrival time and closest approach per family.
+
+    nice -n 10 python benchmarks/tuning_benchmark.py cost
+    nice -n 10 python benchmarks/tuning_benchmark.py single --shape 4,3,7,7 --scenarios 30 --budget 200 --workers 2
+    nice -n 10 python benchmarks/tuning_benchmark.py fleet --shape 8,3,20,20 --train 20 --held-out 100 --budget 60
+    nice -n 10 python benchmarks/tuning_benchmark.py paper --budget 200
+
+Tuning runs in this process or, with --workers K, in K processes (single: one
+layout per process; fleet: the runs of a round spread over them).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from mmgen.shape import Shape
+from mmgen.runtime.builders.paper import paper_scenario
+from mmgen.runtime.builders.random import random_scenario
+from mmgen.runtime.simulate import load_solver, simulate
+from mmgen.runtime.tuning import FleetProblem, ScenarioProblem, parse_space, reference_clearances, tune
+from mmgen.runtime.tuning.evaluate import LocalEvaluator, ProcessEvaluator, run_outcome
+from mmgen.runtime.tuning.objective import OBSTACLE_FAMILIES, run_cost
+from mmgen.runtime.tuning.study import StudySettings, search
+
+Z95 = 1.959963984540054
+
+
+def wilson(successes: int, total: int, z: float = Z95) -> tuple[float, float]:
+    if total == 0:
+        return (math.nan, math.nan)
+    p = successes / total
+    centre = (p + z * z / (2 * total)) / (1 + z * z / total)
+    half = z * math.sqrt(p * (1 - p) / total + z * z / (4 * total * total)) / (1 + z * z / total)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def _shape(text: str) -> Shape:
+    return Shape(*[int(v) for v in text.split(",")])
+
+
+def _emit(out, record: dict):
+    print(json.dumps(record), file=out, flush=True)
+
+
+# ------------------------------------------------------------ cost
+
+def stage_cost(args, out):
+    rows = []
+    for shape in [Shape(4, 3, 7, 7), Shape(8, 3, 20, 20)]:
+        load_solver(shape)
+        times: dict = {"arrived": [], "failed": []}
+        for seed in range(args.seeds):
+            scenario = random_scenario(shape, seed)
+            started = time.perf_counter()
+            result = simulate(scenario)
+            elapsed = time.perf_counter() - started
+            times["arrived" if result.status == "arrived" else "failed"].append(elapsed)
+        for kind, values in times.items():
+            if values:
+                rows.append({"stage": "cost", "shape": shape.name, "runs": kind, "count": len(values),
+                             "median_s": statistics.median(values), "max_s": max(values)})
+    paper = paper_scenario()
+    values = []
+    for _ in range(5):
+        started = time.perf_counter()
+        simulate(paper)
+        values.append(time.perf_counter() - started)
+    rows.append({"stage": "cost", "shape": "paper", "runs": "arrived", "count": 5,
+                 "median_s": statistics.median(values), "max_s": max(values)})
+    # the search itself: ask/tell and the journal with a free objective
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        from mmgen.runtime.tuning.study import Journal
+
+        settings = StudySettings(seed=0, dimension=8, x0=(0.5,) * 8)
+
+        def evaluate(xs, report, numbers):
+            for j, x in enumerate(xs):
+                report(j, float(np.sum((np.asarray(x) - 0.3) ** 2)), {})
+
+        started = time.perf_counter()
+        search(settings, evaluate, 500, Journal(Path(folder) / "j.jsonl"))
+        per_trial = (time.perf_counter() - started) / 500
+    rows.append({"stage": "cost", "shape": "-", "runs": "search overhead per trial (ask/tell, journal fsync)",
+                 "count": 500, "median_s": per_trial, "max_s": per_trial})
+    print(f"{'shape':<18} {'runs':<52} {'count':>5} {'median s':>9} {'max s':>8}")
+    for row in rows:
+        print(f"{row['shape']:<18} {row['runs']:<52} {row['count']:>5} {row['median_s']:>9.4f} {row['max_s']:>8.3f}")
+        _emit(out, row)
+
+
+# ------------------------------------------------------------ (a) one scenario at a time
+
+def _tune_one(job):
+    shape, seed, budget, popsize = job
+    scenario = random_scenario(shape, seed)
+    baseline = run_outcome(scenario)
+    problem = ScenarioProblem(scenario, parse_space(None, shape), reference_clearances(baseline))
+    started = time.perf_counter()
+    run = tune(problem, LocalEvaluator(), budget, seed=0, popsize=popsize, stop_below=2.0)
+    best = run.best
+    first = min((t.number for t in run.trials if t.cost < 2.0), default=None)
+    return {"stage": "single", "shape": shape.name, "seed": seed, "default_status": baseline.status,
+            "default_message": baseline.message[:200], "budget": budget, "evaluated": len(run.trials),
+            "arrived": best.cost < 2.0, "first_arrival_trial": first, "best_cost": best.cost,
+            "best_status": best.record.get("status"), "best_arrival": best.record.get("arrival"),
+            "best_settings": best.record.get("settings"), "best_message": best.record.get("message"),
+            "wall_s": time.perf_counter() - started}
+
+
+def _failing_seeds(shape: Shape, count: int, limit: int, pool):
+    """The first ``count`` seeds whose layout does not arrive with its own weights."""
+    found, seed, chunk = [], 0, 16
+    while len(found) < count and seed < limit:
+        seeds = list(range(seed, min(seed + chunk, limit)))
+        statuses = list(pool.map(_default_status, [(shape, s) for s in seeds])) if pool else \
+            [_default_status((shape, s)) for s in seeds]
+        found += [s for s, status in zip(seeds, statuses) if status != "arrived"]
+        seed += chunk
+    return found[:count], seed
+
+
+def _default_status(job):
+    shape, seed = job
+    return run_outcome(random_scenario(shape, seed)).status
+
+
+def stage_single(args, out):
+    shape = _shape(args.shape)
+    load_solver(shape)
+    pool = ProcessPoolExecutor(args.workers) if args.workers > 1 else None
+    started = time.perf_counter()
+    seeds, scanned = _failing_seeds(shape, args.scenarios, args.seed_limit, pool)
+    print(f"{shape.name}: {len(seeds)} layouts that do not arrive with their own weights among seeds "
+          f"0..{scanned - 1} ({time.perf_counter() - started:.0f} s)", flush=True)
+    jobs = [(shape, s, args.budget, args.popsize) for s in seeds]
+    results = (pool.map(_tune_one, jobs) if pool else map(_tune_one, jobs))
+    records = []
+    for record in results:
+        record["scanned_seeds"] = scanned
+        records.append(record)
+        _emit(out, record)
+        print(f"  seed {record['seed']:>4} default {record['default_status']:<13} -> "
+              f"{'ARRIVED' if record['arrived'] else 'not arrived'} after {record['evaluated']:>3} candidates"
+              + (f", t = {record['best_arrival']:.1f}" if record["best_arrival"] else "")
+              + f" ({record['wall_s']:.0f} s)", flush=True)
+    if pool:
+        pool.shutdown()
+    fixed = sum(r["arrived"] for r in records)
+    firsts = [r["first_arrival_trial"] + 1 for r in records if r["arrived"]]
+    low, high = wilson(fixed, len(records))
+    summary = {"stage": "single-summary", "shape": shape.name, "scenarios": len(records), "scanned_seeds": scanned,
+               "budget": args.budget, "arrived": fixed, "rate": fixed / max(1, len(records)),
+               "wilson95": [low, high], "median_candidates_to_arrival": statistics.median(firsts) if firsts else None,
+               "max_candidates_to_arrival": max(firsts) if firsts else None,
+               "wall_s": time.perf_counter() - started}
+    _emit(out, summary)
+    print(f"{shape.name}: tuning brought every robot home in {fixed}/{len(records)} "
+          f"({100 * summary['rate']:.0f}%, 95% CI {100 * low:.0f}-{100 * high:.0f}%) with budget {args.budget}; "
+          f"candidates to the first arrival: median {summary['median_candidates_to_arrival']}, "
+          f"max {summary['max_candidates_to_arrival']}; {summary['wall_s']:.0f} s")
+
+
+# ------------------------------------------------------------ (b) a fleet
+
+def _success(layouts, settings, evaluator) -> list:
+    from mmgen.runtime.tuning.evaluate import Request
+
+    requests = [Request(f"l{k}", k, s, tuple(sorted(settings.items()))) for k, s in enumerate(layouts)]
+    statuses = [None] * len(requests)
+
+    def report(k, outcome):
+        statuses[k] = outcome.status
+
+    evaluator(requests, report)
+    return statuses
+
+
+def stage_fleet(args, out):
+    shape = _shape(args.shape)
+    load_solver(shape)
+    started = time.perf_counter()
+    train = [random_scenario(shape, args.first_seed + k) for k in range(args.train)]
+    held = [random_scenario(shape, args.first_seed + args.train + k) for k in range(args.held_out)]
+    space = parse_space(None, shape)
+    problem = FleetProblem(train, space)
+    evaluator = ProcessEvaluator(args.workers) if args.workers > 1 else LocalEvaluator()
+    try:
+        def progress(trial):
+            if trial.number % 10 == 9:
+                print(f"  trial {trial.number + 1}: {trial.record['arrived']}/{trial.record['runs']} arrived "
+                      f"(cost {trial.cost:.4g}; {time.perf_counter() - started:.0f} s)", flush=True)
+
+        run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize, on_trial=progress)
+        best = run.best
+        tuned = space.settings(best.x)
+        rows = []
+        for label, settings in (("default", {}), ("tuned", tuned)):
+            for part, layouts in (("train", train), ("held-out", held)):
+                statuses = _success(layouts, settings, evaluator)
+                arrived = sum(s == "arrived" for s in statuses)
+                low, high = wilson(arrived, len(statuses))
+                counts = {s: statuses.count(s) for s in sorted(set(statuses))}
+                rows.append({"stage": "fleet", "shape": shape.name, "setting": label, "layouts": part,
+                             "runs": len(statuses), "arrived": arrived, "rate": arrived / len(statuses),
+                             "wilson95": [low, high], "statuses": counts, "settings": settings,
+                             "budget": args.budget, "train": args.train, "held_out": args.held_out,
+                             "first_seed": args.first_seed})
+    finally:
+        evaluator.close()
+    for row in rows:
+        row["wall_s"] = time.perf_counter() - started
+        _emit(out, row)
+        low, high = row["wilson95"]
+        print(f"{row['setting']:<8} {row['layouts']:<9} {row['arrived']:>4}/{row['runs']:<4} "
+              f"{100 * row['rate']:5.1f}%  (95% CI {100 * low:.1f}-{100 * high:.1f}%)  {row['statuses']}")
+    print("tuned setting: " + ", ".join(f"{k} {v:.4g}" for k, v in tuned.items()))
+
+
+# ------------------------------------------------------------ (c) the paper scenario
+
+def stage_paper(args, out):
+    scenario = paper_scenario()
+    baseline = run_outcome(scenario)
+    reference = reference_clearances(baseline)
+    problem = ScenarioProblem(scenario, parse_space(None, scenario.shape), reference)
+    evaluator = ProcessEvaluator(args.workers) if args.workers > 1 else LocalEvaluator()
+    started = time.perf_counter()
+    try:
+        run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize)
+    finally:
+        evaluator.close()
+    best = run.best
+    tuned = run_outcome(problem.scenarios(best.x)[0])
+    assert run_cost(tuned, reference) == best.cost
+    for label, outcome in (("hand-tuned", baseline), ("tuned", tuned)):
+        record = {"stage": "paper", "setting": label, "status": outcome.status, "arrival": outcome.arrival,
+                  "minima": {f: outcome.minima.get(f) for f in OBSTACLE_FAMILIES},
+                  "settings": space_settings(problem, best) if label == "tuned" else None,
+                  "budget": args.budget, "wall_s": time.perf_counter() - started}
+        _emit(out, record)
+        minima = ", ".join(f"{f} {outcome.minima[f]:.4g}" for f in OBSTACLE_FAMILIES if f in outcome.minima)
+        print(f"{label:<11} {outcome.status:<8} all arrived by t = {outcome.arrival:.2f}; closest: {minima}")
+    print("tuned setting: " + ", ".join(f"{k} {v:.4g}" for k, v in space_settings(problem, best).items()))
+
+
+def space_settings(problem, best) -> dict:
+    return problem.space.settings(best.x)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("stage", choices=["cost", "single", "fleet", "paper"])
+    parser.add_argument("--shape", default="4,3,7,7", help="N,n,q,z (single, fleet)")
+    parser.add_argument("--scenarios", type=int, default=30, help="single: failing layouts to tune")
+    parser.add_argument("--seed-limit", type=int, default=5000, help="single: scan at most this many seeds")
+    parser.add_argument("--seeds", type=int, default=20, help="cost: layouts per shape")
+    parser.add_argument("--budget", type=int, default=200, help="candidates per search")
+    parser.add_argument("--popsize", type=int, default=None)
+    parser.add_argument("--train", type=int, default=20, help="fleet: training layouts")
+    parser.add_argument("--held-out", type=int, default=100, help="fleet: held-out layouts")
+    parser.add_argument("--first-seed", type=int, default=10_000, help="fleet: first layout seed")
+    parser.add_argument("--seed", type=int, default=0, help="the search's seed")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--out", default=None, help="JSON lines file to append the records to")
+    args = parser.parse_args(argv)
+    out = open(args.out, "a") if args.out else open("/dev/null", "w")
+    try:
+        {"cost": stage_cost, "single": stage_single, "fleet": stage_fleet, "paper": stage_paper}[args.stage](args, out)
+    finally:
+        out.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,185 @@
+"""``mmgen tune --campaign``: one weight setting for a campaign's whole family of layouts.
+
+The campaign's runs (:mod:`mmgen.runtime.campaign`) are split in file order:
+the first ``--train`` are the training layouts (default: half), the rest
+are held out.  The search maximizes the arrivals over the training layouts
+(:func:`mmgen.runtime.tuning.objective.fleet_cost`); afterwards the
+campaign's own weights and the tuned setting both run on every layout, and
+the report gives each success rate with its 95% Wilson interval, training
+and held-out apart: the held-out rate is the one to quote ("with these
+weights the scheme brings every robot home in X% of random scenarios of
+this kind").  Families the campaign itself varies are not searched.
+
+TUNED.toml is the campaign file with the tuned setting as one-value
+``[vary.scale]`` factors (``[vary] limit_floor``), so that
+``mmgen campaign TUNED.toml`` reruns the family with it.
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tomllib
+from pathlib import Path
+
+from mmgen import exits
+
+from .space import FAMILIES, DEFAULT_BOUNDS, Dimension, SearchSpace, active_families
+
+
+def toml_text(data: dict) -> str:
+    """TOML for a campaign's table of tables (nested tables inline, which TOML reads the same)."""
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v) if isinstance(v, int) or v != int(v) or abs(v) > 1e15 else repr(float(v))
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{key(k)} = {value(x)}" for k, x in v.items()) + " }"
+        raise TypeError(f"cannot write {type(v).__name__} as TOML")
+
+    def key(k):
+        return k if k.replace("_", "").replace("-", "").isalnum() else json.dumps(k)
+
+    lines = [f"{key(k)} = {value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for name, table in data.items():
+        if isinstance(table, dict):
+            lines += ["", f"[{key(name)}]"] + [f"{key(k)} = {value(v)}" for k, v in table.items()]
+    return "\n".join(lines) + "\n"
+
+
+def tuned_campaign_text(spec, settings: dict, source: Path, output: Path, note: str) -> str:
+    data = tomllib.loads(spec.text)
+    base = data.get("base", {})
+    if isinstance(base.get("scenario"), str):       # keep the base scenario file found from the new place
+        where = (source.parent / base["scenario"]).resolve()
+        base["scenario"] = os.path.relpath(where, output.resolve().parent)
+    vary = data.setdefault("vary", {})
+    scale = vary.setdefault("scale", {})
+    for name, factor in settings.items():
+        if name == "limit_floor":
+            vary["limit_floor"] = [float(factor)]
+        else:
+            scale[name] = [float(factor)]
+    header = "".join(f"# {line}\n" for line in note.splitlines())
+    return header + toml_text(data)
+
+
+def campaign_space(spec, shape) -> SearchSpace:
+    """Every family with terms in L, except those the campaign varies (searched within DEFAULT_BOUNDS)."""
+    varied = {a.key for a in spec.axes if a.kind in ("parameter", "scale")}
+    dimensions = [Dimension(name, *DEFAULT_BOUNDS[name]) for name in FAMILIES
+                  if name in active_families(shape) and name not in varied]
+    return SearchSpace(tuple(dimensions), tuple((name, None) for name in FAMILIES if name in varied))
+
+
+def _rates(label, outcomes) -> dict:
+    from mmgen.runtime.campaign.report import wilson
+
+    arrived = sum(o.arrived for o in outcomes)
+    statuses: dict = {}
+    for o in outcomes:
+        statuses[o.status] = statuses.get(o.status, 0) + 1
+    low, high = wilson(arrived, len(outcomes))
+    return {"label": label, "arrived": arrived, "runs": len(outcomes), "low": low, "high": high,
+            "statuses": dict(sorted(statuses.items()))}
+
+
+def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> int:
+    from mmgen.runtime.campaign import CampaignError, Store, read_campaign
+    from mmgen.fileio import atomic_write_text
+
+    from mmgen.runtime.simulate import load_solver
+
+    from .evaluate import evaluate_all
+    from .cli import EXIT_INTERRUPTED, _Printer, _command, _fail, clear_search, open_evaluator
+    from .report import write_report
+    from .study import JournalError
+    from .tune import FleetProblem, tune
+
+    try:
+        spec = read_campaign(source)
+    except CampaignError as exc:
+        return _fail(exc.problems, str(source))
+    runs = spec.runs()
+    train_count = args.train if args.train is not None else len(runs) // 2
+    if len(runs) < 2 or train_count >= len(runs):
+        return _fail([f"the campaign has {len(runs)} runs; --train {train_count} leaves none held out "
+                      f"(give a campaign of more runs or a smaller --train)"], str(source))
+    train, held = runs[:train_count], runs[train_count:]
+    shapes = {r.shape for r in runs}
+    if len(shapes) != 1:
+        return _fail([f"the campaign's runs have {len(shapes)} shapes; tune one shape at a time"], str(source))
+    space = campaign_space(spec, next(iter(shapes)))
+    if not len(space):
+        return _fail(["the campaign varies every tuning family; nothing to search"], str(source))
+    try:
+        report.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"mmgen tune: error: cannot create {report}: {exc.strerror}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    if args.force and not args.resume:
+        clear_search(report)
+    load_solver(next(iter(shapes)), args.solver_dir)        # built here once, workers only load it
+    problem = FleetProblem(list(train), space)
+    if not args.quiet:
+        print(f"tuning campaign {spec.name}: {len(train)} training and {len(held)} held-out layouts, "
+              f"{len(space)} families, budget {args.budget} candidates ({args.budget * len(train)} runs), "
+              f"seed {args.seed}", file=sys.stderr)
+    printer = _Printer(args.quiet, args.budget)
+    with open_evaluator(args, Store(report)) as evaluator:
+        if evaluator is None:
+            return exits.ENVIRONMENT
+        try:
+            run = tune(problem, evaluator, args.budget, args.seed, journal, args.popsize, printer,
+                       identity={"campaign": spec.digest, "train": len(train)})
+        except JournalError as exc:
+            return _fail([str(exc)])
+        printer.flush()
+        best = run.best
+        if best is None:
+            print("mmgen tune: interrupted before any candidate was evaluated; nothing written", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        settings = space.settings(best.x)
+        rates = []
+        if not run.interrupted:
+            try:
+                for label, chosen in (("campaign's weights", {}), ("tuned", settings)):
+                    for part, layouts, tag in (("training", train, "train"), ("held-out", held, "held")):
+                        outcomes = evaluate_all(evaluator, layouts, chosen,
+                                                f"{'given' if not chosen else 'tuned'}-{tag}")
+                        rates.append({"setting": label, "layouts": part, **_rates(label, outcomes)})
+            except KeyboardInterrupt:
+                run.interrupted = True
+    note = (f"Tuned by mmgen tune --campaign {source} on its first {len(train)} runs: "
+            + ", ".join(f"{k} {'=' if k == 'limit_floor' else 'x'} {v:.6g}" for k, v in settings.items()))
+    try:
+        atomic_write_text(output, tuned_campaign_text(spec, settings, source, output, note))
+    except OSError as exc:
+        print(f"mmgen tune: error: cannot write {output}: {exc.strerror}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    final = ["| setting | layouts | arrived | success rate | 95% Wilson interval | outcomes |", "|---|---|---|---|---|---|"]
+    for r in rates:
+        final.append(f"| {r['setting']} | {r['layouts']} | {r['arrived']}/{r['runs']} | "
+                     f"{100 * r['arrived'] / r['runs']:.1f}% | {100 * r['low']:.1f}-{100 * r['high']:.1f}% | "
+                     f"{', '.join(f'{k} {v}' for k, v in r['statuses'].items())} |")
+    if not rates:
+        final = ["(interrupted: the success rates were not measured)"]
+    baseline = [f"Campaign {spec.name!r} ({source}): {len(runs)} runs of shape {next(iter(shapes)).name}; "
+                f"training runs {train[0].run_id}..{train[-1].run_id}, held out {held[0].run_id}..{held[-1].run_id}."]
+    paths = write_report(report, title=f"Tuning campaign {spec.name}", run=run, space=space, command=_command(args),
+                         tuned_settings=settings, baseline=baseline, final=final,
+                         figure_title=f"{spec.name}: fleet cost (failures + mean run cost / 3) per candidate")
+    if not args.quiet:
+        print("\n".join(final))
+        print(f"wrote {output} (mmgen campaign {output} --output DIR reruns the family with it) and "
+              f"{', '.join(str(p) for p in paths)}")
+    if run.interrupted:
+        print(f"mmgen tune: interrupted after {len(run.trials)} of {args.budget} candidates; the best so far is in "
+              f"{output}; continue with --resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return exits.DONE
