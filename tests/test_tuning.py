@@ -26,7 +26,7 @@ from mmgen.runtime.toml_io import load_scenario, scenario_to_toml
 from mmgen.runtime.simulate import simulate
 from mmgen.runtime.tuning import (Journal, JournalError, ScenarioProblem, TuningError, apply_settings, parse_space,
                                   reference_clearances, tune)
-from mmgen.runtime.tuning.evaluate import LocalEvaluator, ProcessEvaluator, run_outcome
+from mmgen.runtime.tuning.evaluate import CampaignEvaluator, LocalEvaluator, run_outcome
 from mmgen.runtime.tuning.objective import DEFAULT_CLEARANCE, RunOutcome, fleet_cost, run_cost
 
 STALL_SHAPE, STALL_SEED = Shape(1, 1, 1, 2), 2
@@ -152,16 +152,19 @@ def test_small_search_finds_a_converging_setting(stalling, solver_dir):
 
 
 def test_same_search_whatever_the_number_of_workers(stalling, solver_dir):
+    distributed = pytest.importorskip("distributed")
     problem = _problem(stalling, solver_dir)
-    one = tune(problem, LocalEvaluator(solver_dir), budget=12, seed=3)
-    evaluator = ProcessEvaluator(2, solver_dir)
-    try:
-        two = tune(problem, evaluator, budget=12, seed=3)
-    finally:
-        evaluator.close()
-    assert _untimed(one.trials) == _untimed(two.trials)
+    here = tune(problem, LocalEvaluator(solver_dir), budget=12, seed=3)       # before any client exists
     other = tune(problem, LocalEvaluator(solver_dir), budget=12, seed=4)
-    assert _untimed(other.trials) != _untimed(one.trials)           # the seed matters
+    # two worker processes: the runs travel pickled, rows come back in completion order
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                  silence_logs=50) as cluster, distributed.Client(cluster) as client:
+        two = tune(problem, CampaignEvaluator(client, None, solver_dir), budget=12, seed=3)
+        workers = len(client.scheduler_info()["workers"])
+    assert workers == 2
+    assert _untimed(here.trials) == _untimed(two.trials)
+    assert len({t.cost for t in here.trials}) > 1                   # not a flat landscape: the order is tested
+    assert _untimed(other.trials) != _untimed(here.trials)          # the seed matters
 
 
 class _Counting:
@@ -280,3 +283,60 @@ def test_cli_ctrl_c_keeps_the_best_so_far_and_resumes(stalling_file, solver_dir,
     assert sorted(trials) == list(range(kept + 5))
     rows = [json.loads(line) for line in journal.read_text().splitlines()]
     assert sum(r["kind"] == "header" for r in rows) == 1
+
+
+# ------------------------------------------------------------ a fleet
+
+FLEET = """\
+name = "tiny-fleet"
+seed = 0
+[base]
+random = { robots = 1, links = 1, ellipses = 1, rods = 2 }
+[vary]
+seed = [2, 48, 0, 1, 3, 5]
+[run]
+end_time = 100.0
+"""
+
+
+def test_cli_fleet_tunes_one_setting_and_the_tuned_campaign_reproduces_it(solver_dir, tmp_path):
+    from mmgen.runtime.campaign import Store, read_campaign, run_campaign
+
+    source = tmp_path / "fleet.toml"
+    source.write_text(FLEET)
+    tuned = tmp_path / "fleet-tuned.toml"
+    done = run_mmgen("tune", "--campaign", source, "-o", tuned, "--train", 3, "--budget", 16,
+                     "--solver-dir", solver_dir, "-q")
+    assert done.returncode == 0, done.stderr
+    report = tmp_path / "fleet-tuned.tuning"
+    text = (report / "report.md").read_text()
+    assert "| tuned | held-out |" in text and "95% Wilson interval" in text
+    trials = Journal(report / "journal.jsonl").read()[1]
+    best = min(trials.values(), key=lambda t: (t.cost, t.number))
+    # seeds 2 and 48 stall with the layouts' own weights (the first two training runs)
+    given = Store(report).rows()
+    status = {r["run_id"]: r["status"] for r in given}
+    assert status["given-train-l0000"] == status["given-train-l0001"] == "stalled"
+    # the tuned campaign file is a campaign whose runs carry the tuned setting: rerun, the same outcomes
+    spec = read_campaign(tuned)
+    runs = spec.runs()
+    assert [r.seed for r in runs] == [2, 48, 0, 1, 3, 5]
+    assert dict(runs[0].scales) == {k: v for k, v in best.record["settings"].items() if k != "limit_floor"}
+    rerun = {r["run_index"]: r["status"] for r in run_campaign(runs, Store(tmp_path / "rerun", spec.columns),
+                                                                solver_output=solver_dir).rows()}
+    expected = [status[f"tuned-train-l{k:04d}"] for k in range(3)] + [status[f"tuned-held-l{k:04d}"] for k in range(3)]
+    assert [rerun[k] for k in range(6)] == expected
+    assert sum(s == "arrived" for s in expected[:3]) == best.record["arrived"]
+
+
+def test_cli_fleet_bad_input(tmp_path, solver_dir):
+    source = tmp_path / "fleet.toml"
+    source.write_text(FLEET)
+    too_many = run_mmgen("tune", "--campaign", source, "-o", tmp_path / "t.toml", "--train", 6)
+    assert too_many.returncode == 2 and "leaves none held out" in too_many.stderr
+    assert len(too_many.stderr.strip().splitlines()) == 1
+    source.write_text(FLEET.replace("robots = 1", "robots = 0"))
+    bad = run_mmgen("tune", "--campaign", source, "-o", tmp_path / "t.toml")
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr and "robots" in bad.stderr
+    both = run_mmgen("tune", source, "--campaign", source, "-o", tmp_path / "t.toml")
+    assert both.returncode == 2 and "one of them" in both.stderr

@@ -3,17 +3,17 @@
 Modules, each importing only earlier ones: :mod:`.objective` (the cost of a
 run and of a fleet), :mod:`.space` (the families searched, in log space,
 and the ``[tuning]`` table), :mod:`.study` (CMA-ES from ``cma`` with a
-journal that makes a search resumable bit for bit), :mod:`.evaluate` (who
-runs the candidates), :mod:`.tune` (the problems), :mod:`.report`,
+journal that makes a search resumable bit for bit), :mod:`.evaluate` (the
+candidates as runs of the campaign engine), :mod:`.tune` (the problems), :mod:`.report`,
 :mod:`.fleet` and :mod:`.cli` (``mmgen tune``).
 
     from mmgen.runtime.tuning import ScenarioProblem, tune, parse_space, reference_clearances
 """
-from .objective import RunOutcome, fleet_cost, outcome_from_result, reference_clearances, run_cost
+from .objective import RunOutcome, fleet_cost, reference_clearances, run_cost
 from .space import FAMILIES, SearchSpace, TuningError, apply_settings, parse_space
 from .study import Journal, JournalError, StudySettings, Trial, search
 from .tune import FleetProblem, ScenarioProblem, TuningRun, tune
 
-__all__ = ["RunOutcome", "fleet_cost", "outcome_from_result", "reference_clearances", "run_cost", "FAMILIES",
+__all__ = ["RunOutcome", "fleet_cost", "reference_clearances", "run_cost", "FAMILIES",
            "SearchSpace", "TuningError", "apply_settings", "parse_space", "Journal", "JournalError",
            "StudySettings", "Trial", "search", "FleetProblem", "ScenarioProblem", "TuningRun", "tune"]

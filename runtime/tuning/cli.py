@@ -168,20 +168,12 @@ class _Printer:
 
 @contextmanager
 def open_evaluator(args, store=None):
-    """The evaluator of ``--workers``/``--scheduler`` on the campaign engine; None (after a message) if the
-    scheduler cannot be reached."""
-    from .evaluate import CampaignEvaluator, LocalEvaluator, ProcessEvaluator
+    """The campaign engine's evaluator for ``--workers``/``--scheduler``; None (after a one-line message)
+    when the cluster cannot be started or reached."""
+    from mmgen.runtime.campaign import dask as executor
 
-    try:
-        from mmgen.runtime.campaign import dask as executor
-    except ImportError:             # no campaign engine: this process or a process pool
-        evaluator = ProcessEvaluator(args.workers, args.solver_dir) if args.workers > 1 else \
-            LocalEvaluator(args.solver_dir)
-        try:
-            yield evaluator
-        finally:
-            evaluator.close()
-        return
+    from .evaluate import CampaignEvaluator
+
     if args.scheduler is None and args.workers == 1:
         yield CampaignEvaluator(None, store, args.solver_dir)
         return
@@ -190,8 +182,8 @@ def open_evaluator(args, store=None):
         client = context.__enter__()
     except Exception as exc:        # noqa: BLE001 - whatever the cluster says, in one line
         where = f"the scheduler {args.scheduler}" if args.scheduler else f"a local cluster of {args.workers} workers"
-        print(f"mmgen tune: error: cannot reach {where}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}",
-              file=sys.stderr)
+        text = str(exc).strip().splitlines()
+        print(f"mmgen tune: error: cannot reach {where}: {text[0] if text else type(exc).__name__}", file=sys.stderr)
         yield None
         return
     try:
@@ -214,10 +206,8 @@ def clear_search(report: Path):
 
 
 def _store(report: Path):
-    try:
-        from mmgen.runtime.campaign import Store
-    except ImportError:
-        return None
+    from mmgen.runtime.campaign import Store
+
     return Store(report)
 
 
@@ -247,15 +237,13 @@ def _tuned_text(scenario, settings: dict, source: str, cost: float) -> str:
     return scenario_to_toml(tuned)
 
 
-def _outcome_lines(outcome, result=None) -> list[str]:
+def _outcome_lines(outcome) -> list[str]:
     lines = [f"status: {outcome.status}: {outcome.message}"]
     if outcome.arrived:
         lines.append(f"every robot arrived by t = {outcome.arrival:.6g}")
     minima = ", ".join(f"{f} {outcome.minima[f]:.4g}" for f in ("wall", "ellipse", "rod", "robot_pair")
                        if f in outcome.minima)
     lines.append(f"closest approach per family (avoidance value): {minima}")
-    if result is not None:
-        lines += ["", "```", result.summary(), "```"]
     return lines
 
 
@@ -295,7 +283,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
     from mmgen.runtime.simulate import load_solver, simulate
 
     from .evaluate import evaluate_all
-    from .objective import outcome_from_result, reference_clearances, run_cost
+    from .objective import reference_clearances, run_cost
     from .report import write_report
     from .space import TuningError
     from .study import JournalError
@@ -334,11 +322,11 @@ def _run_scenario(args, source, output, report, journal) -> int:
             run_ = tune(problem, evaluator, args.budget, args.seed, journal, args.popsize, printer)
         except JournalError as exc:
             return _fail([str(exc)])
-        again = None
+        final = None
         if not run_.interrupted and run_.best is not None:
             try:        # the tuned setting once more, the same way: its cost must be the one the search saw
-                again = run_cost(evaluate_all(evaluator, [scenario], space.settings(run_.best.x), "final")[0],
-                                 reference)
+                final = evaluate_all(evaluator, [scenario], space.settings(run_.best.x),
+                                     f"check-t{run_.best.number:06d}")[0]
             except KeyboardInterrupt:
                 run_.interrupted = True
     printer.flush()
@@ -355,22 +343,34 @@ def _run_scenario(args, source, output, report, journal) -> int:
     except OSError as exc:
         print(f"mmgen tune: error: cannot write {output}: {exc.strerror}", file=sys.stderr)
         return exits.ENVIRONMENT
-    final_lines, final = [], None
-    if not run_.interrupted:
-        result = simulate(tuned, solver_output=args.solver_dir)
-        if result.status != "interrupted":
-            final = outcome_from_result(result)
-            final_lines = _outcome_lines(final, result)
-            if again is not None and again != best.cost:
-                final_lines.insert(0, f"WARNING: the tuned run costs {again!r}, the search saw {best.cost!r}")
+    final_lines, result = [], None
+    if final is not None:
+        final_lines = _outcome_lines(final)
+        if run_cost(final, reference) != best.cost:
+            final_lines.insert(0, f"WARNING: the tuned run costs {run_cost(final, reference)!r}, the search saw "
+                                  f"{best.cost!r}")
+        result = simulate(tuned, solver_output=args.solver_dir)       # for its summary and the figure
+        if result.status == "interrupted":
+            result = None
+        else:
+            from mmgen.runtime.plots import plot_workspace
+
+            final_lines += ["", "```", result.summary(), "```", "", "![the tuned run](tuned_workspace.png)"]
+            try:
+                report_figure = plot_workspace(result, report / "tuned_workspace.png")
+            except OSError as exc:
+                print(f"mmgen tune: error: cannot write {report / 'tuned_workspace.png'}: {exc}", file=sys.stderr)
+                return exits.ENVIRONMENT
     if not final_lines:
         final_lines = ["(interrupted: not run again; the best trial's record:)", "", f"`{best.record}`"]
     paths = write_report(report, title=f"Tuning {scenario.name}", run=run_, space=space, command=_command(args),
                          tuned_settings=settings, baseline=_outcome_lines(baseline), final=final_lines,
                          figure_title=f"{scenario.name}: cost of each candidate over the budget")
     if not quiet:
-        if final is not None:
+        if result is not None:
             print(result.summary())
+        if result is not None:
+            paths.append(report_figure)
         print(f"wrote {output} and {', '.join(str(p) for p in paths)}")
     if run_.interrupted:
         print(f"mmgen tune: interrupted after {len(run_.trials)} of {args.budget} candidates; the best so far is in "

@@ -1,17 +1,20 @@
-"""Evaluators: run a batch of scenarios and report each one's outcome as it finishes.
+"""Who runs the candidates: the campaign engine (:mod:`mmgen.runtime.campaign`), here or on a cluster.
 
 An evaluator is called as ``evaluator(requests, report)`` and calls
 ``report(k, outcome)`` (a :class:`~mmgen.runtime.tuning.objective.RunOutcome`)
 once for every request k, in any order.  A :class:`Request` is a layout (a
-Scenario) and the tuned families' settings.  Outcomes are values of the
-request alone (the C integrator is deterministic), so which evaluator ran
-them, and with how many workers, changes nothing but the wall time.
+Scenario, or a campaign's run) and the tuned families' settings; it becomes
+a campaign run whose ``scales`` are the tuned factors, and its outcome is
+read from that run's row.  Rows are values of the run alone (the C
+integrator is deterministic), so which executor ran them, and with how many
+workers, changes nothing but the wall time.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
-from .objective import RunOutcome, outcome_from_result
+from .objective import RunOutcome, initial_errors
 from .space import apply_settings
 
 
@@ -19,111 +22,24 @@ from .space import apply_settings
 class Request:
     """One run of a search: layout ``layout`` (index ``index`` in its problem) under ``settings``."""
 
-    key: str                # unique within a search: trial and layout
+    key: str                # the run id: unique within a search (trial and layout)
     index: int
-    layout: object          # a Scenario
+    layout: object          # a Scenario, or a campaign RunSpec
     settings: tuple         # ((family, factor or limit_floor value), ...)
 
     def scenario(self):
         return apply_settings(layout_scenario(self.layout), dict(self.settings))
 
 
-class Interrupted(KeyboardInterrupt):
-    """Ctrl-C reached a run (simulate returns "interrupted" instead of raising)."""
-
-
-def run_outcome(scenario, solver_output=None) -> RunOutcome:
-    """Simulate ``scenario`` and return what the objective reads; a run that raises is an outcome too."""
-    from mmgen.runtime.simulate import simulate
-
-    try:
-        result = simulate(scenario, solver_output=solver_output)
-    except KeyboardInterrupt:
-        raise
-    except Exception as exc:                      # a failed run is data, the search goes on
-        return RunOutcome.failure(f"{type(exc).__name__}: {exc}".splitlines()[0], scenario.shape.N,
-                                  float(scenario.settings.end_time))
-    if result.status == "interrupted":
-        raise Interrupted()
-    return outcome_from_result(result)
-
-
-class LocalEvaluator:
-    """One scenario after another in this process."""
-
-    workers = 1
-
-    def __init__(self, solver_output=None):
-        self.solver_output = solver_output
-
-    def __call__(self, requests, report):
-        for k, request in enumerate(requests):
-            report(k, run_outcome(request.scenario(), self.solver_output))
-
-    def close(self):
-        pass
-
-
-class ProcessEvaluator:
-    """Scenarios spread over ``workers`` local processes (each loads the compiled solver once)."""
-
-    def __init__(self, workers: int, solver_output=None):
-        from concurrent.futures import ProcessPoolExecutor
-
-        self.workers = workers
-        self.solver_output = solver_output
-        self._pool = ProcessPoolExecutor(max_workers=workers)
-
-    def __call__(self, requests, report):
-        from concurrent.futures import as_completed
-
-        futures = {self._pool.submit(_run_request, r, self.solver_output): k for k, r in enumerate(requests)}
-        try:
-            for future in as_completed(futures):
-                report(futures[future], future.result())
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            raise
-
-    def close(self):
-        self._pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _run_request(request, solver_output=None) -> RunOutcome:
-    return run_outcome(request.scenario(), solver_output)
-
-
-def evaluate_all(evaluator, layouts, settings: dict, prefix: str) -> list[RunOutcome]:
-    """The outcomes of ``layouts`` under ``settings`` (run keys ``prefix-l0000`` ...), in layout order."""
-    from dataclasses import replace
-
-    from .objective import initial_errors
-
-    scenarios = [layout_scenario(layout) for layout in layouts]
-    requests = [Request(f"{prefix}-l{k:04d}", k, layout, tuple(sorted(settings.items())))
-                for k, layout in enumerate(layouts)]
-    outcomes: list = [None] * len(requests)
-
-    def report(k, outcome):
-        outcomes[k] = replace(outcome, end_time=float(scenarios[k].settings.end_time),
-                              initial_error=initial_errors(scenarios[k]))
-
-    evaluator(requests, report)
-    return outcomes
-
-
-# ------------------------------------------------------------ on the campaign engine
-
 def layout_scenario(layout):
-    """The Scenario of a layout: a Scenario itself, or a campaign run (its ``scenario()``)."""
-    return layout if hasattr(layout, "parameters") else layout.scenario()
+    """The Scenario of a layout: a Scenario itself, or a campaign run's ``scenario()``."""
+    from mmgen.runtime.scenario import Scenario
+
+    return layout if isinstance(layout, Scenario) else layout.scenario()
 
 
 def run_spec(request):
-    """The campaign run of ``request``: its layout's run with the tuned factors (``scales``) on top."""
-    from dataclasses import replace
-
+    """The campaign run of ``request``: its layout's run with the tuned factors as ``scales`` on top."""
     from mmgen.runtime.campaign import RunSpec
 
     settings = dict(request.settings)
@@ -138,14 +54,11 @@ def run_spec(request):
 
 
 def outcome_from_row(row) -> RunOutcome:
-    """The objective's view of a campaign row (end time and initial distances are the problem's to fill)."""
-    import math
-
+    """The objective's view of a campaign row (the end time and initial distances are filled by the caller)."""
     from mmgen.layout import AVOIDANCE_FAMILIES
 
     if row["status"] == "error" or row.get("arrival_time") is None:
-        n = int(row.get("N") or 0)
-        return RunOutcome.failure(str(row.get("message", "")), n)
+        return RunOutcome.failure(str(row.get("message") or ""), int(row.get("N") or 0))
     minima = {}
     for family in AVOIDANCE_FAMILIES:
         value = row.get(f"min_{family}")
@@ -158,7 +71,7 @@ def outcome_from_row(row) -> RunOutcome:
 
 
 class _Sink:
-    """A store that keeps nothing (the API's default: the journal has what the search needs)."""
+    """A store that keeps nothing (the API's default: the journal holds what a search needs)."""
 
     def done(self) -> set:
         return set()
@@ -179,7 +92,6 @@ class CampaignEvaluator:
         self.client = client
         self.store = store if store is not None else _Sink()
         self.solver_output = solver_output
-        self.workers = 1 if client is None else max(1, len(client.scheduler_info().get("workers", {})))
 
     def __call__(self, requests, report):
         from mmgen.runtime.campaign import run_campaign
@@ -198,15 +110,32 @@ class CampaignEvaluator:
                     report(where[row["run_id"]], outcome_from_row(row))
 
         todo = [spec for spec in runs if spec.run_id not in stored]
-        if self.client is None:
-            from mmgen.runtime.campaign import run_one
-
-            for spec in todo:           # run_campaign's in-process path, with our solver folder
-                row = run_one(spec, self.solver_output)
-                self.store.write([row])
-                arrived([row])
-        elif todo:
+        if todo:
             run_campaign(todo, self.store, self.client, on_rows=arrived, solver_output=self.solver_output)
 
-    def close(self):
-        pass
+
+class LocalEvaluator(CampaignEvaluator):
+    """The campaign engine's in-process executor: one run after the other."""
+
+    def __init__(self, solver_output=None, store=None):
+        super().__init__(None, store, solver_output)
+
+
+def evaluate_all(evaluator, layouts, settings: dict, prefix: str) -> list[RunOutcome]:
+    """The outcomes of ``layouts`` under ``settings`` (run ids ``prefix-l0000`` ...), in layout order."""
+    scenarios = [layout_scenario(layout) for layout in layouts]
+    requests = [Request(f"{prefix}-l{k:04d}", k, layout, tuple(sorted(settings.items())))
+                for k, layout in enumerate(layouts)]
+    outcomes: list = [None] * len(requests)
+
+    def report(k, outcome):
+        outcomes[k] = replace(outcome, end_time=float(scenarios[k].settings.end_time),
+                              initial_error=initial_errors(scenarios[k]))
+
+    evaluator(requests, report)
+    return outcomes
+
+
+def run_outcome(scenario, solver_output=None) -> RunOutcome:
+    """The outcome of ``scenario`` as it is (its own weights), run in this process."""
+    return evaluate_all(LocalEvaluator(solver_output), [scenario], {}, "given")[0]

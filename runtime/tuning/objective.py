@@ -106,23 +106,6 @@ def initial_errors(scenario) -> tuple:
     return tuple(math.dist(x0[i * rs:i * rs + 2], view.target(i)) for i in range(shape.N))
 
 
-def outcome_from_result(result) -> RunOutcome:
-    """The objective's view of a :class:`mmgen.runtime.result.SimulationResult`."""
-    scenario = result.scenario
-    account = getattr(result, "account", None)
-    if account is not None:         # the exact account: minima over every step, located arrivals
-        minima = {family: e.value for family, e in account.family_minimum().items()}
-        arrival = account.arrival_time
-    else:                           # minima over the output samples
-        minima = {family: float(np.min(values)) for family, values in result.clearance.items()
-                  if np.size(values)}
-        arrival = result.arrival_time
-    return RunOutcome(status=str(result.status), end_time=float(scenario.settings.end_time),
-                      arrival_time=tuple(float(v) for v in arrival),
-                      final_error=tuple(float(v) for v in result.final_error),
-                      initial_error=initial_errors(scenario), minima=minima, message=str(result.message))
-
-
 def reference_clearances(outcome: RunOutcome | None) -> dict:
     """Per obstacle family, the clearance a tuned run should keep (see the module docstring)."""
     if outcome is not None and outcome.arrived:
