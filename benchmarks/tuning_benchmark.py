@@ -6,10 +6,12 @@ Stages (each prints a table and writes its records as JSON lines to --out):
   cost    what one simulation costs, per shape, arriving and failing runs apart,
           and the search's own cost per trial (CMA-ES ask/tell + journal);
   single  (a): random layouts of a shape on which the layout's own weights do not
-          bring every robot home, found by scanning seeds 0, 1, 2, ...; each is tuned
-          with --budget candidates (one simulation each) and the search stops at the
-          end of the first round with a setting under which every robot arrives
-          (where a full search would also have found it: the search is deterministic);
+          bring every robot home, found by scanning seeds 0, 1, 2, ... (or --seed-list);
+          each is tuned with --budget candidates (one simulation each), in this
+          process, and the search stops at its first candidate under which every robot
+          arrives (the candidates before it are those of the full search: it is
+          deterministic); reported: how many arrive within the budget, and after how
+          many candidates;
   fleet   (b): one setting for random layouts of a shape: tuned on --train layouts
           (seeds from --first-seed), success rate of the default and the tuned setting
           on --held-out other layouts with 95% Wilson intervals;
@@ -21,8 +23,9 @@ Stages (each prints a table and writes its records as JSON lines to --out):
     nice -n 10 python benchmarks/tuning_benchmark.py fleet --shape 8,3,20,20 --train 20 --held-out 100 --budget 60
     nice -n 10 python benchmarks/tuning_benchmark.py paper --budget 200
 
-Tuning runs in this process or, with --workers K, in K processes (single: one
-layout per process; fleet: the runs of a round spread over them).
+Every run goes through the campaign engine (mmgen.runtime.campaign), in this
+process or, with --workers K: single, one layout per process of a pool; fleet
+and paper, the runs of each round spread over a local Dask cluster of K workers.
 """
 from __future__ import annotations
 
@@ -33,30 +36,20 @@ import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
+from mmgen.runtime.campaign.report import wilson
 from mmgen.shape import Shape
 from mmgen.runtime.builders.paper import paper_scenario
 from mmgen.runtime.builders.random import random_scenario
 from mmgen.runtime.simulate import load_solver, simulate
 from mmgen.runtime.tuning import FleetProblem, ScenarioProblem, parse_space, reference_clearances, tune
-from mmgen.runtime.tuning.evaluate import LocalEvaluator, ProcessEvaluator, run_outcome
+from mmgen.runtime.tuning.evaluate import CampaignEvaluator, LocalEvaluator, evaluate_all, run_outcome
 from mmgen.runtime.tuning.objective import OBSTACLE_FAMILIES, run_cost
 from mmgen.runtime.tuning.study import StudySettings, search
-
-Z95 = 1.959963984540054
-
-
-def wilson(successes: int, total: int, z: float = Z95) -> tuple[float, float]:
-    if total == 0:
-        return (math.nan, math.nan)
-    p = successes / total
-    centre = (p + z * z / (2 * total)) / (1 + z * z / total)
-    half = z * math.sqrt(p * (1 - p) / total + z * z / (4 * total * total)) / (1 + z * z / total)
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
 
 def _shape(text: str) -> Shape:
     return Shape(*[int(v) for v in text.split(",")])
@@ -64,6 +57,17 @@ def _shape(text: str) -> Shape:
 
 def _emit(out, record: dict):
     print(json.dumps(record), file=out, flush=True)
+
+
+@contextmanager
+def _evaluator(workers: int):
+    if workers <= 1:
+        yield LocalEvaluator()
+        return
+    from mmgen.runtime.campaign.dask import local_cluster
+
+    with local_cluster(workers) as client:
+        yield CampaignEvaluator(client)
 
 
 # ------------------------------------------------------------ cost
@@ -116,13 +120,23 @@ def stage_cost(args, out):
 
 # ------------------------------------------------------------ (a) one scenario at a time
 
+class _FirstArrival(KeyboardInterrupt):
+    """Ends a sequential search at its first arriving candidate (the candidates before it are the same)."""
+
+
 def _tune_one(job):
     shape, seed, budget, popsize = job
     scenario = random_scenario(shape, seed)
     baseline = run_outcome(scenario)
     problem = ScenarioProblem(scenario, parse_space(None, shape), reference_clearances(baseline))
     started = time.perf_counter()
-    run = tune(problem, LocalEvaluator(), budget, seed=0, popsize=popsize, stop_below=2.0)
+
+    def stop_at_arrival(trial):
+        if trial.cost < 2.0:
+            raise _FirstArrival
+
+    # in this process the candidates run in order, so stopping at the first arrival changes nothing before it
+    run = tune(problem, LocalEvaluator(), budget, seed=0, popsize=popsize, on_trial=stop_at_arrival)
     best = run.best
     first = min((t.number for t in run.trials if t.cost < 2.0), default=None)
     return {"stage": "single", "shape": shape.name, "seed": seed, "default_status": baseline.status,
@@ -155,9 +169,13 @@ def stage_single(args, out):
     load_solver(shape)
     pool = ProcessPoolExecutor(args.workers) if args.workers > 1 else None
     started = time.perf_counter()
-    seeds, scanned = _failing_seeds(shape, args.scenarios, args.seed_limit, pool)
-    print(f"{shape.name}: {len(seeds)} layouts that do not arrive with their own weights among seeds "
-          f"0..{scanned - 1} ({time.perf_counter() - started:.0f} s)", flush=True)
+    if args.seed_list:
+        seeds, scanned = [int(v) for v in args.seed_list.split(",")], None
+        print(f"{shape.name}: the given layouts {seeds}", flush=True)
+    else:
+        seeds, scanned = _failing_seeds(shape, args.scenarios, args.seed_limit, pool)
+        print(f"{shape.name}: {len(seeds)} layouts that do not arrive with their own weights among seeds "
+              f"0..{scanned - 1} ({time.perf_counter() - started:.0f} s)", flush=True)
     jobs = [(shape, s, args.budget, args.popsize) for s in seeds]
     results = (pool.map(_tune_one, jobs) if pool else map(_tune_one, jobs))
     records = []
@@ -188,17 +206,8 @@ def stage_single(args, out):
 
 # ------------------------------------------------------------ (b) a fleet
 
-def _success(layouts, settings, evaluator) -> list:
-    from mmgen.runtime.tuning.evaluate import Request
-
-    requests = [Request(f"l{k}", k, s, tuple(sorted(settings.items()))) for k, s in enumerate(layouts)]
-    statuses = [None] * len(requests)
-
-    def report(k, outcome):
-        statuses[k] = outcome.status
-
-    evaluator(requests, report)
-    return statuses
+def _success(layouts, settings, evaluator, prefix) -> list:
+    return [o.status for o in evaluate_all(evaluator, layouts, settings, prefix)]
 
 
 def stage_fleet(args, out):
@@ -209,8 +218,7 @@ def stage_fleet(args, out):
     held = [random_scenario(shape, args.first_seed + args.train + k) for k in range(args.held_out)]
     space = parse_space(None, shape)
     problem = FleetProblem(train, space)
-    evaluator = ProcessEvaluator(args.workers) if args.workers > 1 else LocalEvaluator()
-    try:
+    with _evaluator(args.workers) as evaluator:
         def progress(trial):
             if trial.number % 10 == 9:
                 print(f"  trial {trial.number + 1}: {trial.record['arrived']}/{trial.record['runs']} arrived "
@@ -222,7 +230,7 @@ def stage_fleet(args, out):
         rows = []
         for label, settings in (("default", {}), ("tuned", tuned)):
             for part, layouts in (("train", train), ("held-out", held)):
-                statuses = _success(layouts, settings, evaluator)
+                statuses = _success(layouts, settings, evaluator, f"{label}-{part}")
                 arrived = sum(s == "arrived" for s in statuses)
                 low, high = wilson(arrived, len(statuses))
                 counts = {s: statuses.count(s) for s in sorted(set(statuses))}
@@ -231,8 +239,6 @@ def stage_fleet(args, out):
                              "wilson95": [low, high], "statuses": counts, "settings": settings,
                              "budget": args.budget, "train": args.train, "held_out": args.held_out,
                              "first_seed": args.first_seed})
-    finally:
-        evaluator.close()
     for row in rows:
         row["wall_s"] = time.perf_counter() - started
         _emit(out, row)
@@ -249,12 +255,9 @@ def stage_paper(args, out):
     baseline = run_outcome(scenario)
     reference = reference_clearances(baseline)
     problem = ScenarioProblem(scenario, parse_space(None, scenario.shape), reference)
-    evaluator = ProcessEvaluator(args.workers) if args.workers > 1 else LocalEvaluator()
     started = time.perf_counter()
-    try:
+    with _evaluator(args.workers) as evaluator:
         run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize)
-    finally:
-        evaluator.close()
     best = run.best
     tuned = run_outcome(problem.scenarios(best.x)[0])
     assert run_cost(tuned, reference) == best.cost
@@ -279,6 +282,7 @@ def main(argv=None) -> int:
     parser.add_argument("--shape", default="4,3,7,7", help="N,n,q,z (single, fleet)")
     parser.add_argument("--scenarios", type=int, default=30, help="single: failing layouts to tune")
     parser.add_argument("--seed-limit", type=int, default=5000, help="single: scan at most this many seeds")
+    parser.add_argument("--seed-list", default=None, help="single: these layout seeds (comma-separated) instead of a scan")
     parser.add_argument("--seeds", type=int, default=20, help="cost: layouts per shape")
     parser.add_argument("--budget", type=int, default=200, help="candidates per search")
     parser.add_argument("--popsize", type=int, default=None)
