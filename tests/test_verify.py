@@ -202,6 +202,99 @@ def test_symbolic_check_sees_zero_and_nonzero(monkeypatch):
     assert masked.compare("f_i(2m+3)", 0, 1) == "nonzero"
 
 
+# ------------------------------------------------------------------ the paper's verdicts, pinned
+
+# Every row of the report at N = 2, n = 2, q = 1, z = 1 on the unaltered transcription:
+# (term, index) -> (verdict, cause, transcription, families that differ numerically).
+# What README "What the check finds in the paper" states, row by row; a printed term that is
+# "repaired" or mistyped in mmgen.printed changes a verdict, a cause or a family here.
+WALLS, ELLIPSES, RODS, OTHERS, LIMITS = "walls", "ellipses", "rods", "other robots", "limits"
+PINNED = {
+    ("f_i1", "-"): ("match", "", "printed", ()),
+    ("f_i2", "-"): ("match", "", "printed", ()),
+    **{("f_i(2m+3)", f"m={m}"): ("mismatch", "in rods", "reconstructed", (RODS,)) for m in range(3)},
+    **{("f_i(2m+4)", f"m={m}"): ("mismatch", "in ellipses, rods", "printed", (ELLIPSES, RODS)) for m in range(3)},
+    ("g_i0", "m=0"): ("match", "", "printed", ()),
+    ("g_i1", "m=1"): ("mismatch", "S_i,2n-1 where the derivative has S_i,2n-1^2", "printed", (LIMITS,)),
+    ("g_im", "m=2"): ("match", "", "printed", ()),
+    ("g_i(n+1)", "-"): ("match", "", "printed", ()),
+    **{("g_i(n+m+2)", f"m={m}"): ("match", "", "reconstructed", ()) for m in range(3)},
+    ("G_i1", "-"): ("mismatch", "inherited from f and g", "printed", None),
+    ("G_i(m+2)", "m=0"): ("mismatch", "chain rule through bodies 1..2 missing + inputs", "printed", None),
+    ("G_i(m+2)", "m=1"): ("mismatch", "chain rule through body 2 missing + inputs", "printed", None),
+    ("G_i(m+2)", "m=2"): ("mismatch", "inherited from f and g", "printed", None),
+    ("u_i1", "-"): ("mismatch", "inherited from G and g", "printed", None),
+    **{("u_i(m+2)", f"m={m}"): ("mismatch", "inherited from G and g", "printed", None) for m in range(3)},
+    ("Ldot", "formula, exact loop"): ("mismatch", "inherited from f and g", "printed", None),
+    ("Ldot", "formula, printed loop"): ("mismatch", "G_i(m+2) formula (+ its inputs)", "printed", None),
+}
+ALL_FAMILIES = (WALLS, ELLIPSES, RODS, OTHERS, LIMITS)
+
+
+def numeric_families(row):
+    """(differing, agreeing) families from the first diagnosis line 'differs in the A (..), B (..) part(s); C, D agree'."""
+    import re
+
+    line = next((d for d in row.diagnosis if d.startswith("differs in the ")), None)
+    if line is None:
+        return (), ALL_FAMILIES
+    differ, agree = line[len("differs in the "):].split("; ")
+    differ = tuple(re.sub(r" \(max rel [^)]*\)", "", part).strip() for part in re.sub(r" parts?$", "", differ).split(", "))
+    agree = tuple(part.strip() for part in agree[:-len(" agree")].split(", "))
+    return differ, agree
+
+
+def test_every_row_verdict_and_cause_on_the_paper_terms(paper_report):
+    rows = [r for r in paper_report.rows if r.check == "printed term"]
+    assert {(r.term, r.index) for r in rows} == set(PINNED)
+    assert len(rows) == len(PINNED)
+    for r in rows:
+        verdict, cause, transcription, families = PINNED[(r.term, r.index)]
+        assert (r.verdict, r.cause, r.transcription) == (verdict, cause, transcription), (r.term, r.index)
+        if verdict == "mismatch":
+            assert r.max_rel_error > 1e-3, (r.term, r.index)
+            if r.term != "Ldot":
+                assert r.robots == [1, 2] and r.mismatching_samples == r.samples == 20, (r.term, r.index)
+        else:
+            assert r.max_rel_error < 1e-10 and r.mismatching_samples == 0, (r.term, r.index)
+        if families is not None:
+            differ, agree = numeric_families(r)
+            assert differ == families, (r.term, r.index, differ)
+            assert set(differ) | set(agree) == set(ALL_FAMILIES) and not set(differ) & set(agree)
+
+
+def test_theorem_2_rows_pinned(paper_report):
+    t2 = {r.loop: r for r in paper_report.rows if r.check == "Theorem 2"}
+    assert set(t2) == {"exact", "printed"}
+    exact, printed_loop = t2["exact"], t2["printed"]
+    assert exact.verdict == "match" and exact.violations == 0 and exact.max_ldot < 0
+    assert exact.cause == f"max Ldot {exact.max_ldot:.3g}; Ldot > 0 at 0 states"
+    assert printed_loop.verdict == "mismatch" and printed_loop.violations > 0 and printed_loop.max_ldot > 0
+    assert printed_loop.cause == f"max Ldot {printed_loop.max_ldot:.3g}; Ldot > 0 at {printed_loop.violations} states"
+
+
+# sympy's verdict per (term, m) on the whole L and with one family's weights alone, at N = 2:
+# the other-robot (partner) summands, which need a second robot to exist, are zero everywhere.
+SYMBOLIC_TERMS = [("f_i1", None), ("f_i2", None)] + [(t, m) for m in range(3) for t in ("f_i(2m+3)", "f_i(2m+4)")] \
+    + [("g_i0", 0), ("g_i1", 1), ("g_im", 2), ("g_i(n+1)", None)] + [("g_i(n+m+2)", m) for m in range(3)]
+SYMBOLIC_NONZERO = {
+    None: {("f_i(2m+3)", m) for m in range(3)} | {("f_i(2m+4)", m) for m in range(3)} | {("g_i1", 1)},
+    OTHERS: set(),
+    ELLIPSES: {("f_i(2m+4)", m) for m in range(3)},
+}
+
+
+@pytest.mark.parametrize("family", [None, OTHERS, ELLIPSES], ids=["whole L", "other robots", "ellipses"])
+def test_symbolic_verdicts_pinned_at_two_robots(family):
+    shape = mmgen.Shape(*SMALL)
+    p, states = sampling.random_problem(shape, seed=1, states=1)
+    without = () if family is None else [f for f in verify.FAMILIES if f != family]
+    check = verify.SymbolicCheck(shape, p, states[0], without=without)
+    for term, m in SYMBOLIC_TERMS:
+        expected = "nonzero" if (term, m) in SYMBOLIC_NONZERO[family] else "zero"
+        assert [check.compare(term, i, m) for i in range(shape.N)] == [expected] * shape.N, (family, term, m)
+
+
 # ------------------------------------------------------------------ CLI
 
 CLI_SHAPE = ["--robots", "1", "--links", "2", "--ellipses", "1", "--rods", "1", "--samples", "8", "--steps", "4"]

@@ -1,0 +1,453 @@
+"""An independent oracle for mmgen's model, written from the paper, not from codegen/model.py.
+
+Sources, in the order the paper gives them (Singh, Sharma, Vanualailai, Prasad,
+Sections II-IV; restated in ../shared/paper/NOTES.md):
+- system (1): end-effector velocity of an n-link arm on a car-like platform;
+- equations (2)-(3): body centres with the factor 1/2^floor((m+1)/(k+1)) taken
+  literally (the OCR's floor(l/(k+1)) and floor((n+1)/(k+1)) read as NOTES.md does);
+- the protective circles r_0, r_k = l_k/2, r_n = l_n/2 + e3;
+- the avoidance functions W (walls), EO (ellipses), RO (rods, minimum distance
+  with the saturated lambda), MO (other robots), U (speed limits, written as the
+  paper's products (vmax - v)(vmax + v)/2), S (joints);
+- F_i, V_i and L of Section IV.A; the controllers of Theorem 1,
+  u = -(delta nu + G) / g with G the coefficients of nu in dL/dt through q.
+
+Where mmgen departs from the paper on purpose, the oracle follows the
+documented definition (README, the parameter table of the header):
+- ``limit_floor`` eps: the speed- and joint-limit barriers are weighted by
+  F_i + eps instead of F_i (eps = 0 is the paper's L).  The paper's own
+  F_i weighting makes those barriers vanish at the target; mmgen documents eps
+  as an opt-in variant, so the oracle implements F_i + eps.
+- the saturated lambda: the paper saturates lambda to [0, 1]; L is then a
+  function of x alone and its exact gradient is what the oracle differentiates
+  (by the complex step, through the saturation as a function of x).  mmgen
+  differentiates with lambda held fixed; by the envelope property the two agree
+  (interior: (x - c, y - d) is orthogonal to the rod; saturated: lambda is
+  constant), so no special case is needed here.
+- the paper's phi_muij is indexed here as phi[i, j, m, u]: body m of robot i
+  against body u of robot j, as the header documents; the j == i slots are unused.
+
+Everything is plain Python/numpy on scalars that may be complex, so that
+``gradient`` is the complex-step derivative (exact to rounding, no step-size
+trade-off); ``central_gradient`` is the finite-difference cross-check of it.
+The parameter vector is packed here from the layout the generated header
+documents (field order and index order), not from mmgen.layout.
+"""
+from __future__ import annotations
+
+import cmath
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+PI = math.pi
+COMPLEX_STEP = 1e-30
+
+
+# ---------------------------------------------------------------- problem data
+
+@dataclass
+class Problem:
+    """One problem, every quantity named as in the paper (0-based indices)."""
+
+    N: int
+    n: int
+    eta: tuple                 # (eta1, eta2)
+    l: np.ndarray              # (n+1,) l_0 platform length, l_1..l_n link lengths
+    b0: float                  # platform width
+    e: tuple                   # (e1, e2, e3)
+    vmax: float
+    phimax: float
+    wmax: np.ndarray           # (n,) links 1..n
+    eps: float                 # limit_floor
+    target: np.ndarray         # (N, 2)
+    ellipses: np.ndarray       # (q, 5): o1, o2, A, B, psi
+    rods: np.ndarray           # (z, 4): a1, b1, a2, b2
+    alpha: np.ndarray          # (N, B, 4): left, lower, right, upper wall of body m
+    gamma: np.ndarray          # (N, B, q)
+    sigma: np.ndarray          # (N, B, z)
+    phi: np.ndarray            # (N, N, B, B)
+    beta: np.ndarray           # (N, n+2)
+    xi: np.ndarray             # (N, 2n-1)
+    delta: np.ndarray          # (N, n+2)
+    name: str = field(default="oracle problem")
+
+    @property
+    def B(self):
+        return self.n + 1
+
+    @property
+    def q(self):
+        return len(self.ellipses)
+
+    @property
+    def z(self):
+        return len(self.rods)
+
+    @property
+    def shape(self):
+        return (self.N, self.n, self.q, self.z)
+
+    @property
+    def robot_size(self):
+        return 2 * self.n + 5
+
+    def with_(self, **changes):
+        return replace(self, **changes)
+
+
+def pack(P: Problem) -> np.ndarray:
+    """The parameter vector p in the field order the generated header documents."""
+    parts = [P.eta, P.l, [P.b0], P.e, [P.vmax], [P.phimax], P.wmax, [P.eps], P.target,
+             P.ellipses, P.rods, P.alpha, P.gamma, P.sigma, P.phi, P.beta, P.xi, P.delta]
+    return np.concatenate([np.asarray(part, dtype=float).ravel() for part in parts])
+
+
+def robot_state(P: Problem, x, i):
+    """(x_i, y_i, [th_i0..th_in], v_i, [w_i0..w_in]) from the flat state."""
+    s = P.robot_size
+    r = list(x[i * s:(i + 1) * s])
+    n = P.n
+    return r[0], r[1], r[2:n + 3], r[n + 3], r[n + 4:2 * n + 5]
+
+
+# ---------------------------------------------------------------- small helpers
+
+def _abs(value):
+    """|value| that the complex step passes through (sign of the real part)."""
+    return value if value.real >= 0 else -value
+
+
+def _saturate(value):
+    """The paper's saturation function of lambda onto [0, 1]."""
+    if value.real < 0:
+        return 0.0
+    if value.real > 1:
+        return 1.0
+    return value
+
+
+def _cos(value):
+    return cmath.cos(value) if isinstance(value, complex) else math.cos(value)
+
+
+def _sin(value):
+    return cmath.sin(value) if isinstance(value, complex) else math.sin(value)
+
+
+# ---------------------------------------------------------------- geometry (Section II)
+
+def absolute_angles(theta):
+    """S_k = sum_{p=0..k} th_p."""
+    out, total = [], 0.0
+    for th in theta:
+        total = total + th
+        out.append(total)
+    return out
+
+
+def body_centres(P: Problem, x, y, theta):
+    """Equations (2)-(3): x_im = x_i - sum_{k=m..n} l_k / 2^floor((m+1)/(k+1)) cos S_k."""
+    S = absolute_angles(theta)
+    centres = []
+    for m in range(P.n + 1):
+        cx, cy = x, y
+        for k in range(m, P.n + 1):
+            factor = 1.0 / 2 ** ((m + 1) // (k + 1))
+            cx = cx - P.l[k] * factor * _cos(S[k])
+            cy = cy - P.l[k] * factor * _sin(S[k])
+        centres.append((cx, cy))
+    return centres
+
+
+def radii(P: Problem):
+    """r_0 = sqrt((l_0 + 2 e1)^2 + (b_0 + 2 e2)^2) / 2, r_k = l_k / 2, r_n = l_n / 2 + e3."""
+    e1, e2, e3 = P.e
+    r = [0.5 * math.sqrt((P.l[0] + 2 * e1) ** 2 + (P.b0 + 2 * e2) ** 2)]
+    r += [P.l[k] / 2 for k in range(1, P.n)]
+    r.append(P.l[P.n] / 2 + e3)
+    return r
+
+
+def walls(P: Problem, c, r):
+    """W_4m+1..4m+4: left, lower, right, upper."""
+    eta1, eta2 = P.eta
+    return [c[0] - r, c[1] - r, eta1 - (r + c[0]), eta2 - (r + c[1])]
+
+
+def ellipse_value(c, r, ellipse):
+    """EO = ([(x-o1)cos psi + (y-o2)sin psi]^2/(A+r)^2 + [-(x-o1)sin psi + (y-o2)cos psi]^2/(B+r)^2 - 1)/2."""
+    o1, o2, A, B, psi = ellipse
+    a_hat = ((c[0] - o1) * math.cos(psi) + (c[1] - o2) * math.sin(psi)) ** 2 / (A + r) ** 2
+    b_hat = (-(c[0] - o1) * math.sin(psi) + (c[1] - o2) * math.cos(psi)) ** 2 / (B + r) ** 2
+    return 0.5 * (a_hat + b_hat - 1)
+
+
+def rod_value(c, r, rod):
+    """RO = ((x - c)^2 + (y - d)^2 - r^2)/2 at the closest point, lambda saturated."""
+    a1, b1, a2, b2 = rod
+    length_sq = (a2 - a1) ** 2 + (b2 - b1) ** 2
+    q1, q2 = (a2 - a1) / length_sq, (b2 - b1) / length_sq
+    lam = _saturate((c[0] - a1) * q1 + (c[1] - b1) * q2)
+    cx, cy = a1 + lam * (a2 - a1), b1 + lam * (b2 - b1)
+    return 0.5 * ((c[0] - cx) ** 2 + (c[1] - cy) ** 2 - r ** 2)
+
+
+def pair_value(c_a, r_a, c_b, r_b):
+    """MO = ((x_im - x_ju)^2 + (y_im - y_ju)^2 - (r_m + r_u)^2)/2."""
+    return 0.5 * ((c_a[0] - c_b[0]) ** 2 + (c_a[1] - c_b[1]) ** 2 - (r_a + r_b) ** 2)
+
+
+def speed_values(P: Problem, v, omega):
+    """U_i1, U_i2 (w_0 under vmax / rho_min, rho_min = l_0 / tan phi_max), U_i,m+2."""
+    w0max = P.vmax / (P.l[0] / math.tan(P.phimax))
+    values = [0.5 * (P.vmax - v) * (P.vmax + v), 0.5 * (w0max - omega[0]) * (w0max + omega[0])]
+    values += [0.5 * (P.wmax[m - 1] - omega[m]) * (P.wmax[m - 1] + omega[m]) for m in range(1, P.n + 1)]
+    return values
+
+
+def joint_values(P: Problem, theta):
+    """S_2m-3 = |th_m|, S_2m-2 = pi - |th_m| for m = 2..n; S_2n-1 = (pi/2 - th_1)(pi/2 + th_1)/2."""
+    values = []
+    for m in range(2, P.n + 1):
+        values += [_abs(theta[m]), PI - _abs(theta[m])]
+    values.append(0.5 * (PI / 2 - theta[1]) * (PI / 2 + theta[1]))
+    return values
+
+
+# ---------------------------------------------------------------- all avoidance values
+
+def robot_pairs(N):
+    return [(i, j) for i in range(N) for j in range(i + 1, N)]
+
+
+def avoidance(P: Problem, x, centres=None):
+    """Every avoidance value by family (dict of nested lists), and the body centres used."""
+    r = radii(P)
+    if centres is None:
+        centres = []
+        for i in range(P.N):
+            xi_, yi_, theta, _, _ = robot_state(P, x, i)
+            centres.append(body_centres(P, xi_, yi_, theta))
+    out = {"wall": [], "ellipse": [], "rod": [], "robot_pair": [], "speed": [], "joint": []}
+    for i in range(P.N):
+        _, _, theta, v, omega = robot_state(P, x, i)
+        out["wall"].append([walls(P, centres[i][m], r[m]) for m in range(P.B)])
+        out["ellipse"].append([[ellipse_value(centres[i][m], r[m], e) for e in P.ellipses]
+                               for m in range(P.B)])
+        out["rod"].append([[rod_value(centres[i][m], r[m], k) for k in P.rods] for m in range(P.B)])
+        out["speed"].append(speed_values(P, v, omega))
+        out["joint"].append(joint_values(P, theta))
+    for i, j in robot_pairs(P.N):
+        out["robot_pair"].append([[pair_value(centres[i][m], r[m], centres[j][u], r[u])
+                                   for u in range(P.B)] for m in range(P.B)])
+    return out, centres
+
+
+FAMILIES = ("wall", "ellipse", "rod", "robot_pair", "speed", "joint")
+
+
+def flat_avoidance(P: Problem, x):
+    """The avoidance values in the header's order (families as above, row-major)."""
+    values, _ = avoidance(P, x)
+    return np.array([v.real if isinstance(v, complex) else v
+                     for family in FAMILIES for v in np.ravel(np.asarray(values[family], dtype=complex))]).real
+
+
+def family_slices(P: Problem):
+    sizes = {"wall": P.N * P.B * 4, "ellipse": P.N * P.B * P.q, "rod": P.N * P.B * P.z,
+             "robot_pair": len(robot_pairs(P.N)) * P.B * P.B, "speed": P.N * (P.n + 2),
+             "joint": P.N * (2 * P.n - 1)}
+    out, start = {}, 0
+    for family in FAMILIES:
+        out[family] = slice(start, start + sizes[family])
+        start += sizes[family]
+    return out
+
+
+# ---------------------------------------------------------------- the Lyapunov function
+
+def lyapunov(P: Problem, x, centres=None, parts=False):
+    """L(x) of Section IV.A with the documented limit_floor:
+
+    L = sum_i { V_i + F_i [sum alpha/W + sum gamma/EO + sum sigma/RO + sum_{j != i} sum phi/MO]
+                + (F_i + eps) [sum beta/U + sum xi/S] }.
+    ``centres`` replaces equations (2)-(3) (independent body centres: the paper's f terms);
+    ``parts`` returns per robot (F_i, repulsion R_i, limit barriers R_i^lim) as well.
+    """
+    values, centres = avoidance(P, x, centres)
+    repulsion = [0.0] * P.N
+    for i in range(P.N):
+        for m in range(P.B):
+            repulsion[i] += sum(P.alpha[i, m, s] / values["wall"][i][m][s] for s in range(4))
+            repulsion[i] += sum(P.gamma[i, m, l] / values["ellipse"][i][m][l] for l in range(P.q))
+            repulsion[i] += sum(P.sigma[i, m, k] / values["rod"][i][m][k] for k in range(P.z))
+    for pair, (i, j) in enumerate(robot_pairs(P.N)):
+        for m in range(P.B):
+            for u in range(P.B):
+                MO = values["robot_pair"][pair][m][u]
+                repulsion[i] += P.phi[i, j, m, u] / MO      # body m of i against body u of j
+                repulsion[j] += P.phi[j, i, u, m] / MO      # and the same pair seen from j
+    total, F_all, R_lim_all = 0.0, [], []
+    for i in range(P.N):
+        xe, ye, _, v, omega = robot_state(P, x, i)
+        F = 0.5 * ((xe - P.target[i, 0]) ** 2 + (ye - P.target[i, 1]) ** 2)
+        V = F + 0.5 * (v ** 2 + sum(w ** 2 for w in omega))
+        R_lim = sum(P.beta[i, r] / values["speed"][i][r] for r in range(P.n + 2))
+        R_lim += sum(P.xi[i, s] / values["joint"][i][s] for s in range(2 * P.n - 1))
+        total += V + F * repulsion[i] + (F + P.eps) * R_lim
+        F_all.append(F)
+        R_lim_all.append(R_lim)
+    if parts:
+        return total, F_all, repulsion, R_lim_all
+    return total
+
+
+def complex_step(function, point, h=COMPLEX_STEP):
+    """d function / d point (a flat list of reals) by the complex step: Im f(x + ih e_k) / h."""
+    point = [complex(v) for v in point]
+    grad = np.empty(len(point))
+    for k in range(len(point)):
+        probe = list(point)
+        probe[k] = probe[k] + 1j * h
+        grad[k] = complex(function(probe)).imag / h
+    return grad
+
+
+def gradient(P: Problem, x):
+    """grad_x L, exact to rounding."""
+    return complex_step(lambda z: lyapunov(P, z), list(map(float, x)))
+
+
+def central_gradient(P: Problem, x, relative_step=1e-6):
+    x = np.asarray(x, dtype=float)
+    grad = np.empty(x.size)
+    for k in range(x.size):
+        h = relative_step * max(1.0, abs(x[k]))
+        up, down = x.copy(), x.copy()
+        up[k] += h
+        down[k] -= h
+        grad[k] = (lyapunov(P, list(up)) - lyapunov(P, list(down))) / (2 * h)
+    return grad
+
+
+# ---------------------------------------------------------------- system (1) and Theorem 1
+
+def velocity_map(P: Problem, theta):
+    """Rows (x, y, th_0..th_n) of qdot = J (v, w_0..w_n), system (1)."""
+    n = P.n
+    S = absolute_angles(theta)
+    J = np.zeros((n + 3, n + 2))
+    J[0, 0], J[1, 0] = math.cos(theta[0]), math.sin(theta[0])
+    for m in range(n + 1):
+        J[0, 1 + m] = -sum(P.l[k] * math.sin(S[k]) for k in range(m, n + 1))
+        J[1, 1 + m] = sum(P.l[k] * math.cos(S[k]) for k in range(m, n + 1))
+        J[2 + m, 1 + m] = 1.0
+    return J
+
+
+def g_terms(P: Problem, x):
+    """(g_i,n+1, g_i,n+2.., g_i,2n+2) per robot: dL/dv = g v, dL/dw_m = g w_m, in closed form.
+
+    L holds v only in V_i (v^2/2) and (F_i + eps) beta_i1 / U_i1, dU_i1/dv = -v, so
+    dL/dv = v (1 + (F_i + eps) beta_i1 / U_i1^2); likewise for every w_m.
+    """
+    out = []
+    for i in range(P.N):
+        xe, ye, _, v, omega = robot_state(P, x, i)
+        F = 0.5 * ((xe - P.target[i, 0]) ** 2 + (ye - P.target[i, 1]) ** 2)
+        U = speed_values(P, v, omega)
+        out.append(np.array([1 + (F + P.eps) * P.beta[i, r] / U[r] ** 2 for r in range(P.n + 2)]))
+    return out
+
+
+def controls_and_xdot(P: Problem, x, grad=None):
+    """Theorem 1's u = -(delta nu + G) / g and the closed-loop xdot of system (1)."""
+    grad = gradient(P, x) if grad is None else grad
+    x = np.asarray(x, dtype=float)
+    s, n = P.robot_size, P.n
+    g = g_terms(P, x)
+    u_all, xdot = [], np.empty(x.size)
+    for i in range(P.N):
+        _, _, theta, v, omega = robot_state(P, x, i)
+        nu = np.array([v] + list(omega))
+        J = velocity_map(P, theta)
+        G = J.T @ grad[i * s:i * s + n + 3]
+        u = -(P.delta[i] * nu + G) / g[i]
+        xdot[i * s:i * s + n + 3] = J @ nu
+        xdot[i * s + n + 3:(i + 1) * s] = u
+        u_all.append(u)
+    return np.concatenate(u_all), xdot
+
+
+# ---------------------------------------------------------------- random problems near the obstacles
+
+def random_problem(shape, seed, eps=None):
+    """A feasible problem where every ellipse and rod sits close to some body (so it matters).
+
+    Lengths, clearances, limits and every weight are distinct random numbers.
+    Returns (problem, state).
+    """
+    N, n, q, z = shape
+    rng = np.random.default_rng(seed)
+    B = n + 1
+    l = np.concatenate([[rng.uniform(0.7, 1.1)], rng.uniform(0.3, 0.7, n)])
+    reach = l.sum() + 1.0
+    cell = 2 * reach + 2.0
+    columns = max(1, math.ceil(math.sqrt(N)))
+    rows = math.ceil(N / columns)
+    eta = (columns * cell + 1.0, rows * cell + 1.5)
+    wmax = rng.uniform(0.8, 2.0, n)
+    base = Problem(
+        N=N, n=n, eta=eta, l=l, b0=rng.uniform(0.4, 0.7), e=tuple(rng.uniform(0.02, 0.15, 3)),
+        vmax=rng.uniform(1.0, 3.0), phimax=rng.uniform(0.4, 0.9), wmax=wmax,
+        eps=float(rng.uniform(0.2, 1.5)) if eps is None else eps,
+        target=np.zeros((N, 2)), ellipses=np.zeros((0, 5)), rods=np.zeros((0, 4)),
+        alpha=rng.uniform(0.01, 0.2, (N, B, 4)), gamma=rng.uniform(0.05, 1.0, (N, B, q)),
+        sigma=rng.uniform(0.05, 1.0, (N, B, z)), phi=rng.uniform(0.01, 0.3, (N, N, B, B)),
+        beta=rng.uniform(0.3, 3.0, (N, n + 2)), xi=rng.uniform(0.01, 0.3, (N, 2 * n - 1)),
+        delta=rng.uniform(0.5, 3.0, (N, n + 2)))
+    r = radii(base)
+    w0max = base.vmax * math.tan(base.phimax) / l[0]
+    for _attempt in range(500):
+        x = []
+        for i in range(N):
+            centre = np.array([(i % columns + 0.5) * cell, (i // columns + 0.5) * cell])
+            theta = [rng.uniform(-PI, PI), rng.uniform(-1.2, 1.2)]
+            theta += [rng.choice([-1, 1]) * rng.uniform(0.3, PI - 0.3) for _ in range(2, n + 1)]
+            xy = centre + rng.uniform(-0.5, 0.5, 2)
+            nu = [rng.uniform(-0.7, 0.7) * base.vmax, rng.uniform(-0.7, 0.7) * w0max]
+            nu += list(rng.uniform(-0.7, 0.7) * wmax)
+            x += [xy[0], xy[1], *theta, *nu]
+        x = np.array(x)
+        centres = [body_centres(base, *robot_state(base, x, i)[:3]) for i in range(N)]
+        ellipses = []
+        for _ in range(q):
+            i, m = rng.integers(N), rng.integers(B)
+            A, Bs, psi = rng.uniform(0.3, 1.2), rng.uniform(0.3, 1.2), rng.uniform(-PI, PI)
+            t, s = rng.uniform(-PI, PI), rng.uniform(1.15, 1.8)
+            u_ax = np.array([math.cos(psi), math.sin(psi)])
+            v_ax = np.array([-math.sin(psi), math.cos(psi)])
+            offset = s * ((A + r[m]) * math.cos(t) * u_ax + (Bs + r[m]) * math.sin(t) * v_ax)
+            o = np.array(centres[i][m]) - offset
+            ellipses.append([o[0], o[1], A, Bs, psi])
+        rods = []
+        for _ in range(z):
+            i, m = rng.integers(N), rng.integers(B)
+            angle, length = rng.uniform(-PI, PI), rng.uniform(0.5, 2.0)
+            d = np.array([math.cos(angle), math.sin(angle)])
+            normal = np.array([-d[1], d[0]])
+            along = rng.choice([rng.uniform(0.15, 0.85), rng.uniform(-0.6, -0.1), rng.uniform(1.1, 1.6)])
+            gap = rng.uniform(1.3, 2.2) * r[m]
+            start = np.array(centres[i][m]) - along * length * d - gap * normal
+            rods.append([*start, *(start + length * d)])
+        targets = []
+        for i in range(N):
+            targets.append(np.array(centres[i][0]) + rng.uniform(2.0, 5.0) * np.array(
+                [math.cos(a := rng.uniform(-PI, PI)), math.sin(a)]))
+        P = base.with_(ellipses=np.array(ellipses).reshape(q, 5), rods=np.array(rods).reshape(z, 4),
+                       target=np.array(targets))
+        if flat_avoidance(P, x).min() > 1e-3:
+            return P, x
+    raise RuntimeError(f"no feasible oracle problem for shape {shape}, seed {seed}")
