@@ -104,6 +104,27 @@ def pack(P: Problem) -> np.ndarray:
     return np.concatenate([np.asarray(part, dtype=float).ravel() for part in parts])
 
 
+def unpack(shape, p, name="unpacked") -> Problem:
+    """The inverse of pack for shape (N, n, q, z): a Problem from a parameter vector."""
+    N, n, q, z = shape
+    B = n + 1
+    sizes = [("eta", (2,)), ("l", (B,)), ("b0", ()), ("e", (3,)), ("vmax", ()), ("phimax", ()), ("wmax", (n,)),
+             ("eps", ()), ("target", (N, 2)), ("ellipses", (q, 5)), ("rods", (z, 4)), ("alpha", (N, B, 4)),
+             ("gamma", (N, B, q)), ("sigma", (N, B, z)), ("phi", (N, N, B, B)), ("beta", (N, n + 2)),
+             ("xi", (N, 2 * n - 1)), ("delta", (N, n + 2))]
+    p = np.asarray(p, dtype=float)
+    values, start = {}, 0
+    for key, dims in sizes:
+        size = int(np.prod(dims)) if dims else 1
+        chunk = p[start:start + size]
+        values[key] = float(chunk[0]) if not dims else chunk.reshape(dims).copy()
+        start += size
+    if start != p.size:
+        raise ValueError(f"parameter vector of {p.size} values, the documented layout of {shape} holds {start}")
+    values["eta"], values["e"] = tuple(values["eta"]), tuple(values["e"])
+    return Problem(N=N, n=n, name=name, **values)
+
+
 def robot_state(P: Problem, x, i):
     """(x_i, y_i, [th_i0..th_in], v_i, [w_i0..w_in]) from the flat state."""
     s = P.robot_size

@@ -1,6 +1,7 @@
 """The generator as a user meets it: the CLI, the Python API, the emitted files."""
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import subprocess
@@ -70,9 +71,28 @@ def test_cli_generates_compiles_and_reuses(tmp_path):
     folder = out / "mm_N2_n2_q1_z1"
     for name in ("mm_N2_n2_q1_z1.h", "mm_N2_n2_q1_z1.c", "mm_N2_n2_q1_z1.py",
                  "mm_N2_n2_q1_z1_layout.json", "libmm_N2_n2_q1_z1.so"):
-        assert (folder / name).stat().st_size > 0, name
         assert name in first.stdout or name.startswith("lib")
     assert "compiled libmm_N2_n2_q1_z1.so" in first.stdout
+    # what was written works: the standalone wrapper loads the library beside it and
+    # computes L and xdot of an independent oracle problem
+    import importlib.util
+
+    import oracle
+
+    spec = importlib.util.spec_from_file_location("cli_written_wrapper", folder / "mm_N2_n2_q1_z1.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    written = module.Solver()
+    P, x = oracle.random_problem((2, 2, 1, 1), seed=4)
+    assert written.lyapunov(x, oracle.pack(P)) == pytest.approx(oracle.lyapunov(P, x), rel=1e-12)
+    np.testing.assert_allclose(written.rhs(x, oracle.pack(P)), oracle.controls_and_xdot(P, x)[1], rtol=1e-10,
+                               atol=1e-12)
+    layout = json.loads((folder / "mm_N2_n2_q1_z1_layout.json").read_text())
+    fields = [(f["name"], f["offset"], f["size"]) for f in layout["parameters"]]
+    names = ["eta", "link_length", "platform_width", "clearance", "vmax", "phi_max", "wmax", "limit_floor", "target",
+             "ellipse", "rod", "alpha", "gamma", "sigma", "phi", "beta", "xi", "delta"]
+    sizes = [2, 3, 1, 3, 1, 1, 2, 1, 4, 5, 4, 24, 6, 6, 36, 8, 6, 8]     # N = 2, n = 2, q = z = 1, B = 3
+    assert fields == [(name, sum(sizes[:k]), size) for k, (name, size) in enumerate(zip(names, sizes))]
     second = run_mmgen("--links", 2, "--robots", 2, "--ellipses", 1, "--rods", 1, "--output", out)
     assert second.returncode == 0
     assert "up to date" in second.stdout
@@ -109,7 +129,10 @@ def test_python_api_returns_a_loaded_solver(tmp_path):
     shape = mmgen.Shape(1, 2, 1, 0)
     p, (x,) = sampling.random_problem(shape, seed=0)
     assert solver.rhs(x, p).shape == (shape.state_size,)
-    assert solver.report.library.exists()
+    import oracle
+
+    P = oracle.unpack(shape.as_tuple(), p)
+    np.testing.assert_allclose(solver.rhs(x, p), oracle.controls_and_xdot(P, x)[1], rtol=1e-10, atol=1e-12)
     again = mmgen.solver(robots=1, links=2, ellipses=1, rods=0, output=tmp_path)
     assert again.report.rebuilt is False
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from conftest import run_mmgen
 from mmgen.layout import parameter_layout
 from mmgen.runtime import plots
 from mmgen.runtime.scenario import Scenario, random_scenario, scenario_to_toml
+from mmgen.runtime import simulate as simulate_module
 from mmgen.runtime.simulate import SimulationResult, simulate
 
 SHAPE = (2, 2, 1, 1)
@@ -117,14 +119,72 @@ def test_plot_run_writes_every_figure(run, tmp_path):
     assert names == ["workspace.png", "lyapunov.png", "clearances.png"] + [
         f"robot{r}_{kind}.png" for r in (1, 2) for kind in PER_ROBOT]
     for path in paths:
-        assert path.exists() and path.stat().st_size > 10_000, path
         with Image.open(path) as image:
             assert image.format == "PNG"
             kind = {"workspace.png": "workspace", "clearances.png": "clearances"}.get(path.name, "series")
             assert image.size == expected_pixels(kind), path.name
-            pixels = np.asarray(image.convert("RGB"))
-            drawn = np.mean(np.any(pixels < 200, axis=2))
-            assert drawn > 0.01, f"{path.name} is nearly blank ({drawn:.3%} dark pixels)"
+
+
+@pytest.fixture
+def drawn_figures(monkeypatch):
+    """Every Figure the plots module saves, by file name (the saving itself still happens)."""
+    figures = {}
+    save = plots._save
+
+    def capture(figure, path):
+        figures[Path(path).name] = figure
+        return save(figure, path)
+
+    monkeypatch.setattr(plots, "_save", capture)
+    return figures
+
+
+def curves(figure):
+    return [line for ax in figure.axes for line in ax.get_lines() if not line.get_label().startswith("_")]
+
+
+def test_workspace_png_has_each_robots_path_where_the_saved_trajectory_says(run, tmp_path, drawn_figures):
+    """Map the saved end-effector positions through the axes into pixels; the robot's colour must be there."""
+    path = plots.plot_workspace(run, tmp_path / "workspace.png")
+    ax = drawn_figures["workspace.png"].axes[0]
+    pixels = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    height = pixels.shape[0]
+    shape = run.scenario.shape
+    for i in range(shape.N):
+        colour = np.round(np.array(plots.robot_colour(i)[:3]) * 255).astype(int)
+        x, y = plots.end_effector_path(shape, run.states, i)
+        np.testing.assert_array_equal(x, run.states[:, i * shape.robot_state_size])
+        # skip the name label at the start and the target disk (drawn over the path's end)
+        target = run.scenario.view().target(i)
+        away = np.hypot(x - target[0], y - target[1]) > 2 * run.scenario.target_radius[i]
+        points = ax.transData.transform(np.column_stack([x, y])[away][5::5])
+        assert len(points) >= 5
+        hits = 0
+        for px, py in points:
+            col, row = int(round(px)), int(round(height - py))
+            patch = pixels[row - 2:row + 3, col - 2:col + 3].reshape(-1, 3)
+            hits += bool(np.any(np.all(np.abs(patch - colour) <= 12, axis=1)))
+        assert hits >= 0.9 * len(points), f"robot {i + 1}: its colour at {hits} of {len(points)} path points"
+        # and not where robot i never went: the path mirrored through the workspace centre
+        eta1, eta2 = run.scenario.view().eta
+        mirrored = ax.transData.transform(np.column_stack([eta1 - x, eta2 - y])[away][5::5])
+        misses = sum(bool(np.any(np.all(np.abs(pixels[int(round(height - py)) - 2:int(round(height - py)) + 3,
+                                                      int(round(px)) - 2:int(round(px)) + 3].reshape(-1, 3)
+                                                 - colour) <= 12, axis=1))) for px, py in mirrored)
+        assert misses < 0.5 * len(mirrored)
+
+
+def test_lyapunov_and_clearance_figures_plot_the_saved_series(run, tmp_path, drawn_figures):
+    plots.plot_lyapunov(run, tmp_path / "lyapunov.png")
+    plots.plot_clearances(run, tmp_path / "clearances.png")
+    (line,) = [c for c in curves(drawn_figures["lyapunov.png"]) if len(c.get_xdata()) == len(run.t)][:1]
+    np.testing.assert_array_equal(line.get_xdata(), run.t)
+    np.testing.assert_array_equal(line.get_ydata(), run.lyapunov)
+    figure = drawn_figures["clearances.png"]
+    plotted = [np.asarray(c.get_ydata(), float) for c in figure.axes[0].get_lines()] if len(figure.axes) == 1 else [
+        np.asarray(c.get_ydata(), float) for ax in figure.axes for c in ax.get_lines()]
+    for family, series in run.clearance.items():
+        assert any(len(y) == len(series) and np.array_equal(y, series) for y in plotted), family
 
 
 def test_workspace_figure_shows_each_robot_in_its_colour(run, tmp_path):
@@ -138,7 +198,6 @@ def test_workspace_figure_shows_each_robot_in_its_colour(run, tmp_path):
 
 def test_animation_is_a_small_gif_of_moving_robots(run, tmp_path):
     path = plots.animate_run(run, tmp_path / "anim" / "run.gif", max_frames=24)
-    assert path.exists() and path.stat().st_size > 10_000
     with Image.open(path) as gif:
         assert gif.format == "GIF"
         assert gif.n_frames == 24
@@ -172,7 +231,10 @@ def test_simulate_command_writes_the_figures_and_the_animation(solver_dir, tmp_p
     for path in figures.iterdir():
         with Image.open(path) as image:
             assert image.format == ("GIF" if path.suffix == ".gif" else "PNG")
-            assert path.stat().st_size > 10_000
+    # the files show the saved run: redrawn from run.npz they are the same bytes
+    saved = simulate_module.load_result(tmp_path / "run.npz")
+    for name, draw in (("workspace.png", plots.plot_workspace), ("lyapunov.png", plots.plot_lyapunov)):
+        assert draw(saved, tmp_path / name).read_bytes() == (figures / name).read_bytes(), name
 
 
 def test_same_run_gives_byte_identical_files(run, tmp_path):

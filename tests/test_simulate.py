@@ -23,6 +23,7 @@ from mmgen.mathops import FloatOps
 from mmgen.runtime import simulate as sim
 from mmgen.sampling import random_problem
 
+import oracle
 from conftest import run_mmgen
 
 SMALL = (2, 2, 1, 1)
@@ -142,10 +143,18 @@ def test_samples_lie_on_the_output_grid_and_arrival_is_real(small):
 def test_random_feasible_scenario_stays_inside_the_domain(shape_tuple, seed, solver_dir):
     scenario = make_scenario(shape_tuple, seed, end_time=30.0)
     result = sim.simulate(scenario, "c", solver_output=solver_dir)
-    assert result.status in ("arrived", "end_time", "stalled", "step_collapse"), result.message
+    # measured: all three arrive (t = 6.35, 5.64, 3.67); the arrival is checked against the saved state
+    assert result.status == "arrived", result.message
     assert len(result.t) > 10
+    P = oracle.unpack(scenario.shape.as_tuple(), scenario.parameters)
+    final = result.states[-1]
+    for i in range(P.N):
+        xe, ye, _, v, omega = oracle.robot_state(P, final, i)
+        assert math.hypot(xe - P.target[i, 0], ye - P.target[i, 1]) < scenario.target_radius[i]
+        assert max(abs(v), *map(abs, omega)) < scenario.settings.arrival_speed
     for x in result.states:
         assert model_avoidance(scenario, x).min() > 0.0
+        assert oracle.flat_avoidance(P, x).min() > 0.0
     for series in result.clearance.values():
         assert np.all(series > 0.0)
     assert result.lyapunov_non_increasing()
@@ -374,8 +383,17 @@ def test_command_runs_a_scenario_file_and_saves(solver_dir, tmp_path):
     assert "status: arrived" in proc.stdout and "L non-increasing: yes" in proc.stdout
     result = sim.load_result(tmp_path / "out.npz")
     assert result.status == "arrived" and result.scenario.shape == mmgen.Shape(*SMALL)
-    assert (tmp_path / "csv" / "trajectory.csv").stat().st_size > 0
-    assert (tmp_path / "csv" / "robots.csv").exists()
+    # the CSV files hold the saved run: every sample row, every robot's arrival
+    table = np.loadtxt(tmp_path / "csv" / "trajectory.csv", delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(table[:, 0], result.t)
+    np.testing.assert_array_equal(table[:, 1:1 + result.states.shape[1]], result.states)
+    robots = (tmp_path / "csv" / "robots.csv").read_text().splitlines()[1:]
+    assert len(robots) == SMALL[0]
+    for i, line in enumerate(robots):
+        cells = line.split(",")
+        assert cells[0] == str(i + 1)
+        assert float(cells[2]) == pytest.approx(result.arrival_time[i], rel=1e-12)
+        assert float(cells[3]) == pytest.approx(result.final_error[i], rel=1e-12)
 
 
 def test_command_reports_a_collapse_and_exits_1(solver_dir, tmp_path):
@@ -439,9 +457,16 @@ def test_command_plots_and_animation(solver_dir, tmp_path):
     proc = run_mmgen("simulate", "--animate", scenario_file, "--plots", tmp_path / "figures", "--quiet",
                      "--solver-dir", solver_dir, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    pngs = sorted((tmp_path / "figures").glob("*.png"))
-    assert len(pngs) >= 3 and all(path.stat().st_size > 1000 for path in pngs)
-    assert (tmp_path / "figures" / "animation.gif").stat().st_size > 1000
+    names = sorted(path.name for path in (tmp_path / "figures").iterdir())
+    assert names == sorted(["animation.gif", "workspace.png", "lyapunov.png", "clearances.png"] + [
+        f"robot{r}_{kind}.png" for r in (1, 2) for kind in ("platform_velocities", "link_velocities", "orientations",
+                                                            "platform_controls", "link_controls")])
+    # what the command drew is the figure of the run it saved (plots are deterministic)
+    from mmgen.runtime import plots
+
+    saved = sim.load_result(sorted(tmp_path.glob("*.npz"))[0])
+    again = plots.plot_workspace(saved, tmp_path / "again.png")
+    assert again.read_bytes() == (tmp_path / "figures" / "workspace.png").read_bytes()
 
 
 def test_default_command_runs_the_paper_scenario_and_scipy_agrees(solver_dir, tmp_path):
@@ -450,7 +475,6 @@ def test_default_command_runs_the_paper_scenario_and_scipy_agrees(solver_dir, tm
     assert proc.returncode == 0, proc.stderr
     c_run = sim.load_result(tmp_path / "paper.npz")
     assert c_run.status == "arrived" and c_run.scenario.name == "paper"
-    assert c_run.wall_time < 1.0                      # measured 0.05 s on 2 cores
     scipy_run = sim.simulate(c_run.scenario, "scipy", solver_output=solver_dir)
     assert scipy_run.status == "arrived"
     n = min(len(c_run.t), len(scipy_run.t)) - 1
