@@ -1,0 +1,140 @@
+"""A saved run read back is the same run: every field of SimulationResult, for every way a run ends.
+
+The comparison walks dataclasses.fields(SimulationResult) (and the scenario and its
+settings inside it), so a field added later is compared too, and one that
+save_npz drops or load_result rebuilds differently fails here: arrays bit for
+bit with their shapes and dtype kinds, dicts key by key, NaN where NaN was.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import mmgen
+import oracle
+from mmgen.runtime import simulate as sim
+from mmgen.runtime.scenario import RunSettings, Scenario
+from mmgen.sampling import random_problem
+
+from test_integrator_rules import wall_case
+
+
+def assert_same(saved, loaded, where="result"):
+    if dataclasses.is_dataclass(saved) and not isinstance(saved, type):
+        assert type(loaded) is type(saved), where
+        for f in dataclasses.fields(saved):
+            assert_same(getattr(saved, f.name), getattr(loaded, f.name), f"{where}.{f.name}")
+    elif isinstance(saved, dict):
+        assert isinstance(loaded, dict), where
+        assert list(loaded) == list(saved), where
+        for key in saved:
+            assert_same(saved[key], loaded[key], f"{where}[{key!r}]")
+    elif isinstance(saved, np.ndarray) or isinstance(loaded, np.ndarray):
+        a, b = np.asarray(saved), np.asarray(loaded)
+        assert a.shape == b.shape, (where, a.shape, b.shape)
+        assert a.dtype.kind == b.dtype.kind or {a.dtype.kind, b.dtype.kind} <= {"i", "f"}, (where, a.dtype, b.dtype)
+        if a.dtype.kind in "fc":
+            np.testing.assert_array_equal(a, b, err_msg=where)
+        else:
+            assert a.tolist() == b.tolist(), where
+    elif isinstance(saved, (list, tuple)):
+        assert len(loaded) == len(saved), where
+        for k, (a, b) in enumerate(zip(saved, loaded)):
+            assert_same(a, b, f"{where}[{k}]")
+    elif isinstance(saved, float) and math.isnan(saved):
+        assert isinstance(loaded, float) and math.isnan(loaded), where
+    else:
+        assert loaded == saved, (where, saved, loaded)
+        assert type(loaded) is type(saved) or {type(loaded), type(saved)} <= {int, float}, (where, type(saved))
+
+
+def small_scenario(seed=0, **settings):
+    shape = mmgen.Shape(2, 2, 1, 1)
+    p, (x0,) = random_problem(shape, seed=seed)
+    values = dict(end_time=40.0, rtol=1e-6, atol=1e-9, output_interval=0.1, arrival_speed=0.02)
+    values.update(settings)
+    return Scenario(name=f"roundtrip-{seed}", description="a random feasible problem", shape=shape, parameters=p,
+                    initial_state=x0, target_radius=np.full(shape.N, 0.2), settings=RunSettings(**values))
+
+
+def crossing_scenario(end_time=30.0):
+    """Robot 2's w_0 runs into its speed limit after arrival (tests/test_simulate.py CROSSING): step_collapse."""
+    shape = mmgen.Shape(2, 3, 1, 1)
+    p, (x0,) = random_problem(shape, seed=0)
+    return Scenario(name="collapse", description="", shape=shape, parameters=p, initial_state=x0,
+                    target_radius=np.full(2, 0.2),
+                    settings=RunSettings(end_time=end_time, rtol=1e-6, atol=1e-9, output_interval=0.1,
+                                         arrival_speed=0.02))
+
+
+def outside_scenario():
+    scenario = small_scenario()
+    x0 = scenario.initial_state.copy()
+    x0[5] = 10.0                                  # robot 1 v far above vmax
+    return dataclasses.replace(scenario, initial_state=x0, name="outside")
+
+
+class InterruptAfter:
+    def __init__(self, n):
+        self.n, self.count = n, 0
+
+    def update(self, value):
+        self.count += 1
+        if self.count == self.n:
+            raise KeyboardInterrupt
+
+
+CASES = {
+    "arrived": (small_scenario, {}),
+    "end_time": (lambda: crossing_scenario(end_time=1.0), {}),
+    "step_collapse": (crossing_scenario, {}),
+    "left_domain": (outside_scenario, {}),
+    "stalled": (lambda: wall_case(1e-2)[1], {}),
+    "interrupted": (small_scenario, {"progress": InterruptAfter(2), "chunk_steps": 20}),
+}
+
+
+@pytest.mark.parametrize("method", ["c", "scipy"])
+@pytest.mark.parametrize("status", list(CASES))
+def test_saved_run_reads_back_field_for_field(solver_dir, tmp_path, status, method):
+    make, options = CASES[status]
+    if method == "scipy":
+        options = {k: v for k, v in options.items() if k != "chunk_steps"}
+        if "progress" in options:
+            options["progress"] = InterruptAfter(2)
+    result = sim.simulate(make(), method, solver_output=solver_dir, **options)
+    assert result.status == status, result.message
+    if status != "arrived":
+        assert result.message
+    loaded = sim.load_result(result.save_npz(tmp_path / "run.npz"))
+    assert_same(result, loaded)
+    assert loaded.summary() == result.summary()
+    # and saving what was loaded writes the same arrays again
+    again = sim.load_result(loaded.save_npz(tmp_path / "again.npz"))
+    assert_same(result, again)
+
+
+def test_the_comparison_sees_a_dropped_or_altered_field(solver_dir, tmp_path):
+    """The walk above is not vacuous: a changed nested value, a NaN lost, a missing key each fail it."""
+    result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
+    loaded = sim.load_result(result.save_npz(tmp_path / "run.npz"))
+    for change in (lambda r: r.statistics.update(accepted=-1),
+                   lambda r: r.scenario.parameters.__setitem__(0, r.scenario.parameters[0] + 1e-12),
+                   lambda r: r.clearance.pop(next(iter(r.clearance))),
+                   lambda r: r.arrival_time.__setitem__(0, 0.0 if math.isnan(r.arrival_time[0]) else math.nan)):
+        altered = sim.load_result(result.save_npz(tmp_path / "x.npz"))
+        change(altered)
+        with pytest.raises(AssertionError):
+            assert_same(loaded, altered)
+
+
+def test_saved_states_are_judged_inside_the_domain_by_the_oracle(solver_dir, tmp_path):
+    """The failed run's saved samples (collapse after arrival) all lie inside the domain of L."""
+    scenario = crossing_scenario()
+    loaded = sim.load_result(sim.simulate(scenario, "c", solver_output=solver_dir).save_npz(tmp_path / "c.npz"))
+    P = oracle.unpack(scenario.shape.as_tuple(), loaded.scenario.parameters)
+    assert min(oracle.flat_avoidance(P, x).min() for x in loaded.states) > 0
+    assert loaded.failure["family"] == "speed" and loaded.failure["robots"] == [2]
