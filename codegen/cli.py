@@ -29,6 +29,7 @@ SUBCOMMANDS = {
                       "write a scenario's parameter vector and initial state for C programs"),
     "campaign": ("mmgen.runtime.campaign.cli", "add_arguments", "run",
                  "many runs from one campaign file, here or on a Dask cluster, into a Parquet table"),
+    "tune": ("mmgen.runtime.tuning.cli", "add_arguments", "run", "find the weights that bring every robot home"),
 }
 
 EXIT_USAGE = exits.USAGE   # kept for the subcommands that import it from here
