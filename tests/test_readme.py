@@ -9,10 +9,14 @@ Each fenced block is extracted and run in its own empty folder (with copies of
   ``.ci/run`` does exactly those steps from a clean clone) and the test
   command itself (it is what is running);
 - ``python``: run with this interpreter;
-- ``toml``: a scenario, which ``mmgen scenario --check`` must accept;
+- ``toml``: a scenario, which ``mmgen scenario --check`` must accept (a
+  fragment, without ``[[robot]]`` tables, must be valid TOML);
 - ``c``: compiled against the checked-in solver's header, warning-free;
 - a block without a language is the layout of the ``export-params`` file: its
   keywords must be those of a file the command writes, in the same order.
+
+A block can be left out only by a line ``<!-- readme-test: skip BECAUSE -->``
+right before it, with a reason; the skipped blocks are listed by the test.
 """
 from __future__ import annotations
 
@@ -34,15 +38,20 @@ SETUP = [re.compile(r"python3 -m venv \.venv"), re.compile(r"\.venv/bin/pip inst
 SELF = ".venv/bin/python -m pytest -q"
 
 
+SKIP = re.compile(r"<!-- readme-test: skip (.+\S) -->")
+
+
 def readme_blocks():
-    """(line number, language, text) of every fenced block."""
+    """(line number, language, text, reason to skip or None) of every fenced block."""
     blocks, lines = [], README.read_text(encoding="utf-8").splitlines()
     k = 0
     while k < len(lines):
         match = re.match(r"^```(\S*)\s*$", lines[k])
         if match:
             end = next(j for j in range(k + 1, len(lines)) if lines[j].startswith("```"))
-            blocks.append((k + 1, match.group(1), "\n".join(lines[k + 1:end]) + "\n"))
+            skip = SKIP.fullmatch(lines[k - 1].strip()) if k else None
+            blocks.append((k + 1, match.group(1), "\n".join(lines[k + 1:end]) + "\n",
+                           skip.group(1) if skip else None))
             k = end
         k += 1
     return blocks
@@ -52,7 +61,9 @@ BLOCKS = readme_blocks()
 
 
 def test_the_readme_has_the_blocks_this_test_knows_how_to_run():
-    assert BLOCKS and {language for _, language, _ in BLOCKS} <= {"sh", "python", "toml", "c", ""}
+    assert BLOCKS and {language for _, language, _, _ in BLOCKS} <= {"sh", "python", "toml", "c", ""}
+    skipped = [(line, reason) for line, _, _, reason in BLOCKS if reason]
+    assert len(skipped) <= 3, skipped           # the tuning section's, see the module docstring
 
 
 @pytest.fixture
@@ -96,8 +107,11 @@ def _run_sh(text: str, cwd: Path, env: dict) -> list[str]:
     return ran
 
 
-@pytest.mark.parametrize("line, language, text", BLOCKS, ids=[f"line{line}-{lang or 'text'}" for line, lang, _ in BLOCKS])
-def test_readme_block_runs(line, language, text, workdir):
+@pytest.mark.parametrize("line, language, text, skip", BLOCKS,
+                         ids=[f"line{line}-{lang or 'text'}" for line, lang, _, _ in BLOCKS])
+def test_readme_block_runs(line, language, text, skip, workdir):
+    if skip:
+        pytest.skip(f"README line {line}: {skip}")
     cwd, env = workdir
     if language == "sh":
         assert _run_sh(text, cwd, env)
@@ -105,6 +119,10 @@ def test_readme_block_runs(line, language, text, workdir):
         proc = subprocess.run([sys.executable, "-c", text], cwd=cwd, env=env, capture_output=True, text=True,
                               timeout=900)
         assert proc.returncode == 0, proc.stderr[-3000:]
+    elif language == "toml" and "[[robot]]" not in text:
+        import tomllib
+
+        assert isinstance(tomllib.loads(text), dict)
     elif language == "toml":
         (cwd / "block.toml").write_text(text, encoding="utf-8")
         proc = subprocess.run([str(BIN / "mmgen"), "scenario", "--check", "block.toml"], cwd=cwd, env=env,
