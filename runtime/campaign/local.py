@@ -66,11 +66,12 @@ def run_one(spec, solver_output=None) -> dict:
             if problems:
                 return error_row(spec, "invalid scenario: " + "; ".join(problems), time.perf_counter() - started,
                                  worker)
+        built = time.perf_counter() - started
         ensure_solver(scenario.shape, solver_output)
         result = simulate(scenario, solver_output=solver_output, **spec.simulate_options)
         if result.status == "interrupted":
             raise RunInterrupted(spec.run_id)
-        row = row_from_result(spec, result, time.perf_counter() - started, worker)
+        row = row_from_result(spec, result, time.perf_counter() - started, worker, built)
         if spec.record == "all" or (spec.record == "failures" and not row["success"]):
             row["_result"] = _npz_bytes(result)
         return row

@@ -34,8 +34,11 @@ What the numbers are (read from the whole run, not from printed output):
   end-effector at the start and the end; ``workspace_x``, ``workspace_y``: the
   workspace size (for failure maps over runs with different workspaces).
 
-:data:`TIMING` columns differ between two runs of the same campaign (wall
-times, the worker); everything else is a function of the campaign file.
+:data:`TIMING` columns differ between two runs of the same campaign:
+``wall_time`` (the integration, timed inside simulate), ``build_time``
+(making and checking the run's scenario), ``run_time`` (the whole of
+``run_one``), ``worker`` (host:pid); everything else is a function of the
+campaign file.
 """
 from __future__ import annotations
 
@@ -77,7 +80,7 @@ OUTCOME = ([("status", _S), ("message", _S), ("success", _B), ("robots_arrived",
               ("steps", _I), ("rejections", _I), ("rhs_calls", _I),
               ("start_x", _FL), ("start_y", _FL), ("final_x", _FL), ("final_y", _FL),
               ("workspace_x", _F), ("workspace_y", _F)])
-TIMING_COLUMNS = [("wall_time", _F), ("run_time", _F), ("worker", _S)]
+TIMING_COLUMNS = [("wall_time", _F), ("build_time", _F), ("run_time", _F), ("worker", _S)]
 TIMING = tuple(name for name, _ in TIMING_COLUMNS)
 FIXED = tuple(name for name, _ in IDENTITY + OUTCOME + TIMING_COLUMNS)
 
@@ -123,7 +126,7 @@ def _floats(values) -> list:
     return [float(v) for v in np.asarray(values, dtype=float).ravel()]
 
 
-def row_from_result(spec, result, run_time: float, worker: str) -> dict:
+def row_from_result(spec, result, run_time: float, worker: str, build_time: float | None = None) -> dict:
     """The row of one finished run (``result``: a SimulationResult of ``spec.scenario()``)."""
     scenario = result.scenario
     shape = scenario.shape
@@ -167,7 +170,7 @@ def row_from_result(spec, result, run_time: float, worker: str) -> dict:
                start_x=_floats(x0[0::rs]), start_y=_floats(x0[1::rs]),
                final_x=_floats(x_end[0::rs]), final_y=_floats(x_end[1::rs]),
                workspace_x=float(eta[0]), workspace_y=float(eta[1]),
-               wall_time=float(result.wall_time), run_time=run_time, worker=worker)
+               wall_time=float(result.wall_time), build_time=build_time, run_time=run_time, worker=worker)
     return row
 
 
