@@ -98,17 +98,19 @@ def _wait_for(predicate, timeout=60.0):
 
 
 def test_ctrl_c_keeps_the_rows_and_resume_finishes(tmp_path, solver_dir):
-    (tmp_path / "c.toml").write_text(PAPER_SIZED.replace("RUNS", "100"))
+    (tmp_path / "c.toml").write_text(PAPER_SIZED.replace("RUNS", "40"))
     out = tmp_path / "out"
     env = dict(os.environ, MMGEN_CACHE_DIR=str(solver_dir))
     mmgen = Path(sys.executable).parent / "mmgen"
     command = [str(mmgen), "campaign", str(tmp_path / "c.toml"), "-o", str(out), "--workers", "2",
                "--batch-size", "2"]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    # its own process group, interrupted as a terminal's Ctrl-C does it: every process of the group
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                               start_new_session=True)
     try:
-        assert _wait_for(lambda: len(list((out / "runs").glob("part-*.parquet"))) >= 3 if (out / "runs").exists()
+        assert _wait_for(lambda: len(list((out / "runs").glob("part-*.parquet"))) >= 1 if (out / "runs").exists()
                          else False)
-        process.send_signal(signal.SIGINT)
+        os.killpg(process.pid, signal.SIGINT)
         stdout, stderr = process.communicate(timeout=90)
     finally:
         if process.poll() is None:
@@ -116,8 +118,8 @@ def test_ctrl_c_keeps_the_rows_and_resume_finishes(tmp_path, solver_dir):
     assert process.returncode == 130, stderr
     assert "interrupted" in stderr and "--resume" in stderr and "Traceback" not in stderr
     ids = pq.read_table(out / "runs").column("run_id").to_pylist()
-    assert 0 < len(ids) < 100 and len(ids) == len(set(ids))
+    assert 0 < len(ids) < 40 and len(ids) == len(set(ids))
     resumed = subprocess.run(command + ["--resume", "-q"], capture_output=True, text=True, env=env, timeout=300)
     assert resumed.returncode == 0, resumed.stderr
     ids = pq.read_table(out / "runs").column("run_id").to_pylist()
-    assert sorted(ids) == [f"{k:06d}" for k in range(100)]
+    assert sorted(ids) == [f"{k:06d}" for k in range(40)]

@@ -64,15 +64,45 @@ def dashboard_address(client) -> str | None:
         return None
 
 
+def _ignore_interrupts() -> None:
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 @contextmanager
 def local_cluster(workers: int, threads_per_worker: int = 1, dashboard: str = ":0"):
-    """A client of a new LocalCluster: ``workers`` processes of one thread each (one per core)."""
-    from distributed import Client, LocalCluster
+    """A client of a new LocalCluster: ``workers`` processes of one thread each (one per core).
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker, processes=True,
-                           dashboard_address=dashboard, silence_logs=50)
+    Ctrl-C in a terminal reaches every process of the foreground group: the
+    workers ignore it (started with SIGINT ignored, which a spawned
+    interpreter keeps, and a worker plugin does the same in workers that
+    are restarted later), so that only this process reacts, stores what
+    it has and closes the cluster, with no traceback from the workers.
+    """
+    import signal
+
+    from distributed import Client, LocalCluster
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class IgnoreInterrupts(WorkerPlugin):
+        name = "mmgen-ignore-sigint"
+
+        def setup(self, worker):
+            _ignore_interrupts()
+
+    previous = signal.getsignal(signal.SIGINT)
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker, processes=True,
+                               dashboard_address=dashboard, silence_logs=50)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     client = Client(cluster)
     try:
+        client.register_plugin(IgnoreInterrupts())
         yield client
     finally:
         client.close()
