@@ -179,8 +179,12 @@ def test_row_is_the_whole_run(tmp_path, solver_dir):
     assert row["lyapunov_start"] == result.lyapunov[0] and row["lyapunov_end"] == result.lyapunov[-1]
     assert row["min_rod"] == result.clearance["rod"].min()
     assert row["min_clearance"] == min(result.clearance[f].min() for f in ("wall", "ellipse", "rod", "robot_pair"))
-    u = np.abs(result.controls).reshape(len(result.t), 2, 4)
-    assert row["peak_control"] == [u[:, 0].max(), u[:, 1].max()]
+    if getattr(result, "account", None) is None:
+        assert row["accounting"] == "samples"
+        u = np.abs(result.controls).reshape(len(result.t), 2, 4)
+        assert row["peak_control"] == [u[:, 0].max(), u[:, 1].max()]
+        speeds = np.abs(result.states.reshape(len(result.t), 2, 9)[:, :, 5:])     # v, w_0..w_2 per robot
+        assert row["peak_speed"] == [speeds[:, 0].max(), speeds[:, 1].max()]
     assert row["final_x"] == [result.states[-1][0], result.states[-1][9]]     # 2n + 5 = 9 per robot
     assert row["success"] == (result.status == "arrived")
 

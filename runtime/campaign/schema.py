@@ -16,20 +16,25 @@ What the numbers are (read from the whole run, not from printed output):
 - ``arrival_time``: per robot, the time the integrator located its arrival
   (NaN if it never arrived); ``last_arrival`` the largest (NaN unless all
   arrived).  ``final_error``: end-effector distance to the target at the end.
-- ``min_<family>`` / ``min_<family>_time``: the smallest avoidance value of
-  each family (walls, ellipses, rods, other robots, speed limits, joint
-  limits; > 0 is clear; NaN when the shape has none) and when.  NOTE: these
-  are the minima over the output samples (every output_interval), so a
-  closer pass between two samples is not seen; the exact per-step minima
-  come with the run accounting of issue 8.  ``min_clearance`` is the
-  smallest of walls, ellipses, rods and other robots.
-- ``peak_control``: per robot, the largest |u| over the output samples (same
-  caveat).
+- ``accounting``: "exact" when the run's numbers come from the integrator's
+  whole-run account (issue 8: minima and peaks over every accepted step,
+  refined between step ends where the dense output dips), "samples" when they
+  are read off the output samples (every output_interval: a closer pass or a
+  higher peak between two samples is missed).
+- ``min_<family>`` / ``min_<family>_time`` / ``min_<family>_pair``: the
+  smallest avoidance value of each family (walls, ellipses, rods, other
+  robots, speed limits, joint limits; > 0 is clear; NaN when the shape has
+  none), when, and which robot, body and obstacle (exact accounting only).
+  ``min_clearance`` is the smallest of walls, ellipses, rods and other robots.
+- ``peak_control``, ``peak_speed``: per robot, the largest |u| and the largest
+  |v|, |w_m| over the run.
 - ``lyapunov_start``, ``lyapunov_end``: L(x(0)), L at the end;
-  ``lyapunov_rise``: the largest rise of L between two consecutive samples
-  as a multiple of its round-off allowance (<= 1: non-increasing).
+  ``lyapunov_rise``: the largest rise of L as a multiple of its round-off
+  allowance (<= 1: non-increasing), between compared points of accepted steps
+  (exact) or between consecutive samples (samples).
 - ``steps``, ``rejections``, ``rhs_calls``: accepted steps, rejected step
-  attempts, right-hand side evaluations, counted by the integrator.
+  attempts (null when a scipy method does not tell), right-hand side
+  evaluations of the integration, counted by the integrator.
 - ``start_x``, ``start_y``, ``final_x``, ``final_y``: each robot's
   end-effector at the start and the end; ``workspace_x``, ``workspace_y``: the
   workspace size (for failure maps over runs with different workspaces).
@@ -73,9 +78,11 @@ IDENTITY = [("run_id", _S), ("run_index", _I), ("replicate", _I), ("seed", _I),
             ("N", _I), ("n", _I), ("q", _I), ("z", _I), ("method", _S)]
 OUTCOME = ([("status", _S), ("message", _S), ("success", _B), ("robots_arrived", _I),
             ("arrival_time", _FL), ("last_arrival", _F), ("final_error", _FL), ("final_time", _F)]
+           + [("accounting", _S)]
            + [(f"min_{family}", _F) for family in AVOIDANCE_FAMILIES]
            + [(f"min_{family}_time", _F) for family in AVOIDANCE_FAMILIES]
-           + [("min_clearance", _F), ("peak_control", _FL),
+           + [(f"min_{family}_pair", _S) for family in AVOIDANCE_FAMILIES]
+           + [("min_clearance", _F), ("peak_control", _FL), ("peak_speed", _FL),
               ("lyapunov_start", _F), ("lyapunov_end", _F), ("lyapunov_rise", _F),
               ("steps", _I), ("rejections", _I), ("rhs_calls", _I),
               ("start_x", _FL), ("start_y", _FL), ("final_x", _FL), ("final_y", _FL),
@@ -127,51 +134,85 @@ def _floats(values) -> list:
 
 
 def row_from_result(spec, result, run_time: float, worker: str, build_time: float | None = None) -> dict:
-    """The row of one finished run (``result``: a SimulationResult of ``spec.scenario()``)."""
+    """The row of one finished run (``result``: a SimulationResult of ``spec.scenario()``).
+
+    With the run's exact account (``result.account``, the integrators' whole-run
+    minima, peaks and located arrivals) the row takes every number from it
+    (``accounting`` = "exact"); a result without one gives the same columns
+    over its output samples (``accounting`` = "samples").
+    """
     scenario = result.scenario
     shape = scenario.shape
     row = _identity(spec, shape)
     status = STATUS_WORDS.get(result.status, result.status)
-    arrival = np.asarray(result.arrival_time, dtype=float)
-    t = np.asarray(result.t, dtype=float)
-    rs, n = shape.robot_state_size, shape.n
+    account = getattr(result, "account", None)
+    row.update(_exact(shape, account) if account is not None else _sampled(shape, result))
+    arrival = np.asarray(row.pop("_arrival"), dtype=float)
+    rs = shape.robot_state_size
     states = np.asarray(result.states, dtype=float)
-    controls = np.asarray(result.controls, dtype=float)
-    row.update(status=status, message=result.message, success=status == "arrived",
-               robots_arrived=int(np.isfinite(arrival).sum()), arrival_time=_floats(arrival),
-               last_arrival=float(arrival.max()) if np.isfinite(arrival).all() else math.nan,
-               final_error=_floats(result.final_error), final_time=float(t[-1]) if t.size else 0.0)
-    obstacle = []
-    for family in AVOIDANCE_FAMILIES:
-        values = result.clearance.get(family)
-        if values is None or not len(values):
-            row[f"min_{family}"] = row[f"min_{family}_time"] = math.nan
-            continue
-        k = int(np.argmin(values))
-        row[f"min_{family}"], row[f"min_{family}_time"] = float(values[k]), float(t[k])
-        if family in OBSTACLE_FAMILIES:
-            obstacle.append(float(values[k]))
-    row["min_clearance"] = min(obstacle) if obstacle else math.nan
-    if controls.size:
-        peaks = np.abs(controls.reshape(len(controls), shape.N, n + 2)).max(axis=(0, 2))
-    else:
-        peaks = np.full(shape.N, math.nan)
-    L = np.asarray(result.lyapunov, dtype=float)
-    stats = result.statistics
     x0 = np.asarray(scenario.initial_state, dtype=float)
     x_end = states[-1] if states.size else x0
     eta = scenario.view().eta
-    row.update(peak_control=_floats(peaks),
-               lyapunov_start=float(L[0]) if L.size else math.nan,
-               lyapunov_end=float(L[-1]) if L.size else math.nan,
-               lyapunov_rise=float(result.lyapunov_rise()[0]),
-               steps=int(stats.get("accepted", 0)), rejections=int(stats.get("rejected", 0)),
-               rhs_calls=int(stats.get("evaluations", 0)),
+    obstacle = [row[f"min_{f}"] for f in OBSTACLE_FAMILIES if not math.isnan(row[f"min_{f}"])]
+    row.update(status=status, message=result.message, success=status == "arrived",
+               robots_arrived=int(np.isfinite(arrival).sum()), arrival_time=_floats(arrival),
+               last_arrival=float(arrival.max()) if np.isfinite(arrival).all() else math.nan,
+               final_error=_floats(result.final_error), min_clearance=min(obstacle) if obstacle else math.nan,
                start_x=_floats(x0[0::rs]), start_y=_floats(x0[1::rs]),
                final_x=_floats(x_end[0::rs]), final_y=_floats(x_end[1::rs]),
                workspace_x=float(eta[0]), workspace_y=float(eta[1]),
                wall_time=float(result.wall_time), build_time=build_time, run_time=run_time, worker=worker)
     return row
+
+
+def _exact(shape, account) -> dict:
+    """The columns from a RunAccount (issue 8): every number over the whole solution."""
+    out = {"accounting": "exact", "_arrival": account.arrival_time, "final_time": float(account.final_time)}
+    minima = account.family_minimum()
+    for family in AVOIDANCE_FAMILIES:
+        e = minima.get(family)
+        out[f"min_{family}"] = e.value if e is not None else math.nan
+        out[f"min_{family}_time"] = e.time if e is not None else math.nan
+        out[f"min_{family}_pair"] = e.text if e is not None else None
+    rejected = account.steps_rejected
+    out.update(peak_control=[account.peak_control(i).value for i in range(shape.N)],
+               peak_speed=[account.peak_speed(i).value for i in range(shape.N)],
+               lyapunov_start=float(account.lyapunov_start), lyapunov_end=float(account.lyapunov_end),
+               lyapunov_rise=float(account.lyapunov_largest_rise), steps=int(account.steps_accepted),
+               rejections=None if rejected is None else int(rejected), rhs_calls=int(account.rhs_evaluations))
+    return out
+
+
+def _sampled(shape, result) -> dict:
+    """The same columns over the output samples (a result without an exact account)."""
+    t = np.asarray(result.t, dtype=float)
+    out = {"accounting": "samples", "_arrival": result.arrival_time, "final_time": float(t[-1]) if t.size else 0.0}
+    for family in AVOIDANCE_FAMILIES:
+        values = result.clearance.get(family)
+        out[f"min_{family}_pair"] = None
+        if values is None or not len(values):
+            out[f"min_{family}"] = out[f"min_{family}_time"] = math.nan
+            continue
+        k = int(np.argmin(values))
+        out[f"min_{family}"], out[f"min_{family}_time"] = float(values[k]), float(t[k])
+    controls = np.asarray(result.controls, dtype=float)
+    states = np.asarray(result.states, dtype=float)
+    ns, n = shape.n + 2, shape.n
+    if controls.size:
+        peaks = np.abs(controls.reshape(len(controls), shape.N, ns)).max(axis=(0, 2))
+        rs = shape.robot_state_size
+        speeds = np.abs(states.reshape(len(states), shape.N, rs)[:, :, n + 3:]).max(axis=(0, 2))
+    else:
+        peaks = speeds = np.full(shape.N, math.nan)
+    L = np.asarray(result.lyapunov, dtype=float)
+    stats = result.statistics
+    out.update(peak_control=_floats(peaks), peak_speed=_floats(speeds),
+               lyapunov_start=float(L[0]) if L.size else math.nan,
+               lyapunov_end=float(L[-1]) if L.size else math.nan,
+               lyapunov_rise=float(result.lyapunov_rise()[0]),
+               steps=int(stats.get("accepted", 0)), rejections=int(stats.get("rejected", 0)),
+               rhs_calls=int(stats.get("evaluations", 0)))
+    return out
 
 
 def untimed(row: dict) -> dict:
