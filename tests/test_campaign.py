@@ -146,14 +146,15 @@ def test_wilson_interval_closed_forms():
 
 def test_resume_runs_only_the_missing_and_never_duplicates(tmp_path, solver_dir):
     runs = make_runs([random_scenario(SMALL, s) for s in range(5)], settings={"end_time": 10.0})
-    store = Store(tmp_path / "s", [(k, False) for k, _ in runs[0].values])
+    store = Store(tmp_path / "s")                  # varied columns taken from the first rows
     run_campaign(runs[:2], store, solver_output=solver_dir)
     seen = []
     run_campaign(runs, store, solver_output=solver_dir, on_rows=lambda rows: seen.extend(r["run_id"] for r in rows))
     assert seen == [r.run_id for r in runs[2:]]
     run_campaign(runs, store, solver_output=solver_dir)              # nothing left
-    ids = Store(tmp_path / "s").table().column("run_id").to_pylist()
-    assert sorted(ids) == [r.run_id for r in runs]
+    table = Store(tmp_path / "s").table()
+    assert sorted(table.column("run_id").to_pylist()) == [r.run_id for r in runs]
+    assert table.column("end_time").to_pylist() == [10.0] * 5
     assert store.write(store.rows()) == 0                               # a row is stored once
 
 
@@ -165,6 +166,30 @@ def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path, so
     assert set(rows) == {"000000", "000001", "broken"}
     assert rows["broken"]["status"] == "error" and "nonsense" in rows["broken"]["message"]
     assert rows["000000"]["status"] != "error" and rows["000001"]["status"] != "error"
+
+
+def test_overrides_reach_the_run_array_ones_too(tmp_path, solver_dir):
+    scenario = random_scenario(Shape(2, 1, 1, 0), 0)
+    block = np.full((2, 1), 0.25)                       # one robot's gamma block (bodies x ellipses)
+    runs = make_runs([scenario], parameters={"gamma": block, "limit_floor": 0.5}, scales={"delta": 2.0},
+                     settings={"end_time": 4.0}, id_prefix="t1-")
+    built = runs[0].scenario()
+    view, base = built.view(), scenario.view()
+    assert runs[0].run_id == "t1-000000" and built.settings.end_time == 4.0
+    assert view.limit_floor == 0.5
+    assert np.array_equal(np.asarray(built.parameters)[_field(built, "gamma")], np.full(4, 0.25))
+    assert np.array_equal(np.asarray(built.parameters)[_field(built, "delta")],
+                          2.0 * np.asarray(scenario.parameters)[_field(scenario, "delta")])
+    row = run_campaign(runs, Store(tmp_path / "s"), solver_output=solver_dir).rows()[0]
+    assert row["limit_floor"] == 0.5 and row["scale.delta"] == 2.0 and "gamma" not in row
+    assert base.limit_floor == 0.0
+
+
+def _field(scenario, name):
+    from mmgen.layout import parameter_layout
+
+    f = parameter_layout(scenario.shape)[name]
+    return slice(f.offset, f.offset + f.size)
 
 
 def test_row_is_the_whole_run(tmp_path, solver_dir):

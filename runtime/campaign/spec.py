@@ -351,19 +351,23 @@ class RunSpec:
 
 
 def make_runs(scenarios, *, parameters=None, scales=None, settings=None, method: str = "c",
-              campaign: str = "run", ids=None, record: str = "none") -> list[RunSpec]:
+              campaign: str = "run", ids=None, id_prefix: str = "", record: str = "none") -> list[RunSpec]:
     """Runs of given scenarios with the same overrides (the Python API, e.g. for tuning).
 
     ``parameters``/``scales``/``settings``: dicts applied to every scenario
-    (see :class:`RunSpec`); ``ids`` default to ``000000``, ``000001``, ...
+    (see :class:`RunSpec`; a parameter may be an array that broadcasts to its
+    field, e.g. one robot's gamma block for every robot); ``ids`` default to
+    ``<id_prefix>000000``, ``<id_prefix>000001``, ...
     Scenarios are used as given: validate them first when they come from outside.
     """
     scenarios = list(scenarios)
-    ids = list(ids) if ids is not None else [f"{k:06d}" for k in range(len(scenarios))]
+    ids = list(ids) if ids is not None else [f"{id_prefix}{k:06d}" for k in range(len(scenarios))]
     if len(ids) != len(scenarios) or len(set(ids)) != len(ids):
         raise ValueError("ids: expected one distinct id per scenario")
-    values = tuple(sorted((parameters or {}).items())) + tuple(
-        (f"scale.{k}", v) for k, v in sorted((scales or {}).items())) + tuple(sorted((settings or {}).items()))
+    # one-number overrides become columns of the rows; arrays (per-robot weights) do not
+    values = tuple((k, v) for k, v in sorted((parameters or {}).items()) if np.ndim(v) == 0) + tuple(
+        (f"scale.{k}", v) for k, v in sorted((scales or {}).items()) if np.ndim(v) == 0) + tuple(
+        sorted((settings or {}).items()))
     return [RunSpec(run_id=str(run_id), base=scenario, parameters=tuple(sorted((parameters or {}).items())),
                     scales=tuple(sorted((scales or {}).items())), settings=tuple(sorted((settings or {}).items())),
                     method=method, values=values, campaign=campaign, index=k, record=record)

@@ -29,7 +29,7 @@ import pyarrow.parquet as pq
 
 from mmgen.fileio import atomic_path, atomic_write_bytes, atomic_write_text
 
-from .schema import SCHEMA_VERSION, VERSION_KEY, arrow_schema
+from .schema import FIXED, SCHEMA_VERSION, VERSION_KEY, arrow_schema
 
 
 class StoreError(RuntimeError):
@@ -37,15 +37,37 @@ class StoreError(RuntimeError):
 
 
 class Store:
-    """The rows of one campaign under ``directory``; ``columns`` are its varied values [(name, integer?)]."""
+    """The rows of one campaign under ``directory``.
 
-    def __init__(self, directory, columns=()):
+    ``columns``: its varied values [(name, integer?)] (a CampaignSpec's
+    ``columns``); None takes them from the stored part files, or else from
+    the first rows written (every key that is not a fixed column).
+    """
+
+    def __init__(self, directory, columns=None):
         self.directory = Path(directory)
         self.parts = self.directory / "runs"
         self.results = self.directory / "results"
-        self.schema = arrow_schema(columns)
+        self._schema = arrow_schema(columns) if columns is not None else None
         self._lock = threading.Lock()
         self._done: set | None = None
+
+    @property
+    def schema(self) -> pa.Schema:
+        if self._schema is None:
+            files = self._part_files()
+            self._schema = pq.read_schema(files[0]) if files else arrow_schema(())
+        return self._schema
+
+    def _schema_for(self, rows) -> pa.Schema:
+        if self._schema is None and not self._part_files():
+            varied = {}
+            for row in rows:
+                for key, value in row.items():
+                    if key not in FIXED and not key.startswith("_") and value is not None:
+                        varied.setdefault(key, isinstance(value, int) and not isinstance(value, bool))
+            self._schema = arrow_schema(list(varied.items()))
+        return self.schema
 
     def _part_files(self) -> list:
         if not self.parts.is_dir():
@@ -83,7 +105,7 @@ class Store:
                     self.results.mkdir(parents=True, exist_ok=True)
                     atomic_write_bytes(self.results / f"{row['run_id']}.npz", blob)
                 clean.append(row)
-            table = pa.Table.from_pylist(clean, schema=self.schema)
+            table = pa.Table.from_pylist(clean, schema=self._schema_for(clean))
             target = self.parts / f"part-{clean[0]['run_id']}-{uuid.uuid4().hex[:8]}.parquet"
             with atomic_path(target) as temporary:
                 pq.write_table(table, temporary)
