@@ -13,6 +13,7 @@ listed), 3 environment (no compiler, cluster unreachable, folder unwritable),
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -221,24 +222,14 @@ def _execute(spec, store, directory, args, run_campaign, summary_lines, write_re
               f"results in {directory}", file=sys.stderr)
     interrupted = False
     started = time.perf_counter()
-    if todo:
-        if not args.scheduler:
-            code = _build_solvers(todo)
+    previous_term = _terminate_as_interrupt()
+    try:
+        if todo:
+            code, interrupted = _run_todo(spec, store, todo, args, workers, run_campaign, done)
             if code:
                 return code
-        previous = [bool(r) for r in store.table().column("success").to_pylist()] if done else []
-        progress = _Progress(len(runs), previous, args.quiet)
-        try:
-            if args.scheduler or workers > 0:
-                code = _on_cluster(spec, store, todo, args, workers, progress, run_campaign)
-                if code:
-                    return code
-            else:
-                run_campaign(todo, store, None, on_rows=progress)
-        except KeyboardInterrupt:
-            interrupted = True
-        finally:
-            progress.close()
+    finally:
+        signal.signal(signal.SIGTERM, previous_term)
     rows = store.rows()
     elapsed = time.perf_counter() - started
     try:
@@ -258,6 +249,36 @@ def _execute(spec, store, directory, args, run_campaign, summary_lines, write_re
         print(f"mmgen campaign: error: {len(runs) - len(rows)} runs have no row", file=sys.stderr)
         return exits.ENVIRONMENT
     return exits.NOT_CONVERGED if any(r["status"] == "error" for r in rows) else exits.DONE
+
+
+def _terminate_as_interrupt():
+    """SIGTERM (a batch system's or kill's stop) ends the campaign like Ctrl-C: rows kept, report written."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, interrupt)
+
+
+def _run_todo(spec, store, todo, args, workers, run_campaign, done):
+    """Run the missing runs: (exit status if the environment failed else 0, interrupted?)."""
+    if not args.scheduler:
+        code = _build_solvers(todo)
+        if code:
+            return code, False
+    previous = [bool(r) for r in store.table().column("success").to_pylist()] if done else []
+    progress = _Progress(len(spec.runs()), previous, args.quiet)
+    try:
+        if args.scheduler or workers > 0:
+            code = _on_cluster(spec, store, todo, args, workers, progress, run_campaign)
+            if code:
+                return code, False
+        else:
+            run_campaign(todo, store, None, on_rows=progress)
+    except KeyboardInterrupt:
+        return 0, True
+    finally:
+        progress.close()
+    return 0, False
 
 
 def _build_solvers(todo) -> int:
