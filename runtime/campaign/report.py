@@ -216,7 +216,7 @@ def failure_map(rows, path: Path) -> Path:
         axes.scatter(s[:, 0], s[:, 1], s=12, marker="o", facecolors="none", edgecolors="tab:blue",
                      label="start of a robot that did not arrive")
         axes.scatter(e[:, 0], e[:, 1], s=14, marker="x", color="tab:red", label="where it ended (stall)")
-        axes.legend(loc="upper right", fontsize=8)
+        axes.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8)
     axes.set_xlim(0, 1)
     axes.set_ylim(0, 1)
     axes.set_aspect("equal")

@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""The README's science table from the campaign folders of benchmarks/campaigns/science_*.toml.
+
+    python benchmarks/science_table.py science/default science/default16 science/damping science/floor
+
+Reads every folder's Parquet rows, groups them by setting (damping scale,
+limit floor) and cell (N, n), and prints one Markdown table per setting:
+runs, success rate with its 95% Wilson interval, failure modes with counts,
+median time of the last arrival.  A cell with fewer than --target runs
+(default 200) says so.  Rows of the same (setting, N, n, seed) found in two
+folders are counted once (science/default's N = 16 rows and science/default16
+hold the same runs).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter, defaultdict
+
+import numpy as np
+import pyarrow.parquet as pq
+
+from mmgen.runtime.campaign.report import wilson
+
+
+def setting_of(row) -> str:
+    parts = []
+    scale = row.get("scale.delta")
+    if scale is not None and scale != 1.0:
+        parts.append(f"delta x {scale:g}")
+    floor = row.get("limit_floor")
+    if floor is not None and floor != 0.0:
+        parts.append(f"limit floor {floor:g}")
+    return ", ".join(parts) or "default weights (delta from each robot's distance, limit floor 0)"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folders", nargs="+")
+    parser.add_argument("--target", type=int, default=200)
+    args = parser.parse_args(argv)
+    seen, groups = set(), defaultdict(list)
+    for folder in args.folders:
+        for row in pq.read_table(f"{folder}/runs").to_pylist():
+            setting = setting_of(row)
+            key = (setting, row["N"], row["n"], row["seed"])
+            if key in seen:
+                continue
+            seen.add(key)
+            groups[(setting, row["N"], row["n"])].append(row)
+    for setting in dict.fromkeys(k[0] for k in sorted(groups)):
+        print(f"\n{setting}:\n")
+        print("| N | n | q = z | runs | success [95% Wilson] | failure modes | median last arrival |")
+        print("|---|---|---|---|---|---|---|")
+        for (s, N, n), rows in sorted(groups.items()):
+            if s != setting:
+                continue
+            k, total = sum(bool(r["success"]) for r in rows), len(rows)
+            low, high = wilson(k, total)
+            modes = Counter(r["status"] for r in rows if not r["success"])
+            arrivals = [r["last_arrival"] for r in rows if r["success"]]
+            short = f" (of {args.target}: stopped early)" if total < args.target else ""
+            print(f"| {N} | {n} | {rows[0]['q']} | {total}{short} | {100 * k / total:.1f}% "
+                  f"[{100 * low:.1f}, {100 * high:.1f}] | "
+                  f"{', '.join(f'{m} {c}' for m, c in modes.most_common()) or '-'} | "
+                  f"{np.median(arrivals):.1f} |" if arrivals else
+                  f"| {N} | {n} | {rows[0]['q']} | {total}{short} | {100 * k / total:.1f}% "
+                  f"[{100 * low:.1f}, {100 * high:.1f}] | "
+                  f"{', '.join(f'{m} {c}' for m, c in modes.most_common()) or '-'} | - |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
