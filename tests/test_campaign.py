@@ -133,6 +133,16 @@ def test_a_scenario_base_reports_the_scenario_files_problems(tmp_path):
     assert any("[base] scenario base.toml:" in p and "size[1]" in p for p in caught.value.problems)
 
 
+def test_every_status_of_a_run_has_its_word():
+    from mmgen.runtime.campaign.schema import STATUS_WORDS
+    from mmgen.runtime.result import STATUSES
+
+    # an interrupted run is never a row (run_one raises instead)
+    assert set(STATUSES) - {"interrupted"} <= set(STATUS_WORDS)
+    assert set(STATUS_WORDS.values()) == {"arrived", "stalled", "time limit", "left the domain", "step collapse",
+                                          "error"}
+
+
 def test_wilson_interval_closed_forms():
     # p = 0: the upper end is z^2 / (n + z^2); p = 1/2 is symmetric about 1/2
     z = 1.959963984540054
@@ -193,23 +203,31 @@ def _field(scenario, name):
 
 
 def test_row_is_the_whole_run(tmp_path, solver_dir):
-    """Row numbers against the saved result of the same run, recomputed here from its samples."""
+    """Row numbers against the same run's exact account and its samples (which can only miss extremes)."""
     from mmgen.runtime.simulate import simulate
 
     scenario = random_scenario(Shape(2, 2, 1, 1), 3)
     run = make_runs([scenario], settings={"end_time": 30.0})[0]
     row = run_campaign([run], Store(tmp_path / "s"), solver_output=solver_dir).rows()[0]
     result = simulate(run.scenario(), solver_output=solver_dir)
-    assert row["steps"] == result.statistics["accepted"] and row["rhs_calls"] == result.statistics["evaluations"]
-    assert row["lyapunov_start"] == result.lyapunov[0] and row["lyapunov_end"] == result.lyapunov[-1]
-    assert row["min_rod"] == result.clearance["rod"].min()
-    assert row["min_clearance"] == min(result.clearance[f].min() for f in ("wall", "ellipse", "rod", "robot_pair"))
-    if getattr(result, "account", None) is None:
-        assert row["accounting"] == "samples"
-        u = np.abs(result.controls).reshape(len(result.t), 2, 4)
-        assert row["peak_control"] == [u[:, 0].max(), u[:, 1].max()]
-        speeds = np.abs(result.states.reshape(len(result.t), 2, 9)[:, :, 5:])     # v, w_0..w_2 per robot
-        assert row["peak_speed"] == [speeds[:, 0].max(), speeds[:, 1].max()]
+    account = result.account
+    assert row["accounting"] == "exact"
+    assert row["steps"] == account.steps_accepted == result.statistics["accepted"]
+    assert row["rhs_calls"] == account.rhs_evaluations
+    assert row["lyapunov_start"] == account.lyapunov_start == result.lyapunov[0]
+    assert row["lyapunov_end"] == account.lyapunov_end and row["lyapunov_rise"] == account.lyapunov_largest_rise
+    minima = account.family_minimum()
+    for family in ("wall", "ellipse", "rod", "robot_pair", "speed", "joint"):
+        e = minima[family]
+        assert (row[f"min_{family}"], row[f"min_{family}_time"], row[f"min_{family}_pair"]) == (e.value, e.time,
+                                                                                                 e.text)
+        assert row[f"min_{family}"] <= result.clearance[family].min()
+    assert row["min_clearance"] == min(minima[f].value for f in ("wall", "ellipse", "rod", "robot_pair"))
+    u = np.abs(result.controls).reshape(len(result.t), 2, 4)
+    assert row["peak_control"] == [account.peak_control(i).value for i in range(2)]
+    assert all(row["peak_control"][i] >= u[:, i].max() for i in range(2))
+    assert row["peak_speed"] == [account.peak_speed(i).value for i in range(2)]
+    assert np.array_equal(row["arrival_time"], account.arrival_time, equal_nan=True)
     assert row["final_x"] == [result.states[-1][0], result.states[-1][9]]     # 2n + 5 = 9 per robot
     assert row["success"] == (result.status == "arrived")
 
