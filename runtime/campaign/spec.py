@@ -50,6 +50,7 @@ from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 
 from ..checks import validate
+from ..names import kind as _kind
 from ..scenario import RunSettings, Scenario, ScenarioError, setting_problem
 from ..toml_io import scenario_from_toml
 
@@ -80,20 +81,6 @@ def _methods():
     from ..scipy_integrator import SCIPY_METHODS
 
     return ("c",) + tuple(SCIPY_METHODS)
-
-
-def _kind(value) -> str:
-    if isinstance(value, bool):
-        return f"a boolean ({str(value).lower()})"
-    if isinstance(value, (int, float)):
-        return f"the number {value!r}"
-    if isinstance(value, str):
-        return f"the string {value!r}"
-    if isinstance(value, list):
-        return f"a list of {len(value)}"
-    if isinstance(value, dict):
-        return "a table"
-    return type(value).__name__
 
 
 def _is_number(value) -> bool:
@@ -364,12 +351,17 @@ def make_runs(scenarios, *, parameters=None, scales=None, settings=None, method:
     ids = list(ids) if ids is not None else [f"{id_prefix}{k:06d}" for k in range(len(scenarios))]
     if len(ids) != len(scenarios) or len(set(ids)) != len(ids):
         raise ValueError("ids: expected one distinct id per scenario")
-    # one-number overrides become columns of the rows; arrays (per-robot weights) do not
-    values = tuple((k, v) for k, v in sorted((parameters or {}).items()) if np.ndim(v) == 0) + tuple(
-        (f"scale.{k}", v) for k, v in sorted((scales or {}).items()) if np.ndim(v) == 0) + tuple(
-        sorted((settings or {}).items()))
-    return [RunSpec(run_id=str(run_id), base=scenario, parameters=tuple(sorted((parameters or {}).items())),
-                    scales=tuple(sorted((scales or {}).items())), settings=tuple(sorted((settings or {}).items())),
+    # one type per column (1 and 1.0 are the same value); arrays (per-robot weights) are not columns
+    def number(value):
+        return float(value) if np.ndim(value) == 0 else np.asarray(value, float)
+
+    parameters = {k: number(v) for k, v in (parameters or {}).items()}
+    scales = {k: number(v) for k, v in (scales or {}).items()}
+    settings = {k: (v if k in INTEGER_SETTINGS else float(v)) for k, v in (settings or {}).items()}
+    values = tuple((k, v) for k, v in sorted(parameters.items()) if np.ndim(v) == 0) + tuple(
+        (f"scale.{k}", v) for k, v in sorted(scales.items()) if np.ndim(v) == 0) + tuple(sorted(settings.items()))
+    return [RunSpec(run_id=str(run_id), base=scenario, parameters=tuple(sorted(parameters.items())),
+                    scales=tuple(sorted(scales.items())), settings=tuple(sorted(settings.items())),
                     method=method, values=values, campaign=campaign, index=k, record=record)
             for k, (run_id, scenario) in enumerate(zip(ids, scenarios))]
 
