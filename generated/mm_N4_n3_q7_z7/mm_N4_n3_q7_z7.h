@@ -16,16 +16,16 @@
  * Controller: exact derivative of L (G = J^T grad_q L, g = dL/de)
  *
  * Every function is reentrant: no globals, no allocation.  Each call takes a
- * caller-owned work array of MM_N4_N3_Q7_Z7_WORK_SIZE doubles, which it overwrites:
- * THREADS may call any function at once, but each thread (each call in
- * flight) needs its own work array; x and p may be shared, outputs not.
+ * caller-owned work array of MM_N4_N3_Q7_Z7_WORK_SIZE doubles, scratch it overwrites.
+ * Threads may call any function at once, each with its own work array (one
+ * per thread): x and p may be shared, work and the outputs may not.
  *
  * Each function returns how many values at (x, p) say "outside": avoidance
  * functions that are <= 0 or NaN, plus one per robot whose L or controls are
  * not finite (a NaN anywhere in p or x, an overflow; an infinity in p counts
- * where it makes L or a control infinite).  0 means x lies
- * inside the domain of L, where every output is meaningful; any other value
- * means the outputs must not be used.  Link with -lm only.
+ * where it makes L or a control infinite).  0 means x lies inside the domain
+ * of L, where every output is meaningful; any other value means the outputs
+ * must not be used.  Link with -lm only.
  *
  * A loader that binds the library at run time can ask it what it was
  * generated for (mm_N4_n3_q7_z7_work_size() and the other size functions, and
