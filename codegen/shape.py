@@ -11,10 +11,12 @@ from dataclasses import dataclass
 
 # The generated C indexes its arrays with int.
 INDEX_LIMIT = 2**31 - 1
-# The robot kernels grow as n^2 (measured: about 4 n^2 operations per robot,
-# 17,000 at n = 64); at 500 links that is a million operations, tens of
-# megabytes of C and minutes of compiling.  Beyond it nothing useful fits.
-MAX_LINKS = 500
+# The robot kernels grow as n^2 (about 4 n^2 operations per robot), and the
+# compiler's memory faster: measured for N=1 (cc -O2, peak RSS and wall time
+# on a busy 2-core machine) 0.2 GB and 17 s at n = 64, 1.0 GB and 100 s at
+# n = 128; each doubling of n multiplies the memory by about 5, so n = 512
+# would need some 25 GB.  256 links (about 5 GB) is the limit.
+MAX_LINKS = 256
 
 
 class ShapeError(ValueError):
@@ -68,7 +70,8 @@ class Shape:
         label = f"shape N={self.robots}, n={self.links}, q={self.ellipses}, z={self.rods}"
         if self.links > MAX_LINKS:
             return (f"{label} is too large: links (n) must be <= {MAX_LINKS} (the generated "
-                    f"kernels grow as n^2, about {4 * self.links ** 2:.2g} operations per robot)")
+                    f"kernels grow as n^2, about {4 * self.links ** 2:.2g} operations per robot, "
+                    "and compiling them needs about 5 GB at 256 links)")
         sizes = self.array_sizes()
         name, largest = max(sizes.items(), key=lambda item: item[1])
         if largest > INDEX_LIMIT:
