@@ -133,6 +133,16 @@ def test_a_scenario_base_reports_the_scenario_files_problems(tmp_path):
     assert any("[base] scenario base.toml:" in p and "size[1]" in p for p in caught.value.problems)
 
 
+def test_every_status_of_a_run_has_its_word():
+    from mmgen.runtime.campaign.schema import STATUS_WORDS
+    from mmgen.runtime.result import STATUSES
+
+    # an interrupted run is never a row (run_one raises instead)
+    assert set(STATUSES) - {"interrupted"} <= set(STATUS_WORDS)
+    assert set(STATUS_WORDS.values()) == {"arrived", "stalled", "time limit", "left the domain", "step collapse",
+                                          "error"}
+
+
 def test_wilson_interval_closed_forms():
     # p = 0: the upper end is z^2 / (n + z^2); p = 1/2 is symmetric about 1/2
     z = 1.959963984540054
@@ -146,14 +156,15 @@ def test_wilson_interval_closed_forms():
 
 def test_resume_runs_only_the_missing_and_never_duplicates(tmp_path, solver_dir):
     runs = make_runs([random_scenario(SMALL, s) for s in range(5)], settings={"end_time": 10.0})
-    store = Store(tmp_path / "s", [(k, False) for k, _ in runs[0].values])
+    store = Store(tmp_path / "s")                  # varied columns taken from the first rows
     run_campaign(runs[:2], store, solver_output=solver_dir)
     seen = []
     run_campaign(runs, store, solver_output=solver_dir, on_rows=lambda rows: seen.extend(r["run_id"] for r in rows))
     assert seen == [r.run_id for r in runs[2:]]
     run_campaign(runs, store, solver_output=solver_dir)              # nothing left
-    ids = Store(tmp_path / "s").table().column("run_id").to_pylist()
-    assert sorted(ids) == [r.run_id for r in runs]
+    table = Store(tmp_path / "s").table()
+    assert sorted(table.column("run_id").to_pylist()) == [r.run_id for r in runs]
+    assert table.column("end_time").to_pylist() == [10.0] * 5
     assert store.write(store.rows()) == 0                               # a row is stored once
 
 
@@ -167,20 +178,56 @@ def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path, so
     assert rows["000000"]["status"] != "error" and rows["000001"]["status"] != "error"
 
 
+def test_overrides_reach_the_run_array_ones_too(tmp_path, solver_dir):
+    scenario = random_scenario(Shape(2, 1, 1, 0), 0)
+    block = np.full((2, 1), 0.25)                       # one robot's gamma block (bodies x ellipses)
+    runs = make_runs([scenario], parameters={"gamma": block, "limit_floor": 0.5}, scales={"delta": 2.0},
+                     settings={"end_time": 4.0}, id_prefix="t1-")
+    built = runs[0].scenario()
+    view, base = built.view(), scenario.view()
+    assert runs[0].run_id == "t1-000000" and built.settings.end_time == 4.0
+    assert view.limit_floor == 0.5
+    assert np.array_equal(np.asarray(built.parameters)[_field(built, "gamma")], np.full(4, 0.25))
+    assert np.array_equal(np.asarray(built.parameters)[_field(built, "delta")],
+                          2.0 * np.asarray(scenario.parameters)[_field(scenario, "delta")])
+    row = run_campaign(runs, Store(tmp_path / "s"), solver_output=solver_dir).rows()[0]
+    assert row["limit_floor"] == 0.5 and row["scale.delta"] == 2.0 and "gamma" not in row
+    assert base.limit_floor == 0.0
+
+
+def _field(scenario, name):
+    from mmgen.layout import parameter_layout
+
+    f = parameter_layout(scenario.shape)[name]
+    return slice(f.offset, f.offset + f.size)
+
+
 def test_row_is_the_whole_run(tmp_path, solver_dir):
-    """Row numbers against the saved result of the same run, recomputed here from its samples."""
+    """Row numbers against the same run's exact account and its samples (which can only miss extremes)."""
     from mmgen.runtime.simulate import simulate
 
     scenario = random_scenario(Shape(2, 2, 1, 1), 3)
     run = make_runs([scenario], settings={"end_time": 30.0})[0]
     row = run_campaign([run], Store(tmp_path / "s"), solver_output=solver_dir).rows()[0]
     result = simulate(run.scenario(), solver_output=solver_dir)
-    assert row["steps"] == result.statistics["accepted"] and row["rhs_calls"] == result.statistics["evaluations"]
-    assert row["lyapunov_start"] == result.lyapunov[0] and row["lyapunov_end"] == result.lyapunov[-1]
-    assert row["min_rod"] == result.clearance["rod"].min()
-    assert row["min_clearance"] == min(result.clearance[f].min() for f in ("wall", "ellipse", "rod", "robot_pair"))
+    account = result.account
+    assert row["accounting"] == "exact"
+    assert row["steps"] == account.steps_accepted == result.statistics["accepted"]
+    assert row["rhs_calls"] == account.rhs_evaluations
+    assert row["lyapunov_start"] == account.lyapunov_start == result.lyapunov[0]
+    assert row["lyapunov_end"] == account.lyapunov_end and row["lyapunov_rise"] == account.lyapunov_largest_rise
+    minima = account.family_minimum()
+    for family in ("wall", "ellipse", "rod", "robot_pair", "speed", "joint"):
+        e = minima[family]
+        assert (row[f"min_{family}"], row[f"min_{family}_time"], row[f"min_{family}_pair"]) == (e.value, e.time,
+                                                                                                 e.text)
+        assert row[f"min_{family}"] <= result.clearance[family].min()
+    assert row["min_clearance"] == min(minima[f].value for f in ("wall", "ellipse", "rod", "robot_pair"))
     u = np.abs(result.controls).reshape(len(result.t), 2, 4)
-    assert row["peak_control"] == [u[:, 0].max(), u[:, 1].max()]
+    assert row["peak_control"] == [account.peak_control(i).value for i in range(2)]
+    assert all(row["peak_control"][i] >= u[:, i].max() for i in range(2))
+    assert row["peak_speed"] == [account.peak_speed(i).value for i in range(2)]
+    assert np.array_equal(row["arrival_time"], account.arrival_time, equal_nan=True)
     assert row["final_x"] == [result.states[-1][0], result.states[-1][9]]     # 2n + 5 = 9 per robot
     assert row["success"] == (result.status == "arrived")
 
