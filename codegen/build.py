@@ -241,5 +241,8 @@ def _compile(compiler: str, sources: list, output: Path, directory: Path) -> Non
     except OSError as exc:
         raise CompilerError(f"cannot run {compiler}: {exc.strerror or exc}") from None
     if proc.returncode != 0:
+        lines = proc.stderr.strip().splitlines()
+        if len(lines) > 30:           # the first diagnostics say what is wrong
+            lines = lines[:30] + [f"... ({len(lines) - 30} more lines)"]
         raise CompilerError(f"{compiler} failed on {', '.join(p.name for p in sources)} in "
-                            f"{directory}:\n{proc.stderr.strip()}")
+                            f"{directory}:\n" + "\n".join(lines))

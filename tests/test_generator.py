@@ -217,3 +217,34 @@ def test_help_states_the_exit_status_scheme():
         text = " ".join(proc.stdout.split())
         assert (f"exit status: {exits.DONE} done, {exits.NOT_CONVERGED} ran but did not converge, "
                 f"{exits.USAGE} bad input or usage, {exits.ENVIRONMENT} environment") in text
+
+
+def test_slow_steps_are_announced_only_on_a_terminal(tmp_path, monkeypatch):
+    """Off a terminal stderr holds nothing but errors, however slow the compiler."""
+    import time
+
+    from mmgen.cli import Progress
+
+    slow = tmp_path / "slow-cc"
+    slow.write_text('#!/bin/sh\nsleep 1.5\nexec cc "$@"\n')
+    slow.chmod(0o755)
+    monkeypatch.setenv("CC", str(slow))
+    proc = run_mmgen("-N", 1, "-n", 1, "-q", 0, "-z", 0, "--output", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+
+    class Terminal(list):
+        write = list.append
+
+        def isatty(self):
+            return True
+
+        def flush(self):
+            pass
+
+    terminal = Terminal()
+    progress = Progress(terminal)
+    progress("compiling")
+    time.sleep(1.3)
+    progress.done()
+    assert "".join(terminal) == "  ... compiling\n"
