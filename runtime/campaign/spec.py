@@ -50,6 +50,7 @@ from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 
 from ..checks import validate
+from ..names import kind as _kind
 from ..scenario import RunSettings, Scenario, ScenarioError, setting_problem
 from ..toml_io import scenario_from_toml
 
@@ -80,20 +81,6 @@ def _methods():
     from ..scipy_integrator import SCIPY_METHODS
 
     return ("c",) + tuple(SCIPY_METHODS)
-
-
-def _kind(value) -> str:
-    if isinstance(value, bool):
-        return f"a boolean ({str(value).lower()})"
-    if isinstance(value, (int, float)):
-        return f"the number {value!r}"
-    if isinstance(value, str):
-        return f"the string {value!r}"
-    if isinstance(value, list):
-        return f"a list of {len(value)}"
-    if isinstance(value, dict):
-        return "a table"
-    return type(value).__name__
 
 
 def _is_number(value) -> bool:
@@ -351,21 +338,30 @@ class RunSpec:
 
 
 def make_runs(scenarios, *, parameters=None, scales=None, settings=None, method: str = "c",
-              campaign: str = "run", ids=None, record: str = "none") -> list[RunSpec]:
+              campaign: str = "run", ids=None, id_prefix: str = "", record: str = "none") -> list[RunSpec]:
     """Runs of given scenarios with the same overrides (the Python API, e.g. for tuning).
 
     ``parameters``/``scales``/``settings``: dicts applied to every scenario
-    (see :class:`RunSpec`); ``ids`` default to ``000000``, ``000001``, ...
+    (see :class:`RunSpec`; a parameter may be an array that broadcasts to its
+    field, e.g. one robot's gamma block for every robot); ``ids`` default to
+    ``<id_prefix>000000``, ``<id_prefix>000001``, ...
     Scenarios are used as given: validate them first when they come from outside.
     """
     scenarios = list(scenarios)
-    ids = list(ids) if ids is not None else [f"{k:06d}" for k in range(len(scenarios))]
+    ids = list(ids) if ids is not None else [f"{id_prefix}{k:06d}" for k in range(len(scenarios))]
     if len(ids) != len(scenarios) or len(set(ids)) != len(ids):
         raise ValueError("ids: expected one distinct id per scenario")
-    values = tuple(sorted((parameters or {}).items())) + tuple(
-        (f"scale.{k}", v) for k, v in sorted((scales or {}).items())) + tuple(sorted((settings or {}).items()))
-    return [RunSpec(run_id=str(run_id), base=scenario, parameters=tuple(sorted((parameters or {}).items())),
-                    scales=tuple(sorted((scales or {}).items())), settings=tuple(sorted((settings or {}).items())),
+    # one type per column (1 and 1.0 are the same value); arrays (per-robot weights) are not columns
+    def number(value):
+        return float(value) if np.ndim(value) == 0 else np.asarray(value, float)
+
+    parameters = {k: number(v) for k, v in (parameters or {}).items()}
+    scales = {k: number(v) for k, v in (scales or {}).items()}
+    settings = {k: (v if k in INTEGER_SETTINGS else float(v)) for k, v in (settings or {}).items()}
+    values = tuple((k, v) for k, v in sorted(parameters.items()) if np.ndim(v) == 0) + tuple(
+        (f"scale.{k}", v) for k, v in sorted(scales.items()) if np.ndim(v) == 0) + tuple(sorted(settings.items()))
+    return [RunSpec(run_id=str(run_id), base=scenario, parameters=tuple(sorted(parameters.items())),
+                    scales=tuple(sorted(scales.items())), settings=tuple(sorted(settings.items())),
                     method=method, values=values, campaign=campaign, index=k, record=record)
             for k, (run_id, scenario) in enumerate(zip(ids, scenarios))]
 
