@@ -234,7 +234,12 @@ def test_rule_avoidance_values_must_be_finite():
     expected += [f"robot 1 {a} against robot 2 {b}: its avoidance value at the start is inf (must be finite; a "
                  f"value among the two robots' positions and angles or the body radii {tail}"
                  for a in bodies for b in bodies]
-    assert problems == expected
+    assert problems[:len(expected)] == expected
+    # -inf is not "non-finite" but outside: the right wall value eta1 - (x_c + r) of every body
+    outside = problems[len(expected):]
+    assert len(outside) == 3 and all(line.startswith(f"robot 1 {b} starts outside the workspace")
+                                     and "crosses the right wall: eta1 - (x_c + r) = -1e+200 (must be > 0)" in line
+                                     for b, line in zip(bodies, outside)), outside
 
 
 def test_rule_lyapunov_term_that_overflows_is_named():
@@ -271,7 +276,8 @@ def test_rule_lyapunov_overflow_in_F_and_in_F_times_the_barriers():
     alpha[0, 0, 0] = 1e308
     problems = validate(scenario(base_problem(alpha=alpha)))
     assert problems == [f"L(x(0)) is not finite: robot 1 F_i R_i (attraction times the obstacle barriers) = inf "
-                        f"(F_i = 72, R_i = {fmt(1e308 / (3.0 - R0))})"]
+                        f"(F_i = 72, R_i = {fmt(1e308 / (3.0 - R0))}; its largest term: robot 1 platform against "
+                        f"the left wall: alpha / W = 1e+308 / {fmt(3.0 - R0)})"]
 
 
 def test_rule_lyapunov_whose_finite_terms_sum_to_infinity():
