@@ -26,6 +26,15 @@ Building the lambdify rhs takes minutes (sympy.diff of the full L); its
 generated source is cached under the solver cache folder, keyed by the model
 source, the sympy version and the shape.
 
+Post-processing: for every C run, everything after the integration (building
+the result and its account, the summary, saving the .npz) is timed and
+reported as a ratio to the integration time (the target is <= 0.1), and the
+C integration without its accounting (no step rows, no extrema: the
+integrator's NULL arguments) shows what the exact accounting costs inside it.
+--post-only runs just that (for shapes where the scipy paths take minutes):
+
+    python benchmarks/simulation_benchmark.py big.toml --post-only --end-time 10
+
     python benchmarks/simulation_benchmark.py                 # the paper's scenario
     python benchmarks/simulation_benchmark.py my.toml --repeat 9 --json out.json
     python benchmarks/simulation_benchmark.py --no-lambdify
@@ -148,6 +157,9 @@ def main(argv=None) -> int:
     parser.add_argument("--no-lambdify", action="store_true", help="skip the lambdify path")
     parser.add_argument("--solver-dir", default=None, help="compiled solvers (default: the user cache)")
     parser.add_argument("--json", default=None, metavar="FILE", help="write every number to FILE")
+    parser.add_argument("--post-only", action="store_true",
+                        help="only the C path: integration, its accounting, post-processing")
+    parser.add_argument("--end-time", type=float, default=None, help="override the scenario's end_time")
     args = parser.parse_args(argv)
 
     from mmgen.runtime.simulate import default_solver_dir, load_solver, simulate
@@ -156,6 +168,11 @@ def main(argv=None) -> int:
         print(text, file=sys.stderr, flush=True)
 
     scenario = load_scenario(args.scenario)
+    if args.end_time:
+        import dataclasses
+
+        scenario = dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings,
+                                                                             end_time=args.end_time))
     shape = scenario.shape
     solver_dir = Path(args.solver_dir) if args.solver_dir else default_solver_dir()
     solver = load_solver(shape, solver_dir)
@@ -172,11 +189,35 @@ def main(argv=None) -> int:
         bounded = dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings, end_time=end))
     fun, counter = compiled_rhs(solver, p)
     times = {"c": [], "scipy": [], "plain": [], "lambdify": []}
+    post = {"c unaccounted": [], "result": [], "summary": [], "save": [], "ratio": []}
     finals, evaluations, statuses = {}, {}, {}
+    from mmgen.runtime.c_integrator import CIntegrator
+
+    bare = CIntegrator(solver, shape)
     for round_ in range(args.repeat):
+        started = time.perf_counter()
         c = simulate(scenario, "c", solver_output=solver_dir)
+        total = time.perf_counter() - started
         times["c"].append(c.wall_time)
         finals["c"], evaluations["c"], statuses["c"] = c.states[-1], c.statistics["evaluations"], c.status
+        post["result"].append(total - c.wall_time - c.statistics["setup_time"])
+        started = time.perf_counter()
+        c.summary()
+        post["summary"].append(time.perf_counter() - started)
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as folder:
+            started = time.perf_counter()
+            c.save_npz(Path(folder) / "run.npz")
+            post["save"].append(time.perf_counter() - started)
+        post["ratio"].append((post["result"][-1] + post["summary"][-1] + post["save"][-1]) / c.wall_time)
+        started = time.perf_counter()
+        bare.run(scenario, account=False, keep_dense=False)
+        post["c unaccounted"].append(time.perf_counter() - started)
+        if args.post_only:
+            say(f"round {round_ + 1}/{args.repeat}: c {times['c'][-1]:.4f} s (without accounting "
+                f"{post['c unaccounted'][-1]:.4f} s), post-processing {post['ratio'][-1]:.3f} of it")
+            continue
         s = simulate(bounded, "scipy", solver_output=solver_dir)
         times["scipy"].append(s.wall_time)
         finals["scipy"], evaluations["scipy"], statuses["scipy"] = s.states[-1], s.statistics["evaluations"], s.status
@@ -187,7 +228,7 @@ def main(argv=None) -> int:
         say(f"round {round_ + 1}/{args.repeat}: c {times['c'][-1]:.4f} s, scipy {times['scipy'][-1]:.3f} s, "
             f"plain {times['plain'][-1]:.3f} s")
     build = None
-    if not args.no_lambdify:
+    if not args.no_lambdify and not args.post_only:
         f, cache_path, build = lambdify_rhs(shape, solver_dir.parent / "benchmark", say)
         x0 = np.asarray(scenario.initial_state, float)
         agreement = np.abs(np.asarray(f(x0, p), float) - solver.rhs(x0, p)).max()
@@ -206,9 +247,22 @@ def main(argv=None) -> int:
             say(f"lambdify run {k + 1}/{args.lambdify_repeat}: {seconds:.2f} s")
 
     median = {k: statistics.median(v) for k, v in times.items() if v}
+    post_median = {k: statistics.median(v) for k, v in post.items()}
     print(f"scenario {scenario.name} (N={shape.N}, n={shape.n}, q={shape.q}, z={shape.z}), "
           f"t = 0 .. {end:.4g}, rtol {scenario.settings.rtol:g}, atol {scenario.settings.atol:g}; "
           f"{platform.processor() or platform.machine()}, Python {platform.python_version()}")
+    print(f"C integration {median['c']:.4f} s with the exact accounting ({first.statistics['located_evaluations']} "
+          f"extra evaluations, {first.statistics['searches']} extremum searches), "
+          f"{post_median['c unaccounted']:.4f} s without it: x{median['c'] / post_median['c unaccounted']:.2f}")
+    print(f"post-processing (medians): result and account {post_median['result']:.4f} s, summary "
+          f"{post_median['summary']:.4f} s, save .npz {post_median['save']:.4f} s; "
+          f"ratio to the integration {post_median['ratio']:.3f} (target <= 0.1: "
+          f"{'yes' if post_median['ratio'] <= 0.1 else 'NO'})")
+    if args.post_only:
+        if args.json:
+            Path(args.json).write_text(json.dumps({"scenario": scenario.name, "end": end, "times": times,
+                                                   "post": post}, indent=1))
+        return 0
     print(f"{'path':<10} {'median s':>10} {'runs':>5} {'rhs evals':>10} {'x C time':>10} "
           f"{'final state vs C':>17}  outcome")
     disagree = False
@@ -232,7 +286,7 @@ def main(argv=None) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps({
             "scenario": scenario.name, "end": end, "times": times, "median": median,
-            "evaluations": evaluations, "statuses": statuses, "lambdify_build": build,
+            "evaluations": evaluations, "statuses": statuses, "lambdify_build": build, "post": post,
             "ratios": {k: v / median["c"] for k, v in median.items()}}, indent=1))
     return 1 if disagree else 0
 

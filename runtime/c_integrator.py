@@ -21,7 +21,7 @@ import numpy as np
 from mmgen.layout import AVOIDANCE_FAMILIES
 from mmgen.shape import Shape
 
-from .integration import LYAPUNOV_RTOL, Run, SimulationError, notify
+from .integration import LYAPUNOV_RTOL, Run, SimulationError, extrema_size, notify
 from .result import family_minima
 
 # Step attempts per call into C: about 5-10 ms on the paper's shape, so the
@@ -64,7 +64,7 @@ def _c_types(N: int):
             (name, double_p) for name in ROW_FIELDS + ("dense",)]
 
     class Extrema(ctypes.Structure):
-        _fields_ = [("value", double_p), ("time", double_p)]
+        _fields_ = [("value", double_p), ("time", double_p), ("index", ctypes.POINTER(ctypes.c_long))]
 
     return Settings, Status, Samples, Extrema
 
@@ -149,7 +149,7 @@ class CIntegrator:
         work_size = getattr(lib, f"{prefix}_integrator_work_size")
         work_size.restype = ctypes.c_long
         self.work_size = int(work_size())
-        self.extrema_size = int(getattr(solver.module, "AVOIDANCE_SIZE")) + 2 * shape.N * (shape.n + 2) + shape.N
+        self.extrema_size = extrema_size(shape)
 
     def settings(self, scenario, lyapunov_rtol, max_step=0.0):
         s = scenario.settings
@@ -168,8 +168,9 @@ class CIntegrator:
         return c
 
     def run(self, scenario, progress=None, lyapunov_rtol=LYAPUNOV_RTOL, chunk_steps=CHUNK_STEPS,
-            max_step=0.0, keep_dense=True) -> Run:
-        """The whole run; ``keep_dense``: also keep each step's dense-output coefficients."""
+            max_step=0.0, keep_dense=True, account=True) -> Run:
+        """The whole run; ``keep_dense``: also keep each step's dense-output coefficients;
+        ``account=False``: no step rows and no extrema (what the accounting costs, for benchmarks)."""
         shape = self.shape
         settings = self.settings(scenario, lyapunov_rtol, max_step)
         status = self.Status()
@@ -180,8 +181,10 @@ class CIntegrator:
         samples = RowBuffer(self.Samples, shape, max(2, min(grid_rows, INITIAL_ROWS)))
         steps = RowBuffer(self.Samples, shape, INITIAL_ROWS, dense=keep_dense)
         extrema_value, extrema_time = np.full(self.extrema_size, np.inf), np.full(self.extrema_size, np.nan)
+        extrema_index = np.full(shape.N * len(AVOIDANCE_FAMILIES), -1, dtype=np.int_)
         extrema = self.Extrema(extrema_value.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
-                               extrema_time.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+                               extrema_time.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                               extrema_index.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
         ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
         code = self._start(ctypes.byref(settings), ctypes.byref(status), 0.0, ptr(x), ptr(p), ptr(work))
         if code == self.code["bad_settings"]:
@@ -195,8 +198,9 @@ class CIntegrator:
             try:
                 while True:
                     code = self._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p),
-                                           chunk_steps, ctypes.byref(samples.struct), ctypes.byref(steps.struct),
-                                           ctypes.byref(extrema), ptr(work))
+                                           chunk_steps, ctypes.byref(samples.struct),
+                                           ctypes.byref(steps.struct) if account else None,
+                                           ctypes.byref(extrema) if account else None, ptr(work))
                     if code == self.code["need_room"]:
                         samples.drain(int(status.samples_needed))
                         steps.drain(int(status.steps_needed))
@@ -216,8 +220,8 @@ class CIntegrator:
                 if keep_dense:
                     last["dense"] = np.full((1, 5 * shape.state_size), np.nan)
                 step_rows = {name: np.concatenate([step_rows[name], last[name]]) for name in step_rows}
-        if outcome == "left_domain" or not np.isfinite(extrema_value).any():
-            extrema_value, extrema_time = None, None
+        if outcome == "left_domain" or not np.isfinite(extrema_time).any():
+            extrema_value, extrema_time, extrema_index = None, None, None
         arrived = np.array([bool(v) for v in status.arrived])
         reason = self.rejections.get(status.last_rejection)
         rejection = None
@@ -237,7 +241,7 @@ class CIntegrator:
                    rows["clearance"], outcome, arrived,
                    np.array([float(v) for v in status.arrival_time]), statistics, rejection,
                    steps={name: values[order] for name, values in step_rows.items()},
-                   extrema_value=extrema_value, extrema_time=extrema_time,
+                   extrema_value=extrema_value, extrema_time=extrema_time, extrema_index=extrema_index,
                    lyapunov_start=float(status.lyapunov_start),
                    largest_rise=float(status.largest_rise) if status.accepted else 0.0)
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mmgen.layout import avoidance_layout
+from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, robot_pairs
 from mmgen.shape import Shape
 
 
@@ -46,6 +46,7 @@ class Run:
     steps: dict | None = None            # step rows: t, x, controls, lyapunov, lyapunov_scale, clearance
     extrema_value: np.ndarray | None = None   # EXTREMA layout (see extrema_values), run minima
     extrema_time: np.ndarray | None = None
+    extrema_index: np.ndarray | None = None   # avoidance index of each robot-family minimum
     lyapunov_start: float = math.nan
     largest_rise: float = 0.0                 # max (L_b - L_a) / max(s_a, s_b) over accepted comparisons
 
@@ -53,30 +54,57 @@ class Run:
 # The extremum search of both paths (the C values are in <prefix>_integrator.h,
 # and tests/test_simulate.py checks that these match them).
 EXTREMA_DEPTH = 2.0
-EXTREMA_GAIN = 1e-6
-EXTREMA_EVALUATIONS = 8
-EXTREMA_TOLERANCE = 1e-3
+EXTREMA_GAIN = 1e-4
+EXTREMA_EVALUATIONS = 10
+EXTREMA_TOLERANCE = 1e-4
 EXTREMA_BRACKET = 0.15
+EXTREMA_SHALLOW = 1e-2
 RATE_STEP = 1e-6
 ARRIVAL_TOLERANCE = 1e-10
 
 
 def extrema_size(shape: Shape) -> int:
-    """Entries of the EXTREMA layout: avoidance values, -|u|, -|speed|, -|xdot_i|."""
-    return avoidance_layout(shape).size + 2 * shape.N * (shape.n + 2) + shape.N
+    """Entries of the EXTREMA layout: robot-family minima, -|u|, -|speed|, -|xdot_i|."""
+    return shape.N * len(AVOIDANCE_FAMILIES) + 2 * shape.N * (shape.n + 2) + shape.N
 
 
-def extrema_values(shape: Shape, x, xdot, controls, avoidance) -> np.ndarray:
-    """The EXTREMA layout at one state (see <prefix>_integrator.h): every entry is minimised."""
+def robot_family_groups(shape: Shape) -> list:
+    """Per (robot, family), row-major: the avoidance indices robot i's family-f minimum is taken over."""
+    layout = avoidance_layout(shape)
+    groups = []
+    for i in range(shape.N):
+        for f in layout:
+            if not f.size:
+                groups.append(np.zeros(0, dtype=np.int64))
+            elif f.name == "robot_pair":
+                pairs = np.array(robot_pairs(shape.N)).reshape(-1, 2)
+                block = f.size // len(pairs)
+                mine = np.flatnonzero((pairs == i).any(axis=1))
+                groups.append((f.offset + mine[:, None] * block + np.arange(block)).ravel())
+            else:
+                block = f.size // shape.N
+                groups.append(f.offset + i * block + np.arange(block))
+    return groups
+
+
+def extrema_values(shape: Shape, x, xdot, controls, avoidance, groups=None) -> tuple[np.ndarray, np.ndarray]:
+    """The EXTREMA layout at one state (see <prefix>_integrator.h), every entry minimised, and the
+    avoidance index of each robot-family minimum (-1 for an empty family)."""
+    groups = robot_family_groups(shape) if groups is None else groups
     rs, ns = shape.robot_state_size, shape.n + 2
     x = np.asarray(x, float).reshape(shape.N, rs)
     xdot = np.asarray(xdot, float).reshape(shape.N, rs)
-    return np.concatenate([np.asarray(avoidance, float), -np.abs(np.asarray(controls, float)),
-                           -np.abs(x[:, rs - ns:]).ravel(), -np.sqrt(np.sum(xdot * xdot, axis=1))])
+    avoidance = np.asarray(avoidance, float)
+    where = np.array([g[np.argmin(avoidance[g])] if g.size else -1 for g in groups], dtype=np.int64)
+    minima = np.where(where >= 0, avoidance[np.maximum(where, 0)], np.inf)
+    values = np.concatenate([minima, -np.abs(np.asarray(controls, float)), -np.abs(x[:, rs - ns:]).ravel(),
+                             -np.sqrt(np.sum(xdot * xdot, axis=1))])
+    return values, where
 
 
-def hermite_searches(f0, r0, f1, r1, h: float, running) -> list[tuple[int, float]]:
-    """(entry, theta) of every entry to search inside a step of size h (the C account_step rule).
+def hermite_searches(f0, r0, f1, r1, h: float, running) -> list[tuple[int, float, float]]:
+    """(entry, theta, depth) of every entry to search inside a step of size h (the C rule); depth is
+    the modelled dip over the value (below EXTREMA_SHALLOW: take the model's minimiser, no search).
 
     f0, r0, f1, r1: the EXTREMA layout and its time derivative at the step's
     start and end; running: the run's minima including the end.  The cubic
@@ -108,7 +136,8 @@ def hermite_searches(f0, r0, f1, r1, h: float, running) -> list[tuple[int, float
         gain = ends - best_v
         search = (np.isfinite(best_v) & ((d0 < 0) | (d1 > 0)) & (gain > EXTREMA_GAIN * np.abs(ends))
                   & (best_v - (EXTREMA_DEPTH - 1.0) * gain <= running))
-    return [(int(e), float(best_s[e])) for e in np.flatnonzero(search)]
+    return [(int(e), float(best_s[e]), float(gain[e] / abs(ends[e])) if ends[e] else math.inf)
+            for e in np.flatnonzero(search)]
 
 
 def robot_arrival(shape: Shape, x, p_view, radius, speed_tolerance):

@@ -1,11 +1,21 @@
 """Figures of a run like the paper's Section V (Figs. 2-9), and its animation.
 
-``plot_run(result, directory)`` writes PNG files: the workspace with the
-obstacles, the targets, the paths and the robots' bodies drawn at intervals
-(Fig. 2); per robot the platform velocities (Figs. 3, 5), the link angular
-velocities (Figs. 4, 6), the orientations (Fig. 7), the platform and link
-controls (Figs. 8, 9); L(t) and the smallest value of each avoidance family.
-``animate_run(result, path)`` writes a GIF of the robots moving.
+``plot_run(result, directory)`` writes the figures (PNG by default, or any
+format matplotlib writes): the workspace with the obstacles (numbered as the
+summary names them), the targets, the paths and the robots' bodies drawn at
+intervals (Fig. 2); per robot the platform velocities (Figs. 3, 5), the link
+angular velocities (Figs. 4, 6), the orientations (Fig. 7), the platform and
+link controls (Figs. 8, 9), each velocity and control figure with a
+log-magnitude panel below (the tail after arrival is most of the time axis);
+L(t); the smallest value of each avoidance family; and an overview page with
+every robot's controls and clearances.  ``animate_run(result, path)`` writes
+a GIF of the robots moving.
+
+Curves are drawn from the solution, not from the output samples alone: the
+grid samples, every accepted step's end and the located extremum points
+(``result.steps``), merged in time, so a control spike or a clearance dip
+shows at its true height; the exact extrema of the run (``result.account``)
+are marked on the curves.
 
 Where a body is comes from :mod:`mmgen.model` alone (body centres, protective
 radii, absolute angles, evaluated with FloatOps): this module only turns a
@@ -22,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
+
+from mmgen.fileio import atomic_path
 from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -29,18 +41,24 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Ellipse, Polygon, Rectangle
 
 from mmgen import model
-from mmgen.layout import AVOIDANCE_FAMILIES, robot_state_layout
+from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, robot_state_layout
 from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
+
+from .result import avoidance_robots
 
 # Figure sizes in inches and the resolution: a PNG of kind k is
 # FIGURE_SIZE[k] * DPI pixels (no tight bounding box, so sizes are fixed).
 DPI = 110
+FORMAT = "png"
 FIGURE_SIZE = {
     "workspace": (8.0, 8.0),
-    "series": (7.0, 4.2),
+    "series": (7.0, 6.0),
     "clearances": (11.0, 6.5),
+    "lyapunov": (7.0, 4.2),
 }
+OVERVIEW_COLUMNS = 4
+OVERVIEW_TILE = (3.4, 3.6)   # inches per robot: controls above, clearances below
 ANIMATION_SIZE = (6.0, 6.0)
 ANIMATION_DPI = 80
 ANIMATION_FPS = 15
@@ -148,8 +166,14 @@ def link_polyline(pose: RobotPose, link_length) -> np.ndarray:
     return np.array(points)
 
 
-def robot_colour(i: int):
-    return colormaps["tab10"](i % 10)
+def robot_colour(i: int, count: int | None = None):
+    """Robot i's colour: tab10 up to 10 robots, tab20 up to 20, then hues spread by the golden ratio."""
+    if count is None or count <= 10:
+        return colormaps["tab10"](i % 10)
+    if count <= 20:
+        return colormaps["tab20"](i % 20)
+    hue = (i * 0.6180339887498949) % 1.0
+    return colormaps["hsv"](hue * 0.9) if i % 2 == 0 else tuple(0.65 * c for c in colormaps["hsv"](hue * 0.9)[:3]) + (1.0,)
 
 
 def robot_name(i: int) -> str:
@@ -168,7 +192,7 @@ class RobotDrawing:
 
     def __init__(self, ax, workspace: Workspace, i: int, state, alpha: float = 1.0, zorder: float = 3):
         self.workspace, self.i = workspace, i
-        colour = robot_colour(i)
+        colour = robot_colour(i, workspace.shape.N)
         self.circles = [Circle((0, 0), r, facecolor=colour, edgecolor=colour, alpha=0.12 * alpha + 0.03,
                                linewidth=0.8, zorder=zorder) for r in workspace.radii]
         self.platform = Polygon(np.zeros((4, 2)), closed=True, facecolor=colour, edgecolor="black",
@@ -198,16 +222,26 @@ def draw_environment(ax, workspace: Workspace):
     for o1, o2, A, B, psi in workspace.ellipses:
         ax.add_patch(Ellipse((o1, o2), 2 * A, 2 * B, angle=math.degrees(psi), facecolor="0.55",
                              edgecolor="0.25", linewidth=0.8, zorder=2))
-    for a1, b1, a2, b2 in workspace.rods:
+    label = dict(fontsize=7, ha="center", va="center", zorder=31, color="black",
+                 bbox=dict(boxstyle="round,pad=0.1", facecolor="white", edgecolor="none", alpha=0.7))
+    for l, (o1, o2, *_rest) in enumerate(workspace.ellipses):
+        ax.text(o1, o2, f"E{l + 1}", **label)         # "ellipse l + 1" in the summary
+    for k, (a1, b1, a2, b2) in enumerate(workspace.rods):
         ax.plot([a1, a2], [b1, b2], color="0.2", linewidth=3.5, solid_capstyle="butt", zorder=2)
+        ax.text(0.5 * (a1 + a2), 0.5 * (b1 + b2), f"R{k + 1}", **label)   # "rod k + 1"
+    count = workspace.shape.N
     for i, (centre, radius) in enumerate(zip(workspace.targets, workspace.target_radius)):
-        colour = robot_colour(i)
+        colour = robot_colour(i, count)
         ax.add_patch(Circle(centre, radius, facecolor=colour, edgecolor=colour, alpha=0.3,
                             linewidth=1.0, zorder=1.5))
-        # the outline above every body: a robot parked on its target must not hide it
+        # the outline and a marker above every body: a robot parked on its target must not hide it,
+        # and a target radius far smaller than the workspace must still show
         ax.add_patch(Circle(centre, radius, fill=False, edgecolor=colour, linewidth=1.2, linestyle="--",
                             zorder=30))
-        ax.plot(*centre, marker="+", color="black", markersize=5, markeredgewidth=0.8, zorder=30)
+        ax.plot(*centre, marker="X", color=colour, markersize=9, markeredgecolor="black", markeredgewidth=0.8,
+                zorder=30)
+        ax.annotate(f"T{i + 1}", centre, xytext=(6, -6), textcoords="offset points", fontsize=7,
+                    fontweight="bold", color=colour, zorder=31)
     margin = 0.03 * max(eta1, eta2)
     ax.set_xlim(-margin, eta1 + margin)
     ax.set_ylim(-margin, eta2 + margin)
@@ -217,13 +251,14 @@ def draw_environment(ax, workspace: Workspace):
 
 
 def environment_legend_handles(workspace: Workspace):
-    handles = [Line2D([], [], color=robot_colour(i), linewidth=2, label=robot_name(i) + " path")
+    handles = [Line2D([], [], color=robot_colour(i, workspace.shape.N), linewidth=2, label=robot_name(i) + " path")
                for i in range(workspace.shape.N)]
     if workspace.shape.q:
-        handles.append(Ellipse((0, 0), 1, 1, facecolor="0.55", edgecolor="0.25", label="ellipse"))
+        handles.append(Ellipse((0, 0), 1, 1, facecolor="0.55", edgecolor="0.25", label="ellipse El"))
     if workspace.shape.z:
-        handles.append(Line2D([], [], color="0.2", linewidth=3.5, label="rod"))
-    handles.append(Circle((0, 0), 1, facecolor="0.7", edgecolor="0.4", linestyle="--", label="target"))
+        handles.append(Line2D([], [], color="0.2", linewidth=3.5, label="rod Rk"))
+    handles.append(Line2D([], [], marker="X", color="0.5", markeredgecolor="black", linestyle="none",
+                          label="target Ti"))
     return handles
 
 
@@ -235,10 +270,21 @@ def _new_figure(size) -> Figure:
     return figure
 
 
-def _save(figure: Figure, path: Path) -> Path:
-    # Fixed size (no tight bbox) so the pixel size is FIGURE_SIZE * DPI; no
-    # software/version metadata, so the same run gives the same bytes.
-    figure.savefig(path, dpi=DPI, format="png", metadata={"Software": None})
+def _save(figure: Figure, path: Path, dpi: float | None = None) -> Path:
+    """Writes the figure atomically in the format its suffix names (.png, .pdf, .svg, ...).
+
+    Fixed size (no tight bbox) so the pixel size is FIGURE_SIZE * dpi; no
+    software/version metadata, so the same run gives the same bytes.
+    """
+    path = Path(path)
+    fmt = path.suffix.lstrip(".").lower() or FORMAT
+    metadata = {"Software": None} if fmt == "png" else ({"Creator": None} if fmt in ("svg", "pdf") else None)
+    if fmt == "pdf":
+        metadata["CreationDate"] = None
+    if fmt == "svg":
+        metadata["Date"] = None
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, dpi=dpi or DPI, format=fmt, metadata=metadata)
     return path
 
 
@@ -263,18 +309,37 @@ def _use_log_scale(ax, values) -> bool:
     return False
 
 
-def _annotate_minimum(ax, t, values):
-    """Mark and label the smallest value; red when it is not positive."""
-    finite = np.isfinite(values)
-    if not finite.any():
-        return
-    k = int(np.nanargmin(np.where(finite, values, np.nan)))
-    colour = "tab:red" if values[k] <= 0 else "black"
-    right_half = t[k] > 0.5 * (t[0] + t[-1])
-    ax.plot(t[k], values[k], "o", color=colour, markersize=4)
-    ax.annotate(f"min {values[k]:.3g}\nat t = {t[k]:.3g}", (t[k], values[k]),
-                xytext=(-6 if right_half else 6, 6), textcoords="offset points",
-                ha="right" if right_half else "left", fontsize="small", color=colour)
+@dataclass(frozen=True)
+class Timeline:
+    """What the curves are drawn from: grid samples and step rows, merged in time."""
+
+    t: np.ndarray
+    states: np.ndarray
+    controls: np.ndarray
+    lyapunov: np.ndarray
+    clearance: dict            # family -> values (families the rows carry)
+
+
+def timeline(result) -> Timeline:
+    """The grid samples plus every step row (accepted step ends, located extrema), sorted by time."""
+    t = np.asarray(result.t, float)
+    states, controls = np.asarray(result.states, float), np.asarray(result.controls, float)
+    lyapunov = np.asarray(result.lyapunov, float)
+    clearance = {f: np.asarray(v, float) for f, v in result.clearance.items() if np.size(v) == t.size}
+    steps = getattr(result, "steps", None)
+    if steps and len(steps.get("t", ())):
+        columns = [AVOIDANCE_FAMILIES.index(f) for f in clearance]
+        t = np.concatenate([t, steps["t"]])
+        states = np.vstack([states, steps["x"]])
+        controls = np.vstack([controls, steps["controls"]])
+        lyapunov = np.concatenate([lyapunov, steps["lyapunov"]])
+        clearance = {f: np.concatenate([v, np.asarray(steps["clearance"])[:, c]])
+                     for (f, v), c in zip(clearance.items(), columns)}
+        order = np.argsort(t, kind="stable")
+        keep = order[np.concatenate([[True], np.diff(t[order]) > 0])]
+        t, states, controls, lyapunov = t[keep], states[keep], controls[keep], lyapunov[keep]
+        clearance = {f: v[keep] for f, v in clearance.items()}
+    return Timeline(t, states, controls, lyapunov, clearance)
 
 
 def _check_run(result) -> None:
@@ -303,30 +368,49 @@ def _mark_arrival(ax, result, i: int):
                    label=f"{robot_name(i)} arrives (t = {arrival[i]:.3g})")
 
 
-def _series(result, i: int, title: str, ylabel: str, curves) -> Figure:
-    """One time-series figure: a line per (label, values), the zero line, robot i's arrival."""
-    figure = _new_figure(FIGURE_SIZE["series"])
-    ax = figure.add_subplot()
-    t = np.asarray(result.t)
-    for label, values in curves:
-        ax.plot(t, values, linewidth=1.3, label=label)
+def _series(result, i: int, title: str, ylabel: str, curves, t=None, magnitude: bool = False,
+            peaks=()) -> Figure:
+    """One time-series figure: a line per (label, values), the zero line, robot i's arrival.
+
+    ``magnitude``: a second panel below with |value| on a log scale (what the
+    tail after arrival does); ``peaks``: (time, value, label) points marked.
+    """
+    figure = _new_figure(FIGURE_SIZE["series"] if magnitude else FIGURE_SIZE["lyapunov"])
+    axes = figure.subplots(2, 1, sharex=True, height_ratios=(3, 2)) if magnitude else [figure.add_subplot()]
+    ax = axes[0]
+    t = np.asarray(result.t if t is None else t)
+    lines = [ax.plot(t, values, linewidth=1.3, label=label)[0] for label, values in curves]
     ax.axhline(0.0, color="black", linewidth=0.6)
+    for when, value, label in peaks:
+        ax.plot(when, value, "v" if value < 0 else "^", color="black", markersize=5, zorder=5)
+        ax.annotate(label, (when, value), xytext=(4, 0), textcoords="offset points", fontsize="x-small",
+                    va="center")
     _mark_arrival(ax, result, i)
-    ax.set_xlabel(TIME_LABEL)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
+    if magnitude:
+        low = axes[1]
+        for line, (_label, values) in zip(lines, curves):
+            magnitude_values = np.abs(np.asarray(values, float))
+            low.plot(t, np.where(magnitude_values > 0, magnitude_values, np.nan), linewidth=1.0,
+                     color=line.get_color())
+        low.set_yscale("log")
+        low.set_ylabel("|value| (log)")
+        low.grid(True, alpha=0.3, which="both")
+        _mark_arrival(low, result, i)
+    axes[-1].set_xlabel(TIME_LABEL)
     return figure
 
 
 # ------------------------------------------------------------------ figures
 
-def plot_workspace(result, path: Path) -> Path:
+def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
     """Fig. 2: obstacles, targets, end-effector paths, bodies at SNAPSHOTS times."""
     workspace = Workspace.from_scenario(result.scenario)
-    states = np.asarray(result.states)
-    t = np.asarray(result.t)
+    line = timeline(result)
+    states, t = line.states, line.t
     figure = _new_figure(FIGURE_SIZE["workspace"])
     ax = figure.add_subplot()
     draw_environment(ax, workspace)
@@ -338,21 +422,21 @@ def plot_workspace(result, path: Path) -> Path:
         for i in range(shape.N):
             RobotDrawing(ax, workspace, i, states[k], alpha=strength, zorder=3 + rank)
     for i in range(shape.N):
-        ax.plot(*end_effector_path(shape, states, i), color=robot_colour(i), linewidth=1.4, zorder=10)
+        ax.plot(*end_effector_path(shape, states, i), color=robot_colour(i, shape.N), linewidth=1.4, zorder=10)
         start = robot_pose(workspace, states[0], i)
         # the name sits above the starting platform, clear of its bodies
         ax.annotate(robot_name(i), start.centres[0] + [0.0, workspace.radii[0]], xytext=(0, 8),
                     textcoords="offset points",
                     ha="center", va="center", fontsize=10, fontweight="bold", zorder=20,
-                    bbox=dict(boxstyle="round,pad=0.15", facecolor="white", edgecolor=robot_colour(i),
-                              alpha=0.8))
+                    bbox=dict(boxstyle="round,pad=0.15", facecolor="white",
+                              edgecolor=robot_colour(i, shape.N), alpha=0.8))
     times = ", ".join(f"{t[k]:.3g}" for k in snapshots)
     ax.set_title(f"{result.scenario.name}: paths of the end-effectors ({_status_line(result)})\n"
                  f"bodies drawn at t = {times}, faint to strong", fontsize="medium")
     handles = environment_legend_handles(workspace)
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08),
               ncol=len(handles) if len(handles) <= 8 else 6, fontsize="small", frameon=False)
-    return _save(figure, path)
+    return _save(figure, path, dpi)
 
 
 def _sub(robot: int, index: int) -> str:
@@ -360,55 +444,78 @@ def _sub(robot: int, index: int) -> str:
     return f"{robot}{index}" if robot < 10 else f"{robot},{index}"
 
 
+def _control_peaks(result, i: int, components) -> list:
+    """(time, value, label) of robot i's exact peak |u| among ``components`` (0-based r), from the account."""
+    account = getattr(result, "account", None)
+    if account is None:
+        return []
+    ns = result.scenario.shape.n + 2
+    k = i * ns + max(components, key=lambda r: account.control_peak[i * ns + r])
+    when = float(account.control_peak_time[k])
+    line = timeline(result)
+    sign = np.sign(np.interp(when, line.t, line.controls[:, k])) or 1.0
+    return [(when, sign * float(account.control_peak[k]),
+             f"peak |u| = {account.control_peak[k]:.4g} at t = {when:.4g}")]
+
+
 def robot_figures(result, i: int) -> list[tuple[str, Figure]]:
-    """Figs. 3-9 for robot i as (file name, figure): platform and link velocities, orientations, controls."""
+    """Figs. 3-9 for robot i as (file name, figure): platform and link velocities, orientations, controls.
+
+    Velocities and controls have a log-magnitude panel below; the controls
+    mark the run's exact peak |u| of the figure's components.
+    """
     shape = result.scenario.shape
     n = shape.n
     fields = robot_state_layout(shape)
-    block = np.asarray(result.states)[:, i * shape.robot_state_size:(i + 1) * shape.robot_state_size]
+    line = timeline(result)
+    block = line.states[:, i * shape.robot_state_size:(i + 1) * shape.robot_state_size]
     theta = block[:, fields["theta"].offset:fields["theta"].offset + n + 1]
     v = block[:, fields["v"].offset]
     omega = block[:, fields["omega"].offset:fields["omega"].offset + n + 1]
     # controls per robot: (u_i1, u_i2, u_i3..u_i,n+2) = d/dt (v, w_0, w_1..w_n)
-    u = np.asarray(result.controls)[:, i * (n + 2):(i + 1) * (n + 2)]
-    name, r = robot_name(i), i + 1
+    u = line.controls[:, i * (n + 2):(i + 1) * (n + 2)]
+    name, r, t = robot_name(i), i + 1, line.t
     return [
-        (f"robot{r}_platform_velocities.png",
+        (f"robot{r}_platform_velocities",
          _series(result, i, f"Velocities of the wheeled platform of {name}",
                  "velocity (units / time unit, rad / time unit)",
                  [(f"$v_{{{r}}}$ (units / time unit)", v),
-                  (f"$\\omega_{{{_sub(r, 0)}}}$ (rad / time unit)", omega[:, 0])])),
-        (f"robot{r}_link_velocities.png",
+                  (f"$\\omega_{{{_sub(r, 0)}}}$ (rad / time unit)", omega[:, 0])], t, magnitude=True)),
+        (f"robot{r}_link_velocities",
          _series(result, i, f"Rotational velocities of the {n} links of {name}",
                  "angular velocity (rad / time unit)",
-                 [(f"$\\omega_{{{_sub(r, m)}}}$", omega[:, m]) for m in range(1, n + 1)])),
-        (f"robot{r}_orientations.png",
+                 [(f"$\\omega_{{{_sub(r, m)}}}$", omega[:, m]) for m in range(1, n + 1)], t, magnitude=True)),
+        (f"robot{r}_orientations",
          _series(result, i, f"Orientations of the articulated bodies of {name}", "angle (rad)",
                  [(f"$\\theta_{{{_sub(r, 0)}}}$ (platform heading)", theta[:, 0])]
                  + [(f"$\\theta_{{{_sub(r, m)}}}$ (link {m} relative to body {m - 1})", theta[:, m])
-                    for m in range(1, n + 1)])),
-        (f"robot{r}_platform_controls.png",
+                    for m in range(1, n + 1)], t)),
+        (f"robot{r}_platform_controls",
          _series(result, i, f"Controllers of the wheeled platform of {name}",
                  "control (units / time unit², rad / time unit²)",
                  [(f"$u_{{{_sub(r, 1)}}}$ = d$v_{{{r}}}$/dt", u[:, 0]),
-                  (f"$u_{{{_sub(r, 2)}}}$ = d$\\omega_{{{_sub(r, 0)}}}$/dt", u[:, 1])])),
-        (f"robot{r}_link_controls.png",
+                  (f"$u_{{{_sub(r, 2)}}}$ = d$\\omega_{{{_sub(r, 0)}}}$/dt", u[:, 1])], t, magnitude=True,
+                 peaks=_control_peaks(result, i, [0, 1]))),
+        (f"robot{r}_link_controls",
          _series(result, i, f"Controllers of the {n} links of {name}", "control (rad / time unit²)",
                  [(f"$u_{{{_sub(r, m + 2)}}}$ = d$\\omega_{{{_sub(r, m)}}}$/dt", u[:, m + 1])
-                  for m in range(1, n + 1)])),
+                  for m in range(1, n + 1)], t, magnitude=True,
+                 peaks=_control_peaks(result, i, list(range(2, n + 2))))),
     ]
 
 
-def plot_robot(result, i: int, directory: Path) -> list[Path]:
-    """Write robot i's figures (see :func:`robot_figures`) into `directory`."""
-    return [_save(figure, Path(directory) / name) for name, figure in robot_figures(result, i)]
+def plot_robot(result, i: int, directory: Path, fmt: str = FORMAT, dpi: float | None = None) -> list[Path]:
+    """Write robot i's figures (see :func:`robot_figures`) into `directory` (created)."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    return [_save(figure, directory / f"{name}.{fmt}", dpi) for name, figure in robot_figures(result, i)]
 
 
-def plot_lyapunov(result, path: Path) -> Path:
+def plot_lyapunov(result, path: Path, dpi: float | None = None) -> Path:
     """L(t), log scale while positive, with any sample where L rose beyond round-off marked."""
-    t = np.asarray(result.t)
-    L = np.asarray(result.lyapunov, dtype=float)
-    figure = _new_figure(FIGURE_SIZE["series"])
+    line = timeline(result)
+    t, L = line.t, line.lyapunov
+    figure = _new_figure(FIGURE_SIZE["lyapunov"])
     ax = figure.add_subplot()
     ax.plot(t, L, color="tab:blue", linewidth=1.4, label="$L(\\mathbf{x}(t))$")
     _use_log_scale(ax, L)
@@ -429,14 +536,40 @@ def plot_lyapunov(result, path: Path) -> Path:
     ax.set_title(f"Lyapunov function: {verdict}\n({_status_line(result)})", fontsize="medium")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
-    return _save(figure, path)
+    return _save(figure, path, dpi)
 
 
-def plot_clearances(result, path: Path) -> Path:
-    """The smallest avoidance value of each family over time (each must stay > 0)."""
+def _exact_minimum(ax, result, family: str):
+    """Mark the run's exact minimum of the family (from the account), red when not positive."""
+    account = getattr(result, "account", None)
+    if account is None:
+        return
+    e = account.family_minimum().get(family)
+    if e is None:
+        return
+    colour = "tab:red" if e.value <= 0 else "black"
     t = np.asarray(result.t)
-    families = [f for f in AVOIDANCE_FAMILIES if f in result.clearance
-                and np.asarray(result.clearance[f]).size == t.size]
+    right_half = t.size and e.time > 0.5 * (t[0] + t[-1])
+    ax.plot(e.time, e.value, "o", color=colour, markersize=4, zorder=5)
+    ax.annotate(f"min {e.value:.4g} at t = {e.time:.4g}\n{e.text}", (e.time, e.value),
+                xytext=(-6 if right_half else 6, 8), textcoords="offset points",
+                ha="right" if right_half else "left", fontsize="x-small", color=colour)
+
+
+def plot_clearances(result, path: Path, dpi: float | None = None) -> Path:
+    """Write :func:`clearance_figure`."""
+    return _save(clearance_figure(result), path, dpi)
+
+
+def clearance_figure(result) -> Figure:
+    """The smallest avoidance value of each family over time (each must stay > 0).
+
+    Every panel on the same kind of scale: linear, from zero (drawn) or below
+    it, so how close a family came to its limit reads the same in each.
+    """
+    line = timeline(result)
+    t = line.t
+    families = [f for f in AVOIDANCE_FAMILIES if f in line.clearance]
     figure = _new_figure(FIGURE_SIZE["clearances"])
     axes = figure.subplots(2, 3, squeeze=False).ravel()
     for ax, family in zip(axes, AVOIDANCE_FAMILIES):
@@ -448,37 +581,103 @@ def plot_clearances(result, path: Path) -> Path:
             ax.set_xticks([])
             ax.set_yticks([])
             continue
-        values = np.asarray(result.clearance[family], dtype=float)
+        values = line.clearance[family]
         ax.plot(t, values, color="tab:green", linewidth=1.3)
-        _annotate_minimum(ax, t, values)
+        ax.axhline(0.0, color="tab:red", linestyle="--", linewidth=1.0)
+        _exact_minimum(ax, result, family)
         finite = values[np.isfinite(values)]
-        if not _use_log_scale(ax, values) and finite.size and finite.min() <= 0:
-            ax.axhline(0.0, color="tab:red", linestyle="--", linewidth=1.0)
+        top = float(finite.max()) if finite.size else 1.0
+        bottom = min(0.0, float(finite.min())) if finite.size else 0.0
+        ax.set_ylim(bottom - 0.05 * (top - bottom), top + 0.08 * (top - bottom))
         ax.set_ylabel(FAMILY_UNITS[family])
         ax.grid(True, alpha=0.3)
     figure.suptitle(f"Minimum clearances (every avoidance function must stay > 0; {_status_line(result)})",
                     fontsize="medium")
-    return _save(figure, path)
+    return figure
 
 
-def plot_run(result, directory) -> list[Path]:
-    """Write every figure of a run into `directory` (created); return the PNG paths in order.
+def plot_overview(result, path: Path, dpi: float | None = None, solver_dir=None) -> Path:
+    """One page, a tile per robot: its controls |u_i,r| above and its smallest avoidance value per family
+    below, both on log scales (values <= 0, outside the domain, as red marks at the bottom), so every
+    robot's effort and margins read side by side.  The per-robot clearances come from the compiled
+    solver of the shape (``solver_dir``: its folder, as for simulate)."""
+    from mmgen.runtime.simulate import load_solver
 
-    workspace.png (Fig. 2), lyapunov.png, clearances.png, then per robot r = 1..N
-    robot<r>_platform_velocities.png (Figs. 3, 5), robot<r>_link_velocities.png
-    (Figs. 4, 6), robot<r>_orientations.png (Fig. 7), robot<r>_platform_controls.png
-    (Fig. 8), robot<r>_link_controls.png (Fig. 9).
+    shape = result.scenario.shape
+    line = timeline(result)
+    t, ns = line.t, shape.n + 2
+    solver = load_solver(shape, solver_dir)
+    p = np.asarray(result.scenario.parameters, float)
+    layout = avoidance_layout(shape)
+    robots = avoidance_robots(shape)
+    avoidance = np.array([solver.evaluate(x, p)["avoidance"] for x in line.states])
+    positive = avoidance[avoidance > 0]
+    positive_floor = float(positive.min()) if positive.size else 1.0
+    columns = min(OVERVIEW_COLUMNS, shape.N)
+    rows = -(-shape.N // columns)
+    figure = _new_figure((OVERVIEW_TILE[0] * columns, OVERVIEW_TILE[1] * rows))
+    grid = figure.add_gridspec(2 * rows, columns, height_ratios=[1, 1] * rows)
+    colours = colormaps["tab10"]
+    for i in range(shape.N):
+        row, column = divmod(i, columns)
+        top = figure.add_subplot(grid[2 * row, column])
+        low = figure.add_subplot(grid[2 * row + 1, column], sharex=top)
+        for r in range(ns):
+            values = np.abs(line.controls[:, i * ns + r])
+            top.plot(t, np.where(values > 0, values, np.nan), linewidth=0.9, label=f"$u_{{{_sub(i + 1, r + 1)}}}$")
+        top.set_yscale("log")
+        top.set_title(f"{robot_name(i)}: |u| (log) and clearances", fontsize="small",
+                      color=robot_colour(i, shape.N))
+        top.tick_params(labelsize="x-small")
+        for c, f in enumerate(layout):
+            mine = np.flatnonzero(((robots[:, 0] == i) | (robots[:, 1] == i))
+                                  & (np.arange(layout.size) >= f.offset) & (np.arange(layout.size) < f.offset + f.size))
+            if mine.size:
+                values = avoidance[:, mine].min(axis=1)
+                low.plot(t, np.where(values > 0, values, np.nan), linewidth=0.9, color=colours(c), label=f.name)
+                outside = values <= 0
+                if outside.any():
+                    low.plot(t[outside], np.full(outside.sum(), positive_floor), "|", color="tab:red")
+        low.set_yscale("log")
+        low.tick_params(labelsize="x-small")
+        _mark_arrival(top, result, i)
+        if i == 0:
+            top.legend(fontsize="xx-small", ncol=2, loc="best")
+            low.legend(fontsize="xx-small", ncol=2, loc="best")
+    figure.suptitle(f"{result.scenario.name}: every robot's controls and clearances ({_status_line(result)})",
+                    fontsize="medium")
+    return _save(figure, path, dpi)
+
+
+FIGURE_GROUPS = ("workspace", "lyapunov", "clearances", "overview", "robots")
+
+
+def plot_run(result, directory, fmt: str = FORMAT, dpi: float | None = None, progress=None,
+             solver_dir=None) -> list[Path]:
+    """Write every figure of a run into `directory` (created); return the paths in order.
+
+    workspace (Fig. 2), lyapunov, clearances, overview, then per robot r = 1..N
+    robot<r>_platform_velocities (Figs. 3, 5), robot<r>_link_velocities
+    (Figs. 4, 6), robot<r>_orientations (Fig. 7), robot<r>_platform_controls
+    (Fig. 8), robot<r>_link_controls (Fig. 9); each ``.<fmt>`` (png, pdf,
+    svg, ...) at ``dpi``.  ``progress(group, paths)`` is called after each
+    group of FIGURE_GROUPS is written; ``solver_dir``: see :func:`plot_overview`.
     """
     _check_run(result)
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    paths = [
-        plot_workspace(result, directory / "workspace.png"),
-        plot_lyapunov(result, directory / "lyapunov.png"),
-        plot_clearances(result, directory / "clearances.png"),
-    ]
-    for i in range(result.scenario.shape.N):
-        paths.extend(plot_robot(result, i, directory))
+    paths = []
+    writers = {"workspace": lambda: [plot_workspace(result, directory / f"workspace.{fmt}", dpi)],
+               "lyapunov": lambda: [plot_lyapunov(result, directory / f"lyapunov.{fmt}", dpi)],
+               "clearances": lambda: [plot_clearances(result, directory / f"clearances.{fmt}", dpi)],
+               "overview": lambda: [plot_overview(result, directory / f"overview.{fmt}", dpi, solver_dir)],
+               "robots": lambda: [path for i in range(result.scenario.shape.N)
+                                  for path in plot_robot(result, i, directory, fmt, dpi)]}
+    for group in FIGURE_GROUPS:
+        written = writers[group]()
+        paths.extend(written)
+        if progress is not None:
+            progress(group, written)
     return paths
 
 
@@ -506,9 +705,9 @@ class _AnimationFrames:
         # the clock lives in the title, clear of the scene; laid out with the longest text
         self.clock = ax.set_title(self._clock_text(len(self.t) - 1), fontsize="medium")
         self.robots = [RobotDrawing(ax, workspace, i, self.states[0]) for i in range(shape.N)]
-        self.paths = [ax.plot([], [], color=robot_colour(i), linewidth=1.2)[0] for i in range(shape.N)]
+        self.paths = [ax.plot([], [], color=robot_colour(i, shape.N), linewidth=1.2)[0] for i in range(shape.N)]
         self.labels = [ax.text(0, 0, robot_name(i), fontsize=10, fontweight="bold", ha="center",
-                               va="bottom", color=robot_colour(i)) for i in range(shape.N)]
+                               va="bottom", color=robot_colour(i, shape.N)) for i in range(shape.N)]
         # drawing order of the moving parts (draw_artist ignores zorder)
         self.moving = (self.paths + [c for r in self.robots for c in r.circles]
                        + [r.platform for r in self.robots] + [r.links for r in self.robots]
@@ -558,6 +757,7 @@ def animate_run(result, path, max_frames: int = MAX_FRAMES) -> Path:
     images = [scene.render(k).quantize(palette=palette, dither=Image.Dither.NONE) for k in frames]
     durations = [int(round(1000 / ANIMATION_FPS))] * len(images)
     durations[-1] = 1500
-    images[0].save(path, format="GIF", save_all=True, append_images=images[1:], duration=durations,
-                   loop=0)
+    with atomic_path(path) as temporary:
+        images[0].save(temporary, format="GIF", save_all=True, append_images=images[1:], duration=durations,
+                       loop=0)
     return path

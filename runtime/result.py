@@ -110,26 +110,29 @@ class RunAccount:
 
     - ``status``: one of :data:`STATUSES`; ``final_time``;
     - ``arrival_time`` (N,): located arrival time of each robot, NaN if it has not arrived;
-    - ``avoidance_minimum``, ``avoidance_minimum_time`` (AVOIDANCE_SIZE,): the
-      smallest value of every avoidance function over the run, and when;
+    - ``clearance_minimum``, ``clearance_minimum_time``, ``clearance_minimum_index``
+      (N, len(AVOIDANCE_FAMILIES)): robot i's smallest avoidance value of family f
+      over the run (a robot pair counts for both robots; +inf, NaN, -1 for a family
+      the shape lacks), when, and which avoidance value (avoidance layout) it was;
     - ``control_peak``, ``control_peak_time`` (CONTROL_SIZE,): max |u_k|;
     - ``speed_peak``, ``speed_peak_time`` (CONTROL_SIZE,): max |v_i|, |w_i0|, ..., |w_in|;
     - ``rate_peak``, ``rate_peak_time`` (N,): max |xdot_i| (Euclidean norm of robot i's block);
     - ``lyapunov_start``, ``lyapunov_end``: L(x(0)), L(x(final_time));
     - ``lyapunov_largest_rise``: the largest rise of L between two compared
-      points of accepted steps over its round-off allowance (<= 1: L never
-      rose beyond round-off; negative: it fell everywhere);
+      points of accepted steps over L's round-off scale (a run accepts only
+      rises up to lyapunov_rtol; negative: it fell everywhere);
     - ``steps_accepted``, ``steps_rejected`` (None if the method does not
       tell), ``rhs_evaluations`` (integration), ``located_evaluations``
-      (extremum searches and their nodes).
+      (rates and extremum searches).
     """
 
     shape: Shape
     status: str
     final_time: float
     arrival_time: np.ndarray
-    avoidance_minimum: np.ndarray
-    avoidance_minimum_time: np.ndarray
+    clearance_minimum: np.ndarray
+    clearance_minimum_time: np.ndarray
+    clearance_minimum_index: np.ndarray
     control_peak: np.ndarray
     control_peak_time: np.ndarray
     speed_peak: np.ndarray
@@ -144,57 +147,42 @@ class RunAccount:
     rhs_evaluations: int
     located_evaluations: int
 
-    ARRAYS = ("arrival_time", "avoidance_minimum", "avoidance_minimum_time", "control_peak", "control_peak_time",
-              "speed_peak", "speed_peak_time", "rate_peak", "rate_peak_time")
+    ARRAYS = ("arrival_time", "clearance_minimum", "clearance_minimum_time", "clearance_minimum_index",
+              "control_peak", "control_peak_time", "speed_peak", "speed_peak_time", "rate_peak", "rate_peak_time")
     SCALARS = ("status", "final_time", "lyapunov_start", "lyapunov_end", "lyapunov_largest_rise",
                "steps_accepted", "steps_rejected", "rhs_evaluations", "located_evaluations")
 
     @classmethod
-    def from_extrema(cls, shape: Shape, value, time, **scalars) -> "RunAccount":
-        """From the integrators' EXTREMA layout (maxima stored negated)."""
-        na, nu = avoidance_layout(shape).size, shape.N * (shape.n + 2)
+    def from_extrema(cls, shape: Shape, value, time, index, **scalars) -> "RunAccount":
+        """From the integrators' EXTREMA layout (maxima stored negated) and robot-family indices."""
+        nf, nu = len(AVOIDANCE_FAMILIES), shape.N * (shape.n + 2)
         value, time = np.asarray(value, float), np.asarray(time, float)
-        cut = np.cumsum([na, nu, nu])
-        avoid, control, speed, rate = np.split(value, cut)
-        t_avoid, t_control, t_speed, t_rate = np.split(time, cut)
-        return cls(shape=shape, avoidance_minimum=avoid, avoidance_minimum_time=t_avoid,
-                   control_peak=-control, control_peak_time=t_control, speed_peak=-speed,
-                   speed_peak_time=t_speed, rate_peak=-rate, rate_peak_time=t_rate, **scalars)
+        cut = np.cumsum([shape.N * nf, nu, nu])
+        clear, control, speed, rate = np.split(value, cut)
+        t_clear, t_control, t_speed, t_rate = np.split(time, cut)
+        index = np.asarray(index, np.int64).reshape(shape.N, nf)
+        t_clear = np.where(index >= 0, t_clear.reshape(shape.N, nf), np.nan)
+        return cls(shape=shape, clearance_minimum=clear.reshape(shape.N, nf), clearance_minimum_time=t_clear,
+                   clearance_minimum_index=index, control_peak=-control, control_peak_time=t_control,
+                   speed_peak=-speed, speed_peak_time=t_speed, rate_peak=-rate, rate_peak_time=t_rate, **scalars)
 
     def family_minimum(self) -> dict:
         """family -> :class:`Extremum` for every family the shape has (AVOIDANCE_FAMILIES order)."""
         out = {}
-        for f in avoidance_layout(self.shape):
-            if f.size:
-                k = f.offset + int(np.argmin(self.avoidance_minimum[f.offset:f.offset + f.size]))
-                what = describe_avoidance(self.shape, k)
-                out[f.name] = Extremum(float(self.avoidance_minimum[k]), float(self.avoidance_minimum_time[k]), k,
-                                       what["text"], tuple(what["robots"]))
+        for c, family in enumerate(AVOIDANCE_FAMILIES):
+            column = self.clearance_minimum[:, c]
+            if self.clearance_minimum_index[:, c].max() < 0:
+                continue
+            i = int(np.argmin(column))
+            k = int(self.clearance_minimum_index[i, c])
+            what = describe_avoidance(self.shape, k)
+            out[family] = Extremum(float(column[i]), float(self.clearance_minimum_time[i, c]), k, what["text"],
+                                   tuple(what["robots"]))
         return out
 
     def robot_family_minimum(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(value, time, avoidance index) arrays of shape (N, len(AVOIDANCE_FAMILIES)); +inf / NaN / -1 if empty.
-
-        A robot-pair value counts for both robots of the pair.
-        """
-        shape = self.shape
-        value = np.full((shape.N, len(AVOIDANCE_FAMILIES)), np.inf)
-        time = np.full(value.shape, np.nan)
-        index = np.full(value.shape, -1, dtype=np.int64)
-        robots = avoidance_robots(shape)
-        for c, f in enumerate(avoidance_layout(shape)):
-            if not f.size:
-                continue
-            k = np.arange(f.offset, f.offset + f.size)
-            for side in (0, 1):
-                for i in range(shape.N):
-                    mine = k[robots[k, side] == i]
-                    if mine.size:
-                        best = mine[np.argmin(self.avoidance_minimum[mine])]
-                        if self.avoidance_minimum[best] < value[i, c]:
-                            value[i, c], time[i, c], index[i, c] = (self.avoidance_minimum[best],
-                                                                    self.avoidance_minimum_time[best], best)
-        return value, time, index
+        """(value, time, avoidance index), each (N, len(AVOIDANCE_FAMILIES)); +inf / NaN / -1 if empty."""
+        return self.clearance_minimum, self.clearance_minimum_time, self.clearance_minimum_index
 
     def peak_control(self, robot: int) -> Extremum:
         """The largest |u_i,r| of robot i (0-based) over the run."""
@@ -228,7 +216,7 @@ class RunAccount:
 
     def to_arrays(self) -> dict:
         """npz-ready arrays (prefix ``account_``)."""
-        out = {f"account_{name}": np.asarray(getattr(self, name), float) for name in self.ARRAYS}
+        out = {f"account_{name}": np.asarray(getattr(self, name)) for name in self.ARRAYS}
         out["account_scalars"] = np.str_(json.dumps({name: getattr(self, name) for name in self.SCALARS}))
         return out
 
@@ -424,7 +412,7 @@ class SimulationResult:
         if self.account is not None:
             arrays.update(self.account.to_arrays())
         with atomic_path(path) as temporary, open(temporary, "wb") as handle:
-            np.savez_compressed(handle, **arrays)
+            np.savez(handle, **arrays)       # uncompressed: dense doubles barely compress, and zlib cost 4x the run
         return path
 
     def save_csv(self, directory) -> list[Path]:

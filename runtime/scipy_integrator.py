@@ -17,9 +17,9 @@ import numpy as np
 from mmgen import model
 from mmgen.shape import Shape
 
-from .integration import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_EVALUATIONS, EXTREMA_TOLERANCE,
+from .integration import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_EVALUATIONS, EXTREMA_SHALLOW, EXTREMA_TOLERANCE,
                           LYAPUNOV_RTOL, RATE_STEP, Run, SimulationError, extrema_values, hermite_searches,
-                          joint_crossing, notify, robot_arrival)
+                          joint_crossing, notify, robot_arrival, robot_family_groups)
 from .result import family_minima
 
 SCIPY_METHODS = ("RK45", "DOP853", "RK23", "Radau", "BDF", "LSODA")
@@ -106,33 +106,43 @@ class ScipyIntegrator:
             _, L, scale, avoidance = self.evaluate(y, p, controls)
         return (t, np.array(y), controls.copy(), L, scale, family_minima(self.shape, avoidance))
 
-    def _values_at(self, y, p) -> np.ndarray:
+    def _values_at(self, y, p) -> tuple[np.ndarray, np.ndarray]:
         controls = np.zeros(self.shape.N * (self.shape.n + 2))
         _, _, _, avoidance = self.evaluate(y, p, controls)
-        return extrema_values(self.shape, y, self._xdot, controls, avoidance)
+        return extrema_values(self.shape, y, self._xdot, controls, avoidance, self._groups)
 
     def _rate(self, y, xdot, values, h, p) -> np.ndarray:
         """Time derivative of the EXTREMA layout along the solution at y (forward difference)."""
         dt = RATE_STEP * h
         self.located_evaluations += 1
-        return (self._values_at(y + dt * xdot, p) - values) / dt
+        return (self._values_at(y + dt * xdot, p)[0] - values) / dt
+
+    @staticmethod
+    def _lower(extrema, values, where, when):
+        value, time, index = extrema
+        better = values < value
+        value[better], time[better] = values[better], when
+        index[better[:index.size]] = where[better[:index.size]]
 
     def _account_step(self, t, h, dense, start, end, p, extrema, step_rows):
         """Folds the step into the extrema: its end, then Brent searches where the Hermite model dips."""
         from scipy.optimize import minimize_scalar
 
-        value, when = extrema
-        better = end[0] < value
-        value[better], when[better] = end[0][better], t + h
+        value = extrema[0]
+        self._lower(extrema, end[0], end[3], t + h)
         searches = hermite_searches(start[0], start[1], end[0], end[1], h, value)
-        for e, theta in searches:
+        for e, theta, depth in searches:
             before = value[e]
+            if depth < EXTREMA_SHALLOW:
+                values, where = self._values_at(dense(t + theta * h), p)
+                self.located_evaluations += 1
+                self._lower(extrema, values, where, t + theta * h)
+                continue
 
             def along(s_, e=e):
-                values = self._values_at(dense(t + s_ * h), p)
+                values, where = self._values_at(dense(t + s_ * h), p)
                 self.located_evaluations += 1
-                better = values < value
-                value[better], when[better] = values[better], t + s_ * h
+                self._lower(extrema, values, where, t + s_ * h)
                 return values[e]
 
             found = minimize_scalar(along, bounds=(max(0.0, theta - EXTREMA_BRACKET), min(1.0, theta + EXTREMA_BRACKET)),
@@ -163,9 +173,10 @@ class ScipyIntegrator:
         outside, L, scale, avoidance = self.evaluate(x, p, controls)
         rows.append(self._row(0.0, x, p, controls, L, scale, avoidance))
         step_rows.append(rows[-1])
-        values = extrema_values(shape, x, self._xdot, controls, avoidance)
-        start = (values, None, self._xdot.copy())      # values, rate (computed with the first step), xdot
-        extrema = (values.copy(), np.zeros(values.size))
+        self._groups = robot_family_groups(shape)
+        values, where = extrema_values(shape, x, self._xdot, controls, avoidance, self._groups)
+        start = (values, None, self._xdot.copy(), where)   # values, rate (from the first step), xdot, indices
+        extrema = (values.copy(), np.zeros(values.size), where.copy())
         L_start, largest_rise = L, -math.inf
         arrived = np.zeros(shape.N, dtype=bool)
         arrival_time = np.zeros(shape.N)
@@ -221,7 +232,8 @@ class ScipyIntegrator:
                 if reason is None:
                     controls_new = np.zeros(nu)
                     out_new, L_new, scale_new, avoidance = self.evaluate(y_new, p, controls_new)
-                    end_values = extrema_values(shape, y_new, self._xdot, controls_new, avoidance)
+                    end_values, end_where = extrema_values(shape, y_new, self._xdot, controls_new, avoidance,
+                                                           self._groups)
                     xdot_new = self._xdot.copy()
                     crossing = joint_crossing(shape, x, y_new)
                     if out_new:
@@ -277,8 +289,8 @@ class ScipyIntegrator:
                 rows.extend(pending)
                 step_rows.append(self._row(t_new, y_new, p, controls_new, L_new, scale_new, avoidance_new))
                 if start[1] is None:
-                    start = (start[0], self._rate(x, start[2], start[0], h, p), start[2])
-                finish = (end_values, self._rate(y_new, xdot_new, end_values, h, p), xdot_new)
+                    start = (start[0], self._rate(x, start[2], start[0], h, p), start[2], start[3])
+                finish = (end_values, self._rate(y_new, xdot_new, end_values, h, p), xdot_new, end_where)
                 stats["searches"] += self._account_step(t, h, dense, start, finish, p, extrema, step_rows)
                 start = finish
                 next_sample += len(pending)
@@ -315,6 +327,7 @@ class ScipyIntegrator:
         left = outcome == "left_domain"
         return Run(*columns, outcome, arrived, arrival_time, stats, rejection, steps=steps,
                    extrema_value=None if left else extrema[0], extrema_time=None if left else extrema[1],
+                   extrema_index=None if left else extrema[2],
                    lyapunov_start=L_start, largest_rise=largest_rise if stats["accepted"] else 0.0)
 
     @staticmethod

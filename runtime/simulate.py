@@ -268,13 +268,14 @@ def _build_result(scenario, run: Run, method: str, wall_time: float, solver) -> 
     clearance = {family: run.clearance[:, k] for k, family in enumerate(AVOIDANCE_FAMILIES)
                  if avoidance_layout(shape)[family].size}
     if run.extrema_value is not None:
-        value, time_ = run.extrema_value, run.extrema_time
+        value, time_, index = run.extrema_value, run.extrema_time, run.extrema_index
     else:       # no step taken (outside the domain at the start): the initial state is the whole run
         start = solver.evaluate(np.asarray(scenario.initial_state, float), p)
-        value = extrema_values(shape, scenario.initial_state, start["xdot"], start["controls"], start["avoidance"])
+        value, index = extrema_values(shape, scenario.initial_state, start["xdot"], start["controls"],
+                                      start["avoidance"])
         time_ = np.zeros(value.size)
     account = RunAccount.from_extrema(
-        shape, value, time_, status=status, final_time=t_final, arrival_time=arrival,
+        shape, value, time_, index, status=status, final_time=t_final, arrival_time=arrival,
         lyapunov_start=float(run.lyapunov_start if np.isfinite(run.lyapunov_start) else run.lyapunov[0]),
         lyapunov_end=float(np.ravel(final["lyapunov"])[0]), lyapunov_largest_rise=float(run.largest_rise),
         steps_accepted=int(run.statistics.get("accepted", 0)),

@@ -45,10 +45,16 @@ def add_arguments(parser) -> None:
                         help="where to save the run (default: <scenario name>.npz here)")
     parser.add_argument("--csv", default=None, metavar="DIR",
                         help="also write trajectory.csv and robots.csv into DIR")
-    parser.add_argument("--plots", default=None, metavar="DIR", help="write the figures (PNG) into DIR")
+    parser.add_argument("--plots", default=None, metavar="DIR", help="write the figures into DIR")
+    parser.add_argument("--format", default="png", choices=["png", "pdf", "svg"],
+                        help="file format of the figures (default png)")
+    parser.add_argument("--dpi", type=_positive, default=None, help="figure resolution (default 110)")
     parser.add_argument("--animate", action="store_true",
                         help="write an animation: DIR/animation.gif with --plots, else <scenario name>.gif")
     parser.add_argument("--gif", default=None, metavar="FILE.gif", help="the animation's file (implies --animate)")
+    parser.add_argument("--output-interval", type=_positive, default=None, metavar="DT",
+                        help="spacing of the saved samples (default: the scenario's); what the run reports "
+                             "does not depend on it")
     parser.add_argument("--end-time", type=_positive, default=None, metavar="T",
                         help="stop at T at the latest (default: the scenario's end_time)")
     parser.add_argument("--rtol", type=_positive, default=None, help="relative tolerance (default: the scenario's)")
@@ -88,8 +94,8 @@ def _file_stem(name: str) -> str:
 def _override(scenario, args):
     import dataclasses
 
-    changes = {k: v for k, v in (("end_time", args.end_time), ("rtol", args.rtol), ("atol", args.atol))
-               if v is not None}
+    changes = {k: v for k, v in (("end_time", args.end_time), ("rtol", args.rtol), ("atol", args.atol),
+                                 ("output_interval", args.output_interval)) if v is not None}
     if changes:
         scenario = dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings, **changes))
     return scenario
@@ -148,7 +154,13 @@ def run(args) -> int:
         from mmgen.runtime.plots import animate_run, plot_run
 
         if args.plots is not None:
-            saved += plot_run(result, Path(args.plots))
+            def report(group, paths):
+                if not args.quiet:
+                    print(f"  figures: {group} ({len(paths)} file{'s' if len(paths) != 1 else ''})",
+                          file=sys.stderr, flush=True)
+
+            saved += plot_run(result, Path(args.plots), fmt=args.format, dpi=args.dpi, progress=report,
+                              solver_dir=args.solver_dir)
         if animate:
             gif = Path(args.gif) if args.gif else (
                 Path(args.plots) / "animation.gif" if args.plots is not None else Path(f"{stem}.gif"))

@@ -97,7 +97,7 @@ def test_robot_figures_plot_the_columns_the_state_layout_names():
         "robot2_platform_controls.png": [104, 105],          # u_21, u_22
         "robot2_link_controls.png": [106, 107],              # u_23, u_24
     }
-    figures = dict(plots.robot_figures(result, 1))
+    figures = {f"{name}.png": figure for name, figure in plots.robot_figures(result, 1)}
     assert list(figures) == list(expected)
     for name, values in expected.items():
         curves = [line for line in figures[name].axes[0].get_lines() if not line.get_label().startswith("_")]
@@ -106,22 +106,32 @@ def test_robot_figures_plot_the_columns_the_state_layout_names():
     assert (x[0], y[0]) == (10.0, 11.0)
 
 
-def expected_pixels(kind):
-    width, height = plots.FIGURE_SIZE[kind]
-    return round(width * plots.DPI), round(height * plots.DPI)
+def expected_pixels(kind, dpi=plots.DPI):
+    width, height = plots.FIGURE_SIZE[kind] if kind in plots.FIGURE_SIZE else kind
+    return round(width * dpi), round(height * dpi)
 
 
-def test_plot_run_writes_every_figure(run, tmp_path):
-    paths = plots.plot_run(run, tmp_path / "figures")
+def figure_kind(name, shape):
+    if name == "overview.png":
+        columns = min(plots.OVERVIEW_COLUMNS, shape.N)
+        return plots.OVERVIEW_TILE[0] * columns, plots.OVERVIEW_TILE[1] * -(-shape.N // columns)
+    return {"workspace.png": "workspace", "clearances.png": "clearances", "lyapunov.png": "lyapunov"}.get(
+        name, "lyapunov" if name.endswith("orientations.png") else "series")
+
+
+def test_plot_run_writes_every_figure(run, solver_dir, tmp_path):
+    groups = []
+    paths = plots.plot_run(run, tmp_path / "figures", solver_dir=solver_dir,
+                           progress=lambda group, written: groups.append((group, len(written))))
     names = [p.name for p in paths]
-    assert names == ["workspace.png", "lyapunov.png", "clearances.png"] + [
+    assert names == ["workspace.png", "lyapunov.png", "clearances.png", "overview.png"] + [
         f"robot{r}_{kind}.png" for r in (1, 2) for kind in PER_ROBOT]
+    assert groups == [("workspace", 1), ("lyapunov", 1), ("clearances", 1), ("overview", 1), ("robots", 10)]
     for path in paths:
         assert path.exists() and path.stat().st_size > 10_000, path
         with Image.open(path) as image:
             assert image.format == "PNG"
-            kind = {"workspace.png": "workspace", "clearances.png": "clearances"}.get(path.name, "series")
-            assert image.size == expected_pixels(kind), path.name
+            assert image.size == expected_pixels(figure_kind(path.name, run.scenario.shape)), path.name
             pixels = np.asarray(image.convert("RGB"))
             drawn = np.mean(np.any(pixels < 200, axis=2))
             assert drawn > 0.01, f"{path.name} is nearly blank ({drawn:.3%} dark pixels)"
@@ -131,7 +141,7 @@ def test_workspace_figure_shows_each_robot_in_its_colour(run, tmp_path):
     path = plots.plot_workspace(run, tmp_path / "workspace.png")
     pixels = np.asarray(Image.open(path).convert("RGB")).reshape(-1, 3).astype(int)
     for i in range(run.scenario.shape.N):
-        colour = np.round(np.array(plots.robot_colour(i)[:3]) * 255).astype(int)
+        colour = np.round(np.array(plots.robot_colour(i, run.scenario.shape.N)[:3]) * 255).astype(int)
         matches = np.sum(np.all(np.abs(pixels - colour) <= 2, axis=1))
         assert matches > 200, f"robot {i + 1}'s colour covers only {matches} pixels"
 
@@ -167,7 +177,7 @@ def test_simulate_command_writes_the_figures_and_the_animation(solver_dir, tmp_p
                      "--solver-dir", solver_dir, "--output", tmp_path / "run.npz", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     written = sorted(p.name for p in figures.iterdir())
-    assert written == sorted(["animation.gif", "workspace.png", "lyapunov.png", "clearances.png"] + [
+    assert written == sorted(["animation.gif", "workspace.png", "lyapunov.png", "clearances.png", "overview.png"] + [
         f"robot{r}_{kind}.png" for r in (1, 2) for kind in PER_ROBOT])
     for path in figures.iterdir():
         with Image.open(path) as image:
@@ -180,3 +190,74 @@ def test_same_run_gives_byte_identical_files(run, tmp_path):
     second = [plots.plot_workspace(run, tmp_path / "b.png"), plots.animate_run(run, tmp_path / "b.gif", 12)]
     for a, b in zip(first, second):
         assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_control_figures_show_the_peak_at_its_true_height(run):
+    """The curves come from the solution (grid samples, every step, located extrema): the highest |u| a
+    control figure draws is the run's exact peak, which the 0.1 samples alone miss."""
+    shape = run.scenario.shape
+    for i in range(shape.N):
+        figures = dict(plots.robot_figures(run, i))
+        drawn = []
+        for name in (f"robot{i + 1}_platform_controls", f"robot{i + 1}_link_controls"):
+            ax = figures[name].axes[0]
+            drawn += [np.abs(line.get_ydata()).max() for line in ax.get_lines()
+                      if not line.get_label().startswith("_") and "arrives" not in line.get_label()]
+        peak = run.account.peak_control(i).value
+        assert max(drawn) == pytest.approx(peak, rel=1e-9)
+        ns = shape.n + 2
+        assert np.abs(run.controls[:, i * ns:(i + 1) * ns]).max() < peak
+
+
+def test_clearance_panels_share_one_scale_with_the_zero_line(run):
+    figure = plots.clearance_figure(run)
+    line = plots.timeline(run)
+    drawn = [ax for ax in figure.axes if ax.get_lines()]
+    assert len(drawn) == len(line.clearance)
+    for ax in drawn:
+        assert ax.get_yscale() == "linear" and ax.get_ylim()[0] <= 0.0
+        assert any(np.all(np.asarray(l.get_ydata()) == 0.0) for l in ax.get_lines())   # the zero line
+    for family, values in line.clearance.items():
+        e = run.account.family_minimum()[family]
+        # the curve (solution rows) reaches the exact minimum and never dips below it
+        assert values.min() == pytest.approx(e.value, rel=1e-9)
+
+
+def test_workspace_numbers_obstacles_and_marks_targets():
+    scenario = random_scenario(mmgen.Shape(3, 2, 2, 2), seed=0)
+    workspace = plots.Workspace.from_scenario(scenario)
+    figure = Figure()
+    FigureCanvasAgg(figure)
+    ax = figure.add_subplot()
+    plots.draw_environment(ax, workspace)
+    texts = sorted(t.get_text() for t in ax.texts)
+    assert texts == sorted(["E1", "E2", "R1", "R2", "T1", "T2", "T3"])
+    # the "ellipse 2" / "rod 1" the summary names sit where the model puts them
+    label = {t.get_text(): t.get_position() for t in ax.texts}
+    np.testing.assert_allclose(label["E2"], workspace.ellipses[1][:2])
+    a1, b1, a2, b2 = workspace.rods[0]
+    np.testing.assert_allclose(label["R1"], ((a1 + a2) / 2, (b1 + b2) / 2))
+    markers = [line for line in ax.get_lines() if line.get_marker() == "X"]
+    assert len(markers) == 3 and all(line.get_markersize() >= 8 for line in markers)
+
+
+def test_robot_colours_stay_distinct_beyond_ten_robots():
+    for count in (4, 12, 25, 40):
+        colours = np.array([plots.robot_colour(i, count)[:3] for i in range(count)])
+        gaps = np.linalg.norm(colours[:, None, :] - colours[None, :, :], axis=2)[np.triu_indices(count, 1)]
+        assert gaps.min() > 0.02, (count, gaps.min())
+
+
+def test_command_figure_format_and_resolution(solver_dir, tmp_path):
+    scenario_file = tmp_path / "small.toml"
+    scenario_file.write_text(scenario_to_toml(random_scenario(mmgen.Shape(*SHAPE), seed=1)))
+    done = run_mmgen("simulate", scenario_file, "--plots", tmp_path / "svg", "--format", "svg", "--output-interval",
+                     "0.5", "--solver-dir", solver_dir, "--output", tmp_path / "run.npz", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.suffix for p in (tmp_path / "svg").iterdir()) == [".svg"] * 14
+    assert "figures: robots (10 files)" in done.stderr
+    result = __import__("mmgen.runtime.simulate", fromlist=["load_result"]).load_result(tmp_path / "run.npz")
+    np.testing.assert_allclose(np.diff(result.t[:-1]), 0.5)
+    path = plots.plot_lyapunov(result, tmp_path / "l.png", dpi=50)
+    with Image.open(path) as image:
+        assert image.size == expected_pixels("lyapunov", dpi=50)

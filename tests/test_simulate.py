@@ -26,6 +26,7 @@ from mmgen.sampling import random_problem
 from conftest import run_mmgen
 
 SMALL = (2, 2, 1, 1)
+RunAccountArrays = sim.RunAccount.ARRAYS
 # A random problem of this shape and seed where robot 2 reaches its target
 # and its platform turning rate w_0 then runs into its speed limit U_2 = 0:
 # with the paper's exact L the limit barrier fades as F_2 -> 0 (measured:
@@ -346,7 +347,7 @@ def test_npz_round_trip_and_csv(small, tmp_path):
     lines = robots.read_text().splitlines()
     assert lines[0].startswith("robot,arrived,arrival_time,final_error,peak_control")
     assert len(lines) == 1 + scenario.shape.N
-    for name in ("avoidance_minimum", "avoidance_minimum_time", "control_peak", "speed_peak", "rate_peak"):
+    for name in RunAccountArrays:
         np.testing.assert_array_equal(getattr(loaded.account, name), getattr(result.account, name))
     assert loaded.account.row() == result.account.row()
     np.testing.assert_array_equal(loaded.steps["x"], result.steps["x"])
@@ -510,20 +511,25 @@ def account_by_brute_force(result, solver, spacing=1e-3, fine=1e-5, halo=1.5e-3)
             -best[n:n + shape.N], -best[n + shape.N:n + 2 * shape.N], -best[n + 2 * shape.N:])
 
 
+# how far above the true minimum the account may stay: an unsearched dip, EXTREMA_DEPTH times deeper
+# than the EXTREMA_GAIN the rule skips
+SEARCH_SLACK = 2.0 * 1e-4
+
+
 def assert_account_matches(account, brute, rel=1e-3):
     families, controls, speeds, rates = brute
     for family, e in account.family_minimum().items():
         value, index = families[family]
         # the account is a minimum over the same solution: above the brute force's by no more than
-        # the search's stopping rule (EXTREMA_GAIN, 1e-6 of the value) ...
-        assert e.value <= value + 1e-6 * abs(value), (family, e, value)
+        # the dips it does not search (shallower than EXTREMA_GAIN of the value, 1e-4) ...
+        assert e.value <= value + SEARCH_SLACK * abs(value), (family, e, value)
         # ... and the brute force comes within 1e-3 of it, for the same pair
         assert value - e.value <= rel * abs(e.value), (family, e, value)
         assert index == e.index, (family, e, index)
     for i in range(account.shape.N):
         for peak, sampled in ((account.peak_control(i).value, controls[i]), (account.peak_speed(i).value, speeds[i]),
                               (account.rate_peak[i], rates[i])):
-            assert sampled <= peak * (1 + 1e-6) and peak - sampled <= rel * peak, (i, peak, sampled)
+            assert sampled <= peak * (1 + SEARCH_SLACK) and peak - sampled <= rel * peak, (i, peak, sampled)
 
 
 @pytest.mark.parametrize("shape_tuple,seed", [(SMALL, 0), ((3, 2, 2, 2), 1), ((2, 3, 2, 1), 5)])
@@ -534,7 +540,7 @@ def test_reported_extrema_are_those_of_a_brute_force_evaluation_of_the_solution(
     fine = sim.simulate(dataclasses.replace(scenario, settings=dataclasses.replace(
         scenario.settings, output_interval=1e-3)), "c", solver_output=solver_dir)
     # the output interval decides what is saved, never what is reported
-    for name in ("avoidance_minimum", "control_peak", "speed_peak", "rate_peak", "arrival_time"):
+    for name in RunAccountArrays:
         np.testing.assert_array_equal(getattr(result.account, name), getattr(fine.account, name))
     # the saved solution is the grid samples' solution too
     np.testing.assert_allclose(fine.solution()(fine.t), fine.states, rtol=0, atol=1e-13)
@@ -550,7 +556,7 @@ def test_scipy_path_keeps_the_same_account(small, solver_dir):
     for family, e in c_run.account.family_minimum().items():
         other = scipy_run.account.family_minimum()[family]
         assert other.index == e.index and other.value == pytest.approx(e.value, rel=2e-3)
-        assert other.time == pytest.approx(e.time, abs=5e-3)
+        assert other.time == pytest.approx(e.time, abs=0.05)      # flat minima: the time is loose
     np.testing.assert_allclose(scipy_run.account.control_peak, c_run.account.control_peak, rtol=5e-3, atol=1e-6)
 
 
@@ -591,7 +597,8 @@ def test_output_chunks_and_row_growth_do_not_change_the_run(small, solver_dir, m
     np.testing.assert_array_equal(run.t, reference.t)
     np.testing.assert_array_equal(run.states, reference.states)
     np.testing.assert_array_equal(run.steps["x"], reference.steps["x"])
-    np.testing.assert_array_equal(run.account.avoidance_minimum, reference.account.avoidance_minimum)
+    for name in RunAccountArrays:
+        np.testing.assert_array_equal(getattr(run.account, name), getattr(reference.account, name))
     # a far end time allocates nothing up front: the run stops at arrival with what it recorded
     far = sim.simulate(dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings, end_time=1e7)),
                        "c", solver_output=solver_dir)
@@ -631,6 +638,7 @@ def test_the_scipy_path_uses_the_header_constants(tmp_path):
     report = mmgen.generate(1, 1, output=tmp_path, compile=False)
     header = (report.directory / f"{report.config.prefix}_integrator.h").read_text()
     for name in ("EXTREMA_DEPTH", "EXTREMA_GAIN", "EXTREMA_EVALUATIONS", "EXTREMA_TOLERANCE", "EXTREMA_BRACKET",
+                 "EXTREMA_SHALLOW",
                  "RATE_STEP", "ARRIVAL_TOLERANCE"):
         value = re.search(rf"#define \w+_{name} (\S+)", header).group(1)
         assert float(value) == getattr(integration, name), name

@@ -15,14 +15,17 @@
 
 enum { NX = MM_N4_N3_Q7_Z7_STATE_SIZE, NA = MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE, NR = 4,
        RS = 11, NS = 5, NJ = 5,
-       NU = MM_N4_N3_Q7_Z7_CONTROL_SIZE, NE = MM_N4_N3_Q7_Z7_EXTREMA_SIZE };
+       NU = MM_N4_N3_Q7_Z7_CONTROL_SIZE, NE = MM_N4_N3_Q7_Z7_EXTREMA_SIZE, NF = MM_N4_N3_Q7_Z7_FAMILIES,
+       NRF = MM_N4_N3_Q7_Z7_ROBOTS * MM_N4_N3_Q7_Z7_FAMILIES, NV = MM_N4_N3_Q7_Z7_EXTREMA_SIZE + NRF };
 
 /* Work array: 14 state-sized vectors (k1..k7, stage, end, dense, difference,
  * gradient, interpolated state, its derivative), the avoidance values, the
- * controls, 5 extrema-sized vectors (values and rates at the step's start
- * and end, values at a located point), then the solver's own work. */
+ * controls, 5 extrema vectors of NV (values and rates at the step's start
+ * and end, values at a located point; each EXTREMA_SIZE values followed by
+ * the avoidance index of each robot-family minimum), then the solver's own
+ * work. */
 #define SCRATCH_STATES 14
-#define SCRATCH_SIZE (SCRATCH_STATES * NX + NA + NU + 5 * NE)
+#define SCRATCH_SIZE (SCRATCH_STATES * NX + NA + NU + 5 * NV)
 
 /* Butcher tableau (a_ij, b_j = a_7j since the method is FSAL). */
 #define A21 (1.0 / 5.0)
@@ -425,19 +428,70 @@ static void carve(double *work, scratch *w)
     w->avoidance = work + SCRATCH_STATES * NX;
     w->controls = w->avoidance + NA;
     w->start_values = w->controls + NU;
-    w->start_rate = w->start_values + NE;
-    w->end_values = w->start_rate + NE;
-    w->end_rate = w->end_values + NE;
-    w->located = w->end_rate + NE;
+    w->start_rate = w->start_values + NV;
+    w->end_values = w->start_rate + NV;
+    w->end_rate = w->end_values + NV;
+    w->located = w->end_rate + NV;
     w->solver = work + SCRATCH_SIZE;
 }
 
-/* The extrema-layout values at state xs (its avoidance values already in
- * out[0..NA)): -|u_k|, -|speed|, -|xdot_i|. */
+/* Lowers robot-family entry e of out to value a (avoidance index k); NaN counts as lowest. */
+static void lower_entry(double *restrict out, int e, double a, int k)
+{
+    if (!(a >= out[e])) {
+        out[e] = a;
+        out[NE + e] = (double)k;
+    }
+}
+
+/* out[FAMILIES * i + f]: robot i's smallest avoidance value of family f (a
+ * robot pair counts for both robots), out[NE + FAMILIES * i + f] its index. */
+static void robot_family_minima(const double *restrict avoidance, double *restrict out)
+{
+    int k;
+    for (k = 0; k < NRF; ++k) {
+        out[k] = HUGE_VAL;
+        out[NE + k] = -1.0;
+    }
+    for (k = 0; k < 64; ++k) {
+        int index = MM_N4_N3_Q7_Z7_A_WALL + k;
+        lower_entry(out, NF * (k / 16) + 0, avoidance[index], index);
+    }
+    for (k = 0; k < 112; ++k) {
+        int index = MM_N4_N3_Q7_Z7_A_ELLIPSE + k;
+        lower_entry(out, NF * (k / 28) + 1, avoidance[index], index);
+    }
+    for (k = 0; k < 112; ++k) {
+        int index = MM_N4_N3_Q7_Z7_A_ROD + k;
+        lower_entry(out, NF * (k / 28) + 2, avoidance[index], index);
+    }
+    {
+        /* pairs (i, j), i < j, in order (1,2), (1,3), ..., (N-1,N) */
+        static const short first[] = { 0, 0, 0, 1, 1, 2,  };
+        static const short second[] = { 1, 2, 3, 2, 3, 3,  };
+        for (k = 0; k < 96; ++k) {
+            int pair = k / 16, index = MM_N4_N3_Q7_Z7_A_ROBOT_PAIR + k;
+            lower_entry(out, NF * first[pair] + 3, avoidance[index], index);
+            lower_entry(out, NF * second[pair] + 3, avoidance[index], index);
+        }
+    }
+    for (k = 0; k < 20; ++k) {
+        int index = MM_N4_N3_Q7_Z7_A_SPEED + k;
+        lower_entry(out, NF * (k / 5) + 4, avoidance[index], index);
+    }
+    for (k = 0; k < 20; ++k) {
+        int index = MM_N4_N3_Q7_Z7_A_JOINT + k;
+        lower_entry(out, NF * (k / 5) + 5, avoidance[index], index);
+    }
+}
+
+/* The EXTREMA layout (and robot-family indices) at state xs from its avoidance
+ * values, controls and derivative. */
 static void fill_extrema_values(const double *restrict xs, const double *restrict xdot,
-    const double *restrict controls, double *restrict out)
+    const double *restrict controls, const double *restrict avoidance, double *restrict out)
 {
     int i, r, j;
+    robot_family_minima(avoidance, out);
     for (j = 0; j < NU; ++j) {
         out[MM_N4_N3_Q7_Z7_X_CONTROL + j] = -fabs(controls[j]);
     }
@@ -450,6 +504,35 @@ static void fill_extrema_values(const double *restrict xs, const double *restric
             norm += xdot[RS * i + j] * xdot[RS * i + j];
         }
         out[MM_N4_N3_Q7_Z7_X_RATE + i] = -sqrt(norm);
+    }
+}
+
+/* Lowers every running minimum that `values` (taken at time `when`) beats. */
+static void lower_extrema(mm_N4_n3_q7_z7_extrema *extrema, const double *restrict values, double when)
+{
+    int e;
+    for (e = 0; e < NE; ++e) {
+        if (values[e] < extrema->value[e]) {
+            extrema->value[e] = values[e];
+            extrema->time[e] = when;
+            if (e < NRF) {
+                extrema->index[e] = (long)values[NE + e];
+            }
+        }
+    }
+}
+
+/* Smallest value of each family over the robots (the clearance columns of a row). */
+static void clearance_from_values(const double *restrict values, double *restrict clearance)
+{
+    int i, f;
+    for (f = 0; f < NF; ++f) {
+        clearance[f] = HUGE_VAL;
+        for (i = 0; i < NR; ++i) {
+            if (!(values[NF * i + f] >= clearance[f])) {
+                clearance[f] = values[NF * i + f];
+            }
+        }
     }
 }
 
@@ -472,7 +555,7 @@ static void interpolate(double theta, double h, const double *restrict x, const 
 /* Writes one row; the caller has checked the room. */
 static void write_row(mm_N4_n3_q7_z7_samples *rows, double t, const double *restrict xs,
     const double *restrict controls, double lyapunov, double scale,
-    const double *restrict avoidance)
+    const double *restrict clearance)
 {
     long row = rows->count;
     int j;
@@ -487,7 +570,9 @@ static void write_row(mm_N4_n3_q7_z7_samples *rows, double t, const double *rest
     if (rows->lyapunov_scale) {
         rows->lyapunov_scale[row] = scale;
     }
-    family_minima(avoidance, rows->clearance + MM_N4_N3_Q7_Z7_FAMILIES * row);
+    for (j = 0; j < NF; ++j) {
+        rows->clearance[NF * row + j] = clearance[j];
+    }
     if (rows->dense) {
         for (j = 0; j < 5 * NX; ++j) {
             rows->dense[5 * NX * row + j] = NAN;
@@ -520,14 +605,14 @@ static void write_dense(mm_N4_n3_q7_z7_samples *rows, double h, const double *re
 static void record_state(mm_N4_n3_q7_z7_samples *rows, double t, const double *restrict xs,
     const double *restrict p, const scratch *w)
 {
-    double lyapunov;
+    double lyapunov, clearance[NF];
     if (!rows) {
         return;
     }
     mm_N4_n3_q7_z7_evaluate(xs, p, NULL, w->gradient, w->controls, NULL, &lyapunov, w->avoidance,
                         w->solver);
-    write_row(rows, t, xs, w->controls, lyapunov, roundoff_scale(lyapunov, xs, w->gradient),
-              w->avoidance);
+    family_minima(w->avoidance, clearance);
+    write_row(rows, t, xs, w->controls, lyapunov, roundoff_scale(lyapunov, xs, w->gradient), clearance);
 }
 
 /* Records the final state as a sample unless the last sample holds time t. */
@@ -556,19 +641,12 @@ static double located_value(double theta, double t, double h, const double *rest
     const double *restrict p, const scratch *w, mm_N4_n3_q7_z7_extrema *extrema,
     mm_N4_n3_q7_z7_integrator_status *status, int e)
 {
-    double when = t + theta * h;
-    int k;
     interpolate(theta, h, x, w, 0, NX, w->interpolated);
-    mm_N4_n3_q7_z7_evaluate(w->interpolated, p, w->rate, NULL, w->controls, NULL, NULL, w->located,
+    mm_N4_n3_q7_z7_evaluate(w->interpolated, p, w->rate, NULL, w->controls, NULL, NULL, w->avoidance,
                         w->solver);
     ++status->located_evaluations;
-    fill_extrema_values(w->interpolated, w->rate, w->controls, w->located);
-    for (k = 0; k < NE; ++k) {
-        if (w->located[k] < extrema->value[k]) {
-            extrema->value[k] = w->located[k];
-            extrema->time[k] = when;
-        }
-    }
+    fill_extrema_values(w->interpolated, w->rate, w->controls, w->avoidance, w->located);
+    lower_extrema(extrema, w->located, t + theta * h);
     return w->located[e];
 }
 
@@ -643,9 +721,10 @@ static void extrema_rate(const double *restrict x, const double *restrict xdot, 
     for (j = 0; j < NX; ++j) {
         w->interpolated[j] = x[j] + dt * xdot[j];
     }
-    mm_N4_n3_q7_z7_evaluate(w->interpolated, p, w->rate, NULL, w->controls, NULL, NULL, rate, w->solver);
+    mm_N4_n3_q7_z7_evaluate(w->interpolated, p, w->rate, NULL, w->controls, NULL, NULL, w->avoidance,
+                        w->solver);
     ++status->located_evaluations;
-    fill_extrema_values(w->interpolated, w->rate, w->controls, rate);
+    fill_extrema_values(w->interpolated, w->rate, w->controls, w->avoidance, rate);
     for (j = 0; j < NE; ++j) {
         rate[j] = (rate[j] - values[j]) / dt;
     }
@@ -700,12 +779,7 @@ static void account_step(double t, double h, const double *restrict x, const dou
     const double *f0 = w->start_values, *f1 = w->end_values, *r0 = w->start_rate, *r1 = w->end_rate;
     long rows = 0;
     int e;
-    for (e = 0; e < NE; ++e) {
-        if (f1[e] < extrema->value[e]) {
-            extrema->value[e] = f1[e];
-            extrema->time[e] = t + h;
-        }
-    }
+    lower_extrema(extrema, f1, t + h);
     for (e = 0; e < NE; ++e) {
         double theta = 0.0, bottom = 0.0, ends, gain, before, best;
         /* an interior minimum needs the entry falling at the start or rising at the end */
@@ -724,9 +798,29 @@ static void account_step(double t, double h, const double *restrict x, const dou
         }
         before = extrema->value[e];
         ++status->searches;
-        best = search_minimum(e, theta > MM_N4_N3_Q7_Z7_EXTREMA_BRACKET ? theta - MM_N4_N3_Q7_Z7_EXTREMA_BRACKET : 0.0,
-                              theta < 1.0 - MM_N4_N3_Q7_Z7_EXTREMA_BRACKET ? theta + MM_N4_N3_Q7_Z7_EXTREMA_BRACKET : 1.0,
-                              theta, t, h, x, p, w, extrema, status);
+        if (gain < MM_N4_N3_Q7_Z7_EXTREMA_SHALLOW * fabs(ends)) {
+            /* a shallow dip: the model's minimiser is close enough, one evaluation there,
+             * which also gives its row */
+            double lyapunov, clearance[NF];
+            interpolate(theta, h, x, w, 0, NX, w->interpolated);
+            mm_N4_n3_q7_z7_evaluate(w->interpolated, p, w->rate, w->gradient, w->controls, NULL, &lyapunov,
+                                w->avoidance, w->solver);
+            ++status->located_evaluations;
+            fill_extrema_values(w->interpolated, w->rate, w->controls, w->avoidance, w->located);
+            lower_extrema(extrema, w->located, t + theta * h);
+            if (steps && extrema->value[e] < before && rows < MM_N4_N3_Q7_Z7_LOCATED_ROWS
+                && steps->count < steps->capacity) {
+                family_minima(w->avoidance, clearance);
+                write_row(steps, t + theta * h, w->interpolated, w->controls, lyapunov,
+                          roundoff_scale(lyapunov, w->interpolated, w->gradient), clearance);
+                ++rows;
+            }
+            continue;
+        } else {
+            best = search_minimum(e, theta > MM_N4_N3_Q7_Z7_EXTREMA_BRACKET ? theta - MM_N4_N3_Q7_Z7_EXTREMA_BRACKET : 0.0,
+                                  theta < 1.0 - MM_N4_N3_Q7_Z7_EXTREMA_BRACKET ? theta + MM_N4_N3_Q7_Z7_EXTREMA_BRACKET : 1.0,
+                                  theta, t, h, x, p, w, extrema, status);
+        }
         if (steps && extrema->value[e] < before && rows < MM_N4_N3_Q7_Z7_LOCATED_ROWS
             && steps->count < steps->capacity) {
             interpolate(best, h, x, w, 0, NX, w->interpolated);
@@ -794,10 +888,10 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
     }
     /* FSAL: the derivative at x is recomputed per call, so work is scratch. */
     mm_N4_n3_q7_z7_evaluate(x, p, k[0], NULL, track ? w.controls : NULL, NULL, NULL,
-                        track ? w.start_values : NULL, w.solver);
+                        track ? w.avoidance : NULL, w.solver);
     ++status->evaluations;
     if (track) {
-        fill_extrema_values(x, k[0], w.controls, w.start_values);
+        fill_extrema_values(x, k[0], w.controls, w.avoidance, w.start_values);
     }
     if (extrema) {
         /* the same difference step as at the end of the last step, so chunks do not matter */
@@ -809,9 +903,9 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
         record_state(steps, status->t, x, p, &w);
         if (extrema) {
             for (j = 0; j < NE; ++j) {
-                extrema->value[j] = w.start_values[j];
-                extrema->time[j] = status->t;
+                extrema->value[j] = HUGE_VAL;
             }
+            lower_extrema(extrema, w.start_values, status->t);
         }
         status->next_sample = 1;
         if (start_arrival(settings, status, x, p)) {
@@ -853,10 +947,10 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
             stage_state(s, h, x, k, target);
             if (s == 7) {
                 outside = mm_N4_n3_q7_z7_evaluate(w.end, p, k[6], w.gradient, track ? w.controls : NULL,
-                                              NULL, &lyapunov_new, track ? w.end_values : NULL, w.solver);
+                                              NULL, &lyapunov_new, track ? w.avoidance : NULL, w.solver);
                 scale_new = roundoff_scale(lyapunov_new, w.end, w.gradient);
                 if (track) {
-                    fill_extrema_values(w.end, k[6], w.controls, w.end_values);
+                    fill_extrema_values(w.end, k[6], w.controls, w.avoidance, w.end_values);
                 }
             } else {
                 outside = mm_N4_n3_q7_z7_rhs(target, p, k[s - 1], w.solver);
@@ -1006,7 +1100,9 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
         }
         if (steps) {
             /* w.controls still holds the end's controls (stage 7) */
-            write_row(steps, t_new, w.end, w.controls, lyapunov_new, scale_new, w.end_values);
+            double clearance[NF];
+            clearance_from_values(w.end_values, clearance);
+            write_row(steps, t_new, w.end, w.controls, lyapunov_new, scale_new, clearance);
             write_dense(steps, h, x, &w);
         }
         if (extrema) {

@@ -43,7 +43,9 @@
  * coefficients: the solution as the method computed it, everywhere.
  *
  * Extrema (optional, `extrema`): the smallest value over the whole run of
- * every quantity of the EXTREMA layout below, and when it was taken, where
+ * every quantity of the EXTREMA layout below (per robot and avoidance family,
+ * with the pair that took it; per control; per speed; per robot's |xdot|),
+ * and when it was taken, where
  * maxima (peak |control|, |speed|, |xdot|) are stored negated so that every
  * entry is a minimum.  Each accepted step contributes its end point; its
  * values and their time derivatives at both ends (the derivative by a
@@ -89,12 +91,15 @@
 #define MM_N4_N3_Q7_Z7_FAMILY_JOINT 5
 
 /* EXTREMA layout: what extrema->value[k] is the run's minimum of.
- *   [X_AVOIDANCE, +AVOIDANCE_SIZE)  every avoidance value (avoidance layout)
- *   [X_CONTROL, +CONTROL_SIZE)      -|u_k| (controls layout): peak control
- *   [X_SPEED, +CONTROL_SIZE)        -|v_i|, -|w_i0|, ..., -|w_in| per robot: peak speed
- *   [X_RATE, +ROBOTS)               -|xdot_i| (Euclidean norm of robot i's block of xdot) */
-#define MM_N4_N3_Q7_Z7_X_AVOIDANCE 0
-#define MM_N4_N3_Q7_Z7_X_CONTROL MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE
+ *   [X_CLEARANCE, +ROBOTS * FAMILIES)  robot i's smallest avoidance value of family f at
+ *                                      X_CLEARANCE + FAMILIES * i + f (a robot pair counts for
+ *                                      both robots; +inf if the family is empty); which one it
+ *                                      was is extrema->index[FAMILIES * i + f] (avoidance layout)
+ *   [X_CONTROL, +CONTROL_SIZE)         -|u_k| (controls layout): peak control
+ *   [X_SPEED, +CONTROL_SIZE)           -|v_i|, -|w_i0|, ..., -|w_in| per robot: peak speed
+ *   [X_RATE, +ROBOTS)                  -|xdot_i| (Euclidean norm of robot i's block of xdot) */
+#define MM_N4_N3_Q7_Z7_X_CLEARANCE 0
+#define MM_N4_N3_Q7_Z7_X_CONTROL (MM_N4_N3_Q7_Z7_ROBOTS * MM_N4_N3_Q7_Z7_FAMILIES)
 #define MM_N4_N3_Q7_Z7_X_SPEED (MM_N4_N3_Q7_Z7_X_CONTROL + MM_N4_N3_Q7_Z7_CONTROL_SIZE)
 #define MM_N4_N3_Q7_Z7_X_RATE (MM_N4_N3_Q7_Z7_X_SPEED + MM_N4_N3_Q7_Z7_CONTROL_SIZE)
 #define MM_N4_N3_Q7_Z7_EXTREMA_SIZE (MM_N4_N3_Q7_Z7_X_RATE + MM_N4_N3_Q7_Z7_ROBOTS)
@@ -103,12 +108,15 @@
  * it would reach the running minimum. */
 #define MM_N4_N3_Q7_Z7_EXTREMA_DEPTH 2.0
 /* A dip is searched for only if it may lower the value by this fraction of it. */
-#define MM_N4_N3_Q7_Z7_EXTREMA_GAIN 1e-6
+#define MM_N4_N3_Q7_Z7_EXTREMA_GAIN 1e-4
+/* A dip the model puts below its ends by less than this fraction of the value is
+ * taken at the model's minimiser (one evaluation) instead of searched. */
+#define MM_N4_N3_Q7_Z7_EXTREMA_SHALLOW 1e-2
 /* Forward-difference step of the rates, as a fraction of the step size. */
 #define MM_N4_N3_Q7_Z7_RATE_STEP 1e-6
 /* Interpolant evaluations per Brent search, and its tolerance in step fractions. */
-#define MM_N4_N3_Q7_Z7_EXTREMA_EVALUATIONS 8
-#define MM_N4_N3_Q7_Z7_EXTREMA_TOLERANCE 1e-3
+#define MM_N4_N3_Q7_Z7_EXTREMA_EVALUATIONS 10
+#define MM_N4_N3_Q7_Z7_EXTREMA_TOLERANCE 1e-4
 /* The search brackets the model's minimum by this many step fractions each side. */
 #define MM_N4_N3_Q7_Z7_EXTREMA_BRACKET 0.15
 /* Located points saved as step rows per step, at most. */
@@ -118,7 +126,7 @@
 
 /* Doubles of scratch space an integrator call needs. */
 #define MM_N4_N3_Q7_Z7_INTEGRATOR_WORK_SIZE (14 * MM_N4_N3_Q7_Z7_STATE_SIZE + MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE \
-    + MM_N4_N3_Q7_Z7_CONTROL_SIZE + 5 * MM_N4_N3_Q7_Z7_EXTREMA_SIZE + MM_N4_N3_Q7_Z7_WORK_SIZE)
+    + MM_N4_N3_Q7_Z7_CONTROL_SIZE + 5 * (MM_N4_N3_Q7_Z7_EXTREMA_SIZE + MM_N4_N3_Q7_Z7_ROBOTS * MM_N4_N3_Q7_Z7_FAMILIES) + MM_N4_N3_Q7_Z7_WORK_SIZE)
 
 /* Return codes (status.code); mm_N4_n3_q7_z7_integrator_outcome() names them. */
 enum {
@@ -205,6 +213,7 @@ typedef struct {
 typedef struct {
     double *value;             /* [MM_N4_N3_Q7_Z7_EXTREMA_SIZE] smallest value so far */
     double *time;              /* [MM_N4_N3_Q7_Z7_EXTREMA_SIZE] when it was taken */
+    long *index;               /* [ROBOTS * FAMILIES] avoidance index of each robot-family minimum */
 } mm_N4_n3_q7_z7_extrema;
 
 #ifdef __cplusplus
