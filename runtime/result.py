@@ -228,6 +228,19 @@ class RunAccount:
                    **json.loads(str(data["account_scalars"])))
 
 
+def _dense_from_rows(x, corrections) -> np.ndarray:
+    """The step rows' dense coefficients from their states (r1, r2) and the saved r3..r5."""
+    corrections = np.asarray(corrections, float)
+    ends = np.flatnonzero(np.isfinite(corrections[:, 0]))
+    starts = np.concatenate([[0], ends[:-1]])
+    dense = np.full((len(x), 5 * x.shape[1]), np.nan)
+    nx = x.shape[1]
+    dense[ends, :nx] = x[starts]
+    dense[ends, nx:2 * nx] = x[ends] - x[starts]
+    dense[ends, 2 * nx:] = corrections[ends]
+    return dense
+
+
 class Solution:
     """The run's solution at any time: the dense output of every accepted step.
 
@@ -359,9 +372,13 @@ class SimulationResult:
                          f"{control.value:>8.4g} |u_{i + 1},{control.index % (shape.n + 2) + 1}| "
                          f"(t = {control.time:<8.5g}) {speed.value:>8.4g} "
                          f"{speed.text.split(' ', 2)[2]} (t = {speed.time:.5g})")
-        lines.append("closest approach over the whole run (smallest avoidance value; > 0 is clear):")
+        lines.append("closest approach over the whole run (smallest avoidance value; > 0 is clear; "
+                     "to 4 digits):")
         for family, e in account.family_minimum().items():
-            lines.append(f"  {FAMILY_NAMES[family]:<13} {e.value:>11.6g} at t = {e.time:<9.6g} ({e.text})")
+            if e.value <= 0:
+                lines.append(f"  WARNING: {e.text} reached {e.value:.3g} at t = {e.time:.6g}: the solution's "
+                             f"dense output left the domain of L between the points the integrator checked")
+            lines.append(f"  {FAMILY_NAMES[family]:<13} {e.value:>10.4g} at t = {e.time:<8.5g} ({e.text})")
         ratio = account.lyapunov_largest_rise / float(stats.get("lyapunov_rtol", LYAPUNOV_RTOL) or 1.0)
         if ratio <= 1.0:
             detail = ("it fell between every two compared points of every step" if ratio <= 0 else
@@ -408,11 +425,17 @@ class SimulationResult:
         for family, values in self.clearance.items():
             arrays[f"clearance_{family}"] = np.asarray(values, float)
         for name, values in (self.steps or {}).items():
-            arrays[f"steps_{name}"] = np.asarray(values, float)
+            if name == "dense":
+                # r1, r2 are the step's start state and its difference to the end (exact from the
+                # rows); r3..r5 are corrections of order h^2, float32 is ~1e-8 of them
+                nx = np.shape(values)[1] // 5
+                arrays["steps_dense_corrections"] = np.asarray(values, float)[:, 2 * nx:].astype(np.float32)
+            else:
+                arrays[f"steps_{name}"] = np.asarray(values, float)
         if self.account is not None:
             arrays.update(self.account.to_arrays())
         with atomic_path(path) as temporary, open(temporary, "wb") as handle:
-            np.savez(handle, **arrays)       # uncompressed: dense doubles barely compress, and zlib cost 4x the run
+            np.savez(handle, **arrays)       # uncompressed: doubles barely compress, and zlib cost 4x the run
         return path
 
     def save_csv(self, directory) -> list[Path]:
@@ -458,7 +481,10 @@ def load_result(path) -> SimulationResult:
                             target_radius=data["scenario_target_radius"].copy(),
                             settings=RunSettings(**json.loads(str(data["scenario_settings"]))))
         scale = data["lyapunov_scale"].copy()
-        steps = {name[len("steps_"):]: data[name].copy() for name in data.files if name.startswith("steps_")}
+        steps = {name[len("steps_"):]: data[name].copy() for name in data.files
+                 if name.startswith("steps_") and name != "steps_dense_corrections"}
+        if "steps_dense_corrections" in data.files:
+            steps["dense"] = _dense_from_rows(steps["x"], data["steps_dense_corrections"])
         return SimulationResult(
             t=data["t"].copy(), states=data["states"].copy(), controls=data["controls"].copy(),
             lyapunov=data["lyapunov"].copy(),

@@ -351,6 +351,9 @@ def test_npz_round_trip_and_csv(small, tmp_path):
         np.testing.assert_array_equal(getattr(loaded.account, name), getattr(result.account, name))
     assert loaded.account.row() == result.account.row()
     np.testing.assert_array_equal(loaded.steps["x"], result.steps["x"])
+    # the saved solution is the run's solution (its h^2 corrections kept in float32)
+    times = np.linspace(result.t[0], result.t[-1], 997)
+    np.testing.assert_allclose(loaded.solution()(times), result.solution()(times), rtol=0, atol=1e-9)
 
 
 def test_summary_names_arrivals_families_and_lyapunov(small):
@@ -361,7 +364,7 @@ def test_summary_names_arrivals_families_and_lyapunov(small):
         assert f"{result.arrival_time[i]:.6f}" in text
         assert f"{result.account.peak_control(i).value:.4g}" in text
     for family, e in result.account.family_minimum().items():
-        assert f"{sim.FAMILY_NAMES[family]:<13} {e.value:>11.6g} at t = {e.time:<9.6g} ({e.text})" in text
+        assert f"{sim.FAMILY_NAMES[family]:<13} {e.value:>10.4g} at t = {e.time:<8.5g} ({e.text})" in text
     assert "L non-increasing: yes" in text
 
 
