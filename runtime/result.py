@@ -426,10 +426,10 @@ class SimulationResult:
             arrays[f"clearance_{family}"] = np.asarray(values, float)
         for name, values in (self.steps or {}).items():
             if name == "dense":
-                # r1, r2 are the step's start state and its difference to the end (exact from the
-                # rows); r3..r5 are corrections of order h^2, float32 is ~1e-8 of them
+                # r1, r2 are the step's start state and its difference to the end: the rows give
+                # them bit for bit, so only r3..r5 are saved
                 nx = np.shape(values)[1] // 5
-                arrays["steps_dense_corrections"] = np.asarray(values, float)[:, 2 * nx:].astype(np.float32)
+                arrays["steps_dense_corrections"] = np.asarray(values, float)[:, 2 * nx:]
             else:
                 arrays[f"steps_{name}"] = np.asarray(values, float)
         if self.account is not None:

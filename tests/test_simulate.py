@@ -360,9 +360,9 @@ def test_npz_round_trip_and_csv(small, tmp_path):
         np.testing.assert_array_equal(getattr(loaded.account, name), getattr(result.account, name))
     assert loaded.account.row() == result.account.row()
     np.testing.assert_array_equal(loaded.steps["x"], result.steps["x"])
-    # the saved solution is the run's solution (its h^2 corrections kept in float32)
+    # the saved solution is the run's solution, bit for bit
     times = np.linspace(result.t[0], result.t[-1], 997)
-    np.testing.assert_allclose(loaded.solution()(times), result.solution()(times), rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(loaded.solution()(times), result.solution()(times))
 
 
 def test_summary_names_arrivals_families_and_lyapunov(small):
