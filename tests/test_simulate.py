@@ -469,7 +469,7 @@ def test_command_plots_and_animation(solver_dir, tmp_path):
                      "--solver-dir", solver_dir, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     names = sorted(path.name for path in (tmp_path / "figures").iterdir())
-    assert names == sorted(["animation.gif", "workspace.png", "lyapunov.png", "clearances.png"] + [
+    assert names == sorted(["animation.gif", "workspace.png", "lyapunov.png", "clearances.png", "overview.png"] + [
         f"robot{r}_{kind}.png" for r in (1, 2) for kind in ("platform_velocities", "link_velocities", "orientations",
                                                             "platform_controls", "link_controls")])
     # what the command drew is the figure of the run it saved (plots are deterministic)
