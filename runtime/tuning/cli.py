@@ -57,8 +57,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--campaign", default=None, metavar="CAMPAIGN.toml",
                         help="tune one setting for a campaign's layouts instead of one scenario")
     parser.add_argument("--output", "-o", default=None, metavar="TUNED.toml",
-                        help="the tuned scenario (default: <scenario>-tuned.toml); with --campaign, the tuned "
-                             "setting applied to the first training layout")
+                        help="the tuned scenario (default: <scenario>-tuned.toml); with --campaign, the "
+                             "campaign file with the tuned setting as [vary.scale] factors")
     parser.add_argument("--report", default=None, metavar="DIR",
                         help="journal, trials.csv, objective.png, report.md (default: TUNED.tuning/)")
     parser.add_argument("--budget", type=_count, default=DEFAULT_BUDGET, metavar="K",
@@ -66,7 +66,7 @@ def add_arguments(parser) -> None:
                              "one per training layout with --campaign")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_count, default=1, metavar="K",
-                       help="local worker processes (default 1: in this process)")
+                       help="worker processes of a local Dask cluster (default 1: runs in this process)")
     where.add_argument("--scheduler", default=None, metavar="ADDRESS",
                        help="a running Dask scheduler (e.g. tcp://host:8786) to evaluate on")
     parser.add_argument("--seed", type=_seed, default=0, metavar="S", help="the search's seed (default 0)")
