@@ -202,6 +202,21 @@ def test_resume_continues_the_same_search(stalling, solver_dir, tmp_path):
         tune(problem, LocalEvaluator(solver_dir), budget=14, seed=2, journal=journal)
 
 
+def test_stored_rows_are_read_back_not_rerun(stalling, solver_dir, tmp_path):
+    """A search interrupted between a run's row and its trial's journal line finds the row on resume."""
+    from mmgen.runtime.campaign import Store
+    from mmgen.runtime.tuning.evaluate import Request
+
+    requests = [Request(f"r{k}", 0, stalling, (("sigma", factor),)) for k, factor in enumerate((0.5, 0.01))]
+    first, again = {}, {}
+    CampaignEvaluator(None, Store(tmp_path), solver_dir)(requests, lambda k, o: first.__setitem__(k, o.as_dict()))
+    parts = sorted((tmp_path / "runs").glob("part-*.parquet"))
+    assert len(parts) == 2
+    CampaignEvaluator(None, Store(tmp_path), solver_dir)(requests, lambda k, o: again.__setitem__(k, o.as_dict()))
+    assert again == first and sorted((tmp_path / "runs").glob("part-*.parquet")) == parts
+    assert first[0] != first[1]                                     # two different runs
+
+
 # ------------------------------------------------------------ the command
 
 def test_cli_tunes_a_stalling_scenario(stalling, stalling_file, solver_dir, tmp_path):
