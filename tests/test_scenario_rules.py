@@ -310,3 +310,31 @@ def test_start_and_target_problems_are_reported_together():
     assert validate(scenario(base_problem(target=target), x=x)) == [
         "robot 1 v = 6: its size must be below vmax = 5",
         "robot 2 target (25, 9) is outside the workspace [0, 20] x [0, 12]"]
+
+
+def test_rule_joint_messages_name_the_right_link_of_three():
+    """n = 3: S values are (|th_2|, pi - |th_2|, |th_3|, pi - |th_3|, link 1); each names its own link and way."""
+    N, B = 1, 4
+    P = oracle.Problem(
+        N=N, n=3, eta=(20.0, 12.0), l=np.array([1.0, 0.5, 0.5, 0.5]), b0=0.6, e=(0.1, 0.1, 0.1), vmax=5.0,
+        phimax=0.7, wmax=np.array([5.0, 5.0, 5.0]), eps=0.0, target=np.array([[16.0, 3.0]]),
+        ellipses=np.zeros((0, 5)), rods=np.zeros((0, 4)), alpha=np.full((N, B, 4), 0.05),
+        gamma=np.zeros((N, B, 0)), sigma=np.zeros((N, B, 0)), phi=np.full((N, N, B, B), 0.1),
+        beta=np.full((N, 5), 60.0), xi=np.full((N, 5), 0.05), delta=np.full((N, 5), 30.0))
+
+    def problems(theta):
+        x = np.array([8.0, 6.0, *theta, 0.0, 0.0, 0.0, 0.0, 0.0])
+        return validate(Scenario(name="three", description="", shape=mmgen.Shape(1, 3, 0, 0),
+                                 parameters=oracle.pack(P), initial_state=x, target_radius=np.array([0.2])))
+
+    assert problems([0.0, 0.2, 1.0, 1.0]) == []
+    assert problems([0.0, 0.2, 1.0, 0.0]) == [
+        "robot 1 theta[3] (th_3) = 0: link 3 is straight (th_m = 0), a singularity; links 2..n need 0 < |th_m| < pi"]
+    assert problems([0.0, 0.2, 1.0, math.pi]) == [
+        f"robot 1 theta[3] (th_3) = {fmt(math.pi)}: link 3 is folded back (|th_m| = pi), a singularity; "
+        f"links 2..n need 0 < |th_m| < pi"]
+    assert problems([0.0, 0.2, -math.pi, 1.0]) == [
+        f"robot 1 theta[2] (th_2) = {fmt(-math.pi)}: link 2 is folded back (|th_m| = pi), a singularity; "
+        f"links 2..n need 0 < |th_m| < pi"]
+    assert problems([0.0, -2.0, 1.0, 1.0]) == [
+        "robot 1 theta[1] (th_1) = -2: link 1 must stay strictly within (-pi/2, pi/2) of the platform"]

@@ -308,12 +308,16 @@ def main(argv=None):
     parser.add_argument("--timeout-factor", type=float, default=3.0)
     parser.add_argument("--json", type=Path)
     parser.add_argument("--list", action="store_true", help="only list the mutants")
+    parser.add_argument("--only", type=lambda text: [int(v) for v in text.split(",")],
+                        help="comma-separated mutant ids to run (e.g. the timeouts of a loaded machine, again)")
     args = parser.parse_args(argv)
 
     relative, before_selection, added = TARGETS[args.target]
     mutants = all_mutants(relative)
     total = len(mutants)
-    if args.sample and args.sample < total:
+    if args.only:
+        mutants = [m for m in mutants if m.ident in set(args.only)]
+    elif args.sample and args.sample < total:
         mutants = sorted(random.Random(args.seed).sample(mutants, args.sample), key=lambda m: m.ident)
     if args.list:
         for m in mutants:
