@@ -260,6 +260,25 @@ def test_rule_more_than_five_overflowing_terms_are_counted():
     assert problems[5] == "... and 3 more terms of L that overflow"
 
 
+def test_rule_exactly_five_overflowing_terms_are_all_listed_without_a_count():
+    speeds = [4.95, W0MAX - 0.05, 4.95, 4.95]
+    x = base_state()
+    x[5:9] = speeds
+    x[14] = 4.95                                   # robot 2: only v near its limit
+    problems = validate(scenario(base_problem(beta=np.full((2, 4), 1e308)), x=x))
+    assert len(problems) == 5 and not any(p.startswith("...") for p in problems)
+    assert problems[4].startswith("L(x(0)) is not finite: robot 2 speed limit on v (platform speed)")
+
+
+def test_rule_speed_limit_values_must_be_finite():
+    """vmax = 1e200 passes its range rule, but vmax^2 / 2 overflows: U_1 and U_2 are inf for both robots."""
+    words = ("is inf (must be finite; a value among its v, omega or the limits vmax, phi_max, wmax, "
+             "platform_length is too large or too small)")
+    assert validate(scenario(base_problem(vmax=1e200))) == [
+        f"robot {i} speed limit on {what}: its avoidance value at the start {words}"
+        for i in (1, 2) for what in ("v (platform speed)", "w_0 (platform turning rate)")]
+
+
 def test_rule_lyapunov_overflow_in_F_and_in_F_times_the_barriers():
     target = np.array([[1e200, 3.0], [4.0, 9.0]])
     assert validate(scenario(base_problem(target=target))) == [

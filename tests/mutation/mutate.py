@@ -11,8 +11,11 @@ For each target file it lists every mutant its operators can make, draws ``--sam
 change, puts it first on PYTHONPATH and runs the target's test selection with ``pytest -x``
 under a per-mutant timeout.  A mutant is killed when the selection fails (or times out, counted
 apart), survives when it passes.  ``--tests-before DIR`` runs the selection from another copy of
-tests/ (the suite before this work); the mutants that survive it are then run against the
-current tests/ ("after").  The unmutated code must pass both selections first.
+tests/ (the suite before this work); the mutants that survive it are then run against what is
+new or changed in the current tests/ ("after": the target's added tests plus those files of the
+selection that differ from the old copy; what did not change cannot kill them a second time).
+The unmutated code must pass both selections first.  On a loaded machine a timeout says little:
+rerun those mutants with --only and a larger --timeout-factor.
 
 Why a mutator of our own rather than mutmut or cosmic-ray: one of the targets is a jinja2
 template of C code, and every mutant has to be regenerated and compiled through the real
@@ -43,6 +46,8 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 
+# a test that sends Ctrl-C after a fixed sleep: on a loaded machine it fails with no mutant at all
+UNTIMED = "--deselect=test_simulate.py::test_command_ctrl_c_writes_the_run_so_far"
 # target -> (file, test selection before, added after); selections are pytest node ids or files
 TARGETS = {
     "model": ("codegen/model.py",
@@ -58,8 +63,8 @@ TARGETS = {
     "checks": ("runtime/checks.py", ["test_scenario.py"], ["test_scenario_rules.py"]),
     "scenario": ("runtime/scenario.py", ["test_scenario.py"], ["test_scenario_rules.py"]),
     "toml_io": ("runtime/toml_io.py", ["test_scenario.py"], ["test_scenario_rules.py"]),
-    "result": ("runtime/result.py", ["test_simulate.py", "test_plots.py"], ["test_result_roundtrip.py"]),
-    "integrator": ("templates/integrator.c.j2", ["test_simulate.py"], ["test_integrator_rules.py"]),
+    "result": ("runtime/result.py", ["test_simulate.py", "test_plots.py", UNTIMED], ["test_result_roundtrip.py"]),
+    "integrator": ("templates/integrator.c.j2", ["test_simulate.py", UNTIMED], ["test_integrator_rules.py"]),
 }
 
 
@@ -280,7 +285,7 @@ def run_selection(pkg: Path, tests_dir: Path, selection, timeout: float, scratch
     env["PYTHONDONTWRITEBYTECODE"] = "1"
     args = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header",
             "-o", "addopts=", "--basetemp", str(scratch / "pytest"), "--rootdir", str(tests_dir)]
-    args += [str(tests_dir / s) for s in selection]
+    args += [s if s.startswith("-") else str(tests_dir / s) for s in selection]
     started = time.perf_counter()
     try:
         proc = subprocess.run(args, cwd=tests_dir, env=env, capture_output=True, text=True, timeout=timeout)
@@ -296,7 +301,7 @@ def run_selection(pkg: Path, tests_dir: Path, selection, timeout: float, scratch
 
 
 def existing(tests_dir: Path, selection):
-    return [s for s in selection if (tests_dir / s.split("::")[0]).exists()]
+    return [s for s in selection if s.startswith("-") or (tests_dir / s.split("::")[0]).exists()]
 
 
 def main(argv=None):
@@ -329,7 +334,7 @@ def main(argv=None):
         stages.append(("before", args.tests_before, existing(args.tests_before, before_selection)))
     if args.tests_before:
         # the mutants that reach "after" passed the before selection: only what is new or changed can kill them
-        changed = [s for s in before_selection if (after_dir / s.split("::")[0]).read_bytes()
+        changed = [s for s in before_selection if s.startswith("-") or (after_dir / s.split("::")[0]).read_bytes()
                    != (args.tests_before / s.split("::")[0]).read_bytes()]
         stages.append(("after", after_dir, existing(after_dir, added + changed)))
     else:
