@@ -257,6 +257,12 @@ def test_every_row_verdict_and_cause_on_the_paper_terms(paper_report):
                 assert r.robots == [1, 2] and r.mismatching_samples == r.samples == 20, (r.term, r.index)
         else:
             assert r.max_rel_error < 1e-10 and r.mismatching_samples == 0, (r.term, r.index)
+        # each slip hypothesis the check tests numerically holds for the transcription as it is
+        # (a changed transcription of an already mismatching summand shows here, not in the verdict)
+        slips = [d for d in r.diagnosis if "confirmed on" in d]
+        assert not any("NOT confirmed" in d for d in slips), (r.term, r.index, slips)
+        if (r.term, r.verdict) in (("f_i(2m+3)", "mismatch"), ("f_i(2m+4)", "mismatch")):
+            assert len(slips) == len(families), (r.term, r.index, slips)
         if families is not None:
             differ, agree = numeric_families(r)
             assert differ == families, (r.term, r.index, differ)
