@@ -31,13 +31,15 @@ def setting_of(row) -> str:
     floor = row.get("limit_floor")
     if floor is not None and floor != 0.0:
         parts.append(f"limit floor {floor:g}")
-    return ", ".join(parts) or "default weights (delta from each robot's distance, limit floor 0)"
+    return ", ".join(parts) or DEFAULT
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folders", nargs="+")
     parser.add_argument("--target", type=int, default=200)
+    parser.add_argument("--wide", action="store_true",
+                        help="one table: a row per (N, n), a column per setting (rate [CI] of runs, main failure)")
     args = parser.parse_args(argv)
     seen, groups = set(), defaultdict(list)
     for folder in args.folders:
@@ -48,6 +50,8 @@ def main(argv=None) -> int:
                 continue
             seen.add(key)
             groups[(setting, row["N"], row["n"])].append(row)
+    if args.wide:
+        return wide(groups)
     for setting in dict.fromkeys(k[0] for k in sorted(groups)):
         print(f"\n{setting}:\n")
         print("| N | n | q = z | runs | success [95% Wilson] | failure modes | median last arrival |")
@@ -69,6 +73,31 @@ def main(argv=None) -> int:
                   f"{', '.join(f'{m} {c}' for m, c in modes.most_common()) or '-'} | - |")
     return 0
 
+
+def wide(groups) -> int:
+    settings = list(dict.fromkeys(k[0] for k in sorted(groups, key=lambda k: (k[0] != DEFAULT, k[0]))))
+    cells = sorted({(N, n) for _, N, n in groups})
+    print("| N | n | q = z | " + " | ".join(settings) + " |")
+    print("|---|---|---|" + "---|" * len(settings))
+    for N, n in cells:
+        entries = []
+        q = None
+        for setting in settings:
+            rows = groups.get((setting, N, n))
+            if not rows:
+                entries.append("not run")
+                continue
+            q = rows[0]["q"]
+            k, total = sum(bool(r["success"]) for r in rows), len(rows)
+            low, high = wilson(k, total)
+            modes = Counter(r["status"] for r in rows if not r["success"]).most_common(1)
+            main = f"; {modes[0][0]} {modes[0][1]}" if modes else ""
+            entries.append(f"{100 * k / total:.0f}% [{100 * low:.0f}, {100 * high:.0f}] of {total}{main}")
+        print(f"| {N} | {n} | {q} | " + " | ".join(entries) + " |")
+    return 0
+
+
+DEFAULT = "default weights (delta from each robot's distance, limit floor 0)"
 
 if __name__ == "__main__":
     sys.exit(main())
