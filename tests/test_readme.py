@@ -12,8 +12,10 @@ Each fenced block is extracted and run in its own empty folder (with copies of
 - ``toml``: a scenario, which ``mmgen scenario --check`` must accept (a
   fragment, without ``[[robot]]`` tables, must be valid TOML);
 - ``c``: compiled against the checked-in solver's header, warning-free;
-- a block without a language is the layout of the ``export-params`` file: its
-  keywords must be those of a file the command writes, in the same order.
+- a block without a language starting ``mmgen-params`` is the layout of the
+  ``export-params`` file: its keywords must be those of a file the command
+  writes, in the same order; other blocks without a language show a
+  program's output and are not run.
 
 A block can be left out only by a line ``<!-- readme-test: skip BECAUSE -->``
 right before it, with a reason; the skipped blocks are listed by the test.
@@ -137,6 +139,8 @@ def test_readme_block_runs(line, language, text, skip, workdir):
                                "-I", str(cwd / "generated" / "mm_N4_n3_q7_z7"), "block.c", "-o", "block.o"],
                               cwd=cwd, capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
+    elif not text.startswith("mmgen-params"):
+        pytest.skip(f"README line {line}: the output of a program, shown (not a command)")
     else:
         from mmgen.runtime.builders.paper import paper_scenario
         from mmgen.runtime.export import format_export
