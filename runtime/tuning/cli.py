@@ -22,33 +22,16 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from mmgen import exits
+from ..cli_values import integer
 
 EXIT_INTERRUPTED = 130
 DEFAULT_BUDGET = 200
 
 
-def _count(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return value
-
-
-def _seed(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
-    return value
+# The runtime's one rule for numbers on the command line (ASCII decimals: int() alone also takes
+# "1_0" and Arabic-Indic digits), worded as this command's help words them.
+_count = integer(1, expected="a whole number >= 1")
+_seed = integer(0, expected="a whole number >= 0")
 
 
 def add_arguments(parser) -> None:
@@ -194,15 +177,25 @@ def open_evaluator(args, store=None):
         context.__exit__(None, None, None)
 
 
-def clear_search(report: Path):
-    """A new search in an old report folder: its journal and stored runs go."""
+def prepare_report(report: Path, args) -> int | None:
+    """Create the report folder; a new search (--force without --resume) clears its journal and runs.
+
+    Returns an exit status when the folder cannot be made, else None.
+    """
     import shutil
 
-    journal = report / "journal.jsonl"
-    if journal.exists():
-        journal.unlink()
-    if (report / "runs").exists():
-        shutil.rmtree(report / "runs")
+    try:
+        report.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"mmgen tune: error: cannot create {report}: {exc.strerror}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    if args.force and not args.resume:
+        journal = report / "journal.jsonl"
+        if journal.exists():
+            journal.unlink()
+        if (report / "runs").exists():
+            shutil.rmtree(report / "runs")
+    return None
 
 
 def _store(report: Path):
@@ -293,13 +286,9 @@ def _run_scenario(args, source, output, report, journal) -> int:
         scenario, space, table = read_scenario_file(source)
     except (ScenarioError, TuningError) as exc:
         return _fail(exc.problems, str(source))
-    try:
-        report.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        print(f"mmgen tune: error: cannot create {report}: {exc.strerror}", file=sys.stderr)
-        return exits.ENVIRONMENT
-    if args.force and not args.resume:
-        clear_search(report)
+    failed = prepare_report(report, args)
+    if failed is not None:
+        return failed
     quiet = args.quiet
     printer = _Printer(quiet, args.budget)
     with open_evaluator(args, _store(report)) as evaluator:

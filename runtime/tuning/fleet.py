@@ -96,7 +96,7 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
     from mmgen.runtime.simulate import load_solver
 
     from .evaluate import evaluate_all
-    from .cli import EXIT_INTERRUPTED, _Printer, _command, _fail, clear_search, open_evaluator
+    from .cli import EXIT_INTERRUPTED, _Printer, _command, _fail, open_evaluator, prepare_report
     from .report import write_report
     from .study import JournalError
     from .tune import FleetProblem, tune
@@ -117,13 +117,9 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
     space = campaign_space(spec, next(iter(shapes)))
     if not len(space):
         return _fail(["the campaign varies every tuning family; nothing to search"], str(source))
-    try:
-        report.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        print(f"mmgen tune: error: cannot create {report}: {exc.strerror}", file=sys.stderr)
-        return exits.ENVIRONMENT
-    if args.force and not args.resume:
-        clear_search(report)
+    failed = prepare_report(report, args)
+    if failed is not None:
+        return failed
     load_solver(next(iter(shapes)), args.solver_dir)        # built here once, workers only load it
     problem = FleetProblem(list(train), space)
     if not args.quiet:
