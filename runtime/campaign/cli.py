@@ -100,18 +100,27 @@ def _write(text: str, output, force: bool, what: str) -> int:
     return exits.DONE
 
 
-def _show(directory, run_id, args) -> int:
+def _open_folder(directory):
+    """(spec, store) of a campaign folder, or the exit status after saying why it cannot be read."""
     from .spec import CampaignError
     from .store import StoreError, load_campaign_folder
-    from ..toml_io import scenario_to_toml
 
     try:
-        spec, _ = load_campaign_folder(directory)
+        return load_campaign_folder(directory)
     except StoreError as exc:
         print(f"mmgen campaign: error: {exc}", file=sys.stderr)
         return exits.USAGE
     except CampaignError as exc:
         return _problems(Path(directory) / "campaign.toml", exc)
+
+
+def _show(directory, run_id, args) -> int:
+    from ..toml_io import scenario_to_toml
+
+    opened = _open_folder(directory)
+    if isinstance(opened, int):
+        return opened
+    spec, _ = opened
     try:
         run = spec.run(run_id)
     except KeyError:
@@ -127,16 +136,11 @@ def _show(directory, run_id, args) -> int:
 
 def _report(directory, args) -> int:
     from .report import summary_lines, write_report
-    from .spec import CampaignError
-    from .store import StoreError, load_campaign_folder
 
-    try:
-        spec, store = load_campaign_folder(directory)
-    except StoreError as exc:
-        print(f"mmgen campaign: error: {exc}", file=sys.stderr)
-        return exits.USAGE
-    except CampaignError as exc:
-        return _problems(Path(directory) / "campaign.toml", exc)
+    opened = _open_folder(directory)
+    if isinstance(opened, int):
+        return opened
+    spec, store = opened
     rows = store.rows()
     write_report(spec, rows, directory)
     if not args.quiet:
