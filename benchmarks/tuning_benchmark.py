@@ -49,6 +49,7 @@ from mmgen.runtime.simulate import load_solver, simulate
 from mmgen.runtime.tuning import FleetProblem, ScenarioProblem, parse_space, reference_clearances, tune
 from mmgen.runtime.tuning.evaluate import CampaignEvaluator, LocalEvaluator, evaluate_all, run_outcome
 from mmgen.runtime.tuning.objective import OBSTACLE_FAMILIES, run_cost
+from mmgen.runtime.tuning.cli import DEFAULT_MAX_STEPS
 from mmgen.runtime.tuning.study import StudySettings, search
 
 def _shape(text: str) -> Shape:
@@ -101,7 +102,7 @@ def stage_cost(args, out):
     with tempfile.TemporaryDirectory() as folder:
         from mmgen.runtime.tuning.study import Journal
 
-        settings = StudySettings(seed=0, dimension=8, x0=(0.5,) * 8)
+        settings = StudySettings(seed=0, dimension=8, x0=(0.5,) * 8, given_first=False)
 
         def evaluate(xs, report, numbers):
             for j, x in enumerate(xs):
@@ -125,10 +126,10 @@ class _FirstArrival(KeyboardInterrupt):
 
 
 def _tune_one(job):
-    shape, seed, budget, popsize = job
+    shape, seed, budget, popsize, max_steps, elitist = job
     scenario = random_scenario(shape, seed)
     baseline = run_outcome(scenario)
-    problem = ScenarioProblem(scenario, parse_space(None, shape), reference_clearances(baseline))
+    problem = ScenarioProblem(scenario, parse_space(None, shape), reference_clearances(baseline), max_steps or None)
     started = time.perf_counter()
 
     def stop_at_arrival(trial):
@@ -136,7 +137,8 @@ def _tune_one(job):
             raise _FirstArrival
 
     # in this process the candidates run in order, so stopping at the first arrival changes nothing before it
-    run = tune(problem, LocalEvaluator(), budget, seed=0, popsize=popsize, on_trial=stop_at_arrival)
+    run = tune(problem, LocalEvaluator(), budget, seed=0, popsize=popsize, on_trial=stop_at_arrival,
+               elitist=elitist)
     best = run.best
     first = min((t.number for t in run.trials if t.cost < 2.0), default=None)
     return {"stage": "single", "shape": shape.name, "seed": seed, "default_status": baseline.status,
@@ -144,7 +146,8 @@ def _tune_one(job):
             "arrived": best.cost < 2.0, "first_arrival_trial": first, "best_cost": best.cost,
             "best_status": best.record.get("status"), "best_arrival": best.record.get("arrival"),
             "best_settings": best.record.get("settings"), "best_message": best.record.get("message"),
-            "wall_s": time.perf_counter() - started}
+            "step_limited": sum(t.record.get("status") == "step limit" for t in run.trials),
+            "max_steps": max_steps, "elitist": elitist, "wall_s": time.perf_counter() - started}
 
 
 def _failing_seeds(shape: Shape, count: int, limit: int, pool):
@@ -176,7 +179,7 @@ def stage_single(args, out):
         seeds, scanned = _failing_seeds(shape, args.scenarios, args.seed_limit, pool)
         print(f"{shape.name}: {len(seeds)} layouts that do not arrive with their own weights among seeds "
               f"0..{scanned - 1} ({time.perf_counter() - started:.0f} s)", flush=True)
-    jobs = [(shape, s, args.budget, args.popsize) for s in seeds]
+    jobs = [(shape, s, args.budget, args.popsize, args.max_steps, args.elitist) for s in seeds]
     results = (pool.map(_tune_one, jobs) if pool else map(_tune_one, jobs))
     records = []
     for record in results:
@@ -196,6 +199,7 @@ def stage_single(args, out):
                "budget": args.budget, "arrived": fixed, "rate": fixed / max(1, len(records)),
                "wilson95": [low, high], "median_candidates_to_arrival": statistics.median(firsts) if firsts else None,
                "max_candidates_to_arrival": max(firsts) if firsts else None,
+               "max_steps": args.max_steps, "elitist": args.elitist, "workers": args.workers,
                "wall_s": time.perf_counter() - started}
     _emit(out, summary)
     print(f"{shape.name}: tuning brought every robot home in {fixed}/{len(records)} "
@@ -206,10 +210,6 @@ def stage_single(args, out):
 
 # ------------------------------------------------------------ (b) a fleet
 
-def _success(layouts, settings, evaluator, prefix) -> list:
-    return [o.status for o in evaluate_all(evaluator, layouts, settings, prefix)]
-
-
 def stage_fleet(args, out):
     shape = _shape(args.shape)
     load_solver(shape)
@@ -217,28 +217,37 @@ def stage_fleet(args, out):
     train = [random_scenario(shape, args.first_seed + k) for k in range(args.train)]
     held = [random_scenario(shape, args.first_seed + args.train + k) for k in range(args.held_out)]
     space = parse_space(None, shape)
-    problem = FleetProblem(train, space)
+    problem = FleetProblem(train, space, max_steps=args.max_steps or None)
     with _evaluator(args.workers) as evaluator:
         def progress(trial):
-            if trial.number % 10 == 9:
-                print(f"  trial {trial.number + 1}: {trial.record['arrived']}/{trial.record['runs']} arrived "
-                      f"(cost {trial.cost:.4g}; {time.perf_counter() - started:.0f} s)", flush=True)
+            print(f"  trial {trial.number}{' (given)' if trial.given else ''}: {trial.record['arrived']}/"
+                  f"{trial.record['runs']} arrived {trial.record['statuses']} (cost {trial.cost:.4g}; "
+                  f"{time.perf_counter() - started:.0f} s)", flush=True)
 
-        run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize, on_trial=progress)
+        run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize, on_trial=progress,
+                   elitist=args.elitist)
+        searched = time.perf_counter() - started
         best = run.best
-        tuned = space.settings(best.x)
+        tuned = run.best_settings
         rows = []
         for label, settings in (("default", {}), ("tuned", tuned)):
             for part, layouts in (("train", train), ("held-out", held)):
-                statuses = _success(layouts, settings, evaluator, f"{label}-{part}")
+                outcomes = evaluate_all(evaluator, layouts, settings, f"{label}-{part}")
+                statuses = [o.status for o in outcomes]
                 arrived = sum(s == "arrived" for s in statuses)
                 low, high = wilson(arrived, len(statuses))
                 counts = {s: statuses.count(s) for s in sorted(set(statuses))}
+                first_seed = args.first_seed + (0 if part == "train" else args.train)
+                failures = [{"seed": first_seed + k, "status": o.status, "message": o.message[:300]}
+                            for k, o in enumerate(outcomes) if not o.arrived]
                 rows.append({"stage": "fleet", "shape": shape.name, "setting": label, "layouts": part,
                              "runs": len(statuses), "arrived": arrived, "rate": arrived / len(statuses),
                              "wilson95": [low, high], "statuses": counts, "settings": settings,
-                             "budget": args.budget, "train": args.train, "held_out": args.held_out,
-                             "first_seed": args.first_seed})
+                             "best_trial": best.number, "best_is_given": best.given,
+                             "budget": args.budget, "evaluated": len(run.trials), "train": args.train,
+                             "held_out": args.held_out, "first_seed": args.first_seed,
+                             "max_steps": args.max_steps, "elitist": args.elitist, "workers": args.workers,
+                             "search_wall_s": searched, "failures": failures})
     for row in rows:
         row["wall_s"] = time.perf_counter() - started
         _emit(out, row)
@@ -254,18 +263,20 @@ def stage_paper(args, out):
     scenario = paper_scenario()
     baseline = run_outcome(scenario)
     reference = reference_clearances(baseline)
-    problem = ScenarioProblem(scenario, parse_space(None, scenario.shape), reference)
+    problem = ScenarioProblem(scenario, parse_space(None, scenario.shape), reference, args.max_steps or None)
     started = time.perf_counter()
     with _evaluator(args.workers) as evaluator:
-        run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize)
+        run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize, elitist=args.elitist)
     best = run.best
-    tuned = run_outcome(problem.scenarios(best.x)[0])
+    tuned = run_outcome(problem.scenarios(best.point)[0])
     assert run_cost(tuned, reference) == best.cost
     for label, outcome in (("hand-tuned", baseline), ("tuned", tuned)):
         record = {"stage": "paper", "setting": label, "status": outcome.status, "arrival": outcome.arrival,
                   "minima": {f: outcome.minima.get(f) for f in OBSTACLE_FAMILIES},
                   "settings": space_settings(problem, best) if label == "tuned" else None,
-                  "budget": args.budget, "wall_s": time.perf_counter() - started}
+                  "budget": args.budget, "best_trial": best.number, "max_steps": args.max_steps,
+                  "step_limited": sum(t.record.get("status") == "step limit" for t in run.trials),
+                  "elitist": args.elitist, "workers": args.workers, "wall_s": time.perf_counter() - started}
         _emit(out, record)
         minima = ", ".join(f"{f} {outcome.minima[f]:.4g}" for f in OBSTACLE_FAMILIES if f in outcome.minima)
         print(f"{label:<11} {outcome.status:<8} all arrived by t = {outcome.arrival:.2f}; closest: {minima}")
@@ -273,7 +284,7 @@ def stage_paper(args, out):
 
 
 def space_settings(problem, best) -> dict:
-    return problem.space.settings(best.x)
+    return problem.space.settings(best.point)
 
 
 def main(argv=None) -> int:
@@ -291,6 +302,9 @@ def main(argv=None) -> int:
     parser.add_argument("--first-seed", type=int, default=10_000, help="fleet: first layout seed")
     parser.add_argument("--seed", type=int, default=0, help="the search's seed")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS,
+                        help="step cap of every run of a search (0: none; default that of mmgen tune)")
+    parser.add_argument("--elitist", action="store_true", help="cma's CMA_elitist")
     parser.add_argument("--out", default=None, help="JSON lines file to append the records to")
     args = parser.parse_args(argv)
     out = open(args.out, "a") if args.out else open("/dev/null", "w")

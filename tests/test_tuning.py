@@ -167,6 +167,57 @@ def test_same_search_whatever_the_number_of_workers(stalling, solver_dir):
     assert _untimed(other.trials) != _untimed(here.trials)          # the seed matters
 
 
+def test_given_setting_is_candidate_zero_and_wins_when_optimal():
+    """A cost whose minimum is the given setting: the search ends on candidate 0, never below it."""
+    from mmgen.runtime.tuning import StudySettings, search
+
+    x0 = (0.3, 0.6, 0.45)
+    handed = []
+
+    def evaluate(xs, report, numbers):
+        for j, x in enumerate(xs):
+            handed.append(x)
+            # None is the given setting: the best there is; every point costs more
+            report(j, 0.0 if x is None else 1.0 + float(np.sum((np.asarray(x) - 0.5) ** 2)), {})
+
+    trials = search(StudySettings(seed=5, dimension=3, x0=x0), evaluate, 30)
+    assert handed[0] is None and handed.count(None) == 1           # only candidate 0 is the given one
+    assert trials[0].given and trials[0].x == x0 and trials[0].generation == 0
+    assert min(trials, key=lambda t: (t.cost, t.number)).number == 0
+    # without it, the same search never sees the given setting and ends worse (what the injection buys)
+    without = search(StudySettings(seed=5, dimension=3, x0=x0, given_first=False), evaluate, 30)
+    assert not any(t.given for t in without) and min(t.cost for t in without) > 1.0
+
+
+def test_candidate_zero_runs_the_layouts_own_weights(stalling, solver_dir):
+    """Trial 0 is the scenario as given (limit_floor 0, which the log-space cube cannot hold), not x0."""
+    problem = _problem(stalling, solver_dir)
+    assert stalling.view().limit_floor == 0.0
+    assert problem.space.settings(problem.space.start(stalling))["limit_floor"] > 0    # x0 is clipped
+    run = tune(problem, LocalEvaluator(solver_dir), budget=3, seed=0)
+    first = run.trials[0]
+    assert first.given and first.record["settings"] == {} and first.record["status"] == "stalled"
+    assert first.cost == run_cost(run_outcome(stalling, solver_dir), problem.reference)
+    assert not any(t.given for t in run.trials[1:])
+
+
+def test_step_cap_ends_runs_as_step_limit_ranked_not_arrived(stalling, solver_dir):
+    from dataclasses import replace
+
+    free = tune(_problem(stalling, solver_dir), LocalEvaluator(solver_dir), budget=6, seed=0)
+    capped_problem = replace(_problem(stalling, solver_dir), max_steps=40)
+    capped = tune(capped_problem, LocalEvaluator(solver_dir), budget=6, seed=0)
+    for trial in capped.trials:                                     # 40 step attempts bring no robot home
+        assert trial.record["status"] == "step limit", trial.record
+        assert "gave up after max_steps = 40 step attempts" in trial.record["message"]
+        assert 2.0 <= trial.cost <= 3.0                             # tier 2: ranked by the way still to go
+    assert all(t.record["status"] != "step limit" for t in free.trials)
+    # a cap no run reaches changes nothing: the same search, bit for bit
+    roomy = tune(replace(_problem(stalling, solver_dir), max_steps=10**6), LocalEvaluator(solver_dir), budget=6,
+                 seed=0)
+    assert [(t.x, t.cost) for t in roomy.trials] == [(t.x, t.cost) for t in free.trials]
+
+
 class _Counting:
     """A local evaluator that counts runs and can be interrupted after a number of them."""
 
@@ -196,6 +247,7 @@ def test_resume_continues_the_same_search(stalling, solver_dir, tmp_path):
     resumed = tune(problem, second, budget=14, seed=1, journal=journal)
     assert not resumed.interrupted and second.runs == 14 - 6          # only what was missing ran
     assert _untimed(resumed.trials) == _untimed(whole.trials)
+    assert resumed.trials[0].given and [t.given for t in resumed.trials].count(True) == 1
     assert len(Journal(journal).read()[1]) == 14
     # a journal of another search is refused
     with pytest.raises(JournalError, match="belongs to another search"):
@@ -357,3 +409,50 @@ def test_cli_fleet_bad_input(tmp_path, solver_dir):
     assert bad.returncode == 2 and "Traceback" not in bad.stderr and "robots" in bad.stderr
     both = run_mmgen("tune", source, "--campaign", source, "-o", tmp_path / "t.toml")
     assert both.returncode == 2 and "one of them" in both.stderr
+
+
+def test_cli_fleet_tuning_table_fixes_and_bounds_families(solver_dir, tmp_path):
+    from mmgen.runtime.campaign import read_campaign
+
+    source = tmp_path / "fleet.toml"
+    source.write_text(FLEET + '\n[tuning]\nalpha = "fixed"\nxi = 0.5\nbeta = [0.5, 2.0]\n')
+    assert read_campaign(source).tuning == {"alpha": "fixed", "xi": 0.5, "beta": [0.5, 2.0]}
+    tuned = tmp_path / "fleet-tuned.toml"
+    done = run_mmgen("tune", "--campaign", source, "-o", tuned, "--train", 3, "--budget", 5,
+                     "--solver-dir", solver_dir, "-q")
+    assert done.returncode in (0, 1), done.stderr
+    trials = Journal(tmp_path / "fleet-tuned.tuning" / "journal.jsonl").read()[1]
+    assert trials[0].given and trials[0].record["settings"] == {"xi": 0.5}      # the fixed factor, nothing else
+    for trial in list(trials.values())[1:]:
+        settings = trial.record["settings"]
+        assert "alpha" not in settings and settings["xi"] == 0.5 and 0.5 <= settings["beta"] <= 2.0
+        assert {"gamma", "sigma", "delta", "limit_floor"} <= set(settings)
+    data = tomllib.loads(tuned.read_text())
+    assert "tuning" not in data                                     # its setting is in [vary.scale] now
+    assert read_campaign(tuned).tuning is None
+
+
+@pytest.mark.parametrize("extra, words", [
+    ("[tuning]\nwho = 1\n", "fleet.toml: [tuning]: unknown key 'who'"),
+    ("[tuning]\nbeta = [10.0, 1.0]\n", "fleet.toml: [tuning] beta: expected low <= high, got [10, 1]"),
+    ("[vary.scale]\ndelta = [1.0, 2.0]\n[tuning]\ndelta = [0.1, 1.0]\n",
+     "[tuning] delta: the campaign varies delta in [vary]; it cannot be tuned too"),
+    ("[vary.scale]\ndelta = [1.0]\n[tuning]\n" + "".join(f'{f} = "fixed"\n' for f in
+                                                         ("alpha", "gamma", "sigma", "beta", "xi", "limit_floor")),
+     "[tuning]: every family is fixed or varied by the campaign; nothing to search"),
+])
+def test_cli_fleet_bad_tuning_table_is_one_line_and_exit_2(tmp_path, solver_dir, extra, words):
+    source = tmp_path / "fleet.toml"
+    source.write_text(FLEET + "\n" + extra)
+    done = run_mmgen("tune", "--campaign", source, "-o", tmp_path / "t.toml", "--solver-dir", solver_dir)
+    errors = [line for line in done.stderr.splitlines() if line.strip()]
+    assert done.returncode == 2 and len(errors) == 1 and words in errors[0], done.stderr
+    assert not (tmp_path / "t.toml").exists()
+
+
+def test_campaign_tuning_must_be_a_table(tmp_path):
+    from mmgen.runtime.campaign import CampaignError, campaign_from_toml
+
+    with pytest.raises(CampaignError) as caught:
+        campaign_from_toml("tuning = 3\n" + FLEET)
+    assert caught.value.problems == ["tuning: expected a table [tuning], got the number 3"]

@@ -25,6 +25,9 @@ A campaign file (TOML; ``mmgen campaign --example`` writes a commented one):
   scipy method name) for every run;
 - ``[record] results = "none" | "failures" | "all"``: which runs also keep
   their whole result (samples) as DIR/results/RUN.npz.
+- ``[tuning]``: what ``mmgen tune --campaign`` searches (the scenario file's
+  ``[tuning]`` table: fix or bound weight families); ``mmgen campaign``
+  ignores it.
 
 Reading checks the file in two passes and reports every problem of a pass at
 once (:class:`CampaignError`): the structure first, then, with the model, a
@@ -54,7 +57,8 @@ from ..names import kind as _kind
 from ..scenario import RunSettings, Scenario, ScenarioError, setting_problem
 from ..toml_io import scenario_from_toml
 
-TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "record")
+TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "record",
+            "tuning")       # what mmgen tune --campaign searches; read and checked by mmgen.runtime.tuning
 SHAPE_KEYS = ("robots", "links", "ellipses", "rods")
 SETTING_KEYS = tuple(f.name for f in fields(RunSettings)) + ("target_radius",)
 INTEGER_SETTINGS = ("max_steps",)
@@ -383,6 +387,7 @@ class CampaignSpec:
     settings: dict                    # [run] without method
     method: str
     record: str
+    tuning: dict | None = None        # the [tuning] table, as read (mmgen tune --campaign checks it)
     text: str = ""                    # the campaign file as read
     base_text: str = ""               # the scenario file as read (scenario base)
     source: str = "campaign"
@@ -551,6 +556,7 @@ def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_
         return value
 
     base, vary, sampling, run, record = (table(k) for k in ("base", "vary", "sampling", "run", "record"))
+    tuning = table("tuning") if "tuning" in data else None
 
     # the base
     base_kind, base_scenario, base_shape, scenario_problems = None, None, {}, []
@@ -653,7 +659,7 @@ def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_
 
     spec = CampaignSpec(name=name, description=description, seed=seed, base_kind=base_kind,
                         base_scenario=base_scenario, base_shape=base_shape, axes=axes, replicates=replicates,
-                        settings=settings, method=method, record=results, text=text,
+                        settings=settings, method=method, record=results, tuning=tuning, text=text,
                         base_text=base_text or "", source=source)
     problems = _model_problems(spec)
     if problems:

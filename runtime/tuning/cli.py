@@ -26,12 +26,17 @@ from ..cli_values import integer
 
 EXIT_INTERRUPTED = 130
 DEFAULT_BUDGET = 200
+# The step cap of a search's runs (step attempts, accepted + rejected).  Measured on 120 runs of four
+# searches (README, tuning): the given weights take 1e4 attempts, arriving candidates 1.3e3 to 1.2e5,
+# far-off ones up to 3e5 (20 s for one (4,3,7,7) run); 1e5 trims the tail.
+DEFAULT_MAX_STEPS = 100_000
 
 
 # The runtime's one rule for numbers on the command line (ASCII decimals: int() alone also takes
 # "1_0" and Arabic-Indic digits), worded as this command's help words them.
 _count = integer(1, expected="a whole number >= 1")
 _seed = integer(0, expected="a whole number >= 0")
+_cap = integer(0, expected="a whole number >= 0")
 
 
 def add_arguments(parser) -> None:
@@ -55,6 +60,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", type=_seed, default=0, metavar="S", help="the search's seed (default 0)")
     parser.add_argument("--popsize", type=_count, default=None, metavar="K",
                         help="CMA-ES population per round (default 4 + 3 ln(families))")
+    parser.add_argument("--max-steps", type=_cap, default=DEFAULT_MAX_STEPS, metavar="K",
+                        help=f"step cap of every run of the search (default {DEFAULT_MAX_STEPS:_} step attempts; a "
+                             "run that uses it up ends with status 'step limit' and ranks as not arrived; "
+                             "0: the layouts' own max_steps)")
+    parser.add_argument("--elitist", action="store_true",
+                        help="cma's CMA_elitist: the best candidate so far joins every update of the mean")
     parser.add_argument("--train", type=_count, default=None, metavar="K",
                         help="--campaign: the first K runs are the training layouts, the rest are held out "
                              "(default: half)")
@@ -198,6 +209,11 @@ def prepare_report(report: Path, args) -> int | None:
     return None
 
 
+def step_cap(args) -> int | None:
+    """--max-steps as the problems take it (None: no cap of the search's own)."""
+    return args.max_steps or None
+
+
 def _store(report: Path):
     from mmgen.runtime.campaign import Store
 
@@ -215,6 +231,10 @@ def _command(args) -> str:
         words += ["--popsize", str(args.popsize)]
     if args.train:
         words += ["--train", str(args.train)]
+    if args.max_steps != DEFAULT_MAX_STEPS:
+        words += ["--max-steps", str(args.max_steps)]
+    if args.elitist:
+        words.append("--elitist")
     return " ".join(shlex.quote(w) for w in words)
 
 
@@ -224,7 +244,8 @@ def _tuned_text(scenario, settings: dict, source: str, cost: float) -> str:
     from mmgen.runtime.toml_io import scenario_to_toml
 
     factors = ", ".join(f"{name} {'=' if name == 'limit_floor' else 'x'} {value:.6g}" for name, value in settings.items())
-    note = f"Tuned by mmgen tune from {source} ({factors}; cost {cost:.6g})."
+    note = (f"Tuned by mmgen tune from {source} ({factors}; cost {cost:.6g})." if factors else
+            f"Tuned by mmgen tune from {source}: no candidate did better than its own weights (cost {cost:.6g}).")
     tuned = replace(scenario, name=scenario.name if scenario.name.endswith("-tuned") else f"{scenario.name}-tuned",
                     description=(scenario.description.rstrip() + "\n" + note).strip())
     return scenario_to_toml(tuned)
@@ -301,21 +322,22 @@ def _run_scenario(args, source, output, report, journal) -> int:
             print("mmgen tune: interrupted before the search started", file=sys.stderr)
             return EXIT_INTERRUPTED
         reference = reference_clearances(baseline)
-        problem = ScenarioProblem(scenario, space, reference)
+        problem = ScenarioProblem(scenario, space, reference, step_cap(args))
         if not quiet:
             sh = scenario.shape
             print(f"tuning {scenario.name} (N={sh.N}, n={sh.n}, q={sh.q}, z={sh.z}): {len(space)} families, "
                   f"budget {args.budget}, seed {args.seed}; given weights: {baseline.status}"
                   + (f", all arrived by t = {baseline.arrival:.4g}" if baseline.arrived else ""), file=sys.stderr)
         try:
-            run_ = tune(problem, evaluator, args.budget, args.seed, journal, args.popsize, printer)
+            run_ = tune(problem, evaluator, args.budget, args.seed, journal, args.popsize, printer,
+                        elitist=args.elitist)
         except JournalError as exc:
             return _fail([str(exc)])
         final = None
         if not run_.interrupted and run_.best is not None:
             try:        # the tuned setting once more, the same way: its cost must be the one the search saw
-                final = evaluate_all(evaluator, [scenario], space.settings(run_.best.x),
-                                     f"check-t{run_.best.number:06d}")[0]
+                final = evaluate_all(evaluator, [scenario], run_.best_settings,
+                                     f"check-t{run_.best.number:06d}", problem.max_steps)[0]
             except KeyboardInterrupt:
                 run_.interrupted = True
     printer.flush()
@@ -323,8 +345,8 @@ def _run_scenario(args, source, output, report, journal) -> int:
     if best is None:
         print("mmgen tune: interrupted before any candidate was evaluated; nothing written", file=sys.stderr)
         return EXIT_INTERRUPTED
-    settings = space.settings(best.x)
-    tuned = problem.scenarios(best.x)[0]
+    settings = run_.best_settings
+    tuned = problem.scenarios(best.point)[0]
     try:
         from mmgen.fileio import atomic_write_text
 

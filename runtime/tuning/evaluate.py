@@ -26,9 +26,29 @@ class Request:
     index: int
     layout: object          # a Scenario, or a campaign RunSpec
     settings: tuple         # ((family, factor or limit_floor value), ...)
+    max_steps: int | None = None    # the search's step cap (None: the layout's own max_steps)
 
     def scenario(self):
         return apply_settings(layout_scenario(self.layout), dict(self.settings))
+
+    def step_cap(self) -> int | None:
+        """The cap this run runs under: the smaller of the search's and the layout's own max_steps."""
+        if self.max_steps is None:
+            return None
+        own = _own_max_steps(self.layout)
+        return min(int(self.max_steps), own) if own and own > 0 else int(self.max_steps)
+
+
+def _own_max_steps(layout) -> int:
+    """A layout's max_steps without building its scenario (a campaign run's [run] setting, else its base's)."""
+    from mmgen.runtime.scenario import RunSettings, Scenario
+
+    if isinstance(layout, Scenario):
+        return layout.settings.max_steps
+    settings = dict(layout.settings)
+    if "max_steps" in settings:
+        return int(settings["max_steps"])
+    return layout.base.settings.max_steps if isinstance(layout.base, Scenario) else RunSettings().max_steps
 
 
 def layout_scenario(layout):
@@ -39,22 +59,36 @@ def layout_scenario(layout):
 
 
 def run_spec(request):
-    """The campaign run of ``request``: its layout's run with the tuned factors as ``scales`` on top."""
+    """The campaign run of ``request``: its layout's run with the tuned factors as ``scales`` on top
+    (and the step cap as its ``max_steps`` setting)."""
     from mmgen.runtime.campaign import RunSpec
 
     settings = dict(request.settings)
     scales = tuple((name, float(value)) for name, value in sorted(settings.items()) if name != "limit_floor")
     floor = (("limit_floor", float(settings["limit_floor"])),) if "limit_floor" in settings else ()
+    cap = request.step_cap()
     if isinstance(request.layout, RunSpec):
         base = request.layout
         parameters = tuple((k, v) for k, v in base.parameters if not (floor and k == "limit_floor")) + floor
+        run_settings = base.settings if cap is None else tuple(sorted(
+            {**dict(base.settings), "max_steps": cap}.items()))
         return replace(base, run_id=request.key, scales=tuple(base.scales) + scales, parameters=parameters,
-                       values=(), record="none")
-    return RunSpec(run_id=request.key, base=request.layout, scales=scales, parameters=floor)
+                       settings=run_settings, values=(), record="none")
+    return RunSpec(run_id=request.key, base=request.layout, scales=scales, parameters=floor,
+                   settings=() if cap is None else (("max_steps", cap),))
 
 
-def outcome_from_row(row) -> RunOutcome:
-    """The objective's view of a campaign row (the end time and initial distances are filled by the caller)."""
+STEP_LIMIT = "step limit"
+
+
+def outcome_from_row(row, step_cap: int | None = None) -> RunOutcome:
+    """The objective's view of a campaign row (the end time and initial distances are filled by the caller).
+
+    ``step_cap``: the run's max_steps; a run that gave up after that many step
+    attempts (accepted + rejected, the integrator's own count) has status
+    "step limit" (the row says "step collapse", which also means a step size
+    below min_step).
+    """
     from mmgen.layout import AVOIDANCE_FAMILIES
 
     if row["status"] == "error" or row.get("arrival_time") is None:
@@ -64,7 +98,11 @@ def outcome_from_row(row) -> RunOutcome:
         value = row.get(f"min_{family}")
         if value is not None and not math.isnan(value):
             minima[family] = float(value)
-    return RunOutcome(status="arrived" if row["success"] else str(row["status"]), end_time=math.nan,
+    status = "arrived" if row["success"] else str(row["status"])
+    attempts = (row.get("steps") or 0) + (row.get("rejections") or 0)
+    if step_cap is not None and status == "step collapse" and attempts >= step_cap:
+        status = STEP_LIMIT
+    return RunOutcome(status=status, end_time=math.nan,
                       arrival_time=tuple(float(v) for v in row["arrival_time"]),
                       final_error=tuple(float(v) for v in row["final_error"]),
                       initial_error=(), minima=minima, message=str(row.get("message") or ""))
@@ -98,16 +136,19 @@ class CampaignEvaluator:
 
         runs = [run_spec(r) for r in requests]
         where = {spec.run_id: k for k, spec in enumerate(runs)}
+        caps = [r.step_cap() for r in requests]
         stored = self.store.done() & set(where)
         if stored:
             for row in self.store.rows():
                 if row["run_id"] in stored:
-                    report(where[row["run_id"]], outcome_from_row(row))
+                    k = where[row["run_id"]]
+                    report(k, outcome_from_row(row, caps[k]))
 
         def arrived(rows):
             for row in rows:
                 if row["run_id"] in where:
-                    report(where[row["run_id"]], outcome_from_row(row))
+                    k = where[row["run_id"]]
+                    report(k, outcome_from_row(row, caps[k]))
 
         todo = [spec for spec in runs if spec.run_id not in stored]
         if todo:
@@ -121,10 +162,11 @@ class LocalEvaluator(CampaignEvaluator):
         super().__init__(None, store, solver_output)
 
 
-def evaluate_all(evaluator, layouts, settings: dict, prefix: str) -> list[RunOutcome]:
+def evaluate_all(evaluator, layouts, settings: dict, prefix: str, max_steps: int | None = None
+                 ) -> list[RunOutcome]:
     """The outcomes of ``layouts`` under ``settings`` (run ids ``prefix-l0000`` ...), in layout order."""
     scenarios = [layout_scenario(layout) for layout in layouts]
-    requests = [Request(f"{prefix}-l{k:04d}", k, layout, tuple(sorted(settings.items())))
+    requests = [Request(f"{prefix}-l{k:04d}", k, layout, tuple(sorted(settings.items())), max_steps)
                 for k, layout in enumerate(layouts)]
     outcomes: list = [None] * len(requests)
 

@@ -8,7 +8,9 @@ campaign's own weights and the tuned setting both run on every layout, and
 the report gives each success rate with its 95% Wilson interval, training
 and held-out apart: the held-out rate is the one to quote ("with these
 weights the scheme brings every robot home in X% of random scenarios of
-this kind").  Families the campaign itself varies are not searched.
+this kind").  Families the campaign itself varies are not searched; a
+``[tuning]`` table in the campaign file fixes or bounds the others, as in a
+scenario file.
 
 TUNED.toml is the campaign file with the tuned setting as one-value
 ``[vary.scale]`` factors (``[vary] limit_floor``), so that
@@ -24,7 +26,7 @@ from pathlib import Path
 
 from mmgen import exits
 
-from .space import FAMILIES, DEFAULT_BOUNDS, Dimension, SearchSpace, active_families
+from .space import FAMILIES, SearchSpace, TuningError, parse_space
 
 
 def toml_text(data: dict) -> str:
@@ -54,6 +56,7 @@ def toml_text(data: dict) -> str:
 
 def tuned_campaign_text(spec, settings: dict, source: Path, output: Path, note: str) -> str:
     data = tomllib.loads(spec.text)
+    data.pop("tuning", None)        # its families are now one-value factors of [vary.scale]
     base = data.get("base", {})
     if isinstance(base.get("scenario"), str):       # keep the base scenario file found from the new place
         where = (source.parent / base["scenario"]).resolve()
@@ -70,11 +73,26 @@ def tuned_campaign_text(spec, settings: dict, source: Path, output: Path, note: 
 
 
 def campaign_space(spec, shape) -> SearchSpace:
-    """Every family with terms in L, except those the campaign varies (searched within DEFAULT_BOUNDS)."""
+    """The campaign's ``[tuning]`` table read as a scenario's (:func:`.space.parse_space`), without the
+    families the campaign varies itself (kept as each run has them; naming one in [tuning] is an error).
+
+    Raises TuningError, one line per problem.
+    """
     varied = {a.key for a in spec.axes if a.kind in ("parameter", "scale")}
-    dimensions = [Dimension(name, *DEFAULT_BOUNDS[name]) for name in FAMILIES
-                  if name in active_families(shape) and name not in varied]
-    return SearchSpace(tuple(dimensions), tuple((name, None) for name in FAMILIES if name in varied))
+    table = spec.tuning if spec.tuning is not None else {}
+    problems = [f"[tuning] {name}: the campaign varies {name} in [vary]; it cannot be tuned too (remove it "
+                f"from [tuning] or from [vary])" for name in table if name in varied]
+    kept = {name: value for name, value in table.items() if name not in varied}
+    kept.update({name: "fixed" for name in FAMILIES if name in varied})
+    space = None
+    try:
+        space = parse_space(kept, shape)
+    except TuningError as exc:
+        problems += [p.replace("every family is fixed", "every family is fixed or varied by the campaign")
+                     for p in exc.problems]
+    if problems:
+        raise TuningError(problems)
+    return space
 
 
 def _rates(label, outcomes) -> dict:
@@ -96,7 +114,7 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
     from mmgen.runtime.simulate import load_solver
 
     from .evaluate import evaluate_all
-    from .cli import EXIT_INTERRUPTED, _Printer, _command, _fail, open_evaluator, prepare_report
+    from .cli import EXIT_INTERRUPTED, _Printer, _command, _fail, open_evaluator, prepare_report, step_cap
     from .report import write_report
     from .study import JournalError
     from .tune import FleetProblem, tune
@@ -114,14 +132,15 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
     shapes = {r.shape for r in runs}
     if len(shapes) != 1:
         return _fail([f"the campaign's runs have {len(shapes)} shapes; tune one shape at a time"], str(source))
-    space = campaign_space(spec, next(iter(shapes)))
-    if not len(space):
-        return _fail(["the campaign varies every tuning family; nothing to search"], str(source))
+    try:
+        space = campaign_space(spec, next(iter(shapes)))
+    except TuningError as exc:
+        return _fail(exc.problems, str(source))
     failed = prepare_report(report, args)
     if failed is not None:
         return failed
     load_solver(next(iter(shapes)), args.solver_dir)        # built here once, workers only load it
-    problem = FleetProblem(list(train), space)
+    problem = FleetProblem(list(train), space, max_steps=step_cap(args))
     if not args.quiet:
         print(f"tuning campaign {spec.name}: {len(train)} training and {len(held)} held-out layouts, "
               f"{len(space)} families, budget {args.budget} candidates ({args.budget * len(train)} runs), "
@@ -132,7 +151,7 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
             return exits.ENVIRONMENT
         try:
             run = tune(problem, evaluator, args.budget, args.seed, journal, args.popsize, printer,
-                       identity={"campaign": spec.digest, "train": len(train)})
+                       identity={"campaign": spec.digest, "train": len(train)}, elitist=args.elitist)
         except JournalError as exc:
             return _fail([str(exc)])
         printer.flush()
@@ -140,7 +159,7 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
         if best is None:
             print("mmgen tune: interrupted before any candidate was evaluated; nothing written", file=sys.stderr)
             return EXIT_INTERRUPTED
-        settings = space.settings(best.x)
+        settings = run.best_settings
         rates = []
         if not run.interrupted:
             try:
@@ -152,7 +171,8 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
             except KeyboardInterrupt:
                 run.interrupted = True
     note = (f"Tuned by mmgen tune --campaign {source} on its first {len(train)} runs: "
-            + ", ".join(f"{k} {'=' if k == 'limit_floor' else 'x'} {v:.6g}" for k, v in settings.items()))
+            + (", ".join(f"{k} {'=' if k == 'limit_floor' else 'x'} {v:.6g}" for k, v in settings.items())
+               or "no candidate did better than the campaign's own weights (candidate 0), kept as they are"))
     try:
         atomic_write_text(output, tuned_campaign_text(spec, settings, source, output, note))
     except OSError as exc:

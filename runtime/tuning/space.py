@@ -83,8 +83,12 @@ class SearchSpace:
         return len(self.dimensions)
 
     def settings(self, u) -> dict:
-        """family -> factor (limit_floor: value) for coordinates ``u``; fixed families included."""
-        out = {d.name: d.value(v) for d, v in zip(self.dimensions, u)}
+        """family -> factor (limit_floor: value) for coordinates ``u``; fixed families included.
+
+        ``u = None`` is the given setting: the searched families keep the
+        scenario's own values (whatever the bounds), the fixed ones are set.
+        """
+        out = {} if u is None else {d.name: d.value(v) for d, v in zip(self.dimensions, u)}
         out.update({name: value for name, value in self.fixed if value is not None})
         return out
 

@@ -16,6 +16,16 @@ Study, sampler and storage are kept apart (as in optuna):
   bit for bit, and the candidates, their costs and the order in which they
   are told do not depend on how many workers evaluated them.
 
+Candidate 0 is *the given setting* (``settings.given_first``): the starting
+point x0 is injected into the first population (``es.inject([x0],
+force=True)`` before the first ask, so cma returns it as the first candidate
+and ranks it with the others), and the evaluator is handed ``None`` for it,
+meaning "the layouts' own values" (not x0's coordinates, which clip a
+limit_floor of 0 to its lower bound).  A search therefore never ends worse
+than the weights it started from.  The injection draws no random numbers
+(the population's other candidates are cma's own first draws), and it is
+replayed like any other candidate on resume.
+
 When CMA-ES stops early (its step size or the costs' spread collapsed) it is
 restarted from the best point so far with twice the population (IPOP),
 seeded by (seed, restart), until the budget is spent.
@@ -30,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-JOURNAL_VERSION = 1
+JOURNAL_VERSION = 2          # 2: trial 0 is the given setting (a line says "given": true)
 SIGMA0 = 0.25              # initial step size in the [0, 1] cube: a quarter of every family's range
 
 
@@ -46,11 +56,17 @@ class Trial:
     x: tuple                    # coordinates in [0, 1]
     cost: float
     record: dict = field(default_factory=dict)   # what the evaluation reports (status, settings, ...)
+    given: bool = False         # the given setting (the layouts' own values), not the point x
 
     def as_json(self) -> str:
         return json.dumps({"kind": "trial", "number": self.number, "generation": self.generation,
                            "restart": self.restart, "x": list(self.x), "cost": self.cost,
-                           "record": self.record}, allow_nan=False)
+                           "record": self.record, **({"given": True} if self.given else {})}, allow_nan=False)
+
+    @property
+    def point(self):
+        """What the evaluator was handed: the coordinates, or None for the given setting."""
+        return None if self.given else self.x
 
 
 class Journal:
@@ -91,7 +107,8 @@ class Journal:
                 trials[int(record["number"])] = Trial(
                     number=int(record["number"]), generation=int(record["generation"]),
                     restart=int(record["restart"]), x=tuple(float(v) for v in record["x"]),
-                    cost=float(record["cost"]), record=record.get("record", {}))
+                    cost=float(record["cost"]), record=record.get("record", {}),
+                    given=bool(record.get("given", False)))
         if complete and header is None:
             raise JournalError(f"{self.path}: no header line; not a tuning journal")
         return header, trials
@@ -116,6 +133,8 @@ class StudySettings:
     x0: tuple
     popsize: int | None = None      # None: cma's default 4 + 3 ln(dimension)
     sigma0: float = SIGMA0
+    given_first: bool = True        # candidate 0 is the given setting (module docstring)
+    elitist: bool = False           # cma's CMA_elitist: the best so far joins every mean update
 
     def population(self, restart: int) -> int:
         base = self.popsize or 4 + int(3 * math.log(self.dimension))
@@ -123,7 +142,8 @@ class StudySettings:
 
     def identity(self) -> dict:
         return {"seed": self.seed, "dimension": self.dimension, "x0": list(self.x0),
-                "popsize": self.popsize, "sigma0": self.sigma0}
+                "popsize": self.popsize, "sigma0": self.sigma0, "given_first": self.given_first,
+                "elitist": self.elitist}
 
 
 def _strategy(settings: StudySettings, restart: int, x0):
@@ -134,11 +154,14 @@ def _strategy(settings: StudySettings, restart: int, x0):
                "randn": lambda *size: rng.standard_normal(size),
                "bounds": [0.0, 1.0], "popsize": settings.population(restart),
                "verbose": -9, "verb_log": 0, "verb_disp": 0,
-               "tolflatfitness": 3, "tolfun": 1e-9, "tolx": 1e-6}
+               "tolflatfitness": 3, "tolfun": 1e-9, "tolx": 1e-6, "CMA_elitist": bool(settings.elitist)}
     if settings.dimension == 1:
         # cma needs two coordinates; the second is a dummy that costs nothing
         x0 = list(x0) + [0.5]
-    return cma.CMAEvolutionStrategy(list(x0), settings.sigma0, options)
+    es = cma.CMAEvolutionStrategy(list(x0), settings.sigma0, options)
+    if settings.given_first and restart == 0:
+        es.inject([list(x0)], force=True)       # the first candidate asked (module docstring)
+    return es
 
 
 def search(settings: StudySettings, evaluate, budget: int, journal: Journal | None = None,
@@ -146,7 +169,8 @@ def search(settings: StudySettings, evaluate, budget: int, journal: Journal | No
     """Run (or resume) the search until ``budget`` candidates are evaluated; returns every trial.
 
     ``evaluate(xs, report, numbers)``: evaluates the coordinate vectors ``xs``
-    (trial numbers ``numbers``; in any order, in parallel or not) and calls
+    (trial numbers ``numbers``; None: the given setting, candidate 0 with
+    ``settings.given_first``; in any order, in parallel or not) and calls
     ``report(k, cost, record)`` for candidate k as soon as it is known.  ``on_trial(trial)`` is called for
     every trial, replayed ones included.  KeyboardInterrupt from ``evaluate``
     propagates after every reported trial is in the journal.  ``stop_below``:
@@ -175,6 +199,7 @@ def search(settings: StudySettings, evaluate, budget: int, journal: Journal | No
         while number < budget and not es.stop():
             asked = es.ask()
             xs = [tuple(float(v) for v in (x[:1] if dummy else x)) for x in asked]
+            given = [settings.given_first and number + k == 0 for k in range(len(xs))]
             take = min(len(xs), budget - number)
             costs: list = [None] * len(xs)
             todo = []
@@ -183,7 +208,7 @@ def search(settings: StudySettings, evaluate, budget: int, journal: Journal | No
                 if trial is None:
                     todo.append(k)
                     continue
-                if trial.x != xs[k] or trial.generation != generation:
+                if trial.x != xs[k] or trial.generation != generation or trial.given != given[k]:
                     raise JournalError(f"{journal.path}: trial {number + k} was a different candidate "
                                        f"(another version of cma or numpy?); cannot resume")
                 costs[k] = trial.cost
@@ -192,9 +217,9 @@ def search(settings: StudySettings, evaluate, budget: int, journal: Journal | No
                     on_trial(trial)
 
             def report(j, cost, record, _todo=todo, _number=number, _generation=generation,
-                       _restart=restart, _xs=xs, _costs=costs):
+                       _restart=restart, _xs=xs, _costs=costs, _given=given):
                 k = _todo[j]
-                trial = Trial(_number + k, _generation, _restart, _xs[k], float(cost), record)
+                trial = Trial(_number + k, _generation, _restart, _xs[k], float(cost), record, _given[k])
                 _costs[k] = trial.cost
                 if journal is not None:
                     journal.append(trial)
@@ -203,7 +228,7 @@ def search(settings: StudySettings, evaluate, budget: int, journal: Journal | No
                     on_trial(trial)
 
             if todo:
-                evaluate([xs[k] for k in todo], report, [number + k for k in todo])
+                evaluate([None if given[k] else xs[k] for k in todo], report, [number + k for k in todo])
                 missing = [k for k in todo if costs[k] is None]
                 if missing:
                     raise RuntimeError(f"the evaluator returned no cost for {len(missing)} candidate(s)")

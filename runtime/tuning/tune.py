@@ -1,7 +1,7 @@
 """Tuning problems: one scenario, or one weight setting for a fleet of layouts, searched by :mod:`.study`.
 
-A problem turns a candidate (coordinates in the space's cube) into the
-scenarios to run and their outcomes into one cost and a record.  Every
+A problem turns a candidate (coordinates in the space's cube, or None: the
+given setting) into the scenarios to run and their outcomes into one cost and a record.  Every
 candidate's scenarios go into one batch per generation, so the evaluator
 can spread a whole generation (times the fleet's layouts) over its workers.
 """
@@ -31,11 +31,19 @@ def scenario_digest(scenarios) -> str:
 
 
 class _Problem:
-    """What both problems share: the layouts, the space, the runs of one candidate."""
+    """What both problems share: the layouts, the space, the runs of one candidate.
+
+    ``max_steps``: the step cap of every run of the search (step attempts,
+    accepted and rejected; None: the layouts' own max_steps).  A run that uses
+    it up ends with status "step limit", tier 2 like any run that does not
+    arrive; the cap is deterministic (a count, not a wall time), so a search
+    capped this way is still the same search whatever the workers.
+    """
 
     def requests(self, number: int, x) -> list[Request]:
         settings = tuple(sorted(self.space.settings(x).items()))
-        return [Request(f"t{number:06d}-l{k:04d}", k, layout, settings) for k, layout in enumerate(self.layouts)]
+        return [Request(f"t{number:06d}-l{k:04d}", k, layout, settings, self.max_steps)
+                for k, layout in enumerate(self.layouts)]
 
     def scenarios(self, x) -> list:
         return [r.scenario() for r in self.requests(0, x)]
@@ -60,6 +68,7 @@ class ScenarioProblem(_Problem):
     scenario: object
     space: SearchSpace
     reference: dict
+    max_steps: int | None = None
 
     @property
     def layouts(self) -> list:
@@ -81,6 +90,7 @@ class FleetProblem(_Problem):
     layouts: list
     space: SearchSpace
     reference: dict = field(default_factory=lambda: {f: DEFAULT_CLEARANCE for f in OBSTACLE_FAMILIES})
+    max_steps: int | None = None
 
     def score(self, x, outcomes: list[RunOutcome]) -> tuple[float, dict]:
         arrived = sum(o.arrived for o in outcomes)
@@ -135,23 +145,35 @@ class TuningRun:
     def best(self) -> Trial | None:
         return best_trial(self.trials)
 
+    @property
+    def best_settings(self) -> dict:
+        """The best trial's setting (family -> factor, limit_floor value); {} when it is the given one."""
+        best = self.best
+        return self.problem.space.settings(best.point) if best else {}
+
     def best_scenarios(self) -> list:
         best = self.best
-        return self.problem.scenarios(best.x) if best else list(self.problem.layouts)
+        return self.problem.scenarios(best.point) if best else list(self.problem.layouts)
 
 
 def tune(problem, evaluator, budget: int, seed: int = 0, journal=None, popsize: int | None = None,
-         on_trial=None, identity: dict | None = None, stop_below: float | None = None) -> TuningRun:
+         on_trial=None, identity: dict | None = None, stop_below: float | None = None,
+         elitist: bool = False) -> TuningRun:
     """Search ``problem`` with ``budget`` candidate evaluations; Ctrl-C returns what was found so far.
 
-    ``stop_below``: end after the first round with a cost below it (e.g. 2: a setting that arrives).
+    Candidate 0 is the given setting (the layouts' own weights), so the best
+    is never worse than them.  ``stop_below``: end after the first round with
+    a cost below it (e.g. 2: a setting that arrives).  ``elitist``: cma's
+    CMA_elitist (off by default: see the README's tuning section for what it
+    measured).
     """
     space = problem.space
     scenarios = problem.layout_scenarios()
     start = [float(np.mean(v)) for v in zip(*[space.start(s) for s in scenarios])]
-    settings = StudySettings(seed=int(seed), dimension=len(space), x0=tuple(start), popsize=popsize)
+    settings = StudySettings(seed=int(seed), dimension=len(space), x0=tuple(start), popsize=popsize,
+                             elitist=bool(elitist))
     identity = {"space": space.identity(), "problem": type(problem).__name__,
-                "layouts": scenario_digest(scenarios),
+                "layouts": scenario_digest(scenarios), "max_steps": problem.max_steps,
                 "reference": {k: _json(v) for k, v in sorted(problem.reference.items())}, **(identity or {})}
     trials: list[Trial] = []
 
