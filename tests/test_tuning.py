@@ -305,6 +305,7 @@ def test_cli_tunes_a_stalling_scenario(stalling, stalling_file, solver_dir, tmp_
     (None, ["--budget", "1_0"], "--budget: expected a whole number >= 1, got '1_0'"),
     (None, ["--seed", "\u0661\u0662"], "--seed: expected a whole number >= 0, got '\u0661\u0662'"),
     (None, ["--workers", "2", "--scheduler", "tcp://x:1"], "not allowed with argument"),
+    (None, ["--max-steps", "-1"], "--max-steps: expected a whole number >= 0, got -1"),
     ("[tuning]\nbeta = [10.0, 1.0]\n", [], "[tuning] beta: expected low <= high, got [10, 1]"),
     ("[tuning]\nwho = 1\n", [], "unknown key 'who'"),
     ("[workspace]\nsize = [1.0]\n", [], "not valid TOML"),
