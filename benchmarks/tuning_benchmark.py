@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
 import sys
 import time
@@ -73,29 +74,36 @@ def _evaluator(workers: int):
 
 # ------------------------------------------------------------ cost
 
+def _timed_simulation(scenario):
+    """(wall s, this process's CPU s, status, step attempts) of one simulation: the CPU time is what the run
+    costs whatever else the machine does; the wall time is what it took here."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    result = simulate(scenario)
+    account = result.account
+    attempts = account.steps_accepted + (account.steps_rejected or 0)
+    return time.perf_counter() - wall, time.process_time() - cpu, result.status, attempts
+
+
+def _cost_row(shape, kind, samples) -> dict:
+    wall, cpu, attempts = zip(*samples)
+    return {"stage": "cost", "shape": shape, "runs": kind, "count": len(samples),
+            "median_s": statistics.median(wall), "max_s": max(wall), "median_cpu_s": statistics.median(cpu),
+            "max_cpu_s": max(cpu), "median_step_attempts": statistics.median(attempts),
+            "max_step_attempts": max(attempts), "load_average": list(os.getloadavg())}
+
+
 def stage_cost(args, out):
     rows = []
     for shape in [Shape(4, 3, 7, 7), Shape(8, 3, 20, 20)]:
         load_solver(shape)
-        times: dict = {"arrived": [], "failed": []}
+        samples: dict = {"arrived": [], "failed": []}
         for seed in range(args.seeds):
-            scenario = random_scenario(shape, seed)
-            started = time.perf_counter()
-            result = simulate(scenario)
-            elapsed = time.perf_counter() - started
-            times["arrived" if result.status == "arrived" else "failed"].append(elapsed)
-        for kind, values in times.items():
-            if values:
-                rows.append({"stage": "cost", "shape": shape.name, "runs": kind, "count": len(values),
-                             "median_s": statistics.median(values), "max_s": max(values)})
+            wall, cpu, status, attempts = _timed_simulation(random_scenario(shape, seed))
+            samples["arrived" if status == "arrived" else "failed"].append((wall, cpu, attempts))
+        rows += [_cost_row(shape.name, kind, values) for kind, values in samples.items() if values]
     paper = paper_scenario()
-    values = []
-    for _ in range(5):
-        started = time.perf_counter()
-        simulate(paper)
-        values.append(time.perf_counter() - started)
-    rows.append({"stage": "cost", "shape": "paper", "runs": "arrived", "count": 5,
-                 "median_s": statistics.median(values), "max_s": max(values)})
+    rows.append(_cost_row("paper", "arrived", [(wall, cpu, attempts) for wall, cpu, _, attempts in
+                                               (_timed_simulation(paper) for _ in range(5))]))
     # the search itself: ask/tell and the journal with a free objective
     import tempfile
 
@@ -112,10 +120,11 @@ def stage_cost(args, out):
         search(settings, evaluate, 500, Journal(Path(folder) / "j.jsonl"))
         per_trial = (time.perf_counter() - started) / 500
     rows.append({"stage": "cost", "shape": "-", "runs": "search overhead per trial (ask/tell, journal fsync)",
-                 "count": 500, "median_s": per_trial, "max_s": per_trial})
-    print(f"{'shape':<18} {'runs':<52} {'count':>5} {'median s':>9} {'max s':>8}")
+                 "count": 500, "median_s": per_trial, "max_s": per_trial, "load_average": list(os.getloadavg())})
+    print(f"{'shape':<18} {'runs':<52} {'count':>5} {'median s':>9} {'max s':>8} {'med cpu s':>9} {'attempts':>9}")
     for row in rows:
-        print(f"{row['shape']:<18} {row['runs']:<52} {row['count']:>5} {row['median_s']:>9.4f} {row['max_s']:>8.3f}")
+        print(f"{row['shape']:<18} {row['runs']:<52} {row['count']:>5} {row['median_s']:>9.4f} {row['max_s']:>8.3f} "
+              f"{row.get('median_cpu_s', float('nan')):>9.4f} {row.get('median_step_attempts', float('nan')):>9}")
         _emit(out, row)
 
 
