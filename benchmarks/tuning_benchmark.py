@@ -15,6 +15,8 @@ Stages (each prints a table and writes its records as JSON lines to --out):
   fleet   (b): one setting for random layouts of a shape: tuned on --train layouts
           (seeds from --first-seed), success rate of the default and the tuned setting
           on --held-out other layouts with 95% Wilson intervals;
+  elitism whole searches (--budget, no stop at the first arrival) of the --seed-list
+          layouts with cma's CMA_elitist off and on: the best cost, the arriving candidates;
   paper   (c): the paper scenario (hand-tuned weights, runtime/builders/paper.py)
           against the tuned one: arrival time and closest approach per family.
 
@@ -217,6 +219,42 @@ def stage_single(args, out):
           f"max {summary['max_candidates_to_arrival']}; {summary['wall_s']:.0f} s")
 
 
+# ------------------------------------------------------------ elitism or not
+
+def _full_search(job):
+    shape, seed, budget, max_steps, elitist = job
+    scenario = random_scenario(shape, seed)
+    problem = ScenarioProblem(scenario, parse_space(None, shape), reference_clearances(run_outcome(scenario)),
+                              max_steps or None)
+    started = time.perf_counter()
+    run = tune(problem, LocalEvaluator(), budget, seed=0, elitist=elitist)
+    arrived = [t.number for t in run.trials if t.cost < 2.0]
+    first = arrived[0] if arrived else None
+    later = [t for t in run.trials if first is not None and t.number > first]
+    return {"stage": "elitism", "shape": shape.name, "seed": seed, "budget": budget, "elitist": elitist,
+            "max_steps": max_steps, "best_cost": run.best.cost, "best_trial": run.best.number,
+            "first_arrival_trial": first, "arrived_candidates": len(arrived),
+            "arrived_after_first": sum(t.cost < 2.0 for t in later), "after_first": len(later),
+            "tier0_candidates": sum(t.cost < 1.0 for t in run.trials), "wall_s": time.perf_counter() - started}
+
+
+def stage_elitism(args, out):
+    """Whole searches (no stop at the first arrival) on the given layouts, CMA_elitist off and on."""
+    shape = _shape(args.shape)
+    load_solver(shape)
+    seeds = [int(v) for v in (args.seed_list or "13,31,121,402").split(",")]
+    jobs = [(shape, s, args.budget, args.max_steps, e) for s in seeds for e in (False, True)]
+    pool = ProcessPoolExecutor(args.workers) if args.workers > 1 else None
+    for record in (pool.map(_full_search, jobs) if pool else map(_full_search, jobs)):
+        _emit(out, record)
+        print(f"  seed {record['seed']:>4} elitist {record['elitist']!s:<5} best cost {record['best_cost']:.4f} "
+              f"(trial {record['best_trial']}); arriving candidates {record['arrived_candidates']}, "
+              f"{record['arrived_after_first']}/{record['after_first']} after the first ({record['wall_s']:.0f} s)",
+              flush=True)
+    if pool:
+        pool.shutdown()
+
+
 # ------------------------------------------------------------ (b) a fleet
 
 def stage_fleet(args, out):
@@ -234,7 +272,7 @@ def stage_fleet(args, out):
                   f"{time.perf_counter() - started:.0f} s)", flush=True)
 
         run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize, on_trial=progress,
-                   elitist=args.elitist)
+                   elitist=args.elitist, journal=args.journal)
         searched = time.perf_counter() - started
         best = run.best
         tuned = run.best_settings
@@ -298,7 +336,7 @@ def space_settings(problem, best) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("stage", choices=["cost", "single", "fleet", "paper"])
+    parser.add_argument("stage", choices=["cost", "single", "elitism", "fleet", "paper"])
     parser.add_argument("--shape", default="4,3,7,7", help="N,n,q,z (single, fleet)")
     parser.add_argument("--scenarios", type=int, default=30, help="single: failing layouts to tune")
     parser.add_argument("--seed-limit", type=int, default=5000, help="single: scan at most this many seeds")
@@ -314,11 +352,14 @@ def main(argv=None) -> int:
     parser.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS,
                         help="step cap of every run of a search (0: none; default that of mmgen tune)")
     parser.add_argument("--elitist", action="store_true", help="cma's CMA_elitist")
+    parser.add_argument("--journal", default=None,
+                        help="fleet: the search's journal (a larger --budget later continues the same search)")
     parser.add_argument("--out", default=None, help="JSON lines file to append the records to")
     args = parser.parse_args(argv)
     out = open(args.out, "a") if args.out else open("/dev/null", "w")
     try:
-        {"cost": stage_cost, "single": stage_single, "fleet": stage_fleet, "paper": stage_paper}[args.stage](args, out)
+        {"cost": stage_cost, "single": stage_single, "elitism": stage_elitism, "fleet": stage_fleet,
+         "paper": stage_paper}[args.stage](args, out)
     finally:
         out.close()
     return 0
