@@ -14,7 +14,6 @@ import stat
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import pytest
@@ -25,25 +24,28 @@ SHAPE = (1, 1, 1, 0)
 NAME = "mm_N1_n1_q1_z0"
 
 # Build (or reuse) the solver in argv[1], evaluate rhs at one state, print a
-# JSON line: whether it was rebuilt, the compiler, xdot.
+# JSON line: whether it was rebuilt, the compiler, xdot.  With argv[2] ==
+# "together" it first prints "ready" and waits for a line on stdin, so that
+# the test can start every builder at once, whenever the last one is ready.
 LOAD = textwrap.dedent("""
-    import json, sys, time
-    start = float(sys.argv[2])
+    import json, sys
     import mmgen
     from mmgen import sampling
     shape = mmgen.Shape(*%r)
     p, (x,) = sampling.random_problem(shape, seed=0)
-    time.sleep(max(0.0, start - time.time()))      # all children start building together
+    if sys.argv[2] == "together":
+        print("ready", flush=True)
+        sys.stdin.readline()
     solver = mmgen.solver(*shape.as_tuple(), output=sys.argv[1])
     print(json.dumps({"rebuilt": solver.report.rebuilt, "compiler": solver.report.timings["compiler"],
                       "xdot": solver.rhs(x, p).tolist()}))
 """ % (SHAPE,))
 
 
-def start_load(output: Path, start: float = 0.0, env=None, prefix=(), **kwargs) -> subprocess.Popen:
-    return subprocess.Popen([*prefix, sys.executable, "-c", LOAD, str(output), str(start)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, **kwargs)
+def start_load(output: Path, together: bool = False, env=None, prefix=(), **kwargs) -> subprocess.Popen:
+    return subprocess.Popen([*prefix, sys.executable, "-c", LOAD, str(output), "together" if together else "now"],
+                            stdin=subprocess.PIPE if together else subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, **kwargs)
 
 
 def load(output: Path, env=None, **kwargs) -> dict:
@@ -99,8 +101,12 @@ def built(tmp_path) -> Path:
 
 def test_eight_processes_building_one_fresh_solver_build_it_once(tmp_path):
     output = tmp_path / "cache"
-    start = time.time() + 4.0
-    procs = [start_load(output, start) for _ in range(8)]
+    procs = [start_load(output, together=True) for _ in range(8)]
+    for proc in procs:                                   # every builder imported and waiting
+        assert proc.stdout.readline() == "ready\n", proc.communicate()[1]
+    for proc in procs:
+        proc.stdin.write("go\n")
+        proc.stdin.flush()
     results = []
     for proc in procs:
         out, err = proc.communicate(timeout=300)
@@ -261,21 +267,31 @@ def test_a_build_removes_temporaries_of_killed_builds(built):
 
 def test_a_killed_build_leaves_no_lock_behind(tmp_path):
     """The lock is the kernel's (flock): a builder killed while holding it does not block the next."""
+    import fcntl
     import signal
 
+    from processes import wait_until
+
     output = tmp_path / "cache"
-    slow = fake_compiler(tmp_path, "sleep 60")
+    compiling = tmp_path / "compiling"
+    # the 'compiler' says it runs (the build calls it under the lock), then hangs
+    slow = fake_compiler(tmp_path, f'[ -n "$out" ] && touch {compiling}\nsleep 60')
     proc = subprocess.Popen([sys.executable, "-m", "mmgen.cli", "--robots", "1", "--links", "1",
                              "--ellipses", "1", "--rods", "0", "--output", str(output)],
                             env=dict(os.environ, CC=str(slow)), stderr=subprocess.PIPE,
                             start_new_session=True)
-    lock = folder(output) / f".{NAME}.lock"
-    deadline = time.time() + 60
-    while not lock.exists() and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)
-    os.killpg(proc.pid, signal.SIGKILL)      # the builder and its 'compiler'
-    proc.wait(timeout=30)
-    started = time.time()
+    try:
+        wait_until(compiling.exists, proc, "the compiler started")
+        lock = folder(output) / f".{NAME}.lock"
+        with open(lock) as handle:               # held by the builder now
+            with pytest.raises(BlockingIOError):
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        os.killpg(proc.pid, signal.SIGKILL)      # the builder and its 'compiler'
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    with open(lock) as handle:                   # free at once, not after some stale-lock timeout
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(handle, fcntl.LOCK_UN)
     assert load(output)["rebuilt"] is True
-    assert time.time() - started < 60

@@ -6,7 +6,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -30,10 +29,11 @@ PAPER_SIZED = textwrap.dedent("""\
     """)
 
 
-@gen_cluster(client=True, nthreads=[("127.0.0.1", 2), ("127.0.0.1", 1)])
+@gen_cluster(client=True, nthreads=[("127.0.0.1", 2), ("127.0.0.1", 1)], timeout=600)
 async def test_worker_threads_agree_with_serial_runs(c, s, a, b):
     """Workers in this process, one with two threads: shared solver state would show here.
-    (Before any module-scoped client exists: gen_cluster wants no default client.)"""
+    (Before any module-scoped client exists: gen_cluster wants no default client.  Its
+    timeout is only a hang guard: on a clean clone this test may build the solver.)"""
     spec = campaign_from_toml(small_campaign(3))
     runs = spec.runs()
     rows = await c.gather(c.map(run_one, runs))
@@ -88,16 +88,9 @@ def test_a_killed_worker_loses_and_duplicates_no_row(tmp_path, solver_dir):
     assert canonical(rows) == reference
 
 
-def _wait_for(predicate, timeout=60.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return False
-
-
 def test_ctrl_c_keeps_the_rows_and_resume_finishes(tmp_path, solver_dir):
+    from processes import start, wait_until
+
     (tmp_path / "c.toml").write_text(PAPER_SIZED.replace("RUNS", "40"))
     out = tmp_path / "out"
     env = dict(os.environ, MMGEN_CACHE_DIR=str(solver_dir))
@@ -105,13 +98,13 @@ def test_ctrl_c_keeps_the_rows_and_resume_finishes(tmp_path, solver_dir):
     command = [str(mmgen), "campaign", str(tmp_path / "c.toml"), "-o", str(out), "--workers", "2",
                "--batch-size", "2"]
     # its own process group, interrupted as a terminal's Ctrl-C does it: every process of the group
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                               start_new_session=True)
+    process = start(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                    start_new_session=True)
     try:
-        assert _wait_for(lambda: len(list((out / "runs").glob("part-*.parquet"))) >= 1 if (out / "runs").exists()
-                         else False)
+        wait_until(lambda: (out / "runs").is_dir() and any((out / "runs").glob("part-*.parquet")), process,
+                   "the first part file")
         os.killpg(process.pid, signal.SIGINT)
-        stdout, stderr = process.communicate(timeout=90)
+        stdout, stderr = process.communicate(timeout=600)
     finally:
         if process.poll() is None:
             process.kill()

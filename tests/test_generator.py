@@ -221,7 +221,7 @@ def test_help_states_the_exit_status_scheme():
 
 def test_slow_steps_are_announced_only_on_a_terminal(tmp_path, monkeypatch):
     """Off a terminal stderr holds nothing but errors, however slow the compiler."""
-    import time
+    import threading
 
     from mmgen.cli import Progress
 
@@ -234,17 +234,21 @@ def test_slow_steps_are_announced_only_on_a_terminal(tmp_path, monkeypatch):
     assert proc.stderr == ""
 
     class Terminal(list):
+        def __init__(self):
+            super().__init__()
+            self.flushed = threading.Event()
+
         write = list.append
 
         def isatty(self):
             return True
 
         def flush(self):
-            pass
+            self.flushed.set()
 
     terminal = Terminal()
     progress = Progress(terminal)
     progress("compiling")
-    time.sleep(1.3)
+    assert terminal.flushed.wait(timeout=600)       # the announcement of a step still running
     progress.done()
     assert "".join(terminal) == "  ... compiling\n"

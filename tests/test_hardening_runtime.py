@@ -20,7 +20,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -338,12 +337,11 @@ def test_output_paths_are_checked_before_any_work(tmp_path, options, expected, s
     if status == 3 and os.access("/sys", os.W_OK) and not _sys_refuses_files():
         pytest.skip("/sys accepts files here")
     cache = tmp_path / "cache"                  # untouched: nothing generated or compiled
-    started = time.perf_counter()
     proc = run_mmgen("simulate", "two.toml", "-q", "--solver-dir", cache, *options, cwd=tmp_path)
     assert proc.returncode == status, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and expected in lines[0], lines
-    assert not cache.exists() and time.perf_counter() - started < 30
+    assert not cache.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file", "folder", "two.toml"]
     assert (tmp_path / "a-file").read_text() == "keep"
 
@@ -371,42 +369,49 @@ def test_outputs_in_missing_folders_are_created_and_replaced(tmp_path, solver_di
 
 
 # ------------------------------------------------------------ item 2: signals
+# signal.raise_signal delivers to this thread and runs the Python handler
+# before it returns, so each line below sees the signal's effect at once (os.kill
+# to the own pid may be taken by another thread of the process and handled
+# later, which a sleep after it only guessed at).
 
-def test_signals_deferred_holds_a_signal_until_the_block_ends():
+@pytest.fixture
+def sigint_default():
+    """Ctrl-C at Python's default, as in a terminal (pytest started by `cmd &` has it ignored)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_signals_deferred_holds_a_signal_until_the_block_ends(sigint_default):
     done = []
     with pytest.raises(KeyboardInterrupt):
         with signals_deferred() as pending:
-            os.kill(os.getpid(), signal.SIGINT)
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(0.05)
+            signal.raise_signal(signal.SIGINT)
+            signal.raise_signal(signal.SIGTERM)
             done.append("saved")
             assert pending == [signal.SIGINT, signal.SIGTERM]
     assert done == ["saved"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
-def test_stop_on_signals_raises_terminated_for_sigterm_and_records_the_rest():
+def test_stop_on_signals_raises_terminated_for_sigterm_and_records_the_rest(sigint_default):
     with stop_on_signals() as received:
         with pytest.raises(Terminated):               # before the run: at once
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(1)
-        os.kill(os.getpid(), signal.SIGINT)          # recorded: the command is already stopping
-        time.sleep(0.05)
+            signal.raise_signal(signal.SIGTERM)
+        signal.raise_signal(signal.SIGINT)          # recorded: the command is already stopping
         assert received.signal == signal.SIGTERM and received.held == [signal.SIGINT]
         received.release()
         assert received.exit_status() == 143
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
 
 
-def test_during_the_run_the_signal_is_raised_by_the_progress_call_only():
+def test_during_the_run_the_signal_is_raised_by_the_progress_call_only(sigint_default):
     seen = []
     with stop_on_signals() as received:
         progress = received.running(seen.append)
         progress.update(1.0)
-        os.kill(os.getpid(), signal.SIGTERM)
-        time.sleep(0.05)                            # recorded, not raised here
-        os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(0.05)
+        signal.raise_signal(signal.SIGTERM)         # recorded, not raised here
+        signal.raise_signal(signal.SIGINT)
         with pytest.raises(Terminated):
             progress.update(2.0)
         progress.update(3.0)                        # raised once: the integrator is stopping
@@ -415,12 +420,11 @@ def test_during_the_run_the_signal_is_raised_by_the_progress_call_only():
     assert seen == [1.0, 2.0, 3.0] and received.exit_status() == 143 and received.held == [signal.SIGINT]
 
 
-def test_a_first_signal_during_the_save_waits_for_it_and_one_after_the_save_raises():
+def test_a_first_signal_during_the_save_waits_for_it_and_one_after_the_save_raises(sigint_default):
     with stop_on_signals() as received:
         received.running()
         received.hold()
-        os.kill(os.getpid(), signal.SIGINT)         # the save goes on
-        time.sleep(0.05)
+        signal.raise_signal(signal.SIGINT)          # the save goes on
         received.release()
         assert received.signal == signal.SIGINT and received.exit_status() == 130
     with stop_on_signals() as received:
@@ -428,18 +432,15 @@ def test_a_first_signal_during_the_save_waits_for_it_and_one_after_the_save_rais
         received.hold()
         received.release()
         with pytest.raises(KeyboardInterrupt):      # drawing figures: stops at once
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(1)
+            signal.raise_signal(signal.SIGINT)
 
 
-def test_a_sigterm_decides_the_exit_status_even_after_a_ctrl_c():
+def test_a_sigterm_decides_the_exit_status_even_after_a_ctrl_c(sigint_default):
     with stop_on_signals() as received:
         with pytest.raises(KeyboardInterrupt):
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(1)
+            signal.raise_signal(signal.SIGINT)
         assert received.exit_status() == 130
-        os.kill(os.getpid(), signal.SIGTERM)         # recorded: a supervisor asked the command to end
-        time.sleep(0.05)
+        signal.raise_signal(signal.SIGTERM)          # recorded: a supervisor asked the command to end
         assert received.exit_status() == 143
 
 
@@ -449,31 +450,36 @@ def _stuck_file(tmp_path) -> Path:
     return write_toml(stuck_scenario(), tmp_path / "stuck.toml")
 
 
-def _start(tmp_path, solver_dir, output):
+def _start(tmp_path, solver_dir, output, **kwargs):
+    """The stuck scenario's long run on a terminal, returned once its progress bar has moved."""
+    from processes import OnTerminal
+
     command = [sys.executable, "-m", "mmgen.cli", "simulate", str(_stuck_file(tmp_path)), "--method", "scipy",
                "--end-time", "20000", "--output", str(output), "--csv", str(tmp_path / "csv"),
                "--solver-dir", str(solver_dir)]
-    proc = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    line = proc.stderr.readline()                       # "simulating ..." once the solver is loaded
-    assert line.startswith("simulating stuck"), line + proc.stderr.read()
+    proc = OnTerminal(command, cwd=tmp_path, **kwargs)
+    proc.read_until(lambda text: "simulating stuck" in text, "the run started")
+    proc.bar_moved()
     return proc
 
 
 @pytest.mark.parametrize("signum, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_stop_signal_then_a_storm_of_them_still_saves_the_whole_run(tmp_path, solver_dir, signum, status):
+    """The storm lands wherever the command is on its way out: in the run's end, the save, the summary."""
     from mmgen.runtime.simulate import load_result
 
     for attempt in range(3):
         output = tmp_path / f"stopped{attempt}.npz"
         proc = _start(tmp_path, solver_dir, output)
-        time.sleep(0.5 + 0.2 * attempt)
-        proc.send_signal(signum)
-        deadline = time.monotonic() + 60
-        while proc.poll() is None and time.monotonic() < deadline:     # Ctrl-C pressed again and again
-            proc.send_signal(signal.SIGINT)
-            time.sleep(0.002)
-        stdout, stderr = proc.communicate(timeout=60)
-        assert proc.returncode == status, stderr
+        try:
+            proc.process.send_signal(signum)
+            while proc.process.poll() is None:          # Ctrl-C pressed again and again until it ends
+                proc.process.send_signal(signal.SIGINT)
+                proc.pump(0.002 * (attempt + 1))
+            returncode, stderr, _ = proc.finish()
+        finally:
+            proc.kill()
+        assert returncode == status, stderr
         assert "Traceback" not in stderr
         result = load_result(output)
         assert result.status == "interrupted" and 0 < result.t[-1] < 20000

@@ -1,28 +1,28 @@
 """The progress bar: drawn on a terminal, silent on a pipe, driven by absolute positions."""
 from __future__ import annotations
 
-import fcntl
 import io
-import os
-import pty
-import select
-import struct
 import subprocess
 import sys
-import termios
 
 import pytest
 
 from mmgen.runtime.progress import progress_bar
+from processes import OnTerminal
 
-# A child that walks a bar over simulated time 0..10 in 20 updates.
+# A child that moves a bar over simulated time 0..10: to 5, then to 10.  tqdm
+# redraws at most every `mininterval` seconds, so before each move the child
+# lets that much time pass: a loaded machine only lengthens the pause, so
+# both positions are drawn however slow the machine (a child that moved
+# every 0.02 s drew 10/10 only when a redraw happened to fall on the last move).
 CHILD = """
 import time
 from mmgen.runtime.progress import progress_bar
 with progress_bar(10.0, "simulating") as bar:
-    for k in range(21):
-        bar.update(k / 2)
-        time.sleep(0.02)
+    pause = 2 * bar._bar.mininterval if bar.enabled else 0.0
+    for position in (5.0, 10.0):
+        time.sleep(pause)
+        bar.update(position)
 print("done")
 """
 
@@ -33,32 +33,21 @@ class FakeTerminal(io.StringIO):
 
 
 def test_silent_when_stderr_is_a_pipe():
-    result = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, timeout=60)
+    result = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     assert result.stdout == "done\n"
     assert result.stderr == ""
 
 
 def test_drawn_when_stderr_is_a_terminal():
-    controller, terminal = pty.openpty()
-    # a pseudo-terminal starts 0 columns wide; give it a real width as a terminal window would
-    fcntl.ioctl(terminal, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
-    child = subprocess.Popen([sys.executable, "-c", CHILD], stdin=subprocess.DEVNULL,
-                             stdout=subprocess.DEVNULL, stderr=terminal)
-    os.close(terminal)
-    seen = b""
-    while select.select([controller], [], [], 30)[0]:
-        try:
-            chunk = os.read(controller, 4096)
-        except OSError:          # the child closed its end
-            break
-        if not chunk:
-            break
-        seen += chunk
-    os.close(controller)
-    assert child.wait(timeout=30) == 0
-    text = seen.decode("utf-8", "replace")
+    child = OnTerminal([sys.executable, "-c", CHILD])
+    try:
+        status, text, stdout = child.finish()
+    finally:
+        child.kill()
+    assert status == 0 and stdout == "done\n", text
     assert "simulating" in text
+    assert "50%" in text and "5/10" in text
     assert "100%" in text and "10/10" in text
 
 

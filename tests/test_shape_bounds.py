@@ -6,7 +6,9 @@ no output folder).
 """
 from __future__ import annotations
 
-import time
+import sys
+import tracemalloc
+from contextlib import contextmanager
 
 import pytest
 from hypothesis import given, settings
@@ -18,6 +20,38 @@ from mmgen.layout import avoidance_layout, parameter_layout
 from mmgen.shape import INDEX_LIMIT, MAX_LINKS
 
 from conftest import run_mmgen
+
+
+class TooMuchWork(AssertionError):
+    pass
+
+
+@contextmanager
+def at_most(lines: int, allocated: int):
+    """Fail if the block runs more than ``lines`` Python lines or holds more than ``allocated`` bytes at once.
+
+    "Refused at once" measured in work, not in seconds: a refusal that loops
+    over the robots or allocates the arrays is caught on any machine, loaded or not.
+    """
+    count = 0
+
+    def local(frame, event, arg):
+        nonlocal count
+        if event == "line":
+            count += 1
+            if count > lines:
+                raise TooMuchWork(f"more than {lines} Python lines")
+        return local
+
+    tracemalloc.start()
+    sys.settrace(lambda frame, event, arg: local)
+    try:
+        yield
+    finally:
+        sys.settrace(None)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    assert peak <= allocated, f"{peak} bytes allocated"
 
 
 @settings(max_examples=80, deadline=None)
@@ -41,12 +75,10 @@ def test_array_sizes_are_the_layouts_sizes(N, n, q, z):
     (((2**64) // 3, 1, 0, 0), "too large"),
 ])
 def test_oversized_shapes_are_refused(counts, needle):
-    started = time.perf_counter()
-    with pytest.raises(mmgen.ShapeError, match="too large") as error:
+    with pytest.raises(mmgen.ShapeError, match="too large") as error, at_most(lines=2000, allocated=1 << 20):
         mmgen.Shape(*counts)
     assert needle in str(error.value)
     assert "\n" not in str(error.value)
-    assert time.perf_counter() - started < 0.1
 
 
 def test_shapes_at_the_limits_are_accepted():
@@ -65,10 +97,8 @@ def test_a_shape_beyond_memory_is_refused(monkeypatch):
 
 @pytest.mark.parametrize("args", [("--robots", "3000000000"), ("--links", "1000000000")])
 def test_cli_refuses_oversized_shapes_before_any_work(tmp_path, args):
-    started = time.perf_counter()
     proc = run_mmgen(*args, "--output", tmp_path / "out", cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "too large" in lines[0], proc.stderr
-    assert not (tmp_path / "out").exists()
-    assert time.perf_counter() - started < 30
+    assert not (tmp_path / "out").exists()          # refused before any work

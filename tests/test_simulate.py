@@ -443,20 +443,22 @@ def test_command_bad_scenario_lists_every_problem(tmp_path):
 
 def test_command_ctrl_c_writes_the_run_so_far(solver_dir, tmp_path):
     import signal
-    import time
+
+    from processes import OnTerminal
 
     scenario_file = write_toml(stuck_scenario(), tmp_path / "stuck.toml")
     command = [sys.executable, "-m", "mmgen.cli", "simulate", str(scenario_file), "--method", "scipy",
                "--end-time", "20000", "--output", str(tmp_path / "stopped.npz"), "--solver-dir", str(solver_dir)]
-    proc = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    started = time.perf_counter()
-    line = proc.stderr.readline()                       # "simulating ..." once the solver is loaded
-    assert line.startswith("simulating stuck"), line
-    time.sleep(1.5)
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
-    assert time.perf_counter() - started < 60
-    assert proc.returncode == 130, stderr
+    # on a terminal, as a user runs it: the progress bar moving says the run has taken steps
+    proc = OnTerminal(command, cwd=tmp_path)
+    try:
+        assert proc.read_until(lambda text: "simulating stuck" in text, "the run started")
+        proc.bar_moved(beyond=1.0)                      # past several output samples
+        proc.process.send_signal(signal.SIGINT)
+        status, stderr, _ = proc.finish()
+    finally:
+        proc.kill()
+    assert status == 130, stderr
     assert "interrupted at t = " in stderr and "stopped.npz" in stderr
     result = sim.load_result(tmp_path / "stopped.npz")
     assert result.status == "interrupted" and 0 < result.t[-1] < 20000

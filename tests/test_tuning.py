@@ -11,7 +11,6 @@ import math
 import signal
 import subprocess
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -19,6 +18,7 @@ import numpy as np
 import pytest
 
 from conftest import run_mmgen
+from processes import complete_lines, start, wait_until
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 from mmgen.runtime.builders.random import random_scenario
@@ -281,13 +281,15 @@ def test_cli_ctrl_c_keeps_the_best_so_far_and_resumes(stalling_file, solver_dir,
     tuned = tmp_path / "tuned.toml"
     journal = tmp_path / "tuned.tuning" / "journal.jsonl"
     script = Path(sys.executable).parent / "mmgen"
-    process = subprocess.Popen([str(script), "tune", str(stalling_file), "-o", str(tuned), "--budget", "400",
-                                "--solver-dir", str(solver_dir), "-q"], stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and (not journal.exists() or len(journal.read_text().splitlines()) < 4):
-        time.sleep(0.05)
-    process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=120)
+    process = start([str(script), "tune", str(stalling_file), "-o", str(tuned), "--budget", "400",
+                     "--solver-dir", str(solver_dir), "-q"], stderr=subprocess.PIPE, text=True)
+    try:        # the header and three trials written whole (a line being appended is not counted)
+        wait_until(lambda: complete_lines(journal) >= 4, process, "three trials in the journal")
+        process.send_signal(signal.SIGINT)
+        _, stderr = process.communicate(timeout=600)
+    finally:
+        if process.poll() is None:
+            process.kill()
     assert process.returncode == 130, stderr
     assert "the best so far is in" in stderr
     kept = len(Journal(journal).read()[1])
