@@ -28,6 +28,14 @@ nothing, as Python only delivers signals there):
   when it ends the first one is delivered again.  For a save after a run
   that was not interrupted.  (The files themselves are written atomically,
   so even SIGKILL leaves the old file or the new one.)
+
+A stop signal that is ignored when they start stays ignored.  That is how a
+shell starts ``command &`` in a script (no job control): SIGINT ignored, as
+the terminal's Ctrl-C reaches every process of the foreground group and the
+shell shields the background commands from it on purpose.  Python itself
+keeps such a SIGINT ignored, so every mmgen command behaves the same (the
+campaign and tune commands rely on Python's handler); SIGTERM (``kill``)
+stops such a command as usual.
 """
 from __future__ import annotations
 
@@ -109,6 +117,11 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
+def _handled() -> list[int]:
+    """The stop signals to take over: those not ignored by whoever started the command (module docstring)."""
+    return [s for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN]
+
+
 @contextmanager
 def stop_on_signals(ignore_after: bool = False) -> Iterator[Received]:
     """SIGINT and SIGTERM stop the command as described above; yields the :class:`Received` record.
@@ -121,7 +134,7 @@ def stop_on_signals(ignore_after: bool = False) -> Iterator[Received]:
     if not _main_thread():
         yield received
         return
-    previous = {s: signal.signal(s, lambda signum, frame: received.handle(signum)) for s in STOP_SIGNALS}
+    previous = {s: signal.signal(s, lambda signum, frame: received.handle(signum)) for s in _handled()}
     try:
         yield received
     finally:
@@ -139,7 +152,7 @@ def signals_deferred() -> Iterator[list]:
     if not _main_thread():
         yield pending
         return
-    previous = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in STOP_SIGNALS}
+    previous = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in _handled()}
     try:
         yield pending
     finally:

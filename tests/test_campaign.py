@@ -277,3 +277,30 @@ def test_example_campaign_is_valid(tmp_path):
     assert result.returncode == 0, result.stderr
     spec = campaign_from_toml((tmp_path / "e.toml").read_text())
     assert len(spec.runs()) == 40
+
+
+def test_started_with_ctrl_c_ignored_it_stops_on_sigterm_with_143_and_the_rows_kept(tmp_path, cache_env):
+    """`mmgen campaign ... &` in a script: SIGINT stays ignored as the shell meant; `kill` stops it."""
+    import signal
+    import subprocess
+
+    from processes import mmgen_command, signal_ignored, sigint_ignored, start, wait_until
+
+    (tmp_path / "c.toml").write_text(small_campaign(100))
+    out = tmp_path / "out"
+    process = start(mmgen_command("campaign", tmp_path / "c.toml", "-o", out, "-w", "0", "-q"),
+                    preexec_fn=sigint_ignored, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_until(lambda: (out / "runs").is_dir() and any((out / "runs").glob("part-*.parquet")), process,
+                   "the first part file")
+        assert signal_ignored(process.pid, signal.SIGINT)
+        process.send_signal(signal.SIGINT)           # ignored by the kernel: nothing happens
+        process.send_signal(signal.SIGTERM)
+        _, stderr = process.communicate(timeout=600)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 143, stderr
+    assert "interrupted" in stderr and "--resume" in stderr and "Traceback" not in stderr
+    ids = pq.read_table(out / "runs").column("run_id").to_pylist()
+    assert 0 < len(ids) < 200 and len(ids) == len(set(ids))

@@ -487,6 +487,26 @@ def test_a_stop_signal_then_a_storm_of_them_still_saves_the_whole_run(tmp_path, 
         assert not list(tmp_path.glob(".stopped*")) and not list((tmp_path / "csv").glob(".*"))
 
 
+def test_started_with_ctrl_c_ignored_the_run_keeps_ignoring_it_and_stops_on_sigterm(tmp_path, solver_dir):
+    """`mmgen simulate ... &` in a script: the shell ignores SIGINT for it, and so does the command
+    (as Python and the other mmgen commands do); `kill` still stops it with the run saved."""
+    from mmgen.runtime.simulate import load_result
+    from processes import signal_ignored, sigint_ignored
+
+    output = tmp_path / "background.npz"
+    proc = _start(tmp_path, solver_dir, output, preexec_fn=sigint_ignored)
+    try:
+        assert signal_ignored(proc.pid, signal.SIGINT)          # its stop handlers are in place by now
+        assert not signal_ignored(proc.pid, signal.SIGTERM)
+        proc.process.send_signal(signal.SIGINT)                 # dropped by the kernel
+        proc.process.send_signal(signal.SIGTERM)
+        returncode, stderr, _ = proc.finish()
+    finally:
+        proc.kill()
+    assert returncode == 143, stderr
+    assert load_result(output).status == "interrupted"
+
+
 # ------------------------------------------------------------ item 2: a write that fails leaves the old file
 
 def _limit_file_size(limit: int):

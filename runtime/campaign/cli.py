@@ -8,7 +8,8 @@
 Exit status: 0 every run has its row (whatever its status), 1 some runs
 raised (rows with status "error"), 2 bad input (every problem of the file
 listed), 3 environment (no compiler, cluster unreachable, folder unwritable),
-130 interrupted (the rows so far are kept; ``--resume`` does the rest).
+130 / 143 interrupted by Ctrl-C / SIGTERM (the rows so far are kept;
+``--resume`` does the rest).
 """
 from __future__ import annotations
 
@@ -226,7 +227,8 @@ def _execute(spec, store, directory, args, run_campaign, summary_lines, write_re
               f"results in {directory}", file=sys.stderr)
     interrupted = False
     started = time.perf_counter()
-    previous_term = _terminate_as_interrupt()
+    terminated = []
+    previous_term = _terminate_as_interrupt(terminated)
     try:
         if todo:
             code, interrupted = _run_todo(spec, store, todo, args, workers, run_campaign, done)
@@ -248,16 +250,21 @@ def _execute(spec, store, directory, args, run_campaign, summary_lines, write_re
     if interrupted:
         print(f"mmgen campaign: interrupted: {len(rows)} of {len(runs)} runs stored in {directory}; "
               f"'mmgen campaign {args.items[0]} --output {directory} --resume' runs the rest", file=sys.stderr)
-        return INTERRUPTED
+        return exits.stopped_by(signal.SIGTERM) if terminated else INTERRUPTED
     if len(rows) < len(runs):
         print(f"mmgen campaign: error: {len(runs) - len(rows)} runs have no row", file=sys.stderr)
         return exits.ENVIRONMENT
     return exits.NOT_CONVERGED if any(r["status"] == "error" for r in rows) else exits.DONE
 
 
-def _terminate_as_interrupt():
-    """SIGTERM (a batch system's or kill's stop) ends the campaign like Ctrl-C: rows kept, report written."""
+def _terminate_as_interrupt(terminated: list):
+    """SIGTERM (a batch system's or kill's stop) ends the campaign like Ctrl-C: rows kept, report written.
+
+    It is noted in ``terminated`` for the exit status 143: the KeyboardInterrupt
+    it raises may come back as another one (a run's own interrupt) on its way up.
+    """
     def interrupt(signum, frame):
+        terminated.append(signum)
         raise KeyboardInterrupt
 
     return signal.signal(signal.SIGTERM, interrupt)
