@@ -43,7 +43,9 @@ def run_on_client(todo, client, on_rows, *, batch_size: int | None = None, retri
     by_key = dict(zip(keys, groups))
     futures = client.map(run_batch, groups, key=keys, retries=retries, solver_output=solver_output)
     try:
-        for future in as_completed(futures):
+        # on this client's loop: as_completed would otherwise look for a default client, which a
+        # Client(..., set_as_default=False) is not (and another one may be)
+        for future in as_completed(futures, loop=client.loop):
             try:
                 rows = future.result()
             except KilledWorker as exc:

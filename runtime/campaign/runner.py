@@ -1,28 +1,27 @@
-"""``run_campaign(runs, store, client=None)``: the runs not stored yet, on the executor at hand.
+"""``run_campaign(runs, store, client=None)``: the runs not stored yet, here or on the given cluster.
 
-``client`` is resolved late, when the campaign runs: a Dask client given,
-else the current default client if ``distributed`` is in use in this
-process, else the runs go one after the other in this process.  Either way
-each finished batch's rows go to the store at once.
+The executor is what the caller names, nothing else: a Dask client runs the
+campaign on its cluster; ``None`` runs it one run after the other in this
+process (``mmgen campaign --workers 0``).  A default client that happens to
+exist in the process (any ``Client(...)`` made earlier, by the caller or a
+library) is never picked up: the same call must not run here in one session
+and on some cluster in another.  The command line's default, a local
+cluster of one worker per core, is made by the command and passed in
+(``mmgen.runtime.campaign.dask.local_cluster``).  Either way each finished
+batch's rows go to the store at once.
 """
 from __future__ import annotations
-
-import sys
 
 from .local import run_here
 
 
 def resolve_client(client=None):
-    """``client``, else the default Dask client of this process, else None (run in process)."""
-    if client is not None:
-        return client
-    distributed = sys.modules.get("distributed")    # never imported: no client can exist
-    if distributed is None:
+    """The executor of ``client`` (see the module docstring): a Dask client, or None for this process."""
+    if client is None:
         return None
-    try:
-        return distributed.default_client()
-    except ValueError:
-        return None
+    if not all(callable(getattr(client, name, None)) for name in ("map", "cancel", "scheduler_info")):
+        raise TypeError(f"client: expected a distributed.Client or None, got {client!r}")
+    return client
 
 
 def run_campaign(runs, store, client=None, *, batch_size: int | None = None, retries: int = 2,
