@@ -29,6 +29,12 @@ nothing, as Python only delivers signals there):
   that was not interrupted.  (The files themselves are written atomically,
   so even SIGKILL leaves the old file or the new one.)
 
+- :func:`ctrl_c_between_steps`: the same phases for ``simulate()`` called
+  from Python (a notebook, a campaign run in process), where Ctrl-C is
+  Python's own KeyboardInterrupt: it is raised between steps only, so it
+  never lands after the integrator's loop, in its tail or in the
+  accounting, where the run would be lost with nothing to show for it.
+
 A stop signal that is ignored when they start stays ignored.  That is how a
 shell starts ``command &`` in a script (no job control): SIGINT ignored, as
 the terminal's Ctrl-C reaches every process of the foreground group and the
@@ -140,6 +146,25 @@ def stop_on_signals(ignore_after: bool = False) -> Iterator[Received]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, signal.SIG_IGN if ignore_after and received.signal is not None else handler)
+
+
+@contextmanager
+def ctrl_c_between_steps() -> Iterator[Received | None]:
+    """Python's Ctrl-C phased like :func:`stop_on_signals`'s, for the time of one ``simulate()`` call.
+
+    Yields a :class:`Received` (SIGINT only: SIGTERM keeps its meaning), or
+    None where another handler is in charge (a command's, or SIGINT
+    ignored) or off the main thread: then it does nothing.
+    """
+    if not _main_thread() or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield None
+        return
+    received = Received()
+    signal.signal(signal.SIGINT, lambda signum, frame: received.handle(signum))
+    try:
+        yield received
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @contextmanager

@@ -304,26 +304,55 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
     output (C path), so that ``result.solution()`` evaluates the solution at
     any time.  Ctrl-C returns the run so far with status "interrupted".
     """
+    from .signals import ctrl_c_between_steps
+
     if method not in ("c", "scipy"):
         raise SimulationError(f"unknown method {method!r}: expected 'c' or 'scipy'")
     _check_settings(scenario)
     shape = scenario.shape
-    started = time.perf_counter()
-    solver = load_solver(shape, solver_output)
-    setup = time.perf_counter() - started
-    if method == "c":
-        integrator = CIntegrator(solver, shape)
+    # Ctrl-C before the run raises at once; during it, between steps (the
+    # integrator keeps the run so far); after the loop it waits for the account
+    with ctrl_c_between_steps() as received:
         started = time.perf_counter()
-        run = integrator.run(scenario, progress, lyapunov_rtol, chunk_steps, max_step, keep_dense)
-        label = "c (Dormand-Prince 5(4))"
-    else:
-        integrator = ScipyIntegrator(solver, shape, scipy_method)
+        solver = load_solver(shape, solver_output)
+        setup = time.perf_counter() - started
+        if received is not None:
+            progress = received.running(progress)
+        if method == "c":
+            integrator = CIntegrator(solver, shape)
+            started = time.perf_counter()
+            run = integrator.run(scenario, progress, lyapunov_rtol, chunk_steps, max_step, keep_dense)
+            label = "c (Dormand-Prince 5(4))"
+        else:
+            integrator = ScipyIntegrator(solver, shape, scipy_method)
+            started = time.perf_counter()
+            run = integrator.run(scenario, progress, lyapunov_rtol, max_step if max_step > 0 else np.inf)
+            label = f"scipy ({scipy_method})"
+        wall_time = time.perf_counter() - started
+        if received is not None:
+            received.hold()
+        run.statistics["setup_time"] = setup
         started = time.perf_counter()
-        run = integrator.run(scenario, progress, lyapunov_rtol, max_step if max_step > 0 else np.inf)
-        label = f"scipy ({scipy_method})"
-    wall_time = time.perf_counter() - started
-    run.statistics["setup_time"] = setup
-    started = time.perf_counter()
-    result = _build_result(scenario, run, label, wall_time, solver)
-    run.statistics["accounting_time"] = time.perf_counter() - started
+        result = _build_result(scenario, run, label, wall_time, solver)
+        run.statistics["accounting_time"] = time.perf_counter() - started
+    if received is not None and received.signal is not None and result.status != "interrupted":
+        result = _interrupted_as_it_ended(result)
     return result
+
+
+def _interrupted_as_it_ended(result: SimulationResult) -> SimulationResult:
+    """The whole run, marked "interrupted": Ctrl-C came after its last step, while it was accounted.
+
+    The caller learns of the Ctrl-C the way it learns of one during the run
+    (a campaign stops, storing no row); the message and ``statistics["ended_as"]``
+    keep how the run itself ended.
+    """
+    import dataclasses
+
+    ended = result.status
+    result.statistics["ended_as"] = ended
+    return dataclasses.replace(
+        result, status="interrupted",
+        message=f"interrupted as the run ended (the whole run is kept; it had ended: "
+                f"{STATUS_WORDS.get(ended, ended)}: {result.message})",
+        account=dataclasses.replace(result.account, status="interrupted") if result.account else None)

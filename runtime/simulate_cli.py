@@ -139,14 +139,30 @@ def run(args) -> int:
     from mmgen.runtime.signals import stop_on_signals
 
     with stop_on_signals(ignore_after=True) as received:
+        stage = _Stage()
         try:
-            return _run(args, received)
+            return _run(args, received, stage)
         except KeyboardInterrupt:
-            print("mmgen simulate: interrupted before the run; nothing was saved", file=sys.stderr)
+            print(f"mmgen simulate: {stage.interrupted()}", file=sys.stderr)
             return received.exit_status()
 
 
-def _run(args, received) -> int:
+class _Stage:
+    """How far the command got, for the line that says what an interrupt left behind."""
+
+    def __init__(self):
+        self.output = None          # the .npz being written
+        self.saved = None           # the .npz once it is whole
+
+    def interrupted(self) -> str:
+        if self.saved is not None:
+            return f"interrupted; the run is in {self.saved}"
+        if self.output is not None:
+            return f"interrupted while saving; {self.output} was not written (no partial file)"
+        return "interrupted before the run; nothing was saved"
+
+
+def _run(args, received, stage) -> int:
     from mmgen.runtime.checks import solver_start_problems
     from mmgen.runtime.outputs import exit_status, output_problems
     from mmgen.runtime.scenario import ScenarioError
@@ -200,7 +216,7 @@ def _run(args, received) -> int:
         return USAGE
     finally:
         received.hold()
-    saved, status = _save(result, output, args, received)
+    saved, status = _save(result, output, args, received, stage)
     if status is not None:
         return status
     if not args.quiet:
@@ -226,17 +242,21 @@ def _run(args, received) -> int:
     return DONE if result.status == "arrived" else NOT_CONVERGED
 
 
-def _save(result, output: Path, args, received):
+def _save(result, output: Path, args, received, stage):
     """(files written, None) or (files, exit status 3): the .npz and CSV, never cut by a signal.
 
     ``received`` holds any signal from the end of the run until the files are
-    whole; the caller then ends the command if one came.
+    whole; the caller then ends the command if one came.  (A KeyboardInterrupt
+    raised in here all the same, not by a signal, leaves no partial file:
+    each is written atomically; ``stage`` tells what is whole.)
     """
     from mmgen.runtime.outputs import prepare
 
     saved = []
+    stage.output = output
     try:
         saved.append(result.save_npz(prepare(output)))
+        stage.saved = output
         if args.csv:
             saved += result.save_csv(prepare(args.csv, folder=True))
     except OSError as exc:

@@ -465,6 +465,94 @@ def test_command_ctrl_c_writes_the_run_so_far(solver_dir, tmp_path):
     assert np.all(np.diff(result.t) > 0)
 
 
+# A Ctrl-C after the integrator's last step: delivered for real (signal.raise_signal runs the
+# handler before it returns) at the points where the run is accounted, saved, reported.
+
+@pytest.fixture
+def sigint_default():
+    """Python's own Ctrl-C, as in a terminal (and back to what it was: the command leaves it ignored)."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def _ctrl_c_before(monkeypatch, owner, name):
+    """Press Ctrl-C as ``owner.name`` starts (it then runs on)."""
+    import signal
+
+    original = getattr(owner, name)
+
+    def pressed(*args, **kwargs):
+        signal.raise_signal(signal.SIGINT)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(owner, name, pressed)
+
+
+def test_ctrl_c_while_the_run_is_accounted_keeps_the_whole_run(solver_dir, sigint_default, monkeypatch):
+    """From Python: the KeyboardInterrupt used to escape simulate() here, losing the finished run."""
+    scenario = make_scenario(SMALL, seed=0, end_time=3.0)
+    full = sim.simulate(scenario, "c", solver_output=solver_dir)
+    _ctrl_c_before(monkeypatch, sim, "_build_result")
+    try:
+        result = sim.simulate(scenario, "c", solver_output=solver_dir)
+    except KeyboardInterrupt:
+        pytest.fail("the Ctrl-C escaped simulate(): the finished run is lost")
+    assert result.status == "interrupted" and result.account.status == "interrupted"
+    assert result.statistics["ended_as"] == full.status
+    assert result.message.startswith("interrupted as the run ended") and full.message in result.message
+    np.testing.assert_array_equal(result.t, full.t)
+    np.testing.assert_array_equal(result.states, full.states)
+    assert result.account.final_time == full.account.final_time
+
+
+def _simulate_here(tmp_path, solver_dir, capsys, *options):
+    from mmgen.cli import main
+
+    scenario_file = write_toml(make_scenario(SMALL, seed=0, end_time=3.0), tmp_path / "small.toml")
+    status = main(["simulate", str(scenario_file), "-o", str(tmp_path / "run.npz"), "--solver-dir",
+                   str(solver_dir), *options])
+    return status, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("owner, name", [(sim, "_build_result"), (sim.SimulationResult, "save_npz")])
+def test_command_ctrl_c_while_accounting_or_saving_finishes_the_save(tmp_path, solver_dir, capsys, sigint_default,
+                                                                     monkeypatch, owner, name):
+    _ctrl_c_before(monkeypatch, owner, name)
+    status, stderr = _simulate_here(tmp_path, solver_dir, capsys, "-q")
+    assert status == 130, stderr
+    assert f"interrupted as the run ended; the run so far is in {tmp_path / 'run.npz'}" in stderr
+    assert sim.load_result(tmp_path / "run.npz").status == "end_time"      # whole, and as it ended
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.npz", "small.toml"]
+
+
+def test_command_ctrl_c_after_the_save_says_where_the_run_is(tmp_path, solver_dir, capsys, sigint_default,
+                                                             monkeypatch):
+    _ctrl_c_before(monkeypatch, sim.SimulationResult, "summary")      # printed after the save
+    status, stderr = _simulate_here(tmp_path, solver_dir, capsys)
+    assert status == 130, stderr
+    assert stderr.strip().splitlines()[-1] == f"mmgen simulate: interrupted; the run is in {tmp_path / 'run.npz'}"
+    assert sim.load_result(tmp_path / "run.npz").status == "end_time"
+
+
+def test_command_interrupt_inside_the_save_leaves_no_partial_file(tmp_path, solver_dir, capsys, monkeypatch):
+    """A KeyboardInterrupt that is no signal (raised by a library mid-write) cannot be held off."""
+    from mmgen.runtime import result as result_module
+
+    def torn(handle, **arrays):
+        handle.write(b"PK\x03\x04 half a file")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(result_module.np, "savez", torn)
+    status, stderr = _simulate_here(tmp_path, solver_dir, capsys, "-q")
+    assert status == 130, stderr
+    assert stderr.strip().splitlines()[-1] == (f"mmgen simulate: interrupted while saving; {tmp_path / 'run.npz'} "
+                                               "was not written (no partial file)")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["small.toml"]
+
+
 def test_command_plots_and_animation(solver_dir, tmp_path):
     scenario_file = write_toml(make_scenario(SMALL, seed=0), tmp_path / "small.toml")
     proc = run_mmgen("simulate", "--animate", scenario_file, "--plots", tmp_path / "figures", "--quiet",
