@@ -563,3 +563,45 @@ def test_the_license_is_mit_and_declared_the_current_way():
     assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
     assert (REPO / "LICENSE").read_text().startswith("MIT License")
     assert importlib.metadata.metadata("mmgen")["License-Expression"] == "MIT"
+
+
+# ------------------------------------------------------------ an input that is there but cannot be read: exit 3
+
+def _unreadable(tmp_path, how) -> Path:
+    """A scenario file that exists and cannot be read, or skip where this machine cannot make one."""
+    if how == "mode 000":
+        path = tmp_path / "locked.toml"
+        path.write_text(EXAMPLE)
+        path.chmod(0)
+        if os.access(path, os.R_OK):           # root reads it anyway
+            pytest.skip("this user reads a file of mode 000 (root)")
+        return path
+    # reading /proc/self/mem from offset 0 fails with EIO for every user, root included
+    path = Path("/proc/self/mem")
+    if not path.exists():
+        pytest.skip("no /proc/self/mem")
+    return path
+
+
+@pytest.mark.parametrize("how", ["mode 000", "an I/O error"])
+@pytest.mark.parametrize("command", ["simulate", "scenario --check", "campaign", "campaign base"])
+def test_an_input_that_cannot_be_read_is_named_and_exit_3(tmp_path, solver_dir, how, command):
+    unreadable = _unreadable(tmp_path, how)
+    if command == "campaign base":
+        (tmp_path / "c.toml").write_text(f'name = "c"\n[base]\nscenario = "{unreadable}"\n')
+        args, what = ["campaign", tmp_path / "c.toml", "-o", tmp_path / "out"], "scenario"
+        shown = f"{tmp_path / 'c.toml'}: "
+    elif command == "campaign":
+        args, what, shown = ["campaign", unreadable, "-o", tmp_path / "out"], "campaign", f"{unreadable}: "
+    else:
+        args, what, shown = [*command.split(), unreadable], "scenario", ""
+    proc = run_mmgen(*args, "--solver-dir", solver_dir, cwd=tmp_path) if command == "simulate" else \
+        run_mmgen(*args, cwd=tmp_path)
+    assert proc.returncode == 3, proc.stderr
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert lines[1:] == ([f"{shown[:-2]}: 1 problem"] if command.startswith("campaign") else []), lines
+    first = lines[0]
+    assert f"cannot read the {what} file: " in first and first.startswith(shown), proc.stderr
+    assert ("Permission denied" if how == "mode 000" else "Input/output error") in first
+    assert not (tmp_path / "out").exists()

@@ -79,7 +79,7 @@ def _problems(path, exc) -> int:
     for line in exc.problems:
         print(f"{path}: {line}", file=sys.stderr)
     print(f"{path}: {len(exc.problems)} problem{'s' if len(exc.problems) != 1 else ''}", file=sys.stderr)
-    return exits.USAGE
+    return exc.exit_status
 
 
 def _write(text: str, output, force: bool, what: str) -> int:

@@ -37,6 +37,7 @@ campaign do not depend on how many workers run it or in which order.
 """
 from __future__ import annotations
 
+import errno
 import hashlib
 import itertools
 import math
@@ -46,13 +47,14 @@ from pathlib import Path
 
 import numpy as np
 
+from mmgen.exits import ENVIRONMENT, USAGE
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 
 from ..checks import validate
 from ..names import kind as _kind
 from ..scenario import RunSettings, Scenario, ScenarioError, setting_problem
-from ..toml_io import scenario_from_toml
+from ..toml_io import decode_scenario, read_scenario_bytes, scenario_from_toml
 
 TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "record")
 SHAPE_KEYS = ("robots", "links", "ellipses", "rods")
@@ -67,12 +69,22 @@ DISTRIBUTIONS = ("uniform", "log_uniform", "integers", "choice")
 RECORD_CHOICES = ("none", "failures", "all")
 
 
-class CampaignError(ValueError):
-    """A campaign file that cannot run; ``problems`` holds one line per violation."""
+# a campaign file that is not there (or not a file) is bad input; one that is there but
+# cannot be read (permission, I/O error) is the environment
+_MISSING = (errno.ENOENT, errno.EISDIR, errno.ENOTDIR, errno.ENAMETOOLONG, errno.ELOOP)
 
-    def __init__(self, problems, source: str | None = None):
+
+class CampaignError(ValueError):
+    """A campaign file that cannot run; ``problems`` holds one line per violation.
+
+    ``exit_status`` (mmgen.exits): USAGE for a file that is wrong or missing,
+    ENVIRONMENT when a file is there but cannot be read (permission, I/O error).
+    """
+
+    def __init__(self, problems, source: str | None = None, exit_status: int = USAGE):
         self.problems = list(dict.fromkeys(problems))      # same line once, order kept
         self.source = source
+        self.exit_status = exit_status
         prefix = f"{source}: " if source else ""
         super().__init__("\n".join(prefix + p for p in self.problems))
 
@@ -511,7 +523,10 @@ def read_campaign(path) -> CampaignSpec:
     try:
         text = path.read_text()
     except OSError as exc:
-        raise CampaignError([f"cannot read the campaign file: {exc.strerror}"], str(path)) from None
+        raise CampaignError([f"cannot read the campaign file: {exc.strerror}"], str(path),
+                            USAGE if exc.errno in _MISSING else ENVIRONMENT) from None
+    except UnicodeDecodeError as exc:
+        raise CampaignError([f"is not UTF-8 text ({exc.reason} at byte {exc.start})"], str(path)) from None
     return campaign_from_toml(text, str(path), base_dir=path.parent)
 
 
@@ -554,6 +569,7 @@ def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_
 
     # the base
     base_kind, base_scenario, base_shape, scenario_problems = None, None, {}, []
+    base_status = USAGE
     given = [k for k in ("scenario", "paper", "random") if k in base]
     for key in base:
         if key not in ("scenario", "paper", "random"):
@@ -570,11 +586,12 @@ def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_
         else:
             where = Path(base_dir or ".") / file
             try:
-                if base_text is None:
-                    base_text = _read_text(where)
+                if base_text is None:     # read as `mmgen simulate` reads it: the same checks and lines
+                    base_text = decode_scenario(read_scenario_bytes(where), str(where))
                 base_scenario = scenario_from_toml(base_text, str(where))
             except ScenarioError as exc:
                 scenario_problems = [f"[base] scenario {file}: {p}" for p in exc.problems]
+                base_status = exc.exit_status
     elif given[0] == "paper":
         base_kind = "paper"
         if base["paper"] is not True:
@@ -647,9 +664,11 @@ def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_
         problems.append(f"[record] results: expected one of {', '.join(map(repr, RECORD_CHOICES))}, "
                         f"got {_kind(results)}")
         results = "none"
+    # an unreadable base file is the environment's fault only when nothing else is wrong
+    status = base_status if not problems else USAGE
     problems += scenario_problems
     if problems:
-        raise CampaignError(problems, source)
+        raise CampaignError(problems, source, status)
 
     spec = CampaignSpec(name=name, description=description, seed=seed, base_kind=base_kind,
                         base_scenario=base_scenario, base_shape=base_shape, axes=axes, replicates=replicates,
@@ -659,13 +678,6 @@ def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_
     if problems:
         raise CampaignError(problems, source)
     return spec
-
-
-def _read_text(path: Path) -> str:
-    try:
-        return path.read_text()
-    except OSError as exc:
-        raise ScenarioError([f"cannot read the scenario file: {exc.strerror}"]) from None
 
 
 def _read_random_base(value, problems) -> dict:
