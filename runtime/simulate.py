@@ -54,8 +54,10 @@ __all__ = ["simulate", "SimulationResult", "RunAccount", "STATUS_WORDS", "load_r
 # arrived has stalled when over the last STALL_WINDOW of the simulated time
 # (a fraction of the run, at least STALL_MIN_WINDOW time units) its
 # end-effector came no closer to its target than it had been before, by more
-# than STALL_FRACTION of the remaining distance; otherwise the run was cut
-# while it made progress ("time limit").  A stalled robot sits at a local
+# than STALL_FRACTION of the remaining distance, and it is not closing in at
+# the end (closer than it was earlier in that window by as much: a robot
+# that swung past and is coming back has its next approach still to come);
+# otherwise the run was cut while it made progress ("time limit").  A stalled robot sits at a local
 # minimum of L only if the gradient of L over its configuration (x, y,
 # th_0..th_n) at the end is below LOCAL_MINIMUM_GRADIENT times its value at
 # the start; otherwise it is "no progress: held by" the obstacle term pushing
@@ -140,25 +142,37 @@ def _rejection_text(shape, rejection) -> tuple[str, dict]:
 
 
 def _stalled_robots(shape, p_view, t, states, arrived, radius):
-    """(robot, distance to its target) of robots that have stalled (see STALL_WINDOW)."""
+    """(stalled, swinging): [(robot, distance to its target)] of robots that have stalled (see
+    STALL_WINDOW), and [(robot, closest distance so far, when)] of those that came no closer
+    but are closing in again, so the run cannot tell yet."""
     t = np.asarray(t, float)
     if len(t) < 3:
-        return []
+        return [], []
     duration = t[-1] - t[0]
     window = t >= t[-1] - max(STALL_WINDOW * duration, STALL_MIN_WINDOW)
     if window.all() or not window.any():
-        return []
+        return [], []
     rs = shape.robot_state_size
     targets = np.array([p_view.target(i) for i in range(shape.N)])
     distance = np.hypot(states[:, 0::rs][:, :shape.N] - targets[:, 0], states[:, 1::rs][:, :shape.N] - targets[:, 1])
     before, recent = distance[~window].min(axis=0), distance[window].min(axis=0)
-    stalled = []
+    farthest = distance[window].max(axis=0)
+    stalled, swinging = [], []
     for i in range(shape.N):
         if arrived[i] or distance[-1, i] < radius[i]:       # arrived, or inside and settling
             continue
-        if recent[i] > before[i] - STALL_FRACTION * max(distance[-1, i] - radius[i], 0.0):
+        slack = STALL_FRACTION * max(distance[-1, i] - radius[i], 0.0)
+        if recent[i] <= before[i] - slack:                   # closer than ever: progress
+            continue
+        # closer now than earlier in the window: it swung past its target (or off an obstacle)
+        # and is coming back, its next approach still to come (an underdamped robot's swing can
+        # outlast the window of a short run)
+        if distance[-1, i] < farthest[i] - slack:
+            k = int(np.argmin(distance[:, i]))
+            swinging.append((i, float(distance[k, i]), float(t[k])))
+        else:
             stalled.append((i, float(distance[-1, i])))
-    return stalled
+    return stalled, swinging
 
 
 def _obstacle_weights(shape: Shape, p) -> np.ndarray:
@@ -234,7 +248,8 @@ def _build_result(scenario, run: Run, method: str, wall_time: float, solver) -> 
     elif outcome == "interrupted":
         message = f"interrupted at t = {t_final:.6g} (of {scenario.settings.end_time:g}); distance to target: {far}"
     else:
-        stalled = _stalled_robots(shape, p_view, solution["t"], np.asarray(solution["x"]), run.arrived, radius)
+        stalled, swinging = _stalled_robots(shape, p_view, solution["t"], np.asarray(solution["x"]), run.arrived,
+                                            radius)
         pending = [i for i in range(shape.N) if not run.arrived[i]]
         rs, n = shape.robot_state_size, shape.n
         if stalled:
@@ -257,14 +272,20 @@ def _build_result(scenario, run: Run, method: str, wall_time: float, solver) -> 
             message = f"time limit t = {t_final:g} reached; " + "; ".join(parts)
         else:
             parts = []
+            swings = {i: (closest, when) for i, closest, when in swinging}
             for i in pending:
                 speed = float(np.abs(x_final[i * rs + n + 3:(i + 1) * rs]).max())
-                parts.append(f"robot {i + 1} ({distance[i]:.3g} from its target, largest speed {speed:.3g})"
-                             if distance[i] >= radius[i] else
-                             f"robot {i + 1} (inside its target, largest speed {speed:.3g} >= "
-                             f"{scenario.settings.arrival_speed:g})")
-            message = (f"time limit t = {t_final:g} reached while the robots still made progress; not arrived: "
-                       + ", ".join(parts))
+                if distance[i] < radius[i]:
+                    parts.append(f"robot {i + 1} (inside its target, largest speed {speed:.3g} >= "
+                                 f"{scenario.settings.arrival_speed:g})")
+                elif i in swings:
+                    parts.append(f"robot {i + 1} ({distance[i]:.3g} from its target, largest speed {speed:.3g}, "
+                                 f"closing in again after its closest approach {swings[i][0]:.3g} at "
+                                 f"t = {swings[i][1]:.3g})")
+                else:
+                    parts.append(f"robot {i + 1} ({distance[i]:.3g} from its target, largest speed {speed:.3g})")
+            how = "were still moving" if swinging else "still made progress"
+            message = f"time limit t = {t_final:g} reached while the robots {how}; not arrived: " + ", ".join(parts)
     clearance = {family: run.clearance[:, k] for k, family in enumerate(AVOIDANCE_FAMILIES)
                  if avoidance_layout(shape)[family].size}
     if run.extrema_value is not None:

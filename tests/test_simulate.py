@@ -247,6 +247,25 @@ def test_a_robot_in_a_local_minimum_is_reported_as_stalled(solver_dir):
     assert math.isnan(result.arrival_time[0])
 
 
+def test_a_robot_swinging_back_past_its_target_is_not_called_stalled(solver_dir):
+    """Robot 2 of this problem passes its target at t ~ 2.6, swings 0.33 away and comes back
+    (underdamped); the same run continued arrives at t = 6.93.  Cut anywhere before that, the
+    verdict must not be "stalled" (it was for end times 3.7 to 3.9: "no closer over the last 1
+    time unit", while it was closing in at 0.24 per time unit)."""
+    full = sim.simulate(make_scenario(SMALL, seed=0, end_time=40.0), "c", solver_output=solver_dir)
+    assert full.status == "arrived" and 6.9 < full.account.final_time < 7.0
+    verdicts = {}
+    for end in np.round(np.arange(1.0, 6.9, 0.1), 1):
+        cut = sim.simulate(make_scenario(SMALL, seed=0, end_time=float(end)), "c", solver_output=solver_dir)
+        verdicts[float(end)] = cut.status
+        if end in (3.7, 3.8, 3.9):
+            assert "time limit t = " in cut.message and "reached while the robots were still moving" in cut.message
+            assert "robot 2 (" in cut.message and "closing in again after its closest approach 0.0" in cut.message
+    assert set(verdicts.values()) == {"end_time"}, {e: v for e, v in verdicts.items() if v != "end_time"}
+    # a robot at rest in a true local minimum is still stalled
+    assert sim.simulate(stuck_scenario(), "c", solver_output=solver_dir).status == "stalled"
+
+
 def test_max_steps_ends_the_run_with_a_report(solver_dir):
     scenario = make_scenario(SMALL, seed=0, max_steps=25)
     result = sim.simulate(scenario, "c", solver_output=solver_dir)
