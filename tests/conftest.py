@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -35,8 +34,7 @@ def make_solver(solver_dir):
 
 def run_mmgen(*args, cwd=None, timeout=600):
     """Run the installed `mmgen` command as a user would (a subprocess)."""
-    script = Path(sys.executable).parent / "mmgen"
-    command = [str(script)] if script.exists() else [sys.executable, "-m", "mmgen.cli"]
-    command += [str(a) for a in args]
+    from processes import mmgen_command
+
     env = dict(os.environ)
-    return subprocess.run(command, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+    return subprocess.run(mmgen_command(*args), cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
