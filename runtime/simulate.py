@@ -57,11 +57,11 @@ __all__ = ["simulate", "SimulationResult", "RunAccount", "STATUS_WORDS", "load_r
 # than STALL_FRACTION of the remaining distance, and it is not closing in at
 # the end (closer than it was earlier in that window by as much: a robot
 # that swung past and is coming back has its next approach still to come);
-# otherwise the run was cut while it made progress ("time limit").  A stalled robot sits at a local
-# minimum of L only if the gradient of L over its configuration (x, y,
-# th_0..th_n) at the end is below LOCAL_MINIMUM_GRADIENT times its value at
-# the start; otherwise it is "no progress: held by" the obstacle term pushing
-# hardest on it.  All of this reads the step rows (the solution), not the grid.
+# otherwise the run was cut while it made progress or still moved ("time
+# limit").  A stalled robot sits at a local minimum of L only if the
+# gradient of L over its configuration (x, y, th_0..th_n) at the end is below
+# LOCAL_MINIMUM_GRADIENT times its value at the start; otherwise it is "no
+# progress: held by" the obstacle term pushing hardest on it.  All of this reads the step rows (the solution), not the grid.
 STALL_WINDOW = 0.1
 STALL_MIN_WINDOW = 1.0
 STALL_FRACTION = 0.01
