@@ -236,7 +236,10 @@ class ParameterView:
     def _vec(self, name, *prefix):
         field = self.layout[name]
         last = field.extents[len(prefix)]
-        return [self.p[field.index(*prefix, k)] for k in range(last)]
+        if last == 0:
+            return []
+        start = field.index(*prefix, 0)        # row-major: the last index is contiguous
+        return [self.p[start + k] for k in range(last)]
 
     @property
     def eta(self):

@@ -86,6 +86,32 @@ def test_draws_depend_on_the_run_id_only():
     assert len({r.seed for r in runs}) == 50
 
 
+@pytest.mark.parametrize("runs, workers", [(200, 2), (200, 1), (4800, 2), (7, 3), (1, 2), (0, 2)])
+def test_default_batches_shrink_so_no_worker_idles_at_the_end(runs, workers):
+    from mmgen.runtime.campaign.dask import batches
+
+    todo = list(range(runs))
+    groups = batches(todo, workers)
+    assert [k for g in groups for k in g] == todo                     # every run once, in order
+    sizes = [len(g) for g in groups]
+    assert all(1 <= s <= 64 for s in sizes)
+    assert sizes == sorted(sizes, reverse=True)                       # largest first
+    if runs >= 4 * workers:
+        # the tail: the last batches are single runs, so the last worker to finish waits at most one run
+        assert sizes[-workers:] == [1] * workers
+        # guided: each batch is 1/(2 workers) of what is left, rounded up (64 at most)
+        left = runs
+        for size in sizes:
+            assert size == min(64, math.ceil(left / (2 * workers)))
+            left -= size
+
+
+def test_a_given_batch_size_is_kept():
+    from mmgen.runtime.campaign.dask import batches
+
+    assert [len(g) for g in batches(list(range(11)), 2, batch_size=4)] == [4, 4, 3]
+
+
 def test_bad_campaign_lists_every_problem_at_once(tmp_path, cache_env):
     bad = tmp_path / "bad.toml"
     bad.write_text(textwrap.dedent("""\

@@ -46,7 +46,7 @@ def add_arguments(parser) -> None:
                         help="use a running Dask cluster, e.g. tcp://head:8786 (see README)")
     parser.add_argument("--resume", action="store_true", help="run only the runs missing from DIR")
     parser.add_argument("--batch-size", type=count, default=None, metavar="B",
-                        help="runs per Dask task (default: about a quarter of a worker's share, at most 64)")
+                        help="runs per Dask task (default: shrinking batches, each 1/(2 x workers) of the runs left, 1 to 64)")
     parser.add_argument("--force", "-f", action="store_true", help="overwrite FILE (show, --example)")
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar and no summary")
 

@@ -20,10 +20,24 @@ from .schema import error_row
 
 
 def batches(todo, workers: int, batch_size: int | None = None) -> list:
-    """Split the runs so each worker gets several batches (load balance) of at most 64 runs."""
-    if batch_size is None:
-        batch_size = max(1, min(64, math.ceil(len(todo) / max(1, 4 * workers))))
-    return [todo[k:k + batch_size] for k in range(0, len(todo), batch_size)]
+    """Split the runs into batches, in order; ``batch_size`` fixes their size.
+
+    By default the sizes shrink (guided self-scheduling): each batch takes
+    1/(2 x workers) of the runs still unassigned, at most 64 and at least 1.
+    Early batches are large, so per-task costs (Dask, one part file each)
+    stay small; the last ones are single runs, so a worker that finishes
+    early finds work until the end instead of idling while the other
+    finishes a large last batch.  The scheduler hands tasks out in
+    submission order, largest first.
+    """
+    if batch_size is not None:
+        return [todo[k:k + batch_size] for k in range(0, len(todo), batch_size)]
+    groups, start, share = [], 0, 2 * max(1, workers)
+    while start < len(todo):
+        size = max(1, min(64, math.ceil((len(todo) - start) / share)))
+        groups.append(todo[start:start + size])
+        start += size
+    return groups
 
 
 def batch_key(batch) -> str:
@@ -37,7 +51,7 @@ def run_on_client(todo, client, on_rows, *, batch_size: int | None = None, retri
     """Run ``todo`` on ``client``'s cluster; ``on_rows(rows)`` is called in this thread per finished batch."""
     from distributed import KilledWorker, as_completed
 
-    workers = max(1, len(client.scheduler_info().get("workers", {})))
+    workers = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()))
     groups = batches(todo, workers, batch_size)
     keys = [batch_key(g) for g in groups]
     by_key = dict(zip(keys, groups))
