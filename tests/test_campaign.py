@@ -256,6 +256,13 @@ def test_row_is_the_whole_run(tmp_path, solver_dir):
     assert np.array_equal(row["arrival_time"], account.arrival_time, equal_nan=True)
     assert row["final_x"] == [result.states[-1][0], result.states[-1][9]]     # 2n + 5 = 9 per robot
     assert row["success"] == (result.status == "arrived")
+    # the campaign drops the dense output (record "none"): every column but the timings is the same
+    from mmgen.runtime.campaign.schema import TIMING, row_from_result
+
+    full = row_from_result(run, result, 0.0, "", 0.0)
+    assert set(full) == set(row)
+    for key in set(row) - set(TIMING):
+        assert np.array_equal(np.asarray(row[key], dtype=object), np.asarray(full[key], dtype=object)), key
 
 
 # ------------------------------------------------------------ the command

@@ -68,7 +68,10 @@ def run_one(spec, solver_output=None) -> dict:
                                  worker)
         built = time.perf_counter() - started
         ensure_solver(scenario.shape, solver_output)
-        result = simulate(scenario, solver_output=solver_output, **spec.simulate_options)
+        # a row reads the run's account, never its dense output: keep that only for a saved result
+        # (an N = 16 run that stalls to its end time keeps gigabytes of it)
+        result = simulate(scenario, solver_output=solver_output, keep_dense=spec.record != "none",
+                          **spec.simulate_options)
         if result.status == "interrupted":
             raise RunInterrupted(spec.run_id)
         row = row_from_result(spec, result, time.perf_counter() - started, worker, built)
