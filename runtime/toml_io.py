@@ -508,9 +508,25 @@ def load_scenario(path) -> Scenario:
 
 # ------------------------------------------------------------ TOML writing
 
+def _escape(text: str, newlines: bool = False) -> str:
+    """``text`` inside a TOML basic string: backslash, quote and every control character but tab
+    escaped (TOML forbids them raw), newlines kept raw only in a multi-line string."""
+    out = []
+    for ch in text:
+        if ch in '\\"':
+            out.append("\\" + ch)
+        elif ch == "\t" or (ch == "\n" and newlines):
+            out.append(ch)
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
 def _toml_value(value) -> str:
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return '"' + _escape(value) + '"'
     array = np.asarray(value)
     if array.ndim == 0:
         item = array.item()
@@ -561,8 +577,7 @@ def scenario_to_toml(scenario: Scenario) -> str:
            f"name = {_toml_value(scenario.name)}"]
     if scenario.description:
         # a multi-line basic string: the newline after the opening quotes is not part of it
-        text = scenario.description.replace("\\", "\\\\").replace('"', '\\"')
-        out.append(f'description = """\n{text}"""')
+        out.append(f'description = """\n{_escape(scenario.description, newlines=True)}"""')
     out += ["", "[workspace]", f"size = {_toml_value(view.eta)}  # eta1 (x extent), eta2 (y extent)",
             "", "[geometry]",
             f"platform_length = {_toml_value(view.link_length[0])}  # l_0",

@@ -163,6 +163,22 @@ def _replace(data, path, value):
     return data
 
 
+@pytest.mark.parametrize("code", list(range(0x20)) + [0x22, 0x5C, 0x7F])
+def test_names_and_descriptions_with_any_character_survive_the_file(code):
+    """TOML forbids raw control characters in strings: the writer escapes every one (found by the
+    property test below, with an ESC in a name, which was written raw and could not be read back)."""
+    from dataclasses import replace
+
+    from mmgen.runtime.builders.paper import paper_scenario
+
+    ch = chr(code)
+    for name, description in [("a" + ch + "b", ch), ("x", "a" + ch), ("x", ch + "end"), ("x", '"' + ch + '"'),
+                              ("x" + ch, "line\n" + ch + "\r\n\u2028\U0001F600")]:
+        scenario = replace(paper_scenario(), name=name, description=description)
+        back = scenario_from_toml(scenario_to_toml(scenario))
+        assert (back.name, back.description) == (name, description)
+
+
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(edits=st.lists(st.tuples(st.sampled_from(LEAVES), toml_values), min_size=1, max_size=3))
 def test_any_value_anywhere_is_a_scenario_or_one_line_problems(edits):
