@@ -247,6 +247,25 @@ def test_a_robot_in_a_local_minimum_is_reported_as_stalled(solver_dir):
     assert math.isnan(result.arrival_time[0])
 
 
+def test_a_robot_swinging_back_past_its_target_is_not_called_stalled(solver_dir):
+    """Robot 2 of this problem passes its target at t ~ 2.6, swings 0.33 away and comes back
+    (underdamped); the same run continued arrives at t = 6.93.  Cut anywhere before that, the
+    verdict must not be "stalled" (it was for end times 3.7 to 3.9: "no closer over the last 1
+    time unit", while it was closing in at 0.24 per time unit)."""
+    full = sim.simulate(make_scenario(SMALL, seed=0, end_time=40.0), "c", solver_output=solver_dir)
+    assert full.status == "arrived" and 6.9 < full.account.final_time < 7.0
+    verdicts = {}
+    for end in np.round(np.arange(1.0, 6.9, 0.1), 1):
+        cut = sim.simulate(make_scenario(SMALL, seed=0, end_time=float(end)), "c", solver_output=solver_dir)
+        verdicts[float(end)] = cut.status
+        if end in (3.7, 3.8, 3.9):
+            assert "time limit t = " in cut.message and "reached while the robots were still moving" in cut.message
+            assert "robot 2 (" in cut.message and "closing in again after its closest approach 0.0" in cut.message
+    assert set(verdicts.values()) == {"end_time"}, {e: v for e, v in verdicts.items() if v != "end_time"}
+    # a robot at rest in a true local minimum is still stalled
+    assert sim.simulate(stuck_scenario(), "c", solver_output=solver_dir).status == "stalled"
+
+
 def test_max_steps_ends_the_run_with_a_report(solver_dir):
     scenario = make_scenario(SMALL, seed=0, max_steps=25)
     result = sim.simulate(scenario, "c", solver_output=solver_dir)
@@ -443,24 +462,114 @@ def test_command_bad_scenario_lists_every_problem(tmp_path):
 
 def test_command_ctrl_c_writes_the_run_so_far(solver_dir, tmp_path):
     import signal
-    import time
+
+    from processes import OnTerminal
 
     scenario_file = write_toml(stuck_scenario(), tmp_path / "stuck.toml")
     command = [sys.executable, "-m", "mmgen.cli", "simulate", str(scenario_file), "--method", "scipy",
                "--end-time", "20000", "--output", str(tmp_path / "stopped.npz"), "--solver-dir", str(solver_dir)]
-    proc = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    started = time.perf_counter()
-    line = proc.stderr.readline()                       # "simulating ..." once the solver is loaded
-    assert line.startswith("simulating stuck"), line
-    time.sleep(1.5)
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
-    assert time.perf_counter() - started < 60
-    assert proc.returncode == 130, stderr
+    # on a terminal, as a user runs it: the progress bar moving says the run has taken steps
+    proc = OnTerminal(command, cwd=tmp_path)
+    try:
+        assert proc.read_until(lambda text: "simulating stuck" in text, "the run started")
+        proc.bar_moved(beyond=1.0)                      # past several output samples
+        proc.process.send_signal(signal.SIGINT)
+        status, stderr, _ = proc.finish()
+    finally:
+        proc.kill()
+    assert status == 130, stderr
     assert "interrupted at t = " in stderr and "stopped.npz" in stderr
     result = sim.load_result(tmp_path / "stopped.npz")
     assert result.status == "interrupted" and 0 < result.t[-1] < 20000
     assert np.all(np.diff(result.t) > 0)
+
+
+# A Ctrl-C after the integrator's last step: delivered for real (signal.raise_signal runs the
+# handler before it returns) at the points where the run is accounted, saved, reported.
+
+@pytest.fixture
+def sigint_default():
+    """Python's own Ctrl-C, as in a terminal (and back to what it was: the command leaves it ignored)."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def _ctrl_c_before(monkeypatch, owner, name):
+    """Press Ctrl-C as ``owner.name`` starts (it then runs on)."""
+    import signal
+
+    original = getattr(owner, name)
+
+    def pressed(*args, **kwargs):
+        signal.raise_signal(signal.SIGINT)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(owner, name, pressed)
+
+
+def test_ctrl_c_while_the_run_is_accounted_keeps_the_whole_run(solver_dir, sigint_default, monkeypatch):
+    """From Python: the KeyboardInterrupt used to escape simulate() here, losing the finished run."""
+    scenario = make_scenario(SMALL, seed=0, end_time=3.0)
+    full = sim.simulate(scenario, "c", solver_output=solver_dir)
+    _ctrl_c_before(monkeypatch, sim, "_build_result")
+    try:
+        result = sim.simulate(scenario, "c", solver_output=solver_dir)
+    except KeyboardInterrupt:
+        pytest.fail("the Ctrl-C escaped simulate(): the finished run is lost")
+    assert result.status == "interrupted" and result.account.status == "interrupted"
+    assert result.statistics["ended_as"] == full.status
+    assert result.message.startswith("interrupted as the run ended") and full.message in result.message
+    np.testing.assert_array_equal(result.t, full.t)
+    np.testing.assert_array_equal(result.states, full.states)
+    assert result.account.final_time == full.account.final_time
+
+
+def _simulate_here(tmp_path, solver_dir, capsys, *options):
+    from mmgen.cli import main
+
+    scenario_file = write_toml(make_scenario(SMALL, seed=0, end_time=3.0), tmp_path / "small.toml")
+    status = main(["simulate", str(scenario_file), "-o", str(tmp_path / "run.npz"), "--solver-dir",
+                   str(solver_dir), *options])
+    return status, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("owner, name", [(sim, "_build_result"), (sim.SimulationResult, "save_npz")])
+def test_command_ctrl_c_while_accounting_or_saving_finishes_the_save(tmp_path, solver_dir, capsys, sigint_default,
+                                                                     monkeypatch, owner, name):
+    _ctrl_c_before(monkeypatch, owner, name)
+    status, stderr = _simulate_here(tmp_path, solver_dir, capsys, "-q")
+    assert status == 130, stderr
+    assert f"interrupted as the run ended; the run so far is in {tmp_path / 'run.npz'}" in stderr
+    assert sim.load_result(tmp_path / "run.npz").status == "end_time"      # whole, and as it ended
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.npz", "small.toml"]
+
+
+def test_command_ctrl_c_after_the_save_says_where_the_run_is(tmp_path, solver_dir, capsys, sigint_default,
+                                                             monkeypatch):
+    _ctrl_c_before(monkeypatch, sim.SimulationResult, "summary")      # printed after the save
+    status, stderr = _simulate_here(tmp_path, solver_dir, capsys)
+    assert status == 130, stderr
+    assert stderr.strip().splitlines()[-1] == f"mmgen simulate: interrupted; the run is in {tmp_path / 'run.npz'}"
+    assert sim.load_result(tmp_path / "run.npz").status == "end_time"
+
+
+def test_command_interrupt_inside_the_save_leaves_no_partial_file(tmp_path, solver_dir, capsys, monkeypatch):
+    """A KeyboardInterrupt that is no signal (raised by a library mid-write) cannot be held off."""
+    from mmgen.runtime import result as result_module
+
+    def torn(handle, **arrays):
+        handle.write(b"PK\x03\x04 half a file")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(result_module.np, "savez", torn)
+    status, stderr = _simulate_here(tmp_path, solver_dir, capsys, "-q")
+    assert status == 130, stderr
+    assert stderr.strip().splitlines()[-1] == (f"mmgen simulate: interrupted while saving; {tmp_path / 'run.npz'} "
+                                               "was not written (no partial file)")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["small.toml"]
 
 
 def test_command_plots_and_animation(solver_dir, tmp_path):
