@@ -20,10 +20,11 @@ Stages (each prints a table and writes its records as JSON lines to --out):
   paper   (c): the paper scenario (hand-tuned weights, runtime/builders/paper.py)
           against the tuned one: arrival time and closest approach per family.
 
-    nice -n 10 python benchmarks/tuning_benchmark.py cost
-    nice -n 10 python benchmarks/tuning_benchmark.py single --shape 4,3,7,7 --scenarios 30 --budget 200 --workers 2
-    nice -n 10 python benchmarks/tuning_benchmark.py fleet --shape 8,3,20,20 --train 20 --held-out 100 --budget 60
-    nice -n 10 python benchmarks/tuning_benchmark.py paper --budget 200
+    nice -n 5 python benchmarks/tuning_benchmark.py cost
+    nice -n 5 python benchmarks/tuning_benchmark.py single --shape 8,3,20,20 --scenarios 30 --budget 200 --workers 2
+    nice -n 5 python benchmarks/tuning_benchmark.py elitism --shape 4,3,7,7 --seed-list 13,31,121,402 --budget 60 --workers 2
+    nice -n 5 python benchmarks/tuning_benchmark.py fleet --shape 8,3,20,20 --train 20 --held-out 100 --budget 5 --workers 2
+    nice -n 5 python benchmarks/tuning_benchmark.py paper --budget 200
 
 Every run goes through the campaign engine (mmgen.runtime.campaign), in this
 process or, with --workers K: single, one layout per process of a pool; fleet
