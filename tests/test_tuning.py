@@ -296,8 +296,24 @@ def test_cli_tunes_a_stalling_scenario(stalling, stalling_file, solver_dir, tmp_
     assert (report / "objective.png").stat().st_size > 0
     lines = (report / "trials.csv").read_text().splitlines()
     assert len(lines) == 21
+    import csv
+    rows = list(csv.DictReader(lines))
+    assert [r["given"] for r in rows] == ["1"] + ["0"] * 19            # candidate 0 ran the file's own weights
+    assert rows[0]["delta"] == rows[0]["sigma"] == "" and rows[1]["delta"] != ""
     again = run_mmgen("tune", stalling_file, "-o", tuned, "--budget", 20, "--solver-dir", solver_dir, "-q")
     assert again.returncode == 2 and "exists" in again.stderr
+
+
+def test_cli_budget_one_keeps_the_given_weights_exactly(stalling, stalling_file, solver_dir, tmp_path):
+    """Only candidate 0: the tuned file is the given scenario (limit_floor 0 kept, not x0's clipped 1e-4)."""
+    tuned = tmp_path / "tuned.toml"
+    done = run_mmgen("tune", stalling_file, "-o", tuned, "--budget", 1, "--solver-dir", solver_dir, "-q")
+    assert done.returncode == 1, done.stderr                        # the given weights stall
+    result = load_scenario(tuned)
+    np.testing.assert_array_equal(np.asarray(result.parameters), np.asarray(stalling.parameters))
+    assert "no candidate did better than its own weights" in result.description
+    text = (tmp_path / "tuned.tuning" / "report.md").read_text()
+    assert "Best trial 0 (generation 0)" in text and "the given setting itself (candidate 0)" in text
 
 
 @pytest.mark.parametrize("edit, args, words", [

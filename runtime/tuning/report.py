@@ -40,10 +40,11 @@ def _csv_text(trials, names) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     extra = ["status", "arrival", "arrived", "runs"]
-    writer.writerow(["number", "generation", "restart", "cost", "tier"] + names + extra)
+    # given: the trial ran the layouts' own values (its family columns are empty: nothing was set)
+    writer.writerow(["number", "generation", "restart", "given", "cost", "tier"] + names + extra)
     for t in sorted(trials, key=lambda t: t.number):
         settings = t.record.get("settings", {})
-        writer.writerow([t.number, t.generation, t.restart, repr(t.cost), t.record.get("tier", "")]
+        writer.writerow([t.number, t.generation, t.restart, int(t.given), repr(t.cost), t.record.get("tier", "")]
                         + [repr(float(settings[n])) if n in settings else "" for n in names]
                         + [t.record.get(k, "") if t.record.get(k) is not None else "" for k in extra])
     return buffer.getvalue()
@@ -107,7 +108,9 @@ def write_report(directory, *, title: str, run, space, command: str, tuned_setti
     lines += [f"| {name} | {MEANING[name]} | {_fmt(float(value), 6)} |" for name, value in tuned_settings.items()]
     if best is not None:
         lines += ["", f"Best trial {best.number} (generation {best.generation}), cost {best.cost:.6g} "
-                  f"({TIER_WORDS.get(best.record.get('tier'), '?')})."]
+                  f"({TIER_WORDS.get(best.record.get('tier'), '?')})"
+                  + (": the given setting itself (candidate 0); no candidate did better, so the searched "
+                     "families keep their own values." if best.given else ".")]
     lines += ["", "## Tuned run", ""] + final
     lines += ["", "## Best per round", "", "| round | restart | trials | best of round | best so far | "
               "best trial |", "|---|---|---|---|---|---|"]
