@@ -1,21 +1,33 @@
 """A small mutation tester for mmgen's model, layout, printed terms, scenario checks, results and the C integrator.
 
-Not part of the default pytest run (nothing here is named test_*).  Usage, from the repository root:
+Not part of the default pytest run (nothing here is named test_*).  Needs coverage.py
+(pip install '.[mutation]').  Usage, from the repository root:
 
-    nice -n 10 python tests/mutation/mutate.py --target model --sample 40 --seed 0 \
-        --tests-before BEFORE_TESTS_DIR --json out/model.json
+    nice -n 5 python tests/mutation/mutate.py --target model --sample 25 --seed 0 \
+        --tests-before BEFORE_TESTS_DIR --json tests/mutation/results/model.json
 
-For each target file it lists every mutant its operators can make, draws ``--sample`` of them
-(seeded; all with --sample 0), and for each mutant builds a shadow copy of the package
-(codegen/ as mmgen, runtime/ as mmgen.runtime, templates/ as mmgen.templates) with the one
-change, puts it first on PYTHONPATH and runs the target's test selection with ``pytest -x``
-under a per-mutant timeout.  A mutant is killed when the selection fails (or times out, counted
-apart), survives when it passes.  ``--tests-before DIR`` runs the selection from another copy of
-tests/ (the suite before this work); the mutants that survive it are then run against what is
-new or changed in the current tests/ ("after": the target's added tests plus those files of the
-selection that differ from the old copy; what did not change cannot kill them a second time).
-The unmutated code must pass both selections first.  On a loaded machine a timeout says little:
-rerun those mutants with --only and a larger --timeout-factor.
+For each target file it lists every mutant its operators can make and draws ``--sample`` of them
+(seeded; all with --sample 0).  Each mutant is applied to a shadow copy of the package (codegen/
+as mmgen, runtime/ as mmgen.runtime, templates/ as mmgen.templates) put first on PYTHONPATH.
+
+Which tests a mutant runs: once per tests folder, the pool of test files (POOL) runs cleanly
+under tests/mutation/tracer.py, which records per test, with coverage.py, the lines of every
+target file it executes, counting what it gets from shared set-ups (module fixtures, the solvers
+cached by make_solver and the runtime, whose generation runs the model) and from the CLI
+processes it starts.  The trace is cached under tests/mutation/.traces by the content of the
+package, the pool and the helpers.  A mutant then runs, with ``pytest -x``, only the tests that
+passed cleanly and executed its line (the statement holding it; a mutant in code that runs on
+import, or in the C template, runs every test that reaches the file, for the template every test
+that drives the compiled integrator through runtime/c_integrator.py).  A mutant no test reaches
+survives without a run.  Its timeout is --timeout-factor times those tests' clean time (each
+shared set-up counted once) plus STARTUP seconds; a mutant that times out is run once more with
+the factor times --retry-factor, and only then counted as a timeout (never as killed).
+
+``--tests-before DIR`` (the suite before, e.g. ``git archive <commit> tests | tar -x -C OLD``)
+adds a first stage with that folder, traced the same way; tests of the old suite that fail on
+today's code cannot judge a mutant and are never selected (the trace lists them).  In the
+"after" stage a mutant killed before first runs the test that killed it, if it still exists;
+a mutant that survived skips the tests it already passed from byte-identical test files.
 
 Why a mutator of our own rather than mutmut or cosmic-ray: one of the targets is a jinja2
 template of C code, and every mutant has to be regenerated and compiled through the real
@@ -25,13 +37,15 @@ dropped `not` and unary minus, constants (n -> n + 1, x -> 2 x, True <-> False, 
 string altered), an if condition negated, a call statement removed; in C, the same on
 operators and literals outside jinja tags, comments and preprocessor lines.
 
-tests/test_generated.py is never in a selection: it compares generated/ byte for byte, so it
+tests/test_generated.py is never in the pool: it compares generated/ byte for byte, so it
 would kill every change to the model or the templates without saying anything about behaviour.
 """
 from __future__ import annotations
 
 import argparse
 import ast
+import hashlib
+import importlib.util
 import json
 import os
 import random
@@ -41,31 +55,36 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 
-# a test that sends Ctrl-C after a fixed sleep: on a loaded machine it fails with no mutant at all
-UNTIMED = "--deselect=test_simulate.py::test_command_ctrl_c_writes_the_run_so_far"
-# target -> (file, test selection before, added after); selections are pytest node ids or files
 TARGETS = {
-    "model": ("codegen/model.py",
-              ["test_derivative.py", "test_verify.py", "test_plots.py::test_bodies_are_drawn_where_the_kinematics_put_them",
-               "test_scenario.py"],
-              ["test_oracle.py", "test_integrator_rules.py"]),
-    "layout": ("codegen/layout.py",
-               ["test_derivative.py", "test_generator.py", "test_verify.py", "test_scenario.py"],
-               ["test_oracle.py"]),
-    "printed": ("codegen/printed.py", ["test_verify.py"],
-                ["test_verify.py::test_every_row_verdict_and_cause_on_the_paper_terms",
-                 "test_verify.py::test_symbolic_verdicts_pinned_at_two_robots"]),
-    "checks": ("runtime/checks.py", ["test_scenario.py"], ["test_scenario_rules.py"]),
-    "scenario": ("runtime/scenario.py", ["test_scenario.py"], ["test_scenario_rules.py"]),
-    "toml_io": ("runtime/toml_io.py", ["test_scenario.py"], ["test_scenario_rules.py"]),
-    "result": ("runtime/result.py", ["test_simulate.py", "test_plots.py", UNTIMED], ["test_result_roundtrip.py"]),
-    "integrator": ("templates/integrator.c.j2", ["test_simulate.py", UNTIMED], ["test_integrator_rules.py"]),
+    "model": "codegen/model.py",
+    "layout": "codegen/layout.py",
+    "printed": "codegen/printed.py",
+    "scenario": "runtime/scenario.py",
+    "checks": "runtime/checks.py",
+    "toml_io": "runtime/toml_io.py",
+    "result": "runtime/result.py",
+    "integrator": "templates/integrator.c.j2",
 }
+# A C template has no lines a Python tracer sees: a test runs the integrator when it runs its ctypes driver.
+TRACED_AS = {"templates/integrator.c.j2": "runtime/c_integrator.py"}
+TRACED_FILES = sorted({TRACED_AS.get(f, f) for f in TARGETS.values()})
+# The test files traced (the suite less: test_generated.py compares generated/ byte for byte and would kill every
+# change to the model or the templates without saying anything about behaviour; the campaign, tuning and README
+# tests run whole campaigns and the README's programs, minutes each, through the same simulate and result code).
+POOL = ["test_oracle.py", "test_derivative.py", "test_verify.py", "test_scenario.py", "test_scenario_rules.py",
+        "test_result_roundtrip.py", "test_integrator_rules.py", "test_simulate.py", "test_plots.py",
+        "test_generator.py", "test_runtime_layout.py", "test_nonfinite.py", "test_shape_bounds.py",
+        "test_hardening_runtime.py", "test_embedding.py", "test_paper_scenario.py", "test_library_checks.py",
+        "test_progress.py", "test_solver_threads.py", "test_build_cache.py"]
+# a test that sends Ctrl-C after a fixed sleep: on a loaded machine it fails with no mutant at all
+DESELECT = ["test_simulate.py::test_command_ctrl_c_writes_the_run_so_far"]
+# seconds a pytest run takes before its first test (interpreter, sympy, casadi, collection), added to each timeout
+STARTUP = 30.0
 
 
 @dataclass
@@ -81,6 +100,7 @@ class Mutant:
     status_after: str = ""
     seconds: float = 0.0
     failed_test: str = ""
+    verdicts: list = field(default_factory=list)
 
     def apply(self, source: bytes) -> bytes:
         return source[:self.start] + self.replacement.encode() + source[self.end:]
@@ -261,7 +281,7 @@ def all_mutants(relative: str):
     return [Mutant(k, *m) for k, m in enumerate(raw)]
 
 
-# ------------------------------------------------------------------ running
+# ------------------------------------------------------------------ which tests run what
 
 def shadow_package(root: Path):
     """codegen/ as mmgen, runtime/ as mmgen.runtime, templates/ as mmgen.templates under root/pkg."""
@@ -278,30 +298,276 @@ def target_path(pkg: Path, relative: str) -> Path:
     return pkg / "mmgen" / ({"codegen": "", "runtime": "runtime", "templates": "templates"}[top]) / rest
 
 
-def run_selection(pkg: Path, tests_dir: Path, selection, timeout: float, scratch: Path):
+def _digest(paths) -> str:
+    h = hashlib.sha256()
+    for path in sorted(paths):
+        h.update(str(path.name).encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+class Trace:
+    """One clean run of the pool under tests/mutation/tracer.py: per test, its lines in each traced file and its time."""
+
+    def __init__(self, record: dict):
+        self.tests = record["tests"]            # nodeid -> {"lines": {file: [line]}, "seconds", "outcome", "extra"}
+        self.order = list(self.tests)
+        self.shared_seconds = record["shared_seconds"]      # context -> seconds (fixture set-up, solver builds)
+
+    def reaching(self, relative: str, lines=None) -> list:
+        """Tests that passed cleanly and ran ``relative`` (any line, or one of ``lines``), in run order."""
+        chosen = []
+        for nodeid in self.order:
+            entry = self.tests[nodeid]
+            if entry["outcome"] != "passed":
+                continue
+            ran = entry["lines"].get(relative)
+            if ran and (lines is None or not set(lines).isdisjoint(ran)):
+                chosen.append(nodeid)
+        return chosen
+
+    def estimate(self, nodeids) -> float:
+        """Seconds the tests took in the clean run, with each shared set-up (fixture, solver build) once."""
+        shared = set()
+        total = 0.0
+        for nodeid in nodeids:
+            total += self.tests[nodeid]["seconds"]
+            shared.update(self.tests[nodeid]["shared"])
+        return total + sum(self.shared_seconds.get(c, 0.0) for c in shared)
+
+
+def _combine_trace(scratch: Path, pkg: Path, tests_dir: Path, record: dict, traced: dict) -> dict:
+    import coverage
+
+    cov = coverage.Coverage(data_file=str(scratch / "trace" / "lines"), config_file=False)
+    cov.combine(data_paths=[str(scratch / "trace")], strict=False)
+    data = cov.get_data()
+    by_context = {}
+    names = {str(path.resolve()): relative for relative, path in traced.items()}
+    for measured in data.measured_files():
+        relative = names.get(str(Path(measured).resolve()))
+        if relative is None:
+            continue
+        for line, contexts in data.contexts_by_lineno(measured).items():
+            for context in contexts:
+                by_context.setdefault(context, {}).setdefault(relative, set()).add(line)
+    uses = record["uses"]
+    tests = {}
+    for nodeid, entry in record["tests"].items():
+        contexts = {nodeid, *entry["fixtures"]}
+        frontier = list(contexts)
+        while frontier:       # a fixture may itself have read a solver another test built
+            for used in uses.get(frontier.pop(), []):
+                if used not in contexts:
+                    contexts.add(used)
+                    frontier.append(used)
+        lines = {}
+        for context in contexts:
+            for relative, found in by_context.get(context, {}).items():
+                lines.setdefault(relative, set()).update(found)
+        tests[nodeid] = {"lines": {k: sorted(v) for k, v in lines.items()}, "seconds": entry["seconds"],
+                         "outcome": entry["outcome"], "shared": sorted(contexts - {nodeid})}
+    shared_seconds = dict(record["fixture_seconds"])
+    for context, seconds in record["build_seconds"].items():
+        shared_seconds[context] = shared_seconds.get(context, 0.0) + seconds
+    return {"tests": tests, "shared_seconds": shared_seconds}
+
+
+def trace(pkg: Path, tests_dir: Path, scratch: Path, cache: Path, label: str, pool=POOL) -> Trace:
+    """The pool run once, cleanly, recording per test the lines of every traced file (cached by content)."""
+    traced = {relative: target_path(pkg, relative) for relative in TRACED_FILES}
+    # what the run depends on: the package, the pool's test files and the helpers beside them (conftest, oracle)
+    pooled = {name.split("::")[0] for name in pool}
+    key = _digest([p for p in pkg.rglob("*") if p.is_file()]
+                  + [p for p in tests_dir.glob("*.py") if p.name in pooled or not p.name.startswith("test_")]
+                  + [Path(__file__).with_name("tracer.py"), Path(__file__).parent / "trace_site" / "sitecustomize.py"])
+    key += "-" + hashlib.sha256(" ".join(pool).encode()).hexdigest()[:8]
+    stored = cache / f"trace-{label}-{key}.json"
+    if stored.exists():
+        print(f"{label}: trace {stored.name} reused", flush=True)
+        return Trace(json.loads(stored.read_text()))
+    work = scratch / "trace"
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir(parents=True)
+    here = Path(__file__).resolve().parent
+    env = _environment(pkg, tests_dir, scratch)
+    env["PYTHONPATH"] = os.pathsep.join([str(here / "trace_site"), str(here), env["PYTHONPATH"]])
+    env["MMGEN_TRACE_INCLUDE"] = os.pathsep.join(str(p) for p in traced.values())
+    env["MMGEN_TRACE_DATA"] = str(work / "lines")
+    env["MMGEN_TRACE_MAP"] = str(work / "map.json")
+    pool = [name for name in pool if (tests_dir / name.split("::")[0]).exists()]
+    args = _pytest(tests_dir, scratch) + ["-p", "tracer"] + pool + [f"--deselect={d}" for d in DESELECT]
+    started = time.perf_counter()
+    proc = subprocess.run(args, cwd=tests_dir, env=env, capture_output=True, text=True)
+    seconds = time.perf_counter() - started
+    if not (work / "map.json").exists():
+        raise SystemExit(f"{label}: the trace run left no map (pytest exit {proc.returncode}):\n{proc.stdout[-3000:]}")
+    record = _combine_trace(scratch, pkg, tests_dir, json.loads((work / "map.json").read_text()), traced)
+    failed = [n for n, e in record["tests"].items() if e["outcome"] == "failed"]
+    print(f"{label}: traced {len(record['tests'])} tests of {pool} in {seconds:.0f} s"
+          + (f"; failing cleanly, never selected: {failed}" if failed else ""), flush=True)
+    cache.mkdir(parents=True, exist_ok=True)
+    stored.write_text(json.dumps(record))
+    return Trace(record)
+
+
+def mutated_lines(relative: str, source: bytes, mutant: "Mutant"):
+    """The lines a tracer reports when the mutated code runs, or None when it runs on import (any test then)."""
+    if relative.endswith(".j2"):
+        return None
+    tree = ast.parse(source)
+    at = _Offsets(source)
+    best = None
+    inside_function = False
+
+    def visit(node, in_function):
+        nonlocal best, inside_function
+        for child in ast.iter_child_nodes(node):
+            if not hasattr(child, "lineno"):
+                visit(child, in_function)
+                continue
+            start = at(child.lineno, child.col_offset)
+            end = at(child.end_lineno, child.end_col_offset)
+            if not (start <= mutant.start < end):
+                continue
+            if isinstance(child, ast.stmt):
+                best, inside_function = child, in_function
+            body = isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+            if body and isinstance(child, ast.Lambda):
+                best, inside_function = child, True
+            visit(child, in_function or (body and _in_body(child, mutant.start, at)))
+    visit(tree, False)
+    if best is None or not inside_function:
+        return None
+    last = best.end_lineno
+    for field in ("body", "orelse", "handlers", "finalbody"):
+        block = getattr(best, field, None)
+        if isinstance(block, list) and block and hasattr(block[0], "lineno") and not isinstance(best, ast.Lambda):
+            last = min(last, block[0].lineno - 1)
+    return list(range(best.lineno, max(best.lineno, last) + 1))
+
+
+def _in_body(function, offset, at) -> bool:
+    if isinstance(function, ast.Lambda):
+        body = function.body
+        return at(body.lineno, body.col_offset) <= offset
+    first = function.body[0]
+    return at(first.lineno, first.col_offset) <= offset
+
+
+# ------------------------------------------------------------------ running
+
+def _environment(pkg: Path, tests_dir: Path, scratch: Path) -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(pkg) + os.pathsep + str(tests_dir)
     env["MMGEN_CACHE_DIR"] = str(scratch / "cache")
     env["PYTHONDONTWRITEBYTECODE"] = "1"
-    args = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header",
-            "-o", "addopts=", "--basetemp", str(scratch / "pytest"), "--rootdir", str(tests_dir)]
-    args += [s if s.startswith("-") else str(tests_dir / s) for s in selection]
+    for name in ("MMGEN_TRACE_CONTEXT", "MMGEN_TRACE_DATA", "MMGEN_TRACE_INCLUDE", "MMGEN_TRACE_MAP"):
+        env.pop(name, None)
+    return env
+
+
+def _pytest(tests_dir: Path, scratch: Path) -> list:
+    return [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--no-header", "-o", "addopts=",
+            "--basetemp", str(scratch / "pytest"), "--rootdir", str(tests_dir)]
+
+
+def run_selection(pkg: Path, tests_dir: Path, selection, timeout: float, scratch: Path):
+    """Run pytest -x over ``selection`` (node ids or files of tests_dir): (status, seconds, first failing test)."""
+    args = _pytest(tests_dir, scratch) + ["-x"]
+    args += [s if s.startswith("-") or "::" in s else str(tests_dir / s) for s in selection]
     started = time.perf_counter()
     try:
-        proc = subprocess.run(args, cwd=tests_dir, env=env, capture_output=True, text=True, timeout=timeout)
+        proc = subprocess.run(args, cwd=tests_dir, env=_environment(pkg, tests_dir, scratch), capture_output=True,
+                              text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return "timeout", time.perf_counter() - started, ""
     seconds = time.perf_counter() - started
-    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, re.M)
+    failed = re.findall(r"^(?:FAILED|ERROR) (.+?)(?: - .*)?$", proc.stdout, re.M)
     if proc.returncode == 0:
         return "survived", seconds, ""
-    if proc.returncode in (1, 3) or failed:
-        return "killed", seconds, failed[0] if failed else proc.stdout.strip().splitlines()[-1:]
-    return "killed", seconds, f"pytest exit {proc.returncode}"
+    if proc.returncode in (1, 2, 3, 4):
+        # 2: collection stopped, 4: the named tests cannot be found (the mutant broke an import: the same
+        # node ids collect on the clean code), 3: an internal error the mutant caused
+        return "killed", seconds, failed[0] if failed else f"pytest exit {proc.returncode}: " + " ".join(
+            proc.stdout.strip().splitlines()[-1:])
+    return "error", seconds, f"pytest exit {proc.returncode}: {proc.stdout.strip().splitlines()[-1:]}"
 
 
-def existing(tests_dir: Path, selection):
-    return [s for s in selection if s.startswith("-") or (tests_dir / s.split("::")[0]).exists()]
+@dataclass
+class Stage:
+    label: str
+    tests_dir: Path
+    trace: Trace
+    reaching: list          # tests that run the traced file at all
+
+
+def _by_file(trace: Trace, nodeids: list) -> list:
+    """Node ids grouped by test file (module fixtures set up once), the files with the cheapest first."""
+    files = {}
+    for nodeid in nodeids:
+        files.setdefault(nodeid.split("::")[0], []).append(nodeid)
+    return [n for group in sorted(files.values(), key=trace.estimate) for n in group]
+
+
+def run_mutant(m: Mutant, stage: Stage, relative: str, lines, factor: float, pkg: Path, scratch: Path,
+               first: str = "", passed=()):
+    """(status, seconds, failing test, selection size) of one mutant in one stage.
+
+    ``passed``: tests this mutant already passed in an earlier stage from a byte-identical test file
+    (and conftest.py): deterministic tests, so they are not run again.
+    """
+    selection = stage.reaching if lines is None else stage.trace.reaching(TRACED_AS.get(relative, relative), lines)
+    selection = [t for t in selection if t not in passed]
+    if not selection:
+        return "survived", 0.0, "no test runs this line", 0
+    selection = _by_file(stage.trace, selection)
+    spent = 0.0
+    if first and first in selection and len(selection) > 1:
+        # the test that killed it before, if it is still here: one test decides most mutants
+        timeout = STARTUP + factor * stage.trace.estimate([first])
+        status, seconds, failed = run_selection(pkg, stage.tests_dir, [first], timeout, scratch)
+        spent += seconds
+        if status == "killed":
+            return status, spent, failed, 1
+    timeout = STARTUP + factor * stage.trace.estimate(selection)
+    status, seconds, failed = run_selection(pkg, stage.tests_dir, selection, timeout, scratch)
+    return status, spent + seconds, failed, len(selection)
+
+
+def _same(a: Path, b: Path, name: str) -> bool:
+    return (a / name).exists() and (b / name).exists() and (a / name).read_bytes() == (b / name).read_bytes()
+
+
+def unchanged_tests(old: Path, new: Path) -> set:
+    """'file::test_name' of the test functions that are the same code in both folders.
+
+    The same code: the function (with its decorators: the parameters) is the same statement, and
+    so is everything else at the top of its module (imports, helpers, fixtures, constants), and
+    the helper modules of the old folder (conftest.py, ...) are byte-identical in the new one.
+    """
+    # a helper only in the new folder is imported by no unchanged module (their imports are the same)
+    helpers = {p.name for p in old.glob("*.py") if not p.name.startswith("test_")}
+    if not all(_same(old, new, name) for name in helpers):
+        return set()
+    same = set()
+    for path in old.glob("test_*.py"):
+        if not (new / path.name).exists():
+            continue
+        trees = [ast.parse((folder / path.name).read_bytes()) for folder in (old, new)]
+        tests, context = [], []
+        for tree in trees:
+            found, rest = {}, []
+            for node in tree.body:
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.name.startswith("test"):
+                    found[node.name] = ast.dump(node)
+                else:
+                    rest.append(ast.dump(node))
+            tests.append(found)
+            context.append(rest)
+        if context[0] != context[1]:
+            continue
+        same |= {f"{path.name}::{name}" for name, dump in tests[0].items() if tests[1].get(name) == dump}
+    return same
 
 
 def main(argv=None):
@@ -310,14 +576,23 @@ def main(argv=None):
     parser.add_argument("--sample", type=int, default=40, help="mutants drawn at random (0: all)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--tests-before", type=Path, help="tests/ of the suite before; default: only 'after'")
-    parser.add_argument("--timeout-factor", type=float, default=3.0)
+    parser.add_argument("--timeout-factor", type=float, default=3.0,
+                        help="a mutant's timeout: this times its tests' clean time, plus %d s start-up" % STARTUP)
+    parser.add_argument("--retry-factor", type=float, default=4.0,
+                        help="timed-out mutants are run once more with the timeout factor times this")
+    parser.add_argument("--trace-cache", type=Path, default=Path(__file__).resolve().parent / ".traces")
+    parser.add_argument("--pool", type=lambda text: text.split(","), default=POOL,
+                        help="comma-separated test files (or node ids) to trace instead of the default pool")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--list", action="store_true", help="only list the mutants")
     parser.add_argument("--only", type=lambda text: [int(v) for v in text.split(",")],
-                        help="comma-separated mutant ids to run (e.g. the timeouts of a loaded machine, again)")
+                        help="comma-separated mutant ids to run (e.g. after new tests)")
     args = parser.parse_args(argv)
 
-    relative, before_selection, added = TARGETS[args.target]
+    relative = TARGETS[args.target]
+    if not args.list and importlib.util.find_spec("coverage") is None:
+        print("mutate.py needs coverage.py to see which tests run a line: pip install '.[mutation]'", file=sys.stderr)
+        return 3
     mutants = all_mutants(relative)
     total = len(mutants)
     if args.only:
@@ -328,61 +603,67 @@ def main(argv=None):
         for m in mutants:
             print(f"#{m.ident} line {m.line} {m.operator}: {m.original!r} -> {m.replacement!r}")
         return 0
-    after_dir = REPO / "tests"
-    stages = []
-    if args.tests_before:
-        stages.append(("before", args.tests_before, existing(args.tests_before, before_selection)))
-    if args.tests_before:
-        # the mutants that reach "after" passed the before selection: only what is new or changed can kill them
-        changed = [s for s in before_selection if s.startswith("-") or (after_dir / s.split("::")[0]).read_bytes()
-                   != (args.tests_before / s.split("::")[0]).read_bytes()]
-        stages.append(("after", after_dir, existing(after_dir, added + changed)))
-    else:
-        stages.append(("after", after_dir, existing(after_dir, added + before_selection)))
     with tempfile.TemporaryDirectory(prefix=f"mmgen-mutation-{args.target}-") as scratch_name:
         scratch = Path(scratch_name)
         pkg = shadow_package(scratch)
         target = target_path(pkg, relative)
         original = target.read_bytes()
-        timeouts = {}
-        for stage, tests_dir, selection in stages:
-            status, seconds, failed = run_selection(pkg, tests_dir, selection, 1800, scratch)
-            if status != "survived":
-                print(f"{stage}: the unmutated code fails its selection ({failed}); fix that first", file=sys.stderr)
-                return 2
-            timeouts[stage] = max(60.0, args.timeout_factor * seconds)
-            print(f"{stage}: baseline {seconds:.1f} s over {selection}", flush=True)
+        stages = []
+        for label, tests_dir in (("before", args.tests_before), ("after", REPO / "tests")):
+            if tests_dir is None:
+                continue
+            tests_dir = tests_dir.resolve()
+            found = trace(pkg, tests_dir, scratch, args.trace_cache, label, args.pool)
+            reaching = found.reaching(TRACED_AS.get(relative, relative))
+            stages.append(Stage(label, tests_dir, found, reaching))
+            print(f"{label}: {len(reaching)} tests run {TRACED_AS.get(relative, relative)} "
+                  f"({found.estimate(reaching):.0f} s cleanly)", flush=True)
+        unchanged = set()
+        if len(stages) == 2:
+            unchanged = unchanged_tests(stages[0].tests_dir, stages[1].tests_dir)
+            print(f"{len(unchanged)} test functions the same before and after (a survivor's passes of them are "
+                  f"not rerun)", flush=True)
         for m in mutants:
+            lines = mutated_lines(relative, original, m)
             target.write_bytes(m.apply(original))
             try:
-                for stage, tests_dir, selection in stages:
-                    if stage == "after" and m.status in ("killed", "timeout"):
-                        m.status_after = m.status      # the after selection contains the before one
-                        continue
-                    status, seconds, failed = run_selection(pkg, tests_dir, selection, timeouts[stage], scratch)
+                verdicts = []
+                first = ""
+                passed = set()
+                for stage in stages:
+                    status, seconds, failed, size = run_mutant(m, stage, relative, lines, args.timeout_factor,
+                                                               pkg, scratch, first, passed)
+                    if status == "timeout":
+                        status, more, failed, size = run_mutant(m, stage, relative, lines,
+                                                                args.timeout_factor * args.retry_factor,
+                                                                pkg, scratch, first, passed)
+                        seconds += more
+                        failed = failed or "timed out twice"
+                    first = failed if status == "killed" else ""
+                    if status == "survived" and len(stages) == 2 and stage is stages[0]:
+                        reached = stage.reaching if lines is None else stage.trace.reaching(
+                            TRACED_AS.get(relative, relative), lines)
+                        passed = {t for t in reached if t.split("[")[0] in unchanged}
+                    verdicts.append({"stage": stage.label, "status": status, "seconds": round(seconds, 1),
+                                     "failed_test": failed, "tests": size})
                     m.seconds += seconds
-                    if stage == "before":
-                        m.status = status
-                    else:
-                        m.status_after = status
-                    if failed:
-                        m.failed_test = str(failed)
-                if not args.tests_before:
-                    m.status = m.status_after
+                m.status = verdicts[0]["status"]
+                m.status_after = verdicts[-1]["status"]
+                m.failed_test = verdicts[-1]["failed_test"]
+                m.verdicts = verdicts
             finally:
                 target.write_bytes(original)
             print(f"#{m.ident} line {m.line} {m.operator} {m.original!r}->{m.replacement!r}: "
-                  f"{m.status}{' / ' + m.status_after if args.tests_before else ''} ({m.seconds:.0f} s) "
-                  f"{m.failed_test}", flush=True)
+                  + " / ".join(f"{v['status']} ({v['tests']} tests, {v['seconds']:.0f} s{', ' + v['failed_test'] if v['failed_test'] else ''})"
+                               for v in m.verdicts), flush=True)
     summary = {"target": args.target, "file": relative, "mutants_total": total, "sampled": len(mutants),
-               "seed": args.seed}
-    for stage in ("before", "after"):
-        key = "status" if stage == "before" else "status_after"
-        if stage == "before" and not args.tests_before:
-            continue
-        statuses = [getattr(m, key) for m in mutants]
-        summary[stage] = {s: statuses.count(s) for s in ("killed", "timeout", "survived")}
-    print(json.dumps(summary))
+               "seed": args.seed, "timeout_factor": args.timeout_factor, "retry_factor": args.retry_factor}
+    for k, stage in enumerate(stages):
+        statuses = [m.verdicts[k]["status"] for m in mutants]
+        summary[stage.label] = {s: statuses.count(s) for s in ("killed", "timeout", "survived", "error")}
+        summary[stage.label]["unreached"] = sum(m.verdicts[k]["failed_test"] == "no test runs this line"
+                                                for m in mutants)
+    print(json.dumps(summary), flush=True)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"summary": summary, "mutants": [asdict(m) for m in mutants]}, indent=1))
