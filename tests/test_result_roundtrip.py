@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 
 import numpy as np
 import pytest
@@ -138,3 +139,40 @@ def test_saved_states_are_judged_inside_the_domain_by_the_oracle(solver_dir, tmp
     P = oracle.unpack(scenario.shape.as_tuple(), loaded.scenario.parameters)
     assert min(oracle.flat_avoidance(P, x).min() for x in loaded.states) > 0
     assert loaded.failure["family"] == "speed" and loaded.failure["robots"] == [2]
+
+
+def grid_only_result(lyapunov, scale=None, rtol=None):
+    """A run with only its grid samples of L (no account: a result written before runs kept one)."""
+    L = np.asarray(lyapunov, float)
+    empty = np.zeros((L.size, 0))
+    return sim.SimulationResult(t=np.arange(L.size, dtype=float), states=empty, controls=empty, lyapunov=L,
+                                clearance={}, status="arrived", message="", arrival_time=np.zeros(0),
+                                final_error=np.zeros(0), scenario=None, method="c", wall_time=0.0,
+                                lyapunov_scale=None if scale is None else np.asarray(scale, float),
+                                statistics={} if rtol is None else {"lyapunov_rtol": rtol})
+
+
+def test_lyapunov_rise_from_the_grid_over_its_allowance():
+    """rise / (rtol max(scale_k, scale_k+1)), worked by hand; a rise where the allowance is 0 is infinite."""
+    result = grid_only_result([10.0, 9.0, 9.5, 8.0], scale=[4.0, 2.0, 5.0, 1.0], rtol=0.01)
+    # rises -1, 0.5, -1.5 over allowances 0.04, 0.05, 0.05
+    assert result.lyapunov_rise() == (pytest.approx(10.0, rel=1e-12), 1)
+    assert not result.lyapunov_non_increasing()
+    without_scale = grid_only_result([3.0, 3.0 + 0.25e-8, 2.0], rtol=1e-9)        # scale = |L|
+    ratio = 0.25e-8 / (1e-9 * (3.0 + 0.25e-8))
+    assert without_scale.lyapunov_rise() == (pytest.approx(ratio, rel=1e-6), 0) and ratio < 1   # 3 + 2.5e-9 rounds
+    assert without_scale.lyapunov_non_increasing()
+    zero_allowance = grid_only_result([0.0, 0.5, 0.0], scale=[0.0, 0.0, 0.0], rtol=1e-9)
+    assert zero_allowance.lyapunov_rise() == (math.inf, 0)
+    flat = grid_only_result([0.0, 0.0, -1.0], scale=[0.0, 0.0, 0.0], rtol=1e-9)
+    assert flat.lyapunov_rise() == (0.0, 0)
+
+
+def test_a_rise_of_exactly_the_allowance_is_non_increasing():
+    """ratio <= 1 is the rule (the integrator's own acceptance test), on the grid and in the account."""
+    exactly = grid_only_result([1.0, 1.5, 1.0], scale=[1.0, 0.5, 0.5], rtol=0.5)       # 0.5 / (0.5 * 1.0)
+    assert exactly.lyapunov_rise() == (1.0, 0) and exactly.lyapunov_non_increasing()
+    account = dataclasses.replace(exactly, account=types.SimpleNamespace(lyapunov_largest_rise=1.0))
+    assert account.lyapunov_non_increasing()
+    account.account.lyapunov_largest_rise = 1.0 + 2 ** -52
+    assert not account.lyapunov_non_increasing()

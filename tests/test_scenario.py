@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 
 import numpy as np
 import pytest
 
 import mmgen
+import oracle
 from mmgen.layout import parameter_layout
 from mmgen.runtime.paper import paper_scenario
 from mmgen.runtime.scenario import (RunSettings, Scenario, ScenarioError, load_scenario, random_scenario,
@@ -487,3 +489,17 @@ def test_the_shipped_example_is_valid_and_converges(tmp_path, solver_dir):
     result = sim.simulate(scenario, "c", solver_output=solver_dir)
     assert result.status == "arrived", result.message                   # measured t = 25.2
     assert all(values.min() > 0 for values in result.clearance.values())
+
+
+def test_a_large_weight_table_is_written_one_row_per_line():
+    """sigma of a robot with 3 bodies x 4 rods (12 > 8 values): one body per line, so the file reads and diffs
+    by row; the 3 x 2 gamma table stays on one line."""
+    scenario = random_scenario(mmgen.Shape(3, 2, 2, 4), 7)
+    text = scenario_to_toml(scenario)
+    block = text[text.index("sigma = [\n"):]
+    rows = block.split("\n")[1:4]
+    sigma = oracle.unpack(scenario.shape.as_tuple(), scenario.parameters).sigma[0]     # robot 1's table
+    for m, row in enumerate(rows):
+        assert row == "    [" + ", ".join(repr(float(v)) for v in sigma[m]) + "],"
+    assert block.split("\n")[4] == "]"
+    assert re.search(r"^gamma = \[\[[^\n]*\]\]$", text, re.M)

@@ -363,3 +363,49 @@ def test_rule_joint_messages_name_the_right_link_of_three():
         f"links 2..n need 0 < |th_m| < pi"]
     assert problems([0.0, -2.0, 1.0, 1.0]) == [
         "robot 1 theta[1] (th_1) = -2: link 1 must stay strictly within (-pi/2, pi/2) of the platform"]
+
+
+def test_rule_phi_max_is_an_open_range_up_to_pi_over_2():
+    """(0, pi/2) means just below pi/2 is in and pi/2 itself is out (a bound of pi/3 or pi would differ)."""
+    for inside in (1.2, math.pi / 2 - 1e-9):
+        assert validate(scenario(with_slot("phimax", None, inside))) == [], inside
+    assert validate(scenario(with_slot("phimax", None, math.pi / 2))) == [
+        f"parameter phi_max must be (0, pi/2): phi_max = {fmt(math.pi / 2)}"]
+
+
+def test_rule_a_wall_reached_exactly_is_outside():
+    """Robot 2 at y = 11.25: link 1's circle (radius 0.25 at y = 11.75) touches the upper wall, W = 0 exactly."""
+    assert validate(scenario(x=moved(1, position=[16.0, 11.25]))) == [
+        f"robot 2 platform starts outside the workspace: its protective circle (radius {fmt(R0)}) at (17, 11.75) "
+        f"crosses the upper wall: eta2 - (y_c + r) = {fmt(12 - 11.75 - R0)} (must be > 0)",
+        "robot 2 link 1 starts outside the workspace: its protective circle (radius 0.25) at (16.25, 11.75) "
+        "crosses the upper wall: eta2 - (y_c + r) = 0 (must be > 0)"]
+
+
+def test_rule_lyapunov_overflow_in_the_kinetic_energy():
+    """Each speed below its limit (every U finite), but v^2 + w_1^2 + w_2^2 overflows: 3 x 1.69e308."""
+    P = base_problem(vmax=1.33e154, phimax=1e-10, wmax=np.array([1.33e154, 1.33e154]))
+    x = moved(0, speeds=[1.3e154, 0.0, 1.3e154, 1.3e154])
+    assert validate(scenario(P, x=x)) == [
+        "L(x(0)) is not finite: robot 1 the kinetic energy (v^2 + |w|^2) / 2 = inf (v and omega too large)"]
+
+
+def test_rule_target_clearance_uses_the_gripper_link():
+    """Links 0.5 and 0.8: the target disk needs rt + l_2 + e3 = 0.2 + 0.8 + 0.1 = 1.1 from a wall (not l_1's 0.8)."""
+    links = np.array([1.0, 0.5, 0.8])
+    near = base_problem(l=links, target=np.array([[19.0, 3.0], [4.0, 9.0]]))
+    assert validate(scenario(near)) == [
+        "robot 1 target (19, 3) is too close to a wall: the gripper anywhere in the target disk needs "
+        "rt + l_n + e3 = 1.1 from every wall, it has 1"]
+    assert validate(scenario(base_problem(l=links, target=np.array([[18.8, 3.0], [4.0, 9.0]])))) == []
+
+
+def test_rule_target_disk_touching_a_grown_ellipse_is_too_close():
+    """rt + l_n + e3 = 0.25 + 0.5 + 0.25 = 1 and A + 1 = 2 (exact in binary): the target (12, 6) on the grown
+    ellipse's boundary gives EO = 0 exactly, which is outside the open domain; a hair smaller disk is clear."""
+    P = base_problem(e=(0.1, 0.1, 0.25), ellipses=np.array([[10.0, 6.0, 1.0, 0.5, 0.0]]),
+                     target=np.array([[12.0, 6.0], [4.0, 9.0]]))
+    assert validate(scenario(P, radius=(0.25, 0.25))) == [
+        "robot 1 target (12, 6) is too close to ellipse 1: the gripper anywhere in the target disk needs "
+        "clearance rt + l_n + e3 = 1"]
+    assert validate(scenario(P, radius=(0.2499, 0.25))) == []
