@@ -15,6 +15,8 @@ Stages (each prints a table and writes its records as JSON lines to --out):
   fleet   (b): one setting for random layouts of a shape: tuned on --train layouts
           (seeds from --first-seed), success rate of the default and the tuned setting
           on --held-out other layouts with 95% Wilson intervals;
+  elitism whole searches (--budget, no stop at the first arrival) of the --seed-list
+          layouts with cma's CMA_elitist off and on: the best cost, the arriving candidates;
   paper   (c): the paper scenario (hand-tuned weights, runtime/builders/paper.py)
           against the tuned one: arrival time and closest approach per family.
 
@@ -32,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
 import sys
 import time
@@ -49,6 +52,7 @@ from mmgen.runtime.simulate import load_solver, simulate
 from mmgen.runtime.tuning import FleetProblem, ScenarioProblem, parse_space, reference_clearances, tune
 from mmgen.runtime.tuning.evaluate import CampaignEvaluator, LocalEvaluator, evaluate_all, run_outcome
 from mmgen.runtime.tuning.objective import OBSTACLE_FAMILIES, run_cost
+from mmgen.runtime.tuning.cli import DEFAULT_MAX_STEPS
 from mmgen.runtime.tuning.study import StudySettings, search
 
 def _shape(text: str) -> Shape:
@@ -72,36 +76,43 @@ def _evaluator(workers: int):
 
 # ------------------------------------------------------------ cost
 
+def _timed_simulation(scenario):
+    """(wall s, this process's CPU s, status, step attempts) of one simulation: the CPU time is what the run
+    costs whatever else the machine does; the wall time is what it took here."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    result = simulate(scenario)
+    account = result.account
+    attempts = account.steps_accepted + (account.steps_rejected or 0)
+    return time.perf_counter() - wall, time.process_time() - cpu, result.status, attempts
+
+
+def _cost_row(shape, kind, samples) -> dict:
+    wall, cpu, attempts = zip(*samples)
+    return {"stage": "cost", "shape": shape, "runs": kind, "count": len(samples),
+            "median_s": statistics.median(wall), "max_s": max(wall), "median_cpu_s": statistics.median(cpu),
+            "max_cpu_s": max(cpu), "median_step_attempts": statistics.median(attempts),
+            "max_step_attempts": max(attempts), "load_average": list(os.getloadavg())}
+
+
 def stage_cost(args, out):
     rows = []
     for shape in [Shape(4, 3, 7, 7), Shape(8, 3, 20, 20)]:
         load_solver(shape)
-        times: dict = {"arrived": [], "failed": []}
+        samples: dict = {"arrived": [], "failed": []}
         for seed in range(args.seeds):
-            scenario = random_scenario(shape, seed)
-            started = time.perf_counter()
-            result = simulate(scenario)
-            elapsed = time.perf_counter() - started
-            times["arrived" if result.status == "arrived" else "failed"].append(elapsed)
-        for kind, values in times.items():
-            if values:
-                rows.append({"stage": "cost", "shape": shape.name, "runs": kind, "count": len(values),
-                             "median_s": statistics.median(values), "max_s": max(values)})
+            wall, cpu, status, attempts = _timed_simulation(random_scenario(shape, seed))
+            samples["arrived" if status == "arrived" else "failed"].append((wall, cpu, attempts))
+        rows += [_cost_row(shape.name, kind, values) for kind, values in samples.items() if values]
     paper = paper_scenario()
-    values = []
-    for _ in range(5):
-        started = time.perf_counter()
-        simulate(paper)
-        values.append(time.perf_counter() - started)
-    rows.append({"stage": "cost", "shape": "paper", "runs": "arrived", "count": 5,
-                 "median_s": statistics.median(values), "max_s": max(values)})
+    rows.append(_cost_row("paper", "arrived", [(wall, cpu, attempts) for wall, cpu, _, attempts in
+                                               (_timed_simulation(paper) for _ in range(5))]))
     # the search itself: ask/tell and the journal with a free objective
     import tempfile
 
     with tempfile.TemporaryDirectory() as folder:
         from mmgen.runtime.tuning.study import Journal
 
-        settings = StudySettings(seed=0, dimension=8, x0=(0.5,) * 8)
+        settings = StudySettings(seed=0, dimension=8, x0=(0.5,) * 8, given_first=False)
 
         def evaluate(xs, report, numbers):
             for j, x in enumerate(xs):
@@ -111,10 +122,11 @@ def stage_cost(args, out):
         search(settings, evaluate, 500, Journal(Path(folder) / "j.jsonl"))
         per_trial = (time.perf_counter() - started) / 500
     rows.append({"stage": "cost", "shape": "-", "runs": "search overhead per trial (ask/tell, journal fsync)",
-                 "count": 500, "median_s": per_trial, "max_s": per_trial})
-    print(f"{'shape':<18} {'runs':<52} {'count':>5} {'median s':>9} {'max s':>8}")
+                 "count": 500, "median_s": per_trial, "max_s": per_trial, "load_average": list(os.getloadavg())})
+    print(f"{'shape':<18} {'runs':<52} {'count':>5} {'median s':>9} {'max s':>8} {'med cpu s':>9} {'attempts':>9}")
     for row in rows:
-        print(f"{row['shape']:<18} {row['runs']:<52} {row['count']:>5} {row['median_s']:>9.4f} {row['max_s']:>8.3f}")
+        print(f"{row['shape']:<18} {row['runs']:<52} {row['count']:>5} {row['median_s']:>9.4f} {row['max_s']:>8.3f} "
+              f"{row.get('median_cpu_s', float('nan')):>9.4f} {row.get('median_step_attempts', float('nan')):>9}")
         _emit(out, row)
 
 
@@ -125,10 +137,10 @@ class _FirstArrival(KeyboardInterrupt):
 
 
 def _tune_one(job):
-    shape, seed, budget, popsize = job
+    shape, seed, budget, popsize, max_steps, elitist = job
     scenario = random_scenario(shape, seed)
     baseline = run_outcome(scenario)
-    problem = ScenarioProblem(scenario, parse_space(None, shape), reference_clearances(baseline))
+    problem = ScenarioProblem(scenario, parse_space(None, shape), reference_clearances(baseline), max_steps or None)
     started = time.perf_counter()
 
     def stop_at_arrival(trial):
@@ -136,7 +148,8 @@ def _tune_one(job):
             raise _FirstArrival
 
     # in this process the candidates run in order, so stopping at the first arrival changes nothing before it
-    run = tune(problem, LocalEvaluator(), budget, seed=0, popsize=popsize, on_trial=stop_at_arrival)
+    run = tune(problem, LocalEvaluator(), budget, seed=0, popsize=popsize, on_trial=stop_at_arrival,
+               elitist=elitist)
     best = run.best
     first = min((t.number for t in run.trials if t.cost < 2.0), default=None)
     return {"stage": "single", "shape": shape.name, "seed": seed, "default_status": baseline.status,
@@ -144,7 +157,8 @@ def _tune_one(job):
             "arrived": best.cost < 2.0, "first_arrival_trial": first, "best_cost": best.cost,
             "best_status": best.record.get("status"), "best_arrival": best.record.get("arrival"),
             "best_settings": best.record.get("settings"), "best_message": best.record.get("message"),
-            "wall_s": time.perf_counter() - started}
+            "step_limited": sum(t.record.get("status") == "step limit" for t in run.trials),
+            "max_steps": max_steps, "elitist": elitist, "wall_s": time.perf_counter() - started}
 
 
 def _failing_seeds(shape: Shape, count: int, limit: int, pool):
@@ -176,7 +190,7 @@ def stage_single(args, out):
         seeds, scanned = _failing_seeds(shape, args.scenarios, args.seed_limit, pool)
         print(f"{shape.name}: {len(seeds)} layouts that do not arrive with their own weights among seeds "
               f"0..{scanned - 1} ({time.perf_counter() - started:.0f} s)", flush=True)
-    jobs = [(shape, s, args.budget, args.popsize) for s in seeds]
+    jobs = [(shape, s, args.budget, args.popsize, args.max_steps, args.elitist) for s in seeds]
     results = (pool.map(_tune_one, jobs) if pool else map(_tune_one, jobs))
     records = []
     for record in results:
@@ -196,6 +210,7 @@ def stage_single(args, out):
                "budget": args.budget, "arrived": fixed, "rate": fixed / max(1, len(records)),
                "wilson95": [low, high], "median_candidates_to_arrival": statistics.median(firsts) if firsts else None,
                "max_candidates_to_arrival": max(firsts) if firsts else None,
+               "max_steps": args.max_steps, "elitist": args.elitist, "workers": args.workers,
                "wall_s": time.perf_counter() - started}
     _emit(out, summary)
     print(f"{shape.name}: tuning brought every robot home in {fixed}/{len(records)} "
@@ -204,11 +219,43 @@ def stage_single(args, out):
           f"max {summary['max_candidates_to_arrival']}; {summary['wall_s']:.0f} s")
 
 
+# ------------------------------------------------------------ elitism or not
+
+def _full_search(job):
+    shape, seed, budget, max_steps, elitist = job
+    scenario = random_scenario(shape, seed)
+    problem = ScenarioProblem(scenario, parse_space(None, shape), reference_clearances(run_outcome(scenario)),
+                              max_steps or None)
+    started = time.perf_counter()
+    run = tune(problem, LocalEvaluator(), budget, seed=0, elitist=elitist)
+    arrived = [t.number for t in run.trials if t.cost < 2.0]
+    first = arrived[0] if arrived else None
+    later = [t for t in run.trials if first is not None and t.number > first]
+    return {"stage": "elitism", "shape": shape.name, "seed": seed, "budget": budget, "elitist": elitist,
+            "max_steps": max_steps, "best_cost": run.best.cost, "best_trial": run.best.number,
+            "first_arrival_trial": first, "arrived_candidates": len(arrived),
+            "arrived_after_first": sum(t.cost < 2.0 for t in later), "after_first": len(later),
+            "tier0_candidates": sum(t.cost < 1.0 for t in run.trials), "wall_s": time.perf_counter() - started}
+
+
+def stage_elitism(args, out):
+    """Whole searches (no stop at the first arrival) on the given layouts, CMA_elitist off and on."""
+    shape = _shape(args.shape)
+    load_solver(shape)
+    seeds = [int(v) for v in (args.seed_list or "13,31,121,402").split(",")]
+    jobs = [(shape, s, args.budget, args.max_steps, e) for s in seeds for e in (False, True)]
+    pool = ProcessPoolExecutor(args.workers) if args.workers > 1 else None
+    for record in (pool.map(_full_search, jobs) if pool else map(_full_search, jobs)):
+        _emit(out, record)
+        print(f"  seed {record['seed']:>4} elitist {record['elitist']!s:<5} best cost {record['best_cost']:.4f} "
+              f"(trial {record['best_trial']}); arriving candidates {record['arrived_candidates']}, "
+              f"{record['arrived_after_first']}/{record['after_first']} after the first ({record['wall_s']:.0f} s)",
+              flush=True)
+    if pool:
+        pool.shutdown()
+
+
 # ------------------------------------------------------------ (b) a fleet
-
-def _success(layouts, settings, evaluator, prefix) -> list:
-    return [o.status for o in evaluate_all(evaluator, layouts, settings, prefix)]
-
 
 def stage_fleet(args, out):
     shape = _shape(args.shape)
@@ -217,28 +264,37 @@ def stage_fleet(args, out):
     train = [random_scenario(shape, args.first_seed + k) for k in range(args.train)]
     held = [random_scenario(shape, args.first_seed + args.train + k) for k in range(args.held_out)]
     space = parse_space(None, shape)
-    problem = FleetProblem(train, space)
+    problem = FleetProblem(train, space, max_steps=args.max_steps or None)
     with _evaluator(args.workers) as evaluator:
         def progress(trial):
-            if trial.number % 10 == 9:
-                print(f"  trial {trial.number + 1}: {trial.record['arrived']}/{trial.record['runs']} arrived "
-                      f"(cost {trial.cost:.4g}; {time.perf_counter() - started:.0f} s)", flush=True)
+            print(f"  trial {trial.number}{' (given)' if trial.given else ''}: {trial.record['arrived']}/"
+                  f"{trial.record['runs']} arrived {trial.record['statuses']} (cost {trial.cost:.4g}; "
+                  f"{time.perf_counter() - started:.0f} s)", flush=True)
 
-        run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize, on_trial=progress)
+        run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize, on_trial=progress,
+                   elitist=args.elitist, journal=args.journal)
+        searched = time.perf_counter() - started
         best = run.best
-        tuned = space.settings(best.x)
+        tuned = run.best_settings
         rows = []
         for label, settings in (("default", {}), ("tuned", tuned)):
             for part, layouts in (("train", train), ("held-out", held)):
-                statuses = _success(layouts, settings, evaluator, f"{label}-{part}")
+                outcomes = evaluate_all(evaluator, layouts, settings, f"{label}-{part}")
+                statuses = [o.status for o in outcomes]
                 arrived = sum(s == "arrived" for s in statuses)
                 low, high = wilson(arrived, len(statuses))
                 counts = {s: statuses.count(s) for s in sorted(set(statuses))}
+                first_seed = args.first_seed + (0 if part == "train" else args.train)
+                failures = [{"seed": first_seed + k, "status": o.status, "message": o.message[:300]}
+                            for k, o in enumerate(outcomes) if not o.arrived]
                 rows.append({"stage": "fleet", "shape": shape.name, "setting": label, "layouts": part,
                              "runs": len(statuses), "arrived": arrived, "rate": arrived / len(statuses),
                              "wilson95": [low, high], "statuses": counts, "settings": settings,
-                             "budget": args.budget, "train": args.train, "held_out": args.held_out,
-                             "first_seed": args.first_seed})
+                             "best_trial": best.number, "best_is_given": best.given,
+                             "budget": args.budget, "evaluated": len(run.trials), "train": args.train,
+                             "held_out": args.held_out, "first_seed": args.first_seed,
+                             "max_steps": args.max_steps, "elitist": args.elitist, "workers": args.workers,
+                             "search_wall_s": searched, "failures": failures})
     for row in rows:
         row["wall_s"] = time.perf_counter() - started
         _emit(out, row)
@@ -254,18 +310,20 @@ def stage_paper(args, out):
     scenario = paper_scenario()
     baseline = run_outcome(scenario)
     reference = reference_clearances(baseline)
-    problem = ScenarioProblem(scenario, parse_space(None, scenario.shape), reference)
+    problem = ScenarioProblem(scenario, parse_space(None, scenario.shape), reference, args.max_steps or None)
     started = time.perf_counter()
     with _evaluator(args.workers) as evaluator:
-        run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize)
+        run = tune(problem, evaluator, args.budget, seed=args.seed, popsize=args.popsize, elitist=args.elitist)
     best = run.best
-    tuned = run_outcome(problem.scenarios(best.x)[0])
+    tuned = run_outcome(problem.scenarios(best.point)[0])
     assert run_cost(tuned, reference) == best.cost
     for label, outcome in (("hand-tuned", baseline), ("tuned", tuned)):
         record = {"stage": "paper", "setting": label, "status": outcome.status, "arrival": outcome.arrival,
                   "minima": {f: outcome.minima.get(f) for f in OBSTACLE_FAMILIES},
                   "settings": space_settings(problem, best) if label == "tuned" else None,
-                  "budget": args.budget, "wall_s": time.perf_counter() - started}
+                  "budget": args.budget, "best_trial": best.number, "max_steps": args.max_steps,
+                  "step_limited": sum(t.record.get("status") == "step limit" for t in run.trials),
+                  "elitist": args.elitist, "workers": args.workers, "wall_s": time.perf_counter() - started}
         _emit(out, record)
         minima = ", ".join(f"{f} {outcome.minima[f]:.4g}" for f in OBSTACLE_FAMILIES if f in outcome.minima)
         print(f"{label:<11} {outcome.status:<8} all arrived by t = {outcome.arrival:.2f}; closest: {minima}")
@@ -273,12 +331,12 @@ def stage_paper(args, out):
 
 
 def space_settings(problem, best) -> dict:
-    return problem.space.settings(best.x)
+    return problem.space.settings(best.point)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("stage", choices=["cost", "single", "fleet", "paper"])
+    parser.add_argument("stage", choices=["cost", "single", "elitism", "fleet", "paper"])
     parser.add_argument("--shape", default="4,3,7,7", help="N,n,q,z (single, fleet)")
     parser.add_argument("--scenarios", type=int, default=30, help="single: failing layouts to tune")
     parser.add_argument("--seed-limit", type=int, default=5000, help="single: scan at most this many seeds")
@@ -291,11 +349,17 @@ def main(argv=None) -> int:
     parser.add_argument("--first-seed", type=int, default=10_000, help="fleet: first layout seed")
     parser.add_argument("--seed", type=int, default=0, help="the search's seed")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS,
+                        help="step cap of every run of a search (0: none; default that of mmgen tune)")
+    parser.add_argument("--elitist", action="store_true", help="cma's CMA_elitist")
+    parser.add_argument("--journal", default=None,
+                        help="fleet: the search's journal (a larger --budget later continues the same search)")
     parser.add_argument("--out", default=None, help="JSON lines file to append the records to")
     args = parser.parse_args(argv)
     out = open(args.out, "a") if args.out else open("/dev/null", "w")
     try:
-        {"cost": stage_cost, "single": stage_single, "fleet": stage_fleet, "paper": stage_paper}[args.stage](args, out)
+        {"cost": stage_cost, "single": stage_single, "elitism": stage_elitism, "fleet": stage_fleet,
+         "paper": stage_paper}[args.stage](args, out)
     finally:
         out.close()
     return 0

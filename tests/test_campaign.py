@@ -86,6 +86,32 @@ def test_draws_depend_on_the_run_id_only():
     assert len({r.seed for r in runs}) == 50
 
 
+@pytest.mark.parametrize("runs, workers", [(200, 2), (200, 1), (4800, 2), (7, 3), (1, 2), (0, 2)])
+def test_default_batches_shrink_so_no_worker_idles_at_the_end(runs, workers):
+    from mmgen.runtime.campaign.dask import batches
+
+    todo = list(range(runs))
+    groups = batches(todo, workers)
+    assert [k for g in groups for k in g] == todo                     # every run once, in order
+    sizes = [len(g) for g in groups]
+    assert all(1 <= s <= 64 for s in sizes)
+    assert sizes == sorted(sizes, reverse=True)                       # largest first
+    if runs >= 4 * workers:
+        # the tail: the last batches are single runs, so the last worker to finish waits at most one run
+        assert sizes[-workers:] == [1] * workers
+        # guided: each batch is 1/(2 workers) of what is left, rounded up (64 at most)
+        left = runs
+        for size in sizes:
+            assert size == min(64, math.ceil(left / (2 * workers)))
+            left -= size
+
+
+def test_a_given_batch_size_is_kept():
+    from mmgen.runtime.campaign.dask import batches
+
+    assert [len(g) for g in batches(list(range(11)), 2, batch_size=4)] == [4, 4, 3]
+
+
 def test_bad_campaign_lists_every_problem_at_once(tmp_path, cache_env):
     bad = tmp_path / "bad.toml"
     bad.write_text(textwrap.dedent("""\
@@ -230,6 +256,13 @@ def test_row_is_the_whole_run(tmp_path, solver_dir):
     assert np.array_equal(row["arrival_time"], account.arrival_time, equal_nan=True)
     assert row["final_x"] == [result.states[-1][0], result.states[-1][9]]     # 2n + 5 = 9 per robot
     assert row["success"] == (result.status == "arrived")
+    # the campaign drops the dense output (record "none"): every column but the timings is the same
+    from mmgen.runtime.campaign.schema import TIMING, row_from_result
+
+    full = row_from_result(run, result, 0.0, "", 0.0)
+    assert set(full) == set(row)
+    for key in set(row) - set(TIMING):
+        assert np.array_equal(np.asarray(row[key], dtype=object), np.asarray(full[key], dtype=object)), key
 
 
 # ------------------------------------------------------------ the command
@@ -277,3 +310,30 @@ def test_example_campaign_is_valid(tmp_path):
     assert result.returncode == 0, result.stderr
     spec = campaign_from_toml((tmp_path / "e.toml").read_text())
     assert len(spec.runs()) == 40
+
+
+def test_started_with_ctrl_c_ignored_it_stops_on_sigterm_with_143_and_the_rows_kept(tmp_path, cache_env):
+    """`mmgen campaign ... &` in a script: SIGINT stays ignored as the shell meant; `kill` stops it."""
+    import signal
+    import subprocess
+
+    from processes import mmgen_command, signal_ignored, sigint_ignored, start, wait_until
+
+    (tmp_path / "c.toml").write_text(small_campaign(100))
+    out = tmp_path / "out"
+    process = start(mmgen_command("campaign", tmp_path / "c.toml", "-o", out, "-w", "0", "-q"),
+                    preexec_fn=sigint_ignored, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_until(lambda: (out / "runs").is_dir() and any((out / "runs").glob("part-*.parquet")), process,
+                   "the first part file")
+        assert signal_ignored(process.pid, signal.SIGINT)
+        process.send_signal(signal.SIGINT)           # ignored by the kernel: nothing happens
+        process.send_signal(signal.SIGTERM)
+        _, stderr = process.communicate(timeout=600)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 143, stderr
+    assert "interrupted" in stderr and "--resume" in stderr and "Traceback" not in stderr
+    ids = pq.read_table(out / "runs").column("run_id").to_pylist()
+    assert 0 < len(ids) < 200 and len(ids) == len(set(ids))

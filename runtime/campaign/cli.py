@@ -8,7 +8,8 @@
 Exit status: 0 every run has its row (whatever its status), 1 some runs
 raised (rows with status "error"), 2 bad input (every problem of the file
 listed), 3 environment (no compiler, cluster unreachable, folder unwritable),
-130 interrupted (the rows so far are kept; ``--resume`` does the rest).
+130 / 143 interrupted by Ctrl-C / SIGTERM (the rows so far are kept;
+``--resume`` does the rest).
 """
 from __future__ import annotations
 
@@ -46,7 +47,7 @@ def add_arguments(parser) -> None:
                         help="use a running Dask cluster, e.g. tcp://head:8786 (see README)")
     parser.add_argument("--resume", action="store_true", help="run only the runs missing from DIR")
     parser.add_argument("--batch-size", type=count, default=None, metavar="B",
-                        help="runs per Dask task (default: about a quarter of a worker's share, at most 64)")
+                        help="runs per Dask task (default: shrinking batches, each 1/(2 x workers) of the runs left, 1 to 64)")
     parser.add_argument("--force", "-f", action="store_true", help="overwrite FILE (show, --example)")
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar and no summary")
 
@@ -78,7 +79,7 @@ def _problems(path, exc) -> int:
     for line in exc.problems:
         print(f"{path}: {line}", file=sys.stderr)
     print(f"{path}: {len(exc.problems)} problem{'s' if len(exc.problems) != 1 else ''}", file=sys.stderr)
-    return exits.USAGE
+    return exc.exit_status
 
 
 def _write(text: str, output, force: bool, what: str) -> int:
@@ -226,7 +227,8 @@ def _execute(spec, store, directory, args, run_campaign, summary_lines, write_re
               f"results in {directory}", file=sys.stderr)
     interrupted = False
     started = time.perf_counter()
-    previous_term = _terminate_as_interrupt()
+    terminated = []
+    previous_term = _terminate_as_interrupt(terminated)
     try:
         if todo:
             code, interrupted = _run_todo(spec, store, todo, args, workers, run_campaign, done)
@@ -248,16 +250,21 @@ def _execute(spec, store, directory, args, run_campaign, summary_lines, write_re
     if interrupted:
         print(f"mmgen campaign: interrupted: {len(rows)} of {len(runs)} runs stored in {directory}; "
               f"'mmgen campaign {args.items[0]} --output {directory} --resume' runs the rest", file=sys.stderr)
-        return INTERRUPTED
+        return exits.stopped_by(signal.SIGTERM) if terminated else INTERRUPTED
     if len(rows) < len(runs):
         print(f"mmgen campaign: error: {len(runs) - len(rows)} runs have no row", file=sys.stderr)
         return exits.ENVIRONMENT
     return exits.NOT_CONVERGED if any(r["status"] == "error" for r in rows) else exits.DONE
 
 
-def _terminate_as_interrupt():
-    """SIGTERM (a batch system's or kill's stop) ends the campaign like Ctrl-C: rows kept, report written."""
+def _terminate_as_interrupt(terminated: list):
+    """SIGTERM (a batch system's or kill's stop) ends the campaign like Ctrl-C: rows kept, report written.
+
+    It is noted in ``terminated`` for the exit status 143: the KeyboardInterrupt
+    it raises may come back as another one (a run's own interrupt) on its way up.
+    """
     def interrupt(signum, frame):
+        terminated.append(signum)
         raise KeyboardInterrupt
 
     return signal.signal(signal.SIGTERM, interrupt)
