@@ -653,9 +653,17 @@ def main(argv=None):
                 m.verdicts = verdicts
             finally:
                 target.write_bytes(original)
+            if args.json:       # after every mutant, so a run stopped early keeps what it decided
+                _write_json(args, relative, total, [d for d in mutants if d.verdicts], stages)
             print(f"#{m.ident} line {m.line} {m.operator} {m.original!r}->{m.replacement!r}: "
                   + " / ".join(f"{v['status']} ({v['tests']} tests, {v['seconds']:.0f} s{', ' + v['failed_test'] if v['failed_test'] else ''})"
                                for v in m.verdicts), flush=True)
+    print(json.dumps(_write_json(args, relative, total, mutants, stages) if args.json
+                     else _summary(args, relative, total, mutants, stages)), flush=True)
+    return 0
+
+
+def _summary(args, relative, total, mutants, stages) -> dict:
     summary = {"target": args.target, "file": relative, "mutants_total": total, "sampled": len(mutants),
                "seed": args.seed, "timeout_factor": args.timeout_factor, "retry_factor": args.retry_factor}
     for k, stage in enumerate(stages):
@@ -663,11 +671,14 @@ def main(argv=None):
         summary[stage.label] = {s: statuses.count(s) for s in ("killed", "timeout", "survived", "error")}
         summary[stage.label]["unreached"] = sum(m.verdicts[k]["failed_test"] == "no test runs this line"
                                                 for m in mutants)
-    print(json.dumps(summary), flush=True)
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"summary": summary, "mutants": [asdict(m) for m in mutants]}, indent=1))
-    return 0
+    return summary
+
+
+def _write_json(args, relative, total, mutants, stages) -> dict:
+    summary = _summary(args, relative, total, mutants, stages)
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps({"summary": summary, "mutants": [asdict(m) for m in mutants]}, indent=1))
+    return summary
 
 
 if __name__ == "__main__":
