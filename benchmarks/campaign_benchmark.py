@@ -124,7 +124,7 @@ def main(argv=None) -> int:
             for name, client in (("dask-2", clusters[2][1]), ("dask-1", clusters[1][1]), ("in-process", None)):
                 elapsed, rows = campaign_once(spec, work / name, client)
                 timings[name].append(elapsed)
-                rows_of[name] = rows
+                rows_of.setdefault(name, []).append(rows)
         for cluster, client in clusters.values():
             client.close()
             cluster.close()
@@ -142,15 +142,19 @@ def main(argv=None) -> int:
     #   scenario: making the random scenario (the builder checks its feasibility with the model)
     #   result:   the rest of run_one (simulate's result and its words, the row)
     #   campaign: everything outside run_one (Dask, pickling, the store, idle workers at the end)
+    # each share from one repeat's elapsed time and that repeat's own rows; the median over repeats
     part = {}
-    for name, rows in rows_of.items():
-        scenario = sum(r["build_time"] for r in rows) / runs
-        result = sum(r["run_time"] - r["build_time"] - r["wall_time"] for r in rows) / runs
-        campaign = (median[name] * workers[name] - sum(r["run_time"] for r in rows)) / runs
-        part[name] = {"scenario": scenario, "result": result, "campaign": campaign}
-    mean_integration = statistics.mean(r["wall_time"] for r in rows_of["in-process"])
+    for name, repeats in rows_of.items():
+        shares = {"scenario": [], "result": [], "campaign": []}
+        for elapsed, rows in zip(timings[name], repeats):
+            shares["scenario"].append(sum(r["build_time"] for r in rows) / runs)
+            shares["result"].append(sum(r["run_time"] - r["build_time"] - r["wall_time"] for r in rows) / runs)
+            shares["campaign"].append((elapsed * workers[name] - sum(r["run_time"] for r in rows)) / runs)
+        part[name] = {k: statistics.median(v) for k, v in shares.items()}
+    mean_integration = statistics.median(statistics.mean(r["wall_time"] for r in rows)
+                                         for rows in rows_of["in-process"])
     statuses = {}
-    for r in rows_of["in-process"]:
+    for r in rows_of["in-process"][-1]:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
 
     print(f"campaign: {runs} random (4,3,7,7) runs ({', '.join(f'{k} {v}' for k, v in statuses.items())}); "

@@ -128,6 +128,28 @@ def _handled() -> list[int]:
     return [s for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN]
 
 
+def _ignore_from_now(signals) -> None:
+    """Leave ``signals`` ignored, with none lost to a race on the way.
+
+    ``signal.signal`` runs the handlers of signals already caught before it
+    changes one, but a signal caught between that and the change finds
+    SIG_IGN, and CPython reports it as "OSError: Signal 2 ignored due to race
+    condition", with a traceback, on the way out of a command stopped cleanly
+    (the suite's storm of Ctrl-C hit it in one of four full runs).  Blocked meanwhile, such a
+    signal stays with the kernel and is dropped once unblocked.  (A Python
+    no-op handler instead would not do: at exit the interpreter resets its
+    handlers to the default, and the next Ctrl-C kills it.)
+    """
+    mask = getattr(signal, "pthread_sigmask", None)
+    previous = mask(signal.SIG_BLOCK, signals) if mask else None
+    try:
+        for s in signals:
+            signal.signal(s, signal.SIG_IGN)
+    finally:
+        if mask:
+            mask(signal.SIG_SETMASK, previous)
+
+
 @contextmanager
 def stop_on_signals(ignore_after: bool = False) -> Iterator[Received]:
     """SIGINT and SIGTERM stop the command as described above; yields the :class:`Received` record.
@@ -144,8 +166,11 @@ def stop_on_signals(ignore_after: bool = False) -> Iterator[Received]:
     try:
         yield received
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, signal.SIG_IGN if ignore_after and received.signal is not None else handler)
+        if ignore_after and received.signal is not None:
+            _ignore_from_now(list(previous))
+        else:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
 
 
 @contextmanager
