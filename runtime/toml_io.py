@@ -524,9 +524,14 @@ def _escape(text: str, newlines: bool = False) -> str:
     return "".join(out)
 
 
+def toml_string(text: str) -> str:
+    """``text`` as a TOML basic string, quotes included (every writer of TOML here uses it)."""
+    return '"' + _escape(text) + '"'
+
+
 def _toml_value(value) -> str:
     if isinstance(value, str):
-        return '"' + _escape(value) + '"'
+        return toml_string(value)
     array = np.asarray(value)
     if array.ndim == 0:
         item = array.item()

@@ -178,6 +178,16 @@ def test_names_and_descriptions_with_any_character_survive_the_file(code):
         assert (back.name, back.description) == (name, description)
 
 
+def test_a_tuned_campaign_file_keeps_any_text_it_carries():
+    """The fleet tuner writes the campaign back as TOML with the scenario writer's strings: JSON's
+    quoting (used before) writes a character beyond the BMP as a surrogate pair, which TOML refuses."""
+    from mmgen.runtime.tuning.fleet import toml_text
+
+    for text in ["smile \U0001F600", "a\x1bb\x7f", 'q"\\', "tab\tend"]:
+        data = {"description": text, "odd key": {"an odd key": text}}
+        assert tomllib.loads(toml_text(data)) == data
+
+
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(edits=st.lists(st.tuples(st.sampled_from(LEAVES), toml_values), min_size=1, max_size=3))
 def test_any_value_anywhere_is_a_scenario_or_one_line_problems(edits):

@@ -18,7 +18,6 @@ TUNED.toml is the campaign file with the tuned setting as one-value
 """
 from __future__ import annotations
 
-import json
 import os
 import sys
 import tomllib
@@ -26,6 +25,7 @@ from pathlib import Path
 
 from mmgen import exits
 
+from ..toml_io import toml_string
 from .space import FAMILIES, SearchSpace, TuningError, parse_space
 
 
@@ -37,7 +37,7 @@ def toml_text(data: dict) -> str:
         if isinstance(v, (int, float)):
             return repr(v) if isinstance(v, int) or v != int(v) or abs(v) > 1e15 else repr(float(v))
         if isinstance(v, str):
-            return json.dumps(v)
+            return toml_string(v)
         if isinstance(v, list):
             return "[" + ", ".join(value(x) for x in v) + "]"
         if isinstance(v, dict):
@@ -45,7 +45,7 @@ def toml_text(data: dict) -> str:
         raise TypeError(f"cannot write {type(v).__name__} as TOML")
 
     def key(k):
-        return k if k.replace("_", "").replace("-", "").isalnum() else json.dumps(k)
+        return k if k.replace("_", "").replace("-", "").isalnum() else toml_string(k)
 
     lines = [f"{key(k)} = {value(v)}" for k, v in data.items() if not isinstance(v, dict)]
     for name, table in data.items():
