@@ -46,6 +46,7 @@ stops such a command as usual.
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from contextlib import contextmanager
 from typing import Iterator
@@ -129,25 +130,29 @@ def _handled() -> list[int]:
 
 
 def _ignore_from_now(signals) -> None:
-    """Leave ``signals`` ignored, with none lost to a race on the way.
+    """Leave ``signals`` ignored, and drop CPython's report of one caught on the way.
 
-    ``signal.signal`` runs the handlers of signals already caught before it
-    changes one, but a signal caught between that and the change finds
-    SIG_IGN, and CPython reports it as "OSError: Signal 2 ignored due to race
+    A signal caught by the C handler just before the handler changes to
+    SIG_IGN finds SIG_IGN when its turn comes, and CPython reports it through
+    ``sys.unraisablehook`` as "OSError: Signal 2 ignored due to race
     condition", with a traceback, on the way out of a command stopped cleanly
-    (the suite's storm of Ctrl-C hit it in one of four full runs).  Blocked meanwhile, such a
-    signal stays with the kernel and is dropped once unblocked.  (A Python
-    no-op handler instead would not do: at exit the interpreter resets its
-    handlers to the default, and the next Ctrl-C kills it.)
+    (the suite's storm of Ctrl-C hit it in one of four full runs).  Ignoring it
+    is what the command wants, so that report, and only it, is dropped.
+    Blocking the signals meanwhile would not do: the mask is per thread, and
+    another thread catches them.  Nor would a Python no-op handler instead of
+    SIG_IGN: at exit the interpreter resets its handlers to the default, and
+    the next Ctrl-C kills it.
     """
-    mask = getattr(signal, "pthread_sigmask", None)
-    previous = mask(signal.SIG_BLOCK, signals) if mask else None
-    try:
-        for s in signals:
-            signal.signal(s, signal.SIG_IGN)
-    finally:
-        if mask:
-            mask(signal.SIG_SETMASK, previous)
+    reports = {f"Signal {int(s)} ignored due to race condition" for s in signals}
+    previous_hook = sys.unraisablehook
+
+    def hook(unraisable):
+        if not (isinstance(unraisable.exc_value, OSError) and str(unraisable.exc_value) in reports):
+            previous_hook(unraisable)
+
+    sys.unraisablehook = hook
+    for s in signals:
+        signal.signal(s, signal.SIG_IGN)
 
 
 @contextmanager
