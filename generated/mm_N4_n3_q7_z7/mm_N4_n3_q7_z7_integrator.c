@@ -650,17 +650,36 @@ static double located_value(double theta, double t, double h, const double *rest
     return w->located[e];
 }
 
-/* Brent's minimisation (golden section with parabolic steps) of entry e
- * along the interpolant over [a, b], starting at guess; returns the best theta. */
-static double search_minimum(int e, double a, double b, double guess, double t, double h,
-    const double *restrict x, const double *restrict p, const scratch *w,
-    mm_N4_n3_q7_z7_extrema *extrema, mm_N4_n3_q7_z7_integrator_status *status)
+/* A function of the step fraction that a search minimises. */
+typedef double (*step_function)(double theta, void *context);
+
+/* What a search of entry e along a step's interpolant evaluates. */
+typedef struct {
+    double t, h;
+    const double *x, *p;
+    const scratch *w;
+    mm_N4_n3_q7_z7_extrema *extrema;
+    mm_N4_n3_q7_z7_integrator_status *status;
+    int e;
+} located_entry;
+
+static double located_entry_value(double theta, void *context)
+{
+    const located_entry *c = (const located_entry *)context;
+    return located_value(theta, c->t, c->h, c->x, c->p, c->w, c->extrema, c->status, c->e);
+}
+
+/* Brent's minimisation (golden section with parabolic steps) of f over
+ * [a, b], starting at guess, with EXTREMA_EVALUATIONS evaluations at most,
+ * all inside [a, b]; returns the best theta.  The objective is a callback so
+ * that the search can be tested on functions with known minima. */
+static double brent_minimum(step_function f, void *context, double a, double b, double guess)
 {
     const double golden = 0.3819660112501051;
     double v, wv, xv, fv, fw, fx, d = 0.0, step = 0.0;
     int it;
     xv = wv = v = guess;
-    fx = fw = fv = located_value(xv, t, h, x, p, w, extrema, status, e);
+    fx = fw = fv = f(xv, context);
     for (it = 1; it < MM_N4_N3_Q7_Z7_EXTREMA_EVALUATIONS; ++it) {
         double middle = 0.5 * (a + b), tol = MM_N4_N3_Q7_Z7_EXTREMA_TOLERANCE, u, fu;
         if (fabs(xv - middle) <= 2.0 * tol - 0.5 * (b - a)) {
@@ -690,7 +709,7 @@ static double search_minimum(int e, double a, double b, double guess, double t, 
             d = golden * step;
         }
         u = fabs(d) >= tol ? xv + d : xv + (d > 0.0 ? tol : -tol);
-        fu = located_value(u, t, h, x, p, w, extrema, status, e);
+        fu = f(u, context);
         if (fu <= fx) {
             if (u >= xv) a = xv; else b = xv;
             v = wv; fv = fw;
@@ -767,6 +786,40 @@ static int hermite_minimum(double f0, double d0, double f1, double d1, double *t
     return found;
 }
 
+/* What account_step does with one entry over a step of size h: f0, f1 its
+ * values at the ends, r0, r1 their time derivatives, running the run's
+ * minimum so far (the step's end included).  DIP_NONE, or the interior
+ * minimiser theta of the entry's cubic Hermite model and the model's value
+ * there (bottom) with DIP_SHALLOW (take theta: one evaluation) or DIP_SEARCH
+ * (a Brent search over [lo, hi], theta +- EXTREMA_BRACKET inside [0, 1]). */
+enum { DIP_NONE = 0, DIP_SHALLOW = 1, DIP_SEARCH = 2 };
+
+static int plan_dip(double f0, double r0, double f1, double r1, double h, double running,
+    double *theta, double *bottom, double *lo, double *hi)
+{
+    double ends, gain;
+    /* an interior minimum needs the entry falling at the start or rising at the end */
+    if (!(r0 < 0.0 || r1 > 0.0) || !hermite_minimum(f0, h * r0, f1, h * r1, theta, bottom)) {
+        return DIP_NONE;
+    }
+    ends = f0 < f1 ? f0 : f1;
+    gain = ends - *bottom;
+    /* not searched: a dip too shallow to matter at the reported precision,
+     * or one that stays above the running minimum even if it were
+     * EXTREMA_DEPTH times deeper than the model predicts */
+    if (!(gain > MM_N4_N3_Q7_Z7_EXTREMA_GAIN * fabs(ends))
+        || !(*bottom - (MM_N4_N3_Q7_Z7_EXTREMA_DEPTH - 1.0) * gain <= running)) {
+        return DIP_NONE;
+    }
+    if (gain < MM_N4_N3_Q7_Z7_EXTREMA_SHALLOW * fabs(ends)) {
+        /* a shallow dip: the model's minimiser is close enough */
+        return DIP_SHALLOW;
+    }
+    *lo = *theta > MM_N4_N3_Q7_Z7_EXTREMA_BRACKET ? *theta - MM_N4_N3_Q7_Z7_EXTREMA_BRACKET : 0.0;
+    *hi = *theta < 1.0 - MM_N4_N3_Q7_Z7_EXTREMA_BRACKET ? *theta + MM_N4_N3_Q7_Z7_EXTREMA_BRACKET : 1.0;
+    return DIP_SEARCH;
+}
+
 /* Folds an accepted step [t, t + h] into the extrema: its end point, then a
  * Brent search along the interpolant for every entry whose cubic Hermite
  * model (values and rates at both ends) has an interior minimum deep enough
@@ -781,26 +834,15 @@ static void account_step(double t, double h, const double *restrict x, const dou
     int e;
     lower_extrema(extrema, f1, t + h);
     for (e = 0; e < NE; ++e) {
-        double theta = 0.0, bottom = 0.0, ends, gain, before, best;
-        /* an interior minimum needs the entry falling at the start or rising at the end */
-        if (!(r0[e] < 0.0 || r1[e] > 0.0)
-            || !hermite_minimum(f0[e], h * r0[e], f1[e], h * r1[e], &theta, &bottom)) {
-            continue;
-        }
-        ends = f0[e] < f1[e] ? f0[e] : f1[e];
-        gain = ends - bottom;
-        /* not searched: a dip too shallow to matter at the reported precision,
-         * or one that stays above the running minimum even if it were
-         * EXTREMA_DEPTH times deeper than the model predicts */
-        if (!(gain > MM_N4_N3_Q7_Z7_EXTREMA_GAIN * fabs(ends))
-            || !(bottom - (MM_N4_N3_Q7_Z7_EXTREMA_DEPTH - 1.0) * gain <= extrema->value[e])) {
+        double theta = 0.0, bottom = 0.0, lo = 0.0, hi = 1.0, before, best;
+        int plan = plan_dip(f0[e], r0[e], f1[e], r1[e], h, extrema->value[e], &theta, &bottom, &lo, &hi);
+        if (plan == DIP_NONE) {
             continue;
         }
         before = extrema->value[e];
         ++status->searches;
-        if (gain < MM_N4_N3_Q7_Z7_EXTREMA_SHALLOW * fabs(ends)) {
-            /* a shallow dip: the model's minimiser is close enough, one evaluation there,
-             * which also gives its row */
+        if (plan == DIP_SHALLOW) {
+            /* one evaluation at the model's minimiser, which also gives its row */
             double lyapunov, clearance[NF];
             interpolate(theta, h, x, w, 0, NX, w->interpolated);
             mm_N4_n3_q7_z7_evaluate(w->interpolated, p, w->rate, w->gradient, w->controls, NULL, &lyapunov,
@@ -817,9 +859,16 @@ static void account_step(double t, double h, const double *restrict x, const dou
             }
             continue;
         } else {
-            best = search_minimum(e, theta > MM_N4_N3_Q7_Z7_EXTREMA_BRACKET ? theta - MM_N4_N3_Q7_Z7_EXTREMA_BRACKET : 0.0,
-                                  theta < 1.0 - MM_N4_N3_Q7_Z7_EXTREMA_BRACKET ? theta + MM_N4_N3_Q7_Z7_EXTREMA_BRACKET : 1.0,
-                                  theta, t, h, x, p, w, extrema, status);
+            located_entry entry;
+            entry.t = t;
+            entry.h = h;
+            entry.x = x;
+            entry.p = p;
+            entry.w = w;
+            entry.extrema = extrema;
+            entry.status = status;
+            entry.e = e;
+            best = brent_minimum(located_entry_value, &entry, lo, hi, theta);
         }
         if (steps && extrema->value[e] < before && rows < MM_N4_N3_Q7_Z7_LOCATED_ROWS
             && steps->count < steps->capacity) {
@@ -1176,3 +1225,26 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
     }
     return status->code;
 }
+
+#ifdef MMGEN_INTEGRATOR_TESTING
+/* Test-only entry points (declared in mm_N4_n3_q7_z7_integrator.h under the same
+ * macro): the static search functions, called by tests/test_integrator_search.py
+ * against closed forms.  A normal build has none of them. */
+int mm_N4_n3_q7_z7_testing_hermite_minimum(double f0, double d0, double f1, double d1, double *theta,
+    double *value)
+{
+    return hermite_minimum(f0, d0, f1, d1, theta, value);
+}
+
+int mm_N4_n3_q7_z7_testing_plan_dip(double f0, double r0, double f1, double r1, double h, double running,
+    double *theta, double *bottom, double *lo, double *hi)
+{
+    return plan_dip(f0, r0, f1, r1, h, running, theta, bottom, lo, hi);
+}
+
+double mm_N4_n3_q7_z7_testing_brent_minimum(double (*f)(double theta, void *context), void *context,
+    double a, double b, double guess)
+{
+    return brent_minimum(f, context, a, b, guess);
+}
+#endif

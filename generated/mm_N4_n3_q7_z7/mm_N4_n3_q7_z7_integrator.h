@@ -73,7 +73,12 @@
  * MM_N4_N3_Q7_Z7_NEED_ROOM means a buffer has fewer free rows than the next step may
  * write (status.samples_needed, status.steps_needed): copy the rows out and
  * reset count to 0, or provide larger buffers, then call again; the run goes
- * on exactly as if the buffers had been large enough.  The state x, the
+ * on exactly as if the buffers had been large enough.  It is returned only
+ * while a buffer lacks those rows, and RUNNING only after at least one step
+ * attempt (status.attempts grew): a caller that sees NEED_ROOM with the rows
+ * already free, or RUNNING with attempts unchanged, has met a fault of the
+ * library and should stop instead of calling again, which would loop forever
+ * (the Python binding raises IntegratorFault).  The state x, the
  * status and the extrema must be passed unchanged between calls; the work
  * array is scratch.
  * Reentrant: no globals, no allocation; one work array per thread.
@@ -252,6 +257,21 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
     mm_N4_n3_q7_z7_integrator_status *status, double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT p,
     long budget, mm_N4_n3_q7_z7_samples *samples, mm_N4_n3_q7_z7_samples *steps,
     mm_N4_n3_q7_z7_extrema *extrema, double *MM_N4_N3_Q7_Z7_RESTRICT work);
+
+#ifdef MMGEN_INTEGRATOR_TESTING
+/* Test-only entry points, compiled only with -DMMGEN_INTEGRATOR_TESTING (not
+ * part of the API; tests/test_integrator_search.py calls them):
+ * the interior local minimum of the cubic Hermite interpolant on [0, 1] of
+ * (f0, d0), (f1, d1) (returns 1, its theta and value, or 0); what a step
+ * does with one EXTREMA entry (0 nothing, 1 one evaluation at theta, 2 a
+ * Brent search over [lo, hi]); and the Brent search of f over [a, b]. */
+int mm_N4_n3_q7_z7_testing_hermite_minimum(double f0, double d0, double f1, double d1, double *theta,
+    double *value);
+int mm_N4_n3_q7_z7_testing_plan_dip(double f0, double r0, double f1, double r1, double h, double running,
+    double *theta, double *bottom, double *lo, double *hi);
+double mm_N4_n3_q7_z7_testing_brent_minimum(double (*f)(double theta, void *context), void *context,
+    double a, double b, double guess);
+#endif
 
 #ifdef __cplusplus
 }

@@ -18,7 +18,8 @@ processes it starts.  The trace is cached under tests/mutation/.traces by the co
 package, the pool and the helpers.  A mutant then runs, with ``pytest -x``, only the tests that
 passed cleanly and executed its line (the statement holding it; a mutant in code that runs on
 import, or in the C template, runs every test that reaches the file, for the template every test
-that drives the compiled integrator through runtime/c_integrator.py).  A mutant no test reaches
+that drives the compiled integrator through runtime/c_integrator.py, and those of COMPILES_TEMPLATE,
+which compile it themselves).  A mutant no test reaches
 survives without a run.  Its timeout is --timeout-factor times those tests' clean time (each
 shared set-up counted once) plus STARTUP seconds; a mutant that times out is run once more with
 the factor times --retry-factor, and only then counted as a timeout (never as killed).
@@ -72,12 +73,15 @@ TARGETS = {
 }
 # A C template has no lines a Python tracer sees: a test runs the integrator when it runs its ctypes driver.
 TRACED_AS = {"templates/integrator.c.j2": "runtime/c_integrator.py"}
+# Test files that compile the template themselves and call it without the ctypes driver (every passing
+# test of theirs runs on a template mutant too).
+COMPILES_TEMPLATE = {"templates/integrator.c.j2": ["test_integrator_search.py"]}
 TRACED_FILES = sorted({TRACED_AS.get(f, f) for f in TARGETS.values()})
 # The test files traced (the suite less: test_generated.py compares generated/ byte for byte and would kill every
 # change to the model or the templates without saying anything about behaviour; the campaign, tuning and README
 # tests run whole campaigns and the README's programs, minutes each, through the same simulate and result code).
 POOL = ["test_oracle.py", "test_derivative.py", "test_verify.py", "test_scenario.py", "test_scenario_rules.py",
-        "test_result_roundtrip.py", "test_integrator_rules.py", "test_simulate.py", "test_plots.py",
+        "test_result_roundtrip.py", "test_integrator_rules.py", "test_integrator_search.py", "test_simulate.py", "test_plots.py",
         "test_generator.py", "test_runtime_layout.py", "test_nonfinite.py", "test_shape_bounds.py",
         "test_hardening_runtime.py", "test_embedding.py", "test_paper_scenario.py", "test_library_checks.py",
         "test_progress.py", "test_solver_threads.py", "test_build_cache.py"]
@@ -615,6 +619,8 @@ def main(argv=None):
             tests_dir = tests_dir.resolve()
             found = trace(pkg, tests_dir, scratch, args.trace_cache, label, args.pool)
             reaching = found.reaching(TRACED_AS.get(relative, relative))
+            reaching += [t for t in found.order if found.tests[t]["outcome"] == "passed" and t not in reaching
+                         and t.split("::")[0] in COMPILES_TEMPLATE.get(relative, [])]
             stages.append(Stage(label, tests_dir, found, reaching))
             print(f"{label}: {len(reaching)} tests run {TRACED_AS.get(relative, relative)} "
                   f"({found.estimate(reaching):.0f} s cleanly)", flush=True)
