@@ -80,6 +80,10 @@ def _names(function) -> dict:
     return names
 
 
+class IntegratorFault(RuntimeError):
+    """The compiled integrator broke its calling contract (a bug in the library, not in the input)."""
+
+
 class RowBuffer:
     """Caller-owned rows for the C integrator, drained into chunks on demand."""
 
@@ -151,6 +155,28 @@ class CIntegrator:
         self.work_size = int(work_size())
         self.extrema_size = extrema_size(shape)
 
+    def _check_progress(self, code, status, attempts, samples, steps):
+        """The watchdog of the call loop: a call that returns RUNNING or NEED_ROOM must have moved.
+
+        NEED_ROOM asks for free rows the buffers lack; asking for rows they already have would
+        be asked again on every call, and RUNNING without a step attempt would repeat too: both
+        are a fault of the library, raised instead of looping forever.
+        """
+        library = self.solver.library_path
+        if code == self.code["need_room"]:
+            lacking = _free(samples) < status.samples_needed or (steps is not None
+                                                                  and _free(steps) < status.steps_needed)
+            if not lacking:
+                free = f"{_free(samples)} free sample rows" + (
+                    f" and {_free(steps)} free step rows" if steps is not None else "")
+                raise IntegratorFault(
+                    f"internal error in {library}: the integrator asked for room (NEED_ROOM: "
+                    f"{status.samples_needed} sample rows, {status.steps_needed} step rows) with {free} "
+                    f"at t = {status.t:.17g}; calling it again would loop forever")
+        elif status.attempts <= attempts:
+            raise IntegratorFault(f"internal error in {library}: the integrator returned RUNNING without "
+                                  f"a step attempt at t = {status.t:.17g}; calling it again would loop forever")
+
     def settings(self, scenario, lyapunov_rtol, max_step=0.0):
         s = scenario.settings
         c = self.Settings()
@@ -197,10 +223,13 @@ class CIntegrator:
             running = (self.code["running"], self.code["need_room"])
             try:
                 while True:
+                    attempts = status.attempts
                     code = self._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p),
                                            chunk_steps, ctypes.byref(samples.struct),
                                            ctypes.byref(steps.struct) if account else None,
                                            ctypes.byref(extrema) if account else None, ptr(work))
+                    if code in running:
+                        self._check_progress(code, status, attempts, samples, steps if account else None)
                     if code == self.code["need_room"]:
                         samples.drain(int(status.samples_needed))
                         steps.drain(int(status.steps_needed))
@@ -244,6 +273,10 @@ class CIntegrator:
                    extrema_value=extrema_value, extrema_time=extrema_time, extrema_index=extrema_index,
                    lyapunov_start=float(status.lyapunov_start),
                    largest_rise=float(status.largest_rise) if status.accepted else 0.0)
+
+
+def _free(buffer: RowBuffer) -> int:
+    return int(buffer.struct.capacity - buffer.struct.count)
 
 
 def _sample_row(solver, shape, x, p, t) -> dict:

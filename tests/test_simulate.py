@@ -741,6 +741,68 @@ def test_output_chunks_and_row_growth_do_not_change_the_run(small, solver_dir, m
     assert far.status == "arrived" and len(far.t) == len(reference.t)
 
 
+def misbehaving_library(integrator, fault, after=2):
+    """integrator._integrate that works for ``after`` calls, then keeps breaking its contract:
+    "room": NEED_ROOM for one row while the buffers have more; "stall": RUNNING without a step attempt.
+    A driver without a watchdog would call it forever: past 1000 calls the test fails instead."""
+    real, calls = integrator._integrate, []
+    need_room, running = integrator.code["need_room"], integrator.code["running"]
+
+    def integrate(settings, status, x, p, budget, samples, steps, extrema, work):
+        calls.append(1)
+        assert len(calls) < 1000, "the driver kept calling a library that made no progress"
+        if len(calls) <= after:
+            return real(settings, status, x, p, budget, samples, steps, extrema, work)
+        status._obj.samples_needed, status._obj.steps_needed = 1, 1
+        status._obj.code = need_room if fault == "room" else running
+        return status._obj.code
+
+    integrator._integrate = integrate
+    return calls
+
+
+@pytest.mark.parametrize("fault, message", [
+    ("room", r"internal error in .*: the integrator asked for room \(NEED_ROOM: 1 sample rows, 1 step rows\) "
+             r"with \d+ free sample rows( and \d+ free step rows)? at t = .*; calling it again would loop forever"),
+    ("stall", r"internal error in .*: the integrator returned RUNNING without a step attempt at t = .*; "
+              r"calling it again would loop forever")])
+@pytest.mark.parametrize("account", [True, False])
+def test_a_library_that_makes_no_progress_is_an_internal_error_not_an_endless_loop(small, solver_dir, fault,
+                                                                                   message, account):
+    from mmgen.runtime.c_integrator import IntegratorFault
+
+    scenario, _ = small
+    integrator = sim.CIntegrator(sim.load_solver(scenario.shape, solver_dir), scenario.shape)
+    calls = misbehaving_library(integrator, fault)
+    with pytest.raises(IntegratorFault, match=message):
+        integrator.run(scenario, chunk_steps=5, account=account)
+    assert len(calls) == 3                 # the first call that made no progress
+
+
+def test_need_room_that_the_buffers_lack_is_drained_and_the_run_goes_on(small, solver_dir):
+    """The watchdog's other side: a library that asks for more rows than the buffers have free
+    (here: as many as they hold, after real progress) is served, not stopped."""
+    scenario, reference = small
+    integrator = sim.CIntegrator(sim.load_solver(scenario.shape, solver_dir), scenario.shape)
+    real, asked = integrator._integrate, []
+
+    def integrate(settings, status, x, p, budget, samples, steps, extrema, work):
+        code = real(settings, status, x, p, budget, samples, steps, extrema, work)
+        if code == integrator.code["running"] and not asked:
+            # ask once for a full buffer: a legitimate request (the room is not there yet)
+            asked.append(samples._obj.capacity)
+            status._obj.samples_needed = samples._obj.capacity - samples._obj.count + 1
+            status._obj.steps_needed = 2
+            status._obj.code = integrator.code["need_room"]
+            return status._obj.code
+        return code
+
+    integrator._integrate = integrate
+    run = integrator.run(scenario, chunk_steps=5)
+    assert asked and run.outcome == "arrived"
+    np.testing.assert_array_equal(run.states, reference.states)
+
+
 def test_a_run_cut_by_the_end_time_says_time_limit(solver_dir, tmp_path):
     proc = run_mmgen("simulate", "--end-time", "12", "--output", tmp_path / "cut.npz", "--solver-dir", solver_dir,
                      cwd=tmp_path)
