@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import math
 import re
+from dataclasses import fields
 
 import numpy as np
 import pytest
@@ -138,6 +139,37 @@ def test_base_document_loads_with_the_values_written():
     np.testing.assert_array_equal(scenario.initial_state[:9], [4.0, 3.0, 0.0, 0.0, math.pi / 2, 0, 0, 0, 0])
     np.testing.assert_array_equal(scenario.target_radius, [0.2, 0.2])
     assert scenario.settings == RunSettings(end_time=50.0)
+
+
+def documented_run_defaults() -> dict:
+    """The README's table of [run] keys: key -> default (None where it says none)."""
+    from conftest import REPO
+
+    lines = (REPO / "README.md").read_text(encoding="utf-8").splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("| `[run]` key | default |"))
+    table = {}
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        key, default = (cell.strip() for cell in line.strip("|").split("|")[:2])
+        table[key.strip("`")] = None if default == "none" else float(default)
+    return table
+
+
+def test_the_run_defaults_are_the_documented_ones():
+    """A scenario that leaves a [run] key out runs with the README's default for it (the README is the
+    reference: a changed default in RunSettings must change the documentation too)."""
+    documented = documented_run_defaults()
+    assert set(documented) == {f.name for f in fields(RunSettings)} | {"target_radius"}
+    scenario = scenario_from_toml(to_toml(edited(**{"run.end_time": DELETE})))   # only target_radius given
+    assert "target_radius" in base_document()["run"] and len(base_document()["run"]) == 2
+    for name, value in documented.items():
+        if name != "target_radius":
+            assert getattr(scenario.settings, name) == value, name
+            assert getattr(RunSettings(), name) == value, name
+    # "none": a file without any target radius is refused (the rule's own test has the message)
+    with pytest.raises(ScenarioError):
+        scenario_from_toml(to_toml(edited(**{"run.target_radius": DELETE})))
 
 
 @pytest.mark.parametrize("make", [paper_scenario, lambda: random_scenario(mmgen.Shape(3, 2, 2, 4), 7),
