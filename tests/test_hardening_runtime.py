@@ -610,17 +610,23 @@ def _unreadable(tmp_path, how) -> Path:
 
 
 @pytest.mark.parametrize("how", ["mode 000", "an I/O error"])
-@pytest.mark.parametrize("command", ["simulate", "scenario --check", "campaign", "campaign base"])
+@pytest.mark.parametrize("command", ["simulate", "scenario --check", "campaign", "campaign base",
+                                     "tune", "tune --campaign", "tune --campaign base"])
 def test_an_input_that_cannot_be_read_is_named_and_exit_3(tmp_path, solver_dir, how, command):
     unreadable = _unreadable(tmp_path, how)
-    if command == "campaign base":
+    if command in ("campaign base", "tune --campaign base"):
         (tmp_path / "c.toml").write_text(f'name = "c"\n[base]\nscenario = "{unreadable}"\n')
-        args, what = ["campaign", tmp_path / "c.toml", "-o", tmp_path / "out"], "scenario"
+        args, what = [*command.split()[:-1], tmp_path / "c.toml"], "scenario"
         shown = f"{tmp_path / 'c.toml'}: "
-    elif command == "campaign":
-        args, what, shown = ["campaign", unreadable, "-o", tmp_path / "out"], "campaign", f"{unreadable}: "
+    elif command in ("campaign", "tune --campaign"):
+        args, what, shown = [*command.split(), unreadable], "campaign", f"{unreadable}: "
     else:
         args, what, shown = [*command.split(), unreadable], "scenario", ""
+    if command.startswith("tune"):
+        args += ["-o", tmp_path / "out.toml"]
+        shown = "mmgen tune: error: " + (shown or f"{unreadable}: ")
+    elif command.startswith("campaign"):
+        args += ["-o", tmp_path / "out"]
     proc = run_mmgen(*args, "--solver-dir", solver_dir, cwd=tmp_path) if command == "simulate" else \
         run_mmgen(*args, cwd=tmp_path)
     assert proc.returncode == 3, proc.stderr

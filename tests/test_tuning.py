@@ -325,6 +325,7 @@ def test_cli_budget_one_keeps_the_given_weights_exactly(stalling, stalling_file,
     ("[tuning]\nbeta = [10.0, 1.0]\n", [], "[tuning] beta: expected low <= high, got [10, 1]"),
     ("[tuning]\nwho = 1\n", [], "unknown key 'who'"),
     ("[workspace]\nsize = [1.0]\n", [], "not valid TOML"),
+    ("deep = " + "[" * 5000 + "]" * 5000 + "\n", [], "nested too deeply"),      # tomllib's RecursionError
     ("missing", [], "does not exist"),
     ("vmax = 5.0", [], "[limits] vmax: expected a number > 0, got -5"),
     (None, ["--train", "3"], "--train goes with --campaign"),

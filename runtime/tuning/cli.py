@@ -11,7 +11,7 @@ where it stopped.  Ctrl-C writes the best setting found so far.
 
 Exit status: 0 the tuned scenario brings every robot home (a fleet: every
 training layout), 1 the best setting found does not, 2 bad input, 3 a file
-that cannot be written or a cluster that cannot be reached, 130 interrupted
+that is there but cannot be read, or cannot be written, or a cluster that cannot be reached, 130 interrupted
 (the best so far is written).
 """
 from __future__ import annotations
@@ -76,11 +76,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--quiet", "-q", action="store_true", help="print only errors")
 
 
-def _fail(problems, source=None) -> int:
+def _fail(problems, source=None, status: int = exits.USAGE) -> int:
+    """Print each problem on its own line; ``status``: a file that is there but cannot be read is the
+    environment's fault (exit 3, as every other command says it), the rest is bad input (exit 2)."""
     prefix = f"{source}: " if source else ""
     for line in problems:
         print(f"mmgen tune: error: {prefix}{line}", file=sys.stderr)
-    return exits.USAGE
+    return status
 
 
 def read_scenario_file(path: Path):
@@ -88,18 +90,25 @@ def read_scenario_file(path: Path):
     import tomllib
 
     from mmgen.runtime.scenario import ScenarioError
-    from mmgen.runtime.toml_io import parse_scenario
+    from mmgen.runtime.toml_io import (MAX_NESTING, _nesting_problem, decode_scenario, parse_scenario,
+                                       read_scenario_bytes)
 
     from .space import TuningError, parse_space
 
+    # read as `mmgen simulate` reads it, so the same file gets the same line and exit status (3 when
+    # it is there but cannot be read); the problems go without the path, which _fail puts in front
     try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise ScenarioError([f"cannot read the scenario file: {exc.strerror}"]) from None
-    except UnicodeDecodeError:
-        raise ScenarioError(["not a text file"]) from None
+        data = tomllib.loads(decode_scenario(read_scenario_bytes(path)))
+    except ScenarioError as exc:
+        raise ScenarioError(exc.problems, exit_status=exc.exit_status) from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"not valid TOML: {exc}"]) from None
+    except RecursionError:
+        raise ScenarioError([f"not valid TOML here: arrays or inline tables nested too deeply (a scenario "
+                             f"nests at most {MAX_NESTING} levels)"]) from None
+    problem = _nesting_problem(data)
+    if problem:
+        raise ScenarioError([problem])
     table = data.pop("tuning", None)
     problems = []
     scenario = space = None
@@ -306,7 +315,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
     try:
         scenario, space, table = read_scenario_file(source)
     except (ScenarioError, TuningError) as exc:
-        return _fail(exc.problems, str(source))
+        return _fail(exc.problems, str(source), getattr(exc, "exit_status", exits.USAGE))
     failed = prepare_report(report, args)
     if failed is not None:
         return failed

@@ -122,7 +122,7 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
     try:
         spec = read_campaign(source)
     except CampaignError as exc:
-        return _fail(exc.problems, str(source))
+        return _fail(exc.problems, str(source), exc.exit_status)
     runs = spec.runs()
     train_count = args.train if args.train is not None else len(runs) // 2
     if len(runs) < 2 or train_count >= len(runs):
