@@ -86,7 +86,9 @@ POOL = ["test_oracle.py", "test_derivative.py", "test_verify.py", "test_scenario
         "test_hardening_runtime.py", "test_embedding.py", "test_paper_scenario.py", "test_library_checks.py",
         "test_progress.py", "test_solver_threads.py", "test_build_cache.py"]
 # a test that sends Ctrl-C after a fixed sleep: on a loaded machine it fails with no mutant at all
-DESELECT = ["test_simulate.py::test_command_ctrl_c_writes_the_run_so_far"]
+DESELECT = ["test_simulate.py::test_command_ctrl_c_writes_the_run_so_far",
+            # it sends SIGTERM to its own process; under the tracer it fails and ends the pytest session
+            "test_hardening_runtime.py::test_stop_on_signals_raises_terminated_for_sigterm_and_records_the_rest"]
 # seconds a pytest run takes before its first test (interpreter, sympy, casadi, collection), added to each timeout
 STARTUP = 30.0
 
@@ -399,13 +401,39 @@ def trace(pkg: Path, tests_dir: Path, scratch: Path, cache: Path, label: str, po
     env["MMGEN_TRACE_DATA"] = str(work / "lines")
     env["MMGEN_TRACE_MAP"] = str(work / "map.json")
     pool = [name for name in pool if (tests_dir / name.split("::")[0]).exists()]
-    args = _pytest(tests_dir, scratch) + ["-p", "tracer"] + pool + [f"--deselect={d}" for d in DESELECT]
+    groups = {}
+    for name in pool:
+        groups.setdefault(name.split("::")[0], []).append(name)
+    # one pytest process per test file: a test that ends its session (a signal test gone wrong ends it as
+    # "interrupted") then costs only the rest of its own file, and the files after it are still traced
     started = time.perf_counter()
-    proc = subprocess.run(args, cwd=tests_dir, env=env, capture_output=True, text=True)
+    maps = []
+    for k, (filename, names) in enumerate(groups.items()):
+        env["MMGEN_TRACE_MAP"] = str(work / f"map-{k}.json")
+        env["MMGEN_TRACE_TAG"] = str(k)
+        args = _pytest(tests_dir, scratch) + ["-p", "tracer"] + names + [f"--deselect={d}" for d in DESELECT]
+        proc = subprocess.run(args, cwd=tests_dir, env=env, capture_output=True, text=True)
+        if not Path(env["MMGEN_TRACE_MAP"]).exists():
+            raise SystemExit(f"{label}: the trace run of {filename} left no map (pytest exit {proc.returncode}):\n"
+                             f"{proc.stdout[-3000:]}")
+        if proc.returncode not in (0, 1, 5):
+            print(f"{label}: warning: tracing {filename} ended with pytest exit {proc.returncode} (its tests "
+                  f"after that point are not traced): {proc.stdout.strip().splitlines()[-1:]}", flush=True)
+        maps.append(json.loads(Path(env["MMGEN_TRACE_MAP"]).read_text()))
     seconds = time.perf_counter() - started
-    if not (work / "map.json").exists():
-        raise SystemExit(f"{label}: the trace run left no map (pytest exit {proc.returncode}):\n{proc.stdout[-3000:]}")
-    record = _combine_trace(scratch, pkg, tests_dir, json.loads((work / "map.json").read_text()), traced)
+    merged = {"tests": {}, "uses": {}, "build_seconds": {}, "fixture_seconds": {}}
+    for record in maps:
+        merged["tests"].update(record["tests"])
+        merged["fixture_seconds"].update(record["fixture_seconds"])
+        for context, used in record["uses"].items():
+            merged["uses"][context] = sorted(set(merged["uses"].get(context, [])) | set(used))
+        for context, value in record["build_seconds"].items():
+            merged["build_seconds"][context] = merged["build_seconds"].get(context, 0.0) + value
+    record = _combine_trace(scratch, pkg, tests_dir, merged, traced)
+    traced_files = {n.split("::")[0] for n in record["tests"]}
+    untraced = [f for f in groups if f not in traced_files]
+    if untraced:
+        print(f"{label}: warning: no test of {untraced} was traced", flush=True)
     failed = [n for n, e in record["tests"].items() if e["outcome"] == "failed"]
     print(f"{label}: traced {len(record['tests'])} tests of {pool} in {seconds:.0f} s"
           + (f"; failing cleanly, never selected: {failed}" if failed else ""), flush=True)
@@ -465,7 +493,7 @@ def _environment(pkg: Path, tests_dir: Path, scratch: Path) -> dict:
     env["PYTHONPATH"] = str(pkg) + os.pathsep + str(tests_dir)
     env["MMGEN_CACHE_DIR"] = str(scratch / "cache")
     env["PYTHONDONTWRITEBYTECODE"] = "1"
-    for name in ("MMGEN_TRACE_CONTEXT", "MMGEN_TRACE_DATA", "MMGEN_TRACE_INCLUDE", "MMGEN_TRACE_MAP"):
+    for name in ("MMGEN_TRACE_CONTEXT", "MMGEN_TRACE_DATA", "MMGEN_TRACE_INCLUDE", "MMGEN_TRACE_MAP", "MMGEN_TRACE_TAG"):
         env.pop(name, None)
     return env
 

@@ -103,7 +103,9 @@ class Recorder:
         shared = fixturedef.scope != "function"
         if shared:
             self.counter += 1
-            name = f"fixture|{fixturedef.baseid}|{fixturedef.argname}|{self.counter}"
+            # the tag tells the trace's processes (one per test file) apart
+            name = f"fixture|{os.environ.get('MMGEN_TRACE_TAG', '')}|{fixturedef.baseid}|{fixturedef.argname}|" \
+                   f"{self.counter}"
             self.fixture_context[id(fixturedef)] = name
             self.push(name)
             started = time.perf_counter()
