@@ -307,3 +307,14 @@ def test_brent_with_the_minimum_at_or_beyond_a_bracket_end(search, star):
     assert np.diff(np.sort(calls)).min() >= tol * (1 - 1e-9)
     # nothing it evaluated is lower than what it returns
     assert (theta - star) ** 2 <= min((t - star) ** 2 for t in calls)
+
+
+def test_a_brent_search_stops_at_its_evaluation_cap(search):
+    """EXTREMA_EVALUATIONS bounds one search's interpolant evaluations (each is a full evaluation of the
+    model): with the minimum at the end of the bracket, where golden-section steps converge slowly,
+    the search uses exactly that many and stops."""
+    cap = search.constants["EXTREMA_EVALUATIONS"]
+    for star in (0.0, 0.3):
+        theta, calls = search.brent(lambda t: (t - star) ** 2, 0.0, 0.3, 0.15)
+        assert len(calls) == cap, (star, len(calls))
+

@@ -176,3 +176,11 @@ def test_a_rise_of_exactly_the_allowance_is_non_increasing():
     assert account.lyapunov_non_increasing()
     account.account.lyapunov_largest_rise = 1.0 + 2 ** -52
     assert not account.lyapunov_non_increasing()
+
+
+def test_two_samples_are_enough_for_a_rise_of_l():
+    """The grid's rise of L needs two samples: with two, a rise over the allowance is reported (one
+    sample has no rise)."""
+    two = grid_only_result([1.0, 2.0], scale=[1.0, 1.0], rtol=0.5)         # rise 1 over 0.5 * 1
+    assert two.lyapunov_rise() == (2.0, 0) and not two.lyapunov_non_increasing()
+    assert grid_only_result([1.0], scale=[1.0], rtol=0.5).lyapunov_rise() == (0.0, 0)

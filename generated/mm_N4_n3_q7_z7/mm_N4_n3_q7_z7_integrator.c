@@ -929,7 +929,11 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
     if (status->code != MM_N4_N3_Q7_Z7_RUNNING) {
         return status->code;
     }
-    if (samples->capacity - samples->count < 2 || (steps && steps->capacity - steps->count < 2)) {
+    /* Room for the first call's initial sample and step row; later calls check it before each
+     * step (below).  Asking here on every call, for other counts than the step asks, would make a
+     * caller that provides exactly the rows asked for alternate between the two requests forever. */
+    if (status->next_sample == 0
+        && (samples->capacity - samples->count < 2 || (steps && steps->capacity - steps->count < 2))) {
         status->samples_needed = 2;
         status->steps_needed = 2;
         status->code = MM_N4_N3_Q7_Z7_NEED_ROOM;
