@@ -81,7 +81,8 @@ TRACED_FILES = sorted({TRACED_AS.get(f, f) for f in TARGETS.values()})
 # change to the model or the templates without saying anything about behaviour; the campaign, tuning and README
 # tests run whole campaigns and the README's programs, minutes each, through the same simulate and result code).
 POOL = ["test_oracle.py", "test_derivative.py", "test_verify.py", "test_scenario.py", "test_scenario_rules.py",
-        "test_result_roundtrip.py", "test_integrator_rules.py", "test_integrator_search.py", "test_simulate.py", "test_plots.py",
+        "test_result_roundtrip.py", "test_integrator_rules.py", "test_integrator_search.py",
+        "test_integrator_steps.py", "test_simulate.py", "test_plots.py",
         "test_generator.py", "test_runtime_layout.py", "test_nonfinite.py", "test_shape_bounds.py",
         "test_hardening_runtime.py", "test_embedding.py", "test_paper_scenario.py", "test_library_checks.py",
         "test_progress.py", "test_solver_threads.py", "test_build_cache.py"]
@@ -522,6 +523,10 @@ def run_selection(pkg: Path, tests_dir: Path, selection, timeout: float, scratch
         # node ids collect on the clean code), 3: an internal error the mutant caused
         return "killed", seconds, failed[0] if failed else f"pytest exit {proc.returncode}: " + " ".join(
             proc.stdout.strip().splitlines()[-1:])
+    if proc.returncode < 0:
+        # the test process died of a signal (SIGFPE, SIGSEGV, SIGABRT): the mutated C crashed under the tests,
+        # which fail; a timeout is caught above, and no clean run of the selection dies so
+        return "killed", seconds, f"the test process crashed (signal {-proc.returncode})"
     return "error", seconds, f"pytest exit {proc.returncode}: {proc.stdout.strip().splitlines()[-1:]}"
 
 
