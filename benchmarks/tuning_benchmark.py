@@ -258,14 +258,64 @@ def stage_elitism(args, out):
 
 # ------------------------------------------------------------ (b) a fleet
 
+class _LayoutFleet(FleetProblem):
+    """The fleet problem with each training layout's status in the trial's record, so the journal holds the
+    candidates x layouts matrix (which layouts a setting brings home, and which none does)."""
+
+    def score(self, x, outcomes):
+        cost, record = super().score(x, outcomes)
+        record["layout_status"] = [o.status for o in outcomes]
+        record["layout_held"] = [None if o.arrived else _held_by(o.message) for o in outcomes]
+        return cost, record
+
+
+def _held_by(message: str) -> str:
+    """The stall message's cause ('held by robot 3 link 2 against rod 7 ...'), or its head."""
+    at = message.find("held by")
+    return (message[at:] if at >= 0 else message)[:120]
+
+
+def _factor_space(shape, bounds):
+    """The default space, or every weight family's factor bounded to ``bounds`` (a [tuning] table)."""
+    if not bounds:
+        return parse_space(None, shape)
+    low, high = (float(v) for v in bounds.split(","))
+    from mmgen.runtime.tuning.space import WEIGHT_FAMILIES
+
+    return parse_space({name: [low, high] for name in WEIGHT_FAMILIES}, shape)
+
+
+def _matrix_summary(trials, train_seeds, portfolio: int) -> dict:
+    """From the candidates x training layouts matrix: the best single candidate, the layouts no candidate
+    brings home, and a greedy portfolio (settings tried in turn) of up to ``portfolio`` candidates."""
+    rows = [(t, [s == "arrived" for s in t.record["layout_status"]]) for t in trials
+            if "layout_status" in t.record]
+    if not rows:
+        return {}
+    covered_by = [[t.number for t, hits in rows if hits[k]] for k in range(len(train_seeds))]
+    chosen, covered = [], [False] * len(train_seeds)
+    for _ in range(portfolio):
+        best = max(rows, key=lambda r: (sum(h and not c for h, c in zip(r[1], covered)), -r[0].number))
+        gain = sum(h and not c for h, c in zip(best[1], covered))
+        if gain == 0:
+            break
+        covered = [h or c for h, c in zip(best[1], covered)]
+        chosen.append({"trial": best[0].number, "gain": gain, "covered": sum(covered),
+                       "settings": best[0].record.get("settings")})
+    return {"candidates": len(rows), "best_single": max(sum(h) for _, h in rows),
+            "arrivals_per_layout": [len(c) for c in covered_by],
+            "never_arrived_seeds": [train_seeds[k] for k, c in enumerate(covered_by) if not c],
+            "union_arrived": sum(bool(c) for c in covered_by), "portfolio": chosen}
+
+
 def stage_fleet(args, out):
     shape = _shape(args.shape)
     load_solver(shape)
     started = time.perf_counter()
     train = [random_scenario(shape, args.first_seed + k) for k in range(args.train)]
     held = [random_scenario(shape, args.first_seed + args.train + k) for k in range(args.held_out)]
-    space = parse_space(None, shape)
-    problem = FleetProblem(train, space, max_steps=args.max_steps or None)
+    space = _factor_space(shape, args.factor_bounds)
+    problem = _LayoutFleet(train, space, max_steps=args.max_steps or None)
     with _evaluator(args.workers) as evaluator:
         def progress(trial):
             print(f"  trial {trial.number}{' (given)' if trial.given else ''}: {trial.record['arrived']}/"
@@ -295,7 +345,21 @@ def stage_fleet(args, out):
                              "budget": args.budget, "evaluated": len(run.trials), "train": args.train,
                              "held_out": args.held_out, "first_seed": args.first_seed,
                              "max_steps": args.max_steps, "elitist": args.elitist, "workers": args.workers,
-                             "search_wall_s": searched, "failures": failures})
+                             "factor_bounds": args.factor_bounds, "search_wall_s": searched,
+                             "load_average": list(os.getloadavg()), "failures": failures,
+                             "layout_status": statuses})
+        matrix = _matrix_summary(run.trials, [args.first_seed + k for k in range(args.train)], args.portfolio)
+        if matrix and args.portfolio > 1:
+            # the portfolio on the held-out layouts: a layout counts when any of its settings, tried in
+            # turn, brings every robot home (what a user gets by rerunning a stalled layout)
+            hits = [False] * len(held)
+            for k, pick in enumerate(matrix["portfolio"]):
+                outcomes = evaluate_all(evaluator, held, pick["settings"] or {}, f"portfolio-{pick['trial']}-held")
+                hits = [h or o.arrived for h, o in zip(hits, outcomes)]
+                pick["held_out_alone"] = sum(o.arrived for o in outcomes)
+                pick["held_out_covered"] = sum(hits)
+                low, high = wilson(sum(hits), len(held))
+                pick["held_out_wilson95"] = [low, high]
     for row in rows:
         row["wall_s"] = time.perf_counter() - started
         _emit(out, row)
@@ -303,6 +367,107 @@ def stage_fleet(args, out):
         print(f"{row['setting']:<8} {row['layouts']:<9} {row['arrived']:>4}/{row['runs']:<4} "
               f"{100 * row['rate']:5.1f}%  (95% CI {100 * low:.1f}-{100 * high:.1f}%)  {row['statuses']}")
     print("tuned setting: " + ", ".join(f"{k} {v:.4g}" for k, v in tuned.items()))
+    if matrix:
+        _emit(out, {"stage": "fleet-matrix", "shape": shape.name, "train": args.train, "held_out": args.held_out,
+                    "first_seed": args.first_seed, "budget": args.budget, "factor_bounds": args.factor_bounds,
+                    "max_steps": args.max_steps, "wall_s": time.perf_counter() - started, **matrix})
+        print(f"{matrix['candidates']} candidates x {args.train} training layouts: the best candidate brings "
+              f"{matrix['best_single']} home, some candidate brings {matrix['union_arrived']} home; none brings "
+              f"seeds {matrix['never_arrived_seeds']} home")
+        for pick in matrix["portfolio"]:
+            held_text = (f"; held out alone {pick['held_out_alone']}, portfolio so far {pick['held_out_covered']}/"
+                         f"{len(held)}" if "held_out_covered" in pick else "")
+            print(f"  portfolio + trial {pick['trial']}: +{pick['gain']} -> {pick['covered']}/{args.train}{held_text}")
+
+
+# ------------------------------------------------------------ layout-adaptive weight rules
+
+# The paper scenario's robots start d = 25.5 from their targets, the distance its weight rules were set for:
+# every repulsion of robot i is multiplied by F_i = d_i^2 / 2, so relative to the attraction an obstacle
+# pushes like (d_i / 2) w / D^k / (1 + C) (runtime/builders/paper.py), twice as hard at d = 50.
+D_REF = 25.0
+
+
+def _robot_distances(scenario) -> list[float]:
+    from mmgen.runtime.tuning.objective import initial_errors
+
+    return list(initial_errors(scenario))
+
+
+def apply_rule(scenario, rule: str):
+    """``scenario`` with a per-robot weight rule applied (a rule the one-factor-per-family tuner cannot express).
+
+    obstacles/d[:D]  robot i's obstacle weights (alpha, gamma, sigma, phi rows) times min(1, D / d_i(0)):
+                     each robot starts with the paper's relative obstacle strength whatever its distance;
+    level~d[:D]      robot i's speed-barrier level (beta row) times max(1, d_i(0) / D), its damping delta
+                     following rule 2 (delta = (1 + C_i) d_i / vmax): the same dilution of its obstacle terms.
+    """
+    from mmgen.layout import parameter_layout
+
+    name, _, ref = rule.partition(":")
+    ref = float(ref) if ref else D_REF
+    if name == "default":
+        return scenario
+    layout = parameter_layout(scenario.shape)
+    p = np.asarray(scenario.parameters, float)
+    distances = _robot_distances(scenario)
+    values = {}
+    if name == "obstacles/d":
+        for family in ("alpha", "gamma", "sigma", "phi"):
+            f = layout[family]
+            if not f.size:
+                continue
+            w = p[f.offset:f.offset + f.size].reshape(f.extents).copy()
+            for i, d in enumerate(distances):
+                w[i] *= min(1.0, ref / d) if d > 0 else 1.0
+            values[family] = w
+    elif name == "level~d":
+        n = scenario.shape.n
+        beta, delta = (p[layout[k].offset:layout[k].offset + layout[k].size].reshape(layout[k].extents).copy()
+                       for k in ("beta", "delta"))
+        # the layout's level: beta_ir / limit_r^2 is the same for every r; C = 2 level (n + 2) (rule 1)
+        from mmgen.runtime.builders.paper import BARRIER_LEVEL
+
+        for i, d in enumerate(distances):
+            k = max(1.0, d / ref)
+            beta[i] *= k
+            delta[i] *= (1.0 + 2.0 * BARRIER_LEVEL * k * (n + 2)) / (1.0 + 2.0 * BARRIER_LEVEL * (n + 2))
+        values = {"beta": beta, "delta": delta}
+    else:
+        raise SystemExit(f"unknown rule {rule!r} (default, obstacles/d[:D], level~d[:D])")
+    return scenario.with_parameters(**values)
+
+
+def stage_rules(args, out):
+    """Each rule of --rules on the fleet's training and/or held-out layouts: arrivals with Wilson intervals."""
+    shape = _shape(args.shape)
+    load_solver(shape)
+    parts = {"train": range(args.first_seed, args.first_seed + args.train),
+             "held-out": range(args.first_seed + args.train, args.first_seed + args.train + args.held_out)}
+    chosen = ["train", "held-out"] if args.parts == "both" else [args.parts]
+    with _evaluator(args.workers) as evaluator:
+        for rule in args.rules.split(","):
+            for part in chosen:
+                started = time.perf_counter()
+                seeds = list(parts[part])
+                layouts = [apply_rule(random_scenario(shape, seed), rule) for seed in seeds]
+                outcomes = evaluate_all(evaluator, layouts, {}, f"rule-{part}")
+                statuses = [o.status for o in outcomes]
+                arrived = statuses.count("arrived")
+                low, high = wilson(arrived, len(statuses))
+                record = {"stage": "rules", "shape": shape.name, "rule": rule, "layouts": part,
+                          "first_seed": seeds[0], "runs": len(seeds), "arrived": arrived,
+                          "rate": arrived / len(seeds), "wilson95": [low, high],
+                          "statuses": {k: statuses.count(k) for k in sorted(set(statuses))},
+                          "layout_status": statuses,
+                          "failures": [{"seed": seed, "status": o.status, "message": o.message[:300]}
+                                       for seed, o in zip(seeds, outcomes) if not o.arrived],
+                          "workers": args.workers, "wall_s": time.perf_counter() - started,
+                          "load_average": list(os.getloadavg())}
+                _emit(out, record)
+                print(f"{rule:<16} {part:<9} {arrived:>4}/{len(seeds):<4} {100 * record['rate']:5.1f}% "
+                      f"(95% CI {100 * low:.1f}-{100 * high:.1f}%) {record['statuses']} ({record['wall_s']:.0f} s)",
+                      flush=True)
 
 
 # ------------------------------------------------------------ (c) the paper scenario
@@ -337,7 +502,7 @@ def space_settings(problem, best) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("stage", choices=["cost", "single", "elitism", "fleet", "paper"])
+    parser.add_argument("stage", choices=["cost", "single", "elitism", "fleet", "rules", "paper"])
     parser.add_argument("--shape", default="4,3,7,7", help="N,n,q,z (single, fleet)")
     parser.add_argument("--scenarios", type=int, default=30, help="single: failing layouts to tune")
     parser.add_argument("--seed-limit", type=int, default=5000, help="single: scan at most this many seeds")
@@ -353,6 +518,16 @@ def main(argv=None) -> int:
     parser.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS,
                         help="step cap of every run of a search (0: none; default that of mmgen tune)")
     parser.add_argument("--elitist", action="store_true", help="cma's CMA_elitist")
+    parser.add_argument("--factor-bounds", default=None, metavar="LOW,HIGH",
+                        help="fleet: bound every weight family's factor to [LOW, HIGH] (a [tuning] table; "
+                             "default the tuner's [0.01, 100])")
+    parser.add_argument("--portfolio", type=int, default=1,
+                        help="fleet: greedy portfolio of up to K candidates from the candidates x layouts matrix; "
+                             "K > 1 also runs each on the held-out layouts")
+    parser.add_argument("--rules", default="default,obstacles/d,level~d",
+                        help="rules: comma-separated weight rules (default, obstacles/d[:D], level~d[:D])")
+    parser.add_argument("--parts", default="train", choices=["train", "held-out", "both"],
+                        help="rules: which of the fleet's layouts to run")
     parser.add_argument("--journal", default=None,
                         help="fleet: the search's journal (a larger --budget later continues the same search)")
     parser.add_argument("--out", default=None, help="JSON lines file to append the records to")
@@ -360,7 +535,7 @@ def main(argv=None) -> int:
     out = open(args.out, "a") if args.out else open("/dev/null", "w")
     try:
         {"cost": stage_cost, "single": stage_single, "elitism": stage_elitism, "fleet": stage_fleet,
-         "paper": stage_paper}[args.stage](args, out)
+         "rules": stage_rules, "paper": stage_paper}[args.stage](args, out)
     finally:
         out.close()
     return 0
