@@ -14,7 +14,10 @@ Stages (each prints a table and writes its records as JSON lines to --out):
           many candidates;
   fleet   (b): one setting for random layouts of a shape: tuned on --train layouts
           (seeds from --first-seed), success rate of the default and the tuned setting
-          on --held-out other layouts with 95% Wilson intervals;
+          on --held-out other layouts with 95% Wilson intervals; every trial keeps its
+          training layouts' statuses (the candidates x layouts matrix: the layouts no
+          candidate brings home, a greedy --portfolio of settings tried in turn);
+  rules   per-robot weight rules (apply_rule) on the fleet's layouts, no search;
   elitism whole searches (--budget, no stop at the first arrival) of the --seed-list
           layouts with cma's CMA_elitist off and on: the best cost, the arriving candidates;
   paper   (c): the paper scenario (hand-tuned weights, runtime/builders/paper.py)
@@ -24,6 +27,11 @@ Stages (each prints a table and writes its records as JSON lines to --out):
     nice -n 5 python benchmarks/tuning_benchmark.py single --shape 8,3,20,20 --scenarios 30 --budget 200 --workers 2
     nice -n 5 python benchmarks/tuning_benchmark.py elitism --shape 4,3,7,7 --seed-list 13,31,121,402 --budget 60 --workers 2
     nice -n 5 python benchmarks/tuning_benchmark.py fleet --shape 8,3,20,20 --train 20 --held-out 100 --budget 5 --workers 2
+    nice -n 5 python benchmarks/tuning_benchmark.py fleet --shape 8,3,20,20 --first-seed 9980 --train 40 --held-out 100 \
+        --budget 40 --factor-bounds 0.1,10 --bound delta=0.1,1.5 --bound limit_floor=1e-4,1e-2 --max-steps 40000 \
+        --portfolio 3 --workers 2 --journal fleet.jsonl
+    nice -n 5 python benchmarks/tuning_benchmark.py rules --shape 8,3,20,20 --first-seed 9980 --train 40 \
+        --rules default,obstacles/d:25,obstacles/d:10,level~d:10 --workers 2
     nice -n 5 python benchmarks/tuning_benchmark.py paper --budget 200
 
 Every run goes through the campaign engine (mmgen.runtime.campaign), in this
@@ -275,14 +283,19 @@ def _held_by(message: str) -> str:
     return (message[at:] if at >= 0 else message)[:120]
 
 
-def _factor_space(shape, bounds):
-    """The default space, or every weight family's factor bounded to ``bounds`` (a [tuning] table)."""
-    if not bounds:
-        return parse_space(None, shape)
-    low, high = (float(v) for v in bounds.split(","))
+def _factor_space(shape, bounds, extra=()):
+    """The default space, or every weight family's factor bounded to ``bounds`` and the families of
+    ``extra`` ("name=low,high") to theirs: a [tuning] table, as a user would write it."""
     from mmgen.runtime.tuning.space import WEIGHT_FAMILIES
 
-    return parse_space({name: [low, high] for name in WEIGHT_FAMILIES}, shape)
+    table = {}
+    if bounds:
+        low, high = (float(v) for v in bounds.split(","))
+        table = {name: [low, high] for name in WEIGHT_FAMILIES}
+    for item in extra or ():
+        name, _, values = item.partition("=")
+        table[name] = [float(v) for v in values.split(",")]
+    return parse_space(table or None, shape)
 
 
 def _matrix_summary(trials, train_seeds, portfolio: int) -> dict:
@@ -314,7 +327,7 @@ def stage_fleet(args, out):
     started = time.perf_counter()
     train = [random_scenario(shape, args.first_seed + k) for k in range(args.train)]
     held = [random_scenario(shape, args.first_seed + args.train + k) for k in range(args.held_out)]
-    space = _factor_space(shape, args.factor_bounds)
+    space = _factor_space(shape, args.factor_bounds, args.bound)
     problem = _LayoutFleet(train, space, max_steps=args.max_steps or None)
     with _evaluator(args.workers) as evaluator:
         def progress(trial):
@@ -345,7 +358,8 @@ def stage_fleet(args, out):
                              "budget": args.budget, "evaluated": len(run.trials), "train": args.train,
                              "held_out": args.held_out, "first_seed": args.first_seed,
                              "max_steps": args.max_steps, "elitist": args.elitist, "workers": args.workers,
-                             "factor_bounds": args.factor_bounds, "search_wall_s": searched,
+                             "factor_bounds": args.factor_bounds, "bounds": args.bound,
+                             "space": space.identity(), "search_wall_s": searched,
                              "load_average": list(os.getloadavg()), "failures": failures,
                              "layout_status": statuses})
         matrix = _matrix_summary(run.trials, [args.first_seed + k for k in range(args.train)], args.portfolio)
@@ -370,6 +384,7 @@ def stage_fleet(args, out):
     if matrix:
         _emit(out, {"stage": "fleet-matrix", "shape": shape.name, "train": args.train, "held_out": args.held_out,
                     "first_seed": args.first_seed, "budget": args.budget, "factor_bounds": args.factor_bounds,
+                    "bounds": args.bound,
                     "max_steps": args.max_steps, "wall_s": time.perf_counter() - started, **matrix})
         print(f"{matrix['candidates']} candidates x {args.train} training layouts: the best candidate brings "
               f"{matrix['best_single']} home, some candidate brings {matrix['union_arrived']} home; none brings "
@@ -521,6 +536,8 @@ def main(argv=None) -> int:
     parser.add_argument("--factor-bounds", default=None, metavar="LOW,HIGH",
                         help="fleet: bound every weight family's factor to [LOW, HIGH] (a [tuning] table; "
                              "default the tuner's [0.01, 100])")
+    parser.add_argument("--bound", action="append", default=None, metavar="NAME=LOW,HIGH",
+                        help="fleet: bound this family (after --factor-bounds; repeatable)")
     parser.add_argument("--portfolio", type=int, default=1,
                         help="fleet: greedy portfolio of up to K candidates from the candidates x layouts matrix; "
                              "K > 1 also runs each on the held-out layouts")
