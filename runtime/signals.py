@@ -129,6 +129,16 @@ def _handled() -> list[int]:
     return [s for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN]
 
 
+def _take_over(signals, record) -> dict:
+    """Send each of ``signals`` to ``record(signum)``; returns the handlers replaced, for :func:`_restore`."""
+    return {s: signal.signal(s, lambda signum, frame: record(signum)) for s in signals}
+
+
+def _restore(previous: dict) -> None:
+    for s, handler in previous.items():
+        signal.signal(s, handler)
+
+
 def _ignore_from_now(signals) -> None:
     """Leave ``signals`` ignored, and drop CPython's report of one caught on the way.
 
@@ -167,15 +177,14 @@ def stop_on_signals(ignore_after: bool = False) -> Iterator[Received]:
     if not _main_thread():
         yield received
         return
-    previous = {s: signal.signal(s, lambda signum, frame: received.handle(signum)) for s in _handled()}
+    previous = _take_over(_handled(), received.handle)
     try:
         yield received
     finally:
         if ignore_after and received.signal is not None:
             _ignore_from_now(list(previous))
         else:
-            for s, handler in previous.items():
-                signal.signal(s, handler)
+            _restore(previous)
 
 
 @contextmanager
@@ -190,11 +199,11 @@ def ctrl_c_between_steps() -> Iterator[Received | None]:
         yield None
         return
     received = Received()
-    signal.signal(signal.SIGINT, lambda signum, frame: received.handle(signum))
+    previous = _take_over([signal.SIGINT], received.handle)
     try:
         yield received
     finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        _restore(previous)
 
 
 @contextmanager
@@ -207,11 +216,10 @@ def signals_deferred() -> Iterator[list]:
     if not _main_thread():
         yield pending
         return
-    previous = {s: signal.signal(s, lambda signum, frame: pending.append(signum)) for s in _handled()}
+    previous = _take_over(_handled(), pending.append)
     try:
         yield pending
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        _restore(previous)
         if pending:
             signal.raise_signal(pending[0])
