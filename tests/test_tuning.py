@@ -293,7 +293,9 @@ def test_cli_tunes_a_stalling_scenario(stalling, stalling_file, solver_dir, tmp_
     report = tmp_path / "tuned.tuning"
     text = (report / "report.md").read_text()
     assert "## Best per round" in text and "status: arrived" in text and "status: stalled" in text
-    assert (report / "objective.png").stat().st_size > 0
+    from PIL import Image
+    with Image.open(report / "objective.png") as image:     # a real PNG; what it draws: test_tuning_report.py
+        assert image.format == "PNG" and min(image.size) > 100
     lines = (report / "trials.csv").read_text().splitlines()
     assert len(lines) == 21
     import csv

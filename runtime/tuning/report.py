@@ -16,6 +16,7 @@ from mmgen.fileio import atomic_path, atomic_write_text
 
 from .space import MEANING
 
+OBJECTIVE_DPI = 110
 TIER_WORDS = {0: "arrived", 1: "arrived, closer than the reference", 2: "did not arrive"}
 
 
@@ -50,8 +51,8 @@ def _csv_text(trials, names) -> str:
     return buffer.getvalue()
 
 
-def plot_objective(trials, path: Path, title: str) -> Path:
-    """Cost of every trial (by tier) and the best so far, over the budget."""
+def objective_figure(trials, title: str):
+    """Cost of every trial (one scatter per tier) and the best so far (a step line), over the budget."""
     from matplotlib.figure import Figure
 
     trials = sorted(trials, key=lambda t: t.number)
@@ -72,8 +73,14 @@ def plot_objective(trials, path: Path, title: str) -> Path:
     ax.set_ylabel("cost (lower is better; tiers 0-1, 1-2, 2-3)")
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8, loc="upper right")
+    return fig
+
+
+def plot_objective(trials, path: Path, title: str) -> Path:
+    """:func:`objective_figure` saved as a PNG, atomically."""
+    fig = objective_figure(trials, title)
     with atomic_path(path) as temporary:
-        fig.savefig(temporary, dpi=110)
+        fig.savefig(temporary, dpi=OBJECTIVE_DPI)
     return path
 
 
