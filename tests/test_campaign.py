@@ -280,7 +280,7 @@ def test_campaign_command_then_show_reproduces_a_row_bit_for_bit(tmp_path, cache
     shown = run_mmgen("campaign", "show", out, "3", "-o", tmp_path / "run3.toml")
     assert shown.returncode == 0, shown.stderr
     sim = run_mmgen("simulate", tmp_path / "run3.toml", "-o", tmp_path / "run3.npz", "-q")
-    assert sim.returncode in (0, 1), sim.stderr
+    assert sim.returncode == (0 if row["success"] else 1), sim.stderr      # the row's verdict, again
     again = load_result(tmp_path / "run3.npz")
     kept = load_result(out / "results" / "000003.npz")
     for result_ in (again, kept):

@@ -368,9 +368,10 @@ def test_cli_ctrl_c_keeps_the_best_so_far_and_resumes(stalling_file, solver_dir,
     assert load_scenario(tuned).shape == STALL_SHAPE
     resumed = run_mmgen("tune", stalling_file, "-o", tuned, "--budget", kept + 5, "--resume",
                         "--solver-dir", solver_dir, "-q")
-    assert resumed.returncode in (0, 1), resumed.stderr
     trials = Journal(journal).read()[1]
     assert sorted(trials) == list(range(kept + 5))
+    best = min(trials.values(), key=lambda t: (t.cost, t.number))
+    assert resumed.returncode == (0 if best.record["status"] == "arrived" else 1), resumed.stderr
     rows = [json.loads(line) for line in journal.read_text().splitlines()]
     assert sum(r["kind"] == "header" for r in rows) == 1
 
@@ -441,7 +442,7 @@ def test_cli_fleet_tuning_table_fixes_and_bounds_families(solver_dir, tmp_path):
     tuned = tmp_path / "fleet-tuned.toml"
     done = run_mmgen("tune", "--campaign", source, "-o", tuned, "--train", 3, "--budget", 5,
                      "--solver-dir", solver_dir, "-q")
-    assert done.returncode in (0, 1), done.stderr
+    assert done.returncode == 0, done.stderr        # a finished fleet search is done, whatever its rate
     trials = Journal(tmp_path / "fleet-tuned.tuning" / "journal.jsonl").read()[1]
     assert trials[0].given and trials[0].record["settings"] == {"xi": 0.5}      # the fixed factor, nothing else
     for trial in list(trials.values())[1:]:
