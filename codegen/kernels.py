@@ -196,7 +196,7 @@ def _robot_closure(shape: Shape, controller: str = "exact") -> KernelSpec:
         theta = q[2:]
         F = model.target_attraction(q[0], q[1], a["target"])
         lim, U, S = model.limit_barriers(ops, e, theta, limits, a["beta"], a["xi"])
-        local = F * (1 + a["barrier"][0]) + (F + floor) * lim + model.sum_list(e)
+        local = model.robot_lyapunov(F, e, a["barrier"][0], lim, floor)
         centres = model.body_centres(ops, q[0], q[1], ll, theta)
         coupling = 0
         for m, (cx, cy) in enumerate(centres):

@@ -392,10 +392,17 @@ def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p, centres=None):
         lim, U, S = limit_barriers(ops, kinetic[i], theta, sc, sc.beta(i), sc.xi(i))
         values["speed"].append(U)
         values["joint"].append(S)
-        F = attraction[i]
-        V = F + sum_list(kinetic[i])
-        L = L + V + F * barrier[i] + (F + sc.limit_floor) * lim
+        L = L + robot_lyapunov(attraction[i], kinetic[i], barrier[i], lim, sc.limit_floor)
     return L, values
+
+
+def robot_lyapunov(attraction, kinetic, barrier, limit_barrier, limit_floor):
+    """Robot i's share of L: V_i + F_i R_i + (F_i + eps) R_i^lim, with V_i = F_i + sum(e_i).
+
+    The whole-problem L (lyapunov_parts) and the solver's per-robot kernel
+    (kernels._robot_closure) both assemble it here, so they cannot differ.
+    """
+    return attraction * (1 + barrier) + (attraction + limit_floor) * limit_barrier + sum_list(kinetic)
 
 
 def sum_list(items):

@@ -41,11 +41,23 @@ def speeds_and_delta(shape, x, p):
     return nu, delta
 
 
+def with_floor(shape, p, floor):
+    """p with limit_floor = floor: eps > 0 weights R^lim by F + eps (sampling.random_problem draws eps = 0)."""
+    p = np.array(p, float)
+    p[parameter_layout(shape)["limit_floor"].offset] = floor
+    return p
+
+
+FLOORS = [0.0, 0.37]
+
+
+@pytest.mark.parametrize("floor", FLOORS)
 @pytest.mark.parametrize("shape_tuple", SHAPES)
-def test_gradient_matches_central_differences_of_float_model(make_solver, shape_tuple):
+def test_gradient_matches_central_differences_of_float_model(make_solver, shape_tuple, floor):
     shape = mmgen.Shape(*shape_tuple)
     solver = make_solver(*shape_tuple)
     p, states = sampling.random_problem(shape, seed=11, states=3)
+    p = with_floor(shape, p, floor)
     for x in states:
         grad = solver.gradient(x, p)
         fd = np.empty_like(x)
@@ -60,12 +72,14 @@ def test_gradient_matches_central_differences_of_float_model(make_solver, shape_
         assert solver.lyapunov(x, p) == pytest.approx(float_lyapunov(shape, x, p), rel=1e-13)
 
 
+@pytest.mark.parametrize("floor", FLOORS)
 @pytest.mark.parametrize("shape_tuple", SHAPES)
-def test_compiled_c_matches_unrolled_reference_to_1e12(make_solver, shape_tuple):
+def test_compiled_c_matches_unrolled_reference_to_1e12(make_solver, shape_tuple, floor):
     shape = mmgen.Shape(*shape_tuple)
     solver = make_solver(*shape_tuple)
     full = reference.full_functions(shape)
     p, states = sampling.random_problem(shape, seed=5, states=4)
+    p = with_floor(shape, p, floor)
     for x in states:
         out = solver.evaluate(x, p)
         assert out["outside"] == 0
