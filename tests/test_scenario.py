@@ -306,8 +306,9 @@ def test_rule_platform_speed_below_vmax():
 
 
 def test_rule_turning_rate_below_the_steering_limit():
-    limit = 5.0 * math.tan(0.7) / 1.0
-    problems = problems_of(edited(**{"robot.0.omega": [limit * 1.01, 0.0, 0.0]}))
+    # l_0 = 1.25, not the base's 1: a limit or message that leaves out l_0 is then wrong by a quarter
+    limit = 5.0 * math.tan(0.7) / 1.25
+    problems = problems_of(edited(**{"geometry.platform_length": 1.25, "robot.0.omega": [limit * 1.01, 0.0, 0.0]}))
     assert problems == [f"robot 1 omega[0] (w_0) = {limit * 1.01:.6g}: its size must be below "
                         f"vmax tan(phi_max) / l_0 = {limit:.6g}"]
 
