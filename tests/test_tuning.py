@@ -80,6 +80,9 @@ def test_objective_ranks_arrival_then_clearance_then_progress():
     # a fleet: fewer failures always wins, the mean cost breaks ties
     assert fleet_cost([fast, stalled], reference) < fleet_cost([slow, nearly, error], reference)
     assert fleet_cost([fast, fast], reference) < fleet_cost([fast, slow], reference) < 1.0
+    # one failure costs more than any slowness: 1 + (0.3 + 2.05) / 2 / 3 against (0.6 + 0.6) / 2 / 3
+    assert fleet_cost([fast, nearly], reference) == pytest.approx(1 + 2.35 / 6, rel=1e-12)
+    assert fleet_cost([slow, slow], reference) == pytest.approx(0.2, rel=1e-12)
 
 
 def test_reference_is_the_given_runs_clearance_or_the_default():
