@@ -704,9 +704,12 @@ def arrived_at(scenario, x, i):
     return inside and bool(np.all(np.abs(x[i * rs + n + 3:(i + 1) * rs]) < scenario.settings.arrival_speed))
 
 
+# arrival_speed 0.02: the speeds fall below it last, so they decide the arrival time; 1e3: the speeds
+# always pass (above every limit), so entering the target disk decides it alone
+@pytest.mark.parametrize("arrival_speed", [0.02, 1e3])
 @pytest.mark.parametrize("method", ["c", "scipy"])
-def test_arrival_times_agree_with_a_bisection_on_a_tight_reference(method, solver_dir, make_solver):
-    scenario = make_scenario(SMALL, seed=0, rtol=1e-11, atol=1e-13)
+def test_arrival_times_agree_with_a_bisection_on_a_tight_reference(method, arrival_speed, solver_dir, make_solver):
+    scenario = make_scenario(SMALL, seed=0, rtol=1e-11, atol=1e-13, arrival_speed=arrival_speed)
     result = sim.simulate(scenario, method, solver_output=solver_dir)
     assert result.status == "arrived"
     solver = make_solver(*SMALL)
