@@ -359,3 +359,18 @@ def test_generate_printed_controller_from_the_command_line(tmp_path):
     folder = tmp_path / "mm_N1_n2_q1_z0_printed"
     assert (folder / "libmm_N1_n2_q1_z0_printed.so").exists()
     assert "controller printed" in result.stdout
+
+
+def test_a_term_off_at_a_single_state_and_robot_is_a_mismatch():
+    """The verdict rule itself: one entry of 7 states x 3 robots off by 1e-6 relative, tolerance 1e-9."""
+    rng = np.random.default_rng(3)
+    exact = rng.uniform(0.5, 2.0, (7, 3))
+    candidate = exact.copy()
+    candidate[4, 1] *= 1 + 1e-6
+    row = verify._compare("g_i(n+1)", None, "-", candidate, exact, 1e-9)
+    assert row.verdict == "mismatch"
+    assert (row.samples, row.mismatching_samples, row.robots) == (7, 1, [2])
+    assert row.max_rel_error == pytest.approx(1e-6, rel=1e-6)
+    assert row.max_abs_error == pytest.approx(exact[4, 1] * 1e-6, rel=1e-6)
+    within = exact * (1 + 1e-10)                        # every entry off, but inside the tolerance
+    assert verify._compare("g_i(n+1)", None, "-", within, exact, 1e-9).verdict == "match"
