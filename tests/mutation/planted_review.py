@@ -40,7 +40,7 @@ REVIEW_BUGS = {
     "y velocity row with the wrong sign": (
         "codegen/model.py", "row_y = [sin_s[0]] + [b[m] for m in range(n + 1)]",
         "row_y = [sin_s[0]] + [-b[m] for m in range(n + 1)]", MODEL + ["test_simulate.py"]),
-    "speed barrier on the limit, not its square": (
+    "speed barrier on the limit instead of its square": (
         "codegen/model.py", "return [0.5 * lim ** 2 - e for lim, e in zip(limits, kinetic)]",
         "return [0.5 * lim - e for lim, e in zip(limits, kinetic)]", MODEL),
     "limit floor dropped from L": (
@@ -66,7 +66,49 @@ REVIEW_BUGS = {
     "joint sign-crossing rule off in the scipy path": (
         "runtime/integration.py", "            if (a[j] > 0.0) != (b[j] > 0.0):\n                return",
         "            if False:\n                return", RUNS),
+    # second batch: what a run, a campaign and a tuning search report
+    "closest approach of the robot farthest away": (
+        "runtime/result.py", "            i = int(np.argmin(column))\n            k = int(self.clearance_minimum_index[i, c])",
+        "            i = int(np.argmax(column))\n            k = int(self.clearance_minimum_index[i, c])",
+        RUNS + ["test_simulate.py"]),
+    "peak control is the smallest one": (
+        "runtime/result.py", "k = robot * ns + int(np.argmax(self.control_peak[",
+        "k = robot * ns + int(np.argmin(self.control_peak[", RUNS),
+    "rods numbered from 0 in messages": (
+        "runtime/names.py", 'text = f"robot {i + 1} {body_name(shape, idx[1])} against rod {idx[2] + 1}"',
+        'text = f"robot {i + 1} {body_name(shape, idx[1])} against rod {idx[2]}"', RUNS + RULES),
+    "Wilson centre without the halved z^2": (
+        "runtime/campaign/report.py", "centre = (p + z * z / (2 * total)) / denominator",
+        "centre = (p + z * z / total) / denominator", ["test_campaign.py"]),
+    "fleet cost forgets the failures": (
+        "runtime/tuning/objective.py",
+        "    return failures + float(np.mean([run_cost(o, reference) for o in outcomes])) / WORST",
+        "    return float(np.mean([run_cost(o, reference) for o in outcomes])) / WORST", ["test_tuning.py"]),
+    "ellipse rotation written in degrees": (
+        "runtime/toml_io.py", 'f"rotation = {_toml_value(psi)}"]',
+        'f"rotation = {_toml_value(psi * 180 / 3.141592653589793)}"]', RULES + ["test_result_roundtrip.py"]),
+    "arrival radius compared with a squared distance": (
+        "templates/integrator.c.j2", "int r, now = dx * dx + dy * dy < radius * radius;",
+        "int r, now = dx * dx + dy * dy < radius;", RUNS),
+    "Lyapunov rule off at the step's end in the scipy path": (
+        "runtime/scipy_integrator.py",
+        "if reason is None and not L_new - l_prev <= lyapunov_rtol * max(s_prev, scale_new):",
+        "if False and not L_new - l_prev <= lyapunov_rtol * max(s_prev, scale_new):", RUNS),
+    "printed rod term of f_i(2m+4) with q_k1": (
+        "codegen/printed.py",
+        "return -w * ((y_im - r.d) * (1 - (r.b2 - r.b1) * r.q2)) + w * ((x_im - r.c) * (1 - (r.a2 - r.a1) * r.q2))",
+        "return -w * ((y_im - r.d) * (1 - (r.b2 - r.b1) * r.q1)) + w * ((x_im - r.c) * (1 - (r.a2 - r.a1) * r.q2))",
+        ["test_verify.py", "test_printed_terms.py"]),
+    "verify calls a term a match when exactly one sample is off": (
+        "codegen/verify.py", 'return Row(term, m, index, check, "mismatch" if bad.any() else "match",',
+        'return Row(term, m, index, check, "mismatch" if bad.sum() > 1 else "match",',
+        ["test_verify.py", "test_printed_terms.py"]),
+    "every campaign run draws from the first run's seed": (
+        "runtime/campaign/spec.py", "np.random.SeedSequence(self.seed, spawn_key=(index,)).spawn(2)",
+        "np.random.SeedSequence(self.seed, spawn_key=(0,)).spawn(2)", ["test_campaign.py"]),
 }
+
+assert not any("," in name for name in REVIEW_BUGS), "--only splits names on commas"
 
 
 def main(argv=None):
