@@ -80,6 +80,9 @@ def test_objective_ranks_arrival_then_clearance_then_progress():
     # a fleet: fewer failures always wins, the mean cost breaks ties
     assert fleet_cost([fast, stalled], reference) < fleet_cost([slow, nearly, error], reference)
     assert fleet_cost([fast, fast], reference) < fleet_cost([fast, slow], reference) < 1.0
+    # one failure costs more than any slowness: 1 + (0.3 + 2.05) / 2 / 3 against (0.6 + 0.6) / 2 / 3
+    assert fleet_cost([fast, nearly], reference) == pytest.approx(1 + 2.35 / 6, rel=1e-12)
+    assert fleet_cost([slow, slow], reference) == pytest.approx(0.2, rel=1e-12)
 
 
 def test_reference_is_the_given_runs_clearance_or_the_default():
@@ -293,7 +296,9 @@ def test_cli_tunes_a_stalling_scenario(stalling, stalling_file, solver_dir, tmp_
     report = tmp_path / "tuned.tuning"
     text = (report / "report.md").read_text()
     assert "## Best per round" in text and "status: arrived" in text and "status: stalled" in text
-    assert (report / "objective.png").stat().st_size > 0
+    from PIL import Image
+    with Image.open(report / "objective.png") as image:     # a real PNG; what it draws: test_tuning_report.py
+        assert image.format == "PNG" and min(image.size) > 100
     lines = (report / "trials.csv").read_text().splitlines()
     assert len(lines) == 21
     import csv
@@ -367,9 +372,10 @@ def test_cli_ctrl_c_keeps_the_best_so_far_and_resumes(stalling_file, solver_dir,
     assert load_scenario(tuned).shape == STALL_SHAPE
     resumed = run_mmgen("tune", stalling_file, "-o", tuned, "--budget", kept + 5, "--resume",
                         "--solver-dir", solver_dir, "-q")
-    assert resumed.returncode in (0, 1), resumed.stderr
     trials = Journal(journal).read()[1]
     assert sorted(trials) == list(range(kept + 5))
+    best = min(trials.values(), key=lambda t: (t.cost, t.number))
+    assert resumed.returncode == (0 if best.record["status"] == "arrived" else 1), resumed.stderr
     rows = [json.loads(line) for line in journal.read_text().splitlines()]
     assert sum(r["kind"] == "header" for r in rows) == 1
 
@@ -440,7 +446,7 @@ def test_cli_fleet_tuning_table_fixes_and_bounds_families(solver_dir, tmp_path):
     tuned = tmp_path / "fleet-tuned.toml"
     done = run_mmgen("tune", "--campaign", source, "-o", tuned, "--train", 3, "--budget", 5,
                      "--solver-dir", solver_dir, "-q")
-    assert done.returncode in (0, 1), done.stderr
+    assert done.returncode == 0, done.stderr        # a finished fleet search is done, whatever its rate
     trials = Journal(tmp_path / "fleet-tuned.tuning" / "journal.jsonl").read()[1]
     assert trials[0].given and trials[0].record["settings"] == {"xi": 0.5}      # the fixed factor, nothing else
     for trial in list(trials.values())[1:]:
