@@ -415,14 +415,20 @@ def apply_rule(scenario, rule: str):
     obstacles/d[:D]  robot i's obstacle weights (alpha, gamma, sigma, phi rows) times min(1, D / d_i(0)):
                      each robot starts with the paper's relative obstacle strength whatever its distance;
     level~d[:D]      robot i's speed-barrier level (beta row) times max(1, d_i(0) / D), its damping delta
-                     following rule 2 (delta = (1 + C_i) d_i / vmax): the same dilution of its obstacle terms.
+                     following rule 2 (delta = (1 + C_i) d_i / vmax): the same dilution of its obstacle terms;
+    factors:F=V/...  not a rule: one tuned setting (family factors, limit_floor value) for every layout, e.g.
+                     a single-layout search's, to see what it does to the others.
     """
     from mmgen.layout import parameter_layout
 
     name, _, ref = rule.partition(":")
-    ref = float(ref) if ref else D_REF
     if name == "default":
         return scenario
+    if name == "factors":       # one setting for every robot, as the tuner writes it: factors:beta=0.5/delta=2
+        from mmgen.runtime.tuning.space import apply_settings
+
+        return apply_settings(scenario, {k: float(v) for k, v in (item.split("=") for item in ref.split("/"))})
+    ref = float(ref) if ref else D_REF
     layout = parameter_layout(scenario.shape)
     p = np.asarray(scenario.parameters, float)
     distances = _robot_distances(scenario)
