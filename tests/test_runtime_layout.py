@@ -163,3 +163,21 @@ def test_with_parameters_names_the_extents_a_value_must_broadcast_to():
         scenario.with_parameters(vmax=[1.0, 2.0])
     assert info.value.problems == ["parameter vmax: expected a number or an array that broadcasts to one number, "
                                    "got shape (2,)"]
+
+
+def test_state_slot_names_are_the_documented_robot_block():
+    """The robot block x, y, th_0..th_n, v, w_0..w_n (README, generated header), written out by hand for n = 2;
+    the names reach users in the exported file's comment and in NaN messages."""
+    import mmgen
+    from mmgen.layout import robot_state_layout, state_slot_names
+    from mmgen.runtime.export import format_export
+
+    shape = mmgen.Shape(2, 2, 0, 0)
+    block = ["x", "y", "theta[body=0]", "theta[body=1]", "theta[body=2]", "v",
+             "omega[body=0]", "omega[body=1]", "omega[body=2]"]
+    assert robot_state_layout(shape).slot_names() == block
+    assert state_slot_names(shape) == [f"robot{i}.{name}" for i in (1, 2) for name in block]
+    for n in (1, 3, 5):
+        assert len(robot_state_layout(mmgen.Shape(1, n, 0, 0)).slot_names()) == mmgen.Shape(1, n, 0, 0).robot_state_size
+    text = format_export(random_builder.random_scenario(shape, 0))
+    assert "# one robot per line: " + " ".join(block) + "\n" in text

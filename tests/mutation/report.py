@@ -21,14 +21,15 @@ ORDER = ["model", "layout", "printed", "scenario", "checks", "toml_io", "result"
 def load(folder: Path, target: str):
     base = json.loads((folder / f"{target}.json").read_text())
     mutants = {m["ident"]: m for m in base["mutants"]}
-    before = {i: m["verdicts"][0] for i, m in mutants.items()}
+    # a run without --tests-before has one verdict per mutant, the after one: no before column then
+    before = {i: m["verdicts"][0] for i, m in mutants.items() if m["verdicts"][0].get("stage") == "before"}
     after = {i: m["verdicts"][-1] for i, m in mutants.items()}
     for rerun in sorted(folder.glob(f"{target}-rerun*.json")):
         for m in json.loads(rerun.read_text())["mutants"]:
             i = m["ident"]
             if i not in after:
                 continue
-            if len(m["verdicts"]) == 2 and before[i]["status"] == "error":
+            if len(m["verdicts"]) == 2 and i in before and before[i]["status"] == "error":
                 before[i] = m["verdicts"][0]         # run again in both stages (an undecided first run)
                 after[i] = m["verdicts"][-1]
             elif after[i]["status"] != "killed":
@@ -57,8 +58,10 @@ def main(argv=None):
         killed_after = sum(v["status"] == "killed" for v in after.values())
         decided = len(mutants) - len(same)
         score = f"{killed_after}/{decided} = {100 * killed_after / decided:.0f}%" if decided else "-"
-        print(f"| {summary['file']} | {summary['mutants_total']} | {len(mutants)} | {before.count('killed')} | "
-              f"{killed_after} | {before.count('timeout')} / {sum(v['status'] == 'timeout' for v in after.values())}"
+        killed_before, timeouts_before = ((before.count("killed"), before.count("timeout")) if first
+                                          else ("not run", "-"))
+        print(f"| {summary['file']} | {summary['mutants_total']} | {len(mutants)} | {killed_before} | "
+              f"{killed_after} | {timeouts_before} / {sum(v['status'] == 'timeout' for v in after.values())}"
               f" | {len(same)} | {', '.join('#%d' % i for i in alive) or '-'} | {score} |")
         survivors += [(target, i, mutants[i]) for i in alive]
     if survivors:
