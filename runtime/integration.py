@@ -115,12 +115,14 @@ def hermite_searches(f0, r0, f1, r1, h: float, running) -> list[tuple[int, float
     """
     f0, f1 = np.asarray(f0, float), np.asarray(f1, float)
     d0, d1 = h * np.asarray(r0, float), h * np.asarray(r1, float)
-    a = 2.0 * (f0 - f1) + d0 + d1
-    b = 3.0 * (f1 - f0) - 2.0 * d0 - d1
-    c = d0
     best_s = np.full(f0.shape, np.nan)
     best_v = np.full(f0.shape, np.inf)
+    # an entry infinite at both ends (an empty family is +inf) gives NaN coefficients, and every test
+    # below is false for NaN: such an entry is never searched, as in the C rule
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        a = 2.0 * (f0 - f1) + d0 + d1
+        b = 3.0 * (f1 - f0) - 2.0 * d0 - d1
+        c = d0
         disc = b * b - 3.0 * a * c
         root = np.sqrt(np.where(disc >= 0, disc, np.nan))
         q = -(b + np.where(b >= 0, root, -root))

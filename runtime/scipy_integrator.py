@@ -115,7 +115,9 @@ class ScipyIntegrator:
         """Time derivative of the EXTREMA layout along the solution at y (forward difference)."""
         dt = RATE_STEP * h
         self.located_evaluations += 1
-        return (self._values_at(y + dt * xdot, p)[0] - values) / dt
+        # an entry infinite at both ends (an empty family is +inf) has a NaN rate, which the dip search skips
+        with np.errstate(invalid="ignore"):
+            return (self._values_at(y + dt * xdot, p)[0] - values) / dt
 
     @staticmethod
     def _lower(extrema, values, where, when):
