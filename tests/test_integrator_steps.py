@@ -41,16 +41,47 @@ def hairer_hinit(f, x, rtol, atol, hmax, order=5):
     return min(100 * h, h1, hmax)
 
 
+def doubles(array):
+    return array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+class Started:
+    """One run through the C API after <prefix>_integrator_start: its settings, status, state x,
+    parameters p and work array, which every later call passes again (``code``: the start's)."""
+
+    def __init__(self, integrator, scenario):
+        self.integrator = integrator
+        self.settings = integrator.settings(scenario, LYAPUNOV_RTOL)
+        self.status = integrator.Status()
+        self.x = np.array(scenario.initial_state, float)
+        self.p = np.ascontiguousarray(scenario.parameters, float)
+        self.work = np.zeros(integrator.work_size)
+        self.code = integrator._start(ctypes.byref(self.settings), ctypes.byref(self.status), 0.0,
+                                      doubles(self.x), doubles(self.p), doubles(self.work))
+
+    def sample_capacity(self) -> int:
+        return int(self.integrator._capacity(ctypes.byref(self.settings), 0.0))
+
+    def extrema(self, shape):
+        """An extrema struct over arrays this run keeps alive, every entry unset."""
+        self._value = np.full(self.integrator.extrema_size, np.inf)
+        self._time = np.full(self.integrator.extrema_size, np.nan)
+        self._index = np.full(shape.N * len(AVOIDANCE_FAMILIES), -1, dtype=np.int_)
+        return self.integrator.Extrema(doubles(self._value), doubles(self._time),
+                                       self._index.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+
+    def integrate(self, step_budget, samples, steps=None, extrema=None) -> int:
+        """One <prefix>_integrate call (steps, extrema: None passes NULL); its return code."""
+        return self.integrator._integrate(
+            ctypes.byref(self.settings), ctypes.byref(self.status), doubles(self.x), doubles(self.p), step_budget,
+            ctypes.byref(samples.struct), None if steps is None else ctypes.byref(steps.struct),
+            None if extrema is None else ctypes.byref(extrema), doubles(self.work))
+
+
 def start(integrator, scenario):
     """status.h after <prefix>_integrator_start, and the start's return code name."""
-    settings = integrator.settings(scenario, LYAPUNOV_RTOL)
-    status = integrator.Status()
-    x = np.array(scenario.initial_state, float)
-    p = np.ascontiguousarray(scenario.parameters, float)
-    work = np.zeros(integrator.work_size)
-    ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
-    code = integrator._start(ctypes.byref(settings), ctypes.byref(status), 0.0, ptr(x), ptr(p), ptr(work))
-    return integrator.outcomes[code], status.h
+    run = Started(integrator, scenario)
+    return integrator.outcomes[run.code], run.status.h
 
 
 @pytest.fixture(scope="module")
@@ -102,21 +133,15 @@ def step_by_step(integrator, scenario, calls=400):
     """One step attempt per call into C: (status before, status after, state before) of every attempt."""
     from mmgen.runtime.c_integrator import RowBuffer
 
-    settings = integrator.settings(scenario, LYAPUNOV_RTOL)
-    status = integrator.Status()
-    x = np.array(scenario.initial_state, float)
-    p = np.ascontiguousarray(scenario.parameters, float)
-    work = np.zeros(integrator.work_size)
-    ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
-    assert integrator._start(ctypes.byref(settings), ctypes.byref(status), 0.0, ptr(x), ptr(p), ptr(work)) == 0
-    samples = RowBuffer(integrator.Samples, scenario.shape, int(integrator._capacity(ctypes.byref(settings), 0.0)))
+    run = Started(integrator, scenario)
+    assert run.code == 0
+    samples = RowBuffer(integrator.Samples, scenario.shape, run.sample_capacity())
     attempts = []
     for _ in range(calls):
-        before = integrator.Status.from_buffer_copy(status)
-        start_state = x.copy()
-        code = integrator._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p), 1,
-                                     ctypes.byref(samples.struct), None, None, ptr(work))
-        attempts.append((before, integrator.Status.from_buffer_copy(status), start_state))
+        before = integrator.Status.from_buffer_copy(run.status)
+        start_state = run.x.copy()
+        code = run.integrate(1, samples)
+        attempts.append((before, integrator.Status.from_buffer_copy(run.status), start_state))
         if code != integrator.code["running"]:
             break
     return attempts
@@ -165,22 +190,12 @@ def whole_run(integrator, scenario, keep_steps, keep_extrema):
     """The run through the C API with step rows and extrema each kept or not (NULL): the step rows."""
     from mmgen.runtime.c_integrator import RowBuffer
 
-    settings = integrator.settings(scenario, LYAPUNOV_RTOL)
-    status = integrator.Status()
-    x = np.array(scenario.initial_state, float)
-    p = np.ascontiguousarray(scenario.parameters, float)
-    work = np.zeros(integrator.work_size)
-    ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
-    assert integrator._start(ctypes.byref(settings), ctypes.byref(status), 0.0, ptr(x), ptr(p), ptr(work)) == 0
+    run = Started(integrator, scenario)
+    assert run.code == 0
     shape = scenario.shape
-    samples = RowBuffer(integrator.Samples, shape, int(integrator._capacity(ctypes.byref(settings), 0.0)))
+    samples = RowBuffer(integrator.Samples, shape, run.sample_capacity())
     steps = RowBuffer(integrator.Samples, shape, 20000)
-    value, time = np.full(integrator.extrema_size, np.inf), np.full(integrator.extrema_size, np.nan)
-    index = np.full(shape.N * len(AVOIDANCE_FAMILIES), -1, dtype=np.int_)
-    extrema = integrator.Extrema(ptr(value), ptr(time), index.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
-    code = integrator._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p), 0,
-                                 ctypes.byref(samples.struct), ctypes.byref(steps.struct) if keep_steps else None,
-                                 ctypes.byref(extrema) if keep_extrema else None, ptr(work))
+    code = run.integrate(0, samples, steps if keep_steps else None, run.extrema(shape) if keep_extrema else None)
     assert integrator.outcomes[code] == "arrived"
     return samples.rows(), steps.rows() if keep_steps else None
 
@@ -212,20 +227,14 @@ def test_a_buffer_of_sample_capacity_rows_never_needs_draining(integrator, end_t
     scenario = scenario_for(0, 1e-6, 1e-9, moving=False)
     scenario = dataclasses.replace(scenario, settings=dataclasses.replace(
         scenario.settings, end_time=end_time, output_interval=interval))
-    settings = integrator.settings(scenario, LYAPUNOV_RTOL)
-    status = integrator.Status()
-    x = np.array(scenario.initial_state, float)
-    p = np.ascontiguousarray(scenario.parameters, float)
-    work = np.zeros(integrator.work_size)
-    ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
-    assert integrator._start(ctypes.byref(settings), ctypes.byref(status), 0.0, ptr(x), ptr(p), ptr(work)) == 0
-    capacity = int(integrator._capacity(ctypes.byref(settings), 0.0))
+    run = Started(integrator, scenario)
+    assert run.code == 0
+    capacity = run.sample_capacity()
     grid = int(np.floor(end_time / interval + 1e-9)) + 1           # t = 0, interval, ... <= end_time
     on_grid = abs(end_time / interval - round(end_time / interval)) < 1e-9
     assert capacity == grid + 1
     samples = RowBuffer(integrator.Samples, scenario.shape, capacity)
-    code = integrator._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p), 0,
-                                 ctypes.byref(samples.struct), None, None, ptr(work))
+    code = run.integrate(0, samples)
     assert integrator.outcomes[code] == "end_time"
     assert samples.struct.count == grid + (0 if on_grid else 1)
 
@@ -238,23 +247,15 @@ def test_buffers_of_exactly_the_rows_asked_for_are_enough(integrator):
 
     scenario = scenario_for(0, 1e-6, 1e-9, moving=False)
     big_samples, big_steps = whole_run(integrator, scenario, True, True)
-    settings = integrator.settings(scenario, LYAPUNOV_RTOL)
-    status = integrator.Status()
-    x = np.array(scenario.initial_state, float)
-    p = np.ascontiguousarray(scenario.parameters, float)
-    work = np.zeros(integrator.work_size)
-    ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
-    assert integrator._start(ctypes.byref(settings), ctypes.byref(status), 0.0, ptr(x), ptr(p), ptr(work)) == 0
+    run = Started(integrator, scenario)
+    assert run.code == 0
     shape = scenario.shape
     samples, steps = RowBuffer(integrator.Samples, shape, 1), RowBuffer(integrator.Samples, shape, 1)
-    value, time = np.full(integrator.extrema_size, np.inf), np.full(integrator.extrema_size, np.nan)
-    index = np.full(shape.N * len(AVOIDANCE_FAMILIES), -1, dtype=np.int_)
-    extrema = integrator.Extrema(ptr(value), ptr(time), index.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+    extrema = run.extrema(shape)
+    status = run.status
     asked = 0
     while True:
-        code = integrator._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p), 0,
-                                     ctypes.byref(samples.struct), ctypes.byref(steps.struct),
-                                     ctypes.byref(extrema), ptr(work))
+        code = run.integrate(0, samples, steps, extrema)
         if code != integrator.code["need_room"]:
             break
         asked += 1
