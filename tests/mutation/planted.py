@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -59,6 +60,23 @@ BUGS = {
 }
 
 
+@contextmanager
+def planted(pkg: Path, relative: str, old: str, new: str):
+    """Inside the block ``relative`` of the shadow package has ``old`` replaced by ``new``; yields the number
+    of times ``old`` occurs, and plants nothing unless that is exactly once.  The file is restored after."""
+    target = target_path(pkg, relative)
+    original = target.read_text()
+    count = original.count(old)
+    if count != 1:
+        yield count
+        return
+    target.write_text(original.replace(old, new))
+    try:
+        yield count
+    finally:
+        target.write_text(original)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tests-before", type=Path)
@@ -71,13 +89,10 @@ def main(argv=None):
         pkg = shadow_package(scratch)
         for name in names:
             relative, old, new, selection = BUGS[name]
-            target = target_path(pkg, relative)
-            original = target.read_text()
-            if original.count(old) != 1:
-                print(f"{name}: the text to replace occurs {original.count(old)} times in {relative}; skipped")
-                continue
-            target.write_text(original.replace(old, new))
-            try:
+            with planted(pkg, relative, old, new) as count:
+                if count != 1:
+                    print(f"{name}: the text to replace occurs {count} times in {relative}; skipped")
+                    continue
                 verdicts = []
                 for label, tests in (("before", args.tests_before), ("after", REPO / "tests")):
                     if tests is None:
@@ -86,8 +101,6 @@ def main(argv=None):
                     status, seconds, failed = run_selection(pkg, tests, chosen, args.timeout, scratch)
                     verdicts.append(f"{label}: {'caught' if status == 'killed' else status} ({seconds:.0f} s"
                                     f"{', ' + str(failed) if failed else ''})")
-            finally:
-                target.write_text(original)
             print(f"{name} [{relative}]: " + "; ".join(verdicts), flush=True)
     return 0
 

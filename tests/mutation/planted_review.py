@@ -19,7 +19,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from mutate import REPO, run_selection, shadow_package, target_path  # noqa: E402
+from mutate import REPO, run_selection, shadow_package  # noqa: E402
+from planted import planted  # noqa: E402
 
 MODEL = ["test_oracle.py", "test_derivative.py", "test_embedding.py"]
 RULES = ["test_scenario.py", "test_scenario_rules.py"]
@@ -131,18 +132,12 @@ def main(argv=None):
             print(f"clean: {', '.join(selection)} pass ({seconds:.0f} s)", flush=True)
         for name in names:
             relative, old, new, selection = REVIEW_BUGS[name]
-            target = target_path(pkg, relative)
-            original = target.read_text()
-            if original.count(old) != 1:
-                print(f"{name}: the text to replace occurs {original.count(old)} times in {relative}; skipped",
-                      flush=True)
-                records.append({"bug": name, "file": relative, "verdict": "not applied"})
-                continue
-            target.write_text(original.replace(old, new))
-            try:
+            with planted(pkg, relative, old, new) as count:
+                if count != 1:
+                    print(f"{name}: the text to replace occurs {count} times in {relative}; skipped", flush=True)
+                    records.append({"bug": name, "file": relative, "verdict": "not applied"})
+                    continue
                 status, seconds, failed = run_selection(pkg, REPO / "tests", selection, args.timeout, scratch)
-            finally:
-                target.write_text(original)
             verdict = "caught" if status == "killed" else status
             records.append({"bug": name, "file": relative, "verdict": verdict, "seconds": round(seconds, 1),
                             "first_failure": failed})
