@@ -34,7 +34,9 @@ BUGS = {
         "barrier[j] = barrier[j] + sc.phi(i, j, m, u) / MO", ORACLE + ["test_derivative.py"]),
     "w_0 limit without l_0": ("codegen/model.py", "w0_max = vmax * ops.tan(phi_max) / l0",
                               "w0_max = vmax * ops.tan(phi_max)", ORACLE + ["test_derivative.py"]),
-    "eps doubled in the robot kernel": ("codegen/kernels.py", "(F + floor) * lim", "(F + 2 * floor) * lim",
+    # the robot kernel's L is model.robot_lyapunov, shared with the whole-problem L
+    "eps doubled in the robot kernel": ("codegen/model.py", "(attraction + limit_floor) * limit_barrier",
+                                        "(attraction + 2 * limit_floor) * limit_barrier",
                                         ORACLE + ["test_derivative.py"]),
     "a field inserted into the parameter layout": (
         "codegen/layout.py",
@@ -45,7 +47,7 @@ BUGS = {
         "codegen/printed.py",
         "            - e.gamma / e.EO ** 2 * (across / (e.B + r_m) ** 2) * e.cos_psi)",
         "            + e.gamma / e.EO ** 2 * (across / (e.B + r_m) ** 2) * e.cos_psi)", ["test_verify.py"]),
-    "rod start rule skipped": ("runtime/checks.py", 'if not value > 0:\n                    problems.append(f"{body} starts on rod',
+    "rod start rule skipped": ("runtime/checks.py", 'if value <= 0:\n                    problems.append(f"{body} starts on rod',
                                'if False:\n                    problems.append(f"{body} starts on rod',
                                ["test_scenario.py", "test_scenario_rules.py"]),
     "link-1 limit rule at n = 3 misnamed": ("runtime/checks.py", 'what = "straight (th_m = 0)" if k % 2 == 0',
