@@ -482,8 +482,8 @@ def _nesting_problem(data: dict) -> str | None:
     return None
 
 
-def scenario_from_toml(text: str, source: str = "<string>") -> Scenario:
-    """A Scenario from TOML text; raises ScenarioError listing every problem found."""
+def scenario_toml_data(text: str, source: str | None = "<string>") -> dict:
+    """The TOML document of a scenario, nested no deeper than MAX_NESTING; a one-line ScenarioError otherwise."""
     if text.startswith("\ufeff"):
         text = text[1:]
     try:
@@ -496,7 +496,12 @@ def scenario_from_toml(text: str, source: str = "<string>") -> Scenario:
     problem = _nesting_problem(data)
     if problem:
         raise ScenarioError([problem], source)
-    return parse_scenario(data, source)
+    return data
+
+
+def scenario_from_toml(text: str, source: str = "<string>") -> Scenario:
+    """A Scenario from TOML text; raises ScenarioError listing every problem found."""
+    return parse_scenario(scenario_toml_data(text, source), source)
 
 
 def load_scenario(path) -> Scenario:

@@ -87,28 +87,17 @@ def _fail(problems, source=None, status: int = exits.USAGE) -> int:
 
 def read_scenario_file(path: Path):
     """(scenario, space, the [tuning] table or None) from a scenario file; raises ScenarioError/TuningError."""
-    import tomllib
-
     from mmgen.runtime.scenario import ScenarioError
-    from mmgen.runtime.toml_io import (MAX_NESTING, _nesting_problem, decode_scenario, parse_scenario,
-                                       read_scenario_bytes)
+    from mmgen.runtime.toml_io import decode_scenario, parse_scenario, read_scenario_bytes, scenario_toml_data
 
     from .space import TuningError, parse_space
 
     # read as `mmgen simulate` reads it, so the same file gets the same line and exit status (3 when
     # it is there but cannot be read); the problems go without the path, which _fail puts in front
     try:
-        data = tomllib.loads(decode_scenario(read_scenario_bytes(path)))
+        data = scenario_toml_data(decode_scenario(read_scenario_bytes(path)), source=None)
     except ScenarioError as exc:
         raise ScenarioError(exc.problems, exit_status=exc.exit_status) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"not valid TOML: {exc}"]) from None
-    except RecursionError:
-        raise ScenarioError([f"not valid TOML here: arrays or inline tables nested too deeply (a scenario "
-                             f"nests at most {MAX_NESTING} levels)"]) from None
-    problem = _nesting_problem(data)
-    if problem:
-        raise ScenarioError([problem])
     table = data.pop("tuning", None)
     problems = []
     scenario = space = None
