@@ -81,8 +81,7 @@ TRACED_FILES = sorted({TRACED_AS.get(f, f) for f in TARGETS.values()})
 # change to the model or the templates without saying anything about behaviour; the campaign, tuning and README
 # tests run whole campaigns and the README's programs, minutes each, through the same simulate and result code).
 POOL = ["test_oracle.py", "test_derivative.py", "test_verify.py", "test_printed_terms.py", "test_scenario.py",
-        "test_scenario_rules.py",
-        "test_result_roundtrip.py", "test_integrator_rules.py", "test_integrator_search.py",
+        "test_scenario_rules.py", "test_result_roundtrip.py", "test_integrator_rules.py", "test_integrator_search.py",
         "test_integrator_steps.py", "test_simulate.py", "test_plots.py",
         "test_generator.py", "test_runtime_layout.py", "test_nonfinite.py", "test_shape_bounds.py",
         "test_hardening_runtime.py", "test_embedding.py", "test_paper_scenario.py", "test_library_checks.py",
