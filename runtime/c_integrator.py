@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from mmgen.layout import AVOIDANCE_FAMILIES
+from mmgen.layout import AVOIDANCE_FAMILIES, parameter_layout
 from mmgen.shape import Shape
 
 from .integration import LYAPUNOV_RTOL, Run, SimulationError, extrema_size, notify
@@ -194,14 +194,16 @@ class CIntegrator:
         return c
 
     def run(self, scenario, progress=None, lyapunov_rtol=LYAPUNOV_RTOL, chunk_steps=CHUNK_STEPS,
-            max_step=0.0, keep_dense=True, account=True) -> Run:
+            max_step=0.0, keep_dense=True, account=True, detours=None) -> Run:
         """The whole run; ``keep_dense``: also keep each step's dense-output coefficients;
-        ``account=False``: no step rows and no extrema (what the accounting costs, for benchmarks)."""
+        ``account=False``: no step rows and no extrema (what the accounting costs, for benchmarks);
+        ``detours``: a :class:`mmgen.runtime.detours.DetourPlanner` watching the run between chunks
+        (each of its target changes starts the integrator again at the current state and time)."""
         shape = self.shape
         settings = self.settings(scenario, lyapunov_rtol, max_step)
         status = self.Status()
         x = np.array(scenario.initial_state, dtype=float)
-        p = np.ascontiguousarray(scenario.parameters, dtype=float)
+        p = np.array(scenario.parameters, dtype=float)
         work = np.zeros(self.work_size)
         grid_rows = int(self._capacity(ctypes.byref(settings), 0.0))
         samples = RowBuffer(self.Samples, shape, max(2, min(grid_rows, INITIAL_ROWS)))
@@ -212,32 +214,52 @@ class CIntegrator:
                                extrema_time.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
                                extrema_index.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
         ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
-        code = self._start(ctypes.byref(settings), ctypes.byref(status), 0.0, ptr(x), ptr(p), ptr(work))
-        if code == self.code["bad_settings"]:
-            raise SimulationError("the integrator rejected the run settings (end_time, output_interval, "
-                                  "rtol/atol, min_step, arrival_speed or a target radius out of range)")
-        outcome = None
-        if code == self.code["left_domain"]:
-            outcome = "left_domain"
-        else:
-            running = (self.code["running"], self.code["need_room"])
-            try:
-                while True:
-                    attempts = status.attempts
-                    code = self._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p),
-                                           chunk_steps, ctypes.byref(samples.struct),
-                                           ctypes.byref(steps.struct) if account else None,
-                                           ctypes.byref(extrema) if account else None, ptr(work))
-                    if code in running:
-                        self._check_progress(code, status, attempts, samples, steps if account else None)
-                    if code == self.code["need_room"]:
-                        samples.drain(int(status.samples_needed))
-                        steps.drain(int(status.steps_needed))
-                    notify(progress, status.t)
-                    if code not in running:
-                        break
-            except KeyboardInterrupt:
-                outcome = "interrupted"
+        earlier = _Stretches(shape, p)
+        t0 = 0.0
+        while True:
+            on_waypoint = earlier.on_waypoint(p)       # robots whose target in force is not theirs
+            code = self._start(ctypes.byref(settings), ctypes.byref(status), t0, ptr(x), ptr(p), ptr(work))
+            if code == self.code["bad_settings"]:
+                raise SimulationError("the integrator rejected the run settings (end_time, output_interval, "
+                                      "rtol/atol, min_step, arrival_speed or a target radius out of range)")
+            outcome, again = None, False
+            if code == self.code["left_domain"]:
+                outcome = "left_domain"
+            else:
+                running = (self.code["running"], self.code["need_room"])
+                try:
+                    while True:
+                        attempts = status.attempts
+                        code = self._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p),
+                                               chunk_steps, ctypes.byref(samples.struct),
+                                               ctypes.byref(steps.struct) if account else None,
+                                               ctypes.byref(extrema) if account else None, ptr(work))
+                        if code in running:
+                            self._check_progress(code, status, attempts, samples, steps if account else None)
+                        if code == self.code["need_room"]:
+                            samples.drain(int(status.samples_needed))
+                            steps.drain(int(status.steps_needed))
+                        notify(progress, status.t)
+                        if code not in running:
+                            break
+                        if code == self.code["running"] and detours is not None and status.t < settings.end_time \
+                                and detours.after_chunk(status.t, x, p):
+                            again = True
+                            break
+                except KeyboardInterrupt:
+                    outcome = "interrupted"
+            if outcome is None and not again and detours is not None:
+                again = detours.after_segment(status.t, p, self.outcomes[code]) and status.t < settings.end_time
+            if not again:
+                break
+            # the next stretch starts where this one stopped: keep what its counters and extrema say
+            earlier.add(status, on_waypoint, extrema_value, extrema_time, extrema_index)
+            t0 = float(status.t)
+            if settings.max_steps > 0:
+                settings.max_steps = max(1, settings.max_steps - int(status.attempts))
+        if earlier.merge_into(status, on_waypoint, extrema_value, extrema_time, extrema_index) \
+                and outcome is None and self.outcomes[code] == "arrived":
+            outcome = "end_time"        # every robot arrived, one of them at a waypoint, at end_time
         rows, step_rows = samples.rows(), steps.rows()
         if outcome is None:
             outcome = self.outcomes[code]
@@ -259,20 +281,96 @@ class CIntegrator:
                          "value": float(status.last_rejection_value),
                          "time": float(status.last_rejection_time), "step": float(status.last_rejection_step),
                          "rise": float(status.last_rejection_rise)}
-        statistics = {"accepted": status.accepted, "rejected": status.rejected,
-                      "rejected_error": status.rejected_error, "rejected_domain": status.rejected_domain,
-                      "rejected_lyapunov": status.rejected_lyapunov, "evaluations": status.evaluations,
-                      "located_evaluations": status.located_evaluations, "searches": status.searches,
-                      "attempts": status.attempts, "last_step": float(status.h),
-                      "final_time": float(status.t), "lyapunov_rtol": float(lyapunov_rtol)}
+        statistics = {**{name: int(getattr(status, name)) + earlier.counts[name] for name in _COUNTERS},
+                      "last_step": float(status.h), "final_time": float(status.t),
+                      "lyapunov_rtol": float(lyapunov_rtol)}
+        if detours is not None:
+            statistics["detours"] = detours.records
+            statistics["stretches"] = earlier.stretches + 1
         order = np.argsort(step_rows["t"], kind="stable")
         return Run(rows["t"], rows["x"], rows["controls"], rows["lyapunov"], rows["lyapunov_scale"],
                    rows["clearance"], outcome, arrived,
                    np.array([float(v) for v in status.arrival_time]), statistics, rejection,
                    steps={name: values[order] for name, values in step_rows.items()},
                    extrema_value=extrema_value, extrema_time=extrema_time, extrema_index=extrema_index,
-                   lyapunov_start=float(status.lyapunov_start),
-                   largest_rise=float(status.largest_rise) if status.accepted else 0.0)
+                   lyapunov_start=earlier.lyapunov_start if earlier.stretches else float(status.lyapunov_start),
+                   largest_rise=(max(earlier.largest_rise, float(status.largest_rise)) if status.accepted
+                                 else earlier.largest_rise if earlier.stretches else 0.0))
+
+
+_COUNTERS = ("accepted", "rejected", "rejected_error", "rejected_domain", "rejected_lyapunov", "evaluations",
+             "located_evaluations", "searches", "attempts")
+
+
+class _Stretches:
+    """What the stretches of a run before its last start said (a run with detours starts again
+    whenever a target changes): their counters, L at the very start, the largest rise, their
+    extrema, and the arrival times of robots that stayed arrived across a start."""
+
+    def __init__(self, shape: Shape, p):
+        self.shape = shape
+        target = parameter_layout(shape)["target"]
+        self.target = slice(target.offset, target.offset + target.size)
+        self.targets = np.array(p[self.target], float).reshape(shape.N, 2)
+        self.stretches = 0
+        self.counts = {name: 0 for name in _COUNTERS}
+        self.lyapunov_start = math.nan
+        self.largest_rise = -math.inf
+        self.extrema = None
+        self.arrival = np.full(shape.N, np.nan)     # arrived since before the last start, and when
+
+    def on_waypoint(self, p) -> np.ndarray:
+        """Per robot: its target in p is not its own (a detour)."""
+        return (np.asarray(p[self.target]).reshape(self.shape.N, 2) != self.targets).any(axis=1)
+
+    def add(self, status, on_waypoint, value, time, index):
+        if not self.stretches:
+            self.lyapunov_start = float(status.lyapunov_start)
+        self.stretches += 1
+        for name in _COUNTERS:
+            self.counts[name] += int(getattr(status, name))
+        if status.accepted:
+            self.largest_rise = max(self.largest_rise, float(status.largest_rise))
+        self._keep_extrema(value, time, index)
+        for i in range(self.shape.N):
+            # arrived at the end of this stretch: since its located arrival, or, if that was the
+            # stretch's start, since the arrival carried into it
+            if status.arrived[i] and not on_waypoint[i]:
+                here = float(status.arrival_time[i])
+                if not (here == status.t0 and np.isfinite(self.arrival[i])):
+                    self.arrival[i] = here
+            else:
+                self.arrival[i] = np.nan
+
+    def _keep_extrema(self, value, time, index):
+        if self.extrema is None:
+            self.extrema = (value.copy(), time.copy(), index.copy())
+            return
+        kept_value, kept_time, kept_index = self.extrema
+        better = value < kept_value
+        kept_value[better], kept_time[better] = value[better], time[better]
+        families = better[:index.size]
+        kept_index[families] = index[families]
+
+    def merge_into(self, status, on_waypoint, value, time, index) -> bool:
+        """The whole run's extrema and arrival times, from the last stretch's and the earlier ones';
+        True when a robot counted as arrived had arrived at a waypoint, not at its target."""
+        waypoint_arrival = False
+        for i in range(self.shape.N):
+            if on_waypoint[i] and status.arrived[i]:
+                status.arrived[i], waypoint_arrival = 0, True
+        if not self.stretches:
+            return waypoint_arrival
+        if self.extrema is not None:
+            kept_value, kept_time, kept_index = self.extrema
+            earlier = kept_value <= value
+            value[earlier], time[earlier] = kept_value[earlier], kept_time[earlier]
+            families = earlier[:index.size]
+            index[families] = kept_index[families]
+        for i in range(self.shape.N):
+            if status.arrived[i] and status.arrival_time[i] == status.t0 and np.isfinite(self.arrival[i]):
+                status.arrival_time[i] = self.arrival[i]
+        return waypoint_arrival
 
 
 def _free(buffer: RowBuffer) -> int:

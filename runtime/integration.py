@@ -27,6 +27,11 @@ class SimulationError(ValueError):
 # other differ by twice that, and 64 eps leaves a margin of about 10 over it.
 LYAPUNOV_RTOL = 64 * np.finfo(float).eps
 
+# Closing in, for the stall rule (mmgen.runtime.simulate) and the detours'
+# rest rule (mmgen.runtime.detours): coming closer to the target by more than
+# this fraction of the distance still left.
+STALL_FRACTION = 0.01
+
 
 @dataclass
 class Run:

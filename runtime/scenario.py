@@ -54,7 +54,8 @@ class ScenarioError(ValueError):
 POSITIVE = dict(low=0.0)
 NONNEGATIVE = dict(low=0.0, low_open=False)
 
-# field -> accepted values: an interval of finite reals, or "count" (an integer >= 1)
+# field -> accepted values: an interval of finite reals, "count" (an integer >= 1) or
+# "count0" (an integer >= 0)
 SETTING_RULES = {
     "end_time": POSITIVE,
     "rtol": POSITIVE,
@@ -63,7 +64,9 @@ SETTING_RULES = {
     "arrival_speed": NONNEGATIVE,
     "min_step": POSITIVE,
     "max_steps": "count",
+    "detours": "count0",
 }
+INTEGER_SETTINGS = tuple(name for name, rule in SETTING_RULES.items() if rule in ("count", "count0"))
 
 
 def as_real(value) -> float | None:
@@ -79,9 +82,10 @@ def as_real(value) -> float | None:
 def setting_problem(name: str, value) -> str | None:
     """What is wrong with ``value`` for the setting ``name`` ("expected ..., got ..."), or None."""
     rule = SETTING_RULES[name]
-    if rule == "count":
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or value < 1:
-            return f"expected an integer >= 1, got {kind(value)}"
+    if rule in ("count", "count0"):
+        low = 1 if rule == "count" else 0
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or value < low:
+            return f"expected an integer >= {low}, got {kind(value)}"
         return None
     real = as_real(value)
     if real is None:
@@ -107,6 +111,7 @@ class RunSettings:
     arrival_speed: float = 1e-3       # arrived: inside the target and |v|, |w_m| below this
     min_step: float = 1e-10           # a step size below this ends the run with a report
     max_steps: int = 1_000_000        # step attempts before giving up
+    detours: int = 0                  # detours round a rod per robot (mmgen.runtime.detours); 0: none
 
     def __post_init__(self):
         problems = self.problems()
@@ -114,7 +119,7 @@ class RunSettings:
             raise ScenarioError(problems)
         for f in fields(self):        # one type per field: 200 and 200.0 are the same settings
             value = getattr(self, f.name)
-            object.__setattr__(self, f.name, int(value) if f.name == "max_steps" else float(value))
+            object.__setattr__(self, f.name, int(value) if f.name in INTEGER_SETTINGS else float(value))
 
     def problems(self) -> list[str]:
         """One line per field outside its range ("settings end_time: expected ..., got ...")."""
@@ -209,4 +214,4 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["Scenario", "RunSettings", "ScenarioError", "SETTING_RULES", "setting_problem", *_MOVED]
+__all__ = ["Scenario", "RunSettings", "ScenarioError", "SETTING_RULES", "INTEGER_SETTINGS", "setting_problem", *_MOVED]

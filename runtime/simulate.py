@@ -38,13 +38,14 @@ from pathlib import Path
 import numpy as np
 
 from mmgen import model
-from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, parameter_layout, robot_pairs
+from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout
 from mmgen.shape import Shape
 
 from .c_integrator import CHUNK_STEPS, CIntegrator
-from .integration import LYAPUNOV_RTOL, Run, SimulationError, extrema_values
-from .result import (FAMILY_NAMES, STATUS_WORDS, STATUSES, RunAccount, SimulationResult, avoidance_robots,
-                     describe_avoidance, load_result, state_component_name)
+from .detours import DetourPlanner, detour_summary, pushing_hardest
+from .integration import LYAPUNOV_RTOL, STALL_FRACTION, Run, SimulationError, extrema_values
+from .result import (FAMILY_NAMES, STATUS_WORDS, STATUSES, RunAccount, SimulationResult, describe_avoidance,
+                     load_result, state_component_name)
 from .scipy_integrator import SCIPY_METHODS, ScipyIntegrator
 
 __all__ = ["simulate", "SimulationResult", "RunAccount", "STATUS_WORDS", "load_result", "SimulationError", "load_solver",
@@ -64,7 +65,6 @@ __all__ = ["simulate", "SimulationResult", "RunAccount", "STATUS_WORDS", "load_r
 # progress: held by" the obstacle term pushing hardest on it.  All of this reads the step rows (the solution), not the grid.
 STALL_WINDOW = 0.1
 STALL_MIN_WINDOW = 1.0
-STALL_FRACTION = 0.01
 LOCAL_MINIMUM_GRADIENT = 1e-3
 
 
@@ -175,35 +175,12 @@ def _stalled_robots(shape, p_view, t, states, arrived, radius):
     return stalled, swinging
 
 
-def _obstacle_weights(shape: Shape, p) -> np.ndarray:
-    """The weight of each wall, ellipse, rod and robot-pair value in L (avoidance order; 0 elsewhere)."""
-    params = parameter_layout(shape)
-    layout = avoidance_layout(shape)
-    p = np.asarray(p, float)
-    N, B = shape.N, shape.bodies
-    field = lambda name: p[params[name].offset:params[name].offset + params[name].size]  # noqa: E731
-    weights = np.zeros(layout.size)
-    weights[layout["wall"].offset:][:layout["wall"].size] = field("alpha")
-    weights[layout["ellipse"].offset:][:layout["ellipse"].size] = field("gamma")
-    weights[layout["rod"].offset:][:layout["rod"].size] = field("sigma")
-    phi = field("phi").reshape(N, N, B, B)
-    pairs = [phi[i, j] + phi[j, i].T for i, j in robot_pairs(N)]
-    if pairs:
-        weights[layout["robot_pair"].offset:][:layout["robot_pair"].size] = np.ravel(pairs)
-    return weights
-
-
 def _blocking_obstacle(shape, avoidance, p, robot) -> str:
-    """The wall, ellipse, rod or robot body pushing hardest on ``robot``: largest weight / value."""
-    values = np.asarray(avoidance, float)
-    weights = _obstacle_weights(shape, p)
-    robots = avoidance_robots(shape)
-    mine = ((robots[:, 0] == robot) | (robots[:, 1] == robot)) & (weights > 0) & (values > 0)
-    if not mine.any():
+    """The wall, ellipse, rod or robot body pushing hardest on ``robot`` (see detours.pushing_hardest)."""
+    k = pushing_hardest(shape, avoidance, p, robot)
+    if k < 0:
         return "none"
-    push = np.where(mine, weights / np.where(values > 0, values, 1.0), -np.inf)
-    k = int(np.argmax(push))
-    return f"{describe_avoidance(shape, k)['text']}, value {values[k]:.3g}"
+    return f"{describe_avoidance(shape, k)['text']}, value {np.asarray(avoidance, float)[k]:.3g}"
 
 
 def _configuration_gradient(shape, gradient, robot) -> float:
@@ -286,6 +263,8 @@ def _build_result(scenario, run: Run, method: str, wall_time: float, solver) -> 
                     parts.append(f"robot {i + 1} ({distance[i]:.3g} from its target, largest speed {speed:.3g})")
             how = "were still moving" if swinging else "still made progress"
             message = f"time limit t = {t_final:g} reached while the robots {how}; not arrived: " + ", ".join(parts)
+    if run.statistics.get("detours"):
+        message += f"; detours: {detour_summary(run.statistics['detours'])}"
     clearance = {family: run.clearance[:, k] for k, family in enumerate(AVOIDANCE_FAMILIES)
                  if avoidance_layout(shape)[family].size}
     if run.extrema_value is not None:
@@ -329,6 +308,9 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
 
     if method not in ("c", "scipy"):
         raise SimulationError(f"unknown method {method!r}: expected 'c' or 'scipy'")
+    if method == "scipy" and scenario.settings.detours:
+        raise SimulationError(f"[run] detours = {scenario.settings.detours}: detours are taken by the C "
+                              f"integrator only; use method 'c' or set detours = 0")
     _check_settings(scenario)
     shape = scenario.shape
     # Ctrl-C before the run raises at once; during it, between steps (the
@@ -341,8 +323,11 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
             progress = received.running(progress)
         if method == "c":
             integrator = CIntegrator(solver, shape)
+            detours = (DetourPlanner(shape, scenario, solver, scenario.settings.detours)
+                       if scenario.settings.detours else None)
             started = time.perf_counter()
-            run = integrator.run(scenario, progress, lyapunov_rtol, chunk_steps, max_step, keep_dense)
+            run = integrator.run(scenario, progress, lyapunov_rtol, chunk_steps, max_step, keep_dense,
+                                 detours=detours)
             label = "c (Dormand-Prince 5(4))"
         else:
             integrator = ScipyIntegrator(solver, shape, scipy_method)

@@ -16,6 +16,8 @@ What the numbers are (read from the whole run, not from printed output):
 - ``arrival_time``: per robot, the time the integrator located its arrival
   (NaN if it never arrived); ``last_arrival`` the largest (NaN unless all
   arrived).  ``final_error``: end-effector distance to the target at the end.
+- ``detours_taken``: detours the run took (``[run] detours``, mmgen.runtime.detours);
+  0 for a run without them.
 - ``accounting``: "exact" when the run's numbers come from the integrator's
   whole-run account (issue 8: minima and peaks over every accepted step,
   refined between step ends where the dense output dips), "samples" when they
@@ -54,7 +56,7 @@ import pyarrow as pa
 
 from mmgen.layout import AVOIDANCE_FAMILIES
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2             # 2: the detours column
 VERSION_KEY = b"mmgen.campaign.schema_version"
 
 STATUS_WORDS = {
@@ -78,7 +80,7 @@ IDENTITY = [("run_id", _S), ("run_index", _I), ("replicate", _I), ("seed", _I),
             ("N", _I), ("n", _I), ("q", _I), ("z", _I), ("method", _S)]
 OUTCOME = ([("status", _S), ("message", _S), ("success", _B), ("robots_arrived", _I),
             ("arrival_time", _FL), ("last_arrival", _F), ("final_error", _FL), ("final_time", _F)]
-           + [("accounting", _S)]
+           + [("detours_taken", _I), ("accounting", _S)]
            + [(f"min_{family}", _F) for family in AVOIDANCE_FAMILIES]
            + [(f"min_{family}_time", _F) for family in AVOIDANCE_FAMILIES]
            + [(f"min_{family}_pair", _S) for family in AVOIDANCE_FAMILIES]
@@ -161,6 +163,8 @@ def row_from_result(spec, result, run_time: float, worker: str, build_time: floa
                start_x=_floats(x0[0::rs]), start_y=_floats(x0[1::rs]),
                final_x=_floats(x_end[0::rs]), final_y=_floats(x_end[1::rs]),
                workspace_x=float(eta[0]), workspace_y=float(eta[1]),
+               detours_taken=sum(r.get("waypoint") is not None
+                                 for r in (result.statistics or {}).get("detours", [])),
                wall_time=float(result.wall_time), build_time=build_time, run_time=run_time, worker=worker)
     return row
 

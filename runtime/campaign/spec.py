@@ -56,14 +56,13 @@ from mmgen.shape import Shape
 
 from ..checks import validate
 from ..names import kind as _kind
-from ..scenario import RunSettings, Scenario, ScenarioError, setting_problem
+from ..scenario import INTEGER_SETTINGS, SETTING_RULES, RunSettings, Scenario, ScenarioError, setting_problem
 from ..toml_io import decode_scenario, read_scenario_bytes, scenario_from_toml
 
 TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "record",
             "tuning")       # what mmgen tune --campaign searches; read and checked by mmgen.runtime.tuning
 SHAPE_KEYS = ("robots", "links", "ellipses", "rods")
 SETTING_KEYS = tuple(f.name for f in fields(RunSettings)) + ("target_radius",)
-INTEGER_SETTINGS = ("max_steps",)
 # Parameter fields that one number can set for every robot and body; positions
 # (workspace, targets, obstacles) vary through the layout seed instead.
 PARAMETER_KEYS = tuple(f.name for f in parameter_layout(Shape(1, 1, 1, 1))
@@ -180,13 +179,13 @@ def _axis_kind(key: str, base_kind: str, scale: bool):
 
 def _read_axis(kind: str, key: str, value, where: str, problems: list) -> Axis | None:
     integer = kind in ("seed", "shape") or key in INTEGER_SETTINGS
-    minimum = {"seed": 0, "shape": 0 if key in ("ellipses", "rods") else 1}.get(kind)
+    minimum = {"seed": 0, "shape": 0 if key in ("ellipses", "rods") else 1}.get(
+        kind, 0 if SETTING_RULES.get(key) == "count0" else 1)
 
     def check_value(v, label):
         if integer:
-            if not _is_integer(v) or (minimum is not None and v < minimum) or (key in INTEGER_SETTINGS and v < 1):
-                low = minimum if minimum is not None else 1
-                problems.append(f"{label}: expected an integer >= {low}, got {_kind(v)}")
+            if not _is_integer(v) or v < minimum:
+                problems.append(f"{label}: expected an integer >= {minimum}, got {_kind(v)}")
                 return False
         elif not _is_number(v):
             problems.append(f"{label}: expected a finite number, got {_kind(v)}")

@@ -1,0 +1,269 @@
+"""Detours round a rod: what a run does for a robot at rest away from its target.
+
+Why: L's barrier for a rod depends only on the distance to the rod's closest
+point, so a robot whose target lies behind a rod can come to rest against it,
+attraction and barrier balanced, at a local minimum of L or at a rest point of
+the nonholonomic closed loop.  No single weight setting removes every such rest
+point of random layouts (README, "Tuning"): a weight moves where the robot
+rests, not whether.  What frees it is a different target for a while.
+
+With ``[run] detours = K`` (K >= 1; 0, the default, is the paper's closed loop
+unchanged) the C integrator's run is watched between its chunks of steps:
+
+- a robot *rests* when its end-effector is outside its target disk, each of
+  v, w_0..w_n is below :data:`REST_SPEED` of its limit (vmax, vmax/rho_min,
+  wmax_m), and over :data:`DETOUR_REST` time units of that it came no closer to
+  its target than by STALL_FRACTION of the distance left (the stall rule's
+  fraction); then, if the avoidance term pushing hardest on it (largest
+  weight / value, the rule the stall message names) is a rod or an ellipse,
+  its target moves to a *waypoint*: beyond an end of the rod, along it, by the
+  robot's length (platform plus links); or beside the ellipse, across the line
+  from its centre to the target, by its larger semi-axis plus the robot's
+  length; of the two, the one on the shorter way from the end-effector to the
+  target that lies inside the workspace by the robot's length and clear of
+  every ellipse and rod by half of it;
+- the integrator starts again from the current state and time with the
+  waypoint as that robot's target; the detour ends, and the real target comes
+  back (another start), when the end-effector comes within
+  :data:`WAYPOINT_REACHED` robot lengths of the waypoint, when the robot rests
+  again, or when every robot has arrived at the target in force;
+- each robot takes at most K detours; a robot held by a wall or another robot,
+  or with no admissible waypoint, gets none (the record says why).
+
+Every stretch between two starts is a run of the paper's closed loop with fixed
+targets: L (with the targets in force) does not rise along it and every step
+stays inside the domain of L.  At a start the targets change, and with them L
+and the controls, which jump; the samples and step rows hold both values at the
+switch time.  The last stretch has the real targets, so an "arrived" run
+arrives as the paper defines it, and the run's account (closest approaches,
+peaks, arrival times) is taken over every stretch.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mmgen import model
+from mmgen.layout import avoidance_layout, parameter_layout, robot_pairs
+from mmgen.shape import Shape
+
+from .integration import STALL_FRACTION
+from .names import describe_avoidance
+
+# Time units a robot rests before it takes a detour: longer than a platform's
+# turn on the spot, which also slows the end-effector, and short next to a run
+# (the rest points seen in random layouts are reached 10-20 time units after
+# the robot stops closing in and never left).
+DETOUR_REST = 5.0
+# Resting: every speed below this fraction of its limit.  Not arrival_speed: a
+# robot held near others decays slowly (seen: |w| 1e-2 to 1e-3 over 100 time
+# units, 14 from its target), and arrival_speed may be 0.
+REST_SPEED = 0.01
+# The detour ends when the end-effector is this many robot lengths from the
+# waypoint: past the end of the rod, with its way to the target clear of it.
+WAYPOINT_REACHED = 0.25
+
+
+def obstacle_weights(shape: Shape, p) -> np.ndarray:
+    """The weight of each wall, ellipse, rod and robot-pair value in L (avoidance order; 0 elsewhere)."""
+    params = parameter_layout(shape)
+    layout = avoidance_layout(shape)
+    p = np.asarray(p, float)
+    N, B = shape.N, shape.bodies
+    field = lambda name: p[params[name].offset:params[name].offset + params[name].size]  # noqa: E731
+    weights = np.zeros(layout.size)
+    weights[layout["wall"].offset:][:layout["wall"].size] = field("alpha")
+    weights[layout["ellipse"].offset:][:layout["ellipse"].size] = field("gamma")
+    weights[layout["rod"].offset:][:layout["rod"].size] = field("sigma")
+    phi = field("phi").reshape(N, N, B, B)
+    pairs = [phi[i, j] + phi[j, i].T for i, j in robot_pairs(N)]
+    if pairs:
+        weights[layout["robot_pair"].offset:][:layout["robot_pair"].size] = np.ravel(pairs)
+    return weights
+
+
+def pushing_hardest(shape: Shape, avoidance, p, robot: int) -> int:
+    """The avoidance index of the wall, ellipse, rod or robot body pushing hardest on ``robot``
+    (largest weight / value among its positive values), or -1 if none."""
+    from .result import avoidance_robots
+
+    values = np.asarray(avoidance, float)
+    weights = obstacle_weights(shape, p)
+    robots = avoidance_robots(shape)
+    mine = ((robots[:, 0] == robot) | (robots[:, 1] == robot)) & (weights > 0) & (values > 0)
+    if not mine.any():
+        return -1
+    push = np.where(mine, weights / np.where(values > 0, values, 1.0), -np.inf)
+    return int(np.argmax(push))
+
+
+class DetourPlanner:
+    """Decides, between chunks of a C run, when a robot's target moves to a waypoint and back.
+
+    ``p`` (the run's parameter array, handed to the integrator on every call) is
+    changed in place; a method that returns True asks for a new start at the
+    current state and time.  ``records``: one dict per detour (taken or refused).
+    """
+
+    def __init__(self, shape: Shape, scenario, solver, limit: int):
+        self.shape, self.solver, self.limit = shape, solver, int(limit)
+        self.real_p = np.array(scenario.parameters, dtype=float)
+        view = model.ParameterView(shape, [float(v) for v in self.real_p])
+        self.targets = np.array([view.target(i) for i in range(shape.N)], float)
+        self.radius = np.asarray(scenario.target_radius, float)
+        self.arrival_speed = scenario.settings.arrival_speed
+        self.length = float(np.sum(view.link_length))
+        self.eta = np.array(view.eta, float)
+        params = parameter_layout(shape)
+        self.target_offset = params["target"].offset
+        self.rods = self.real_p[params["rod"].offset:params["rod"].offset + params["rod"].size].reshape(-1, 4)
+        self.ellipses = self.real_p[params["ellipse"].offset:
+                                    params["ellipse"].offset + params["ellipse"].size].reshape(-1, 5)
+        self.speed_limit = REST_SPEED * np.array(
+            [view.vmax, view.vmax * math.tan(view.phi_max) / view.link_length[0], *view.wmax], float)
+        self.resting_since = [None] * shape.N
+        self.rest_distance = [math.inf] * shape.N
+        self.refused_at = [None] * shape.N          # rest start of an episode already refused
+        self.active = {}                             # robot -> index into records
+        self.taken = [0] * shape.N
+        self.records: list[dict] = []
+
+    # ---------------------------------------------------------- between chunks
+
+    def after_chunk(self, t: float, x, p) -> bool:
+        """Watch the state at time t; True: p changed, start again from (t, x)."""
+        rs, n = self.shape.robot_state_size, self.shape.n
+        x = np.asarray(x, float)
+        changed = False
+        for i in range(self.shape.N):
+            robot = x[i * rs:(i + 1) * rs]
+            target = self.targets[i] if i not in self.active else self.records[self.active[i]]["waypoint"]
+            distance = math.hypot(robot[0] - target[0], robot[1] - target[1])
+            if i in self.active and distance <= WAYPOINT_REACHED * self.length:
+                changed |= self._end(i, t, p, "reached the waypoint")
+                continue
+            slow = bool(np.all(np.abs(robot[n + 3:]) < self.speed_limit))
+            if not slow or (i not in self.active and distance < self.radius[i]):
+                self.resting_since[i] = None
+                continue
+            if self.resting_since[i] is None:
+                self.resting_since[i], self.rest_distance[i] = t, distance
+                continue
+            if t - self.resting_since[i] < DETOUR_REST:
+                continue
+            if self.rest_distance[i] - distance > STALL_FRACTION * max(distance - self.radius[i], 0.0):
+                # slow but still closing in: a new rest window starts here
+                self.resting_since[i], self.rest_distance[i] = t, distance
+                continue
+            if i in self.active:
+                changed |= self._end(i, t, p, "rested on the way")
+            elif self.taken[i] < self.limit and self.refused_at[i] != self.resting_since[i]:
+                changed |= self._begin(i, t, x, p)
+        return changed
+
+    def after_segment(self, t: float, p, outcome: str) -> bool:
+        """The integrator stopped at t with ``outcome``: True when a start with the real targets
+        should follow (every robot arrived, one of them at its waypoint)."""
+        if not self.active:
+            return False
+        for i in list(self.active):
+            self._end(i, t, p, "arrived at the waypoint" if outcome == "arrived" else f"run ended ({outcome})")
+        return outcome == "arrived"
+
+    # ---------------------------------------------------------- the decisions
+
+    def _begin(self, i: int, t: float, x, p) -> bool:
+        rs = self.shape.robot_state_size
+        out = self.solver.evaluate(x, p)
+        k = pushing_hardest(self.shape, out["avoidance"], p, i)
+        what = describe_avoidance(self.shape, k) if k >= 0 else {"family": "none", "text": "nothing"}
+        record = {"robot": i + 1, "time": float(t), "held_by": what["text"], "obstacle": None, "waypoint": None,
+                  "ended": None, "how": None}
+        self.records.append(record)
+        position = np.asarray(x[i * rs:i * rs + 2], float)
+        if what["family"] in ("rod", "ellipse"):
+            family = avoidance_layout(self.shape)[what["family"]]
+            obstacle = int(np.unravel_index(k - family.offset, family.extents)[2])
+            record["obstacle"] = f"{what['family']} {obstacle + 1}"
+            options = (self._rod_waypoints(obstacle) if what["family"] == "rod"
+                       else self._ellipse_waypoints(obstacle, self.targets[i]))
+            waypoint = self._shortest_admissible(options, position, self.targets[i])
+            if waypoint is None:
+                record["how"] = f"no detour: no admissible waypoint round {record['obstacle']}"
+        else:
+            waypoint = None
+            record["how"] = f"no detour: held by {what['text']}, not by a rod or an ellipse"
+        if waypoint is None:
+            self.refused_at[i] = self.resting_since[i]
+            return False
+        record["waypoint"] = [float(v) for v in waypoint]
+        self.taken[i] += 1
+        self.active[i] = len(self.records) - 1
+        self.resting_since[i] = None
+        p[self.target_offset + 2 * i:self.target_offset + 2 * i + 2] = waypoint
+        return True
+
+    def _end(self, i: int, t: float, p, how: str) -> bool:
+        record = self.records[self.active.pop(i)]
+        record.update(ended=float(t), how=how)
+        self.resting_since[i] = None
+        p[self.target_offset + 2 * i:self.target_offset + 2 * i + 2] = self.targets[i]
+        return True
+
+    def _rod_waypoints(self, rod: int) -> list:
+        """Beyond each end of the rod, along it, by the robot's length."""
+        a, b = self.rods[rod, :2], self.rods[rod, 2:]
+        along = (b - a) / np.linalg.norm(b - a)
+        return [a - self.length * along, b + self.length * along]
+
+    def _ellipse_waypoints(self, ellipse: int, target) -> list:
+        """Beside the ellipse on either side of the line from its centre to the target, by its
+        larger semi-axis plus the robot's length."""
+        o1, o2, A, B, _ = self.ellipses[ellipse]
+        centre = np.array([o1, o2])
+        towards = target - centre
+        norm = np.linalg.norm(towards)
+        if norm == 0.0:
+            return []
+        across = np.array([-towards[1], towards[0]]) / norm
+        reach = max(A, B) + self.length
+        return [centre + reach * across, centre - reach * across]
+
+    def _shortest_admissible(self, options, position, target):
+        """The admissible waypoint on the shortest way from the end-effector to the target, or None."""
+        ways = sorted(options, key=lambda w: np.linalg.norm(position - w) + np.linalg.norm(w - target))
+        return next((w for w in ways if self._admissible(w)), None)
+
+    def _admissible(self, w) -> bool:
+        margin = self.length
+        if not (margin <= w[0] <= self.eta[0] - margin and margin <= w[1] <= self.eta[1] - margin):
+            return False
+        half = 0.5 * self.length
+        for a1, b1, a2, b2 in self.rods:
+            d = np.array([a2 - a1, b2 - b1])
+            lam = min(max(float(np.dot(w - [a1, b1], d) / np.dot(d, d)), 0.0), 1.0)
+            if np.linalg.norm(w - [a1 + lam * d[0], b1 + lam * d[1]]) < half:
+                return False
+        for o1, o2, A, B, psi in self.ellipses:
+            dx, dy = w[0] - o1, w[1] - o2
+            along = dx * math.cos(psi) + dy * math.sin(psi)
+            across = -dx * math.sin(psi) + dy * math.cos(psi)
+            if (along / (A + half)) ** 2 + (across / (B + half)) ** 2 <= 1.0:
+                return False
+        return True
+
+
+
+def detour_summary(records) -> str:
+    """One clause per detour record (taken or refused), for a run's message."""
+    parts = []
+    for r in records:
+        if r["waypoint"] is None:
+            parts.append(f"robot {r['robot']} at t = {r['time']:.6g}: {r['how']}")
+        else:
+            back = (f"back to its target at t = {r['ended']:.6g} ({r['how']})" if r["ended"] is not None
+                    else "still on it")
+            parts.append(f"robot {r['robot']} round {r['obstacle']} by ({r['waypoint'][0]:.3f}, "
+                         f"{r['waypoint'][1]:.3f}) from t = {r['time']:.6g}, {back}")
+    return "; ".join(parts)

@@ -1,0 +1,248 @@
+"""Detours ([run] detours, mmgen.runtime.detours): a robot at rest against a rod goes round it.
+
+The stalling layout is the random (1, 1, 1, 2) layout of test_tuning: with its
+own weights the robot rests against rod 1, 4.6 from its target (asserted in the
+fixture, so these tests cannot pass on a run that never stalled).  The
+waypoint, the rest rule and the switch times are checked against the step rows
+and the layout's numbers, computed here from the rule in the module docstring.
+"""
+from __future__ import annotations
+
+import math
+import textwrap
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from mmgen.layout import AVOIDANCE_FAMILIES, parameter_layout
+from mmgen.shape import Shape
+from mmgen.runtime.builders.random import random_scenario
+from mmgen.runtime.c_integrator import _Stretches
+from mmgen.runtime.campaign import Store, campaign_from_toml, run_campaign
+from mmgen.runtime.detours import DETOUR_REST, REST_SPEED, WAYPOINT_REACHED, DetourPlanner
+from mmgen.runtime.integration import SimulationError
+from mmgen.runtime.scenario import RunSettings, ScenarioError
+from mmgen.runtime.simulate import load_solver, simulate
+from mmgen.runtime.toml_io import scenario_from_toml, scenario_to_toml
+
+SHAPE, SEED = Shape(1, 1, 1, 2), 2
+
+
+@pytest.fixture(scope="module")
+def runs(solver_dir):
+    scenario = random_scenario(SHAPE, SEED)
+    without = simulate(scenario, solver_output=solver_dir)
+    assert without.status == "stalled" and "against rod 1" in without.message, without.message
+    with_detours = simulate(scenario.with_settings(detours=1), solver_output=solver_dir)
+    return scenario, without, with_detours
+
+
+def _field(scenario, name):
+    f = parameter_layout(scenario.shape)[name]
+    return np.asarray(scenario.parameters, float)[f.offset:f.offset + f.size]
+
+
+def _admissible(scenario, w, length) -> bool:
+    """The waypoint rule: inside the workspace by the robot's length, clear of rods and ellipses by half."""
+    eta = _field(scenario, "eta")
+    if not (length <= w[0] <= eta[0] - length and length <= w[1] <= eta[1] - length):
+        return False
+    for a1, b1, a2, b2 in _field(scenario, "rod").reshape(-1, 4):
+        # distance to the segment, sampled finely (an oracle, not the closed form)
+        s = np.linspace(0.0, 1.0, 20001)[:, None]
+        points = np.array([a1, b1]) + s * np.array([a2 - a1, b2 - b1])
+        if np.min(np.linalg.norm(points - w, axis=1)) < 0.5 * length - 1e-4:
+            return False
+    for o1, o2, A, B, psi in _field(scenario, "ellipse").reshape(-1, 5):
+        local = np.array([[math.cos(psi), math.sin(psi)], [-math.sin(psi), math.cos(psi)]]) @ (w - [o1, o2])
+        if (local[0] / (A + 0.5 * length)) ** 2 + (local[1] / (B + 0.5 * length)) ** 2 <= 1.0:
+            return False
+    return True
+
+
+def _switches(steps):
+    """Times at which the step rows hold two rows (a start of the integrator inside the run)."""
+    t = np.asarray(steps["t"])
+    return sorted(set(t[1:][np.diff(t) == 0.0]))
+
+
+def test_a_robot_at_rest_against_a_rod_goes_round_it_and_arrives(runs):
+    scenario, without, result = runs
+    assert result.status == "arrived", result.message
+    assert np.isfinite(result.account.arrival_time[0])
+    (record,) = result.statistics["detours"]
+    assert record["robot"] == 1 and record["obstacle"] == "rod 1" and record["how"] == "reached the waypoint"
+    assert result.statistics["stretches"] == 3
+    assert f"detours: robot 1 round rod 1 by ({record['waypoint'][0]:.3f}, {record['waypoint'][1]:.3f})" \
+        in result.message
+    # the waypoint from the rule: beyond an end of rod 1, along it, by the robot's length, on the
+    # shorter way from where the end-effector was to the target
+    a, b = _field(scenario, "rod").reshape(-1, 4)[0].reshape(2, 2)
+    length = float(_field(scenario, "link_length").sum())
+    target = _field(scenario, "target")
+    k = int(np.searchsorted(result.steps["t"], record["time"]))
+    where = result.steps["x"][k, :2]
+    ways = []
+    for end, other in ((a, b), (b, a)):
+        w = end + length * (end - other) / np.linalg.norm(end - other)
+        ways.append((np.linalg.norm(where - end) + np.linalg.norm(end - target), w))
+    ways.sort(key=lambda o: o[0])
+    expected = next(w for _, w in ways if _admissible(scenario, w, length))
+    assert np.allclose(record["waypoint"], expected, rtol=0, atol=1e-12)
+    if not _admissible(scenario, ways[0][1], length):
+        assert np.allclose(expected, ways[1][1])                # the shorter way's waypoint did not fit
+    # the switches are the record's times, and the rows hold the state twice there
+    assert _switches(result.steps) == [record["time"], record["ended"]]
+    # it went back to its target when the end-effector came within WAYPOINT_REACHED lengths
+    k = int(np.searchsorted(result.steps["t"], record["ended"]))
+    assert np.linalg.norm(result.steps["x"][k, :2] - expected) <= WAYPOINT_REACHED * length
+
+
+def test_the_detour_starts_after_the_rest_rule_holds_and_not_before(runs):
+    scenario, without, result = runs
+    (record,) = result.statistics["detours"]
+    view = scenario.view()
+    n = SHAPE.n
+    limits = REST_SPEED * np.array([view.vmax, view.vmax * math.tan(view.phi_max) / view.link_length[0],
+                                    *view.wmax])
+    t, x = without.steps["t"], without.steps["x"]
+    window = (t >= record["time"] - DETOUR_REST) & (t <= record["time"])
+    assert np.all(np.abs(x[window, n + 3:]) < limits)          # at rest over the whole window
+    # before the first switch the run is the paper's closed loop, step for step
+    before = result.steps["t"] < record["time"]
+    assert np.array_equal(result.steps["x"][before], without.steps["x"][:before.sum()])
+    assert np.array_equal(result.steps["t"][before], without.steps["t"][:before.sum()])
+
+
+def test_each_stretch_keeps_l_from_rising_and_the_account_covers_every_stretch(runs, solver_dir):
+    scenario, without, result = runs
+    (record,) = result.statistics["detours"]
+    steps = result.steps
+    t, L, scale = steps["t"], steps["lyapunov"], steps["lyapunov_scale"]
+    # along each stretch L (of the targets in force) does not rise beyond round-off
+    cuts = [0] + [int(np.searchsorted(t, s, side="right")) - 1 for s in _switches(steps)] + [len(t)]
+    for lo, hi in zip(cuts[:-1], cuts[1:]):
+        rise = np.diff(L[lo:hi]) / np.maximum(scale[lo:hi][1:], scale[lo:hi][:-1])
+        assert rise.max() <= result.statistics["lyapunov_rtol"]
+    # on the detour, the rows' L is L with the waypoint as the target
+    k = int(np.searchsorted(t, record["time"], side="right"))
+    p = np.array(scenario.parameters, float)
+    f = parameter_layout(SHAPE)["target"]
+    p[f.offset:f.offset + 2] = record["waypoint"]
+    solver = load_solver(SHAPE, solver_dir)
+    assert float(np.ravel(solver.evaluate(steps["x"][k], p)["lyapunov"])[0]) == pytest.approx(L[k], rel=1e-13)
+    # the account: L at the very start, minima no larger than any row of any stretch
+    account = result.account
+    assert account.lyapunov_start == without.account.lyapunov_start
+    for c, family in enumerate(AVOIDANCE_FAMILIES):
+        if np.isfinite(steps["clearance"][:, c]).any():
+            assert account.clearance_minimum[:, c].min() <= steps["clearance"][:, c].min()
+            assert account.clearance_minimum[:, c].min() >= steps["clearance"][:, c].min() - 1e-3
+    assert account.steps_accepted == result.statistics["accepted"]
+    assert account.steps_accepted > without.account.steps_accepted * (record["time"] / without.account.final_time)
+
+
+def test_detours_zero_is_the_paper_closed_loop(runs, solver_dir):
+    scenario, without, _ = runs
+    again = simulate(scenario.with_settings(detours=0), solver_output=solver_dir)
+    assert "detours" not in again.statistics and "detours" not in again.message
+    assert np.array_equal(again.steps["x"], without.steps["x"])
+
+
+def test_a_detour_is_refused_when_no_waypoint_fits_and_not_asked_again(solver_dir):
+    scenario = random_scenario(SHAPE, SEED).with_settings(detours=3)
+    solver = load_solver(SHAPE, solver_dir)
+    planner = DetourPlanner(SHAPE, scenario, solver, 3)
+    planner.rods[:] = [[-50.0, -50.0, -49.0, -49.0]] * len(planner.rods)   # waypoints beyond the rods: outside
+    x = np.array(scenario.initial_state, float)
+    p = np.array(scenario.parameters, float)
+    assert not planner.after_chunk(0.0, x, p)                           # at rest from t = 0
+    assert not planner.after_chunk(DETOUR_REST - 1e-9, x, p)            # not long enough
+    # what pushes hardest at the start is a rod or an ellipse of this layout, with no admissible waypoint
+    planner.ellipses[:, :2] = -100.0                                   # waypoints beside the ellipse: outside
+    assert not planner.after_chunk(DETOUR_REST, x, p)
+    (record,) = planner.records
+    assert record["waypoint"] is None and record["how"].startswith("no detour: ")
+    assert np.array_equal(p, scenario.parameters)
+    assert not planner.after_chunk(DETOUR_REST + 10.0, x, p) and len(planner.records) == 1   # same rest
+
+
+def test_at_most_k_detours_per_robot(solver_dir):
+    scenario = random_scenario(SHAPE, SEED)
+    solver = load_solver(SHAPE, solver_dir)
+    planner = DetourPlanner(SHAPE, scenario, solver, 1)
+    x = np.array(scenario.initial_state, float)
+    p = np.array(scenario.parameters, float)
+    t = 0.0
+    planner.after_chunk(t, x, p)
+    taken = planner.after_chunk(t + DETOUR_REST, x, p)
+    if not taken:
+        pytest.skip(f"no waypoint fits this layout's start: {planner.records}")
+    assert not np.array_equal(p, scenario.parameters)                 # the target in p is the waypoint
+    assert planner.after_chunk(t + DETOUR_REST + 0.1, x, p) is False   # resting anew, too soon
+    assert planner.after_chunk(t + 2 * DETOUR_REST + 0.2, x, p)        # rested on the way: back
+    assert planner.records[0]["how"] == "rested on the way"
+    assert np.array_equal(p, scenario.parameters)
+    planner.after_chunk(t + 3 * DETOUR_REST, x, p)
+    assert not planner.after_chunk(t + 5 * DETOUR_REST, x, p) and len(planner.records) == 1
+
+
+def test_an_arrival_carried_across_a_start_keeps_its_time():
+    shape = Shape(2, 1, 0, 0)
+    p = np.zeros(parameter_layout(shape).size)
+    stretches = _Stretches(shape, p)
+    size = 1
+    value, time, index = np.zeros(size), np.zeros(size), np.zeros(size, dtype=np.int64)
+    # stretch 1 (0 to 10): robot 1 arrived at 3, robot 2 on a waypoint, arrived there
+    first = SimpleNamespace(t0=0.0, t=10.0, arrived=[1, 1], arrival_time=[3.0, 9.0], lyapunov_start=5.0,
+                            largest_rise=-1.0, accepted=1, **{n: 1 for n in ("rejected", "rejected_error",
+                            "rejected_domain", "rejected_lyapunov", "evaluations", "located_evaluations",
+                            "searches", "attempts")})
+    stretches.add(first, np.array([False, True]), value, time, index)
+    # the last stretch (from 10): both arrived since its start
+    last = SimpleNamespace(t0=10.0, t=20.0, arrived=[1, 1], arrival_time=[10.0, 10.0])
+    stretches.merge_into(last, np.array([False, False]), value, time, index)
+    assert last.arrival_time == [3.0, 10.0]       # robot 1 since 3; robot 2 arrived at its target at 10
+    # a robot on a waypoint in the last stretch has not arrived
+    last = SimpleNamespace(t0=10.0, t=20.0, arrived=[1, 1], arrival_time=[10.0, 12.0])
+    assert stretches.merge_into(last, np.array([False, True]), value, time, index)
+    assert last.arrived == [1, 0]
+
+
+def test_detours_setting_is_checked_and_read(tmp_path):
+    assert RunSettings().detours == 0 and RunSettings(detours=2).detours == 2
+    for bad, kind in ((-1, "the number -1"), (1.5, "the number 1.5"), (True, "a boolean (true)")):
+        with pytest.raises(ScenarioError) as caught:
+            RunSettings(detours=bad)
+        assert str(caught.value) == f"settings detours: expected an integer >= 0, got {kind}"
+    scenario = random_scenario(SHAPE, SEED).with_settings(detours=2)
+    text = scenario_to_toml(scenario)
+    assert "detours = 2" in text
+    assert scenario_from_toml(text).settings.detours == 2
+    with pytest.raises(ScenarioError, match=r"\[run\] detours: expected an integer >= 0, got the number -2"):
+        scenario_from_toml(text.replace("detours = 2", "detours = -2"))
+
+
+def test_the_scipy_path_refuses_detours_in_words(solver_dir):
+    scenario = random_scenario(SHAPE, SEED).with_settings(detours=1)
+    with pytest.raises(SimulationError, match=r"\[run\] detours = 1: detours are taken by the C integrator only"):
+        simulate(scenario, "scipy", solver_output=solver_dir)
+
+
+def test_a_campaign_varies_detours_and_its_rows_count_them(tmp_path, solver_dir):
+    spec = campaign_from_toml(textwrap.dedent(f"""\
+        name = "detours"
+        seed = 0
+        [base]
+        random = {{ robots = {SHAPE.N}, links = {SHAPE.n}, ellipses = {SHAPE.q}, rods = {SHAPE.z} }}
+        [vary]
+        seed = [{SEED}]
+        detours = [0, 1]
+        """))
+    rows = sorted(run_campaign(spec.runs(), Store(tmp_path / "s"), solver_output=solver_dir).rows(),
+                  key=lambda r: r["detours"])
+    assert [(r["detours"], r["detours_taken"], r["status"], r["success"]) for r in rows] == [
+        (0, 0, "stalled", False), (1, 1, "arrived", True)]
+    with pytest.raises(Exception, match=r"expected an integer >= 0"):
+        campaign_from_toml('name = "x"\n[base]\nrandom = { robots = 1, links = 1 }\n[vary]\ndetours = [-1]\n')
