@@ -18,6 +18,9 @@ Stages (each prints a table and writes its records as JSON lines to --out):
           training layouts' statuses (the candidates x layouts matrix: the layouts no
           candidate brings home, a greedy --portfolio of settings tried in turn);
   rules   per-robot weight rules (apply_rule) on the fleet's layouts, no search;
+  detours the fleet's layouts with their own weights and ``[run] detours`` = each of
+          --detours (mmgen.runtime.detours): arrivals with Wilson intervals, the
+          detours taken, what the failures were, and what a run costs;
   elitism whole searches (--budget, no stop at the first arrival) of the --seed-list
           layouts with cma's CMA_elitist off and on: the best cost, the arriving candidates;
   paper   (c): the paper scenario (hand-tuned weights, runtime/builders/paper.py)
@@ -32,6 +35,8 @@ Stages (each prints a table and writes its records as JSON lines to --out):
         --portfolio 3 --workers 2 --journal fleet.jsonl
     nice -n 5 python benchmarks/tuning_benchmark.py rules --shape 8,3,20,20 --first-seed 9980 --train 40 \
         --rules default,obstacles/d:25,obstacles/d:10,level~d:10 --workers 2
+    nice -n 5 python benchmarks/tuning_benchmark.py detours --shape 8,3,20,20 --first-seed 9980 --train 40 \
+        --held-out 100 --parts both --detours 0,1,2 --max-steps 40000 --workers 2
     nice -n 5 python benchmarks/tuning_benchmark.py paper --budget 200
 
 Every run goes through the campaign engine (mmgen.runtime.campaign), in this
@@ -321,12 +326,18 @@ def _matrix_summary(trials, train_seeds, portfolio: int) -> dict:
             "union_arrived": sum(bool(c) for c in covered_by), "portfolio": chosen}
 
 
+def _with_detours(scenario, detours: int):
+    return scenario.with_settings(detours=detours) if detours else scenario
+
+
 def stage_fleet(args, out):
     shape = _shape(args.shape)
     load_solver(shape)
     started = time.perf_counter()
-    train = [random_scenario(shape, args.first_seed + k) for k in range(args.train)]
-    held = [random_scenario(shape, args.first_seed + args.train + k) for k in range(args.held_out)]
+    train = [_with_detours(random_scenario(shape, args.first_seed + k), args.run_detours)
+             for k in range(args.train)]
+    held = [_with_detours(random_scenario(shape, args.first_seed + args.train + k), args.run_detours)
+            for k in range(args.held_out)]
     space = _factor_space(shape, args.factor_bounds, args.bound)
     problem = _LayoutFleet(train, space, max_steps=args.max_steps or None)
     with _evaluator(args.workers) as evaluator:
@@ -358,6 +369,7 @@ def stage_fleet(args, out):
                              "budget": args.budget, "evaluated": len(run.trials), "train": args.train,
                              "held_out": args.held_out, "first_seed": args.first_seed,
                              "max_steps": args.max_steps, "elitist": args.elitist, "workers": args.workers,
+                             "run_detours": args.run_detours,
                              "factor_bounds": args.factor_bounds, "bounds": args.bound,
                              "space": space.identity(), "search_wall_s": searched,
                              "load_average": list(os.getloadavg()), "failures": failures,
@@ -491,6 +503,52 @@ def stage_rules(args, out):
                       flush=True)
 
 
+def _detour_run(args):
+    """(status, message, detours taken, wall s) of one layout with ``[run] detours``."""
+    shape, seed, detours, max_steps = args
+    scenario = random_scenario(shape, seed).with_settings(detours=detours)
+    if max_steps:
+        scenario = scenario.with_settings(max_steps=max_steps)
+    started = time.perf_counter()
+    result = simulate(scenario)
+    taken = sum(r["waypoint"] is not None for r in result.statistics.get("detours", []))
+    return result.status, result.message, taken, time.perf_counter() - started
+
+
+def stage_detours(args, out):
+    """The fleet's layouts, own weights, with each ``[run] detours`` of --detours."""
+    shape = _shape(args.shape)
+    load_solver(shape)
+    parts = {"train": range(args.first_seed, args.first_seed + args.train),
+             "held-out": range(args.first_seed + args.train, args.first_seed + args.train + args.held_out)}
+    chosen = ["train", "held-out"] if args.parts == "both" else [args.parts]
+    with ProcessPoolExecutor(max(1, args.workers)) as pool:
+        for detours in [int(v) for v in args.detours.split(",")]:
+            for part in chosen:
+                seeds = list(parts[part])
+                started = time.perf_counter()
+                runs = list(pool.map(_detour_run, [(shape, seed, detours, args.max_steps) for seed in seeds]))
+                statuses = [status for status, _, _, _ in runs]
+                arrived = statuses.count("arrived")
+                low, high = wilson(arrived, len(statuses))
+                record = {"stage": "detours", "shape": shape.name, "detours": detours, "layouts": part,
+                          "first_seed": seeds[0], "runs": len(seeds), "arrived": arrived,
+                          "rate": arrived / len(seeds), "wilson95": [low, high],
+                          "statuses": {k: statuses.count(k) for k in sorted(set(statuses))},
+                          "detours_taken": sum(taken for _, _, taken, _ in runs),
+                          "layouts_with_detours": sum(taken > 0 for _, _, taken, _ in runs),
+                          "median_run_s": statistics.median(wall for _, _, _, wall in runs),
+                          "failures": [{"seed": seed, "status": status, "message": message[:400]}
+                                       for seed, (status, message, _, _) in zip(seeds, runs) if status != "arrived"],
+                          "max_steps": args.max_steps, "workers": args.workers,
+                          "wall_s": time.perf_counter() - started, "load_average": list(os.getloadavg())}
+                _emit(out, record)
+                print(f"detours {detours} {part:<9} {arrived:>4}/{len(seeds):<4} {100 * record['rate']:5.1f}% "
+                      f"(95% CI {100 * low:.1f}-{100 * high:.1f}%) {record['statuses']}; "
+                      f"{record['detours_taken']} detours in {record['layouts_with_detours']} layouts; "
+                      f"median run {record['median_run_s']:.2f} s ({record['wall_s']:.0f} s)", flush=True)
+
+
 # ------------------------------------------------------------ (c) the paper scenario
 
 def stage_paper(args, out):
@@ -523,7 +581,7 @@ def space_settings(problem, best) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("stage", choices=["cost", "single", "elitism", "fleet", "rules", "paper"])
+    parser.add_argument("stage", choices=["cost", "single", "elitism", "fleet", "rules", "detours", "paper"])
     parser.add_argument("--shape", default="4,3,7,7", help="N,n,q,z (single, fleet)")
     parser.add_argument("--scenarios", type=int, default=30, help="single: failing layouts to tune")
     parser.add_argument("--seed-limit", type=int, default=5000, help="single: scan at most this many seeds")
@@ -550,7 +608,10 @@ def main(argv=None) -> int:
     parser.add_argument("--rules", default="default,obstacles/d,level~d",
                         help="rules: comma-separated weight rules (default, obstacles/d[:D], level~d[:D])")
     parser.add_argument("--parts", default="train", choices=["train", "held-out", "both"],
-                        help="rules: which of the fleet's layouts to run")
+                        help="rules, detours: which of the fleet's layouts to run")
+    parser.add_argument("--detours", default="0,2", help="detours: comma-separated [run] detours values")
+    parser.add_argument("--run-detours", type=int, default=0,
+                        help="fleet: every layout's [run] detours (0: none, the paper's closed loop)")
     parser.add_argument("--journal", default=None,
                         help="fleet: the search's journal (a larger --budget later continues the same search)")
     parser.add_argument("--out", default=None, help="JSON lines file to append the records to")
@@ -558,7 +619,7 @@ def main(argv=None) -> int:
     out = open(args.out, "a") if args.out else open("/dev/null", "w")
     try:
         {"cost": stage_cost, "single": stage_single, "elitism": stage_elitism, "fleet": stage_fleet,
-         "rules": stage_rules, "paper": stage_paper}[args.stage](args, out)
+         "rules": stage_rules, "detours": stage_detours, "paper": stage_paper}[args.stage](args, out)
     finally:
         out.close()
     return 0

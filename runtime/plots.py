@@ -45,7 +45,7 @@ from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, robot_state_layou
 from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
 
-from .result import avoidance_robots
+from .result import across_changes, avoidance_robots
 
 # Figure sizes in inches and the resolution: a PNG of kind k is
 # FIGURE_SIZE[k] * DPI pixels (no tight bounding box, so sizes are fixed).
@@ -434,6 +434,17 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
     ax.set_title(f"{result.scenario.name}: paths of the end-effectors ({_status_line(result)})\n"
                  f"bodies drawn at t = {times}, faint to strong", fontsize="medium")
     handles = environment_legend_handles(workspace)
+    waypoints = [r for r in (getattr(result, "statistics", None) or {}).get("detours", [])
+                 if r.get("waypoint") is not None]
+    for r in waypoints:
+        colour = robot_colour(r["robot"] - 1, shape.N)
+        ax.plot(*r["waypoint"], marker="P", color=colour, markersize=8, markeredgecolor="black",
+                markeredgewidth=0.6, linestyle="none", zorder=30)
+        ax.annotate(f"W{r['robot']}", r["waypoint"], xytext=(6, 4), textcoords="offset points", fontsize=7,
+                    color=colour, zorder=31)
+    if waypoints:
+        handles.append(Line2D([], [], marker="P", color="0.5", markeredgecolor="black", linestyle="none",
+                              label="detour waypoint Wi"))
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08),
               ncol=len(handles) if len(handles) <= 8 else 6, fontsize="small", frameon=False)
     return _save(figure, path, dpi)
@@ -519,14 +530,21 @@ def plot_lyapunov(result, path: Path, dpi: float | None = None) -> Path:
     ax = figure.add_subplot()
     ax.plot(t, L, color="tab:blue", linewidth=1.4, label="$L(\\mathbf{x}(t))$")
     _use_log_scale(ax, L)
+    changes = result.target_changes() if hasattr(result, "target_changes") else np.zeros(0)
+    for k, when in enumerate(changes):
+        ax.axvline(when, color="0.5", linestyle=":", linewidth=1.0,
+                   label="a target changes (detour): L is another function after it" if k == 0 else None)
     if L.size > 1:
         rise = np.diff(L)
         # relative round-off of a sum of ~1e3 terms in double precision
-        rose = np.flatnonzero(rise > 1e-9 * np.maximum(np.abs(L[:-1]), 1e-300)) + 1
+        rising = (rise > 1e-9 * np.maximum(np.abs(L[:-1]), 1e-300)) & ~across_changes(t, changes)
+        rose = np.flatnonzero(rising) + 1
         if rose.size:
             ax.plot(t[rose], L[rose], "o", color="tab:red", markersize=3,
                     label=f"L rose ({rose.size} samples, max +{rise[rose - 1].max():.3g})")
             verdict = "L rose at some samples"
+        elif changes.size:
+            verdict = f"L non-increasing along each of the {changes.size + 1} stretches between target changes"
         else:
             verdict = "L non-increasing over all samples"
     else:

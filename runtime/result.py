@@ -228,6 +228,16 @@ class RunAccount:
                    **json.loads(str(data["account_scalars"])))
 
 
+def across_changes(t, changes) -> np.ndarray:
+    """Per pair of consecutive rows at times t: does it span a target change (so that the two L
+    values are of different targets)?  The rows of one change time hold the state twice."""
+    t = np.asarray(t, float)
+    out = np.zeros(max(t.size - 1, 0), dtype=bool)
+    for s in np.asarray(changes, float):
+        out |= ((t[:-1] < s) & (s <= t[1:])) | ((t[:-1] == s) & (t[1:] == s))
+    return out
+
+
 def _dense_from_rows(x, corrections) -> np.ndarray:
     """The step rows' dense coefficients from their states (r1, r2) and the saved r3..r5."""
     corrections = np.asarray(corrections, float)
@@ -324,8 +334,19 @@ class SimulationResult:
         rise = np.diff(L)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(allowance > 0, rise / allowance, np.where(rise > 0, np.inf, 0.0))
+        ratio[across_changes(np.asarray(self.t, float), self.target_changes())] = -np.inf
         k = int(np.argmax(ratio))
         return float(ratio[k]), k
+
+    def target_changes(self) -> np.ndarray:
+        """Times at which a detour moved a robot's target to a waypoint or back (L changes there)."""
+        times = []
+        for record in (self.statistics or {}).get("detours", []):
+            if record.get("waypoint") is not None:
+                times.append(record["time"])
+                if record.get("ended") is not None:
+                    times.append(record["ended"])
+        return np.array(sorted(set(times)), float)
 
     def solution(self) -> Solution | None:
         """The solution at any time (:class:`Solution`), if the run kept its dense output."""
@@ -386,7 +407,12 @@ class SimulationResult:
             verdict = f"yes, from {account.lyapunov_start:.6g} to {account.lyapunov_end:.6g} ({detail})"
         else:
             verdict = f"NO: it rose by {ratio:.3g} times the round-off allowance"
-        lines.append(f"L non-increasing: {verdict}")
+        stretches = int(stats.get("stretches", 1) or 1)
+        if stretches > 1:       # the targets, and with them L, changed between stretches (detours)
+            lines.append(f"L non-increasing along each of the {stretches} stretches between target changes "
+                         f"(detours; L jumps where a target changes): {verdict}")
+        else:
+            lines.append(f"L non-increasing: {verdict}")
         return "\n".join(lines)
 
     # ------------------------------------------------------- saving

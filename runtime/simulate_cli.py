@@ -62,6 +62,9 @@ def add_arguments(parser) -> None:
                         help="stop at T at the latest (default: the scenario's end_time)")
     parser.add_argument("--rtol", type=cli_values.positive, default=None, help="relative tolerance (default: the scenario's)")
     parser.add_argument("--atol", type=cli_values.positive, default=None, help="absolute tolerance (default: the scenario's)")
+    parser.add_argument("--detours", type=cli_values.integer(0), default=None, metavar="K",
+                        help="detours per robot round a rod or an ellipse it rests against (default: the "
+                             "scenario's [run] detours, 0 unless it sets one); see the README, Detours")
     parser.add_argument("--max-step", type=cli_values.positive, default=None, metavar="H",
                         help="largest step size (default: none)")
     parser.add_argument("--solver-dir", default=None, metavar="DIR",
@@ -97,7 +100,8 @@ def _file_stem(name: str) -> str:
 
 def _override(scenario, args):
     changes = {k: v for k, v in (("end_time", args.end_time), ("rtol", args.rtol), ("atol", args.atol),
-                                 ("output_interval", args.output_interval)) if v is not None}
+                                 ("output_interval", args.output_interval), ("detours", args.detours))
+               if v is not None}
     return scenario.with_settings(**changes) if changes else scenario
 
 

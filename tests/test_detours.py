@@ -246,3 +246,40 @@ def test_a_campaign_varies_detours_and_its_rows_count_them(tmp_path, solver_dir)
         (0, 0, "stalled", False), (1, 1, "arrived", True)]
     with pytest.raises(Exception, match=r"expected an integer >= 0"):
         campaign_from_toml('name = "x"\n[base]\nrandom = { robots = 1, links = 1 }\n[vary]\ndetours = [-1]\n')
+
+
+def test_the_command_line_takes_detours_as_a_user_runs_it(tmp_path, solver_dir):
+    from conftest import run_mmgen
+
+    path = tmp_path / "stalls.toml"
+    path.write_text(scenario_to_toml(random_scenario(SHAPE, SEED)))
+    stalled = run_mmgen("simulate", path, "--solver-dir", solver_dir, cwd=tmp_path)
+    assert stalled.returncode == 1 and "status: stalled" in stalled.stdout, stalled.stdout + stalled.stderr
+    home = run_mmgen("simulate", path, "--detours", "1", "--solver-dir", solver_dir, cwd=tmp_path)
+    assert home.returncode == 0, home.stdout + home.stderr
+    assert "status: arrived" in home.stdout and "detours: robot 1 round rod 1 by (" in home.stdout
+    bad = run_mmgen("simulate", path, "--detours", "-1", "--solver-dir", solver_dir, cwd=tmp_path)
+    assert bad.returncode == 2 and "argument --detours: expected an integer >= 0, got -1" in bad.stderr
+    assert "Traceback" not in bad.stderr
+    scipy = run_mmgen("simulate", path, "--detours", "1", "--method", "scipy", "--solver-dir", solver_dir,
+                      cwd=tmp_path)
+    assert scipy.returncode == 2 and "detours are taken by the C integrator only" in scipy.stderr
+    assert "Traceback" not in scipy.stderr
+
+
+def test_the_summary_says_l_is_non_increasing_per_stretch_not_over_the_run(runs):
+    _, without, result = runs
+    assert "L non-increasing along each of the 3 stretches between target changes" in result.summary()
+    assert "L non-increasing: yes" in without.summary()
+
+
+def test_a_jump_of_l_at_a_target_change_is_not_a_rise(runs):
+    _, _, result = runs
+    (record,) = result.statistics["detours"]
+    assert list(result.target_changes()) == [record["time"], record["ended"]]
+    # L of the waypoint target is larger at the switch back: the samples jump up there ...
+    t, L = np.asarray(result.t), np.asarray(result.lyapunov)
+    k = int(np.searchsorted(t, record["ended"]))
+    assert L[k] > 10 * L[k - 1]
+    # ... and that is not L rising along a stretch
+    assert result.lyapunov_rise()[0] <= 1.0
