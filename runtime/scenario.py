@@ -66,6 +66,7 @@ SETTING_RULES = {
     "max_steps": "count",
     "detours": "count0",
 }
+COUNT_MAX = 2 ** 63 - 1
 INTEGER_SETTINGS = tuple(name for name, rule in SETTING_RULES.items() if rule in ("count", "count0"))
 
 
@@ -86,6 +87,8 @@ def setting_problem(name: str, value) -> str | None:
         low = 1 if rule == "count" else 0
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or value < low:
             return f"expected an integer >= {low}, got {kind(value)}"
+        if value > COUNT_MAX:       # the integrator's step cap is a C long: a larger one would wrap
+            return f"expected an integer from {low} to 2^63 - 1, got {kind(value)}"
         return None
     real = as_real(value)
     if real is None:

@@ -6,8 +6,16 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from hypothesis import settings as hypothesis_settings
 
 REPO = Path(__file__).resolve().parent.parent
+
+# A suite that passed passes again: the property tests draw the same examples on every run
+# (derandomize, so CI cannot fail on a draw no earlier run made); HYPOTHESIS_PROFILE=explore
+# draws fresh examples each run, as hypothesis does by default.
+hypothesis_settings.register_profile("reproducible", derandomize=True)
+hypothesis_settings.register_profile("explore", derandomize=False)
+hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "reproducible"))
 
 
 @pytest.fixture(scope="session")

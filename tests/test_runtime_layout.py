@@ -95,7 +95,8 @@ bad_reals = st.one_of(st.just(0.0), st.just(-1e-300), st.floats(max_value=0.0, e
 
 
 @settings(max_examples=150, deadline=None)
-@given(name=st.sampled_from([f for f in FIELDS if f not in ("arrival_speed", "max_steps")]), value=bad_reals)
+@given(name=st.sampled_from([f for f in FIELDS if f not in ("arrival_speed", "max_steps", "detours")]),
+       value=bad_reals)
 def test_a_bad_setting_cannot_be_made(name, value):
     with pytest.raises(ScenarioError) as info:
         RunSettings(**{name: value})
@@ -110,6 +111,22 @@ def test_max_steps_is_a_positive_integer(value):
         return
     with pytest.raises(ScenarioError, match="settings max_steps: expected an integer >= 1"):
         RunSettings(max_steps=value)
+
+
+@settings(max_examples=60, deadline=None)
+@given(value=st.one_of(st.integers(max_value=-1), st.integers(min_value=2 ** 63), st.floats(), st.booleans(),
+                       st.text(max_size=3)))
+def test_detours_is_an_integer_from_0_that_fits_64_bits(value):
+    with pytest.raises(ScenarioError, match=r"settings detours: expected an integer (>= 0|from 0 to 2\^63 - 1), "):
+        RunSettings(detours=value)
+
+
+def test_counts_above_a_c_long_are_refused_not_wrapped():
+    assert RunSettings(max_steps=2 ** 63 - 1).max_steps == 2 ** 63 - 1
+    for name in ("max_steps", "detours"):
+        with pytest.raises(ScenarioError, match=f"settings {name}: expected an integer from [01] to 2\\^63 - 1, "
+                                                "got an integer too large for a double"):
+            RunSettings(**{name: 10 ** 30})
 
 
 def test_settings_are_frozen_normalised_and_every_problem_is_listed():

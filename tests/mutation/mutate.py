@@ -1,4 +1,5 @@
-"""A small mutation tester for mmgen's model, layout, printed terms, scenario checks, results and the C integrator.
+"""A small mutation tester for mmgen's model, layout, printed terms, scenario checks, results, detours
+and the C integrator (its template and its ctypes driver).
 
 Not part of the default pytest run (nothing here is named test_*).  Needs coverage.py
 (pip install '.[mutation]').  Usage, from the repository root:
@@ -70,6 +71,8 @@ TARGETS = {
     "toml_io": "runtime/toml_io.py",
     "result": "runtime/result.py",
     "integrator": "templates/integrator.c.j2",
+    "detours": "runtime/detours.py",
+    "c_integrator": "runtime/c_integrator.py",
 }
 # A C template has no lines a Python tracer sees: a test runs the integrator when it runs its ctypes driver.
 TRACED_AS = {"templates/integrator.c.j2": "runtime/c_integrator.py"}
@@ -85,7 +88,7 @@ POOL = ["test_oracle.py", "test_derivative.py", "test_verify.py", "test_printed_
         "test_integrator_steps.py", "test_simulate.py", "test_plots.py",
         "test_generator.py", "test_runtime_layout.py", "test_nonfinite.py", "test_shape_bounds.py",
         "test_hardening_runtime.py", "test_embedding.py", "test_paper_scenario.py", "test_library_checks.py",
-        "test_progress.py", "test_solver_threads.py", "test_build_cache.py"]
+        "test_progress.py", "test_solver_threads.py", "test_build_cache.py", "test_detours.py"]
 # a test that sends Ctrl-C after a fixed sleep: on a loaded machine it fails with no mutant at all
 DESELECT = ["test_simulate.py::test_command_ctrl_c_writes_the_run_so_far",
             # it sends SIGTERM to its own process; under the tracer it fails and ends the pytest session
