@@ -537,6 +537,7 @@ def stage_detours(args, out):
                           "statuses": {k: statuses.count(k) for k in sorted(set(statuses))},
                           "detours_taken": sum(taken for _, _, taken, _ in runs),
                           "layouts_with_detours": sum(taken > 0 for _, _, taken, _ in runs),
+                          "layout_status": statuses, "layout_detours": [taken for _, _, taken, _ in runs],
                           "median_run_s": statistics.median(wall for _, _, _, wall in runs),
                           "failures": [{"seed": seed, "status": status, "message": message[:400]}
                                        for seed, (status, message, _, _) in zip(seeds, runs) if status != "arrived"],

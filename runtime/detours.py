@@ -1,4 +1,4 @@
-"""Detours round a rod: what a run does for a robot at rest away from its target.
+"""Detours round a rod or an ellipse: what a run does for a robot at rest away from its target.
 
 Why: L's barrier for a rod depends only on the distance to the rod's closest
 point, so a robot whose target lies behind a rod can come to rest against it,
@@ -45,6 +45,7 @@ import math
 import numpy as np
 
 from mmgen import model
+from mmgen.mathops import FloatOps
 from mmgen.layout import avoidance_layout, parameter_layout, robot_pairs
 from mmgen.shape import Shape
 
@@ -112,7 +113,6 @@ class DetourPlanner:
         view = model.ParameterView(shape, [float(v) for v in self.real_p])
         self.targets = np.array([view.target(i) for i in range(shape.N)], float)
         self.radius = np.asarray(scenario.target_radius, float)
-        self.arrival_speed = scenario.settings.arrival_speed
         self.length = float(np.sum(view.link_length))
         self.eta = np.array(view.eta, float)
         params = parameter_layout(shape)
@@ -236,23 +236,15 @@ class DetourPlanner:
         return next((w for w in ways if self._admissible(w)), None)
 
     def _admissible(self, w) -> bool:
-        margin = self.length
-        if not (margin <= w[0] <= self.eta[0] - margin and margin <= w[1] <= self.eta[1] - margin):
-            return False
+        """Inside the workspace by the robot's length, clear of every rod and ellipse by half of it:
+        the avoidance values of L (mmgen.model) of a disk of that radius at the waypoint, all > 0."""
+        x, y = float(w[0]), float(w[1])
         half = 0.5 * self.length
-        for a1, b1, a2, b2 in self.rods:
-            d = np.array([a2 - a1, b2 - b1])
-            lam = min(max(float(np.dot(w - [a1, b1], d) / np.dot(d, d)), 0.0), 1.0)
-            if np.linalg.norm(w - [a1 + lam * d[0], b1 + lam * d[1]]) < half:
-                return False
-        for o1, o2, A, B, psi in self.ellipses:
-            dx, dy = w[0] - o1, w[1] - o2
-            along = dx * math.cos(psi) + dy * math.sin(psi)
-            across = -dx * math.sin(psi) + dy * math.cos(psi)
-            if (along / (A + half)) ** 2 + (across / (B + half)) ** 2 <= 1.0:
-                return False
-        return True
-
+        values = model.wall_avoidance(x, y, self.length, *self.eta)
+        values += [model.rod_avoidance(FloatOps, x, y, half, *rod) for rod in self.rods]
+        values += [model.ellipse_avoidance(x, y, half, o1, o2, A, B, *model.ellipse_frame(FloatOps, psi))
+                   for o1, o2, A, B, psi in self.ellipses]
+        return all(v > 0 for v in values)
 
 
 def detour_summary(records) -> str:
