@@ -242,14 +242,19 @@ class CIntegrator:
                         notify(progress, status.t)
                         if code not in running:
                             break
+                        # no decision once every step attempt is used: the next call ends the run
+                        # (max_steps counts the attempts of every stretch together)
                         if code == self.code["running"] and detours is not None and status.t < settings.end_time \
+                                and not (0 < settings.max_steps <= status.attempts) \
                                 and detours.after_chunk(status.t, x, p):
                             again = True
                             break
                 except KeyboardInterrupt:
                     outcome = "interrupted"
             if outcome is None and not again and detours is not None:
-                again = detours.after_segment(status.t, p, self.outcomes[code]) and status.t < settings.end_time
+                # every robot arrived, one at its waypoint, at end_time: no start can follow
+                ended = self.outcomes[code] if status.t < settings.end_time else "end_time"
+                again = detours.after_segment(status.t, p, ended)
             if not again:
                 break
             # the next stretch starts where this one stopped: keep what its counters and extrema say

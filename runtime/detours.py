@@ -167,9 +167,14 @@ class DetourPlanner:
         should follow (every robot arrived, one of them at its waypoint)."""
         if not self.active:
             return False
+        if outcome != "arrived":
+            # no start follows: the robots stay on their detours (no target change at t)
+            for i in list(self.active):
+                self.records[self.active.pop(i)]["how"] = f"still on it when the run ended ({outcome})"
+            return False
         for i in list(self.active):
-            self._end(i, t, p, "arrived at the waypoint" if outcome == "arrived" else f"run ended ({outcome})")
-        return outcome == "arrived"
+            self._end(i, t, p, "arrived at the waypoint")
+        return True
 
     # ---------------------------------------------------------- the decisions
 
@@ -263,7 +268,7 @@ def detour_summary(records) -> str:
             parts.append(f"robot {r['robot']} at t = {r['time']:.6g}: {r['how']}")
         else:
             back = (f"back to its target at t = {r['ended']:.6g} ({r['how']})" if r["ended"] is not None
-                    else "still on it")
+                    else r["how"] or "still on it")
             parts.append(f"robot {r['robot']} round {r['obstacle']} by ({r['waypoint'][0]:.3f}, "
                          f"{r['waypoint'][1]:.3f}) from t = {r['time']:.6g}, {back}")
     return "; ".join(parts)

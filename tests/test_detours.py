@@ -283,3 +283,33 @@ def test_a_jump_of_l_at_a_target_change_is_not_a_rise(runs):
     assert L[k] > 10 * L[k - 1]
     # ... and that is not L rising along a stretch
     assert result.lyapunov_rise()[0] <= 1.0
+
+
+def test_max_steps_holds_over_every_stretch(runs, solver_dir):
+    """max_steps caps the step attempts of the whole run, not of each stretch: a stretch that used
+    the last attempt at the chunk where a detour ends must not be followed by a start with one
+    more (seen: max_steps = 600, 601 attempts)."""
+    scenario, _, result = runs
+    (record,) = result.statistics["detours"]
+    capped = simulate(scenario.with_settings(detours=1, max_steps=600), solver_output=solver_dir)
+    assert capped.statistics["attempts"] <= 600, capped.statistics
+    assert capped.status == "step_collapse" and "max_steps = 600" in capped.message
+    # the cap was hit where the detour would have ended (the case above): the robot is still on it
+    assert capped.account.final_time == record["ended"]
+    (capped_record,) = capped.statistics["detours"]
+    assert capped_record["ended"] is None and "still on it" in capped.message
+
+
+def test_a_run_that_ends_on_a_detour_reports_no_target_change_at_its_end(runs, solver_dir):
+    """end_time while a robot is on a detour: no start follows, so its end is no target change
+    (target_changes() would hide a rise of L over the last samples, the L figure mark one)."""
+    scenario, _, result = runs
+    (record,) = result.statistics["detours"]
+    end = 0.5 * (record["time"] + record["ended"])
+    cut = simulate(scenario.with_settings(detours=1, end_time=end), solver_output=solver_dir)
+    assert cut.status != "arrived" and not np.isfinite(cut.account.arrival_time[0])
+    (cut_record,) = cut.statistics["detours"]
+    assert cut_record["time"] == record["time"] and cut_record["ended"] is None
+    assert list(cut.target_changes()) == [record["time"]]
+    assert cut.statistics["stretches"] == 2
+    assert "still on it when the run ended (end_time)" in cut.message
