@@ -313,3 +313,21 @@ def test_a_run_that_ends_on_a_detour_reports_no_target_change_at_its_end(runs, s
     assert list(cut.target_changes()) == [record["time"]]
     assert cut.statistics["stretches"] == 2
     assert "still on it when the run ended (end_time)" in cut.message
+
+
+def test_the_samples_stay_on_the_grid_after_a_start(runs):
+    """The README's grid k * output_interval holds over every stretch: a start at a target change
+    adds its start sample at the switch time, and the samples after it are on the grid again (they
+    were at switch time + k * output_interval)."""
+    scenario, without, result = runs
+    dt = scenario.settings.output_interval
+    t = np.asarray(result.t, float)
+    changes = set(result.target_changes())
+    off = [s for s in t[:-1] if abs(s - round(s / dt) * dt) > 1e-9 and s not in changes]
+    assert off == [], off[:5]
+    # every grid point of the run is a sample, once
+    grid = np.round(t[np.isin(t, list(changes), invert=True)][:-1] / dt).astype(int)
+    assert np.array_equal(grid, np.arange(grid.size))
+    # before the first change the samples are those of the run without detours
+    first = min(changes)
+    assert np.array_equal(t[t < first], np.asarray(without.t)[np.asarray(without.t) < first])
