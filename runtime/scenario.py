@@ -66,6 +66,8 @@ SETTING_RULES = {
     "max_steps": "count",
     "detours": "count0",
 }
+# A TOML integer is 64-bit, and so are the C integrator's max_steps and a campaign's columns.
+INTEGER_END = 2 ** 63
 INTEGER_SETTINGS = tuple(name for name, rule in SETTING_RULES.items() if rule in ("count", "count0"))
 
 
@@ -86,6 +88,8 @@ def setting_problem(name: str, value) -> str | None:
         low = 1 if rule == "count" else 0
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or value < low:
             return f"expected an integer >= {low}, got {kind(value)}"
+        if value >= INTEGER_END:
+            return f"expected an integer >= {low} and < 2**63, got {kind(value)}"
         return None
     real = as_real(value)
     if real is None:
@@ -214,4 +218,4 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["Scenario", "RunSettings", "ScenarioError", "SETTING_RULES", "INTEGER_SETTINGS", "setting_problem", *_MOVED]
+__all__ = ["Scenario", "RunSettings", "ScenarioError", "SETTING_RULES", "INTEGER_SETTINGS", "INTEGER_END", "setting_problem", *_MOVED]

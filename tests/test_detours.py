@@ -331,3 +331,20 @@ def test_the_samples_stay_on_the_grid_after_a_start(runs):
     # before the first change the samples are those of the run without detours
     first = min(changes)
     assert np.array_equal(t[t < first], np.asarray(without.t)[np.asarray(without.t) < first])
+
+
+def test_an_integer_setting_beyond_64_bits_is_refused_in_one_line(tmp_path):
+    """TOML integers are 64-bit: a larger detours or max_steps was taken (max_steps then wrapped in
+    the C integrator's long), and a campaign varying one died with pyarrow's OverflowError."""
+    huge = 2 ** 63
+    for name in ("detours", "max_steps"):
+        with pytest.raises(ScenarioError, match=rf"settings {name}: expected an integer >= \d and < 2\*\*63"):
+            RunSettings(**{name: huge})
+        assert getattr(RunSettings(**{name: huge - 1}), name) == huge - 1
+    text = scenario_to_toml(random_scenario(SHAPE, SEED)).replace("detours = 0", f"detours = {10 ** 20}")
+    with pytest.raises(ScenarioError, match=r"\[run\] detours: expected an integer >= 0 and < 2\*\*63"):
+        scenario_from_toml(text)
+    for where in (f"[vary]\ndetours = [1, {10 ** 20}]\n", f"[vary]\nmax_steps = [{10 ** 20}]\n",
+                  f"[run]\ndetours = {10 ** 20}\n"):
+        with pytest.raises(Exception, match=r"< 2\*\*63"):
+            campaign_from_toml('name = "x"\n[base]\nrandom = { robots = 1, links = 1 }\n' + where)

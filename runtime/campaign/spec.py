@@ -56,7 +56,7 @@ from mmgen.shape import Shape
 
 from ..checks import validate
 from ..names import kind as _kind
-from ..scenario import INTEGER_SETTINGS, SETTING_RULES, RunSettings, Scenario, ScenarioError, setting_problem
+from ..scenario import INTEGER_END, INTEGER_SETTINGS, SETTING_RULES, RunSettings, Scenario, ScenarioError, setting_problem
 from ..toml_io import decode_scenario, read_scenario_bytes, scenario_from_toml
 
 TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "record",
@@ -186,6 +186,9 @@ def _read_axis(kind: str, key: str, value, where: str, problems: list) -> Axis |
         if integer:
             if not _is_integer(v) or v < minimum:
                 problems.append(f"{label}: expected an integer >= {minimum}, got {_kind(v)}")
+                return False
+            if key in INTEGER_SETTINGS and v >= INTEGER_END:
+                problems.append(f"{label}: expected an integer >= {minimum} and < 2**63, got {_kind(v)}")
                 return False
         elif not _is_number(v):
             problems.append(f"{label}: expected a finite number, got {_kind(v)}")
