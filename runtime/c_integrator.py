@@ -111,6 +111,20 @@ class RowBuffer:
         if room > self.struct.capacity:
             self._allocate(max(room, 2 * self.struct.capacity))
 
+    def append_row(self, source: "RowBuffer", t: float):
+        """Append ``source``'s last row at time t (an accepted step's end), unless this buffer's last
+        row is already at t."""
+        written = np.flatnonzero(source.arrays["t"][:source.struct.count] == t)
+        last = (self.arrays["t"][self.struct.count - 1] if self.struct.count
+                else self.chunks[-1]["t"][-1] if self.chunks else None)
+        if not written.size or last == t:
+            return
+        if self.struct.count >= self.struct.capacity:
+            self.drain()
+        for name in ROW_FIELDS:
+            self.arrays[name][self.struct.count] = source.arrays[name][written[-1]]
+        self.struct.count += 1
+
     def rows(self) -> dict:
         self.drain()
         if not self.chunks:
@@ -257,8 +271,11 @@ class CIntegrator:
                 again = detours.after_segment(status.t, p, ended)
             if not again:
                 break
-            # the next stretch starts where this one stopped: keep what its counters and extrema say
+            # the next stretch starts where this one stopped: keep what its counters and extrema say,
+            # and its end as a sample (the next start's sample holds the new targets' values)
             earlier.add(status, on_waypoint, extrema_value, extrema_time, extrema_index)
+            if account:
+                samples.append_row(steps, float(status.t))
             t0 = float(status.t)
             if settings.max_steps > 0:
                 settings.max_steps = max(1, settings.max_steps - int(status.attempts))

@@ -336,7 +336,12 @@ def timeline(result) -> Timeline:
         clearance = {f: np.concatenate([v, np.asarray(steps["clearance"])[:, c]])
                      for (f, v), c in zip(clearance.items(), columns)}
         order = np.argsort(t, kind="stable")
-        keep = order[np.concatenate([[True], np.diff(t[order]) > 0])]
+        later = np.diff(t[order]) > 0
+        # one row per time, but two at a target change (detours): the end of one stretch, the start
+        # of the next (the first and the last row of that time; L and the controls jump there)
+        changes = result.target_changes() if hasattr(result, "target_changes") else np.zeros(0)
+        keep = order[np.concatenate([[True], later])
+                     | (np.concatenate([later, [True]]) & np.isin(t[order], changes))]
         t, states, controls, lyapunov = t[keep], states[keep], controls[keep], lyapunov[keep]
         clearance = {f: v[keep] for f, v in clearance.items()}
     return Timeline(t, states, controls, lyapunov, clearance)

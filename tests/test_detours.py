@@ -279,8 +279,8 @@ def test_a_jump_of_l_at_a_target_change_is_not_a_rise(runs):
     assert list(result.target_changes()) == [record["time"], record["ended"]]
     # L of the waypoint target is larger at the switch back: the samples jump up there ...
     t, L = np.asarray(result.t), np.asarray(result.lyapunov)
-    k = int(np.searchsorted(t, record["ended"]))
-    assert L[k] > 10 * L[k - 1]
+    k = int(np.searchsorted(t, record["ended"], side="right")) - 1   # the start sample of the next stretch
+    assert t[k - 1] == t[k] and L[k] > 10 * L[k - 1]                 # after the end sample of the detour
     # ... and that is not L rising along a stretch
     assert result.lyapunov_rise()[0] <= 1.0
 
@@ -348,3 +348,37 @@ def test_an_integer_setting_beyond_64_bits_is_refused_in_one_line(tmp_path):
                   f"[run]\ndetours = {10 ** 20}\n"):
         with pytest.raises(Exception, match=r"< 2\*\*63"):
             campaign_from_toml('name = "x"\n[base]\nrandom = { robots = 1, links = 1 }\n' + where)
+
+
+def test_the_samples_hold_both_values_at_a_target_change(runs):
+    """The README: at a start L and the controls jump, and the samples and step rows hold both
+    values at that time (the samples held only the new stretch's start)."""
+    _, _, result = runs
+    t, L = np.asarray(result.t), np.asarray(result.lyapunov)
+    steps = result.steps
+    for when in result.target_changes():
+        rows = np.flatnonzero(t == when)
+        step_rows = np.flatnonzero(steps["t"] == when)
+        assert rows.size == 2 and step_rows.size == 2, (when, rows, step_rows)
+        assert np.array_equal(L[rows], steps["lyapunov"][step_rows])
+        assert np.array_equal(np.asarray(result.states)[rows], steps["x"][step_rows])
+        assert np.array_equal(np.asarray(result.controls)[rows], steps["controls"][step_rows])
+
+
+def test_the_l_figure_keeps_both_values_at_a_target_change_and_sees_no_rise(runs):
+    """plots.timeline merges samples and step rows, one row per time: at a target change it must
+    keep the detour's end and the next start, else the jump of L reads as a rise along a stretch
+    (the figure said 'L rose at some samples, max +458')."""
+    from mmgen.runtime.plots import timeline
+    from mmgen.runtime.result import across_changes
+
+    _, _, result = runs
+    line = timeline(result)
+    steps = result.steps
+    changes = result.target_changes()
+    for when in changes:
+        rows = np.flatnonzero(line.t == when)
+        assert np.array_equal(line.lyapunov[rows], steps["lyapunov"][steps["t"] == when])
+    L = line.lyapunov
+    rising = (np.diff(L) > 1e-9 * np.maximum(np.abs(L[:-1]), 1e-300)) & ~across_changes(line.t, changes)
+    assert not rising.any(), line.t[1:][rising]
