@@ -244,8 +244,13 @@ class CIntegrator:
                 try:
                     while True:
                         attempts = status.attempts
+                        # with detours, a call ends at every chunk_steps-th attempt of the stretch even
+                        # after a call cut short for room: the rule is checked at the same steps
+                        # whatever the buffers (output_interval, end_time) are
+                        budget = (chunk_steps - attempts % chunk_steps if detours is not None and chunk_steps > 0
+                                  else chunk_steps)
                         code = self._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p),
-                                               chunk_steps, ctypes.byref(samples.struct),
+                                               budget, ctypes.byref(samples.struct),
                                                ctypes.byref(steps.struct) if account else None,
                                                ctypes.byref(extrema) if account else None, ptr(work))
                         if code in running:

@@ -382,3 +382,17 @@ def test_the_l_figure_keeps_both_values_at_a_target_change_and_sees_no_rise(runs
     L = line.lyapunov
     rising = (np.diff(L) > 1e-9 * np.maximum(np.abs(L[:-1]), 1e-300)) & ~across_changes(line.t, changes)
     assert not rising.any(), line.t[1:][rising]
+
+
+@pytest.mark.parametrize("settings", [dict(output_interval=0.01), dict(output_interval=1.0), dict(end_time=90.0)])
+def test_the_detours_do_not_depend_on_the_output_grid(runs, solver_dir, settings):
+    """The rest rule is checked every CHUNK_STEPS step attempts of a stretch, not whenever a call
+    into C returns: a call also returns when the sample buffer is full, which depends on
+    output_interval and end_time (seen: output_interval = 0.01 filled it before every 200th
+    attempt, so the rule was never checked and the run stalled with no detour)."""
+    scenario, _, result = runs
+    again = simulate(scenario.with_settings(detours=1, **settings), solver_output=solver_dir)
+    assert again.status == "arrived", again.message
+    assert again.statistics["detours"] == result.statistics["detours"]
+    assert np.array_equal(again.steps["t"], result.steps["t"])
+    assert np.array_equal(again.steps["x"], result.steps["x"])
