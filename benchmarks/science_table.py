@@ -31,6 +31,9 @@ def setting_of(row) -> str:
     floor = row.get("limit_floor")
     if floor is not None and floor != 0.0:
         parts.append(f"limit floor {floor:g}")
+    detours = row.get("detours")
+    if detours is not None and detours == detours and detours > 0:      # NaN: a folder without the column
+        parts.append(f"detours {int(detours)}")
     return ", ".join(parts) or DEFAULT
 
 

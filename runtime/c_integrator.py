@@ -111,6 +111,20 @@ class RowBuffer:
         if room > self.struct.capacity:
             self._allocate(max(room, 2 * self.struct.capacity))
 
+    def append_row(self, source: "RowBuffer", t: float):
+        """Append ``source``'s last row at time t (an accepted step's end), unless this buffer's last
+        row is already at t."""
+        written = np.flatnonzero(source.arrays["t"][:source.struct.count] == t)
+        last = (self.arrays["t"][self.struct.count - 1] if self.struct.count
+                else self.chunks[-1]["t"][-1] if self.chunks else None)
+        if not written.size or last == t:
+            return
+        if self.struct.count >= self.struct.capacity:
+            self.drain()
+        for name in ROW_FIELDS:
+            self.arrays[name][self.struct.count] = source.arrays[name][written[-1]]
+        self.struct.count += 1
+
     def rows(self) -> dict:
         self.drain()
         if not self.chunks:
@@ -230,8 +244,13 @@ class CIntegrator:
                 try:
                     while True:
                         attempts = status.attempts
+                        # with detours, a call ends at every chunk_steps-th attempt of the stretch even
+                        # after a call cut short for room: the rule is checked at the same steps
+                        # whatever the buffers (output_interval, end_time) are
+                        budget = (chunk_steps - attempts % chunk_steps if detours is not None and chunk_steps > 0
+                                  else chunk_steps)
                         code = self._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p),
-                                               chunk_steps, ctypes.byref(samples.struct),
+                                               budget, ctypes.byref(samples.struct),
                                                ctypes.byref(steps.struct) if account else None,
                                                ctypes.byref(extrema) if account else None, ptr(work))
                         if code in running:
@@ -242,18 +261,26 @@ class CIntegrator:
                         notify(progress, status.t)
                         if code not in running:
                             break
+                        # no decision once every step attempt is used: the next call ends the run
+                        # (max_steps counts the attempts of every stretch together)
                         if code == self.code["running"] and detours is not None and status.t < settings.end_time \
+                                and not (0 < settings.max_steps <= status.attempts) \
                                 and detours.after_chunk(status.t, x, p):
                             again = True
                             break
                 except KeyboardInterrupt:
                     outcome = "interrupted"
             if outcome is None and not again and detours is not None:
-                again = detours.after_segment(status.t, p, self.outcomes[code]) and status.t < settings.end_time
+                # every robot arrived, one at its waypoint, at end_time: no start can follow
+                ended = self.outcomes[code] if status.t < settings.end_time else "end_time"
+                again = detours.after_segment(status.t, p, ended)
             if not again:
                 break
-            # the next stretch starts where this one stopped: keep what its counters and extrema say
+            # the next stretch starts where this one stopped: keep what its counters and extrema say,
+            # and its end as a sample (the next start's sample holds the new targets' values)
             earlier.add(status, on_waypoint, extrema_value, extrema_time, extrema_index)
+            if account:
+                samples.append_row(steps, float(status.t))
             t0 = float(status.t)
             if settings.max_steps > 0:
                 settings.max_steps = max(1, settings.max_steps - int(status.attempts))

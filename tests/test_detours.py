@@ -279,7 +279,120 @@ def test_a_jump_of_l_at_a_target_change_is_not_a_rise(runs):
     assert list(result.target_changes()) == [record["time"], record["ended"]]
     # L of the waypoint target is larger at the switch back: the samples jump up there ...
     t, L = np.asarray(result.t), np.asarray(result.lyapunov)
-    k = int(np.searchsorted(t, record["ended"]))
-    assert L[k] > 10 * L[k - 1]
+    k = int(np.searchsorted(t, record["ended"], side="right")) - 1   # the start sample of the next stretch
+    assert t[k - 1] == t[k] and L[k] > 10 * L[k - 1]                 # after the end sample of the detour
     # ... and that is not L rising along a stretch
     assert result.lyapunov_rise()[0] <= 1.0
+
+
+def test_max_steps_holds_over_every_stretch(runs, solver_dir):
+    """max_steps caps the step attempts of the whole run, not of each stretch: a stretch that used
+    the last attempt at the chunk where a detour ends must not be followed by a start with one
+    more (seen: max_steps = 600, 601 attempts)."""
+    scenario, _, result = runs
+    (record,) = result.statistics["detours"]
+    capped = simulate(scenario.with_settings(detours=1, max_steps=600), solver_output=solver_dir)
+    assert capped.statistics["attempts"] <= 600, capped.statistics
+    assert capped.status == "step_collapse" and "max_steps = 600" in capped.message
+    # the cap was hit where the detour would have ended (the case above): the robot is still on it
+    assert capped.account.final_time == record["ended"]
+    (capped_record,) = capped.statistics["detours"]
+    assert capped_record["ended"] is None and "still on it" in capped.message
+
+
+def test_a_run_that_ends_on_a_detour_reports_no_target_change_at_its_end(runs, solver_dir):
+    """end_time while a robot is on a detour: no start follows, so its end is no target change
+    (target_changes() would hide a rise of L over the last samples, the L figure mark one)."""
+    scenario, _, result = runs
+    (record,) = result.statistics["detours"]
+    end = 0.5 * (record["time"] + record["ended"])
+    cut = simulate(scenario.with_settings(detours=1, end_time=end), solver_output=solver_dir)
+    assert cut.status != "arrived" and not np.isfinite(cut.account.arrival_time[0])
+    (cut_record,) = cut.statistics["detours"]
+    assert cut_record["time"] == record["time"] and cut_record["ended"] is None
+    assert list(cut.target_changes()) == [record["time"]]
+    assert cut.statistics["stretches"] == 2
+    assert "still on it when the run ended (end_time)" in cut.message
+
+
+def test_the_samples_stay_on_the_grid_after_a_start(runs):
+    """The README's grid k * output_interval holds over every stretch: a start at a target change
+    adds its start sample at the switch time, and the samples after it are on the grid again (they
+    were at switch time + k * output_interval)."""
+    scenario, without, result = runs
+    dt = scenario.settings.output_interval
+    t = np.asarray(result.t, float)
+    changes = set(result.target_changes())
+    off = [s for s in t[:-1] if abs(s - round(s / dt) * dt) > 1e-9 and s not in changes]
+    assert off == [], off[:5]
+    # every grid point of the run is a sample, once
+    grid = np.round(t[np.isin(t, list(changes), invert=True)][:-1] / dt).astype(int)
+    assert np.array_equal(grid, np.arange(grid.size))
+    # before the first change the samples are those of the run without detours
+    first = min(changes)
+    assert np.array_equal(t[t < first], np.asarray(without.t)[np.asarray(without.t) < first])
+
+
+def test_an_integer_setting_beyond_64_bits_is_refused_in_one_line(tmp_path):
+    """TOML integers are 64-bit: a larger detours or max_steps was taken (max_steps then wrapped in
+    the C integrator's long), and a campaign varying one died with pyarrow's OverflowError."""
+    huge = 2 ** 63
+    for name in ("detours", "max_steps"):
+        with pytest.raises(ScenarioError, match=rf"settings {name}: expected an integer >= \d and < 2\*\*63"):
+            RunSettings(**{name: huge})
+        assert getattr(RunSettings(**{name: huge - 1}), name) == huge - 1
+    text = scenario_to_toml(random_scenario(SHAPE, SEED)).replace("detours = 0", f"detours = {10 ** 20}")
+    with pytest.raises(ScenarioError, match=r"\[run\] detours: expected an integer >= 0 and < 2\*\*63"):
+        scenario_from_toml(text)
+    for where in (f"[vary]\ndetours = [1, {10 ** 20}]\n", f"[vary]\nmax_steps = [{10 ** 20}]\n",
+                  f"[run]\ndetours = {10 ** 20}\n"):
+        with pytest.raises(Exception, match=r"< 2\*\*63"):
+            campaign_from_toml('name = "x"\n[base]\nrandom = { robots = 1, links = 1 }\n' + where)
+
+
+def test_the_samples_hold_both_values_at_a_target_change(runs):
+    """The README: at a start L and the controls jump, and the samples and step rows hold both
+    values at that time (the samples held only the new stretch's start)."""
+    _, _, result = runs
+    t, L = np.asarray(result.t), np.asarray(result.lyapunov)
+    steps = result.steps
+    for when in result.target_changes():
+        rows = np.flatnonzero(t == when)
+        step_rows = np.flatnonzero(steps["t"] == when)
+        assert rows.size == 2 and step_rows.size == 2, (when, rows, step_rows)
+        assert np.array_equal(L[rows], steps["lyapunov"][step_rows])
+        assert np.array_equal(np.asarray(result.states)[rows], steps["x"][step_rows])
+        assert np.array_equal(np.asarray(result.controls)[rows], steps["controls"][step_rows])
+
+
+def test_the_l_figure_keeps_both_values_at_a_target_change_and_sees_no_rise(runs):
+    """plots.timeline merges samples and step rows, one row per time: at a target change it must
+    keep the detour's end and the next start, else the jump of L reads as a rise along a stretch
+    (the figure said 'L rose at some samples, max +458')."""
+    from mmgen.runtime.plots import timeline
+    from mmgen.runtime.result import across_changes
+
+    _, _, result = runs
+    line = timeline(result)
+    steps = result.steps
+    changes = result.target_changes()
+    for when in changes:
+        rows = np.flatnonzero(line.t == when)
+        assert np.array_equal(line.lyapunov[rows], steps["lyapunov"][steps["t"] == when])
+    L = line.lyapunov
+    rising = (np.diff(L) > 1e-9 * np.maximum(np.abs(L[:-1]), 1e-300)) & ~across_changes(line.t, changes)
+    assert not rising.any(), line.t[1:][rising]
+
+
+@pytest.mark.parametrize("settings", [dict(output_interval=0.01), dict(output_interval=1.0), dict(end_time=90.0)])
+def test_the_detours_do_not_depend_on_the_output_grid(runs, solver_dir, settings):
+    """The rest rule is checked every CHUNK_STEPS step attempts of a stretch, not whenever a call
+    into C returns: a call also returns when the sample buffer is full, which depends on
+    output_interval and end_time (seen: output_interval = 0.01 filled it before every 200th
+    attempt, so the rule was never checked and the run stalled with no detour)."""
+    scenario, _, result = runs
+    again = simulate(scenario.with_settings(detours=1, **settings), solver_output=solver_dir)
+    assert again.status == "arrived", again.message
+    assert again.statistics["detours"] == result.statistics["detours"]
+    assert np.array_equal(again.steps["t"], result.steps["t"])
+    assert np.array_equal(again.steps["x"], result.steps["x"])

@@ -117,15 +117,15 @@ def test_max_steps_is_a_positive_integer(value):
 @given(value=st.one_of(st.integers(max_value=-1), st.integers(min_value=2 ** 63), st.floats(), st.booleans(),
                        st.text(max_size=3)))
 def test_detours_is_an_integer_from_0_that_fits_64_bits(value):
-    with pytest.raises(ScenarioError, match=r"settings detours: expected an integer (>= 0|from 0 to 2\^63 - 1), "):
+    with pytest.raises(ScenarioError, match=r"settings detours: expected an integer >= 0( and < 2\*\*63)?, "):
         RunSettings(detours=value)
 
 
 def test_counts_above_a_c_long_are_refused_not_wrapped():
     assert RunSettings(max_steps=2 ** 63 - 1).max_steps == 2 ** 63 - 1
     for name in ("max_steps", "detours"):
-        with pytest.raises(ScenarioError, match=f"settings {name}: expected an integer from [01] to 2\\^63 - 1, "
-                                                "got an integer too large for a double"):
+        with pytest.raises(ScenarioError, match=fr"settings {name}: expected an integer >= [01] and < 2\*\*63, "
+                                                r"got an integer too large for a double"):
             RunSettings(**{name: 10 ** 30})
 
 
