@@ -71,16 +71,24 @@ enum { NX = MM_N4_N3_Q7_Z7_STATE_SIZE, NA = MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE, NR = 
 /* A step rejected for the domain or for L rising is retried this much smaller. */
 #define DOMAIN_SHRINK 0.5
 
-/* Grid index of the last sample inside [t0, end_time]; the small slack keeps
- * end_time itself on the grid when the span is a multiple of the interval. */
+/* The grid is k * output_interval from time 0, also for a run started at
+ * t0 > 0 (a start inside a run: detours); sample k of a run is grid point
+ * grid_base + k, sample 0 the start state at t0 itself.  The small slacks keep
+ * t0 and end_time on the grid when they are multiples of the interval. */
+static long grid_base(const mm_N4_n3_q7_z7_integrator_settings *settings, double t0)
+{
+    return (long)floor(t0 / settings->output_interval + 1e-9);
+}
+
+/* Sample index of the last grid point inside [t0, end_time]. */
 static long last_grid_index(const mm_N4_n3_q7_z7_integrator_settings *settings, double t0)
 {
-    return (long)floor((settings->end_time - t0) / settings->output_interval + 1e-9);
+    return (long)floor(settings->end_time / settings->output_interval + 1e-9) - grid_base(settings, t0);
 }
 
 static double grid_time(const mm_N4_n3_q7_z7_integrator_settings *settings, double t0, long k)
 {
-    double t = t0 + (double)k * settings->output_interval;
+    double t = (double)(grid_base(settings, t0) + k) * settings->output_interval;
     return t > settings->end_time ? settings->end_time : t;
 }
 
@@ -901,7 +909,7 @@ static double locate_arrival(const mm_N4_n3_q7_z7_integrator_settings *settings,
 static long rows_for_step(const mm_N4_n3_q7_z7_integrator_settings *settings,
     const mm_N4_n3_q7_z7_integrator_status *status, double t_new, long last_index)
 {
-    long last = (long)floor((t_new - status->t0) / settings->output_interval + 1e-9);
+    long last = (long)floor(t_new / settings->output_interval + 1e-9) - grid_base(settings, status->t0);
     if (last > last_index) {
         last = last_index;
     }

@@ -29,8 +29,9 @@
  * with the reason of the last rejection in the status; the state then is the
  * last accepted one, never a rejected trial.
  *
- * Output samples lie on the fixed grid t0 + k * output_interval (k = 0, 1,
- * ...) and come from the method's 4th-order dense output (Hairer's DOPRI5
+ * Output samples lie on the fixed grid k * output_interval (k = 0, 1, ...,
+ * from time 0 also for a run started at t0 > 0, after the start state at t0)
+ * and come from the method's 4th-order dense output (Hairer's DOPRI5
  * interpolant), so the step size is not tied to the output interval.  Each
  * sample holds t, x, the controls, L and the smallest avoidance value of each
  * family.  When the run ends off the grid, one last sample holds the final
