@@ -73,6 +73,7 @@ def test_a_robot_at_rest_against_a_rod_goes_round_it_and_arrives(runs):
     assert np.isfinite(result.account.arrival_time[0])
     (record,) = result.statistics["detours"]
     assert record["robot"] == 1 and record["obstacle"] == "rod 1" and record["how"] == "reached the waypoint"
+    assert record["held_by"] == "robot 1 link 1 (gripper) against rod 1"
     assert result.statistics["stretches"] == 3
     assert f"detours: robot 1 round rod 1 by ({record['waypoint'][0]:.3f}, {record['waypoint'][1]:.3f})" \
         in result.message
@@ -396,3 +397,146 @@ def test_the_detours_do_not_depend_on_the_output_grid(runs, solver_dir, settings
     assert again.statistics["detours"] == result.statistics["detours"]
     assert np.array_equal(again.steps["t"], result.steps["t"])
     assert np.array_equal(again.steps["x"], result.steps["x"])
+
+
+# ------------------------------------------------------------ the planner's rules, one at a time
+
+def _planner(scenario, solver_dir, limit=1):
+    return DetourPlanner(scenario.shape, scenario, load_solver(scenario.shape, solver_dir), limit)
+
+
+def _rest_limits(scenario):
+    """REST_SPEED of each speed limit, from the paper's constraints: vmax, vmax / rho_min with
+    rho_min = l_0 / tan(phi_max), wmax_m."""
+    view = scenario.view()
+    rho_min = view.link_length[0] / math.tan(view.phi_max)
+    return REST_SPEED * np.array([view.vmax, view.vmax / rho_min, *view.wmax])
+
+
+def test_pushing_hardest_is_the_largest_weight_over_value():
+    from mmgen.layout import avoidance_layout
+    from mmgen.runtime.detours import pushing_hardest
+
+    scenario = random_scenario(SHAPE, SEED)
+    p = np.array(scenario.parameters, float)
+    rods = avoidance_layout(SHAPE)["rod"]
+    sigma = parameter_layout(SHAPE)["sigma"]
+    values = np.full(avoidance_layout(SHAPE).size, 1e6)
+    # rod entries (robot 1, body 0, rod 1) and (robot 1, body 1, rod 2): weight / value 2 and 3
+    a, b = rods.offset + 0, rods.offset + SHAPE.z + 1
+    values[a], values[b] = 0.5, 0.1
+    p[sigma.offset:sigma.offset + sigma.size] = 1.0
+    p[sigma.offset + SHAPE.z + 1] = 0.3
+    assert pushing_hardest(SHAPE, values, p, 0) == b
+    values[b] = 0.2                                   # 1.5 < 2 now
+    assert pushing_hardest(SHAPE, values, p, 0) == a
+    values[b] = -1.0                                   # a value outside the domain pushes no way
+    assert pushing_hardest(SHAPE, values, p, 0) == a
+    assert pushing_hardest(SHAPE, values, np.where(np.arange(p.size) >= 0, 0.0, p), 0) == -1
+
+
+@pytest.mark.parametrize("component", range(SHAPE.n + 2))
+def test_a_robot_rests_only_with_every_speed_below_its_limit_share(component, solver_dir):
+    # l_0 = 1.6, not 1, so that rho_min = l_0 / tan(phi_max) is told from l_0 tan(phi_max)
+    scenario = random_scenario(SHAPE, SEED).with_parameters(link_length=[1.6, 0.5])
+    limits = _rest_limits(scenario)
+    for factor, rests in ((0.99, True), (1.01, False)):
+        planner = _planner(scenario, solver_dir)
+        x = np.array(scenario.initial_state, float)
+        x[SHAPE.n + 3 + component] = factor * limits[component]
+        p = np.array(scenario.parameters, float)
+        planner.after_chunk(0.0, x, p)
+        planner.after_chunk(DETOUR_REST, x, p)
+        assert (len(planner.records) == 1) is rests, (factor, planner.records)
+
+
+def test_a_slow_robot_still_closing_in_gets_no_detour(solver_dir):
+    scenario = random_scenario(SHAPE, SEED)
+    target = _field(scenario, "target")
+    radius = float(scenario.target_radius[0])
+    planner = _planner(scenario, solver_dir)
+    x = np.array(scenario.initial_state, float)
+    x[SHAPE.n + 3:] = 0.0
+    p = np.array(scenario.parameters, float)
+
+    def moved(fraction_of_the_way):
+        """x with the end-effector that fraction of the distance left (outside the disk) closer."""
+        y = x.copy()
+        towards = target - y[:2]
+        d = np.linalg.norm(towards)
+        y[:2] += fraction_of_the_way * (d - radius) * towards / d
+        return y
+
+    start = 100.0                                   # rest windows measured from when they begin
+    planner.after_chunk(start, x, p)
+    planner.after_chunk(start + DETOUR_REST - 0.01, x, p)
+    assert not planner.records
+    x = moved(0.02)                                  # 2% closer over the window: still closing in
+    planner.after_chunk(start + DETOUR_REST, x, p)
+    assert not planner.records and planner.resting_since[0] == start + DETOUR_REST
+    x = moved(0.005)                                 # 0.5%: at rest
+    planner.after_chunk(start + 2 * DETOUR_REST, x, p)
+    assert len(planner.records) == 1 and planner.records[0]["time"] == start + 2 * DETOUR_REST
+
+
+def test_nothing_pushing_gets_no_detour_in_words(solver_dir):
+    scenario = random_scenario(SHAPE, SEED)
+    layout = parameter_layout(SHAPE)
+    p = np.array(scenario.parameters, float)
+    for name in ("alpha", "gamma", "sigma", "phi"):
+        p[layout[name].offset:layout[name].offset + layout[name].size] = 0.0
+    planner = _planner(scenario, solver_dir)
+    x = np.array(scenario.initial_state, float)
+    planner.after_chunk(0.0, x, p)
+    planner.after_chunk(DETOUR_REST, x, p)
+    (record,) = planner.records
+    assert record["how"] == "no detour: held by nothing, not by a rod or an ellipse"
+    assert record["held_by"] == "nothing" and record["waypoint"] is None
+
+
+def test_the_admissible_waypoint_on_the_shorter_way_is_taken(solver_dir):
+    planner = _planner(random_scenario(SHAPE, SEED), solver_dir)
+    planner.rods[:] = [-50.0, -50.0, -49.0, -49.0]    # nothing near the points below
+    planner.ellipses[:, :2], planner.ellipses[:, 2:4] = -100.0, 0.1
+    near, far = np.array([6.0, 5.0]), np.array([9.0, 5.0])
+    position, target = np.array([5.0, 5.0]), np.array([5.0, 6.0])
+    assert np.array_equal(planner._shortest_admissible([far, near], position, target), near)
+    assert np.array_equal(planner._shortest_admissible([near, far], position, target), near)
+    outside = np.array([0.5, 5.0])                   # closer to the wall than the robot's length
+    assert np.array_equal(planner._shortest_admissible([outside, far], position, target), far)
+
+
+def test_a_robot_at_rest_before_an_ellipse_gets_a_waypoint_beside_it(solver_dir):
+    """stuck_scenario of test_simulate: one robot on the axis through an ellipse and its target."""
+    from test_simulate import stuck_scenario
+
+    scenario = stuck_scenario()
+    at_rest = simulate(scenario.with_settings(end_time=200.0), solver_output=solver_dir)
+    assert at_rest.status == "stalled", at_rest.message
+    x = np.array(at_rest.states[-1], float)
+    planner = _planner(scenario, solver_dir)
+    p = np.array(scenario.parameters, float)
+    planner.after_chunk(0.0, x, p)
+    assert planner.after_chunk(DETOUR_REST, x, p)
+    (record,) = planner.records
+    assert record["obstacle"] == "ellipse 1" and "against ellipse 1" in record["held_by"]
+    # beside the ellipse (centre (10, 5), semi-axes 1.5), across the axis to the target (17, 5), by
+    # the larger semi-axis plus the robot's length 0.8 + 0.5; both sides are as short: the first
+    assert record["waypoint"] == pytest.approx([10.0, 5.0 + 1.5 + 1.3], abs=1e-12)
+    f = parameter_layout(scenario.shape)["target"]
+    assert list(p[f.offset:f.offset + 2]) == pytest.approx([10.0, 7.8], abs=1e-12)
+
+
+def test_ellipse_waypoints_lie_across_the_way_to_the_target(solver_dir):
+    planner = _planner(random_scenario(SHAPE, SEED), solver_dir)
+    o1, o2, A, B, _ = planner.ellipses[0]
+    centre = np.array([o1, o2])
+    for towards in (np.array([3.0, 4.0]), np.array([-0.6, 0.8]), np.array([1.0, 0.0])):
+        options = planner._ellipse_waypoints(0, centre + towards)
+        assert len(options) == 2
+        for w in options:
+            offset = w - centre
+            assert abs(np.dot(offset, towards)) < 1e-12                       # across the way
+            assert np.linalg.norm(offset) == pytest.approx(max(A, B) + planner.length, rel=1e-14)
+        assert np.allclose(options[0] - centre, centre - options[1])         # one on each side
+    assert planner._ellipse_waypoints(0, centre) == []                       # no way to be across
