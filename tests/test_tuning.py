@@ -314,6 +314,7 @@ def test_cli_budget_one_keeps_the_given_weights_exactly(stalling, stalling_file,
     tuned = tmp_path / "tuned.toml"
     done = run_mmgen("tune", stalling_file, "-o", tuned, "--budget", 1, "--solver-dir", solver_dir, "-q")
     assert done.returncode == 1, done.stderr                        # the given weights stall
+    assert f"set [run] detours = 2 in {tuned}" in done.stderr           # ... and what frees such a stall
     result = load_scenario(tuned)
     np.testing.assert_array_equal(np.asarray(result.parameters), np.asarray(stalling.parameters))
     assert "no candidate did better than its own weights" in result.description

@@ -386,6 +386,10 @@ def _run_scenario(args, source, output, report, journal) -> int:
               f"{output}; continue with --resume", file=sys.stderr)
         return EXIT_INTERRUPTED
     arrived = final.arrived if final is not None else best.record.get("status") == "arrived"
+    if final is not None and final.status == "stalled" and not tuned.settings.detours:
+        # a rest against a rod or an ellipse that no weight removes is what detours are for
+        print(f"mmgen tune: the tuned setting still stalls; a robot at rest against a rod or an ellipse "
+              f"goes round it with detours: set [run] detours = 2 in {output} (README, Detours)", file=sys.stderr)
     return exits.DONE if arrived else exits.NOT_CONVERGED
 
 
