@@ -540,3 +540,19 @@ def test_ellipse_waypoints_lie_across_the_way_to_the_target(solver_dir):
             assert np.linalg.norm(offset) == pytest.approx(max(A, B) + planner.length, rel=1e-14)
         assert np.allclose(options[0] - centre, centre - options[1])         # one on each side
     assert planner._ellipse_waypoints(0, centre) == []                       # no way to be across
+
+
+def test_a_run_that_takes_no_detour_is_the_same_run(solver_dir):
+    """The paper's scenario never rests away from its targets: with detours allowed it is the
+    same solution, step for step, with the same account."""
+    from mmgen.runtime.builders.paper import paper_scenario
+
+    scenario = paper_scenario()
+    plain = simulate(scenario, solver_output=solver_dir)
+    allowed = simulate(scenario.with_settings(detours=2), solver_output=solver_dir)
+    assert plain.status == allowed.status == "arrived"
+    assert allowed.statistics["detours"] == [] and allowed.statistics["stretches"] == 1
+    for name in ("t", "x", "controls", "lyapunov"):
+        assert np.array_equal(plain.steps[name], allowed.steps[name])
+    assert np.array_equal(plain.t, allowed.t) and np.array_equal(plain.states, allowed.states)
+    assert plain.account.row() == allowed.account.row()
