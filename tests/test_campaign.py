@@ -305,6 +305,38 @@ def test_a_second_run_into_the_same_folder_needs_resume(tmp_path, cache_env):
     assert len(pq.read_table(out / "runs")) == 2
 
 
+def test_a_folder_of_results_schema_1_is_resumed_with_its_rows_kept(tmp_path, cache_env):
+    """Schema 2 only added detours_taken: a folder written before it resumes (the N = 16 science cells)."""
+    import json
+
+    import pyarrow as pa
+
+    (tmp_path / "c.toml").write_text(small_campaign(2, end_time=5.0))
+    out = tmp_path / "out"
+    assert run_mmgen("campaign", tmp_path / "c.toml", "-o", out, "-w", "0", "-q").returncode == 0
+    # the folder as schema 1 left it, two of its four runs done: no detours_taken, manifest version 1
+    table = pq.read_table(out / "runs")
+    kept = table.filter(pa.compute.is_in(table["run_id"], pa.array(sorted(table["run_id"].to_pylist())[:2])))
+    for part in (out / "runs").glob("part-*.parquet"):
+        part.unlink()
+    old = kept.drop_columns(["detours_taken"]).replace_schema_metadata({b"mmgen.campaign.schema_version": b"1"})
+    pq.write_table(old, out / "runs" / "part-000000-0ld0ld00.parquet")
+    manifest = json.loads((out / "manifest.json").read_text())
+    (out / "manifest.json").write_text(json.dumps({**manifest, "schema_version": 1}))
+    refused = run_mmgen("campaign", tmp_path / "c.toml", "-o", out, "-w", "0", "-q")
+    assert refused.returncode == 2 and "--resume" in refused.stderr
+    resumed = run_mmgen("campaign", tmp_path / "c.toml", "-o", out, "-w", "0", "-q", "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    rows = sorted(Store(out).rows(), key=lambda r: r["run_id"])
+    assert [r["run_id"] for r in rows] == sorted(table["run_id"].to_pylist())        # none lost, none twice
+    assert [r["detours_taken"] for r in rows] == [None, None, 0, 0]                  # not recorded, then 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["schema_version"] == 2 and manifest["rows_of_older_schemas"] == [1]
+    (out / "manifest.json").write_text(json.dumps({**manifest, "schema_version": 7}))
+    future = run_mmgen("campaign", tmp_path / "c.toml", "-o", out, "-w", "0", "-q", "--resume")
+    assert future.returncode == 2 and "results schema 7, this mmgen writes 2" in future.stderr
+
+
 def test_example_campaign_is_valid(tmp_path):
     result = run_mmgen("campaign", "--example", "-o", tmp_path / "e.toml")
     assert result.returncode == 0, result.stderr

@@ -130,6 +130,9 @@ class Store:
 # ------------------------------------------------------------ campaign folders
 
 MANIFEST = "manifest.json"
+# Older results schemas whose folders a campaign resumes into: each later one only added columns
+# (2: detours_taken), which the older rows read as null.
+READS_SCHEMAS = (1,)
 
 
 def open_campaign_folder(directory, spec, resume: bool) -> Store:
@@ -149,12 +152,22 @@ def open_campaign_folder(directory, spec, resume: bool) -> Store:
         if manifest.get("digest") != spec.digest:
             raise StoreError(f"{directory} holds campaign {manifest.get('name')!r} from a different campaign "
                              f"file (or base scenario); use another --output")
-        if manifest.get("schema_version") != SCHEMA_VERSION:
-            raise StoreError(f"{directory} was written with results schema {manifest.get('schema_version')}, "
+        version = manifest.get("schema_version")
+        if version != SCHEMA_VERSION and version not in READS_SCHEMAS:
+            raise StoreError(f"{directory} was written with results schema {version}, "
                              f"this mmgen writes {SCHEMA_VERSION}; use another --output")
         if len(store) and not resume:
             raise StoreError(f"{directory} already holds {len(store)} of the {len(spec.runs())} runs of this "
                              f"campaign; add --resume to run only the missing ones")
+        if version != SCHEMA_VERSION:
+            # an older schema's rows stay as they are (the columns added since read as null: not
+            # recorded); the rows from here on are this schema's, and the manifest says so
+            manifest.update(schema_version=SCHEMA_VERSION, rows_of_older_schemas=sorted(
+                set(manifest.get("rows_of_older_schemas", [])) | {version}))
+            try:
+                atomic_write_text(manifest_path, json.dumps(manifest, indent=2) + "\n")
+            except OSError as exc:
+                raise StoreError(f"cannot write {manifest_path}: {exc.strerror or exc}") from None
         return store
     if directory.exists() and any(directory.iterdir()):
         raise StoreError(f"{directory} exists and is not a campaign folder; use a new or empty --output")
