@@ -471,18 +471,22 @@ def apply_rule(scenario, rule: str):
     return scenario.with_parameters(**values)
 
 
+def _fleet_parts(args) -> dict:
+    """part -> layout seeds of the --parts asked for: the fleet's training seeds from --first-seed,
+    then its held-out ones."""
+    parts = {"train": list(range(args.first_seed, args.first_seed + args.train)),
+             "held-out": list(range(args.first_seed + args.train, args.first_seed + args.train + args.held_out))}
+    return parts if args.parts == "both" else {args.parts: parts[args.parts]}
+
+
 def stage_rules(args, out):
     """Each rule of --rules on the fleet's training and/or held-out layouts: arrivals with Wilson intervals."""
     shape = _shape(args.shape)
     load_solver(shape)
-    parts = {"train": range(args.first_seed, args.first_seed + args.train),
-             "held-out": range(args.first_seed + args.train, args.first_seed + args.train + args.held_out)}
-    chosen = ["train", "held-out"] if args.parts == "both" else [args.parts]
     with _evaluator(args.workers) as evaluator:
         for rule in args.rules.split(","):
-            for part in chosen:
+            for part, seeds in _fleet_parts(args).items():
                 started = time.perf_counter()
-                seeds = list(parts[part])
                 layouts = [apply_rule(random_scenario(shape, seed), rule) for seed in seeds]
                 outcomes = evaluate_all(evaluator, layouts, {}, f"rule-{part}")
                 statuses = [o.status for o in outcomes]
@@ -519,13 +523,9 @@ def stage_detours(args, out):
     """The fleet's layouts, own weights, with each ``[run] detours`` of --detours."""
     shape = _shape(args.shape)
     load_solver(shape)
-    parts = {"train": range(args.first_seed, args.first_seed + args.train),
-             "held-out": range(args.first_seed + args.train, args.first_seed + args.train + args.held_out)}
-    chosen = ["train", "held-out"] if args.parts == "both" else [args.parts]
     with ProcessPoolExecutor(max(1, args.workers)) as pool:
         for detours in [int(v) for v in args.detours.split(",")]:
-            for part in chosen:
-                seeds = list(parts[part])
+            for part, seeds in _fleet_parts(args).items():
                 started = time.perf_counter()
                 runs = list(pool.map(_detour_run, [(shape, seed, detours, args.max_steps) for seed in seeds]))
                 statuses = [status for status, _, _, _ in runs]
