@@ -45,7 +45,7 @@ from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, robot_state_layou
 from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
 
-from .result import across_changes, avoidance_robots
+from .result import across_changes, avoidance_robots, taken_detours
 
 # Figure sizes in inches and the resolution: a PNG of kind k is
 # FIGURE_SIZE[k] * DPI pixels (no tight bounding box, so sizes are fixed).
@@ -439,8 +439,7 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
     ax.set_title(f"{result.scenario.name}: paths of the end-effectors ({_status_line(result)})\n"
                  f"bodies drawn at t = {times}, faint to strong", fontsize="medium")
     handles = environment_legend_handles(workspace)
-    waypoints = [r for r in (getattr(result, "statistics", None) or {}).get("detours", [])
-                 if r.get("waypoint") is not None]
+    waypoints = taken_detours(getattr(result, "statistics", None))
     for r in waypoints:
         colour = robot_colour(r["robot"] - 1, shape.N)
         ax.plot(*r["waypoint"], marker="P", color=colour, markersize=8, markeredgecolor="black",

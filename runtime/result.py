@@ -228,6 +228,11 @@ class RunAccount:
                    **json.loads(str(data["account_scalars"])))
 
 
+def taken_detours(statistics) -> list:
+    """The detour records of a run's statistics that moved a target (a refused one has no waypoint)."""
+    return [r for r in (statistics or {}).get("detours", []) if r.get("waypoint") is not None]
+
+
 def across_changes(t, changes) -> np.ndarray:
     """Per pair of consecutive rows at times t: does it span a target change (so that the two L
     values are of different targets)?  The rows of one change time hold the state twice."""
@@ -341,11 +346,10 @@ class SimulationResult:
     def target_changes(self) -> np.ndarray:
         """Times at which a detour moved a robot's target to a waypoint or back (L changes there)."""
         times = []
-        for record in (self.statistics or {}).get("detours", []):
-            if record.get("waypoint") is not None:
-                times.append(record["time"])
-                if record.get("ended") is not None:
-                    times.append(record["ended"])
+        for record in taken_detours(self.statistics):
+            times.append(record["time"])
+            if record.get("ended") is not None:
+                times.append(record["ended"])
         return np.array(sorted(set(times)), float)
 
     def solution(self) -> Solution | None:

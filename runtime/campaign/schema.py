@@ -55,6 +55,7 @@ import numpy as np
 import pyarrow as pa
 
 from mmgen.layout import AVOIDANCE_FAMILIES
+from mmgen.runtime.result import taken_detours
 
 SCHEMA_VERSION = 2             # 2: the detours column
 VERSION_KEY = b"mmgen.campaign.schema_version"
@@ -163,8 +164,7 @@ def row_from_result(spec, result, run_time: float, worker: str, build_time: floa
                start_x=_floats(x0[0::rs]), start_y=_floats(x0[1::rs]),
                final_x=_floats(x_end[0::rs]), final_y=_floats(x_end[1::rs]),
                workspace_x=float(eta[0]), workspace_y=float(eta[1]),
-               detours_taken=sum(r.get("waypoint") is not None
-                                 for r in (result.statistics or {}).get("detours", [])),
+               detours_taken=len(taken_detours(result.statistics)),
                wall_time=float(result.wall_time), build_time=build_time, run_time=run_time, worker=worker)
     return row
 
