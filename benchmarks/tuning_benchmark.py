@@ -62,6 +62,7 @@ from mmgen.runtime.campaign.report import wilson
 from mmgen.shape import Shape
 from mmgen.runtime.builders.paper import paper_scenario
 from mmgen.runtime.builders.random import random_scenario
+from mmgen.runtime.result import taken_detours
 from mmgen.runtime.simulate import load_solver, simulate
 from mmgen.runtime.tuning import FleetProblem, ScenarioProblem, parse_space, reference_clearances, tune
 from mmgen.runtime.tuning.evaluate import CampaignEvaluator, LocalEvaluator, evaluate_all, run_outcome
@@ -479,6 +480,24 @@ def _fleet_parts(args) -> dict:
     return parts if args.parts == "both" else {args.parts: parts[args.parts]}
 
 
+def _arrivals(seeds, outcomes, message_length: int) -> dict:
+    """The record fields of the layouts ``seeds`` run once each, ``outcomes`` [(status, message)] in
+    seed order: arrivals, rate with its 95% Wilson interval, statuses, and the failures' messages."""
+    statuses = [status for status, _ in outcomes]
+    arrived = statuses.count("arrived")
+    return {"first_seed": seeds[0], "runs": len(seeds), "arrived": arrived, "rate": arrived / len(seeds),
+            "wilson95": list(wilson(arrived, len(seeds))),
+            "statuses": {k: statuses.count(k) for k in sorted(set(statuses))}, "layout_status": statuses,
+            "failures": [{"seed": seed, "status": status, "message": message[:message_length]}
+                         for seed, (status, message) in zip(seeds, outcomes) if status != "arrived"]}
+
+
+def _rate_text(record) -> str:
+    low, high = record["wilson95"]
+    return (f"{record['arrived']:>4}/{record['runs']:<4} {100 * record['rate']:5.1f}% "
+            f"(95% CI {100 * low:.1f}-{100 * high:.1f}%)")
+
+
 def stage_rules(args, out):
     """Each rule of --rules on the fleet's training and/or held-out layouts: arrivals with Wilson intervals."""
     shape = _shape(args.shape)
@@ -489,21 +508,12 @@ def stage_rules(args, out):
                 started = time.perf_counter()
                 layouts = [apply_rule(random_scenario(shape, seed), rule) for seed in seeds]
                 outcomes = evaluate_all(evaluator, layouts, {}, f"rule-{part}")
-                statuses = [o.status for o in outcomes]
-                arrived = statuses.count("arrived")
-                low, high = wilson(arrived, len(statuses))
                 record = {"stage": "rules", "shape": shape.name, "rule": rule, "layouts": part,
-                          "first_seed": seeds[0], "runs": len(seeds), "arrived": arrived,
-                          "rate": arrived / len(seeds), "wilson95": [low, high],
-                          "statuses": {k: statuses.count(k) for k in sorted(set(statuses))},
-                          "layout_status": statuses,
-                          "failures": [{"seed": seed, "status": o.status, "message": o.message[:300]}
-                                       for seed, o in zip(seeds, outcomes) if not o.arrived],
+                          **_arrivals(seeds, [(o.status, o.message) for o in outcomes], 300),
                           "workers": args.workers, "wall_s": time.perf_counter() - started,
                           "load_average": list(os.getloadavg())}
                 _emit(out, record)
-                print(f"{rule:<16} {part:<9} {arrived:>4}/{len(seeds):<4} {100 * record['rate']:5.1f}% "
-                      f"(95% CI {100 * low:.1f}-{100 * high:.1f}%) {record['statuses']} ({record['wall_s']:.0f} s)",
+                print(f"{rule:<16} {part:<9} {_rate_text(record)} {record['statuses']} ({record['wall_s']:.0f} s)",
                       flush=True)
 
 
@@ -515,8 +525,7 @@ def _detour_run(args):
         scenario = scenario.with_settings(max_steps=max_steps)
     started = time.perf_counter()
     result = simulate(scenario)
-    taken = sum(r["waypoint"] is not None for r in result.statistics.get("detours", []))
-    return result.status, result.message, taken, time.perf_counter() - started
+    return result.status, result.message, len(taken_detours(result.statistics)), time.perf_counter() - started
 
 
 def stage_detours(args, out):
@@ -528,24 +537,16 @@ def stage_detours(args, out):
             for part, seeds in _fleet_parts(args).items():
                 started = time.perf_counter()
                 runs = list(pool.map(_detour_run, [(shape, seed, detours, args.max_steps) for seed in seeds]))
-                statuses = [status for status, _, _, _ in runs]
-                arrived = statuses.count("arrived")
-                low, high = wilson(arrived, len(statuses))
                 record = {"stage": "detours", "shape": shape.name, "detours": detours, "layouts": part,
-                          "first_seed": seeds[0], "runs": len(seeds), "arrived": arrived,
-                          "rate": arrived / len(seeds), "wilson95": [low, high],
-                          "statuses": {k: statuses.count(k) for k in sorted(set(statuses))},
+                          **_arrivals(seeds, [(status, message) for status, message, _, _ in runs], 400),
                           "detours_taken": sum(taken for _, _, taken, _ in runs),
                           "layouts_with_detours": sum(taken > 0 for _, _, taken, _ in runs),
-                          "layout_status": statuses, "layout_detours": [taken for _, _, taken, _ in runs],
+                          "layout_detours": [taken for _, _, taken, _ in runs],
                           "median_run_s": statistics.median(wall for _, _, _, wall in runs),
-                          "failures": [{"seed": seed, "status": status, "message": message[:400]}
-                                       for seed, (status, message, _, _) in zip(seeds, runs) if status != "arrived"],
                           "max_steps": args.max_steps, "workers": args.workers,
                           "wall_s": time.perf_counter() - started, "load_average": list(os.getloadavg())}
                 _emit(out, record)
-                print(f"detours {detours} {part:<9} {arrived:>4}/{len(seeds):<4} {100 * record['rate']:5.1f}% "
-                      f"(95% CI {100 * low:.1f}-{100 * high:.1f}%) {record['statuses']}; "
+                print(f"detours {detours} {part:<9} {_rate_text(record)} {record['statuses']}; "
                       f"{record['detours_taken']} detours in {record['layouts_with_detours']} layouts; "
                       f"median run {record['median_run_s']:.2f} s ({record['wall_s']:.0f} s)", flush=True)
 
