@@ -73,7 +73,7 @@ def campaign_once(spec, folder: Path, client):
 
 def shell_loop(spec, folder: Path, count: int, mmgen: str):
     """Seconds per run of `mmgen simulate` processes, over ``count`` runs."""
-    from mmgen.runtime.toml_io import scenario_to_toml
+    from mmgen.runtime.scenario.toml_format import scenario_to_toml
 
     folder.mkdir(parents=True, exist_ok=True)
     files = []

@@ -240,7 +240,7 @@ def bench_mmgen(shape, args, directory: Path, compiler: str) -> dict:
     cli_dir = directory / "cli"
     shutil.rmtree(cli_dir, ignore_errors=True)
     N, n, q, z = shape
-    cli = run_measured([sys.executable, "-m", "mmgen.cli", "--robots", N, "--links", n,
+    cli = run_measured([sys.executable, "-m", "mmgen.runtime.commands", "--robots", N, "--links", n,
                         "--ellipses", q, "--rods", z, "--output", cli_dir],
                        timeout=args.cap)
     if not cli.ok:

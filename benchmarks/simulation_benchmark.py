@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Wall time of a whole run of a scenario (default: the paper's) by four paths.
 
-  c        : mmgen.runtime.simulate(method="c"), the generated Dormand-Prince
+  c        : mmgen.runtime.run.simulate(method="c"), the generated Dormand-Prince
              5(4) integrator in C next to the generated rhs, with every domain
              and L check, samples and arrival test;
   scipy    : simulate(method="scipy"), solve_ivp's RK45 stepped on the compiled
@@ -60,7 +60,7 @@ HERE = Path(__file__).resolve().parent
 
 def load_scenario(path):
     if path is None:
-        from mmgen.runtime.paper import paper_scenario
+        from mmgen.runtime.scenario.paper import paper_scenario
 
         return paper_scenario()
     from mmgen.runtime.scenario import load_scenario as load
@@ -162,7 +162,7 @@ def main(argv=None) -> int:
     parser.add_argument("--end-time", type=float, default=None, help="override the scenario's end_time")
     args = parser.parse_args(argv)
 
-    from mmgen.runtime.simulate import default_solver_dir, load_solver, simulate
+    from mmgen.runtime.run.simulate import default_solver_dir, load_solver, simulate
 
     def say(text):
         print(text, file=sys.stderr, flush=True)
@@ -191,7 +191,7 @@ def main(argv=None) -> int:
     times = {"c": [], "scipy": [], "plain": [], "lambdify": []}
     post = {"c unaccounted": [], "result": [], "summary": [], "save": [], "ratio": []}
     finals, evaluations, statuses = {}, {}, {}
-    from mmgen.runtime.c_integrator import CIntegrator
+    from mmgen.runtime.run.c_stretch import CIntegrator
 
     bare = CIntegrator(solver, shape)
     for round_ in range(args.repeat):

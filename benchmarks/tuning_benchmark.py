@@ -19,11 +19,11 @@ Stages (each prints a table and writes its records as JSON lines to --out):
           candidate brings home, a greedy --portfolio of settings tried in turn);
   rules   per-robot weight rules (apply_rule) on the fleet's layouts, no search;
   detours the fleet's layouts with their own weights and ``[run] detours`` = each of
-          --detours (mmgen.runtime.detours): arrivals with Wilson intervals, the
+          --detours (mmgen.runtime.run.detours): arrivals with Wilson intervals, the
           detours taken, what the failures were, and what a run costs;
   elitism whole searches (--budget, no stop at the first arrival) of the --seed-list
           layouts with cma's CMA_elitist off and on: the best cost, the arriving candidates;
-  paper   (c): the paper scenario (hand-tuned weights, runtime/builders/paper.py)
+  paper   (c): the paper scenario (hand-tuned weights, runtime/scenario/paper.py)
           against the tuned one: arrival time and closest approach per family.
 
     nice -n 5 python benchmarks/tuning_benchmark.py cost
@@ -60,14 +60,14 @@ import numpy as np
 
 from mmgen.runtime.campaign.report import wilson
 from mmgen.shape import Shape
-from mmgen.runtime.builders.paper import paper_scenario
-from mmgen.runtime.builders.random import random_scenario
+from mmgen.runtime.scenario.paper import paper_scenario
+from mmgen.runtime.scenario.random import random_scenario
 from mmgen.runtime.result import taken_detours
-from mmgen.runtime.simulate import load_solver, simulate
+from mmgen.runtime.run.simulate import load_solver, simulate
 from mmgen.runtime.tuning import FleetProblem, ScenarioProblem, parse_space, reference_clearances, tune
 from mmgen.runtime.tuning.evaluate import CampaignEvaluator, LocalEvaluator, evaluate_all, run_outcome
 from mmgen.runtime.tuning.objective import OBSTACLE_FAMILIES, run_cost
-from mmgen.runtime.tuning.cli import DEFAULT_MAX_STEPS
+from mmgen.runtime.commands.tune import DEFAULT_MAX_STEPS
 from mmgen.runtime.tuning.study import StudySettings, search
 
 def _shape(text: str) -> Shape:
@@ -412,7 +412,7 @@ def stage_fleet(args, out):
 
 # The paper scenario's robots start d = 25.5 from their targets, the distance its weight rules were set for:
 # every repulsion of robot i is multiplied by F_i = d_i^2 / 2, so relative to the attraction an obstacle
-# pushes like (d_i / 2) w / D^k / (1 + C) (runtime/builders/paper.py), twice as hard at d = 50.
+# pushes like (d_i / 2) w / D^k / (1 + C) (runtime/scenario/paper.py), twice as hard at d = 50.
 D_REF = 25.0
 
 
@@ -460,7 +460,7 @@ def apply_rule(scenario, rule: str):
         beta, delta = (p[layout[k].offset:layout[k].offset + layout[k].size].reshape(layout[k].extents).copy()
                        for k in ("beta", "delta"))
         # the layout's level: beta_ir / limit_r^2 is the same for every r; C = 2 level (n + 2) (rule 1)
-        from mmgen.runtime.builders.paper import BARRIER_LEVEL
+        from mmgen.runtime.scenario.paper import BARRIER_LEVEL
 
         for i, d in enumerate(distances):
             k = max(1.0, d / ref)

@@ -2,7 +2,8 @@
 n-link nonholonomic mobile manipulators (Singh, Sharma, Vanualailai, Prasad).
 
 The repository folder ``codegen/`` is this package: the model, the symbolic
-derivation and the C emission.  ``mmgen.runtime`` integrates and plots.
+derivation and the C emission.  The runtime layer above it (the folder
+``runtime/``) integrates, plots and holds the ``mmgen`` command.
 
 ``mmgen.solver`` and ``mmgen.generate`` are :func:`mmgen.api.solver` and
 :func:`mmgen.api.generate` themselves (real signatures in ``help()``), and
@@ -19,8 +20,8 @@ from .shape import Shape, ShapeError
 __version__ = "0.1.0"
 
 _FUNCTIONS = {"solver": "api", "generate": "api"}
-_SUBMODULES = ("api", "backends", "build", "cli", "emit", "exits", "fileio", "kernels",
-               "layout", "mathops", "model", "printed", "reference", "runtime", "sampling",
+_SUBMODULES = ("api", "backends", "build", "commands", "emit", "exits", "fileio", "kernels",
+               "layout", "mathops", "model", "printed", "reference", "sampling",
                "shape", "templates", "verify")
 
 __all__ = ["Shape", "ShapeError", "solver", "generate"]

@@ -4,7 +4,7 @@
  *   closed_loop PARAMS_FILE [FINAL_STATE_FILE]
  *
  * PARAMS_FILE is written by `mmgen export-params [SCENARIO] -o PARAMS_FILE`
- * (format: see runtime/export.py or the README, "Embedding the generated
+ * (format: see runtime/scenario/params_file.py or the README, "Embedding the generated
  * C").  The program checks that the file's shape and counts match the
  * solver it was compiled with, integrates xdot = f(x, p) with the classical
  * fixed-step Runge-Kutta method (RK4) until every robot has arrived in its

@@ -28,7 +28,7 @@ HANG_GUARD = 600.0
 
 def mmgen_command(*args) -> list:
     script = Path(sys.executable).parent / "mmgen"
-    command = [str(script)] if script.exists() else [sys.executable, "-m", "mmgen.cli"]
+    command = [str(script)] if script.exists() else [sys.executable, "-m", "mmgen.runtime.commands"]
     return command + [str(a) for a in args]
 
 
@@ -81,7 +81,7 @@ def signal_ignored(pid: int, signum: int) -> bool:
     raise AssertionError(f"no SigIgn line in /proc/{pid}/status")
 
 
-# The position of mmgen.runtime.progress's bar: "...| 12.3/2e+04 [..."
+# The position of mmgen.runtime.base.progress's bar: "...| 12.3/2e+04 [..."
 BAR_POSITION = re.compile(r"\| ?([0-9.e+-]+)/[0-9.e+-]+ \[")
 
 

@@ -141,7 +141,7 @@ def test_a_truncated_library_without_a_compiler_is_reported_not_loaded(built, tm
 
 
 def run_cli_in(output: Path, env: dict) -> subprocess.CompletedProcess:
-    command = [sys.executable, "-m", "mmgen.cli", "--robots", SHAPE[0], "--links", SHAPE[1],
+    command = [sys.executable, "-m", "mmgen.runtime.commands", "--robots", SHAPE[0], "--links", SHAPE[1],
                "--ellipses", SHAPE[2], "--rods", SHAPE[3], "--output", output]
     return subprocess.run([str(c) for c in command], capture_output=True, text=True, env=env,
                           timeout=300)
@@ -276,7 +276,7 @@ def test_a_killed_build_leaves_no_lock_behind(tmp_path):
     compiling = tmp_path / "compiling"
     # the 'compiler' says it runs (the build calls it under the lock), then hangs
     slow = fake_compiler(tmp_path, f'[ -n "$out" ] && touch {compiling}\nsleep 60')
-    proc = subprocess.Popen([sys.executable, "-m", "mmgen.cli", "--robots", "1", "--links", "1",
+    proc = subprocess.Popen([sys.executable, "-m", "mmgen.runtime.commands", "--robots", "1", "--links", "1",
                              "--ellipses", "1", "--rods", "0", "--output", str(output)],
                             env=dict(os.environ, CC=str(slow)), stderr=subprocess.PIPE,
                             start_new_session=True)

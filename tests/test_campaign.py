@@ -13,7 +13,7 @@ from mmgen.runtime.campaign import (CampaignError, Store, campaign_from_toml, ma
                                     untimed)
 from mmgen.runtime.campaign.report import wilson
 from mmgen.runtime.result import load_result
-from mmgen.runtime.builders.random import random_scenario
+from mmgen.runtime.scenario.random import random_scenario
 from mmgen.shape import Shape
 
 SMALL = Shape(1, 1, 1, 0)
@@ -149,7 +149,7 @@ def test_values_the_model_refuses_are_reported_by_the_scenario_validation():
 
 
 def test_a_scenario_base_reports_the_scenario_files_problems(tmp_path):
-    from mmgen.runtime.scenario_cli import example_text
+    from mmgen.runtime.commands.scenario import example_text
 
     text = example_text()
     assert "size = [20.0, 12.0]" in text
@@ -230,7 +230,7 @@ def _field(scenario, name):
 
 def test_row_is_the_whole_run(tmp_path, solver_dir):
     """Row numbers against the same run's exact account and its samples (which can only miss extremes)."""
-    from mmgen.runtime.simulate import simulate
+    from mmgen.runtime.run.simulate import simulate
 
     scenario = random_scenario(Shape(2, 2, 1, 1), 3)
     run = make_runs([scenario], settings={"end_time": 30.0})[0]

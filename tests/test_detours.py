@@ -1,4 +1,4 @@
-"""Detours ([run] detours, mmgen.runtime.detours): a robot at rest against a rod goes round it.
+"""Detours ([run] detours, mmgen.runtime.run.detours): a robot at rest against a rod goes round it.
 
 The stalling layout is the random (1, 1, 1, 2) layout of test_tuning: with its
 own weights the robot rests against rod 1, 4.6 from its target (asserted in the
@@ -17,14 +17,14 @@ import pytest
 
 from mmgen.layout import AVOIDANCE_FAMILIES, parameter_layout
 from mmgen.shape import Shape
-from mmgen.runtime.builders.random import random_scenario
-from mmgen.runtime.c_integrator import _Stretches
+from mmgen.runtime.scenario.random import random_scenario
+from mmgen.runtime.run.c_stretch import _Stretches
 from mmgen.runtime.campaign import Store, campaign_from_toml, run_campaign
-from mmgen.runtime.detours import DETOUR_REST, REST_SPEED, WAYPOINT_REACHED, DetourPlanner
-from mmgen.runtime.integration import SimulationError
+from mmgen.runtime.run.detours import DETOUR_REST, REST_SPEED, WAYPOINT_REACHED, DetourPlanner
+from mmgen.runtime.run.integration import SimulationError
 from mmgen.runtime.scenario import RunSettings, ScenarioError
-from mmgen.runtime.simulate import load_solver, simulate
-from mmgen.runtime.toml_io import scenario_from_toml, scenario_to_toml
+from mmgen.runtime.run.simulate import load_solver, simulate
+from mmgen.runtime.scenario.toml_format import scenario_from_toml, scenario_to_toml
 
 SHAPE, SEED = Shape(1, 1, 1, 2), 2
 
@@ -415,7 +415,7 @@ def _rest_limits(scenario):
 
 def test_pushing_hardest_is_the_largest_weight_over_value():
     from mmgen.layout import avoidance_layout
-    from mmgen.runtime.detours import pushing_hardest
+    from mmgen.runtime.run.detours import pushing_hardest
 
     scenario = random_scenario(SHAPE, SEED)
     p = np.array(scenario.parameters, float)
@@ -545,7 +545,7 @@ def test_ellipse_waypoints_lie_across_the_way_to_the_target(solver_dir):
 def test_a_run_that_takes_no_detour_is_the_same_run(solver_dir):
     """The paper's scenario never rests away from its targets: with detours allowed it is the
     same solution, step for step, with the same account."""
-    from mmgen.runtime.builders.paper import paper_scenario
+    from mmgen.runtime.scenario.paper import paper_scenario
 
     scenario = paper_scenario()
     plain = simulate(scenario, solver_output=solver_dir)

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import mmgen
-from mmgen.runtime.export import ExportFormatError, parse_export
+from mmgen.runtime.scenario.params_file import ExportFormatError, parse_export
 from mmgen.sampling import inside_domain
 
 from conftest import REPO, run_mmgen
@@ -77,11 +77,11 @@ def robot_table(stdout: str) -> list[list[str]]:
 def runtime_disagreement(scenario, t_final, x_final, solver_output) -> float:
     """max_k |x_C - x_runtime| / (atol + rtol |x_runtime|) at the example's end time.
 
-    The runtime (mmgen.runtime.simulate, the generated Dormand-Prince
+    The runtime (mmgen.runtime.run.simulate, the generated Dormand-Prince
     integrator at the scenario's rtol and atol) integrates to exactly the end
     time of the example, with arrival_speed 0 so that it does not stop early.
     """
-    from mmgen.runtime.simulate import simulate
+    from mmgen.runtime.run.simulate import simulate
 
     settings = scenario.settings
     same_end = dataclasses.replace(scenario, settings=dataclasses.replace(
@@ -98,7 +98,7 @@ def runtime_disagreement(scenario, t_final, x_final, solver_output) -> float:
 
 @pytest.fixture(scope="module")
 def paper():
-    from mmgen.runtime.paper import paper_scenario
+    from mmgen.runtime.scenario.paper import paper_scenario
 
     return paper_scenario()
 
@@ -228,7 +228,7 @@ def test_makefile_builds_libraries_and_example(tmp_path, paper_export):
     assert (tmp_path / "static.txt").read_text() == (tmp_path / "shared.txt").read_text()
     # `make run` exports the paper scenario with mmgen and runs it.
     script = Path(sys.executable).parent / "mmgen"
-    command = str(script) if script.exists() else f"{sys.executable} -m mmgen.cli"
+    command = str(script) if script.exists() else f"{sys.executable} -m mmgen.runtime.commands"
     proc = run(["make", "-C", EXAMPLES, f"BUILD_DIR={build}", f"MMGEN={command}", "run"])
     assert "status arrived" in proc.stdout
     assert (build / "paper.txt").read_text() == paper_export.read_text()
@@ -304,7 +304,7 @@ def test_example_reaches_the_paper_targets(paper_run, paper):
 
 def test_example_agrees_with_the_python_runtime(paper_run, paper, workdir):
     """The paper run, C RK4 against the runtime's adaptive integrator at the same end time."""
-    from mmgen.runtime.simulate import simulate
+    from mmgen.runtime.run.simulate import simulate
 
     _, t_final, x_final = paper_run
     # Within ten times the runtime's own tolerance, component by component.

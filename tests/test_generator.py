@@ -223,7 +223,7 @@ def test_slow_steps_are_announced_only_on_a_terminal(tmp_path, monkeypatch):
     """Off a terminal stderr holds nothing but errors, however slow the compiler."""
     import threading
 
-    from mmgen.cli import Progress
+    from mmgen.commands.progress import Progress
 
     slow = tmp_path / "slow-cc"
     slow.write_text('#!/bin/sh\nsleep 1.5\nexec cc "$@"\n')

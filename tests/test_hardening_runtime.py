@@ -27,11 +27,12 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from mmgen.runtime import checks, cli_values
+from mmgen.commands import rules as cli_values
+from mmgen.runtime.scenario import checks
 from mmgen.runtime.scenario import ScenarioError
-from mmgen.runtime.scenario_cli import example_text
-from mmgen.runtime.signals import Terminated, signals_deferred, stop_on_signals
-from mmgen.runtime.toml_io import load_scenario, parse_scenario, scenario_from_toml, scenario_to_toml
+from mmgen.runtime.commands.scenario import example_text
+from mmgen.runtime.base.signals import Terminated, signals_deferred, stop_on_signals
+from mmgen.runtime.scenario.toml_format import load_scenario, parse_scenario, scenario_from_toml, scenario_to_toml
 
 from conftest import run_mmgen
 
@@ -168,7 +169,7 @@ def test_names_and_descriptions_with_any_character_survive_the_file(code):
     property test below, with an ESC in a name, which was written raw and could not be read back)."""
     from dataclasses import replace
 
-    from mmgen.runtime.builders.paper import paper_scenario
+    from mmgen.runtime.scenario.paper import paper_scenario
 
     ch = chr(code)
     for name, description in [("a" + ch + "b", ch), ("x", "a" + ch), ("x", ch + "end"), ("x", '"' + ch + '"'),
@@ -266,7 +267,7 @@ def test_values_that_overflow_L_are_named(changes, expected):
 
 
 def test_the_solver_start_check_names_a_non_finite_control(make_solver):
-    from mmgen.runtime.toml_io import scenario_from_toml
+    from mmgen.runtime.scenario.toml_format import scenario_from_toml
 
     scenario = scenario_from_toml(EXAMPLE)
     solver = make_solver(*scenario.shape.as_tuple())
@@ -480,7 +481,7 @@ def _start(tmp_path, solver_dir, output, **kwargs):
     """The stuck scenario's long run on a terminal, returned once its progress bar has moved."""
     from processes import OnTerminal
 
-    command = [sys.executable, "-m", "mmgen.cli", "simulate", str(_stuck_file(tmp_path)), "--method", "scipy",
+    command = [sys.executable, "-m", "mmgen.runtime.commands", "simulate", str(_stuck_file(tmp_path)), "--method", "scipy",
                "--end-time", "20000", "--output", str(output), "--csv", str(tmp_path / "csv"),
                "--solver-dir", str(solver_dir)]
     proc = OnTerminal(command, cwd=tmp_path, **kwargs)
@@ -492,7 +493,7 @@ def _start(tmp_path, solver_dir, output, **kwargs):
 @pytest.mark.parametrize("signum, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_stop_signal_then_a_storm_of_them_still_saves_the_whole_run(tmp_path, solver_dir, signum, status):
     """The storm lands wherever the command is on its way out: in the run's end, the save, the summary."""
-    from mmgen.runtime.simulate import load_result
+    from mmgen.runtime.run.simulate import load_result
 
     for attempt in range(3):
         output = tmp_path / f"stopped{attempt}.npz"
@@ -516,7 +517,7 @@ def test_a_stop_signal_then_a_storm_of_them_still_saves_the_whole_run(tmp_path, 
 def test_started_with_ctrl_c_ignored_the_run_keeps_ignoring_it_and_stops_on_sigterm(tmp_path, solver_dir):
     """`mmgen simulate ... &` in a script: the shell ignores SIGINT for it, and so does the command
     (as Python and the other mmgen commands do); `kill` still stops it with the run saved."""
-    from mmgen.runtime.simulate import load_result
+    from mmgen.runtime.run.simulate import load_result
     from processes import signal_ignored, sigint_ignored
 
     output = tmp_path / "background.npz"
@@ -560,7 +561,7 @@ def test_a_write_that_fails_midway_keeps_the_old_file_and_exits_3(tmp_path, comm
 
 
 def test_save_scenario_replaces_atomically(tmp_path):
-    from mmgen.runtime.toml_io import save_scenario
+    from mmgen.runtime.scenario.toml_format import save_scenario
 
     target = tmp_path / "s.toml"
     target.write_text("old")
@@ -573,7 +574,7 @@ def test_save_scenario_replaces_atomically(tmp_path):
 
 def test_plot_robot_creates_a_missing_folder(tmp_path, solver_dir):
     from mmgen.runtime.plots import plot_robot
-    from mmgen.runtime.simulate import simulate
+    from mmgen.runtime.run.simulate import simulate
 
     result = simulate(scenario_from_toml(EXAMPLE).with_settings(end_time=0.5), solver_output=solver_dir)
     written = plot_robot(result, 0, tmp_path / "not" / "yet")

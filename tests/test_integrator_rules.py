@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 
 import mmgen
 import oracle
-from mmgen.runtime import simulate as sim
+from mmgen.runtime.run import simulate as sim
 from mmgen.runtime.scenario import RunSettings, Scenario
 
 METHODS = ["c", "scipy"]

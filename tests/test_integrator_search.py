@@ -10,7 +10,7 @@ a Brent search along the interpolant (brent_minimum).  They are static; the
 generated source exposes thin wrappers of them under MMGEN_INTEGRATOR_TESTING,
 compiled here into a test library and called through ctypes.
 
-The references are independent of the C (and of runtime/integration.py's
+The references are independent of the C (and of runtime/run/integration.py's
 mirror of the rule): the cubic is built from the Hermite basis polynomials
 with numpy, its stationary points are numpy's roots of its derivative, and
 the functions searched have known minimisers.

@@ -18,8 +18,8 @@ import pytest
 
 import mmgen
 from mmgen.layout import AVOIDANCE_FAMILIES
-from mmgen.runtime import simulate as sim
-from mmgen.runtime.integration import LYAPUNOV_RTOL
+from mmgen.runtime.run import simulate as sim
+from mmgen.runtime.run.integration import LYAPUNOV_RTOL
 from mmgen.runtime.scenario import random_scenario
 
 SHAPE = mmgen.Shape(2, 2, 1, 1)
@@ -131,7 +131,7 @@ def test_the_first_step_at_rest_is_a_hundred_euler_probes(integrator):
 
 def step_by_step(integrator, scenario, calls=400):
     """One step attempt per call into C: (status before, status after, state before) of every attempt."""
-    from mmgen.runtime.c_integrator import RowBuffer
+    from mmgen.runtime.run.c_stretch import RowBuffer
 
     run = Started(integrator, scenario)
     assert run.code == 0
@@ -188,7 +188,7 @@ def test_the_step_size_controller_is_hairers_pi_controller(integrator):
 
 def whole_run(integrator, scenario, keep_steps, keep_extrema):
     """The run through the C API with step rows and extrema each kept or not (NULL): the step rows."""
-    from mmgen.runtime.c_integrator import RowBuffer
+    from mmgen.runtime.run.c_stretch import RowBuffer
 
     run = Started(integrator, scenario)
     assert run.code == 0
@@ -222,7 +222,7 @@ def test_a_buffer_of_sample_capacity_rows_never_needs_draining(integrator, end_t
     """<prefix>_sample_capacity: "a buffer this large never needs draining": one call with no step
     budget runs to end_time, the buffer ends with every grid sample (and one final sample when the end
     is off the grid), and the integrator never asked for room."""
-    from mmgen.runtime.c_integrator import RowBuffer
+    from mmgen.runtime.run.c_stretch import RowBuffer
 
     scenario = scenario_for(0, 1e-6, 1e-9, moving=False)
     scenario = dataclasses.replace(scenario, settings=dataclasses.replace(
@@ -243,7 +243,7 @@ def test_buffers_of_exactly_the_rows_asked_for_are_enough(integrator):
     """NEED_ROOM's samples_needed and steps_needed are enough: a caller that starts with one-row
     buffers and, on each NEED_ROOM, copies the rows out and provides exactly the rows asked for
     gets the run a large buffer gets, row for row (located minima included)."""
-    from mmgen.runtime.c_integrator import RowBuffer
+    from mmgen.runtime.run.c_stretch import RowBuffer
 
     scenario = scenario_for(0, 1e-6, 1e-9, moving=False)
     big_samples, big_steps = whole_run(integrator, scenario, True, True)

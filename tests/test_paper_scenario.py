@@ -17,8 +17,8 @@ import mmgen
 from mmgen import model
 from mmgen.layout import parameter_layout
 from mmgen.mathops import FloatOps
-from mmgen.runtime import simulate as sim
-from mmgen.runtime.paper import PAPER_SEED, paper_scenario
+from mmgen.runtime.run import simulate as sim
+from mmgen.runtime.scenario.paper import PAPER_SEED, paper_scenario
 from mmgen.runtime.scenario import validate
 
 

@@ -15,8 +15,8 @@ from conftest import run_mmgen
 from mmgen.layout import parameter_layout
 from mmgen.runtime import plots
 from mmgen.runtime.scenario import Scenario, random_scenario, scenario_to_toml
-from mmgen.runtime import simulate as simulate_module
-from mmgen.runtime.simulate import SimulationResult, simulate
+from mmgen.runtime.run import simulate as simulate_module
+from mmgen.runtime.run.simulate import SimulationResult, simulate
 
 SHAPE = (2, 2, 1, 1)
 PER_ROBOT = ["platform_velocities", "link_velocities", "orientations", "platform_controls", "link_controls"]
@@ -322,7 +322,7 @@ def test_command_figure_format_and_resolution(solver_dir, tmp_path):
     assert done.returncode == 0, done.stderr
     assert sorted(p.suffix for p in (tmp_path / "svg").iterdir()) == [".svg"] * 14
     assert "figures: robots (10 files)" in done.stderr
-    result = __import__("mmgen.runtime.simulate", fromlist=["load_result"]).load_result(tmp_path / "run.npz")
+    result = __import__("mmgen.runtime.run.simulate", fromlist=["load_result"]).load_result(tmp_path / "run.npz")
     np.testing.assert_allclose(np.diff(result.t[:-1]), 0.5)
     path = plots.plot_lyapunov(result, tmp_path / "l.png", dpi=50)
     with Image.open(path) as image:

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from mmgen.runtime.progress import progress_bar
+from mmgen.runtime.base.progress import progress_bar
 from processes import OnTerminal
 
 # A child that moves a bar over simulated time 0..10: to 5, then to 10.  tqdm
@@ -17,7 +17,7 @@ from processes import OnTerminal
 # every 0.02 s drew 10/10 only when a redraw happened to fall on the last move).
 CHILD = """
 import time
-from mmgen.runtime.progress import progress_bar
+from mmgen.runtime.base.progress import progress_bar
 with progress_bar(10.0, "simulating") as bar:
     pause = 2 * bar._bar.mininterval if bar.enabled else 0.0
     for position in (5.0, 10.0):

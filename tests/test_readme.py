@@ -142,8 +142,8 @@ def test_readme_block_runs(line, language, text, skip, workdir):
     elif not text.startswith("mmgen-params"):
         pytest.skip(f"README line {line}: the output of a program, shown (not a command)")
     else:
-        from mmgen.runtime.builders.paper import paper_scenario
-        from mmgen.runtime.export import format_export
+        from mmgen.runtime.scenario.paper import paper_scenario
+        from mmgen.runtime.scenario.params_file import format_export
 
         written = [line.split("#", 1)[0].split() for line in format_export(paper_scenario()).splitlines()]
         keywords = [words[0] for words in written if words and not re.match(r"[-+0-9.]", words[0])]

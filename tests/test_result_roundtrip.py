@@ -16,7 +16,7 @@ import pytest
 
 import mmgen
 import oracle
-from mmgen.runtime import simulate as sim
+from mmgen.runtime.run import simulate as sim
 from mmgen.runtime.scenario import RunSettings, Scenario
 from mmgen.sampling import random_problem
 

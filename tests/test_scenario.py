@@ -17,7 +17,7 @@ import pytest
 import mmgen
 import oracle
 from mmgen.layout import parameter_layout
-from mmgen.runtime.paper import paper_scenario
+from mmgen.runtime.scenario.paper import paper_scenario
 from mmgen.runtime.scenario import (RunSettings, Scenario, ScenarioError, load_scenario, random_scenario,
                                     scenario_from_toml, scenario_to_toml, validate)
 
@@ -510,8 +510,8 @@ def test_command_replaces_an_existing_output_like_every_command(tmp_path):
 
 
 def test_the_shipped_example_is_valid_and_converges(tmp_path, solver_dir):
-    from mmgen.runtime import simulate as sim
-    from mmgen.runtime.scenario_cli import example_text
+    from mmgen.runtime.run import simulate as sim
+    from mmgen.runtime.commands.scenario import example_text
 
     proc = run_mmgen("scenario", "--example", "-o", tmp_path / "two.toml", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr

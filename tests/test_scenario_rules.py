@@ -1,4 +1,4 @@
-"""Every rule of mmgen.runtime.checks.validate and of RunSettings, each with its exact message.
+"""Every rule of mmgen.runtime.scenario.checks.validate and of RunSettings, each with its exact message.
 
 The scenarios are built directly (the public Scenario dataclass), with p packed by
 tests/oracle.py from the documented layout, so these tests do not go through the

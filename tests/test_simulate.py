@@ -20,7 +20,7 @@ import mmgen
 from mmgen import model
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, parameter_layout
 from mmgen.mathops import FloatOps
-from mmgen.runtime import simulate as sim
+from mmgen.runtime.run import simulate as sim
 from mmgen.sampling import random_problem
 
 import oracle
@@ -466,7 +466,7 @@ def test_command_ctrl_c_writes_the_run_so_far(solver_dir, tmp_path):
     from processes import OnTerminal
 
     scenario_file = write_toml(stuck_scenario(), tmp_path / "stuck.toml")
-    command = [sys.executable, "-m", "mmgen.cli", "simulate", str(scenario_file), "--method", "scipy",
+    command = [sys.executable, "-m", "mmgen.runtime.commands", "simulate", str(scenario_file), "--method", "scipy",
                "--end-time", "20000", "--output", str(tmp_path / "stopped.npz"), "--solver-dir", str(solver_dir)]
     # on a terminal, as a user runs it: the progress bar moving says the run has taken steps
     proc = OnTerminal(command, cwd=tmp_path)
@@ -528,7 +528,7 @@ def test_ctrl_c_while_the_run_is_accounted_keeps_the_whole_run(solver_dir, sigin
 
 
 def _simulate_here(tmp_path, solver_dir, capsys, *options):
-    from mmgen.cli import main
+    from mmgen.runtime.commands.main import main
 
     scenario_file = write_toml(make_scenario(SMALL, seed=0, end_time=3.0), tmp_path / "small.toml")
     status = main(["simulate", str(scenario_file), "-o", str(tmp_path / "run.npz"), "--solver-dir",
@@ -728,7 +728,7 @@ def test_arrival_times_agree_with_a_bisection_on_a_tight_reference(method, arriv
 
 
 def test_output_chunks_and_row_growth_do_not_change_the_run(small, solver_dir, monkeypatch):
-    from mmgen.runtime import c_integrator
+    from mmgen.runtime.run import c_stretch as c_integrator
 
     scenario, reference = small
     monkeypatch.setattr(c_integrator, "INITIAL_ROWS", 3)       # drained and grown many times
@@ -772,7 +772,7 @@ def misbehaving_library(integrator, fault, after=2):
 @pytest.mark.parametrize("account", [True, False])
 def test_a_library_that_makes_no_progress_is_an_internal_error_not_an_endless_loop(small, solver_dir, fault,
                                                                                    message, account):
-    from mmgen.runtime.c_integrator import IntegratorFault
+    from mmgen.runtime.run.c_stretch import IntegratorFault
 
     scenario, _ = small
     integrator = sim.CIntegrator(sim.load_solver(scenario.shape, solver_dir), scenario.shape)
@@ -834,7 +834,7 @@ def test_scipy_counts_its_own_rejected_steps(small, solver_dir, monkeypatch):
 def test_the_scipy_path_uses_the_header_constants(tmp_path):
     import re
 
-    from mmgen.runtime import integration
+    from mmgen.runtime.run import integration
 
     report = mmgen.generate(1, 1, output=tmp_path, compile=False)
     header = (report.directory / f"{report.config.prefix}_integrator.h").read_text()

@@ -21,9 +21,9 @@ from conftest import run_mmgen
 from processes import complete_lines, start, wait_until
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
-from mmgen.runtime.builders.random import random_scenario
-from mmgen.runtime.toml_io import load_scenario, scenario_to_toml
-from mmgen.runtime.simulate import simulate
+from mmgen.runtime.scenario.random import random_scenario
+from mmgen.runtime.scenario.toml_format import load_scenario, scenario_to_toml
+from mmgen.runtime.run.simulate import simulate
 from mmgen.runtime.tuning import (Journal, JournalError, ScenarioProblem, TuningError, apply_settings, parse_space,
                                   reference_clearances, tune)
 from mmgen.runtime.tuning.evaluate import CampaignEvaluator, LocalEvaluator, run_outcome

@@ -10,11 +10,11 @@ executor), :mod:`.store` (Parquet part files), :mod:`.runner`
 (``run_campaign``), :mod:`.report` (summary, report.md, figures),
 :mod:`.cli` (``mmgen campaign``).
 """
-from .local import run_batch, run_one
-from .runner import resolve_client, run_campaign
-from .schema import SCHEMA_VERSION, STATUS_WORDS, TIMING, arrow_schema, row_from_result, untimed
-from .spec import CampaignError, CampaignSpec, RunSpec, campaign_from_toml, make_runs, read_campaign
-from .store import Store, StoreError, load_campaign_folder, open_campaign_folder
+from mmgen.runtime.campaign.local import run_batch, run_one
+from mmgen.runtime.campaign.runner import resolve_client, run_campaign
+from mmgen.runtime.campaign.schema import SCHEMA_VERSION, STATUS_WORDS, TIMING, arrow_schema, row_from_result, untimed
+from mmgen.runtime.campaign.spec import CampaignError, CampaignSpec, RunSpec, campaign_from_toml, make_runs, read_campaign
+from mmgen.runtime.campaign.store import Store, StoreError, load_campaign_folder, open_campaign_folder
 
 __all__ = ["run_one", "run_batch", "run_campaign", "resolve_client", "SCHEMA_VERSION", "STATUS_WORDS",
            "TIMING", "arrow_schema", "row_from_result", "untimed", "CampaignError", "CampaignSpec", "RunSpec",

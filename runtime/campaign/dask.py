@@ -15,8 +15,8 @@ import math
 import pickle
 from contextlib import contextmanager
 
-from .local import run_batch
-from .schema import error_row
+from mmgen.runtime.campaign.local import run_batch
+from mmgen.runtime.campaign.schema import error_row
 
 
 def batches(todo, workers: int, batch_size: int | None = None) -> list:

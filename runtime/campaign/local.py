@@ -7,7 +7,7 @@ Only an interrupt propagates (a run cut short by Ctrl-C is not a finished
 run, so it must not become a row).
 
 Each process builds or loads the compiled solver of a shape once
-(``mmgen.runtime.simulate.load_solver`` keeps it), behind a lock so that
+(``mmgen.runtime.run.simulate.load_solver`` keeps it), behind a lock so that
 threads of one worker and workers sharing a cache folder do not build the
 same shape at the same time.
 """
@@ -19,7 +19,7 @@ import threading
 import time
 from pathlib import Path
 
-from .schema import error_row, row_from_result
+from mmgen.runtime.campaign.schema import error_row, row_from_result
 
 _BUILD_LOCK = threading.Lock()
 _READY: set = set()
@@ -33,7 +33,7 @@ def ensure_solver(shape, solver_output=None):
     """Build or load the solver of ``shape`` once in this process (and once per cache folder at a time)."""
     from filelock import FileLock
 
-    from ..simulate import default_solver_dir, load_solver
+    from mmgen.runtime.run.simulate import default_solver_dir, load_solver
 
     directory = Path(solver_output) if solver_output is not None else default_solver_dir()
     key = (shape.as_tuple(), str(directory))
@@ -57,8 +57,8 @@ def run_one(spec, solver_output=None) -> dict:
     started = time.perf_counter()
     worker = worker_name()
     try:
-        from ..checks import validate
-        from ..simulate import simulate
+        from mmgen.runtime.scenario.checks import validate
+        from mmgen.runtime.run.simulate import simulate
 
         scenario = spec.scenario()
         if spec.changes_base:

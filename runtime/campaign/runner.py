@@ -12,7 +12,7 @@ batch's rows go to the store at once.
 """
 from __future__ import annotations
 
-from .local import run_here
+from mmgen.runtime.campaign.local import run_here
 
 
 def resolve_client(client=None):
@@ -48,7 +48,7 @@ def run_campaign(runs, store, client=None, *, batch_size: int | None = None, ret
     if client is None:
         run_here(todo, keep, solver_output)
     else:
-        from .dask import run_on_client
+        from mmgen.runtime.campaign.dask import run_on_client
 
         run_on_client(todo, client, keep, batch_size=batch_size, retries=retries, solver_output=solver_output)
     return store

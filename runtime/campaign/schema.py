@@ -16,7 +16,7 @@ What the numbers are (read from the whole run, not from printed output):
 - ``arrival_time``: per robot, the time the integrator located its arrival
   (NaN if it never arrived); ``last_arrival`` the largest (NaN unless all
   arrived).  ``final_error``: end-effector distance to the target at the end.
-- ``detours_taken``: detours the run took (``[run] detours``, mmgen.runtime.detours);
+- ``detours_taken``: detours the run took (``[run] detours``, mmgen.runtime.run.detours);
   0 for a run without them.
 - ``accounting``: "exact" when the run's numbers come from the integrator's
   whole-run account (issue 8: minima and peaks over every accepted step,

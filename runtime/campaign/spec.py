@@ -54,11 +54,11 @@ from mmgen.exits import ENVIRONMENT, USAGE
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 
-from ..checks import validate
-from ..names import kind as _kind
-from ..scenario import (INTEGER_END, INTEGER_SETTINGS, SETTING_RULES, RunSettings, Scenario, ScenarioError,
+from mmgen.runtime.scenario.checks import validate
+from mmgen.runtime.base.names import kind as _kind
+from mmgen.runtime.scenario import (INTEGER_END, INTEGER_SETTINGS, SETTING_RULES, RunSettings, Scenario, ScenarioError,
                         setting_problem)
-from ..toml_io import decode_scenario, read_scenario_bytes, scenario_from_toml
+from mmgen.runtime.scenario.toml_format import decode_scenario, read_scenario_bytes, scenario_from_toml
 
 TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "record",
             "tuning")       # what mmgen tune --campaign searches; read and checked by mmgen.runtime.tuning
@@ -94,7 +94,7 @@ class CampaignError(ValueError):
 
 
 def _methods():
-    from ..scipy_integrator import SCIPY_METHODS
+    from mmgen.runtime.run.scipy_stretch import SCIPY_METHODS
 
     return ("c",) + tuple(SCIPY_METHODS)
 
@@ -302,7 +302,7 @@ class RunSpec:
         if isinstance(self.base, Scenario):
             return self.base.shape
         if self.base[0] == "paper":
-            from ..builders.paper import PAPER_SHAPE
+            from mmgen.runtime.scenario.paper import PAPER_SHAPE
 
             return PAPER_SHAPE
         return self.base[1]
@@ -316,11 +316,11 @@ class RunSpec:
         if isinstance(self.base, Scenario):
             scenario = self.base
         elif self.base[0] == "paper":
-            from ..builders.paper import PAPER_SEED, paper_scenario
+            from mmgen.runtime.scenario.paper import PAPER_SEED, paper_scenario
 
             scenario = paper_scenario(PAPER_SEED if self.seed is None else self.seed)
         else:
-            from ..builders.random import random_scenario
+            from mmgen.runtime.scenario.random import random_scenario
 
             scenario = random_scenario(self.base[1], self.seed)
         if self.parameters:
@@ -347,7 +347,7 @@ class RunSpec:
 
     @property
     def simulate_options(self) -> dict:
-        """Keyword arguments of :func:`mmgen.runtime.simulate.simulate` for this run's method."""
+        """Keyword arguments of :func:`mmgen.runtime.run.simulate.simulate` for this run's method."""
         return {"method": "c"} if self.method == "c" else {"method": "scipy", "scipy_method": self.method}
 
     @property

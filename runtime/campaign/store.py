@@ -29,7 +29,7 @@ import pyarrow.parquet as pq
 
 from mmgen.fileio import atomic_path, atomic_write_bytes, atomic_write_text
 
-from .schema import FIXED, SCHEMA_VERSION, VERSION_KEY, arrow_schema
+from mmgen.runtime.campaign.schema import FIXED, SCHEMA_VERSION, VERSION_KEY, arrow_schema
 
 
 class StoreError(RuntimeError):
@@ -187,7 +187,7 @@ def open_campaign_folder(directory, spec, resume: bool) -> Store:
 
 def load_campaign_folder(directory):
     """(spec, store) of a campaign folder written by :func:`open_campaign_folder`."""
-    from .spec import campaign_from_toml
+    from mmgen.runtime.campaign.spec import campaign_from_toml
 
     directory = Path(directory)
     if not (directory / MANIFEST).is_file():

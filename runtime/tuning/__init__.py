@@ -9,10 +9,10 @@ candidates as runs of the campaign engine), :mod:`.tune` (the problems), :mod:`.
 
     from mmgen.runtime.tuning import ScenarioProblem, tune, parse_space, reference_clearances
 """
-from .objective import RunOutcome, fleet_cost, reference_clearances, run_cost
-from .space import FAMILIES, SearchSpace, TuningError, apply_settings, parse_space
-from .study import Journal, JournalError, StudySettings, Trial, search
-from .tune import FleetProblem, ScenarioProblem, TuningRun, tune
+from mmgen.runtime.tuning.objective import RunOutcome, fleet_cost, reference_clearances, run_cost
+from mmgen.runtime.tuning.space import FAMILIES, SearchSpace, TuningError, apply_settings, parse_space
+from mmgen.runtime.tuning.study import Journal, JournalError, StudySettings, Trial, search
+from mmgen.runtime.tuning.tune import FleetProblem, ScenarioProblem, TuningRun, tune
 
 __all__ = ["RunOutcome", "fleet_cost", "reference_clearances", "run_cost", "FAMILIES",
            "SearchSpace", "TuningError", "apply_settings", "parse_space", "Journal", "JournalError",

@@ -14,8 +14,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from .objective import RunOutcome, initial_errors
-from .space import apply_settings
+from mmgen.runtime.tuning.objective import RunOutcome, initial_errors
+from mmgen.runtime.tuning.space import apply_settings
 
 
 @dataclass(frozen=True)

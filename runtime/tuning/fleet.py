@@ -25,8 +25,8 @@ from pathlib import Path
 
 from mmgen import exits
 
-from ..toml_io import toml_string
-from .space import FAMILIES, SearchSpace, TuningError, parse_space
+from mmgen.runtime.scenario.toml_format import toml_string
+from mmgen.runtime.tuning.space import FAMILIES, SearchSpace, TuningError, parse_space
 
 
 def toml_text(data: dict) -> str:
@@ -111,13 +111,13 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
     from mmgen.runtime.campaign import CampaignError, Store, read_campaign
     from mmgen.fileio import atomic_write_text
 
-    from mmgen.runtime.simulate import load_solver
+    from mmgen.runtime.run.simulate import load_solver
 
-    from .evaluate import evaluate_all
-    from .cli import EXIT_INTERRUPTED, _Printer, _command, _fail, open_evaluator, prepare_report, step_cap
-    from .report import write_report
-    from .study import JournalError
-    from .tune import FleetProblem, tune
+    from mmgen.runtime.tuning.evaluate import evaluate_all
+    from mmgen.runtime.commands.tune import EXIT_INTERRUPTED, _Printer, _command, _fail, open_evaluator, prepare_report, step_cap
+    from mmgen.runtime.tuning.report import write_report
+    from mmgen.runtime.tuning.study import JournalError
+    from mmgen.runtime.tuning.tune import FleetProblem, tune
 
     try:
         spec = read_campaign(source)

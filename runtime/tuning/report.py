@@ -14,7 +14,7 @@ import numpy as np
 
 from mmgen.fileio import atomic_path, atomic_write_text
 
-from .space import MEANING
+from mmgen.runtime.tuning.space import MEANING
 
 OBJECTIVE_DPI = 110
 TIER_WORDS = {0: "arrived", 1: "arrived, closer than the reference", 2: "did not arrive"}

@@ -13,16 +13,16 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .evaluate import Request, layout_scenario
-from .objective import (DEFAULT_CLEARANCE, OBSTACLE_FAMILIES, RunOutcome, fleet_cost, initial_errors, run_cost,
+from mmgen.runtime.tuning.evaluate import Request, layout_scenario
+from mmgen.runtime.tuning.objective import (DEFAULT_CLEARANCE, OBSTACLE_FAMILIES, RunOutcome, fleet_cost, initial_errors, run_cost,
                         run_tier)
-from .space import SearchSpace
-from .study import Journal, StudySettings, Trial, best_trial, search
+from mmgen.runtime.tuning.space import SearchSpace
+from mmgen.runtime.tuning.study import Journal, StudySettings, Trial, best_trial, search
 
 
 def scenario_digest(scenarios) -> str:
     """A digest of the scenarios' exact TOML text (a resumed search must tune the same problem)."""
-    from mmgen.runtime.toml_io import scenario_to_toml
+    from mmgen.runtime.scenario.toml_format import scenario_to_toml
 
     digest = hashlib.sha256()
     for scenario in scenarios:

@@ -19,7 +19,7 @@ processes it starts.  The trace is cached under tests/mutation/.traces by the co
 package, the pool and the helpers.  A mutant then runs, with ``pytest -x``, only the tests that
 passed cleanly and executed its line (the statement holding it; a mutant in code that runs on
 import, or in the C template, runs every test that reaches the file, for the template every test
-that drives the compiled integrator through runtime/c_integrator.py, and those of COMPILES_TEMPLATE,
+that drives the compiled integrator through runtime/run/c_stretch.py, and those of COMPILES_TEMPLATE,
 which compile it themselves).  A mutant no test reaches
 survives without a run.  Its timeout is --timeout-factor times those tests' clean time (each
 shared set-up counted once) plus STARTUP seconds; a mutant that times out is run once more with
@@ -66,16 +66,16 @@ TARGETS = {
     "model": "codegen/model.py",
     "layout": "codegen/layout.py",
     "printed": "codegen/printed.py",
-    "scenario": "runtime/scenario.py",
-    "checks": "runtime/checks.py",
-    "toml_io": "runtime/toml_io.py",
-    "result": "runtime/result.py",
+    "scenario": "runtime/scenario/data.py",
+    "checks": "runtime/scenario/checks.py",
+    "toml_io": "runtime/scenario/toml_format.py",
+    "result": "runtime/result/__init__.py",
     "integrator": "templates/integrator.c.j2",
-    "detours": "runtime/detours.py",
-    "c_integrator": "runtime/c_integrator.py",
+    "detours": "runtime/run/detours.py",
+    "c_integrator": "runtime/run/c_stretch.py",
 }
 # A C template has no lines a Python tracer sees: a test runs the integrator when it runs its ctypes driver.
-TRACED_AS = {"templates/integrator.c.j2": "runtime/c_integrator.py"}
+TRACED_AS = {"templates/integrator.c.j2": "runtime/run/c_stretch.py"}
 # Test files that compile the template themselves and call it without the ctypes driver (every passing
 # test of theirs runs on a template mutant too).
 COMPILES_TEMPLATE = {"templates/integrator.c.j2": ["test_integrator_search.py"]}

@@ -53,30 +53,30 @@ REVIEW_BUGS = {
         "codegen/kernels.py", "u = [-(delta[c] * nu[c] + G[c]) / g[c] for c in range(n + 2)]",
         "u = [-(delta[c] * nu[0] + G[c]) / g[c] for c in range(n + 2)]", MODEL + ["test_simulate.py"]),
     "ellipse start rule skipped": (
-        "runtime/checks.py", "            for l, value in enumerate(values[\"ellipse\"][i][m]):\n                if value <= 0:",
+        "runtime/scenario/checks.py", "            for l, value in enumerate(values[\"ellipse\"][i][m]):\n                if value <= 0:",
         "            for l, value in enumerate(values[\"ellipse\"][i][m]):\n                if value < -1e300:", RULES),
     "w_0 limit in the message without l_0": (
-        "runtime/checks.py", "w0_max = view.vmax * np.tan(view.phi_max) / view.link_length[0]",
+        "runtime/scenario/checks.py", "w0_max = view.vmax * np.tan(view.phi_max) / view.link_length[0]",
         "w0_max = view.vmax * np.tan(view.phi_max)", RULES),
     "final error lost on load": (
-        "runtime/result.py", "arrival_time=data[\"arrival_time\"].copy(), final_error=data[\"final_error\"].copy(),",
+        "runtime/result/__init__.py", "arrival_time=data[\"arrival_time\"].copy(), final_error=data[\"final_error\"].copy(),",
         "arrival_time=data[\"arrival_time\"].copy(), final_error=data[\"arrival_time\"].copy(),", RUNS),
     "Lyapunov rise accepted in C": (
         "templates/integrator.c.j2", "    return lb - la <= rtol * (sa > sb ? sa : sb);",
         "    return lb - la <= rtol * (sa > sb ? sa : sb) || 1;", RUNS),
     "joint sign-crossing rule off in the scipy path": (
-        "runtime/integration.py", "            if (a[j] > 0.0) != (b[j] > 0.0):\n                return",
+        "runtime/run/integration.py", "            if (a[j] > 0.0) != (b[j] > 0.0):\n                return",
         "            if False:\n                return", RUNS),
     # second batch: what a run, a campaign and a tuning search report
     "closest approach of the robot farthest away": (
-        "runtime/result.py", "            i = int(np.argmin(column))\n            k = int(self.clearance_minimum_index[i, c])",
+        "runtime/result/__init__.py", "            i = int(np.argmin(column))\n            k = int(self.clearance_minimum_index[i, c])",
         "            i = int(np.argmax(column))\n            k = int(self.clearance_minimum_index[i, c])",
         RUNS + ["test_simulate.py"]),
     "peak control is the smallest one": (
-        "runtime/result.py", "k = robot * ns + int(np.argmax(self.control_peak[",
+        "runtime/result/__init__.py", "k = robot * ns + int(np.argmax(self.control_peak[",
         "k = robot * ns + int(np.argmin(self.control_peak[", RUNS),
     "rods numbered from 0 in messages": (
-        "runtime/names.py", 'text = f"robot {i + 1} {body_name(shape, idx[1])} against rod {idx[2] + 1}"',
+        "runtime/base/names.py", 'text = f"robot {i + 1} {body_name(shape, idx[1])} against rod {idx[2] + 1}"',
         'text = f"robot {i + 1} {body_name(shape, idx[1])} against rod {idx[2]}"', RUNS + RULES),
     "Wilson centre without the halved z^2": (
         "runtime/campaign/report.py", "centre = (p + z * z / (2 * total)) / denominator",
@@ -86,13 +86,13 @@ REVIEW_BUGS = {
         "    return failures + float(np.mean([run_cost(o, reference) for o in outcomes])) / WORST",
         "    return float(np.mean([run_cost(o, reference) for o in outcomes])) / WORST", ["test_tuning.py"]),
     "ellipse rotation written in degrees": (
-        "runtime/toml_io.py", 'f"rotation = {_toml_value(psi)}"]',
+        "runtime/scenario/toml_format.py", 'f"rotation = {_toml_value(psi)}"]',
         'f"rotation = {_toml_value(psi * 180 / 3.141592653589793)}"]', RULES + ["test_result_roundtrip.py"]),
     "arrival radius compared with a squared distance": (
         "templates/integrator.c.j2", "int r, now = dx * dx + dy * dy < radius * radius;",
         "int r, now = dx * dx + dy * dy < radius;", RUNS),
     "Lyapunov rule off at the step's end in the scipy path": (
-        "runtime/scipy_integrator.py",
+        "runtime/run/scipy_stretch.py",
         "if reason is None and not L_new - l_prev <= lyapunov_rtol * max(s_prev, scale_new):",
         "if False and not L_new - l_prev <= lyapunov_rtol * max(s_prev, scale_new):", RUNS),
     "printed rod term of f_i(2m+4) with q_k1": (

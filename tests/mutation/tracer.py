@@ -7,7 +7,7 @@ execute its line.
 
 A test also "runs" what it gets from a cache another test or fixture filled: the lines executed
 while a module- or session-scoped fixture it uses was set up, and those executed while the
-solver it takes from make_solver's dict (tests/conftest.py) or from mmgen.runtime.simulate's
+solver it takes from make_solver's dict (tests/conftest.py) or from mmgen.runtime.run.simulate's
 _SOLVERS was generated (rendering a solver runs codegen/model.py, layout.py, the templates).
 Both caches are swapped for dicts that record who filled each key and who read it.  Child
 processes (the CLI run as a user runs it) record under the context of the test that started them
@@ -92,7 +92,7 @@ class Recorder:
     def _switch(self):
         self.cov.switch_context(self.context)
         os.environ["MMGEN_TRACE_CONTEXT"] = self.context
-        simulate = sys.modules.get("mmgen.runtime.simulate")
+        simulate = sys.modules.get("mmgen.runtime.run.simulate")
         if simulate is not None and not isinstance(simulate._SOLVERS, RecordingDict):
             simulate._SOLVERS = RecordingDict(self, simulate._SOLVERS)
 
@@ -161,6 +161,6 @@ def pytest_configure(config):
     _ACTIVE = Recorder(include, os.environ["MMGEN_TRACE_DATA"], os.environ["MMGEN_TRACE_MAP"])
     _ACTIVE.cov.start()
     _ACTIVE._switch()
-    import mmgen.runtime.simulate  # noqa: F401  (so its solver cache is a recording one from the start)
+    import mmgen.runtime.run.simulate  # noqa: F401  (so its solver cache is a recording one from the start)
     _ACTIVE._switch()
     config.pluginmanager.register(_ACTIVE, "mmgen-mutation-recorder")

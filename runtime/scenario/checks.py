@@ -27,9 +27,9 @@ from mmgen import model
 from mmgen.layout import parameter_layout, robot_pairs
 from mmgen.shape import Shape
 
-from .names import (WALL_SIDES, body_name, describe_avoidance, fmt, joint_name, point, speed_name,
+from mmgen.runtime.base.names import (WALL_SIDES, body_name, describe_avoidance, fmt, joint_name, point, speed_name,
                     state_component_name)
-from .scenario import RunSettings, Scenario
+from mmgen.runtime.scenario.data import RunSettings, Scenario
 
 
 class QuietOps:

@@ -1,7 +1,7 @@
 """What the two integration paths share: the run record and the acceptance rules.
 
 The C integrator (templates/integrator.c.j2) and the scipy path
-(mmgen.runtime.scipy_integrator) accept a step only inside the domain of L
+(mmgen.runtime.run.scipy_stretch) accept a step only inside the domain of L
 and with L non-increasing within round-off; the arrival test and the
 joint-sign test are written here once for the Python side.
 """
@@ -27,8 +27,8 @@ class SimulationError(ValueError):
 # other differ by twice that, and 64 eps leaves a margin of about 10 over it.
 LYAPUNOV_RTOL = 64 * np.finfo(float).eps
 
-# Closing in, for the stall rule (mmgen.runtime.simulate) and the detours'
-# rest rule (mmgen.runtime.detours): coming closer to the target by more than
+# Closing in, for the stall rule (mmgen.runtime.run.simulate) and the detours'
+# rest rule (mmgen.runtime.run.detours): coming closer to the target by more than
 # this fraction of the distance still left.
 STALL_FRACTION = 0.01
 

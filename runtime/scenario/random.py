@@ -12,9 +12,9 @@ from mmgen import model
 from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
 
-from ..checks import validate
-from ..scenario import Scenario, ScenarioError
-from .paper import GEOMETRY, LIMITS, SETTINGS, assemble
+from mmgen.runtime.scenario.checks import validate
+from mmgen.runtime.scenario.data import Scenario, ScenarioError
+from mmgen.runtime.scenario.paper import GEOMETRY, LIMITS, SETTINGS, assemble
 
 
 def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100) -> Scenario:
@@ -84,6 +84,3 @@ def _robot_in_cell(centre, heading, arm, cell, rng):
     xy = centre + rng.uniform(-0.05, 0.05, 2) * cell - mean
     return (float(xy[0]), float(xy[1]), *theta)
 
-
-# the name this function had in mmgen.runtime.paper
-random_layout = random_scenario

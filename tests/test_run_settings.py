@@ -1,89 +1,15 @@
-"""The scenario modules' layout and the data classes that check themselves.
-
-names -> scenario -> checks -> toml_io -> builders.paper -> builders.random:
-each imports only the ones before it (a test reads the imports, including
-those inside functions), and the names code used to import from the single
-``mmgen.runtime.scenario`` still resolve there, to the same objects.
-"""
+"""RunSettings and Scenario check themselves: a bad setting cannot be made, every problem is listed."""
 from __future__ import annotations
 
-import ast
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from mmgen.runtime import checks, toml_io
-from mmgen.runtime.builders import paper as paper_builder, random as random_builder
 from mmgen.runtime.scenario import RunSettings, Scenario, ScenarioError
-
-RUNTIME = Path(__file__).resolve().parent.parent / "runtime"
-ORDER = ["names", "scenario", "checks", "toml_io", "builders.paper", "builders.random"]
-
-
-def _runtime_imports(module: str) -> set[str]:
-    """The mmgen.runtime modules ``module`` imports anywhere in its source (relative or absolute)."""
-    path = RUNTIME / (module.replace(".", "/") + ".py")
-    package = module.rsplit(".", 1)[0] if "." in module else ""
-    found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".") if package else []
-                base = base[:len(base) - (node.level - 1)] if node.level > 1 else base
-                target = ".".join(base + ([node.module] if node.module else []))
-                names = [target] if node.module else [f"{'.'.join(base + [a.name])}".strip(".")
-                                                      for a in node.names]
-            elif (node.module or "").startswith("mmgen.runtime."):
-                names = [node.module[len("mmgen.runtime."):]]
-            else:
-                continue
-            found.update(n.strip(".") for n in names)
-        elif isinstance(node, ast.Import):
-            found.update(a.name[len("mmgen.runtime."):] for a in node.names
-                         if a.name.startswith("mmgen.runtime."))
-    return found
-
-
-@pytest.mark.parametrize("position", range(len(ORDER)))
-def test_each_scenario_module_imports_only_earlier_ones(position):
-    module = ORDER[position]
-    imported = _runtime_imports(module) - {"builders"}
-    later_or_unknown = {m for m in imported if m not in ORDER[:position]}
-    assert not later_or_unknown, f"{module} imports {sorted(later_or_unknown)}"
-
-
-def test_the_single_module_names_still_import_from_scenario():
-    from mmgen.runtime import scenario
-    from mmgen.runtime.scenario import (load_scenario, parse_scenario, random_scenario, save_scenario,
-                                        scenario_from_toml, scenario_to_toml, target_clearance_radius,
-                                        validate)
-
-    assert validate is checks.validate and target_clearance_radius is checks.target_clearance_radius
-    assert (load_scenario, parse_scenario, save_scenario, scenario_from_toml, scenario_to_toml) == (
-        toml_io.load_scenario, toml_io.parse_scenario, toml_io.save_scenario, toml_io.scenario_from_toml,
-        toml_io.scenario_to_toml)
-    assert random_scenario is random_builder.random_scenario
-    with pytest.raises(AttributeError, match="no attribute 'nothing_here'"):
-        scenario.nothing_here   # noqa: B018
-
-
-def test_the_old_paper_module_is_the_builder():
-    from mmgen.runtime import paper
-
-    assert paper.paper_scenario is paper_builder.paper_scenario
-    assert paper.random_layout is random_builder.random_scenario
-    assert paper.PAPER_SEED == paper_builder.PAPER_SEED
-
-
-def test_result_and_checks_name_bodies_alike():
-    from mmgen.runtime import names, result
-
-    assert result.describe_avoidance is names.describe_avoidance
-    assert result.body_name is names.body_name
+from mmgen.runtime.scenario import checks, paper as paper_builder, random as random_builder
 
 
 # ------------------------------------------------------------ RunSettings checks itself
@@ -187,7 +113,7 @@ def test_state_slot_names_are_the_documented_robot_block():
     the names reach users in the exported file's comment and in NaN messages."""
     import mmgen
     from mmgen.layout import robot_state_layout, state_slot_names
-    from mmgen.runtime.export import format_export
+    from mmgen.runtime.scenario.params_file import format_export
 
     shape = mmgen.Shape(2, 2, 0, 0)
     block = ["x", "y", "theta[body=0]", "theta[body=1]", "theta[body=2]", "v",

@@ -2,23 +2,11 @@
 
 A :class:`Scenario` is the parameter vector p (laid out by
 :func:`mmgen.layout.parameter_layout`), the initial state, each robot's
-target radius and the :class:`RunSettings`.  The other scenario modules build
-on this one, each importing only the ones before it:
-
-    names        how bodies, values and avoidance functions are named in messages
-    scenario     the data (this module)
-    checks       every problem that keeps a scenario from running (validate)
-    toml_io      the TOML format: reading with all problems at once, writing
-    builders/    the paper's scenario (paper.py) and random feasible ones (random.py)
-
-For the code written against the single module this used to be, the public
-names of ``checks``, ``toml_io`` and ``builders.random`` can still be imported
-from here (``from mmgen.runtime.scenario import load_scenario``); they are
-resolved on first use, so this module itself imports none of them.
+target radius and the :class:`RunSettings`.  The other modules of
+:mod:`mmgen.runtime.scenario` build on this one (see the package's docstring).
 """
 from __future__ import annotations
 
-import importlib
 import numbers
 from dataclasses import dataclass, field, fields, replace
 
@@ -28,7 +16,7 @@ from mmgen import model
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 
-from .names import inside, interval, kind
+from mmgen.runtime.base.names import inside, interval, kind
 
 
 class ScenarioError(ValueError):
@@ -115,7 +103,7 @@ class RunSettings:
     arrival_speed: float = 1e-3       # arrived: inside the target and |v|, |w_m| below this
     min_step: float = 1e-10           # a step size below this ends the run with a report
     max_steps: int = 1_000_000        # step attempts before giving up
-    detours: int = 0                  # detours round a rod per robot (mmgen.runtime.detours); 0: none
+    detours: int = 0                  # detours round a rod per robot (mmgen.runtime.run.detours); 0: none
 
     def __post_init__(self):
         problems = self.problems()
@@ -149,8 +137,8 @@ class RunSettings:
 class Scenario:
     """One runnable problem: p, x(0), target radii and run settings.
 
-    Made by the TOML reader (:mod:`mmgen.runtime.toml_io`), the builders
-    (:mod:`mmgen.runtime.builders`) or directly; :func:`mmgen.runtime.checks.validate`
+    Made by the TOML reader (:mod:`mmgen.runtime.scenario.toml_format`), the builders
+    (:mod:`mmgen.runtime.scenario`) or directly; :func:`mmgen.runtime.scenario.checks.validate`
     says whether it can run.
     """
 
@@ -173,7 +161,7 @@ class Scenario:
         sets every entry; for the weights a robot's block (``gamma`` of shape
         (n + 1, q)) sets every robot's, and the full array sets each.  Names are
         the fields of :func:`mmgen.layout.parameter_layout`.  The copy is not
-        validated: call :func:`mmgen.runtime.checks.validate`.
+        validated: call :func:`mmgen.runtime.scenario.checks.validate`.
         """
         layout = parameter_layout(self.shape)
         p = np.array(self.parameters, dtype=float)
@@ -201,22 +189,5 @@ class Scenario:
         return replace(self, settings=self.settings.replace(**changes))
 
 
-# ------------------------------------------------------------ the single-module names
-
-_MOVED = {
-    "validate": "checks", "target_clearance_radius": "checks",
-    "parse_scenario": "toml_io", "load_scenario": "toml_io", "scenario_from_toml": "toml_io",
-    "scenario_to_toml": "toml_io", "save_scenario": "toml_io",
-    "random_scenario": "builders.random",
-}
-
-
-def __getattr__(name: str):
-    if name in _MOVED:
-        module = importlib.import_module(f"{__package__}.{_MOVED[name]}")
-        return getattr(module, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 __all__ = ["Scenario", "RunSettings", "ScenarioError", "SETTING_RULES", "INTEGER_SETTINGS", "INTEGER_END",
-           "setting_problem", *_MOVED]
+           "setting_problem"]

@@ -1,4 +1,4 @@
-"""Numbers on the command line of the runtime commands: one rule for every option.
+"""The command-line rules every ``mmgen`` command shares: usage errors, numbers, shape options.
 
 A number is written in ASCII decimal notation (``12``, ``-0.5``, ``1e-9``);
 Python's own ``float`` and ``int`` also take Arabic-Indic or full-width digits,
@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import math
 import re
+
+from mmgen import exits
 
 _REAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|infinity|nan)", re.ASCII | re.I)
 _INTEGER = re.compile(r"[+-]?\d+", re.ASCII)
@@ -62,8 +64,33 @@ nonnegative = real("a number >= 0", low=0.0, low_open=False)
 seed = integer(0, MAX_SEED, "an integer in 0..2^63-1")
 
 
-def use_ascii_integers(parser, minimum_of: dict) -> None:
-    """Replace the type of the options ``minimum_of`` names (dest -> minimum) by :func:`integer`."""
-    for action in parser._actions:
-        if action.dest in minimum_of:
-            action.type = integer(minimum_of[action.dest])
+positive_integer = integer(1)
+count = integer(0)
+
+EXIT_STATUS_HELP = ("exit status: 0 done, 1 ran but did not converge, 2 bad input or usage, "
+                    "3 environment (no C compiler, a file or folder that cannot be read or written)")
+
+
+class UsageError(Exception):
+    """Bad command-line input: printed as one line, exit status mmgen.exits.USAGE (2)."""
+
+    status = exits.USAGE
+
+
+class Parser(argparse.ArgumentParser):
+    """An argparse parser whose errors are :class:`UsageError` (one line, exit 2), not SystemExit."""
+
+    def error(self, message):
+        raise UsageError(message)
+
+
+def add_shape_arguments(parser, default_ellipses=7, default_rods=7):
+    """--robots, --links, --ellipses, --rods: shared by every command that builds a solver."""
+    parser.add_argument("--robots", "-N", type=positive_integer, default=4, metavar="N",
+                        help="number of robots N (default 4)")
+    parser.add_argument("--links", "-n", type=positive_integer, default=3, metavar="n",
+                        help="links per robot n (default 3)")
+    parser.add_argument("--ellipses", "-q", type=count, default=default_ellipses, metavar="q",
+                        help=f"elliptical obstacles q (default {default_ellipses})")
+    parser.add_argument("--rods", "-z", type=count, default=default_rods, metavar="z",
+                        help=f"rod obstacles z (default {default_rods})")

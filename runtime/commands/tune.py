@@ -22,7 +22,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from mmgen import exits
-from ..cli_values import integer
+from mmgen.commands.rules import integer
 
 EXIT_INTERRUPTED = 130
 DEFAULT_BUDGET = 200
@@ -88,9 +88,9 @@ def _fail(problems, source=None, status: int = exits.USAGE) -> int:
 def read_scenario_file(path: Path):
     """(scenario, space, the [tuning] table or None) from a scenario file; raises ScenarioError/TuningError."""
     from mmgen.runtime.scenario import ScenarioError
-    from mmgen.runtime.toml_io import decode_scenario, parse_scenario, read_scenario_bytes, scenario_toml_data
+    from mmgen.runtime.scenario.toml_format import decode_scenario, parse_scenario, read_scenario_bytes, scenario_toml_data
 
-    from .space import TuningError, parse_space
+    from mmgen.runtime.tuning.space import TuningError, parse_space
 
     # read as `mmgen simulate` reads it, so the same file gets the same line and exit status (3 when
     # it is there but cannot be read); the problems go without the path, which _fail puts in front
@@ -164,7 +164,7 @@ def open_evaluator(args, store=None):
     when the cluster cannot be started or reached."""
     from mmgen.runtime.campaign import dask as executor
 
-    from .evaluate import CampaignEvaluator
+    from mmgen.runtime.tuning.evaluate import CampaignEvaluator
 
     if args.scheduler is None and args.workers == 1:
         yield CampaignEvaluator(None, store, args.solver_dir)
@@ -239,7 +239,7 @@ def _command(args) -> str:
 def _tuned_text(scenario, settings: dict, source: str, cost: float) -> str:
     from dataclasses import replace
 
-    from mmgen.runtime.toml_io import scenario_to_toml
+    from mmgen.runtime.scenario.toml_format import scenario_to_toml
 
     factors = ", ".join(f"{name} {'=' if name == 'limit_floor' else 'x'} {value:.6g}" for name, value in settings.items())
     note = (f"Tuned by mmgen tune from {source} ({factors}; cost {cost:.6g})." if factors else
@@ -260,7 +260,7 @@ def _outcome_lines(outcome) -> list[str]:
 
 
 def run(args) -> int:
-    from mmgen.cli import UsageError
+    from mmgen.commands.rules import UsageError
 
     if (args.scenario is None) == (args.campaign is None):
         raise UsageError("give a SCENARIO.toml or --campaign CAMPAIGN.toml (one of them)")
@@ -284,7 +284,7 @@ def run(args) -> int:
         raise UsageError(f"{journal} exists: use --resume to continue that search or --force to start over")
     args.output_path = output
     if args.campaign:
-        from .fleet import run_fleet
+        from mmgen.runtime.tuning.fleet import run_fleet
 
         return run_fleet(args, source, output, report, journal)
     return _run_scenario(args, source, output, report, journal)
@@ -292,14 +292,14 @@ def run(args) -> int:
 
 def _run_scenario(args, source, output, report, journal) -> int:
     from mmgen.runtime.scenario import ScenarioError
-    from mmgen.runtime.simulate import load_solver, simulate
+    from mmgen.runtime.run.simulate import load_solver, simulate
 
-    from .evaluate import evaluate_all
-    from .objective import reference_clearances, run_cost
-    from .report import write_report
-    from .space import TuningError
-    from .study import JournalError
-    from .tune import ScenarioProblem, tune
+    from mmgen.runtime.tuning.evaluate import evaluate_all
+    from mmgen.runtime.tuning.objective import reference_clearances, run_cost
+    from mmgen.runtime.tuning.report import write_report
+    from mmgen.runtime.tuning.space import TuningError
+    from mmgen.runtime.tuning.study import JournalError
+    from mmgen.runtime.tuning.tune import ScenarioProblem, tune
 
     try:
         scenario, space, table = read_scenario_file(source)

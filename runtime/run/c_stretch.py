@@ -21,8 +21,8 @@ import numpy as np
 from mmgen.layout import AVOIDANCE_FAMILIES, parameter_layout
 from mmgen.shape import Shape
 
-from .integration import LYAPUNOV_RTOL, Run, SimulationError, extrema_size, notify
-from .result import family_minima
+from mmgen.runtime.run.integration import LYAPUNOV_RTOL, Run, SimulationError, extrema_size, notify
+from mmgen.runtime.result import family_minima
 
 # Step attempts per call into C: about 5-10 ms on the paper's shape, so the
 # progress bar moves and Ctrl-C is seen promptly.
@@ -211,7 +211,7 @@ class CIntegrator:
             max_step=0.0, keep_dense=True, account=True, detours=None) -> Run:
         """The whole run; ``keep_dense``: also keep each step's dense-output coefficients;
         ``account=False``: no step rows and no extrema (what the accounting costs, for benchmarks);
-        ``detours``: a :class:`mmgen.runtime.detours.DetourPlanner` watching the run between chunks
+        ``detours``: a :class:`mmgen.runtime.run.detours.DetourPlanner` watching the run between chunks
         (each of its target changes starts the integrator again at the current state and time)."""
         shape = self.shape
         settings = self.settings(scenario, lyapunov_rtol, max_step)

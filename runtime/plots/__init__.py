@@ -45,7 +45,7 @@ from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, robot_state_layou
 from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
 
-from .result import across_changes, avoidance_robots, taken_detours
+from mmgen.runtime.result import across_changes, avoidance_robots, taken_detours
 
 # Figure sizes in inches and the resolution: a PNG of kind k is
 # FIGURE_SIZE[k] * DPI pixels (no tight bounding box, so sizes are fixed).
@@ -623,7 +623,7 @@ def plot_overview(result, path: Path, dpi: float | None = None, solver_dir=None)
     below, both on log scales (values <= 0, outside the domain, as red marks at the bottom), so every
     robot's effort and margins read side by side.  The per-robot clearances come from the compiled
     solver of the shape (``solver_dir``: its folder, as for simulate)."""
-    from mmgen.runtime.simulate import load_solver
+    from mmgen.runtime.run.simulate import load_solver
 
     shape = result.scenario.shape
     line = timeline(result)

@@ -49,8 +49,8 @@ from mmgen.mathops import FloatOps
 from mmgen.layout import avoidance_layout, parameter_layout, robot_pairs
 from mmgen.shape import Shape
 
-from .integration import STALL_FRACTION
-from .names import describe_avoidance
+from mmgen.runtime.run.integration import STALL_FRACTION
+from mmgen.runtime.base.names import describe_avoidance
 
 # Time units a robot rests before it takes a detour: longer than a platform's
 # turn on the spot, which also slows the end-effector, and short next to a run
@@ -87,7 +87,7 @@ def obstacle_weights(shape: Shape, p) -> np.ndarray:
 def pushing_hardest(shape: Shape, avoidance, p, robot: int) -> int:
     """The avoidance index of the wall, ellipse, rod or robot body pushing hardest on ``robot``
     (largest weight / value among its positive values), or -1 if none."""
-    from .result import avoidance_robots
+    from mmgen.runtime.result import avoidance_robots
 
     values = np.asarray(avoidance, float)
     weights = obstacle_weights(shape, p)

@@ -3,7 +3,7 @@
 It keeps the same accounts as the C integrator: step rows, the run's extrema
 of the EXTREMA layout (every accepted step's end, and a bounded Brent search
 on the dense output where an entry's cubic Hermite model over the step dips
-near its running minimum; see mmgen.runtime.integration.hermite_searches),
+near its running minimum; see mmgen.runtime.run.integration.hermite_searches),
 arrival times located by bisection on the dense output, and rejected steps,
 its own and (for the explicit Runge-Kutta methods) scipy's.
 """
@@ -17,10 +17,10 @@ import numpy as np
 from mmgen import model
 from mmgen.shape import Shape
 
-from .integration import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_EVALUATIONS, EXTREMA_SHALLOW, EXTREMA_TOLERANCE,
+from mmgen.runtime.run.integration import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_EVALUATIONS, EXTREMA_SHALLOW, EXTREMA_TOLERANCE,
                           LYAPUNOV_RTOL, RATE_STEP, Run, SimulationError, extrema_values, hermite_searches,
                           joint_crossing, notify, robot_arrival, robot_family_groups)
-from .result import family_minima
+from mmgen.runtime.result import family_minima
 
 SCIPY_METHODS = ("RK45", "DOP853", "RK23", "Radau", "BDF", "LSODA")
 ROW_FIELDS = ("t", "x", "controls", "lyapunov", "lyapunov_scale", "clearance")

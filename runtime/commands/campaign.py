@@ -32,7 +32,7 @@ def example_text() -> str:
 
 
 def add_arguments(parser) -> None:
-    from mmgen.cli import count
+    from mmgen.commands.rules import count
 
     parser.add_argument("items", nargs="*", metavar="FILE | show DIR RUN | report DIR",
                         help="a campaign file to run; 'show DIR RUN' writes run RUN's scenario; "
@@ -53,7 +53,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from mmgen.cli import UsageError
+    from mmgen.commands.rules import UsageError
 
     items = list(args.items)
     if args.example:
@@ -83,7 +83,7 @@ def _problems(path, exc) -> int:
 
 
 def _write(text: str, output, force: bool, what: str) -> int:
-    from mmgen.cli import UsageError
+    from mmgen.commands.rules import UsageError
     from mmgen.fileio import atomic_write_text
 
     if output is None or output == "-":
@@ -103,8 +103,8 @@ def _write(text: str, output, force: bool, what: str) -> int:
 
 def _open_folder(directory):
     """(spec, store) of a campaign folder, or the exit status after saying why it cannot be read."""
-    from .spec import CampaignError
-    from .store import StoreError, load_campaign_folder
+    from mmgen.runtime.campaign.spec import CampaignError
+    from mmgen.runtime.campaign.store import StoreError, load_campaign_folder
 
     try:
         return load_campaign_folder(directory)
@@ -116,7 +116,7 @@ def _open_folder(directory):
 
 
 def _show(directory, run_id, args) -> int:
-    from ..toml_io import scenario_to_toml
+    from mmgen.runtime.scenario.toml_format import scenario_to_toml
 
     opened = _open_folder(directory)
     if isinstance(opened, int):
@@ -136,7 +136,7 @@ def _show(directory, run_id, args) -> int:
 
 
 def _report(directory, args) -> int:
-    from .report import summary_lines, write_report
+    from mmgen.runtime.campaign.report import summary_lines, write_report
 
     opened = _open_folder(directory)
     if isinstance(opened, int):
@@ -179,12 +179,12 @@ class _Progress:
 def _run(path, args) -> int:
     from filelock import FileLock, Timeout
 
-    from mmgen.cli import UsageError
+    from mmgen.commands.rules import UsageError
 
-    from .report import summary_lines, write_report
-    from .runner import run_campaign
-    from .spec import CampaignError, read_campaign
-    from .store import StoreError, open_campaign_folder
+    from mmgen.runtime.campaign.report import summary_lines, write_report
+    from mmgen.runtime.campaign.runner import run_campaign
+    from mmgen.runtime.campaign.spec import CampaignError, read_campaign
+    from mmgen.runtime.campaign.store import StoreError, open_campaign_folder
 
     if args.output is None:
         raise UsageError("--output DIR is required: the folder of the results")
@@ -297,7 +297,7 @@ def _build_solvers(todo) -> int:
     from mmgen.api import OutputError
     from mmgen.build import CompilerError
 
-    from .local import ensure_solver
+    from mmgen.runtime.campaign.local import ensure_solver
 
     shapes = {}
     for run in todo:
@@ -315,7 +315,7 @@ def _build_solvers(todo) -> int:
 
 
 def _on_cluster(spec, store, todo, args, workers, progress, run_campaign) -> int:
-    from . import dask as executor
+    from mmgen.runtime.campaign import dask as executor
 
     try:
         context = executor.connect(args.scheduler) if args.scheduler else executor.local_cluster(workers)

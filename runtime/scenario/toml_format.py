@@ -28,7 +28,7 @@ line saying so), then the structure and the value ranges (which key, what was
 expected, what was found; a missing ``[geometry] links`` or ``[[robot]]``
 table does not hide the rest: the file is read on with a provisional shape),
 then, when those are sound, the physics with the model
-(:func:`mmgen.runtime.checks.validate`).
+(:func:`mmgen.runtime.scenario.checks.validate`).
 """
 from __future__ import annotations
 
@@ -47,9 +47,9 @@ from mmgen.fileio import atomic_write_text
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape, ShapeError
 
-from .checks import validate
-from .names import fmt, inside, interval, kind, point
-from .scenario import NONNEGATIVE, POSITIVE, RunSettings, Scenario, ScenarioError, as_real, setting_problem
+from mmgen.runtime.scenario.checks import validate
+from mmgen.runtime.base.names import fmt, inside, interval, kind, point
+from mmgen.runtime.scenario.data import NONNEGATIVE, POSITIVE, RunSettings, Scenario, ScenarioError, as_real, setting_problem
 
 _TOP_KEYS = {"name", "description", "workspace", "geometry", "limits", "weights", "run",
              "robot", "ellipse", "rod",

@@ -19,9 +19,9 @@ from pathlib import Path
 
 from mmgen.exits import DONE, ENVIRONMENT, USAGE
 
-from . import cli_values
+from mmgen.commands import rules
 
-EXAMPLE = "scenarios/two_robots.toml"
+EXAMPLE = "two_robots.toml"
 EPILOG = """exit status: 0 written, or checked and sound; 2 bad usage or a scenario with problems
 (one line each); 3 environment (a file that cannot be read or written).
 An output file that exists is replaced (atomically); --force is accepted and changes nothing."""
@@ -34,15 +34,15 @@ def example_text() -> str:
     """The commented example scenario shipped with the package."""
     from importlib.resources import files
 
-    return files("mmgen.runtime").joinpath(EXAMPLE).read_text(encoding="utf-8")
+    return files("mmgen.runtime.scenario").joinpath(EXAMPLE).read_text(encoding="utf-8")
 
 
 def add_arguments(parser) -> None:
-    from mmgen.cli import add_shape_arguments
+    from mmgen.commands.rules import add_shape_arguments
 
     parser.epilog = EPILOG
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    cli_values.accept_negative_values(parser)
+    rules.accept_negative_values(parser)
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--paper", action="store_true",
                        help="the reconstruction of the paper's Section V (the default)")
@@ -54,10 +54,9 @@ def add_arguments(parser) -> None:
                        help="read FILE.toml and report every problem (exit 2 if there is one); the "
                             "controls at the start are checked with the compiled solver when one can be had")
     add_shape_arguments(parser)
-    cli_values.use_ascii_integers(parser, {"robots": 1, "links": 1, "ellipses": 0, "rods": 0})
     # None tells "not given" apart from the defaults, so that --paper can refuse them
     parser.set_defaults(robots=None, links=None, ellipses=None, rods=None)
-    parser.add_argument("--seed", type=cli_values.seed, default=None, metavar="S",
+    parser.add_argument("--seed", type=rules.seed, default=None, metavar="S",
                         help="random seed for --random (default 0)")
     parser.add_argument("--output", "-o", default=None, metavar="FILE.toml",
                         help="where to write the scenario (default: standard output); replaced if it exists")
@@ -73,8 +72,8 @@ def _shape_given(args) -> bool:
 
 def _controls_problems(scenario, solver_dir) -> list[str]:
     """What the compiled solver finds non-finite at x(0); a note instead when no solver can be had."""
-    from mmgen.runtime.checks import solver_start_problems
-    from mmgen.runtime.simulate import load_solver
+    from mmgen.runtime.scenario.checks import solver_start_problems
+    from mmgen.runtime.run.simulate import load_solver
 
     try:
         solver = load_solver(scenario.shape, solver_dir)
@@ -87,7 +86,7 @@ def _controls_problems(scenario, solver_dir) -> list[str]:
 
 def _check(path: str, solver_dir) -> int:
     from mmgen.runtime.scenario import ScenarioError
-    from mmgen.runtime.toml_io import load_scenario
+    from mmgen.runtime.scenario.toml_format import load_scenario
 
     try:
         scenario = load_scenario(path)
@@ -109,7 +108,7 @@ def _check(path: str, solver_dir) -> int:
 
 
 def run(args) -> int:
-    from mmgen.cli import UsageError
+    from mmgen.commands.rules import UsageError
     from mmgen.runtime.scenario import ScenarioError
 
     if args.check is not None:
@@ -121,7 +120,7 @@ def run(args) -> int:
             raise UsageError("--example takes no shape or seed (it is a fixed file to edit)")
         return _write(example_text(), args, "the example scenario 'two robots' (N=2, n=2, q=1, z=1)")
     if args.random:
-        from mmgen.runtime.builders.random import random_scenario
+        from mmgen.runtime.scenario.random import random_scenario
         from mmgen.shape import Shape, ShapeError
 
         try:
@@ -139,10 +138,10 @@ def run(args) -> int:
                              "--robots/--links/--ellipses/--rods go with --random")
         if args.seed is not None:
             raise UsageError("--seed goes with --random (the paper's scenario has its own fixed seed)")
-        from mmgen.runtime.builders.paper import paper_scenario
+        from mmgen.runtime.scenario.paper import paper_scenario
 
         scenario = paper_scenario()
-    from mmgen.runtime.toml_io import scenario_to_toml
+    from mmgen.runtime.scenario.toml_format import scenario_to_toml
 
     sh = scenario.shape
     return _write(scenario_to_toml(scenario), args,
@@ -151,8 +150,8 @@ def run(args) -> int:
 
 def _write(text: str, args, what: str) -> int:
     from mmgen.fileio import atomic_write_text
-    from mmgen.runtime.outputs import Output, exit_status, output_problems, prepare
-    from mmgen.runtime.signals import signals_deferred
+    from mmgen.runtime.base.outputs import Output, exit_status, output_problems, prepare
+    from mmgen.runtime.base.signals import signals_deferred
 
     if args.output is None or args.output == "-":
         sys.stdout.write(text)

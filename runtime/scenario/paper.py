@@ -52,8 +52,8 @@ import numpy as np
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 
-from ..checks import validate
-from ..scenario import RunSettings, Scenario, ScenarioError
+from mmgen.runtime.scenario.checks import validate
+from mmgen.runtime.scenario.data import RunSettings, Scenario, ScenarioError
 
 PAPER_SHAPE = Shape(4, 3, 7, 7)
 # Of the obstacle seeds 0..59, 50 give runs that arrive (the others leave a robot in a
@@ -193,7 +193,7 @@ Reconstruction of Section V of Singh, Sharma, Vanualailai and Prasad,
 'Autonomous Control of Multiple Mobile Manipulators': four 3-link mobile
 manipulators among 7 ellipses and 7 rods with seeded random positions and
 sizes, gamma and sigma drawn uniformly in (0, 1). The paper's Tables II and
-III are lost; every other value is chosen here (see mmgen.runtime.paper and
+III are lost; every other value is chosen here (see mmgen.runtime.scenario.paper and
 the README): the robots cross the workspace corner to corner, heavy
 speed-barrier weights beta and overdamping delta keep the F-weighted
 obstacle terms from stalling them, and L is the paper's exact form

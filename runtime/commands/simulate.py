@@ -1,11 +1,11 @@
 """``mmgen simulate [SCENARIO]``: run a scenario, print the summary, save, plot.
 
 Without SCENARIO it runs the built-in reconstruction of the paper's
-Section V (mmgen.runtime.builders.paper).  The result always goes to an .npz
+Section V (mmgen.runtime.scenario.paper).  The result always goes to an .npz
 file (--output, default ``<scenario name>.npz``), also when the run fails or
 is interrupted with Ctrl-C or SIGTERM: whatever was computed up to there is
 kept, and a second Ctrl-C while it is saved waits until the file is whole.
-Every output path is checked before the run starts (mmgen.runtime.outputs).
+Every output path is checked before the run starts (mmgen.runtime.base.outputs).
 
 Exit status (mmgen.exits): 0 every robot arrived; 1 the run ended otherwise
 (stalled, step-size collapse, end time, left the domain); 2 bad input or
@@ -22,7 +22,7 @@ from pathlib import Path
 
 from mmgen.exits import DONE, ENVIRONMENT, NOT_CONVERGED, USAGE
 
-from . import cli_values
+from mmgen.commands import rules
 
 EPILOG = """exit status: 0 every robot arrived, 1 the run ended otherwise (not converged),
 2 bad input or usage (nothing was run), 3 environment (no C compiler, cannot read or write a file),
@@ -31,11 +31,11 @@ Outputs that exist are replaced (atomically); missing folders are created."""
 
 
 def add_arguments(parser) -> None:
-    from mmgen.runtime.simulate import SCIPY_METHODS
+    from mmgen.runtime.run.simulate import SCIPY_METHODS
 
     parser.epilog = EPILOG
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    cli_values.accept_negative_values(parser)
+    rules.accept_negative_values(parser)
 
     parser.add_argument("scenario", nargs="?", default=None, metavar="SCENARIO",
                         help="scenario TOML file (default: the built-in paper scenario)")
@@ -51,21 +51,21 @@ def add_arguments(parser) -> None:
     parser.add_argument("--plots", default=None, metavar="DIR", help="write the figures into DIR")
     parser.add_argument("--format", default="png", choices=["png", "pdf", "svg"],
                         help="file format of the figures (default png)")
-    parser.add_argument("--dpi", type=cli_values.positive, default=None, help="figure resolution (default 110)")
+    parser.add_argument("--dpi", type=rules.positive, default=None, help="figure resolution (default 110)")
     parser.add_argument("--animate", action="store_true",
                         help="write an animation: DIR/animation.gif with --plots, else <scenario name>.gif")
     parser.add_argument("--gif", default=None, metavar="FILE.gif", help="the animation's file (implies --animate)")
-    parser.add_argument("--output-interval", type=cli_values.positive, default=None, metavar="DT",
+    parser.add_argument("--output-interval", type=rules.positive, default=None, metavar="DT",
                         help="spacing of the saved samples (default: the scenario's); what the run reports "
                              "does not depend on it")
-    parser.add_argument("--end-time", type=cli_values.positive, default=None, metavar="T",
+    parser.add_argument("--end-time", type=rules.positive, default=None, metavar="T",
                         help="stop at T at the latest (default: the scenario's end_time)")
-    parser.add_argument("--rtol", type=cli_values.positive, default=None, help="relative tolerance (default: the scenario's)")
-    parser.add_argument("--atol", type=cli_values.positive, default=None, help="absolute tolerance (default: the scenario's)")
-    parser.add_argument("--detours", type=cli_values.integer(0), default=None, metavar="K",
+    parser.add_argument("--rtol", type=rules.positive, default=None, help="relative tolerance (default: the scenario's)")
+    parser.add_argument("--atol", type=rules.positive, default=None, help="absolute tolerance (default: the scenario's)")
+    parser.add_argument("--detours", type=rules.integer(0), default=None, metavar="K",
                         help="detours per robot round a rod or an ellipse it rests against (default: the "
                              "scenario's [run] detours, 0 unless it sets one); see the README, Detours")
-    parser.add_argument("--max-step", type=cli_values.positive, default=None, metavar="H",
+    parser.add_argument("--max-step", type=rules.positive, default=None, metavar="H",
                         help="largest step size (default: none)")
     parser.add_argument("--solver-dir", default=None, metavar="DIR",
                         help="folder of the compiled solvers (default: $MMGEN_CACHE_DIR or ~/.cache/mmgen/solvers)")
@@ -82,10 +82,10 @@ def _load(path):
 
     try:
         if path is None:
-            from mmgen.runtime.builders.paper import paper_scenario
+            from mmgen.runtime.scenario.paper import paper_scenario
 
             return paper_scenario(), None, None
-        from mmgen.runtime.toml_io import load_scenario
+        from mmgen.runtime.scenario.toml_format import load_scenario
 
         return load_scenario(path), None, None
     except ScenarioError as exc:
@@ -107,7 +107,7 @@ def _override(scenario, args):
 
 def _outputs(args, stem: str):
     """(npz path, gif path or None, the list of every output) as the options name them."""
-    from mmgen.runtime.outputs import Output
+    from mmgen.runtime.base.outputs import Output
 
     output = Path(args.output) if args.output else Path(f"{stem}.npz")
     outputs = [Output("--output" if args.output else "the default output", output)]
@@ -126,7 +126,7 @@ def _outputs(args, stem: str):
 def _solver(scenario, args):
     """(solver, None) or (None, exit status) after printing why it cannot be had."""
     from mmgen.build import CompilerError, OutputError
-    from mmgen.runtime.simulate import load_solver
+    from mmgen.runtime.run.simulate import load_solver
     from mmgen.shape import ShapeError
 
     try:
@@ -140,7 +140,7 @@ def _solver(scenario, args):
 
 
 def run(args) -> int:
-    from mmgen.runtime.signals import stop_on_signals
+    from mmgen.runtime.base.signals import stop_on_signals
 
     with stop_on_signals(ignore_after=True) as received:
         stage = _Stage()
@@ -167,10 +167,10 @@ class _Stage:
 
 
 def _run(args, received, stage) -> int:
-    from mmgen.runtime.checks import solver_start_problems
-    from mmgen.runtime.outputs import exit_status, output_problems
+    from mmgen.runtime.scenario.checks import solver_start_problems
+    from mmgen.runtime.base.outputs import exit_status, output_problems
     from mmgen.runtime.scenario import ScenarioError
-    from mmgen.runtime.simulate import SimulationError, simulate
+    from mmgen.runtime.run.simulate import SimulationError, simulate
 
     scenario, problems, status = _load(args.scenario)
     if problems:
@@ -209,7 +209,7 @@ def _run(args, received, stage) -> int:
                               progress=received.running(), solver_output=args.solver_dir,
                               max_step=args.max_step or 0.0)
         else:
-            from mmgen.runtime.progress import progress_bar
+            from mmgen.runtime.base.progress import progress_bar
 
             with progress_bar(scenario.settings.end_time, f"t / {scenario.settings.end_time:g}") as bar:
                 result = simulate(scenario, method=args.method, scipy_method=args.scipy_method,
@@ -254,7 +254,7 @@ def _save(result, output: Path, args, received, stage):
     raised in here all the same, not by a signal, leaves no partial file:
     each is written atomically; ``stage`` tells what is whole.)
     """
-    from mmgen.runtime.outputs import prepare
+    from mmgen.runtime.base.outputs import prepare
 
     saved = []
     stage.output = output
@@ -286,7 +286,7 @@ def _figures(result, args, gif) -> list:
         saved += plot_run(result, Path(args.plots), fmt=args.format, dpi=args.dpi, progress=report,
                           solver_dir=args.solver_dir)
     if gif is not None:
-        from mmgen.runtime.outputs import prepare
+        from mmgen.runtime.base.outputs import prepare
 
         saved.append(animate_run(result, prepare(gif)))
     return saved

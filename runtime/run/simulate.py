@@ -41,12 +41,12 @@ from mmgen import model
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout
 from mmgen.shape import Shape
 
-from .c_integrator import CHUNK_STEPS, CIntegrator
-from .detours import DetourPlanner, detour_summary, pushing_hardest
-from .integration import LYAPUNOV_RTOL, STALL_FRACTION, Run, SimulationError, extrema_values
-from .result import (FAMILY_NAMES, STATUS_WORDS, STATUSES, RunAccount, SimulationResult, describe_avoidance,
+from mmgen.runtime.run.c_stretch import CHUNK_STEPS, CIntegrator
+from mmgen.runtime.run.detours import DetourPlanner, detour_summary, pushing_hardest
+from mmgen.runtime.run.integration import LYAPUNOV_RTOL, STALL_FRACTION, Run, SimulationError, extrema_values
+from mmgen.runtime.result import (FAMILY_NAMES, STATUS_WORDS, STATUSES, RunAccount, SimulationResult, describe_avoidance,
                      load_result, state_component_name)
-from .scipy_integrator import SCIPY_METHODS, ScipyIntegrator
+from mmgen.runtime.run.scipy_stretch import SCIPY_METHODS, ScipyIntegrator
 
 __all__ = ["simulate", "SimulationResult", "RunAccount", "STATUS_WORDS", "load_result", "SimulationError", "load_solver",
            "default_solver_dir", "STATUSES", "FAMILY_NAMES", "SCIPY_METHODS", "CIntegrator", "ScipyIntegrator"]
@@ -102,7 +102,7 @@ def load_solver(shape: Shape, solver_output=None):
 
 def _check_settings(scenario):
     """Sizes and ranges of the scenario's arrays (its RunSettings checked themselves when made)."""
-    from .checks import value_problems
+    from mmgen.runtime.scenario.checks import value_problems
 
     problems = value_problems(scenario)
     if problems:
@@ -297,14 +297,14 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
              chunk_steps: int = CHUNK_STEPS, keep_dense: bool = True) -> SimulationResult:
     """Integrate ``scenario`` from its initial state; see the module docstring.
 
-    ``progress``: an object with ``.update(t)`` (e.g. mmgen.runtime.progress's
+    ``progress``: an object with ``.update(t)`` (e.g. mmgen.runtime.base.progress's
     bar over the end time) or a callable taking t.  ``solver_output``: folder of
     the compiled solvers (default :func:`default_solver_dir`).  ``max_step``
     bounds the step size (0: none).  ``keep_dense``: keep every step's dense
     output (C path), so that ``result.solution()`` evaluates the solution at
     any time.  Ctrl-C returns the run so far with status "interrupted".
     """
-    from .signals import ctrl_c_between_steps
+    from mmgen.runtime.base.signals import ctrl_c_between_steps
 
     if method not in ("c", "scipy"):
         raise SimulationError(f"unknown method {method!r}: expected 'c' or 'scipy'")

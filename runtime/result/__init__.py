@@ -10,7 +10,7 @@ Two kinds of data come out of a run:
   solution by the integrator, never from the rows.
 
 The names of things in words (which robot, which body, which avoidance
-function) come from mmgen.runtime.names, shared with the scenario checks.
+function) come from mmgen.runtime.base.names, shared with the scenario checks.
 """
 from __future__ import annotations
 
@@ -24,8 +24,8 @@ from mmgen.fileio import atomic_path
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, robot_pairs
 from mmgen.shape import Shape
 
-from .integration import LYAPUNOV_RTOL
-from .names import body_name, describe_avoidance, speed_name, state_component_name  # noqa: F401 (shared names)
+from mmgen.runtime.run.integration import LYAPUNOV_RTOL
+from mmgen.runtime.base.names import body_name, describe_avoidance, speed_name, state_component_name  # noqa: F401 (shared names)
 
 STATUSES = ("arrived", "end_time", "step_collapse", "left_domain", "interrupted", "stalled")
 # The status in words, as the summary prints it.
@@ -501,7 +501,7 @@ class SimulationResult:
 
 def load_result(path) -> SimulationResult:
     """A result saved by :meth:`SimulationResult.save_npz`, with its scenario."""
-    from .scenario import RunSettings, Scenario
+    from mmgen.runtime.scenario import RunSettings, Scenario
 
     with np.load(Path(path), allow_pickle=False) as data:
         shape = Shape(*[int(v) for v in data["scenario_shape"]])

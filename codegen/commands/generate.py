@@ -1,0 +1,62 @@
+"""``mmgen [generate] --links n --robots N [...]``: generate and compile a solver."""
+from __future__ import annotations
+
+import sys
+
+from mmgen import exits
+
+from .progress import Progress
+from .rules import UsageError, add_shape_arguments
+
+
+def add_arguments(parser):
+    add_shape_arguments(parser)
+    parser.add_argument("--backend", choices=["casadi", "sympy"], default="casadi",
+                        help="symbolic backend deriving the kernels (default casadi)")
+    from mmgen.emit import CONTROLLERS
+
+    parser.add_argument("--controller", choices=sorted(CONTROLLERS), default="exact",
+                        help="controls from the exact derivative of L (default) or another variant")
+    parser.add_argument("--output", "-o", default=None, metavar="DIR",
+                        help="output folder; the solver goes to DIR/<solver name>/ (default ./generated)")
+    parser.add_argument("--no-compile", action="store_true", help="write the sources only")
+
+
+def _size(nbytes: int) -> str:
+    return f"{nbytes / 1024:.1f} KiB" if nbytes >= 1024 else f"{nbytes} B"
+
+
+def run(args) -> int:
+    """Exit status (mmgen.exits): 0 generated, 2 a shape that cannot be built,
+    3 no usable compiler or an output folder that cannot be written."""
+    from mmgen.api import generate
+    from mmgen.build import CompilerError, OutputError
+    from mmgen.shape import Shape, ShapeError
+
+    try:
+        Shape(args.robots, args.links, args.ellipses, args.rods)    # before any work
+    except ShapeError as exc:
+        raise UsageError(str(exc)) from None
+    progress = Progress()
+    try:
+        report = generate(args.robots, args.links, args.ellipses, args.rods,
+                          backend=args.backend, controller=args.controller,
+                          output=args.output, compile=not args.no_compile, progress=progress)
+    except (OutputError, CompilerError) as exc:
+        progress.done()
+        print(f"mmgen: error: {exc}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    progress.done()
+    sh = report.config.shape
+    t = report.timings
+    print(f"solver {report.config.prefix}: N={sh.N} robots, n={sh.n} links, q={sh.q} ellipses, "
+          f"z={sh.z} rods; backend {report.config.backend}, controller {report.config.controller}")
+    print(f"  state size {sh.state_size}, {report.operations} operations per right-hand side")
+    for path, size, changed in report.files:
+        print(f"  {'wrote' if changed else 'kept '} {path}  ({_size(size)})")
+    line = f"  derive {t['derive']:.2f} s, emit {t['emit']:.2f} s"
+    if report.library is not None:
+        verb = "compiled" if report.rebuilt else "up to date"
+        line += f", {verb} {report.library.name} in {t['compile']:.2f} s with {t['compiler']}"
+    print(line + f", total {t['total']:.2f} s")
+    return exits.DONE
