@@ -52,9 +52,9 @@ seed = {{ range = [0, {runs}] }}
 
 
 def load_only(shape) -> None:
-    from mmgen.runtime.campaign.local import ensure_solver
+    from mmgen.runtime.solvers import load_solver
 
-    ensure_solver(shape)
+    load_solver(shape)
 
 
 def campaign_once(spec, folder: Path, client):
@@ -101,10 +101,10 @@ def main(argv=None) -> int:
     from distributed import Client, LocalCluster
 
     from mmgen.runtime.campaign import campaign_from_toml
-    from mmgen.runtime.campaign.local import ensure_solver
+    from mmgen.runtime.solvers import load_solver
 
     spec = campaign_from_toml(CAMPAIGN.format(runs=args.runs))
-    ensure_solver(spec.runs()[0].shape)            # compiled once, before any timing
+    load_solver(spec.runs()[0].shape)            # compiled once, before any timing
     mmgen = str(Path(sys.executable).parent / "mmgen")
     load_before = os.getloadavg()
     work = Path(tempfile.mkdtemp(prefix="campaign-benchmark-"))

@@ -162,7 +162,9 @@ def main(argv=None) -> int:
     parser.add_argument("--end-time", type=float, default=None, help="override the scenario's end_time")
     args = parser.parse_args(argv)
 
-    from mmgen.runtime.run.simulate import default_solver_dir, load_solver, simulate
+    from mmgen.runtime.run.simulate import simulate
+
+    from mmgen.runtime.solvers import default_solver_dir, load_solver
 
     def say(text):
         print(text, file=sys.stderr, flush=True)

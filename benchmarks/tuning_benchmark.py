@@ -63,7 +63,8 @@ from mmgen.shape import Shape
 from mmgen.runtime.scenario.paper import paper_scenario
 from mmgen.runtime.scenario.random import random_scenario
 from mmgen.runtime.result import taken_detours
-from mmgen.runtime.run.simulate import load_solver, simulate
+from mmgen.runtime.run.simulate import simulate
+from mmgen.runtime.solvers import load_solver
 from mmgen.runtime.tuning import FleetProblem, ScenarioProblem, parse_space, reference_clearances, tune
 from mmgen.runtime.tuning.evaluate import CampaignEvaluator, LocalEvaluator, evaluate_all, run_outcome
 from mmgen.runtime.tuning.objective import OBSTACLE_FAMILIES, run_cost

@@ -23,7 +23,8 @@ from mmgen.runtime.campaign import Store, campaign_from_toml, run_campaign
 from mmgen.runtime.run.detours import DETOUR_REST, REST_SPEED, WAYPOINT_REACHED, DetourPlanner
 from mmgen.runtime.run.integration import SimulationError
 from mmgen.runtime.scenario import RunSettings, ScenarioError
-from mmgen.runtime.run.simulate import load_solver, simulate
+from mmgen.runtime.run.simulate import simulate
+from mmgen.runtime.solvers import load_solver
 from mmgen.runtime.scenario.toml_format import scenario_from_toml, scenario_to_toml
 
 SHAPE, SEED = Shape(1, 1, 1, 2), 2
@@ -191,8 +192,7 @@ def test_at_most_k_detours_per_robot(solver_dir):
 
 def test_an_arrival_carried_across_a_start_keeps_its_time():
     shape = Shape(2, 1, 0, 0)
-    p = np.zeros(parameter_layout(shape).size)
-    stretches = _Stretches(shape, p)
+    stretches = _Stretches(shape)
     size = 1
     value, time, index = np.zeros(size), np.zeros(size), np.zeros(size, dtype=np.int64)
     # stretch 1 (0 to 10): robot 1 arrived at 3, robot 2 on a waypoint, arrived there

@@ -93,7 +93,7 @@ def test_each_thread_has_its_own_work_array(paper_shaped):
 
 
 def test_load_solver_from_threads_builds_once_and_shares_it(tmp_path):
-    from mmgen.runtime.run.simulate import load_solver
+    from mmgen.runtime.solvers import load_solver
 
     shape = mmgen.Shape(2, 1, 1, 0)
     loaded = run_in_threads(lambda k: load_solver(shape, solver_output=tmp_path))

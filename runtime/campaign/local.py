@@ -7,45 +7,22 @@ Only an interrupt propagates (a run cut short by Ctrl-C is not a finished
 run, so it must not become a row).
 
 Each process builds or loads the compiled solver of a shape once
-(``mmgen.runtime.run.simulate.load_solver`` keeps it), behind a lock so that
-threads of one worker and workers sharing a cache folder do not build the
-same shape at the same time.
+(:func:`mmgen.runtime.solvers.load_solver`: its thread lock and the solver
+folder's file lock keep threads of one worker and workers sharing a cache
+folder from building the same shape at the same time).
 """
 from __future__ import annotations
 
 import os
 import socket
-import threading
 import time
 from pathlib import Path
 
 from mmgen.runtime.campaign.schema import error_row, row_from_result
 
-_BUILD_LOCK = threading.Lock()
-_READY: set = set()
-
 
 def worker_name() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
-
-
-def ensure_solver(shape, solver_output=None):
-    """Build or load the solver of ``shape`` once in this process (and once per cache folder at a time)."""
-    from filelock import FileLock
-
-    from mmgen.runtime.run.simulate import default_solver_dir, load_solver
-
-    directory = Path(solver_output) if solver_output is not None else default_solver_dir()
-    key = (shape.as_tuple(), str(directory))
-    if key in _READY:
-        return load_solver(shape, solver_output)
-    with _BUILD_LOCK:
-        if key not in _READY:
-            directory.mkdir(parents=True, exist_ok=True)
-            with FileLock(str(directory / f".{shape.name}.campaign.lock")):
-                load_solver(shape, solver_output)
-            _READY.add(key)
-    return load_solver(shape, solver_output)
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -59,6 +36,7 @@ def run_one(spec, solver_output=None) -> dict:
     try:
         from mmgen.runtime.scenario.checks import validate
         from mmgen.runtime.run.simulate import simulate
+        from mmgen.runtime.solvers import load_solver
 
         scenario = spec.scenario()
         if spec.changes_base:
@@ -67,10 +45,10 @@ def run_one(spec, solver_output=None) -> dict:
                 return error_row(spec, "invalid scenario: " + "; ".join(problems), time.perf_counter() - started,
                                  worker)
         built = time.perf_counter() - started
-        ensure_solver(scenario.shape, solver_output)
+        solver = load_solver(scenario.shape, solver_output)
         # a row reads the run's account, never its dense output: keep that only for a saved result
         # (an N = 16 run that stalls to its end time keeps gigabytes of it)
-        result = simulate(scenario, solver_output=solver_output, keep_dense=spec.record != "none",
+        result = simulate(scenario, solver=solver, keep_dense=spec.record != "none",
                           **spec.simulate_options)
         if result.status == "interrupted":
             raise RunInterrupted(spec.run_id)
@@ -108,4 +86,4 @@ def run_here(todo, on_rows, solver_output=None) -> None:
         on_rows([run_one(spec, solver_output)])
 
 
-__all__ = ["run_one", "run_batch", "run_here", "ensure_solver", "RunInterrupted", "worker_name"]
+__all__ = ["run_one", "run_batch", "run_here", "RunInterrupted", "worker_name"]

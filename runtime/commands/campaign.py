@@ -297,7 +297,7 @@ def _build_solvers(todo) -> int:
     from mmgen.api import OutputError
     from mmgen.build import CompilerError
 
-    from mmgen.runtime.campaign.local import ensure_solver
+    from mmgen.runtime.solvers import load_solver
 
     shapes = {}
     for run in todo:
@@ -307,7 +307,7 @@ def _build_solvers(todo) -> int:
             continue
     for shape in shapes.values():
         try:
-            ensure_solver(shape)
+            load_solver(shape)
         except (OutputError, CompilerError, OSError) as exc:
             print(f"mmgen campaign: error: cannot build the solver of {shape.name}: {exc}", file=sys.stderr)
             return exits.ENVIRONMENT

@@ -73,7 +73,7 @@ def _shape_given(args) -> bool:
 def _controls_problems(scenario, solver_dir) -> list[str]:
     """What the compiled solver finds non-finite at x(0); a note instead when no solver can be had."""
     from mmgen.runtime.scenario.checks import solver_start_problems
-    from mmgen.runtime.run.simulate import load_solver
+    from mmgen.runtime.solvers import load_solver
 
     try:
         solver = load_solver(scenario.shape, solver_dir)

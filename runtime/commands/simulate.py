@@ -126,7 +126,7 @@ def _outputs(args, stem: str):
 def _solver(scenario, args):
     """(solver, None) or (None, exit status) after printing why it cannot be had."""
     from mmgen.build import CompilerError, OutputError
-    from mmgen.runtime.run.simulate import load_solver
+    from mmgen.runtime.solvers import load_solver
     from mmgen.shape import ShapeError
 
     try:
@@ -206,14 +206,14 @@ def _run(args, received, stage) -> int:
     try:
         if args.quiet:
             result = simulate(scenario, method=args.method, scipy_method=args.scipy_method,
-                              progress=received.running(), solver_output=args.solver_dir,
+                              progress=received.running(), solver=solver,
                               max_step=args.max_step or 0.0)
         else:
             from mmgen.runtime.base.progress import progress_bar
 
             with progress_bar(scenario.settings.end_time, f"t / {scenario.settings.end_time:g}") as bar:
                 result = simulate(scenario, method=args.method, scipy_method=args.scipy_method,
-                                  progress=received.running(bar), solver_output=args.solver_dir,
+                                  progress=received.running(bar), solver=solver,
                                   max_step=args.max_step or 0.0)
     except SimulationError as exc:
         _error(str(exc))

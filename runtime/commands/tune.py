@@ -292,7 +292,8 @@ def run(args) -> int:
 
 def _run_scenario(args, source, output, report, journal) -> int:
     from mmgen.runtime.scenario import ScenarioError
-    from mmgen.runtime.run.simulate import load_solver, simulate
+    from mmgen.runtime.run.simulate import simulate
+    from mmgen.runtime.solvers import load_solver
 
     from mmgen.runtime.tuning.evaluate import evaluate_all
     from mmgen.runtime.tuning.objective import reference_clearances, run_cost

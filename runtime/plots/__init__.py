@@ -623,7 +623,7 @@ def plot_overview(result, path: Path, dpi: float | None = None, solver_dir=None)
     below, both on log scales (values <= 0, outside the domain, as red marks at the bottom), so every
     robot's effort and margins read side by side.  The per-robot clearances come from the compiled
     solver of the shape (``solver_dir``: its folder, as for simulate)."""
-    from mmgen.runtime.run.simulate import load_solver
+    from mmgen.runtime.solvers import load_solver
 
     shape = result.scenario.shape
     line = timeline(result)

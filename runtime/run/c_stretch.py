@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from mmgen.layout import AVOIDANCE_FAMILIES, parameter_layout
+from mmgen.layout import AVOIDANCE_FAMILIES
 from mmgen.shape import Shape
 
 from mmgen.runtime.run.integration import LYAPUNOV_RTOL, Run, SimulationError, extrema_size, notify
@@ -228,10 +228,11 @@ class CIntegrator:
                                extrema_time.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
                                extrema_index.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
         ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
-        earlier = _Stretches(shape, p)
+        earlier = _Stretches(shape)
         t0 = 0.0
         while True:
-            on_waypoint = earlier.on_waypoint(p)       # robots whose target in force is not theirs
+            # robots whose target in force is a waypoint: the planner alone knows the real targets
+            on_waypoint = detours.on_waypoint() if detours is not None else np.zeros(shape.N, bool)
             code = self._start(ctypes.byref(settings), ctypes.byref(status), t0, ptr(x), ptr(p), ptr(work))
             if code == self.code["bad_settings"]:
                 raise SimulationError("the integrator rejected the run settings (end_time, output_interval, "
@@ -334,21 +335,14 @@ class _Stretches:
     whenever a target changes): their counters, L at the very start, the largest rise, their
     extrema, and the arrival times of robots that stayed arrived across a start."""
 
-    def __init__(self, shape: Shape, p):
+    def __init__(self, shape: Shape):
         self.shape = shape
-        target = parameter_layout(shape)["target"]
-        self.target = slice(target.offset, target.offset + target.size)
-        self.targets = np.array(p[self.target], float).reshape(shape.N, 2)
         self.stretches = 0
         self.counts = {name: 0 for name in _COUNTERS}
         self.lyapunov_start = math.nan
         self.largest_rise = -math.inf
         self.extrema = None
         self.arrival = np.full(shape.N, np.nan)     # arrived since before the last start, and when
-
-    def on_waypoint(self, p) -> np.ndarray:
-        """Per robot: its target in p is not its own (a detour)."""
-        return (np.asarray(p[self.target]).reshape(self.shape.N, 2) != self.targets).any(axis=1)
 
     def add(self, status, on_waypoint, value, time, index):
         if not self.stretches:

@@ -129,6 +129,10 @@ class DetourPlanner:
         self.taken = [0] * shape.N
         self.records: list[dict] = []
 
+    def on_waypoint(self) -> np.ndarray:
+        """Per robot: on a detour now, its target in force a waypoint rather than its own."""
+        return np.array([i in self.active for i in range(self.shape.N)], bool)
+
     # ---------------------------------------------------------- between chunks
 
     def after_chunk(self, t: float, x, p) -> bool:

@@ -30,10 +30,7 @@ and CSV.
 from __future__ import annotations
 
 import math
-import os
-import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -47,9 +44,9 @@ from mmgen.runtime.run.integration import LYAPUNOV_RTOL, STALL_FRACTION, Run, Si
 from mmgen.runtime.result import (FAMILY_NAMES, STATUS_WORDS, STATUSES, RunAccount, SimulationResult, describe_avoidance,
                      load_result, state_component_name)
 from mmgen.runtime.run.scipy_stretch import SCIPY_METHODS, ScipyIntegrator
+from mmgen.runtime.solvers import load_solver
 
-__all__ = ["simulate", "SimulationResult", "RunAccount", "STATUS_WORDS", "load_result", "SimulationError", "load_solver",
-           "default_solver_dir", "STATUSES", "FAMILY_NAMES", "SCIPY_METHODS", "CIntegrator", "ScipyIntegrator"]
+__all__ = ["simulate", "SimulationError", "SCIPY_METHODS"]
 
 # Stalled, in words that are true.  At the time limit, a robot that has not
 # arrived has stalled when over the last STALL_WINDOW of the simulated time
@@ -66,38 +63,6 @@ __all__ = ["simulate", "SimulationResult", "RunAccount", "STATUS_WORDS", "load_r
 STALL_WINDOW = 0.1
 STALL_MIN_WINDOW = 1.0
 LOCAL_MINIMUM_GRADIENT = 1e-3
-
-
-# ------------------------------------------------------------ the solver
-
-def default_solver_dir() -> Path:
-    """Where compiled solvers are cached: $MMGEN_CACHE_DIR, else the user's cache folder."""
-    if os.environ.get("MMGEN_CACHE_DIR"):
-        return Path(os.environ["MMGEN_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "mmgen" / "solvers"
-
-
-_SOLVERS: dict = {}
-# Threads asking for one solver at once (Dask workers, optuna's n_jobs) build
-# and load it once, under that solver's lock; the Solver itself is safe to
-# share (per-thread work arrays).
-_SOLVER_LOCKS: dict = {}
-_SOLVER_LOCKS_LOCK = threading.Lock()
-
-
-def load_solver(shape: Shape, solver_output=None):
-    """The compiled solver of ``shape`` (generated into the cache folder once)."""
-    import mmgen
-
-    directory = Path(solver_output) if solver_output is not None else default_solver_dir()
-    key = (shape.as_tuple(), str(directory.resolve()))
-    with _SOLVER_LOCKS_LOCK:
-        lock = _SOLVER_LOCKS.setdefault(key, threading.Lock())
-    with lock:
-        if key not in _SOLVERS:
-            _SOLVERS[key] = mmgen.solver(*shape.as_tuple(), output=directory)
-        return _SOLVERS[key]
 
 
 def _check_settings(scenario):
@@ -293,13 +258,15 @@ def _build_result(scenario, run: Run, method: str, wall_time: float, solver) -> 
 # ------------------------------------------------------------ entry point
 
 def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=None, solver_output=None,
-             *, lyapunov_rtol: float = LYAPUNOV_RTOL, max_step: float = 0.0,
+             *, solver=None, lyapunov_rtol: float = LYAPUNOV_RTOL, max_step: float = 0.0,
              chunk_steps: int = CHUNK_STEPS, keep_dense: bool = True) -> SimulationResult:
     """Integrate ``scenario`` from its initial state; see the module docstring.
 
     ``progress``: an object with ``.update(t)`` (e.g. mmgen.runtime.base.progress's
     bar over the end time) or a callable taking t.  ``solver_output``: folder of
-    the compiled solvers (default :func:`default_solver_dir`).  ``max_step``
+    the compiled solvers (default :func:`mmgen.runtime.solvers.default_solver_dir`);
+    ``solver``: the shape's loaded solver, for a caller that already has it
+    (a command that loaded it to report a build failure in its own words).  ``max_step``
     bounds the step size (0: none).  ``keep_dense``: keep every step's dense
     output (C path), so that ``result.solution()`` evaluates the solution at
     any time.  Ctrl-C returns the run so far with status "interrupted".
@@ -317,7 +284,8 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
     # integrator keeps the run so far); after the loop it waits for the account
     with ctrl_c_between_steps() as received:
         started = time.perf_counter()
-        solver = load_solver(shape, solver_output)
+        if solver is None:
+            solver = load_solver(shape, solver_output)
         setup = time.perf_counter() - started
         if received is not None:
             progress = received.running(progress)

@@ -111,7 +111,7 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
     from mmgen.runtime.campaign import CampaignError, Store, read_campaign
     from mmgen.fileio import atomic_write_text
 
-    from mmgen.runtime.run.simulate import load_solver
+    from mmgen.runtime.solvers import load_solver
 
     from mmgen.runtime.tuning.evaluate import evaluate_all
     from mmgen.runtime.commands.tune import EXIT_INTERRUPTED, _Printer, _command, _fail, open_evaluator, prepare_report, step_cap
