@@ -86,7 +86,7 @@ TRACED_FILES = sorted({TRACED_AS.get(f, f) for f in TARGETS.values()})
 POOL = ["test_oracle.py", "test_derivative.py", "test_verify.py", "test_printed_terms.py", "test_scenario.py",
         "test_scenario_rules.py", "test_result_roundtrip.py", "test_integrator_rules.py", "test_integrator_search.py",
         "test_integrator_steps.py", "test_simulate.py", "test_plots.py",
-        "test_generator.py", "test_runtime_layout.py", "test_nonfinite.py", "test_shape_bounds.py",
+        "test_generator.py", "test_run_settings.py", "test_nonfinite.py", "test_shape_bounds.py",
         "test_hardening_runtime.py", "test_embedding.py", "test_paper_scenario.py", "test_library_checks.py",
         "test_progress.py", "test_solver_threads.py", "test_build_cache.py", "test_detours.py"]
 # a test that sends Ctrl-C after a fixed sleep: on a loaded machine it fails with no mutant at all
