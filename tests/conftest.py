@@ -2,13 +2,12 @@
 from __future__ import annotations
 
 import os
-import subprocess
+import signal
 from pathlib import Path
 
 import pytest
 from hypothesis import settings as hypothesis_settings
 
-REPO = Path(__file__).resolve().parent.parent
 
 # A suite that passed passes again: the property tests draw the same examples on every run
 # (derandomize, so CI cannot fail on a draw no earlier run made); HYPOTHESIS_PROFILE=explore
@@ -16,6 +15,15 @@ REPO = Path(__file__).resolve().parent.parent
 hypothesis_settings.register_profile("reproducible", derandomize=True)
 hypothesis_settings.register_profile("explore", derandomize=False)
 hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "reproducible"))
+
+
+@pytest.fixture
+def sigint_default():
+    """Ctrl-C at Python's default, as in a terminal (pytest started by `cmd &` has it ignored), and back
+    to what it was afterwards."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
 
 
 @pytest.fixture(scope="session")
@@ -38,11 +46,3 @@ def make_solver(solver_dir):
         return cache[key]
 
     return make
-
-
-def run_mmgen(*args, cwd=None, timeout=600):
-    """Run the installed `mmgen` command as a user would (a subprocess)."""
-    from processes import mmgen_command
-
-    env = dict(os.environ)
-    return subprocess.run(mmgen_command(*args), cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)

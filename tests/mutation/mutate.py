@@ -83,16 +83,18 @@ TRACED_FILES = sorted({TRACED_AS.get(f, f) for f in TARGETS.values()})
 # The test files traced (the suite less: test_generated.py compares generated/ byte for byte and would kill every
 # change to the model or the templates without saying anything about behaviour; the campaign, tuning and README
 # tests run whole campaigns and the README's programs, minutes each, through the same simulate and result code).
-POOL = ["test_oracle.py", "test_derivative.py", "test_verify.py", "test_printed_terms.py", "test_scenario.py",
-        "test_scenario_rules.py", "test_result_roundtrip.py", "test_integrator_rules.py", "test_integrator_search.py",
+# Named by file name: tests/ mirrors the packages in folders, and located() finds a name in them (an
+# older, flat tests folder given as --tests-before is found the same way).
+POOL = ["test_oracle.py", "test_derivative.py", "test_verify.py", "test_printed_terms.py", "test_toml_format.py",
+        "test_checks.py", "test_result_roundtrip.py", "test_integrator_rules.py", "test_integrator_search.py",
         "test_integrator_steps.py", "test_simulate.py", "test_plots.py",
-        "test_generator.py", "test_run_settings.py", "test_nonfinite.py", "test_shape_bounds.py",
-        "test_hardening_runtime.py", "test_embedding.py", "test_paper_scenario.py", "test_library_checks.py",
+        "test_generator.py", "test_data.py", "test_nonfinite.py", "test_shape_bounds.py",
+        "test_hostile_input.py", "test_embedding.py", "test_paper_scenario.py", "test_library_checks.py",
         "test_progress.py", "test_solver_threads.py", "test_build_cache.py", "test_detours.py"]
 # a test that sends Ctrl-C after a fixed sleep: on a loaded machine it fails with no mutant at all
 DESELECT = ["test_simulate.py::test_command_ctrl_c_writes_the_run_so_far",
             # it sends SIGTERM to its own process; under the tracer it fails and ends the pytest session
-            "test_hardening_runtime.py::test_stop_on_signals_raises_terminated_for_sigterm_and_records_the_rest"]
+            "test_hostile_input.py::test_stop_on_signals_raises_terminated_for_sigterm_and_records_the_rest"]
 # seconds a pytest run takes before its first test (interpreter, sympy, casadi, collection), added to each timeout
 STARTUP = 30.0
 
@@ -382,13 +384,24 @@ def _combine_trace(scratch: Path, pkg: Path, tests_dir: Path, record: dict, trac
     return {"tests": tests, "shared_seconds": shared_seconds}
 
 
+def located(tests_dir: Path, name: str) -> str:
+    """``name`` (a test file's name, perhaps with ``::test``) as a path relative to tests_dir, found in its
+    folders; unchanged when no file of that name is there."""
+    filename, sep, rest = name.partition("::")
+    found = sorted(tests_dir.rglob(filename)) if not Path(filename).parent.parts else []
+    found = [f for f in found if "mutation" not in f.relative_to(tests_dir).parts]
+    return (found[0].relative_to(tests_dir).as_posix() if found else filename) + sep + rest
+
+
 def trace(pkg: Path, tests_dir: Path, scratch: Path, cache: Path, label: str, pool=POOL) -> Trace:
     """The pool run once, cleanly, recording per test the lines of every traced file (cached by content)."""
     traced = {relative: target_path(pkg, relative) for relative in TRACED_FILES}
     # what the run depends on: the package, the pool's test files and the helpers beside them (conftest, oracle)
+    pool = [located(tests_dir, name) for name in pool]
     pooled = {name.split("::")[0] for name in pool}
     key = _digest([p for p in pkg.rglob("*") if p.is_file()]
-                  + [p for p in tests_dir.glob("*.py") if p.name in pooled or not p.name.startswith("test_")]
+                  + [p for p in sorted(tests_dir.rglob("*.py")) if "mutation" not in p.relative_to(tests_dir).parts
+                     and (p.relative_to(tests_dir).as_posix() in pooled or not p.name.startswith("test_"))]
                   + [Path(__file__).with_name("tracer.py"), Path(__file__).parent / "trace_site" / "sitecustomize.py"])
     key += "-" + hashlib.sha256(" ".join(pool).encode()).hexdigest()[:8]
     stored = cache / f"trace-{label}-{key}.json"
@@ -415,7 +428,7 @@ def trace(pkg: Path, tests_dir: Path, scratch: Path, cache: Path, label: str, po
     for k, (filename, names) in enumerate(groups.items()):
         env["MMGEN_TRACE_MAP"] = str(work / f"map-{k}.json")
         env["MMGEN_TRACE_TAG"] = str(k)
-        args = _pytest(tests_dir, scratch) + ["-p", "tracer"] + names + [f"--deselect={d}" for d in DESELECT]
+        args = _pytest(tests_dir, scratch) + ["-p", "tracer"] + names + [f"--deselect={located(tests_dir, d)}" for d in DESELECT]
         proc = subprocess.run(args, cwd=tests_dir, env=env, capture_output=True, text=True)
         if not Path(env["MMGEN_TRACE_MAP"]).exists():
             raise SystemExit(f"{label}: the trace run of {filename} left no map (pytest exit {proc.returncode}):\n"
@@ -510,7 +523,7 @@ def _pytest(tests_dir: Path, scratch: Path) -> list:
 def run_selection(pkg: Path, tests_dir: Path, selection, timeout: float, scratch: Path):
     """Run pytest -x over ``selection`` (node ids or files of tests_dir): (status, seconds, first failing test)."""
     args = _pytest(tests_dir, scratch) + ["-x"]
-    args += [s if s.startswith("-") or "::" in s else str(tests_dir / s) for s in selection]
+    args += [s if s.startswith("-") else str(tests_dir / located(tests_dir, s)) for s in selection]
     started = time.perf_counter()
     try:
         proc = subprocess.run(args, cwd=tests_dir, env=_environment(pkg, tests_dir, scratch), capture_output=True,

@@ -23,7 +23,7 @@ from mutate import REPO, run_selection, shadow_package  # noqa: E402
 from planted import planted  # noqa: E402
 
 MODEL = ["test_oracle.py", "test_derivative.py", "test_embedding.py"]
-RULES = ["test_scenario.py", "test_scenario_rules.py"]
+RULES = ["test_toml_format.py", "test_checks.py"]
 RUNS = ["test_simulate.py", "test_integrator_rules.py", "test_result_roundtrip.py"]
 
 # name: (file, old text, new text, selection)

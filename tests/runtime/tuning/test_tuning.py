@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import run_mmgen
-from processes import complete_lines, start, wait_until
+from support import run_mmgen
+from support import complete_lines, start, wait_until
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 from mmgen.runtime.scenario.random import random_scenario

@@ -126,7 +126,7 @@ def test_underdamped_exact_form_collapses_at_the_first_arrival(solver_dir):
 def test_reported_extrema_are_those_of_a_brute_force_evaluation_of_the_solution(paper_run, make_solver):
     """The closest approaches and peaks the summary prints, against the saved solution evaluated every 1e-3
     (and every 1e-5 near each extremum) with the compiled model; the 0.1 samples are far off."""
-    from test_simulate import account_by_brute_force, assert_account_matches
+    from support import account_by_brute_force, assert_account_matches
 
     scenario, result = paper_run
     assert_account_matches(result.account, account_by_brute_force(result, make_solver(4, 3, 7, 7)))

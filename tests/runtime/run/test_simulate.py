@@ -24,7 +24,7 @@ from mmgen.runtime.run import simulate as sim
 from mmgen.sampling import random_problem
 
 import oracle
-from conftest import run_mmgen
+from support import SEARCH_SLACK, account_by_brute_force, assert_account_matches, run_mmgen, run_settings, stuck_scenario, write_toml
 
 SMALL = (2, 2, 1, 1)
 RunAccountArrays = sim.RunAccount.ARRAYS
@@ -33,15 +33,6 @@ RunAccountArrays = sim.RunAccount.ARRAYS
 # with the paper's exact L the limit barrier fades as F_2 -> 0 (measured:
 # plain RK45 accepts a state beyond the limit at t ~ 2.095).
 CROSSING = ((2, 3, 1, 1), 0)
-
-
-def run_settings(**values):
-    from mmgen.runtime.scenario import RunSettings
-
-    defaults = dict(end_time=40.0, rtol=1e-6, atol=1e-9, output_interval=0.1, arrival_speed=0.02,
-                    min_step=1e-10, max_steps=200000)
-    defaults.update(values)
-    return RunSettings(**defaults)
 
 
 def make_scenario(shape_tuple, seed, radius=0.2, **settings):
@@ -211,29 +202,6 @@ def test_initial_state_outside_the_domain_is_reported(solver_dir):
         assert len(result.t) == 1
 
 
-def stuck_scenario():
-    """One 1-link robot on the axis through an ellipse and its target behind it.
-
-    By symmetry it never leaves the axis, so it stops in front of the ellipse:
-    a local minimum of L.  (The rod lies on the axis behind the start, keeping the symmetry.)
-    """
-    from mmgen.runtime.scenario import Scenario
-
-    shape = mmgen.Shape(1, 1, 1, 1)
-    layout = parameter_layout(shape)
-    p = np.zeros(layout.size)
-    values = {"eta": [20, 10], "link_length": [0.8, 0.5], "platform_width": 0.5, "clearance": [0.05, 0.05, 0.05],
-              "vmax": 1.0, "phi_max": 0.7, "wmax": [1.0], "target": [17, 5], "ellipse": [10, 5, 1.5, 1.5, 0],
-              "rod": [1, 5, 2, 5], "sigma": 0.05, "phi": 0.05,
-              "alpha": 0.05, "gamma": 1.0, "beta": 0.05, "xi": 0.05, "delta": 1.5}
-    for name, value in values.items():
-        f = layout[name]
-        p[f.offset:f.offset + f.size] = value
-    x0 = np.array([4.0, 5.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    return Scenario(name="stuck", description="symmetric trap", shape=shape, parameters=p, initial_state=x0,
-                    target_radius=np.array([0.2]), settings=run_settings(end_time=80.0))
-
-
 def test_a_robot_in_a_local_minimum_is_reported_as_stalled(solver_dir):
     scenario = stuck_scenario()
     result = sim.simulate(scenario, "c", solver_output=solver_dir)
@@ -398,12 +366,6 @@ def test_summary_names_arrivals_families_and_lyapunov(small):
 
 # ------------------------------------------------------------------ the command
 
-def write_toml(scenario, path):
-    from mmgen.runtime.scenario import scenario_to_toml
-
-    path.write_text(scenario_to_toml(scenario))
-    return path
-
 
 def test_command_runs_a_scenario_file_and_saves(solver_dir, tmp_path):
     scenario_file = write_toml(make_scenario(SMALL, seed=0), tmp_path / "small.toml")
@@ -463,7 +425,7 @@ def test_command_bad_scenario_lists_every_problem(tmp_path):
 def test_command_ctrl_c_writes_the_run_so_far(solver_dir, tmp_path):
     import signal
 
-    from processes import OnTerminal
+    from support import OnTerminal
 
     scenario_file = write_toml(stuck_scenario(), tmp_path / "stuck.toml")
     command = [sys.executable, "-m", "mmgen.runtime.commands", "simulate", str(scenario_file), "--method", "scipy",
@@ -486,16 +448,6 @@ def test_command_ctrl_c_writes_the_run_so_far(solver_dir, tmp_path):
 
 # A Ctrl-C after the integrator's last step: delivered for real (signal.raise_signal runs the
 # handler before it returns) at the points where the run is accounted, saved, reported.
-
-@pytest.fixture
-def sigint_default():
-    """Python's own Ctrl-C, as in a terminal (and back to what it was: the command leaves it ignored)."""
-    import signal
-
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    yield
-    signal.signal(signal.SIGINT, previous)
-
 
 def _ctrl_c_before(monkeypatch, owner, name):
     """Press Ctrl-C as ``owner.name`` starts (it then runs on)."""
@@ -604,68 +556,6 @@ def test_default_command_runs_the_paper_scenario_and_scipy_agrees(solver_dir, tm
 
 
 # ------------------------------------------------------------------ exact accounting
-
-def account_by_brute_force(result, solver, spacing=1e-3, fine=1e-5, halo=1.5e-3):
-    """What the account should say, by evaluating the saved solution (result.solution()) with the compiled
-    model on a grid of ``spacing`` over the run, then on a ``fine`` grid within ``halo`` of each coarse
-    extremum (a control spike narrower than the grid would otherwise be cut): per family the minimum and
-    its avoidance index; per robot the peak |u|, |speed| and |xdot_i|."""
-    shape = result.scenario.shape
-    p = np.asarray(result.scenario.parameters, float)
-    families = [f for f in avoidance_layout(shape) if f.size]
-    rs, ns = shape.robot_state_size, shape.n + 2
-    solution = result.solution()
-    t0, t1 = result.steps["t"][0], result.steps["t"][-1]
-
-    def quantities(times):
-        """(values to minimise: family minima, -peaks per robot; the avoidance index of each family minimum)."""
-        values, where = [], []
-        for x in solution(times):
-            out = solver.evaluate(x, p)
-            avoidance = np.asarray(out["avoidance"])
-            k = [f.offset + int(np.argmin(avoidance[f.offset:f.offset + f.size])) for f in families]
-            rates = np.linalg.norm(np.asarray(out["xdot"]).reshape(shape.N, rs), axis=1)
-            speeds = np.abs(x.reshape(shape.N, rs)[:, rs - ns:]).max(axis=1)
-            controls = np.abs(np.asarray(out["controls"]).reshape(shape.N, ns)).max(axis=1)
-            values.append(np.concatenate([avoidance[k], -controls, -speeds, -rates]))
-            where.append(k)
-        return np.array(values), np.array(where)
-
-    grid = np.append(np.arange(t0, t1, spacing), t1)
-    values, where = quantities(grid)
-    columns = np.arange(values.shape[1])
-    best, best_where = values.min(axis=0), where[np.argmin(values[:, :len(families)], axis=0), range(len(families))]
-    for c, k in zip(columns, np.argmin(values, axis=0)):
-        fine_values, fine_where = quantities(np.clip(np.arange(grid[k] - halo, grid[k] + halo, fine), t0, t1))
-        j = int(np.argmin(fine_values[:, c]))
-        if fine_values[j, c] < best[c]:
-            best[c] = fine_values[j, c]
-            if c < len(families):
-                best_where[c] = fine_where[j, c]
-    n = len(families)
-    return ({f.name: (float(best[c]), int(best_where[c])) for c, f in enumerate(families)},
-            -best[n:n + shape.N], -best[n + shape.N:n + 2 * shape.N], -best[n + 2 * shape.N:])
-
-
-# how far above the true minimum the account may stay: an unsearched dip, EXTREMA_DEPTH times deeper
-# than the EXTREMA_GAIN the rule skips
-SEARCH_SLACK = 2.0 * 1e-4
-
-
-def assert_account_matches(account, brute, rel=1e-3):
-    families, controls, speeds, rates = brute
-    for family, e in account.family_minimum().items():
-        value, index = families[family]
-        # the account is a minimum over the same solution: above the brute force's by no more than
-        # the dips it does not search (shallower than EXTREMA_GAIN of the value, 1e-4) ...
-        assert e.value <= value + SEARCH_SLACK * abs(value), (family, e, value)
-        # ... and the brute force comes within 1e-3 of it, for the same pair
-        assert value - e.value <= rel * abs(e.value), (family, e, value)
-        assert index == e.index, (family, e, index)
-    for i in range(account.shape.N):
-        for peak, sampled in ((account.peak_control(i).value, controls[i]), (account.peak_speed(i).value, speeds[i]),
-                              (account.rate_peak[i], rates[i])):
-            assert sampled <= peak * (1 + SEARCH_SLACK) and peak - sampled <= rel * peak, (i, peak, sampled)
 
 
 @pytest.mark.parametrize("shape_tuple,seed", [(SMALL, 0), ((3, 2, 2, 2), 1), ((2, 3, 2, 1), 5)])

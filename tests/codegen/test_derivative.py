@@ -14,13 +14,9 @@ import mmgen
 from mmgen import model, reference, sampling
 from mmgen.layout import parameter_layout, terms_layout
 from mmgen.mathops import FloatOps
+from support import relative
 
 SHAPES = [(1, 1, 0, 0), (2, 2, 1, 1), (3, 1, 2, 2), (4, 3, 7, 7)]
-
-
-def relative(a, b):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300)
 
 
 def dm(value):

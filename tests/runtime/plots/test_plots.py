@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 import mmgen
-from conftest import run_mmgen
+from support import run_mmgen
 from mmgen.layout import parameter_layout
 from mmgen.runtime import plots
 from mmgen.runtime.scenario import Scenario, random_scenario, scenario_to_toml

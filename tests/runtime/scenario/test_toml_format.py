@@ -21,7 +21,7 @@ from mmgen.runtime.scenario.paper import paper_scenario
 from mmgen.runtime.scenario import (RunSettings, Scenario, ScenarioError, load_scenario, random_scenario,
                                     scenario_from_toml, scenario_to_toml, validate)
 
-from conftest import run_mmgen
+from support import run_mmgen
 
 
 # ------------------------------------------------------------ a small valid document
@@ -143,7 +143,7 @@ def test_base_document_loads_with_the_values_written():
 
 def documented_run_defaults() -> dict:
     """The README's table of [run] keys: key -> default (None where it says none)."""
-    from conftest import REPO
+    from support import REPO
 
     lines = (REPO / "README.md").read_text(encoding="utf-8").splitlines()
     start = next(k for k, line in enumerate(lines) if line.startswith("| `[run]` key | default |"))

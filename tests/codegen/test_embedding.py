@@ -22,7 +22,7 @@ import mmgen
 from mmgen.runtime.scenario.params_file import ExportFormatError, parse_export
 from mmgen.sampling import inside_domain
 
-from conftest import REPO, run_mmgen
+from support import REPO, run_mmgen
 
 SOLVER = "mm_N4_n3_q7_z7"
 MACROS = SOLVER.upper()

@@ -250,7 +250,7 @@ def test_a_campaign_varies_detours_and_its_rows_count_them(tmp_path, solver_dir)
 
 
 def test_the_command_line_takes_detours_as_a_user_runs_it(tmp_path, solver_dir):
-    from conftest import run_mmgen
+    from support import run_mmgen
 
     path = tmp_path / "stalls.toml"
     path.write_text(scenario_to_toml(random_scenario(SHAPE, SEED)))
@@ -508,7 +508,7 @@ def test_the_admissible_waypoint_on_the_shorter_way_is_taken(solver_dir):
 
 def test_a_robot_at_rest_before_an_ellipse_gets_a_waypoint_beside_it(solver_dir):
     """stuck_scenario of test_simulate: one robot on the axis through an ellipse and its target."""
-    from test_simulate import stuck_scenario
+    from support import stuck_scenario
 
     scenario = stuck_scenario()
     at_rest = simulate(scenario.with_settings(end_time=200.0), solver_output=solver_dir)

@@ -19,7 +19,7 @@ from mmgen.emit import solver_work_size
 from mmgen.layout import avoidance_layout, parameter_layout
 from mmgen.shape import INDEX_LIMIT, MAX_LINKS
 
-from conftest import run_mmgen
+from support import run_mmgen
 
 
 class TooMuchWork(AssertionError):

@@ -22,7 +22,7 @@ from mmgen.build import FLAGS, find_compiler
 from mmgen.emit import solver_work_size
 from mmgen.layout import avoidance_layout, parameter_layout
 
-from conftest import REPO
+from support import REPO
 
 SOLVER = "mm_N4_n3_q7_z7"
 CHECKED_IN = REPO / "generated" / SOLVER

@@ -15,7 +15,7 @@ from mmgen import build, sampling
 from mmgen.emit import CodegenConfig, render
 from mmgen.layout import avoidance_layout, parameter_layout
 
-from conftest import run_mmgen
+from support import run_mmgen
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-c"]
 

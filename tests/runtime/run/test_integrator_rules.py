@@ -20,24 +20,11 @@ from scipy.integrate import solve_ivp
 
 import mmgen
 import oracle
+from support import one_arm, wall_case
 from mmgen.runtime.run import simulate as sim
 from mmgen.runtime.scenario import RunSettings, Scenario
 
 METHODS = ["c", "scipy"]
-
-
-def one_arm(x0, tol, end_time, target=(14.0, 11.0), alpha=0.05, xi_joint2=0.05):
-    """One 2-link robot in an empty 20 x 20 workspace."""
-    P = oracle.Problem(
-        N=1, n=2, eta=(20.0, 20.0), l=np.array([0.8, 0.5, 0.4]), b0=0.5, e=(0.05, 0.07, 0.03),
-        vmax=1.0, phimax=0.7, wmax=np.array([1.0, 2.0]), eps=0.0, target=np.array([target]),
-        ellipses=np.zeros((0, 5)), rods=np.zeros((0, 4)), alpha=np.full((1, 3, 4), alpha),
-        gamma=np.zeros((1, 3, 0)), sigma=np.zeros((1, 3, 0)), phi=np.zeros((1, 1, 3, 3)),
-        beta=np.full((1, 4), 0.05), xi=np.array([[xi_joint2, 0.05, 0.05]]), delta=np.full((1, 4), 1.0))
-    scenario = Scenario(name="one arm", description="rule test", shape=mmgen.Shape(1, 2, 0, 0),
-                        parameters=oracle.pack(P), initial_state=np.array(x0, float), target_radius=np.array([0.2]),
-                        settings=RunSettings(end_time=end_time, rtol=tol, atol=tol, output_interval=0.05))
-    return P, scenario
 
 
 def plain_run(solver, scenario, tol):
@@ -86,10 +73,6 @@ def test_a_step_carrying_a_joint_angle_through_zero_is_rejected(solver_dir, meth
 
 
 # ------------------------------------------------------------------ leaving the domain, L rising
-
-def wall_case(tol):
-    """Platform backing into the left wall at 0.9 vmax, the target behind the wall, alpha = 1e-6."""
-    return one_arm([3.0, 8.0, math.pi, 0.4, 0.6, 0.9, 0.0, 0.0, 0.0], tol, 6.0, target=(-6.0, 8.0), alpha=1e-6)
 
 
 @pytest.mark.parametrize("tol", [1e-1, 1e-2])

@@ -16,7 +16,7 @@ from distributed import Client, LocalCluster  # noqa: E402
 from distributed.utils_test import cleanup, gen_cluster, loop, loop_in_thread  # noqa: E402,F401
 
 from mmgen.runtime.campaign import Store, campaign_from_toml, run_campaign, run_one  # noqa: E402
-from test_campaign import canonical, small_campaign  # noqa: E402
+from support import canonical, small_campaign  # noqa: E402
 
 PAPER_SIZED = textwrap.dedent("""\
     name = "paper-sized"
@@ -89,7 +89,7 @@ def test_a_killed_worker_loses_and_duplicates_no_row(tmp_path, solver_dir):
 
 
 def test_ctrl_c_keeps_the_rows_and_resume_finishes(tmp_path, solver_dir):
-    from processes import start, wait_until
+    from support import start, wait_until
 
     (tmp_path / "c.toml").write_text(PAPER_SIZED.replace("RUNS", "40"))
     out = tmp_path / "out"

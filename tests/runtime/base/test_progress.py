@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from mmgen.runtime.base.progress import progress_bar
-from processes import OnTerminal
+from support import OnTerminal
 
 # A child that moves a bar over simulated time 0..10: to 5, then to 10.  tqdm
 # redraws at most every `mininterval` seconds, so before each move the child

@@ -20,7 +20,7 @@ from mmgen.runtime.run import simulate as sim
 from mmgen.runtime.scenario import RunSettings, Scenario
 from mmgen.sampling import random_problem
 
-from test_integrator_rules import wall_case
+from support import wall_case
 
 
 def assert_same(saved, loaded, where="result"):

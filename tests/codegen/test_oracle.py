@@ -26,16 +26,12 @@ import numpy as np
 import pytest
 
 import oracle
+from support import relative
 
 SQ3 = math.sqrt(3.0)
 RANDOM_SHAPES = [(2, 2, 2, 2), (3, 3, 2, 3), (1, 1, 1, 1), (2, 1, 1, 2)]
 WEIGHT_FAMILIES = {"wall": "alpha", "ellipse": "gamma", "rod": "sigma", "robot_pair": "phi",
                    "speed": "beta", "joint": "xi"}
-
-
-def relative(a, b):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
 
 
 def solver_for(make_solver, P):

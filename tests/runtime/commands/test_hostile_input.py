@@ -34,7 +34,7 @@ from mmgen.runtime.commands.scenario import example_text
 from mmgen.runtime.base.signals import Terminated, signals_deferred, stop_on_signals
 from mmgen.runtime.scenario.toml_format import load_scenario, parse_scenario, scenario_from_toml, scenario_to_toml
 
-from conftest import run_mmgen
+from support import run_mmgen
 
 EXAMPLE = example_text()
 EXAMPLE_DATA = tomllib.loads(EXAMPLE)
@@ -401,14 +401,6 @@ def test_outputs_in_missing_folders_are_created_and_replaced(tmp_path, solver_di
 # to the own pid may be taken by another thread of the process and handled
 # later, which a sleep after it only guessed at).
 
-@pytest.fixture
-def sigint_default():
-    """Ctrl-C at Python's default, as in a terminal (pytest started by `cmd &` has it ignored)."""
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    yield
-    signal.signal(signal.SIGINT, previous)
-
-
 def test_signals_deferred_holds_a_signal_until_the_block_ends(sigint_default):
     done = []
     with pytest.raises(KeyboardInterrupt):
@@ -472,14 +464,14 @@ def test_a_sigterm_decides_the_exit_status_even_after_a_ctrl_c(sigint_default):
 
 
 def _stuck_file(tmp_path) -> Path:
-    from test_simulate import stuck_scenario, write_toml
+    from support import stuck_scenario, write_toml
 
     return write_toml(stuck_scenario(), tmp_path / "stuck.toml")
 
 
 def _start(tmp_path, solver_dir, output, **kwargs):
     """The stuck scenario's long run on a terminal, returned once its progress bar has moved."""
-    from processes import OnTerminal
+    from support import OnTerminal
 
     command = [sys.executable, "-m", "mmgen.runtime.commands", "simulate", str(_stuck_file(tmp_path)), "--method", "scipy",
                "--end-time", "20000", "--output", str(output), "--csv", str(tmp_path / "csv"),
@@ -518,7 +510,7 @@ def test_started_with_ctrl_c_ignored_the_run_keeps_ignoring_it_and_stops_on_sigt
     """`mmgen simulate ... &` in a script: the shell ignores SIGINT for it, and so does the command
     (as Python and the other mmgen commands do); `kill` still stops it with the run saved."""
     from mmgen.runtime.run.simulate import load_result
-    from processes import signal_ignored, sigint_ignored
+    from support import signal_ignored, sigint_ignored
 
     output = tmp_path / "background.npz"
     proc = _start(tmp_path, solver_dir, output, preexec_fn=sigint_ignored)
@@ -584,7 +576,7 @@ def test_plot_robot_creates_a_missing_folder(tmp_path, solver_dir):
 def test_the_license_is_mit_and_declared_the_current_way():
     import importlib.metadata
 
-    from conftest import REPO
+    from support import REPO
 
     project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
     assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import run_mmgen
+from support import run_mmgen
 
 SHAPE = (1, 1, 1, 0)
 NAME = "mm_N1_n1_q1_z0"
@@ -270,7 +270,7 @@ def test_a_killed_build_leaves_no_lock_behind(tmp_path):
     import fcntl
     import signal
 
-    from processes import wait_until
+    from support import wait_until
 
     output = tmp_path / "cache"
     compiling = tmp_path / "compiling"

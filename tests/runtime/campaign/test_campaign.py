@@ -8,7 +8,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from conftest import run_mmgen
+from support import canonical, run_mmgen, small_campaign
 from mmgen.runtime.campaign import (CampaignError, Store, campaign_from_toml, make_runs, run_campaign,
                                     untimed)
 from mmgen.runtime.campaign.report import wilson
@@ -17,31 +17,6 @@ from mmgen.runtime.scenario.random import random_scenario
 from mmgen.shape import Shape
 
 SMALL = Shape(1, 1, 1, 0)
-
-
-def small_campaign(seeds=4, extra="", end_time=20.0) -> str:
-    return textwrap.dedent(f"""\
-        name = "small"
-        seed = 7
-        [base]
-        random = {{ robots = 1, links = 1, ellipses = 1, rods = 0 }}
-        [vary]
-        seed = {{ range = [0, {seeds}] }}
-        limit_floor = [0.0, 0.5]
-        [run]
-        end_time = {end_time}
-        """) + extra
-
-
-def canonical(rows):
-    """Rows without timing, NaN made comparable, sorted by run id."""
-    def clean(value):
-        if isinstance(value, float) and math.isnan(value):
-            return "nan"
-        if isinstance(value, list):
-            return [clean(v) for v in value]
-        return value
-    return sorted(({k: clean(v) for k, v in untimed(r).items()} for r in rows), key=lambda r: r["run_id"])
 
 
 @pytest.fixture
@@ -349,7 +324,7 @@ def test_started_with_ctrl_c_ignored_it_stops_on_sigterm_with_143_and_the_rows_k
     import signal
     import subprocess
 
-    from processes import mmgen_command, signal_ignored, sigint_ignored, start, wait_until
+    from support import mmgen_command, signal_ignored, sigint_ignored, start, wait_until
 
     (tmp_path / "c.toml").write_text(small_campaign(100))
     out = tmp_path / "out"

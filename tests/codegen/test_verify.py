@@ -22,7 +22,7 @@ from mmgen import printed, sampling, verify
 from mmgen.layout import terms_layout
 from mmgen.mathops import FloatOps
 
-from conftest import run_mmgen
+from support import run_mmgen
 
 SMALL = (2, 2, 1, 1)
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, run_mmgen
+from support import REPO, run_mmgen
 
 SOLVER = "mm_N4_n3_q7_z7"
 CHECKED_IN = REPO / "generated" / SOLVER

@@ -13,7 +13,7 @@ from distributed import Client, LocalCluster, default_client  # noqa: E402
 
 from mmgen.runtime.campaign import Store, campaign_from_toml, resolve_client, run_campaign  # noqa: E402
 from mmgen.runtime.campaign.local import worker_name  # noqa: E402
-from test_campaign import canonical, small_campaign  # noqa: E402
+from support import canonical, small_campaign  # noqa: E402
 
 
 @pytest.fixture(scope="module")
