@@ -15,6 +15,7 @@ from importlib import resources
 import jinja2
 
 from . import __version__
+from . import integrator_interface
 from .backends import get_backend
 from .kernels import kernel_specs
 from .layout import avoidance_layout, parameter_layout, robot_state_layout, terms_layout
@@ -168,6 +169,7 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "avoidance_rows": _rows(avoidance),
         "robot_state_rows": _rows(robot_state_layout(shape)),
         "kernels": kernels,
+        "interface": integrator_interface,
         "total_operations": total_operations,
         "work_size": work_size,
         "layout_digest": hashlib.sha256(layout_text.encode()).hexdigest(),

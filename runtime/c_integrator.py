@@ -9,15 +9,19 @@ with end_time / output_interval up front.
 
 The library describes itself: the names of its return codes and rejection
 reasons come from ``<prefix>_integrator_outcome`` / ``_rejection``, and the
-sizes of its structs are checked against the declarations below on load.
+structs declared here from mmgen.integrator_interface (the description the
+header renders its structs from) are checked on load against where the
+library's compiler put every member (``<prefix>_integrator_field``).
 """
 from __future__ import annotations
 
 import ctypes
 import math
+from itertools import zip_longest
 
 import numpy as np
 
+from mmgen.integrator_interface import C_TYPES, STRUCTS
 from mmgen.layout import AVOIDANCE_FAMILIES, parameter_layout
 from mmgen.shape import Shape
 
@@ -34,39 +38,46 @@ ROW_FIELDS = ("t", "x", "controls", "lyapunov", "lyapunov_scale", "clearance")
 
 
 def _c_types(N: int):
-    double_p = ctypes.POINTER(ctypes.c_double)
+    """Settings, Status, Samples, Extrema as ctypes structures, from mmgen.integrator_interface (the
+    description the header's structs are rendered from)."""
+    structures = []
+    for struct in STRUCTS:
+        fields = []
+        for field in struct.fields():
+            name, pointer = C_TYPES[field.ctype]
+            ctype = getattr(ctypes, name)
+            ctype = ctypes.POINTER(ctype) if pointer else ctype
+            fields.append((field.name, ctype * field.count(N) if field.extent else ctype))
+        structures.append(type(struct.name.capitalize(), (ctypes.Structure,), {"_fields_": fields}))
+    return tuple(structures)
 
-    class Settings(ctypes.Structure):
-        _fields_ = [("end_time", ctypes.c_double), ("output_interval", ctypes.c_double),
-                    ("rtol", ctypes.c_double), ("atol", ctypes.c_double),
-                    ("min_step", ctypes.c_double), ("max_step", ctypes.c_double),
-                    ("initial_step", ctypes.c_double), ("lyapunov_rtol", ctypes.c_double),
-                    ("arrival_speed", ctypes.c_double), ("target_radius", ctypes.c_double * N),
-                    ("max_steps", ctypes.c_long)]
 
-    class Status(ctypes.Structure):
-        _fields_ = ([(name, ctypes.c_double) for name in
-                     ("t0", "t", "h", "last_step", "lyapunov", "lyapunov_scale", "lyapunov_start", "largest_rise",
-                      "error_memory", "last_sample_time")]
-                    + [(name, ctypes.c_long) for name in
-                       ("next_sample", "attempts", "accepted", "rejected", "rejected_error", "rejected_domain",
-                        "rejected_lyapunov", "evaluations", "located_evaluations", "searches",
-                        "samples_needed", "steps_needed")]
-                    + [("code", ctypes.c_int), ("last_rejection", ctypes.c_int),
-                       ("last_rejection_index", ctypes.c_int), ("previous_rejected", ctypes.c_int),
-                       ("last_rejection_value", ctypes.c_double),
-                       ("last_rejection_time", ctypes.c_double), ("last_rejection_step", ctypes.c_double),
-                       ("last_rejection_rise", ctypes.c_double), ("arrived", ctypes.c_int * N),
-                       ("arrival_time", ctypes.c_double * N)])
-
-    class Samples(ctypes.Structure):
-        _fields_ = [("capacity", ctypes.c_long), ("count", ctypes.c_long)] + [
-            (name, double_p) for name in ROW_FIELDS + ("dense",)]
-
-    class Extrema(ctypes.Structure):
-        _fields_ = [("value", double_p), ("time", double_p), ("index", ctypes.POINTER(ctypes.c_long))]
-
-    return Settings, Status, Samples, Extrema
+def _check_structs(lib, prefix: str, structs, library) -> None:
+    """Refuse a library whose structs differ from these declarations: every member's name, offset and
+    size as its compiler laid them out (<prefix>_integrator_field), and each struct's size."""
+    struct_size = getattr(lib, f"{prefix}_integrator_struct_size")
+    struct_size.restype, struct_size.argtypes = ctypes.c_long, [ctypes.c_int]
+    try:
+        member = getattr(lib, f"{prefix}_integrator_field")
+    except AttributeError:
+        raise RuntimeError(f"{library}: it does not describe its structs ({prefix}_integrator_field): the library "
+                           f"is from another mmgen version; regenerate it") from None
+    member.restype = ctypes.c_char_p
+    member.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_long)]
+    for which, struct in enumerate(structs):
+        if struct_size(which) != ctypes.sizeof(struct):
+            raise RuntimeError(f"{library}: its {struct.__name__} struct has {struct_size(which)} bytes, this "
+                               f"binding expects {ctypes.sizeof(struct)}: the library is from another mmgen "
+                               f"version; regenerate it")
+        offset, size, theirs = ctypes.c_long(), ctypes.c_long(), []
+        while (name := member(which, len(theirs), ctypes.byref(offset), ctypes.byref(size))) is not None:
+            theirs.append((name.decode(), offset.value, size.value))
+        ours = [(name, getattr(struct, name).offset, getattr(struct, name).size) for name, _ in struct._fields_]
+        if theirs != ours:
+            library_has, binding_has = next(pair for pair in zip_longest(theirs, ours) if pair[0] != pair[1])
+            raise RuntimeError(f"{library}: its {struct.__name__} struct differs from this binding's (member "
+                               f"name, offset, size: the library has {library_has}, the binding {binding_has}): "
+                               f"the library is from another mmgen version; regenerate it")
 
 
 def _names(function) -> dict:
@@ -141,13 +152,8 @@ class CIntegrator:
         prefix = solver.name
         lib = ctypes.CDLL(solver.library_path)
         self.Settings, self.Status, self.Samples, self.Extrema = _c_types(shape.N)
-        struct_size = getattr(lib, f"{prefix}_integrator_struct_size")
-        struct_size.restype, struct_size.argtypes = ctypes.c_long, [ctypes.c_int]
-        for which, struct in enumerate((self.Settings, self.Status, self.Samples, self.Extrema)):
-            if struct_size(which) != ctypes.sizeof(struct):
-                raise RuntimeError(f"{solver.library_path}: its {struct.__name__} struct has "
-                                   f"{struct_size(which)} bytes, this binding expects {ctypes.sizeof(struct)}: "
-                                   f"the library is from another mmgen version; regenerate it")
+        _check_structs(lib, prefix, (self.Settings, self.Status, self.Samples, self.Extrema),
+                       solver.library_path)
         self.outcomes = _names(getattr(lib, f"{prefix}_integrator_outcome"))
         self.rejections = _names(getattr(lib, f"{prefix}_integrator_rejection"))
         self.code = {name: code for code, name in self.outcomes.items()}

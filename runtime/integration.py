@@ -12,6 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# The extremum search of both paths takes its numbers from the description the C header's #defines are
+# rendered from (hermite_searches uses two; the others are here for callers that read them from this module).
+from mmgen.integrator_interface import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_DEPTH,  # noqa: F401
+                                        EXTREMA_EVALUATIONS, EXTREMA_GAIN, EXTREMA_SHALLOW, EXTREMA_TOLERANCE,
+                                        RATE_STEP)
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, robot_pairs
 from mmgen.shape import Shape
 
@@ -54,18 +59,6 @@ class Run:
     extrema_index: np.ndarray | None = None   # avoidance index of each robot-family minimum
     lyapunov_start: float = math.nan
     largest_rise: float = 0.0                 # max (L_b - L_a) / max(s_a, s_b) over accepted comparisons
-
-
-# The extremum search of both paths (the C values are in <prefix>_integrator.h,
-# and tests/test_simulate.py checks that these match them).
-EXTREMA_DEPTH = 2.0
-EXTREMA_GAIN = 1e-4
-EXTREMA_EVALUATIONS = 10
-EXTREMA_TOLERANCE = 1e-4
-EXTREMA_BRACKET = 0.15
-EXTREMA_SHALLOW = 1e-2
-RATE_STEP = 1e-6
-ARRIVAL_TOLERANCE = 1e-10
 
 
 def extrema_size(shape: Shape) -> int:

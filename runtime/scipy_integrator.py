@@ -15,11 +15,12 @@ import math
 import numpy as np
 
 from mmgen import model
+from mmgen.integrator_interface import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_EVALUATIONS, EXTREMA_SHALLOW,
+                                        EXTREMA_TOLERANCE, RATE_STEP)
 from mmgen.shape import Shape
 
-from .integration import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_EVALUATIONS, EXTREMA_SHALLOW, EXTREMA_TOLERANCE,
-                          LYAPUNOV_RTOL, RATE_STEP, Run, SimulationError, extrema_values, hermite_searches,
-                          joint_crossing, notify, robot_arrival, robot_family_groups)
+from .integration import (LYAPUNOV_RTOL, Run, SimulationError, extrema_values, hermite_searches, joint_crossing,
+                          notify, robot_arrival, robot_family_groups)
 from .result import family_minima
 
 SCIPY_METHODS = ("RK45", "DOP853", "RK23", "Radau", "BDF", "LSODA")

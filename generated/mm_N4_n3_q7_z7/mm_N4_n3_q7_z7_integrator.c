@@ -12,6 +12,7 @@
 #include "mm_N4_n3_q7_z7_integrator.h"
 
 #include <math.h>
+#include <stddef.h>
 
 enum { NX = MM_N4_N3_Q7_Z7_STATE_SIZE, NA = MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE, NR = 4,
        RS = 11, NS = 5, NJ = 5,
@@ -119,6 +120,90 @@ long mm_N4_n3_q7_z7_integrator_struct_size(int which)
     case 3: return (long)sizeof(mm_N4_n3_q7_z7_extrema);
     default: return -1;
     }
+}
+
+/* Every member of the four structs (mmgen.integrator_interface STRUCTS), where this compiler put it. */
+typedef struct {
+    const char *name;
+    long offset, size;
+} member;
+
+#define MEMBER(type, name) { #name, (long)offsetof(type, name), (long)sizeof(((type *)0)->name) }
+static const member settings_members[] = {
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, end_time),
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, output_interval),
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, rtol),
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, atol),
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, min_step),
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, max_step),
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, initial_step),
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, lyapunov_rtol),
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, arrival_speed),
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, target_radius),
+    MEMBER(mm_N4_n3_q7_z7_integrator_settings, max_steps),
+};
+static const member status_members[] = {
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, t0),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, t),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, h),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, last_step),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, lyapunov),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, lyapunov_scale),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, lyapunov_start),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, largest_rise),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, error_memory),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, last_sample_time),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, next_sample),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, attempts),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, accepted),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, rejected),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, rejected_error),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, rejected_domain),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, rejected_lyapunov),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, evaluations),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, located_evaluations),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, searches),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, samples_needed),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, steps_needed),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, code),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, last_rejection),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, last_rejection_index),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, previous_rejected),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, last_rejection_value),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, last_rejection_time),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, last_rejection_step),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, last_rejection_rise),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, arrived),
+    MEMBER(mm_N4_n3_q7_z7_integrator_status, arrival_time),
+};
+static const member samples_members[] = {
+    MEMBER(mm_N4_n3_q7_z7_samples, capacity),
+    MEMBER(mm_N4_n3_q7_z7_samples, count),
+    MEMBER(mm_N4_n3_q7_z7_samples, t),
+    MEMBER(mm_N4_n3_q7_z7_samples, x),
+    MEMBER(mm_N4_n3_q7_z7_samples, controls),
+    MEMBER(mm_N4_n3_q7_z7_samples, lyapunov),
+    MEMBER(mm_N4_n3_q7_z7_samples, lyapunov_scale),
+    MEMBER(mm_N4_n3_q7_z7_samples, clearance),
+    MEMBER(mm_N4_n3_q7_z7_samples, dense),
+};
+static const member extrema_members[] = {
+    MEMBER(mm_N4_n3_q7_z7_extrema, value),
+    MEMBER(mm_N4_n3_q7_z7_extrema, time),
+    MEMBER(mm_N4_n3_q7_z7_extrema, index),
+};
+#undef MEMBER
+
+const char *mm_N4_n3_q7_z7_integrator_field(int which, int k, long *offset, long *size)
+{
+    static const member *const members[] = { settings_members, status_members, samples_members, extrema_members };
+    static const int counts[] = { 11, 32, 9, 3 };
+    if (which < 0 || which >= (int)(sizeof counts / sizeof counts[0]) || k < 0 || k >= counts[which]) {
+        return NULL;
+    }
+    *offset = members[which][k].offset;
+    *size = members[which][k].size;
+    return members[which][k].name;
 }
 
 long mm_N4_n3_q7_z7_sample_capacity(const mm_N4_n3_q7_z7_integrator_settings *settings, double t0)

@@ -110,6 +110,8 @@
 #define MM_N4_N3_Q7_Z7_X_RATE (MM_N4_N3_Q7_Z7_X_SPEED + MM_N4_N3_Q7_Z7_CONTROL_SIZE)
 #define MM_N4_N3_Q7_Z7_EXTREMA_SIZE (MM_N4_N3_Q7_Z7_X_RATE + MM_N4_N3_Q7_Z7_ROBOTS)
 
+/* The extremum search and the arrival bisection (mmgen.integrator_interface
+ * CONSTANTS; the scipy path uses the same numbers). */
 /* A dip is searched for when, this many times deeper than its model predicts,
  * it would reach the running minimum. */
 #define MM_N4_N3_Q7_Z7_EXTREMA_DEPTH 2.0
@@ -120,8 +122,9 @@
 #define MM_N4_N3_Q7_Z7_EXTREMA_SHALLOW 1e-2
 /* Forward-difference step of the rates, as a fraction of the step size. */
 #define MM_N4_N3_Q7_Z7_RATE_STEP 1e-6
-/* Interpolant evaluations per Brent search, and its tolerance in step fractions. */
+/* Interpolant evaluations per Brent search, at most. */
 #define MM_N4_N3_Q7_Z7_EXTREMA_EVALUATIONS 10
+/* The Brent search's tolerance, in step fractions. */
 #define MM_N4_N3_Q7_Z7_EXTREMA_TOLERANCE 1e-4
 /* The search brackets the model's minimum by this many step fractions each side. */
 #define MM_N4_N3_Q7_Z7_EXTREMA_BRACKET 0.15
@@ -155,6 +158,9 @@ enum {
     MM_N4_N3_Q7_Z7_REJECT_LYAPUNOV = 4 /* L rose; index: the smallest avoidance value at the trial end */
 };
 
+/* The structs of the interface, from mmgen.integrator_interface STRUCTS (a binding
+ * builds its declarations from the same description; mm_N4_n3_q7_z7_integrator_field()
+ * says where the compiler put each member). */
 typedef struct {
     double end_time;           /* integrate up to this time */
     double output_interval;    /* sample spacing (> 0) */
@@ -164,7 +170,7 @@ typedef struct {
     double initial_step;       /* first step size to try; <= 0: chosen from the rhs */
     double lyapunov_rtol;      /* allowed rise of L per comparison, times its round-off scale */
     double arrival_speed;      /* speed tolerance of the arrival test */
-    double target_radius[4];  /* target disk radius rt_i per robot */
+    double target_radius[4];   /* target disk radius rt_i per robot */
     long max_steps;            /* step attempts (accepted + rejected) per run; <= 0: no limit */
 } mm_N4_n3_q7_z7_integrator_settings;
 
@@ -192,11 +198,11 @@ typedef struct {
     int last_rejection_index;  /* see the REJECT codes; -1 if none */
     int previous_rejected;     /* the latest attempt was rejected (the next step may not grow) */
     double last_rejection_value;  /* that avoidance value (REJECT_JOINT: th_m; REJECT_ERROR: scaled error) */
-    double last_rejection_time;   /* start time of the rejected step */
-    double last_rejection_step;   /* its size */
-    double last_rejection_rise;   /* REJECT_LYAPUNOV: the rise of L over the allowed rise */
-    int arrived[4];         /* robot i satisfies the arrival test at t */
-    double arrival_time[4]; /* when it last started to (located; valid if arrived) */
+    double last_rejection_time;  /* start time of the rejected step */
+    double last_rejection_step;  /* its size */
+    double last_rejection_rise;  /* REJECT_LYAPUNOV: the rise of L over the allowed rise */
+    int arrived[4];            /* robot i satisfies the arrival test at t */
+    double arrival_time[4];    /* when it last started to (located; valid if arrived) */
 } mm_N4_n3_q7_z7_integrator_status;
 
 /* Caller-owned output rows; count is advanced by the integrator. */
@@ -242,6 +248,11 @@ const char *mm_N4_n3_q7_z7_integrator_rejection(int reason);
 /* sizeof the settings (0), status (1), samples (2) and extrema (3) structs, so
  * that a binding can check its declarations; -1 otherwise. */
 long mm_N4_n3_q7_z7_integrator_struct_size(int which);
+
+/* Member k of struct `which` (numbered as above) in declaration order: its name,
+ * and its offset and size in bytes as this compiler laid it out; NULL past the
+ * last member (offset and size are then left alone). */
+const char *mm_N4_n3_q7_z7_integrator_field(int which, int k, long *offset, long *size);
 
 /* Checks the settings and the initial state and prepares the status.
  * Returns MM_N4_N3_Q7_Z7_RUNNING, MM_N4_N3_Q7_Z7_BAD_SETTINGS or MM_N4_N3_Q7_Z7_LEFT_DOMAIN (also stored in
