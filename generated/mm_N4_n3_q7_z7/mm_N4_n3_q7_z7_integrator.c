@@ -8,6 +8,13 @@
  * heuristic and the dense output of Hairer, Norsett and Wanner, "Solving
  * Ordinary Differential Equations I", Sec. II.4-II.6 (their DOPRI5), plus the
  * acceptance rules on the domain of L described in mm_N4_n3_q7_z7_integrator.h.
+ *
+ * In this order: the work layout and the method's coefficients; the small
+ * API functions; the checks a step must pass; the scratch, interpolant and
+ * row writers; the accounting of accepted steps (extrema and their searches,
+ * step rows, arrivals; templates/integrator_accounting.c.j2 of mmgen); and
+ * the stepping of mm_N4_n3_q7_z7_integrate, one static function per part of an
+ * attempt.
  */
 #include "mm_N4_n3_q7_z7_integrator.h"
 
@@ -301,34 +308,6 @@ static int evaluate_sample(const double *restrict xs, const double *restrict p,
     return outside;
 }
 
-/* The arrival test of robot i at state x (see the header). */
-static int robot_arrived(const mm_N4_n3_q7_z7_integrator_settings *settings, const double *restrict x,
-    const double *restrict p, int i)
-{
-    const double *robot = x + RS * i;
-    double dx = robot[0] - p[MM_N4_N3_Q7_Z7_P_TARGET + 2 * i];
-    double dy = robot[1] - p[MM_N4_N3_Q7_Z7_P_TARGET + 2 * i + 1];
-    double radius = settings->target_radius[i];
-    int r, now = dx * dx + dy * dy < radius * radius;
-    for (r = 0; r < NS && now; ++r) {
-        now = fabs(robot[RS - NS + r]) < settings->arrival_speed;
-    }
-    return now;
-}
-
-/* The arrival test of every robot at the start state; returns 1 when all have arrived. */
-static int start_arrival(const mm_N4_n3_q7_z7_integrator_settings *settings,
-    mm_N4_n3_q7_z7_integrator_status *status, const double *restrict x, const double *restrict p)
-{
-    int i, all = 1;
-    for (i = 0; i < NR; ++i) {
-        status->arrived[i] = robot_arrived(settings, x, p, i);
-        status->arrival_time[i] = status->t;
-        all = all && status->arrived[i];
-    }
-    return all;
-}
-
 static int finite_positive(double value)
 {
     return value > 0.0 && value < HUGE_VAL;
@@ -528,6 +507,136 @@ static void carve(double *work, scratch *w)
     w->solver = work + SCRATCH_SIZE;
 }
 
+/* The dense-output state at step fraction theta, components [from, to). */
+static void interpolate(double theta, double h, const double *restrict x, const scratch *w,
+    int from, int to, double *restrict out)
+{
+    const double *k1 = w->k[0], *k7 = w->k[6];
+    double theta1 = 1.0 - theta;
+    int j;
+    for (j = from; j < to; ++j) {
+        double ydiff = w->difference[j];
+        double bspl = h * k1[j] - ydiff;
+        out[j] = theta >= 1.0 ? w->end[j]
+            : x[j] + theta * (ydiff + theta1 * (bspl + theta * ((ydiff - h * k7[j] - bspl)
+                                                               + theta1 * w->dense[j])));
+    }
+}
+
+/* Writes one row; the caller has checked the room. */
+static void write_row(mm_N4_n3_q7_z7_samples *rows, double t, const double *restrict xs,
+    const double *restrict controls, double lyapunov, double scale,
+    const double *restrict clearance)
+{
+    long row = rows->count;
+    int j;
+    rows->t[row] = t;
+    for (j = 0; j < NX; ++j) {
+        rows->x[NX * row + j] = xs[j];
+    }
+    for (j = 0; j < NU; ++j) {
+        rows->controls[NU * row + j] = controls[j];
+    }
+    rows->lyapunov[row] = lyapunov;
+    if (rows->lyapunov_scale) {
+        rows->lyapunov_scale[row] = scale;
+    }
+    for (j = 0; j < NF; ++j) {
+        rows->clearance[NF * row + j] = clearance[j];
+    }
+    if (rows->dense) {
+        for (j = 0; j < 5 * NX; ++j) {
+            rows->dense[5 * NX * row + j] = NAN;
+        }
+    }
+    rows->count = row + 1;
+}
+
+/* The dense-output coefficients of the step [t, t + h] into the last row:
+ * x(t + s h) = r1 + s (r2 + (1 - s) (r3 + s (r4 + (1 - s) r5))). */
+static void write_dense(mm_N4_n3_q7_z7_samples *rows, double h, const double *restrict x, const scratch *w)
+{
+    double *out;
+    int j;
+    if (!rows->dense) {
+        return;
+    }
+    out = rows->dense + 5 * NX * (rows->count - 1);
+    for (j = 0; j < NX; ++j) {
+        double bspl = h * w->k[0][j] - w->difference[j];
+        out[j] = x[j];
+        out[NX + j] = w->difference[j];
+        out[2 * NX + j] = bspl;
+        out[3 * NX + j] = w->difference[j] - h * w->k[6][j] - bspl;
+        out[4 * NX + j] = w->dense[j];
+    }
+}
+
+/* Evaluates state xs at time t into a row of `rows` (if not NULL). */
+static void record_state(mm_N4_n3_q7_z7_samples *rows, double t, const double *restrict xs,
+    const double *restrict p, const scratch *w)
+{
+    double lyapunov, clearance[NF];
+    if (!rows) {
+        return;
+    }
+    mm_N4_n3_q7_z7_evaluate(xs, p, NULL, w->gradient, w->controls, NULL, &lyapunov, w->avoidance,
+                        w->solver);
+    family_minima(w->avoidance, clearance);
+    write_row(rows, t, xs, w->controls, lyapunov, roundoff_scale(lyapunov, xs, w->gradient), clearance);
+}
+
+/* Records the final state as a sample unless the last sample holds time t. */
+static void record_final(mm_N4_n3_q7_z7_integrator_status *status, const double *restrict x,
+    const double *restrict p, mm_N4_n3_q7_z7_samples *samples, const scratch *w)
+{
+    if (status->t <= status->last_sample_time) {
+        return;
+    }
+    record_state(samples, status->t, x, p, w);
+    status->last_sample_time = status->t;
+}
+
+static int finish(mm_N4_n3_q7_z7_integrator_status *status, int code, const double *restrict x,
+    const double *restrict p, mm_N4_n3_q7_z7_samples *samples, const scratch *w)
+{
+    record_final(status, x, p, samples, w);
+    status->code = code;
+    return status->code;
+}
+
+/* ------------------------------------------------------------------ accounting
+ * What the run reports, from the accepted steps (see the header): extrema
+ * with located minima, step rows and arrival times. */
+
+/* The arrival test of robot i at state x (see the header). */
+static int robot_arrived(const mm_N4_n3_q7_z7_integrator_settings *settings, const double *restrict x,
+    const double *restrict p, int i)
+{
+    const double *robot = x + RS * i;
+    double dx = robot[0] - p[MM_N4_N3_Q7_Z7_P_TARGET + 2 * i];
+    double dy = robot[1] - p[MM_N4_N3_Q7_Z7_P_TARGET + 2 * i + 1];
+    double radius = settings->target_radius[i];
+    int r, now = dx * dx + dy * dy < radius * radius;
+    for (r = 0; r < NS && now; ++r) {
+        now = fabs(robot[RS - NS + r]) < settings->arrival_speed;
+    }
+    return now;
+}
+
+/* The arrival test of every robot at the start state; returns 1 when all have arrived. */
+static int start_arrival(const mm_N4_n3_q7_z7_integrator_settings *settings,
+    mm_N4_n3_q7_z7_integrator_status *status, const double *restrict x, const double *restrict p)
+{
+    int i, all = 1;
+    for (i = 0; i < NR; ++i) {
+        status->arrived[i] = robot_arrived(settings, x, p, i);
+        status->arrival_time[i] = status->t;
+        all = all && status->arrived[i];
+    }
+    return all;
+}
+
 /* Lowers robot-family entry e of out to value a (avoidance index k); NaN counts as lowest. */
 static void lower_entry(double *restrict out, int e, double a, int k)
 {
@@ -627,104 +736,6 @@ static void clearance_from_values(const double *restrict values, double *restric
             }
         }
     }
-}
-
-/* The dense-output state at step fraction theta, components [from, to). */
-static void interpolate(double theta, double h, const double *restrict x, const scratch *w,
-    int from, int to, double *restrict out)
-{
-    const double *k1 = w->k[0], *k7 = w->k[6];
-    double theta1 = 1.0 - theta;
-    int j;
-    for (j = from; j < to; ++j) {
-        double ydiff = w->difference[j];
-        double bspl = h * k1[j] - ydiff;
-        out[j] = theta >= 1.0 ? w->end[j]
-            : x[j] + theta * (ydiff + theta1 * (bspl + theta * ((ydiff - h * k7[j] - bspl)
-                                                               + theta1 * w->dense[j])));
-    }
-}
-
-/* Writes one row; the caller has checked the room. */
-static void write_row(mm_N4_n3_q7_z7_samples *rows, double t, const double *restrict xs,
-    const double *restrict controls, double lyapunov, double scale,
-    const double *restrict clearance)
-{
-    long row = rows->count;
-    int j;
-    rows->t[row] = t;
-    for (j = 0; j < NX; ++j) {
-        rows->x[NX * row + j] = xs[j];
-    }
-    for (j = 0; j < NU; ++j) {
-        rows->controls[NU * row + j] = controls[j];
-    }
-    rows->lyapunov[row] = lyapunov;
-    if (rows->lyapunov_scale) {
-        rows->lyapunov_scale[row] = scale;
-    }
-    for (j = 0; j < NF; ++j) {
-        rows->clearance[NF * row + j] = clearance[j];
-    }
-    if (rows->dense) {
-        for (j = 0; j < 5 * NX; ++j) {
-            rows->dense[5 * NX * row + j] = NAN;
-        }
-    }
-    rows->count = row + 1;
-}
-
-/* The dense-output coefficients of the step [t, t + h] into the last row:
- * x(t + s h) = r1 + s (r2 + (1 - s) (r3 + s (r4 + (1 - s) r5))). */
-static void write_dense(mm_N4_n3_q7_z7_samples *rows, double h, const double *restrict x, const scratch *w)
-{
-    double *out;
-    int j;
-    if (!rows->dense) {
-        return;
-    }
-    out = rows->dense + 5 * NX * (rows->count - 1);
-    for (j = 0; j < NX; ++j) {
-        double bspl = h * w->k[0][j] - w->difference[j];
-        out[j] = x[j];
-        out[NX + j] = w->difference[j];
-        out[2 * NX + j] = bspl;
-        out[3 * NX + j] = w->difference[j] - h * w->k[6][j] - bspl;
-        out[4 * NX + j] = w->dense[j];
-    }
-}
-
-/* Evaluates state xs at time t into a row of `rows` (if not NULL). */
-static void record_state(mm_N4_n3_q7_z7_samples *rows, double t, const double *restrict xs,
-    const double *restrict p, const scratch *w)
-{
-    double lyapunov, clearance[NF];
-    if (!rows) {
-        return;
-    }
-    mm_N4_n3_q7_z7_evaluate(xs, p, NULL, w->gradient, w->controls, NULL, &lyapunov, w->avoidance,
-                        w->solver);
-    family_minima(w->avoidance, clearance);
-    write_row(rows, t, xs, w->controls, lyapunov, roundoff_scale(lyapunov, xs, w->gradient), clearance);
-}
-
-/* Records the final state as a sample unless the last sample holds time t. */
-static void record_final(mm_N4_n3_q7_z7_integrator_status *status, const double *restrict x,
-    const double *restrict p, mm_N4_n3_q7_z7_samples *samples, const scratch *w)
-{
-    if (status->t <= status->last_sample_time) {
-        return;
-    }
-    record_state(samples, status->t, x, p, w);
-    status->last_sample_time = status->t;
-}
-
-static int finish(mm_N4_n3_q7_z7_integrator_status *status, int code, const double *restrict x,
-    const double *restrict p, mm_N4_n3_q7_z7_samples *samples, const scratch *w)
-{
-    record_final(status, x, p, samples, w);
-    status->code = code;
-    return status->code;
 }
 
 /* Values of the extrema layout along the interpolant at theta: evaluates
@@ -990,337 +1001,61 @@ static double locate_arrival(const mm_N4_n3_q7_z7_integrator_settings *settings,
     return t + hi * h;
 }
 
-/* Grid samples the step [t, t_new] writes, plus the final one. */
-static long rows_for_step(const mm_N4_n3_q7_z7_integrator_settings *settings,
-    const mm_N4_n3_q7_z7_integrator_status *status, double t_new, long last_index)
+/* The accounting's values at the start of a call's first step, from the state x
+ * and its derivative (w->k[0]) with the controls and avoidance values the call's
+ * first evaluation left in w; and their rates, with the same difference step as
+ * at the end of the last step, so chunks do not matter. */
+static void account_call_start(const double *restrict x, const double *restrict p, const scratch *w,
+    mm_N4_n3_q7_z7_extrema *extrema, mm_N4_n3_q7_z7_integrator_status *status, int track)
 {
-    long last = (long)floor(t_new / settings->output_interval + 1e-9) - grid_base(settings, status->t0);
-    if (last > last_index) {
-        last = last_index;
-    }
-    return (last >= status->next_sample ? last - status->next_sample + 1 : 0) + 1;
-}
-
-int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
-    mm_N4_n3_q7_z7_integrator_status *status, double *restrict x, const double *restrict p,
-    long budget, mm_N4_n3_q7_z7_samples *samples, mm_N4_n3_q7_z7_samples *steps,
-    mm_N4_n3_q7_z7_extrema *extrema, double *restrict work)
-{
-    scratch w;
-    double **k = w.k;
-    const double end = settings->end_time;
-    const long last_index = last_grid_index(settings, status->t0);
-    const int track = extrema != NULL || steps != NULL;
-    double hmax = settings->max_step > 0.0 ? settings->max_step : HUGE_VAL;
-    long used = 0;
-    int i, j, s;
-
-    carve(work, &w);
-    if (status->code == MM_N4_N3_Q7_Z7_NEED_ROOM) {
-        status->code = MM_N4_N3_Q7_Z7_RUNNING;
-    }
-    if (status->code != MM_N4_N3_Q7_Z7_RUNNING) {
-        return status->code;
-    }
-    /* Room for the first call's initial sample and step row; later calls check it before each
-     * step (below).  Asking here on every call, for other counts than the step asks, would make a
-     * caller that provides exactly the rows asked for alternate between the two requests forever. */
-    if (status->next_sample == 0
-        && (samples->capacity - samples->count < 2 || (steps && steps->capacity - steps->count < 2))) {
-        status->samples_needed = 2;
-        status->steps_needed = 2;
-        status->code = MM_N4_N3_Q7_Z7_NEED_ROOM;
-        return status->code;
-    }
-    /* FSAL: the derivative at x is recomputed per call, so work is scratch. */
-    mm_N4_n3_q7_z7_evaluate(x, p, k[0], NULL, track ? w.controls : NULL, NULL, NULL,
-                        track ? w.avoidance : NULL, w.solver);
-    ++status->evaluations;
     if (track) {
-        fill_extrema_values(x, k[0], w.controls, w.avoidance, w.start_values);
+        fill_extrema_values(x, w->k[0], w->controls, w->avoidance, w->start_values);
     }
     if (extrema) {
-        /* the same difference step as at the end of the last step, so chunks do not matter */
-        extrema_rate(x, k[0], status->accepted ? status->last_step : status->h, w.start_values, p, &w,
-                     w.start_rate, status);
+        extrema_rate(x, w->k[0], status->accepted ? status->last_step : status->h, w->start_values, p, w,
+                     w->start_rate, status);
     }
-    if (status->next_sample == 0) {
-        record_final(status, x, p, samples, &w);
-        record_state(steps, status->t, x, p, &w);
-        if (extrema) {
-            for (j = 0; j < NE; ++j) {
-                extrema->value[j] = HUGE_VAL;
-            }
-            lower_extrema(extrema, w.start_values, status->t);
-        }
-        status->next_sample = 1;
-        if (start_arrival(settings, status, x, p)) {
-            return finish(status, MM_N4_N3_Q7_Z7_ARRIVED, x, p, samples, &w);
-        }
+}
+
+/* The run's extrema start at the values of its start state (taken at time t). */
+static void start_extrema(mm_N4_n3_q7_z7_extrema *extrema, const double *restrict values, double t)
+{
+    int j;
+    for (j = 0; j < NE; ++j) {
+        extrema->value[j] = HUGE_VAL;
     }
+    lower_extrema(extrema, values, t);
+}
 
-    while (budget <= 0 || used < budget) {
-        double h = status->h < hmax ? status->h : hmax;
-        double t = status->t, t_new, err = 0.0, worst = -1.0, lyapunov_new = 0.0, scale_new = 0.0;
-        double l_prev = status->lyapunov, s_prev = status->lyapunov_scale, step_rise = -HUGE_VAL;
-        int last = 0, reason = MM_N4_N3_Q7_Z7_REJECT_NONE, index = -1, outside, crossing, all;
-        double value = 0.0, rise = 0.0;
-        long pending = 0, needed;
+/* The end of the accepted step [t_new - h, t_new] (w->end, with L and its scale)
+ * as a step row with the step's dense output; w->controls still holds the end's
+ * controls (stage 7). */
+static void write_step_row(mm_N4_n3_q7_z7_samples *steps, double t_new, double h, const double *restrict x,
+    const scratch *w, double lyapunov, double scale)
+{
+    double clearance[NF];
+    clearance_from_values(w->end_values, clearance);
+    write_row(steps, t_new, w->end, w->controls, lyapunov, scale, clearance);
+    write_dense(steps, h, x, w);
+}
 
-        if (t + 1.01 * h >= end) {
-            h = end - t;
-            last = 1;
+/* The arrival test of every robot at the end of the accepted step [t, t + h]
+ * (w->end); a robot that passes it for the first time gets the time it started
+ * to, located inside the step.  Returns 1 when every robot has arrived. */
+static int step_arrivals(const mm_N4_n3_q7_z7_integrator_settings *settings,
+    mm_N4_n3_q7_z7_integrator_status *status, double t, double h, const double *restrict x,
+    const double *restrict p, const scratch *w)
+{
+    int i, all = 1;
+    for (i = 0; i < NR; ++i) {
+        int now = robot_arrived(settings, w->end, p, i);
+        if (now && !status->arrived[i]) {
+            status->arrival_time[i] = locate_arrival(settings, t, h, x, p, w, i);
         }
-        t_new = last ? end : t + h;
-        needed = rows_for_step(settings, status, t_new, last_index);
-        if (samples->capacity - samples->count < needed
-            || (steps && steps->capacity - steps->count < 2 + MM_N4_N3_Q7_Z7_LOCATED_ROWS)) {
-            status->samples_needed = needed;
-            status->steps_needed = 2 + MM_N4_N3_Q7_Z7_LOCATED_ROWS;
-            status->code = MM_N4_N3_Q7_Z7_NEED_ROOM;
-            return status->code;
-        }
-        if (settings->max_steps > 0 && status->attempts >= settings->max_steps) {
-            return finish(status, MM_N4_N3_Q7_Z7_MAX_STEPS, x, p, samples, &w);
-        }
-        ++status->attempts;
-        ++used;
-
-        /* Stages 2..7; stage 7 is the end state (FSAL), evaluated with L and,
-         * for the extrema and the step rows, with the controls and avoidance. */
-        for (s = 2; s <= 7; ++s) {
-            double *target = s == 7 ? w.end : w.stage;
-            stage_state(s, h, x, k, target);
-            if (s == 7) {
-                outside = mm_N4_n3_q7_z7_evaluate(w.end, p, k[6], w.gradient, track ? w.controls : NULL,
-                                              NULL, &lyapunov_new, track ? w.avoidance : NULL, w.solver);
-                scale_new = roundoff_scale(lyapunov_new, w.end, w.gradient);
-                if (track) {
-                    fill_extrema_values(w.end, k[6], w.controls, w.avoidance, w.end_values);
-                }
-            } else {
-                outside = mm_N4_n3_q7_z7_rhs(target, p, k[s - 1], w.solver);
-            }
-            ++status->evaluations;
-            crossing = joint_crossing(x, target);
-            if (outside || crossing >= 0) {
-                if (outside) {
-                    mm_N4_n3_q7_z7_avoidance(target, p, w.avoidance, w.solver);
-                    reason = MM_N4_N3_Q7_Z7_REJECT_DOMAIN;
-                    index = smallest_index(w.avoidance, NA);
-                    value = w.avoidance[index];
-                } else {
-                    reason = MM_N4_N3_Q7_Z7_REJECT_JOINT;
-                    index = crossing;
-                    value = target[RS * ((crossing - MM_N4_N3_Q7_Z7_A_JOINT) / NJ) + 4
-                                   + ((crossing - MM_N4_N3_Q7_Z7_A_JOINT) % NJ) / 2];
-                }
-                break;
-            }
-        }
-
-        /* Local error estimate (RMS norm of the 5th minus the 4th order solution). */
-        if (reason == MM_N4_N3_Q7_Z7_REJECT_NONE) {
-            double *k1 = k[0], *k3 = k[2], *k4 = k[3], *k5 = k[4], *k6 = k[5], *k7 = k[6];
-            for (j = 0; j < NX; ++j) {
-                double a = fabs(x[j]), b = fabs(w.end[j]);
-                double sk = settings->atol + settings->rtol * (a > b ? a : b);
-                double e = h * (E1 * k1[j] + E3 * k3[j] + E4 * k4[j] + E5 * k5[j] + E6 * k6[j]
-                                + E7 * k7[j]) / sk;
-                err += e * e;
-                if (e * e > worst) {
-                    worst = e * e;
-                    index = j;
-                }
-            }
-            err = sqrt(err / NX);
-            if (!(err <= 1.0)) {
-                reason = MM_N4_N3_Q7_Z7_REJECT_ERROR;
-                value = err;
-            } else {
-                index = -1;
-            }
-        }
-
-        /* Samples inside the step from the dense output, each checked like a stage. */
-        if (reason == MM_N4_N3_Q7_Z7_REJECT_NONE) {
-            double *k1 = k[0], *k3 = k[2], *k4 = k[3], *k5 = k[4], *k6 = k[5], *k7 = k[6];
-            for (j = 0; j < NX; ++j) {
-                w.difference[j] = w.end[j] - x[j];
-                w.dense[j] = h * (D1 * k1[j] + D3 * k3[j] + D4 * k4[j] + D5 * k5[j] + D6 * k6[j]
-                                  + D7 * k7[j]);
-            }
-            while (status->next_sample + pending <= last_index) {
-                long row = samples->count + pending;
-                double ts = grid_time(settings, status->t0, status->next_sample + pending);
-                double lyapunov_s, scale_s;
-                double *xs;
-                if (ts > t_new) {
-                    break;
-                }
-                xs = samples->x + NX * row;
-                interpolate((ts - t) / h, h, x, &w, 0, NX, xs);
-                samples->t[row] = ts;
-                outside = evaluate_sample(xs, p, samples->controls + NU * row,
-                                          samples->clearance + MM_N4_N3_Q7_Z7_FAMILIES * row,
-                                          samples->lyapunov + row, &scale_s, w.gradient, w.avoidance,
-                                          w.solver);
-                ++status->evaluations;
-                crossing = joint_crossing(x, xs);
-                if (outside) {
-                    reason = MM_N4_N3_Q7_Z7_REJECT_DOMAIN;
-                    index = smallest_index(w.avoidance, NA);
-                    value = w.avoidance[index];
-                    break;
-                }
-                if (crossing >= 0) {
-                    reason = MM_N4_N3_Q7_Z7_REJECT_JOINT;
-                    index = crossing;
-                    value = xs[RS * ((crossing - MM_N4_N3_Q7_Z7_A_JOINT) / NJ) + 4
-                               + ((crossing - MM_N4_N3_Q7_Z7_A_JOINT) % NJ) / 2];
-                    break;
-                }
-                lyapunov_s = samples->lyapunov[row];
-                if (samples->lyapunov_scale) {
-                    samples->lyapunov_scale[row] = scale_s;
-                }
-                if (!lyapunov_ok(settings->lyapunov_rtol, l_prev, s_prev, lyapunov_s, scale_s)) {
-                    reason = MM_N4_N3_Q7_Z7_REJECT_LYAPUNOV;
-                    index = smallest_index(w.avoidance, NA);
-                    value = w.avoidance[index];
-                    rise = (lyapunov_s - l_prev) / (s_prev > scale_s ? s_prev : scale_s);
-                    break;
-                }
-                {
-                    double r = (lyapunov_s - l_prev) / (s_prev > scale_s ? s_prev : scale_s);
-                    step_rise = r > step_rise ? r : step_rise;
-                }
-                l_prev = lyapunov_s;
-                s_prev = scale_s;
-                ++pending;
-            }
-        }
-        if (reason == MM_N4_N3_Q7_Z7_REJECT_NONE
-            && !lyapunov_ok(settings->lyapunov_rtol, l_prev, s_prev, lyapunov_new, scale_new)) {
-            mm_N4_n3_q7_z7_avoidance(w.end, p, w.avoidance, w.solver);
-            reason = MM_N4_N3_Q7_Z7_REJECT_LYAPUNOV;
-            index = smallest_index(w.avoidance, NA);
-            value = w.avoidance[index];
-            rise = (lyapunov_new - l_prev) / (s_prev > scale_new ? s_prev : scale_new);
-        }
-
-        if (reason != MM_N4_N3_Q7_Z7_REJECT_NONE) {
-            double h_next;
-            ++status->rejected;
-            status->last_rejection = reason;
-            status->last_rejection_index = index;
-            status->last_rejection_value = value;
-            status->last_rejection_time = t;
-            status->last_rejection_step = h;
-            status->last_rejection_rise = rise;
-            if (reason == MM_N4_N3_Q7_Z7_REJECT_ERROR) {
-                double shrink = pow(err, EXPONENT) / SAFETY;
-                ++status->rejected_error;
-                h_next = h / (shrink < SHRINK_MAX && shrink == shrink ? shrink : SHRINK_MAX);
-            } else {
-                if (reason == MM_N4_N3_Q7_Z7_REJECT_LYAPUNOV) {
-                    ++status->rejected_lyapunov;
-                } else {
-                    ++status->rejected_domain;
-                }
-                h_next = h * DOMAIN_SHRINK;
-            }
-            status->previous_rejected = 1;
-            status->h = h_next;
-            if (h_next < settings->min_step) {
-                return finish(status, MM_N4_N3_Q7_Z7_STEP_COLLAPSE, x, p, samples, &w);
-            }
-            continue;
-        }
-
-        /* Accepted: the step's extrema, arrivals located inside it, its row. */
-        {
-            double r = (lyapunov_new - l_prev) / (s_prev > scale_new ? s_prev : scale_new);
-            step_rise = r > step_rise ? r : step_rise;
-            status->largest_rise = step_rise > status->largest_rise ? step_rise : status->largest_rise;
-        }
-        if (steps) {
-            /* w.controls still holds the end's controls (stage 7) */
-            double clearance[NF];
-            clearance_from_values(w.end_values, clearance);
-            write_row(steps, t_new, w.end, w.controls, lyapunov_new, scale_new, clearance);
-            write_dense(steps, h, x, &w);
-        }
-        if (extrema) {
-            extrema_rate(w.end, k[6], h, w.end_values, p, &w, w.end_rate, status);
-            account_step(t, h, x, p, &w, extrema, status, steps);
-        }
-        all = 1;
-        for (i = 0; i < NR; ++i) {
-            int now = robot_arrived(settings, w.end, p, i);
-            if (now && !status->arrived[i]) {
-                status->arrival_time[i] = locate_arrival(settings, t, h, x, p, &w, i);
-            }
-            status->arrived[i] = now;
-            all = all && now;
-        }
-
-        /* PI step-size control, then move to the end of the step. */
-        {
-            double fac11 = pow(err, EXPONENT);
-            double fac = fac11 / pow(status->error_memory, BETA) / SAFETY;
-            double h_next;
-            double *swap;
-            if (fac > SHRINK_MAX) {
-                fac = SHRINK_MAX;
-            }
-            if (fac < 1.0 / GROW_MAX) {
-                fac = 1.0 / GROW_MAX;
-            }
-            h_next = h / fac;
-            if (status->previous_rejected && h_next > h) {
-                h_next = h;
-            }
-            status->previous_rejected = 0;
-            status->error_memory = err > 1e-4 ? err : 1e-4;
-            status->h = h_next;
-            for (j = 0; j < NX; ++j) {
-                x[j] = w.end[j];
-            }
-            swap = k[0];
-            k[0] = k[6];
-            k[6] = swap;
-            if (track) {
-                swap = w.start_values;
-                w.start_values = w.end_values;
-                w.end_values = swap;
-                swap = w.start_rate;
-                w.start_rate = w.end_rate;
-                w.end_rate = swap;
-            }
-            status->t = t_new;
-            status->last_step = h;
-            status->lyapunov = lyapunov_new;
-            status->lyapunov_scale = scale_new;
-            status->next_sample += pending;
-            samples->count += pending;
-            if (pending > 0) {
-                status->last_sample_time = samples->t[samples->count - 1];
-            }
-            ++status->accepted;
-        }
-        if (all) {
-            return finish(status, MM_N4_N3_Q7_Z7_ARRIVED, x, p, samples, &w);
-        }
-        if (last) {
-            return finish(status, MM_N4_N3_Q7_Z7_END_TIME, x, p, samples, &w);
-        }
-        /* accepted steps can shrink below the floor too (errors just under tolerance) */
-        if (status->h < settings->min_step) {
-            return finish(status, MM_N4_N3_Q7_Z7_STEP_COLLAPSE, x, p, samples, &w);
-        }
+        status->arrived[i] = now;
+        all = all && now;
     }
-    return status->code;
+    return all;
 }
 
 #ifdef MMGEN_INTEGRATOR_TESTING
@@ -1345,3 +1080,436 @@ double mm_N4_n3_q7_z7_testing_brent_minimum(double (*f)(double theta, void *cont
     return brent_minimum(f, context, a, b, guess);
 }
 #endif
+
+/* ------------------------------------------------------------------ stepping
+ * One call of mm_N4_n3_q7_z7_integrate: step attempts, each checked by the rules
+ * of the header and then rejected or accepted; the accounting above watches
+ * the accepted ones. */
+
+/* Grid samples the step [t, t_new] writes, plus the final one. */
+static long rows_for_step(const mm_N4_n3_q7_z7_integrator_settings *settings,
+    const mm_N4_n3_q7_z7_integrator_status *status, double t_new, long last_index)
+{
+    long last = (long)floor(t_new / settings->output_interval + 1e-9) - grid_base(settings, status->t0);
+    if (last > last_index) {
+        last = last_index;
+    }
+    return (last >= status->next_sample ? last - status->next_sample + 1 : 0) + 1;
+}
+
+/* One step attempt (a trial) over [t, t_new], h = t_new - t, and what its checks found. */
+typedef struct {
+    double t, h, t_new;
+    int last;                   /* the step ends at end_time */
+    double err;                 /* RMS norm of the scaled local error estimate */
+    double lyapunov_new, scale_new;  /* L and its round-off scale at the end */
+    double l_prev, s_prev;      /* L and its scale at the latest point compared (start, then samples) */
+    double step_rise;           /* largest (L_b - L_a) / max(s_a, s_b) of the step's comparisons */
+    long pending;               /* samples written inside the step, counted once it is accepted */
+    int reason, index;          /* MM_N4_N3_Q7_Z7_REJECT_* (NONE: no check failed) and its index */
+    double value, rise;         /* the rejection's value and, for REJECT_LYAPUNOV, its rise */
+} trial;
+
+/* Room for the first call's initial sample and step row; later calls check it before each step
+ * (lacks_step_rows).  Asking here on every call, for other counts than the step asks, would make a
+ * caller that provides exactly the rows asked for alternate between the two requests forever.
+ * Returns 1 (status NEED_ROOM) if a buffer lacks them. */
+static int lacks_first_rows(mm_N4_n3_q7_z7_integrator_status *status, const mm_N4_n3_q7_z7_samples *samples,
+    const mm_N4_n3_q7_z7_samples *steps)
+{
+    if (samples->capacity - samples->count < 2 || (steps && steps->capacity - steps->count < 2)) {
+        status->samples_needed = 2;
+        status->steps_needed = 2;
+        status->code = MM_N4_N3_Q7_Z7_NEED_ROOM;
+        return 1;
+    }
+    return 0;
+}
+
+/* The first call's start: the start state as the first sample and step row, the run's extrema
+ * from its values, and the arrival test there.  Returns 1 when every robot has arrived. */
+static int start_run(const mm_N4_n3_q7_z7_integrator_settings *settings, mm_N4_n3_q7_z7_integrator_status *status,
+    const double *restrict x, const double *restrict p, mm_N4_n3_q7_z7_samples *samples,
+    mm_N4_n3_q7_z7_samples *steps, mm_N4_n3_q7_z7_extrema *extrema, const scratch *w)
+{
+    record_final(status, x, p, samples, w);
+    record_state(steps, status->t, x, p, w);
+    if (extrema) {
+        start_extrema(extrema, w->start_values, status->t);
+    }
+    status->next_sample = 1;
+    return start_arrival(settings, status, x, p);
+}
+
+/* The next attempt from status->t: the step size capped at hmax, and stretched to end_time
+ * when it would stop within 1% of a step short of it. */
+static void begin_attempt(trial *tr, const mm_N4_n3_q7_z7_integrator_settings *settings,
+    const mm_N4_n3_q7_z7_integrator_status *status, double hmax)
+{
+    const double end = settings->end_time;
+    tr->h = status->h < hmax ? status->h : hmax;
+    tr->t = status->t;
+    tr->last = 0;
+    if (tr->t + 1.01 * tr->h >= end) {
+        tr->h = end - tr->t;
+        tr->last = 1;
+    }
+    tr->t_new = tr->last ? end : tr->t + tr->h;
+    tr->err = 0.0;
+    tr->lyapunov_new = 0.0;
+    tr->scale_new = 0.0;
+    tr->l_prev = status->lyapunov;
+    tr->s_prev = status->lyapunov_scale;
+    tr->step_rise = -HUGE_VAL;
+    tr->pending = 0;
+    tr->reason = MM_N4_N3_Q7_Z7_REJECT_NONE;
+    tr->index = -1;
+    tr->value = 0.0;
+    tr->rise = 0.0;
+}
+
+/* Room for every row the attempt may write: its grid samples and the final one, and its step row
+ * with LOCATED_ROWS located points.  Returns 1 (status NEED_ROOM) if a buffer lacks it. */
+static int lacks_step_rows(const mm_N4_n3_q7_z7_integrator_settings *settings,
+    mm_N4_n3_q7_z7_integrator_status *status, const trial *tr, const mm_N4_n3_q7_z7_samples *samples,
+    const mm_N4_n3_q7_z7_samples *steps, long last_index)
+{
+    long needed = rows_for_step(settings, status, tr->t_new, last_index);
+    if (samples->capacity - samples->count < needed
+        || (steps && steps->capacity - steps->count < 2 + MM_N4_N3_Q7_Z7_LOCATED_ROWS)) {
+        status->samples_needed = needed;
+        status->steps_needed = 2 + MM_N4_N3_Q7_Z7_LOCATED_ROWS;
+        status->code = MM_N4_N3_Q7_Z7_NEED_ROOM;
+        return 1;
+    }
+    return 0;
+}
+
+/* Stages 2..7; stage 7 is the end state (FSAL), evaluated with L and, for the
+ * extrema and the step rows, with the controls and avoidance.  A stage outside
+ * the domain, or past a joint angle's sign change, rejects the attempt. */
+static void run_stages(trial *tr, const double *restrict x, const double *restrict p, const scratch *w,
+    mm_N4_n3_q7_z7_integrator_status *status, int track)
+{
+    double *const *k = w->k;
+    int s, outside, crossing;
+    for (s = 2; s <= 7; ++s) {
+        double *target = s == 7 ? w->end : w->stage;
+        stage_state(s, tr->h, x, k, target);
+        if (s == 7) {
+            outside = mm_N4_n3_q7_z7_evaluate(w->end, p, k[6], w->gradient, track ? w->controls : NULL,
+                                          NULL, &tr->lyapunov_new, track ? w->avoidance : NULL, w->solver);
+            tr->scale_new = roundoff_scale(tr->lyapunov_new, w->end, w->gradient);
+            if (track) {
+                fill_extrema_values(w->end, k[6], w->controls, w->avoidance, w->end_values);
+            }
+        } else {
+            outside = mm_N4_n3_q7_z7_rhs(target, p, k[s - 1], w->solver);
+        }
+        ++status->evaluations;
+        crossing = joint_crossing(x, target);
+        if (outside || crossing >= 0) {
+            if (outside) {
+                mm_N4_n3_q7_z7_avoidance(target, p, w->avoidance, w->solver);
+                tr->reason = MM_N4_N3_Q7_Z7_REJECT_DOMAIN;
+                tr->index = smallest_index(w->avoidance, NA);
+                tr->value = w->avoidance[tr->index];
+            } else {
+                tr->reason = MM_N4_N3_Q7_Z7_REJECT_JOINT;
+                tr->index = crossing;
+                tr->value = target[RS * ((crossing - MM_N4_N3_Q7_Z7_A_JOINT) / NJ) + 4
+                                  + ((crossing - MM_N4_N3_Q7_Z7_A_JOINT) % NJ) / 2];
+            }
+            return;
+        }
+    }
+}
+
+/* Local error estimate (RMS norm of the 5th minus the 4th order solution); too large rejects the
+ * attempt, with the component of the largest error as its index. */
+static void estimate_error(trial *tr, const mm_N4_n3_q7_z7_integrator_settings *settings,
+    const double *restrict x, const scratch *w)
+{
+    const double *k1 = w->k[0], *k3 = w->k[2], *k4 = w->k[3], *k5 = w->k[4], *k6 = w->k[5], *k7 = w->k[6];
+    double err = 0.0, worst = -1.0;
+    int j;
+    for (j = 0; j < NX; ++j) {
+        double a = fabs(x[j]), b = fabs(w->end[j]);
+        double sk = settings->atol + settings->rtol * (a > b ? a : b);
+        double e = tr->h * (E1 * k1[j] + E3 * k3[j] + E4 * k4[j] + E5 * k5[j] + E6 * k6[j]
+                            + E7 * k7[j]) / sk;
+        err += e * e;
+        if (e * e > worst) {
+            worst = e * e;
+            tr->index = j;
+        }
+    }
+    err = sqrt(err / NX);
+    tr->err = err;
+    if (!(err <= 1.0)) {
+        tr->reason = MM_N4_N3_Q7_Z7_REJECT_ERROR;
+        tr->value = err;
+    } else {
+        tr->index = -1;
+    }
+}
+
+/* The step's dense-output coefficients (Hairer's DOPRI5 interpolant, see interpolate). */
+static void dense_coefficients(double h, const double *restrict x, const scratch *w)
+{
+    const double *k1 = w->k[0], *k3 = w->k[2], *k4 = w->k[3], *k5 = w->k[4], *k6 = w->k[5], *k7 = w->k[6];
+    int j;
+    for (j = 0; j < NX; ++j) {
+        w->difference[j] = w->end[j] - x[j];
+        w->dense[j] = h * (D1 * k1[j] + D3 * k3[j] + D4 * k4[j] + D5 * k5[j] + D6 * k6[j]
+                           + D7 * k7[j]);
+    }
+}
+
+/* Samples inside the step from the dense output, each checked like a stage and L at each
+ * against the point before it; written into the free rows of `samples`, counted
+ * (tr->pending) only once the step is accepted. */
+static void check_samples(trial *tr, const mm_N4_n3_q7_z7_integrator_settings *settings,
+    mm_N4_n3_q7_z7_integrator_status *status, const double *restrict x, const double *restrict p,
+    const scratch *w, mm_N4_n3_q7_z7_samples *samples, long last_index)
+{
+    int outside, crossing;
+    while (status->next_sample + tr->pending <= last_index) {
+        long row = samples->count + tr->pending;
+        double ts = grid_time(settings, status->t0, status->next_sample + tr->pending);
+        double lyapunov_s, scale_s;
+        double *xs;
+        if (ts > tr->t_new) {
+            break;
+        }
+        xs = samples->x + NX * row;
+        interpolate((ts - tr->t) / tr->h, tr->h, x, w, 0, NX, xs);
+        samples->t[row] = ts;
+        outside = evaluate_sample(xs, p, samples->controls + NU * row,
+                                  samples->clearance + MM_N4_N3_Q7_Z7_FAMILIES * row,
+                                  samples->lyapunov + row, &scale_s, w->gradient, w->avoidance,
+                                  w->solver);
+        ++status->evaluations;
+        crossing = joint_crossing(x, xs);
+        if (outside) {
+            tr->reason = MM_N4_N3_Q7_Z7_REJECT_DOMAIN;
+            tr->index = smallest_index(w->avoidance, NA);
+            tr->value = w->avoidance[tr->index];
+            break;
+        }
+        if (crossing >= 0) {
+            tr->reason = MM_N4_N3_Q7_Z7_REJECT_JOINT;
+            tr->index = crossing;
+            tr->value = xs[RS * ((crossing - MM_N4_N3_Q7_Z7_A_JOINT) / NJ) + 4
+                           + ((crossing - MM_N4_N3_Q7_Z7_A_JOINT) % NJ) / 2];
+            break;
+        }
+        lyapunov_s = samples->lyapunov[row];
+        if (samples->lyapunov_scale) {
+            samples->lyapunov_scale[row] = scale_s;
+        }
+        if (!lyapunov_ok(settings->lyapunov_rtol, tr->l_prev, tr->s_prev, lyapunov_s, scale_s)) {
+            tr->reason = MM_N4_N3_Q7_Z7_REJECT_LYAPUNOV;
+            tr->index = smallest_index(w->avoidance, NA);
+            tr->value = w->avoidance[tr->index];
+            tr->rise = (lyapunov_s - tr->l_prev) / (tr->s_prev > scale_s ? tr->s_prev : scale_s);
+            break;
+        }
+        {
+            double r = (lyapunov_s - tr->l_prev) / (tr->s_prev > scale_s ? tr->s_prev : scale_s);
+            tr->step_rise = r > tr->step_rise ? r : tr->step_rise;
+        }
+        tr->l_prev = lyapunov_s;
+        tr->s_prev = scale_s;
+        ++tr->pending;
+    }
+}
+
+/* L at the end against the last point compared (the start or the last sample). */
+static void check_end_lyapunov(trial *tr, const mm_N4_n3_q7_z7_integrator_settings *settings,
+    const double *restrict p, const scratch *w)
+{
+    if (!lyapunov_ok(settings->lyapunov_rtol, tr->l_prev, tr->s_prev, tr->lyapunov_new, tr->scale_new)) {
+        mm_N4_n3_q7_z7_avoidance(w->end, p, w->avoidance, w->solver);
+        tr->reason = MM_N4_N3_Q7_Z7_REJECT_LYAPUNOV;
+        tr->index = smallest_index(w->avoidance, NA);
+        tr->value = w->avoidance[tr->index];
+        tr->rise = (tr->lyapunov_new - tr->l_prev) / (tr->s_prev > tr->scale_new ? tr->s_prev : tr->scale_new);
+    }
+}
+
+/* A rejected attempt: its reason into the status and the counters, and the next, smaller step
+ * size (by the error for REJECT_ERROR, by DOMAIN_SHRINK otherwise).  Returns 1 when that size is
+ * below min_step. */
+static int reject_trial(const trial *tr, const mm_N4_n3_q7_z7_integrator_settings *settings,
+    mm_N4_n3_q7_z7_integrator_status *status)
+{
+    double h_next;
+    ++status->rejected;
+    status->last_rejection = tr->reason;
+    status->last_rejection_index = tr->index;
+    status->last_rejection_value = tr->value;
+    status->last_rejection_time = tr->t;
+    status->last_rejection_step = tr->h;
+    status->last_rejection_rise = tr->rise;
+    if (tr->reason == MM_N4_N3_Q7_Z7_REJECT_ERROR) {
+        double shrink = pow(tr->err, EXPONENT) / SAFETY;
+        ++status->rejected_error;
+        h_next = tr->h / (shrink < SHRINK_MAX && shrink == shrink ? shrink : SHRINK_MAX);
+    } else {
+        if (tr->reason == MM_N4_N3_Q7_Z7_REJECT_LYAPUNOV) {
+            ++status->rejected_lyapunov;
+        } else {
+            ++status->rejected_domain;
+        }
+        h_next = tr->h * DOMAIN_SHRINK;
+    }
+    status->previous_rejected = 1;
+    status->h = h_next;
+    return h_next < settings->min_step;
+}
+
+/* The accepted step's last comparison of L (the end) into its largest rise, and that into the run's. */
+static void note_rise(trial *tr, mm_N4_n3_q7_z7_integrator_status *status)
+{
+    double r = (tr->lyapunov_new - tr->l_prev) / (tr->s_prev > tr->scale_new ? tr->s_prev : tr->scale_new);
+    tr->step_rise = r > tr->step_rise ? r : tr->step_rise;
+    status->largest_rise = tr->step_rise > status->largest_rise ? tr->step_rise : status->largest_rise;
+}
+
+/* PI step-size control, then move to the end of the accepted step: x, the FSAL
+ * derivative, the accounting's start values and rates, the status and the samples
+ * written inside the step. */
+static void advance(const trial *tr, mm_N4_n3_q7_z7_integrator_status *status, double *restrict x,
+    scratch *w, mm_N4_n3_q7_z7_samples *samples, int track)
+{
+    double fac11 = pow(tr->err, EXPONENT);
+    double fac = fac11 / pow(status->error_memory, BETA) / SAFETY;
+    double h_next;
+    double *swap;
+    int j;
+    if (fac > SHRINK_MAX) {
+        fac = SHRINK_MAX;
+    }
+    if (fac < 1.0 / GROW_MAX) {
+        fac = 1.0 / GROW_MAX;
+    }
+    h_next = tr->h / fac;
+    if (status->previous_rejected && h_next > tr->h) {
+        h_next = tr->h;
+    }
+    status->previous_rejected = 0;
+    status->error_memory = tr->err > 1e-4 ? tr->err : 1e-4;
+    status->h = h_next;
+    for (j = 0; j < NX; ++j) {
+        x[j] = w->end[j];
+    }
+    swap = w->k[0];
+    w->k[0] = w->k[6];
+    w->k[6] = swap;
+    if (track) {
+        swap = w->start_values;
+        w->start_values = w->end_values;
+        w->end_values = swap;
+        swap = w->start_rate;
+        w->start_rate = w->end_rate;
+        w->end_rate = swap;
+    }
+    status->t = tr->t_new;
+    status->last_step = tr->h;
+    status->lyapunov = tr->lyapunov_new;
+    status->lyapunov_scale = tr->scale_new;
+    status->next_sample += tr->pending;
+    samples->count += tr->pending;
+    if (tr->pending > 0) {
+        status->last_sample_time = samples->t[samples->count - 1];
+    }
+    ++status->accepted;
+}
+
+int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
+    mm_N4_n3_q7_z7_integrator_status *status, double *restrict x, const double *restrict p,
+    long budget, mm_N4_n3_q7_z7_samples *samples, mm_N4_n3_q7_z7_samples *steps,
+    mm_N4_n3_q7_z7_extrema *extrema, double *restrict work)
+{
+    scratch w;
+    const long last_index = last_grid_index(settings, status->t0);
+    const int track = extrema != NULL || steps != NULL;
+    double hmax = settings->max_step > 0.0 ? settings->max_step : HUGE_VAL;
+    long used = 0;
+
+    carve(work, &w);
+    if (status->code == MM_N4_N3_Q7_Z7_NEED_ROOM) {
+        status->code = MM_N4_N3_Q7_Z7_RUNNING;
+    }
+    if (status->code != MM_N4_N3_Q7_Z7_RUNNING) {
+        return status->code;
+    }
+    if (status->next_sample == 0 && lacks_first_rows(status, samples, steps)) {
+        return status->code;
+    }
+    /* FSAL: the derivative at x is recomputed per call, so work is scratch. */
+    mm_N4_n3_q7_z7_evaluate(x, p, w.k[0], NULL, track ? w.controls : NULL, NULL, NULL,
+                        track ? w.avoidance : NULL, w.solver);
+    ++status->evaluations;
+    account_call_start(x, p, &w, extrema, status, track);
+    if (status->next_sample == 0 && start_run(settings, status, x, p, samples, steps, extrema, &w)) {
+        return finish(status, MM_N4_N3_Q7_Z7_ARRIVED, x, p, samples, &w);
+    }
+
+    while (budget <= 0 || used < budget) {
+        trial tr;
+        int all;
+        begin_attempt(&tr, settings, status, hmax);
+        if (lacks_step_rows(settings, status, &tr, samples, steps, last_index)) {
+            return status->code;
+        }
+        if (settings->max_steps > 0 && status->attempts >= settings->max_steps) {
+            return finish(status, MM_N4_N3_Q7_Z7_MAX_STEPS, x, p, samples, &w);
+        }
+        ++status->attempts;
+        ++used;
+
+        /* The checks of the header, in order; the first that fails rejects the attempt. */
+        run_stages(&tr, x, p, &w, status, track);
+        if (tr.reason == MM_N4_N3_Q7_Z7_REJECT_NONE) {
+            estimate_error(&tr, settings, x, &w);
+        }
+        if (tr.reason == MM_N4_N3_Q7_Z7_REJECT_NONE) {
+            dense_coefficients(tr.h, x, &w);
+            check_samples(&tr, settings, status, x, p, &w, samples, last_index);
+        }
+        if (tr.reason == MM_N4_N3_Q7_Z7_REJECT_NONE) {
+            check_end_lyapunov(&tr, settings, p, &w);
+        }
+        if (tr.reason != MM_N4_N3_Q7_Z7_REJECT_NONE) {
+            if (reject_trial(&tr, settings, status)) {
+                return finish(status, MM_N4_N3_Q7_Z7_STEP_COLLAPSE, x, p, samples, &w);
+            }
+            continue;
+        }
+
+        /* Accepted: its rise of L, its row, its extrema and the arrivals inside it, then move on. */
+        note_rise(&tr, status);
+        if (steps) {
+            write_step_row(steps, tr.t_new, tr.h, x, &w, tr.lyapunov_new, tr.scale_new);
+        }
+        if (extrema) {
+            extrema_rate(w.end, w.k[6], tr.h, w.end_values, p, &w, w.end_rate, status);
+            account_step(tr.t, tr.h, x, p, &w, extrema, status, steps);
+        }
+        all = step_arrivals(settings, status, tr.t, tr.h, x, p, &w);
+        advance(&tr, status, x, &w, samples, track);
+        if (all) {
+            return finish(status, MM_N4_N3_Q7_Z7_ARRIVED, x, p, samples, &w);
+        }
+        if (tr.last) {
+            return finish(status, MM_N4_N3_Q7_Z7_END_TIME, x, p, samples, &w);
+        }
+        /* accepted steps can shrink below the floor too (errors just under tolerance) */
+        if (status->h < settings->min_step) {
+            return finish(status, MM_N4_N3_Q7_Z7_STEP_COLLAPSE, x, p, samples, &w);
+        }
+    }
+    return status->code;
+}

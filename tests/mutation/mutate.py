@@ -1,5 +1,5 @@
 """A small mutation tester for mmgen's model, layout, printed terms, scenario checks, results, detours
-and the C integrator (its template and its ctypes driver).
+and the C integrator (its two templates, stepping and accounting, and its ctypes driver).
 
 Not part of the default pytest run (nothing here is named test_*).  Needs coverage.py
 (pip install '.[mutation]').  Usage, from the repository root:
@@ -71,14 +71,17 @@ TARGETS = {
     "toml_io": "runtime/toml_io.py",
     "result": "runtime/result.py",
     "integrator": "templates/integrator.c.j2",
+    "integrator_accounting": "templates/integrator_accounting.c.j2",
     "detours": "runtime/detours.py",
     "c_integrator": "runtime/c_integrator.py",
 }
 # A C template has no lines a Python tracer sees: a test runs the integrator when it runs its ctypes driver.
-TRACED_AS = {"templates/integrator.c.j2": "runtime/c_integrator.py"}
+TRACED_AS = {"templates/integrator.c.j2": "runtime/c_integrator.py",
+             "templates/integrator_accounting.c.j2": "runtime/c_integrator.py"}
 # Test files that compile the template themselves and call it without the ctypes driver (every passing
 # test of theirs runs on a template mutant too).
-COMPILES_TEMPLATE = {"templates/integrator.c.j2": ["test_integrator_search.py"]}
+COMPILES_TEMPLATE = {"templates/integrator.c.j2": ["test_integrator_search.py"],
+                     "templates/integrator_accounting.c.j2": ["test_integrator_search.py"]}
 TRACED_FILES = sorted({TRACED_AS.get(f, f) for f in TARGETS.values()})
 # The test files traced (the suite less: test_generated.py compares generated/ byte for byte and would kill every
 # change to the model or the templates without saying anything about behaviour; the campaign, tuning and README

@@ -89,7 +89,7 @@ REVIEW_BUGS = {
         "runtime/toml_io.py", 'f"rotation = {_toml_value(psi)}"]',
         'f"rotation = {_toml_value(psi * 180 / 3.141592653589793)}"]', RULES + ["test_result_roundtrip.py"]),
     "arrival radius compared with a squared distance": (
-        "templates/integrator.c.j2", "int r, now = dx * dx + dy * dy < radius * radius;",
+        "templates/integrator_accounting.c.j2", "int r, now = dx * dx + dy * dy < radius * radius;",
         "int r, now = dx * dx + dy * dy < radius;", RUNS),
     "Lyapunov rule off at the step's end in the scipy path": (
         "runtime/scipy_integrator.py",
