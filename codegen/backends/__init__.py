@@ -8,20 +8,11 @@ graph) is the default; sympy is the independent second opinion.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+# KernelCode and c_double live in .common, which the backends import too (they
+# cannot import them from here: this package imports the backends).
+from .common import KernelCode, c_double
 
-
-@dataclass
-class KernelCode:
-    name: str
-    doc: str
-    inputs: list            # [(name, size)], the C arguments in order
-    outputs: list           # [(name, size)]
-    locals: list            # names of local doubles
-    statements: list        # C statements (no trailing newline)
-    operations: int         # arithmetic operations after CSE
-    unused_inputs: list = field(default_factory=list)
-
+__all__ = ["BACKENDS", "BackendError", "KernelCode", "c_double", "get_backend"]
 
 BACKENDS = ("casadi", "sympy")
 
@@ -41,15 +32,3 @@ def get_backend(name: str):
         return sympy_backend
     raise BackendError(f"unknown backend {name!r}: expected one of {', '.join(BACKENDS)}")
 
-
-def c_double(value: float) -> str:
-    """A C double literal that round-trips exactly."""
-    value = float(value)
-    if value != value:
-        return "NAN"
-    if value in (float("inf"), float("-inf")):
-        return "INFINITY" if value > 0 else "-INFINITY"
-    text = repr(value)
-    if "." not in text and "e" not in text:
-        text += ".0"
-    return text

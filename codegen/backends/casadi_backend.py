@@ -11,7 +11,7 @@ import casadi as ca
 
 from ..kernels import KernelSpec
 from ..mathops import CasadiOps
-from . import KernelCode, c_double
+from .common import KernelCode, c_double
 
 _BINARY = {
     ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}",

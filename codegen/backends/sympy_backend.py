@@ -12,7 +12,7 @@ from sympy.printing.c import C99CodePrinter
 
 from ..kernels import KernelSpec
 from ..mathops import SympyOps
-from . import KernelCode, c_double
+from .common import KernelCode, c_double
 
 
 class _KernelPrinter(C99CodePrinter):
