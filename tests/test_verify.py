@@ -136,7 +136,7 @@ def test_composition_gaps_are_the_numeric_difference(make_solver):
     for x in states:
         terms = exact.terms(x, p).reshape(shape.N, -1)
         for i in range(shape.N):
-            t = verify._split_terms(shape, terms[i])
+            t = verify.common._split_terms(shape, terms[i])
             _, _, theta, v, omega = mmgen.model.split_robot_state(shape, x, i)
             view = printed.RobotView(0, 0, list(theta), v, list(omega), None, None, sc.link_length, [],
                                      [], [], [], [], sc.delta(i))
@@ -367,10 +367,10 @@ def test_a_term_off_at_a_single_state_and_robot_is_a_mismatch():
     exact = rng.uniform(0.5, 2.0, (7, 3))
     candidate = exact.copy()
     candidate[4, 1] *= 1 + 1e-6
-    row = verify._compare("g_i(n+1)", None, "-", candidate, exact, 1e-9)
+    row = verify.terms._compare("g_i(n+1)", None, "-", candidate, exact, 1e-9)
     assert row.verdict == "mismatch"
     assert (row.samples, row.mismatching_samples, row.robots) == (7, 1, [2])
     assert row.max_rel_error == pytest.approx(1e-6, rel=1e-6)
     assert row.max_abs_error == pytest.approx(exact[4, 1] * 1e-6, rel=1e-6)
     within = exact * (1 + 1e-10)                        # every entry off, but inside the tolerance
-    assert verify._compare("g_i(n+1)", None, "-", within, exact, 1e-9).verdict == "match"
+    assert verify.terms._compare("g_i(n+1)", None, "-", within, exact, 1e-9).verdict == "match"

@@ -101,7 +101,7 @@ REVIEW_BUGS = {
         "return -w * ((y_im - r.d) * (1 - (r.b2 - r.b1) * r.q1)) + w * ((x_im - r.c) * (1 - (r.a2 - r.a1) * r.q2))",
         ["test_verify.py", "test_printed_terms.py"]),
     "verify calls a term a match when exactly one sample is off": (
-        "codegen/verify.py", 'return Row(term, m, index, check, "mismatch" if bad.any() else "match",',
+        "codegen/verify/terms.py", 'return Row(term, m, index, check, "mismatch" if bad.any() else "match",',
         'return Row(term, m, index, check, "mismatch" if bad.sum() > 1 else "match",',
         ["test_verify.py", "test_printed_terms.py"]),
     "every campaign run draws from the first run's seed": (
