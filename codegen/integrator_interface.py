@@ -4,9 +4,9 @@
 ``#define``s from this module (templates/integrator.h.j2, through the render
 context of mmgen.emit); the generated library exports each field's name,
 offset and size (``<prefix>_integrator_field``, rendered from the same
-lists), and the Python binding (mmgen.runtime.run.c_stretch) builds its
+lists), and the Python binding (runtime/run/c_stretch.py) builds its
 ctypes structures from it and compares them with the library's on load.  The
-scipy path (mmgen.runtime.run.scipy_stretch) takes the constants from here, so
+scipy path (runtime/run/scipy_stretch.py) takes the constants from here, so
 both integrators search extrema and locate arrivals with the same numbers.
 
 A struct is a tuple of :class:`Declaration` lines, each one C declaration
