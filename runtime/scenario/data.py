@@ -71,7 +71,11 @@ def as_real(value) -> float | None:
 
 def setting_problem(name: str, value) -> str | None:
     """What is wrong with ``value`` for the setting ``name`` ("expected ..., got ..."), or None."""
-    rule = SETTING_RULES[name]
+    return rule_problem(SETTING_RULES[name], value)
+
+
+def rule_problem(rule, value) -> str | None:
+    """What is wrong with ``value`` under ``rule`` (a SETTING_RULES entry: an interval, "count" or "count0")."""
     if rule in ("count", "count0"):
         low = 1 if rule == "count" else 0
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or value < low:

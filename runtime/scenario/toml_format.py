@@ -32,30 +32,36 @@ then, when those are sound, the physics with the model
 """
 from __future__ import annotations
 
-import codecs
-import errno
 import math
-import os
-import tomllib
 from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
 
-from mmgen.exits import ENVIRONMENT
 from mmgen.fileio import atomic_write_text
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape, ShapeError
 
-from mmgen.runtime.scenario.checks import validate
+from mmgen.runtime.base import toml_read
 from mmgen.runtime.base.names import fmt, inside, interval, kind, point
-from mmgen.runtime.scenario.data import NONNEGATIVE, POSITIVE, RunSettings, Scenario, ScenarioError, as_real, setting_problem
+from mmgen.runtime.scenario.checks import validate
+from mmgen.runtime.scenario.data import (NONNEGATIVE, POSITIVE, SETTING_RULES, RunSettings, Scenario, ScenarioError,
+                                         as_real, rule_problem, setting_problem)
 
 _TOP_KEYS = {"name", "description", "workspace", "geometry", "limits", "weights", "run",
              "robot", "ellipse", "rod",
              "tuning"}      # what mmgen tune searches; read and checked by mmgen.runtime.tuning.space
 _WEIGHT_KEYS = ("alpha", "beta", "gamma", "sigma", "phi", "xi", "delta")
 _ROBOT_KEYS = {"position", "theta", "v", "omega", "target", "target_radius", "weights"}
+RUN_KEYS = tuple(f.name for f in fields(RunSettings)) + ("target_radius",)     # the [run] table
+TARGET_RADIUS = POSITIVE
+# how deep the deepest value of a scenario file is, for the nesting message
+_DEEPEST = "the deepest scenario value, phi, has 4"
+
+
+def run_value_problem(key: str, value) -> str | None:
+    """What is wrong with ``value`` for the [run] key ``key`` (a RunSettings field or target_radius), or None."""
+    return rule_problem(TARGET_RADIUS if key == "target_radius" else SETTING_RULES[key], value)
 
 
 class _Reader:
@@ -68,20 +74,10 @@ class _Reader:
         self.problems.append(text)
 
     def keys(self, table: dict, allowed, where: str):
-        for key in table:
-            if key not in allowed:
-                self.problem(f"{where}: unknown key {key!r} (expected one of: {', '.join(sorted(allowed))})")
+        self.problems += toml_read.unknown_keys(table, sorted(allowed), where)     # listed alphabetically
 
     def table(self, data: dict, key: str, required: bool = True) -> dict | None:
-        if key not in data:
-            if required:
-                self.problem(f"missing table [{key}]")
-            return None
-        value = data[key]
-        if not isinstance(value, dict):
-            self.problem(f"{key}: expected a table [{key}], got {kind(value)}")
-            return None
-        return value
+        return toml_read.table(data, key, self.problems, required)
 
     def tables(self, data: dict, key: str) -> list:
         value = data.get(key, [])
@@ -211,14 +207,8 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     """A Scenario from a TOML document already read into ``data``; raises ScenarioError."""
     reader = _Reader()
     reader.keys(data, _TOP_KEYS, "top level")
-    title = data.get("name", Path(source).stem if source else "scenario")
-    if not isinstance(title, str) or not title.strip():
-        reader.problem(f"name: expected a non-empty string, got {kind(title)}")
-        title = "scenario"
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        reader.problem(f"description: expected a string, got {kind(description)}")
-        description = ""
+    title = toml_read.name_value(data, source, "scenario", reader.problems)
+    description = toml_read.description_value(data, reader.problems)
 
     workspace = reader.table(data, "workspace") or {}
     geometry = reader.table(data, "geometry") or {}
@@ -318,7 +308,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
         put("rod", a + b, k)
 
     # run settings
-    reader.keys(run, {f.name for f in fields(RunSettings)} | {"target_radius"}, "[run]")
+    reader.keys(run, RUN_KEYS, "[run]")
     settings = {}
     for f in fields(RunSettings):
         if f.name in run:
@@ -327,7 +317,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
                 reader.problem(f"[run] {f.name}: {problem}")
             else:
                 settings[f.name] = run[f.name]
-    default_radius = (reader.number(run["target_radius"], "[run] target_radius", **POSITIVE)
+    default_radius = (reader.number(run["target_radius"], "[run] target_radius", **TARGET_RADIUS)
                       if "target_radius" in run else None)
 
     # weights for every robot, then each robot
@@ -351,7 +341,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
         put("target", reader.vector(target, 2, f"{where} target", "x, y") if target is not None
             else [math.nan] * 2, i)
         if "target_radius" in table:
-            radius[i] = reader.number(table["target_radius"], f"{where} target_radius", **POSITIVE)
+            radius[i] = reader.number(table["target_radius"], f"{where} target_radius", **TARGET_RADIUS)
         elif default_radius is not None:
             radius[i] = default_radius
         else:
@@ -401,113 +391,31 @@ def _links_from_robots(robots) -> int:
 
 # ------------------------------------------------------------ reading a file
 
-MAX_FILE_BYTES = 64 * 2 ** 20     # a scenario of the largest shapes a solver is built for is a few MiB
-MAX_NESTING = 16                  # tables and arrays; the deepest value a scenario needs is 4 (phi)
-
-_BOMS = ((codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"),
-         (codecs.BOM_UTF16_LE, "UTF-16"), (codecs.BOM_UTF16_BE, "UTF-16"))
-
-
-def _shown(path: Path) -> str:
-    """The path as messages print it: very long names shortened, so the message stays one line."""
-    text = str(path)
-    return text if len(text) <= 100 else f"{text[:60]}...{text[-20:]} ({len(text)} characters)"
-
-
-def _read_error(path: Path, exc: OSError) -> ScenarioError:
-    name, code = path.name, exc.errno
-    if code == errno.ENOENT:
-        return ScenarioError(["the scenario file does not exist"], _shown(path))
-    if code == errno.EISDIR:
-        return ScenarioError(["is a folder, expected a scenario TOML file"], _shown(path))
-    if code == errno.ENAMETOOLONG:
-        return ScenarioError([f"the file name is too long for the file system ({len(name)} characters in "
-                              f"its last part, {len(str(path))} in all)"], _shown(path))
-    if code == errno.ENOTDIR:
-        return ScenarioError(["a part of the path before the file name is not a folder"], _shown(path))
-    if code == errno.ELOOP:
-        return ScenarioError(["the path has a symbolic link loop"], _shown(path))
-    return ScenarioError([f"cannot read the scenario file: {exc.strerror or exc}"], _shown(path),
-                         exit_status=ENVIRONMENT)
-
-
 def read_scenario_bytes(path) -> bytes:
     """The bytes of a scenario file; one-line ScenarioError when it is not a readable file."""
-    path = Path(path)
-    try:
-        if path.is_dir():
-            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR))
-        with open(path, "rb") as handle:
-            data = handle.read(MAX_FILE_BYTES + 1)
-    except OSError as exc:
-        raise _read_error(path, exc) from None
-    if len(data) > MAX_FILE_BYTES:
-        raise ScenarioError([f"is larger than {MAX_FILE_BYTES // 2 ** 20} MiB: not a scenario file"], _shown(path))
-    return data
+    return toml_read.read_bytes(path, "scenario", ScenarioError)
 
 
-def decode_scenario(data: bytes, source: str = "<bytes>") -> str:
+def decode_scenario(data: bytes, source: str | None = "<bytes>") -> str:
     """UTF-8 text of a scenario file (a UTF-8 BOM dropped); one-line ScenarioError otherwise."""
-    for bom, encoding in _BOMS:
-        if data.startswith(bom):
-            raise ScenarioError([f"is {encoding} text (it starts with the byte-order mark "
-                                 f"{bom.hex(' ').upper()}); save it as UTF-8"], source)
-    if data.startswith(codecs.BOM_UTF8):
-        data = data[len(codecs.BOM_UTF8):]
-    zero = data.find(b"\0")
-    if zero >= 0:
-        raise ScenarioError([f"is not a text file (a NUL byte at offset {zero}); a scenario is UTF-8 "
-                             "TOML text"], source)
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise ScenarioError([f"is not UTF-8 text: byte 0x{data[exc.start]:02X} at line {line}, column "
-                             f"{column} (Latin-1 or another encoding?); save it as UTF-8"], source) from None
+    return toml_read.decode(data, source, "scenario", ScenarioError)
 
 
-def _nesting_problem(data: dict) -> str | None:
-    """Where the document nests deeper than MAX_NESTING, or None (walked without recursion)."""
-    stack = [(data, 1, "")]
-    while stack:
-        value, depth, where = stack.pop()
-        if depth > MAX_NESTING:
-            return (f"{where or 'top level'}: nested more than {MAX_NESTING} levels deep (the deepest "
-                    f"scenario value, phi, has 4)")
-        if isinstance(value, dict):
-            stack += [(v, depth + 1, f"{where}.{k}" if where else str(k)) for k, v in value.items()]
-        elif isinstance(value, list):
-            stack += [(v, depth + 1, f"{where}[{k}]") for k, v in enumerate(value)]
-    return None
+def scenario_toml_data(text: str | bytes, source: str | None = "<string>") -> dict:
+    """The TOML document of a scenario (text or bytes), nested no deeper than toml_read.MAX_NESTING;
+    a one-line ScenarioError otherwise."""
+    return toml_read.document(text, source, "scenario", ScenarioError, _DEEPEST)
 
 
-def scenario_toml_data(text: str, source: str | None = "<string>") -> dict:
-    """The TOML document of a scenario, nested no deeper than MAX_NESTING; a one-line ScenarioError otherwise."""
-    if text.startswith("\ufeff"):
-        text = text[1:]
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"not valid TOML: {exc}"], source) from None
-    except RecursionError:
-        raise ScenarioError([f"not valid TOML here: arrays or inline tables nested too deeply (a scenario "
-                             f"nests at most {MAX_NESTING} levels)"], source) from None
-    problem = _nesting_problem(data)
-    if problem:
-        raise ScenarioError([problem], source)
-    return data
-
-
-def scenario_from_toml(text: str, source: str = "<string>") -> Scenario:
-    """A Scenario from TOML text; raises ScenarioError listing every problem found."""
+def scenario_from_toml(text: str | bytes, source: str = "<string>") -> Scenario:
+    """A Scenario from TOML text (or the file's bytes); raises ScenarioError listing every problem found."""
     return parse_scenario(scenario_toml_data(text, source), source)
 
 
 def load_scenario(path) -> Scenario:
     """Read and check a scenario file; raises ScenarioError listing every problem found."""
     path = Path(path)
-    source = _shown(path)
+    source = toml_read.shown(path)
     return scenario_from_toml(decode_scenario(read_scenario_bytes(path), source), source)
 
 
