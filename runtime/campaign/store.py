@@ -187,7 +187,7 @@ def open_campaign_folder(directory, spec, resume: bool) -> Store:
 
 def load_campaign_folder(directory):
     """(spec, store) of a campaign folder written by :func:`open_campaign_folder`."""
-    from mmgen.runtime.campaign.spec import campaign_from_toml
+    from mmgen.runtime.campaign.spec_file import campaign_from_toml
 
     directory = Path(directory)
     if not (directory / MANIFEST).is_file():

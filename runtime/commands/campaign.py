@@ -103,7 +103,7 @@ def _write(text: str, output, force: bool, what: str) -> int:
 
 def _open_folder(directory):
     """(spec, store) of a campaign folder, or the exit status after saying why it cannot be read."""
-    from mmgen.runtime.campaign.spec import CampaignError
+    from mmgen.runtime.campaign.spec_file import CampaignError
     from mmgen.runtime.campaign.store import StoreError, load_campaign_folder
 
     try:
@@ -183,7 +183,7 @@ def _run(path, args) -> int:
 
     from mmgen.runtime.campaign.report import summary_lines, write_report
     from mmgen.runtime.campaign.runner import run_campaign
-    from mmgen.runtime.campaign.spec import CampaignError, read_campaign
+    from mmgen.runtime.campaign.spec_file import CampaignError, read_campaign
     from mmgen.runtime.campaign.store import StoreError, open_campaign_folder
 
     if args.output is None:

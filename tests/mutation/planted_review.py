@@ -105,8 +105,8 @@ REVIEW_BUGS = {
         'return Row(term, m, index, check, "mismatch" if bad.sum() > 1 else "match",',
         ["test_verify.py", "test_printed_terms.py"]),
     "every campaign run draws from the first run's seed": (
-        "runtime/campaign/spec.py", "np.random.SeedSequence(self.seed, spawn_key=(index,)).spawn(2)",
-        "np.random.SeedSequence(self.seed, spawn_key=(0,)).spawn(2)", ["test_campaign.py"]),
+        "runtime/campaign/axes.py", "np.random.SeedSequence(seed, spawn_key=(index,)).spawn(2)",
+        "np.random.SeedSequence(seed, spawn_key=(0,)).spawn(2)", ["test_campaign.py"]),
 }
 
 assert not any("," in name for name in REVIEW_BUGS), "--only splits names on commas"

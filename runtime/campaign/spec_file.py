@@ -1,0 +1,276 @@
+"""Campaign files: a base scenario, what varies, run settings; expanded into runs.
+
+A campaign file (TOML; ``mmgen campaign --example`` writes a commented one):
+
+- ``name``, ``description``, ``seed`` (the campaign's entropy, default 0);
+- ``[base]`` exactly one of ``scenario = "FILE.toml"`` (relative to the
+  campaign file), ``paper = true`` or ``random = {robots, links, ellipses,
+  rods}`` (``ellipses_per_robot`` / ``rods_per_robot`` instead of the counts
+  scale the obstacles with N, hence with the workspace, which random layouts
+  size to hold 2N + q + z cells);
+- ``[vary]`` one key per varied quantity: ``seed`` (the layout seed of a
+  random or paper base), ``robots``/``links``/``ellipses``/``rods`` (a random
+  base's shape), a parameter field of the layout set to one number
+  (``limit_floor``, ``vmax``, ``alpha``, ``delta`` ...), a run setting
+  (``end_time``, ``rtol``, ``target_radius`` ...); ``[vary.scale]``
+  multiplies parameter fields (``delta = [0.5, 1, 2]`` keeps each robot's own
+  damping and scales it).  A value is a list or ``{range = [start, stop,
+  step]}``, ``{linspace = [a, b, count]}``, ``{logspace = [a, b, count]}``
+  (grid axes: every combination runs), or a distribution ``{uniform = [a,
+  b]}``, ``{log_uniform = [a, b]}``, ``{integers = [low, high]}``,
+  ``{choice = [...]}`` (drawn afresh for every run);
+- ``[sampling] replicates`` (default 1): runs per grid cell, each with its
+  own draws and, on a random base whose seed is not varied, its own layout;
+- ``[run]`` RunSettings fields, ``target_radius`` and ``method`` ("c" or a
+  scipy method name) for every run;
+- ``[record] results = "none" | "failures" | "all"``: which runs also keep
+  their whole result (samples) as DIR/results/RUN.npz.
+- ``[tuning]``: what ``mmgen tune --campaign`` searches (the scenario file's
+  ``[tuning]`` table: fix or bound weight families); ``mmgen campaign``
+  ignores it.
+
+Reading checks the file in two passes and reports every problem of a pass at
+once (:class:`CampaignError`): the structure first, then, with the model, a
+probe scenario of every shape with each varied value's extremes applied,
+checked by the scenario validation itself (:func:`mmgen.runtime.scenario.validate`).
+
+Run ``k`` (0-based, in grid order, replicates innermost) has id ``%06d`` and
+draws from ``numpy.random.SeedSequence(seed, spawn_key=(k,))``: the rows of a
+campaign do not depend on how many workers run it or in which order.
+"""
+from __future__ import annotations
+
+import errno
+import tomllib
+from pathlib import Path
+
+from mmgen.exits import ENVIRONMENT, USAGE
+
+from mmgen.runtime.base.names import kind as _kind
+from mmgen.runtime.scenario import INTEGER_SETTINGS, ScenarioError, setting_problem
+from mmgen.runtime.scenario.checks import validate
+from mmgen.runtime.scenario.toml_format import decode_scenario, read_scenario_bytes, scenario_from_toml
+from mmgen.runtime.campaign.axes import SHAPE_KEYS, SETTING_KEYS, is_integer, is_number, read_vary
+from mmgen.runtime.campaign.runs import CampaignSpec
+
+TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "record",
+            "tuning")       # what mmgen tune --campaign searches; read and checked by mmgen.runtime.tuning
+RECORD_CHOICES = ("none", "failures", "all")
+
+
+# a campaign file that is not there (or not a file) is bad input; one that is there but
+# cannot be read (permission, I/O error) is the environment
+_MISSING = (errno.ENOENT, errno.EISDIR, errno.ENOTDIR, errno.ENAMETOOLONG, errno.ELOOP)
+
+
+class CampaignError(ValueError):
+    """A campaign file that cannot run; ``problems`` holds one line per violation.
+
+    ``exit_status`` (mmgen.exits): USAGE for a file that is wrong or missing,
+    ENVIRONMENT when a file is there but cannot be read (permission, I/O error).
+    """
+
+    def __init__(self, problems, source: str | None = None, exit_status: int = USAGE):
+        self.problems = list(dict.fromkeys(problems))      # same line once, order kept
+        self.source = source
+        self.exit_status = exit_status
+        prefix = f"{source}: " if source else ""
+        super().__init__("\n".join(prefix + p for p in self.problems))
+
+
+def _methods():
+    from mmgen.runtime.run.scipy_stretch import SCIPY_METHODS
+
+    return ("c",) + tuple(SCIPY_METHODS)
+
+
+# ------------------------------------------------------------ reading
+
+def read_campaign(path) -> CampaignSpec:
+    """Read and check a campaign file; raises CampaignError listing every problem found."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise CampaignError([f"cannot read the campaign file: {exc.strerror}"], str(path),
+                            USAGE if exc.errno in _MISSING else ENVIRONMENT) from None
+    except UnicodeDecodeError as exc:
+        raise CampaignError([f"is not UTF-8 text ({exc.reason} at byte {exc.start})"], str(path)) from None
+    return campaign_from_toml(text, str(path), base_dir=path.parent)
+
+
+def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_text: str | None = None
+                       ) -> CampaignSpec:
+    """A CampaignSpec from the file's text.
+
+    ``base_text``: the base scenario file's text, when it is not to be read
+    from disk (a campaign folder keeps both, so ``show`` needs neither file).
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CampaignError([f"not valid TOML: {exc}"], source) from None
+    problems: list[str] = []
+    for key in data:
+        if key not in TOP_KEYS:
+            problems.append(f"top level: unknown key {key!r} (expected one of: {', '.join(TOP_KEYS)})")
+    name = data.get("name", Path(source).stem if source and not source.startswith("<") else "campaign")
+    if not isinstance(name, str) or not name.strip() or any(c in name for c in "/\\\n"):
+        problems.append(f"name: expected a non-empty string without slashes, got {_kind(name)}")
+        name = "campaign"
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        problems.append(f"description: expected a string, got {_kind(description)}")
+        description = ""
+    seed = data.get("seed", 0)
+    if not is_integer(seed) or seed < 0:
+        problems.append(f"seed: expected an integer >= 0, got {_kind(seed)}")
+        seed = 0
+
+    def table(key):
+        value = data.get(key, {})
+        if not isinstance(value, dict):
+            problems.append(f"{key}: expected a table [{key}], got {_kind(value)}")
+            return {}
+        return value
+
+    base, vary, sampling, run, record = (table(k) for k in ("base", "vary", "sampling", "run", "record"))
+    tuning = table("tuning") if "tuning" in data else None
+
+    # the base
+    base_kind, base_scenario, base_shape, scenario_problems = None, None, {}, []
+    base_status = USAGE
+    given = [k for k in ("scenario", "paper", "random") if k in base]
+    for key in base:
+        if key not in ("scenario", "paper", "random"):
+            problems.append(f"[base]: unknown key {key!r} (expected one of: scenario, paper, random)")
+    if len(given) != 1:
+        problems.append("[base]: expected exactly one of scenario = \"FILE.toml\", paper = true, random = "
+                        "{robots = N, links = n, ellipses = q, rods = z}" +
+                        (f"; got {', '.join(given)}" if given else ""))
+    elif given[0] == "scenario":
+        base_kind = "scenario"
+        file = base["scenario"]
+        if not isinstance(file, str) or not file:
+            problems.append(f"[base] scenario: expected a file name, got {_kind(file)}")
+        else:
+            where = Path(base_dir or ".") / file
+            try:
+                if base_text is None:     # read as `mmgen simulate` reads it: the same checks and lines
+                    base_text = decode_scenario(read_scenario_bytes(where), str(where))
+                base_scenario = scenario_from_toml(base_text, str(where))
+            except ScenarioError as exc:
+                scenario_problems = [f"[base] scenario {file}: {p}" for p in exc.problems]
+                base_status = exc.exit_status
+    elif given[0] == "paper":
+        base_kind = "paper"
+        if base["paper"] is not True:
+            problems.append(f"[base] paper: expected true, got {_kind(base['paper'])}")
+    else:
+        base_kind = "random"
+        base_shape = _read_random_base(base["random"], problems)
+
+    # what varies
+    axes = read_vary(vary, base_kind, problems)
+    if base_kind == "random":
+        varied = {a.key for a in axes if a.kind == "shape"}
+        written = base["random"] if isinstance(base["random"], dict) else {}
+        for key in ("robots", "links"):
+            if key not in written and key not in varied:
+                problems.append(f"[base] random: missing {key!r} (an integer >= 1, or vary it in [vary])")
+        for key in ("ellipses", "rods"):
+            if key in varied and f"{key}_per_robot" in base_shape:
+                problems.append(f"[base] random {key}_per_robot: {key} is varied in [vary]; give one of the two")
+
+    # sampling, run, record
+    for key in sampling:
+        if key != "replicates":
+            problems.append(f"[sampling]: unknown key {key!r} (expected: replicates)")
+    replicates = sampling.get("replicates", 1)
+    if not is_integer(replicates) or replicates < 1:
+        problems.append(f"[sampling] replicates: expected an integer >= 1, got {_kind(replicates)}")
+        replicates = 1
+    settings, method = {}, "c"
+    for key, value in run.items():
+        if key == "method":
+            if value not in _methods():
+                problems.append(f"[run] method: expected one of {', '.join(_methods())}, got {_kind(value)}")
+            else:
+                method = value
+        elif key not in SETTING_KEYS:
+            problems.append(f"[run]: unknown key {key!r} (expected one of: method, {', '.join(SETTING_KEYS)})")
+        else:
+            problem = (setting_problem(key, value) if key != "target_radius" else
+                       None if is_number(value) and value > 0 else f"expected a number > 0, got {_kind(value)}")
+            if problem:
+                problems.append(f"[run] {key}: {problem}")
+            else:
+                settings[key] = value if key in INTEGER_SETTINGS else float(value)
+    for key in record:
+        if key != "results":
+            problems.append(f"[record]: unknown key {key!r} (expected: results)")
+    results = record.get("results", "none")
+    if results not in RECORD_CHOICES:
+        problems.append(f"[record] results: expected one of {', '.join(map(repr, RECORD_CHOICES))}, "
+                        f"got {_kind(results)}")
+        results = "none"
+    # an unreadable base file is the environment's fault only when nothing else is wrong
+    status = base_status if not problems else USAGE
+    problems += scenario_problems
+    if problems:
+        raise CampaignError(problems, source, status)
+
+    spec = CampaignSpec(name=name, description=description, seed=seed, base_kind=base_kind,
+                        base_scenario=base_scenario, base_shape=base_shape, axes=axes, replicates=replicates,
+                        settings=settings, method=method, record=results, tuning=tuning, text=text,
+                        base_text=base_text or "", source=source)
+    problems = _model_problems(spec)
+    if problems:
+        raise CampaignError(problems, source)
+    return spec
+
+
+def _read_random_base(value, problems) -> dict:
+    if not isinstance(value, dict):
+        problems.append(f"[base] random: expected a table {{robots = N, links = n, ellipses = q, rods = z}}, "
+                        f"got {_kind(value)}")
+        return {}
+    allowed = SHAPE_KEYS + ("ellipses_per_robot", "rods_per_robot")
+    out = {}
+    for key, v in value.items():
+        if key not in allowed:
+            problems.append(f"[base] random: unknown key {key!r} (expected one of: {', '.join(allowed)})")
+        elif key.endswith("_per_robot"):
+            if not is_number(v) or v < 0:
+                problems.append(f"[base] random {key}: expected a number >= 0, got {_kind(v)}")
+            else:
+                out[key] = float(v)
+        else:
+            low = 1 if key in ("robots", "links") else 0
+            if not is_integer(v) or v < low:
+                problems.append(f"[base] random {key}: expected an integer >= {low}, got {_kind(v)}")
+            else:
+                out[key] = v
+    for key in ("ellipses", "rods"):
+        if key in out and f"{key}_per_robot" in out:
+            problems.append(f"[base] random: give {key} or {key}_per_robot, not both")
+        elif key not in out and f"{key}_per_robot" not in out:
+            out[key] = 0
+    return out
+
+
+def _model_problems(spec: CampaignSpec) -> list[str]:
+    """Every probe scenario checked by the scenario validation itself, problems labelled."""
+    problems = []
+    for label, probe in spec.probes():
+        if isinstance(probe, Exception):
+            problems.append(f"{label}: {probe}")
+            continue
+        try:
+            scenario = probe.scenario()
+        except (ScenarioError, ValueError) as exc:
+            lines = exc.problems if isinstance(exc, ScenarioError) else [str(exc)]
+            problems += [f"{label}: {line}" for line in lines]
+            continue
+        problems += [f"{label}: {line}" for line in validate(scenario)]
+    return problems
