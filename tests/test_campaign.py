@@ -138,6 +138,66 @@ def test_bad_campaign_lists_every_problem_at_once(tmp_path, cache_env):
     assert not (tmp_path / "out").exists()
 
 
+# The campaign file is read by the scenario file's rules (runtime/base/toml_read.py): the same
+# fault gets the same one line, with "campaign" for "scenario".
+CAMPAIGN_BYTES = {
+    "latin1": ("# Deux robots \u00e0 2 bras\n".encode("latin-1") + small_campaign().encode(),
+               "is not UTF-8 text: byte 0xE0 at line 1, column 15 (Latin-1 or another encoding?); save it as UTF-8"),
+    "utf16": (small_campaign().encode("utf-16"), "is UTF-16 text (it starts with the byte-order mark FF FE); "
+              "save it as UTF-8"),
+    "binary": (bytes(range(256)), "is not a text file (a NUL byte at offset 0); a campaign is UTF-8 TOML text"),
+    "deep-array": (b"x = " + b"[" * 5000 + b"]" * 5000 + b"\n", "not valid TOML here: arrays or inline tables "
+                   "nested too deeply (a campaign nests at most 16 levels)"),
+    "deep-but-parsable": (b"name = " + b"[" * 200 + b"1" + b"]" * 200 + b"\n",
+                          "name" + "[0]" * 15 + ": nested more than 16 levels deep (a campaign needs 6: "
+                          "[vary.scale] key = {form = [...]})"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(CAMPAIGN_BYTES))
+def test_a_campaign_file_that_is_not_utf8_toml_is_one_line(tmp_path, kind):
+    from mmgen.runtime.campaign import read_campaign
+
+    data, line = CAMPAIGN_BYTES[kind]
+    path = tmp_path / "c.toml"
+    path.write_bytes(data)
+    with pytest.raises(CampaignError) as caught:
+        read_campaign(path)
+    assert caught.value.problems == [line] and caught.value.exit_status == 2
+    assert str(caught.value) == f"{path}: {line}"
+    with pytest.raises(CampaignError) as caught:              # the same from its bytes
+        campaign_from_toml(data, "c.toml")
+    assert caught.value.problems == [line]
+
+
+def test_a_campaign_path_that_is_not_a_readable_file_is_one_line(tmp_path):
+    from mmgen.runtime.campaign import read_campaign
+
+    for path, line in {tmp_path: "is a folder, expected a campaign TOML file",
+                       tmp_path / "missing.toml": "the campaign file does not exist"}.items():
+        with pytest.raises(CampaignError) as caught:
+            read_campaign(path)
+        assert caught.value.problems == [line] and caught.value.exit_status == 2
+
+
+def test_a_campaign_file_with_a_utf8_bom_is_read(tmp_path):
+    from mmgen.runtime.campaign import read_campaign
+
+    path = tmp_path / "c.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + small_campaign(2).encode())
+    assert read_campaign(path).name == "small" and len(read_campaign(path).runs()) == 4
+
+
+def test_unknown_campaign_keys_are_listed_as_scenario_keys_are():
+    text = small_campaign(2, "[sampling]\nreplicate = 2\n[record]\nresult = \"all\"\n").replace(
+        "end_time = 20.0", "end_time = 20.0\ntarget_radius = -1")
+    with pytest.raises(CampaignError) as caught:
+        campaign_from_toml(text)
+    assert caught.value.problems == ["[sampling]: unknown key 'replicate' (expected one of: replicates)",
+                                     "[run] target_radius: expected a number > 0, got -1",
+                                     "[record]: unknown key 'result' (expected one of: results)"]
+
+
 def test_values_the_model_refuses_are_reported_by_the_scenario_validation():
     text = small_campaign(2).replace("limit_floor = [0.0, 0.5]", "limit_floor = [-1.0, 0.5]\nvmax = [0.0]")
     with pytest.raises(CampaignError) as caught:

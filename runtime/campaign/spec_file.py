@@ -40,27 +40,23 @@ campaign do not depend on how many workers run it or in which order.
 """
 from __future__ import annotations
 
-import errno
-import tomllib
 from pathlib import Path
 
-from mmgen.exits import ENVIRONMENT, USAGE
+from mmgen.exits import USAGE
 
+from mmgen.runtime.base import toml_read
 from mmgen.runtime.base.names import kind as _kind
-from mmgen.runtime.scenario import INTEGER_SETTINGS, ScenarioError, setting_problem
+from mmgen.runtime.scenario import INTEGER_SETTINGS, ScenarioError
 from mmgen.runtime.scenario.checks import validate
-from mmgen.runtime.scenario.toml_format import decode_scenario, read_scenario_bytes, scenario_from_toml
+from mmgen.runtime.scenario.toml_format import decode_scenario, read_scenario_bytes, run_value_problem, scenario_from_toml
 from mmgen.runtime.campaign.axes import SHAPE_KEYS, SETTING_KEYS, is_integer, is_number, read_vary
 from mmgen.runtime.campaign.runs import CampaignSpec
 
 TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "record",
             "tuning")       # what mmgen tune --campaign searches; read and checked by mmgen.runtime.tuning
 RECORD_CHOICES = ("none", "failures", "all")
-
-
-# a campaign file that is not there (or not a file) is bad input; one that is there but
-# cannot be read (permission, I/O error) is the environment
-_MISSING = (errno.ENOENT, errno.EISDIR, errno.ENOTDIR, errno.ENAMETOOLONG, errno.ELOOP)
+# how deep the deepest value of a campaign file is, for the nesting message (the document is 1)
+_DEEPEST = "a campaign needs 6: [vary.scale] key = {form = [...]}"
 
 
 class CampaignError(ValueError):
@@ -89,61 +85,37 @@ def _methods():
 def read_campaign(path) -> CampaignSpec:
     """Read and check a campaign file; raises CampaignError listing every problem found."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise CampaignError([f"cannot read the campaign file: {exc.strerror}"], str(path),
-                            USAGE if exc.errno in _MISSING else ENVIRONMENT) from None
-    except UnicodeDecodeError as exc:
-        raise CampaignError([f"is not UTF-8 text ({exc.reason} at byte {exc.start})"], str(path)) from None
-    return campaign_from_toml(text, str(path), base_dir=path.parent)
+    data = toml_read.read_bytes(path, "campaign", CampaignError)
+    return campaign_from_toml(toml_read.decode(data, str(path), "campaign", CampaignError), str(path),
+                              base_dir=path.parent)
 
 
-def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_text: str | None = None
+def campaign_from_toml(text: str | bytes, source: str = "<string>", base_dir=None, base_text: str | None = None
                        ) -> CampaignSpec:
-    """A CampaignSpec from the file's text.
+    """A CampaignSpec from the file's text (or its bytes, decoded as :func:`read_campaign` decodes a file).
 
     ``base_text``: the base scenario file's text, when it is not to be read
     from disk (a campaign folder keeps both, so ``show`` needs neither file).
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CampaignError([f"not valid TOML: {exc}"], source) from None
-    problems: list[str] = []
-    for key in data:
-        if key not in TOP_KEYS:
-            problems.append(f"top level: unknown key {key!r} (expected one of: {', '.join(TOP_KEYS)})")
-    name = data.get("name", Path(source).stem if source and not source.startswith("<") else "campaign")
-    if not isinstance(name, str) or not name.strip() or any(c in name for c in "/\\\n"):
-        problems.append(f"name: expected a non-empty string without slashes, got {_kind(name)}")
-        name = "campaign"
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        problems.append(f"description: expected a string, got {_kind(description)}")
-        description = ""
+    if isinstance(text, (bytes, bytearray)):
+        text = toml_read.decode(bytes(text), source, "campaign", CampaignError)
+    data = toml_read.document(text, source, "campaign", CampaignError, _DEEPEST)
+    problems = toml_read.unknown_keys(data, TOP_KEYS, "top level")
+    name = toml_read.name_value(data, source, "campaign", problems, folder=True)
+    description = toml_read.description_value(data, problems)
     seed = data.get("seed", 0)
     if not is_integer(seed) or seed < 0:
         problems.append(f"seed: expected an integer >= 0, got {_kind(seed)}")
         seed = 0
-
-    def table(key):
-        value = data.get(key, {})
-        if not isinstance(value, dict):
-            problems.append(f"{key}: expected a table [{key}], got {_kind(value)}")
-            return {}
-        return value
-
-    base, vary, sampling, run, record = (table(k) for k in ("base", "vary", "sampling", "run", "record"))
-    tuning = table("tuning") if "tuning" in data else None
+    base, vary, sampling, run, record = (toml_read.table(data, k, problems) or {}
+                                         for k in ("base", "vary", "sampling", "run", "record"))
+    tuning = toml_read.table(data, "tuning", problems)
 
     # the base
     base_kind, base_scenario, base_shape, scenario_problems = None, None, {}, []
     base_status = USAGE
     given = [k for k in ("scenario", "paper", "random") if k in base]
-    for key in base:
-        if key not in ("scenario", "paper", "random"):
-            problems.append(f"[base]: unknown key {key!r} (expected one of: scenario, paper, random)")
+    problems += toml_read.unknown_keys(base, ("scenario", "paper", "random"), "[base]")
     if len(given) != 1:
         problems.append("[base]: expected exactly one of scenario = \"FILE.toml\", paper = true, random = "
                         "{robots = N, links = n, ellipses = q, rods = z}" +
@@ -183,9 +155,7 @@ def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_
                 problems.append(f"[base] random {key}_per_robot: {key} is varied in [vary]; give one of the two")
 
     # sampling, run, record
-    for key in sampling:
-        if key != "replicates":
-            problems.append(f"[sampling]: unknown key {key!r} (expected: replicates)")
+    problems += toml_read.unknown_keys(sampling, ("replicates",), "[sampling]")
     replicates = sampling.get("replicates", 1)
     if not is_integer(replicates) or replicates < 1:
         problems.append(f"[sampling] replicates: expected an integer >= 1, got {_kind(replicates)}")
@@ -198,17 +168,14 @@ def campaign_from_toml(text: str, source: str = "<string>", base_dir=None, base_
             else:
                 method = value
         elif key not in SETTING_KEYS:
-            problems.append(f"[run]: unknown key {key!r} (expected one of: method, {', '.join(SETTING_KEYS)})")
+            problems.append(toml_read.unknown_key(key, ("method", *SETTING_KEYS), "[run]"))
         else:
-            problem = (setting_problem(key, value) if key != "target_radius" else
-                       None if is_number(value) and value > 0 else f"expected a number > 0, got {_kind(value)}")
+            problem = run_value_problem(key, value)
             if problem:
                 problems.append(f"[run] {key}: {problem}")
             else:
                 settings[key] = value if key in INTEGER_SETTINGS else float(value)
-    for key in record:
-        if key != "results":
-            problems.append(f"[record]: unknown key {key!r} (expected: results)")
+    problems += toml_read.unknown_keys(record, ("results",), "[record]")
     results = record.get("results", "none")
     if results not in RECORD_CHOICES:
         problems.append(f"[record] results: expected one of {', '.join(map(repr, RECORD_CHOICES))}, "
@@ -239,7 +206,7 @@ def _read_random_base(value, problems) -> dict:
     out = {}
     for key, v in value.items():
         if key not in allowed:
-            problems.append(f"[base] random: unknown key {key!r} (expected one of: {', '.join(allowed)})")
+            problems.append(toml_read.unknown_key(key, allowed, "[base] random"))
         elif key.endswith("_per_robot"):
             if not is_number(v) or v < 0:
                 problems.append(f"[base] random {key}: expected a number >= 0, got {_kind(v)}")
