@@ -2,8 +2,8 @@
 
 One :class:`Layout` object per vector names every slot.  The generator reads
 offsets from it, the C header prints it as macros and a table, the Python
-wrapper and the scenario loader pack and unpack with it.  Nothing else in the
-project computes an offset by hand.
+wrapper and the scenario loader pack and unpack with it (``p[f.slice()]``,
+``f.view(p)``).  Nothing else in the project computes an offset by hand.
 """
 from __future__ import annotations
 
@@ -33,12 +33,32 @@ class Field:
         """Flat offset of element ``idx`` (zero-based, row-major)."""
         if len(idx) != len(self.dims):
             raise IndexError(f"{self.name} takes {len(self.dims)} indices, got {len(idx)}")
+        return self.offset + self._flat(idx)
+
+    def slice(self, *leading: int) -> slice:
+        """Where the field lies in its flat vector, for ``p[f.slice()]`` (read, write, ``*=``).
+
+        With leading indices, the block under them: ``f.slice(i)`` is robot
+        i's block of a per-robot field, ``f.slice(i, j)`` the (i, j) block.
+        """
+        if len(leading) > len(self.dims):
+            raise IndexError(f"{self.name} takes at most {len(self.dims)} indices, got {len(leading)}")
+        block = prod(self.extents[len(leading):])
+        start = self.offset + self._flat(leading) * block
+        return slice(start, start + block)
+
+    def view(self, vector, *leading: int):
+        """``vector[self.slice(*leading)]`` of a 1-D NumPy array, shaped as the field's remaining dims."""
+        return vector[self.slice(*leading)].reshape(self.extents[len(leading):])
+
+    def _flat(self, idx) -> int:
+        """Row-major position of the leading indices ``idx`` among the blocks they name."""
         flat = 0
         for (label, extent), k in zip(self.dims, idx):
             if not 0 <= k < extent:
                 raise IndexError(f"{self.name}: {label}={k} outside 0..{extent - 1}")
             flat = flat * extent + k
-        return self.offset + flat
+        return flat
 
     def slot_names(self) -> list[str]:
         if not self.dims:
