@@ -234,12 +234,8 @@ class ParameterView:
         return self.p[self.layout[name].index(*idx)]
 
     def _vec(self, name, *prefix):
-        field = self.layout[name]
-        last = field.extents[len(prefix)]
-        if last == 0:
-            return []
-        start = field.index(*prefix, 0)        # row-major: the last index is contiguous
-        return [self.p[start + k] for k in range(last)]
+        block = self.layout[name].slice(*prefix)     # row-major: the last index is contiguous
+        return [self.p[k] for k in range(block.start, block.stop)]
 
     @property
     def eta(self):

@@ -42,7 +42,7 @@ def random_parameters(shape: Shape, rng: np.random.Generator) -> np.ndarray:
 
     def put(name, value):
         f = layout[name]
-        p[f.offset:f.offset + f.size] = np.asarray(value, dtype=float).ravel()
+        p[f.slice()] = np.asarray(value, dtype=float).ravel()
 
     cell = _cell_size(shape)
     columns, rows = _grid(shape)

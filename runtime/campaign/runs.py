@@ -80,8 +80,7 @@ class RunSpec:
             layout = parameter_layout(scenario.shape)
             p = np.array(scenario.parameters, dtype=float)
             for name, factor in self.scales:
-                f = layout[name]
-                p[f.offset:f.offset + f.size] *= factor
+                p[layout[name].slice()] *= factor
             scenario = replace(scenario, parameters=p)
         settings = dict(self.settings)
         radius = settings.pop("target_radius", None)

@@ -84,7 +84,7 @@ def value_problems(scenario: Scenario) -> list[str]:
     if radius.shape != (shape.N,):
         return [f"target_radius: expected {shape.N} values, got shape {radius.shape}"]
     for f in layout:
-        values = p[f.offset:f.offset + f.size]
+        values = p[f.slice()]
         rule = _RULES[f.name]
         ok = np.isfinite(values)
         if rule == "> 0":
@@ -106,11 +106,11 @@ def value_problems(scenario: Scenario) -> list[str]:
             more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
             problems.append(f"parameter {f.name} must be {rule}: {first}{more}")
     if layout["ellipse"].size:
-        axes = p[layout["ellipse"].offset:][:layout["ellipse"].size].reshape(shape.q, 5)[:, 2:4]
+        axes = layout["ellipse"].view(p)[:, 2:4]
         for l in np.flatnonzero(~(axes > 0).all(axis=1)):
             problems.append(f"ellipse {l + 1}: semi-axes must be > 0, got {fmt(axes[l, 0])}, {fmt(axes[l, 1])}")
     if layout["rod"].size:
-        rods = p[layout["rod"].offset:][:layout["rod"].size].reshape(shape.z, 4)
+        rods = layout["rod"].view(p)
         same = (rods[:, 0] == rods[:, 2]) & (rods[:, 1] == rods[:, 3])
         for k in np.flatnonzero(same):
             problems.append(f"rod {k + 1}: start and end are the same point; a rod needs length > 0")

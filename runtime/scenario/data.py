@@ -183,7 +183,7 @@ class Scenario:
                 problems.append(f"parameter {name}: expected a number or an array that broadcasts to "
                                 f"{extents}, got shape {np.shape(value)}")
                 continue
-            p[f.offset:f.offset + f.size] = block.ravel()
+            p[f.slice()] = block.ravel()
         if problems:
             raise ScenarioError(problems, self.name)
         return replace(self, parameters=p)

@@ -150,8 +150,7 @@ def assemble(shape: Shape, *, name: str, description: str, size, geometry: dict,
 
     def put(field, value):
         f = layout[field]
-        p[f.offset:f.offset + f.size] = np.broadcast_to(np.asarray(value, float),
-                                                        f.extents if f.dims else ()).ravel()
+        p[f.slice()] = np.broadcast_to(np.asarray(value, float), f.extents if f.dims else ()).ravel()
 
     links = [geometry["link"]] * n if np.ndim(geometry["link"]) == 0 else list(geometry["link"])
     wmax = [limits["wmax"]] * n if np.ndim(limits["wmax"]) == 0 else list(limits["wmax"])

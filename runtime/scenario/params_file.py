@@ -132,8 +132,7 @@ def format_export(scenario, step: float = DEFAULT_STEP, end_time: float | None =
         dims = "".join(f"[{label}]" for label, _ in field.dims)
         lines.append(f"# {field.name}{dims} at offset {field.offset}, {field.size} value(s): {field.doc}")
         if field.size:
-            lines += _rows(p[field.offset:field.offset + field.size],
-                           field.extents[-1] if field.extents else 1)
+            lines += _rows(p[field.slice()], field.extents[-1] if field.extents else 1)
     names = " ".join(robot_state_layout(shape).slot_names())
     lines += ["", f"state {shape.state_size}",
               f"# one robot per line: {names}"]

@@ -244,12 +244,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
         f = layout[field_name]
         if f.size == 0:          # e.g. gamma without ellipses
             return
-        if index:
-            start = f.index(*index, *([0] * (len(f.dims) - len(index))))
-            block = int(np.prod(f.extents[len(index):])) if len(f.dims) > len(index) else 1
-            p[start:start + block] = np.ravel(value)
-        else:
-            p[f.offset:f.offset + f.size] = np.ravel(value)
+        p[f.slice(*index)] = np.ravel(value)
 
     # workspace and robot geometry
     reader.keys(workspace, {"size"}, "[workspace]")
@@ -477,11 +472,8 @@ def _compress(block: np.ndarray, forms):
 
 def _block(scenario: Scenario, name: str, i: int) -> np.ndarray:
     shape = scenario.shape
-    f = parameter_layout(shape)[name]
     p = np.asarray(scenario.parameters, float)
-    per_robot = f.size // shape.N
-    full = _weight_block_shape(shape, name)
-    return p[f.offset + i * per_robot:f.offset + (i + 1) * per_robot].reshape(full)
+    return p[parameter_layout(shape)[name].slice(i)].reshape(_weight_block_shape(shape, name))
 
 
 def scenario_to_toml(scenario: Scenario) -> str:
