@@ -40,10 +40,10 @@ def _load(path):
 
     try:
         if path is None:
-            from mmgen.runtime.builders.paper import paper_scenario
+            from mmgen.runtime.scenario.paper import paper_scenario
 
             return paper_scenario(), None
-        from mmgen.runtime.toml_io import load_scenario
+        from mmgen.runtime.scenario.toml_format import load_scenario
 
         return load_scenario(path), None
     except ScenarioError as exc:
@@ -56,8 +56,8 @@ def run(args) -> int:
     from mmgen.commands.rules import UsageError
     from mmgen.exits import DONE, ENVIRONMENT
     from mmgen.fileio import atomic_write_text
-    from mmgen.runtime.outputs import Output, exit_status, output_problems, prepare
-    from mmgen.runtime.signals import signals_deferred
+    from mmgen.runtime.base.outputs import Output, exit_status, output_problems, prepare
+    from mmgen.runtime.base.signals import signals_deferred
 
     path = None if args.output == "-" else Path(args.output)
     if path is not None:
