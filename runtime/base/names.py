@@ -1,4 +1,4 @@
-"""The names of things in messages: bodies, state components, avoidance functions, values.
+"""The names of things in messages: bodies, state components, avoidance functions, values, paths.
 
 One place, so that a scenario check, a run's summary and an integrator's
 report call the same body the same thing ("robot 2 link 3 (gripper)").
@@ -23,6 +23,12 @@ def fmt(value) -> str:
         return f"{float(value):.6g}"
     except (OverflowError, TypeError, ValueError):
         return str(value)
+
+
+def shown_path(path) -> str:
+    """A path as messages print it: very long names shortened, so the message stays one line."""
+    text = str(path)
+    return text if len(text) <= 100 else f"{text[:60]}...{text[-20:]} ({len(text)} characters)"
 
 
 def point(xy) -> str:

@@ -24,6 +24,8 @@ from pathlib import Path
 
 from mmgen.exits import ENVIRONMENT, USAGE
 
+from mmgen.runtime.base.names import shown_path as _shown
+
 _USAGE_ERRORS = {errno.ENAMETOOLONG, errno.ENOTDIR, errno.EISDIR, errno.ELOOP, errno.EINVAL}
 
 
@@ -57,11 +59,6 @@ def _nearest_existing(path: Path) -> Path:
         except OSError:
             continue
     return Path(".")
-
-
-def _shown(path: Path) -> str:
-    text = str(path)
-    return text if len(text) <= 100 else f"{text[:60]}...{text[-20:]} ({len(text)} characters)"
 
 
 def _as_given(given: Path, path: Path) -> Path:

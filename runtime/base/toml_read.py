@@ -31,19 +31,13 @@ from pathlib import Path
 
 from mmgen.exits import ENVIRONMENT, USAGE
 
-from mmgen.runtime.base.names import kind
+from mmgen.runtime.base.names import kind, shown_path as shown
 
 MAX_FILE_BYTES = 64 * 2 ** 20     # the largest scenario a solver is built for is a few MiB
 MAX_NESTING = 16                  # tables and arrays, the document is 1 (phi in [robot.weights] is at 8)
 
 _BOMS = ((codecs.BOM_UTF32_LE, "UTF-32"), (codecs.BOM_UTF32_BE, "UTF-32"),
          (codecs.BOM_UTF16_LE, "UTF-16"), (codecs.BOM_UTF16_BE, "UTF-16"))
-
-
-def shown(path) -> str:
-    """The path as messages print it: very long names shortened, so the message stays one line."""
-    text = str(path)
-    return text if len(text) <= 100 else f"{text[:60]}...{text[-20:]} ({len(text)} characters)"
 
 
 def _read_error(path: Path, exc: OSError, what: str, error):

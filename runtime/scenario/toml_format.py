@@ -43,7 +43,7 @@ from mmgen.layout import parameter_layout
 from mmgen.shape import Shape, ShapeError
 
 from mmgen.runtime.base import toml_read
-from mmgen.runtime.base.names import fmt, inside, interval, kind, point
+from mmgen.runtime.base.names import fmt, inside, interval, kind, point, shown_path
 from mmgen.runtime.scenario.checks import validate
 from mmgen.runtime.scenario.data import (NONNEGATIVE, POSITIVE, SETTING_RULES, RunSettings, Scenario, ScenarioError,
                                          as_real, rule_problem, setting_problem)
@@ -410,7 +410,7 @@ def scenario_from_toml(text: str | bytes, source: str = "<string>") -> Scenario:
 def load_scenario(path) -> Scenario:
     """Read and check a scenario file; raises ScenarioError listing every problem found."""
     path = Path(path)
-    source = toml_read.shown(path)
+    source = shown_path(path)
     return scenario_from_toml(decode_scenario(read_scenario_bytes(path), source), source)
 
 
