@@ -48,7 +48,8 @@ from mmgen.runtime.base import toml_read
 from mmgen.runtime.base.names import kind as _kind
 from mmgen.runtime.scenario import INTEGER_SETTINGS, ScenarioError
 from mmgen.runtime.scenario.checks import validate
-from mmgen.runtime.scenario.toml_format import decode_scenario, read_scenario_bytes, run_value_problem, scenario_from_toml
+from mmgen.runtime.scenario.toml_format import (decode_scenario, read_scenario_bytes, run_value_problem,
+                                                scenario_from_toml)
 from mmgen.runtime.campaign.axes import SHAPE_KEYS, SETTING_KEYS, is_integer, is_number, read_vary
 from mmgen.runtime.campaign.runs import CampaignSpec
 
