@@ -8,6 +8,7 @@ and the layout's numbers, computed here from the rule in the module docstring.
 """
 from __future__ import annotations
 
+import json
 import math
 import textwrap
 from types import SimpleNamespace
@@ -72,17 +73,17 @@ def test_a_robot_at_rest_against_a_rod_goes_round_it_and_arrives(runs):
     assert result.status == "arrived", result.message
     assert np.isfinite(result.account.arrival_time[0])
     (record,) = result.statistics["detours"]
-    assert record["robot"] == 1 and record["obstacle"] == "rod 1" and record["how"] == "reached the waypoint"
-    assert record["held_by"] == "robot 1 link 1 (gripper) against rod 1"
+    assert record.robot == 1 and record.obstacle == "rod 1" and record.how == "reached the waypoint"
+    assert record.held_by == "robot 1 link 1 (gripper) against rod 1"
     assert result.statistics["stretches"] == 3
-    assert f"detours: robot 1 round rod 1 by ({record['waypoint'][0]:.3f}, {record['waypoint'][1]:.3f})" \
+    assert f"detours: robot 1 round rod 1 by ({record.waypoint[0]:.3f}, {record.waypoint[1]:.3f})" \
         in result.message
     # the waypoint from the rule: beyond an end of rod 1, along it, by the robot's length, on the
     # shorter way from where the end-effector was to the target
     a, b = _field(scenario, "rod").reshape(-1, 4)[0].reshape(2, 2)
     length = float(_field(scenario, "link_length").sum())
     target = _field(scenario, "target")
-    k = int(np.searchsorted(result.steps["t"], record["time"]))
+    k = int(np.searchsorted(result.steps["t"], record.time))
     where = result.steps["x"][k, :2]
     ways = []
     for end, other in ((a, b), (b, a)):
@@ -90,13 +91,13 @@ def test_a_robot_at_rest_against_a_rod_goes_round_it_and_arrives(runs):
         ways.append((np.linalg.norm(where - end) + np.linalg.norm(end - target), w))
     ways.sort(key=lambda o: o[0])
     expected = next(w for _, w in ways if _admissible(scenario, w, length))
-    assert np.allclose(record["waypoint"], expected, rtol=0, atol=1e-12)
+    assert np.allclose(record.waypoint, expected, rtol=0, atol=1e-12)
     if not _admissible(scenario, ways[0][1], length):
         assert np.allclose(expected, ways[1][1])                # the shorter way's waypoint did not fit
     # the switches are the record's times, and the rows hold the state twice there
-    assert _switches(result.steps) == [record["time"], record["ended"]]
+    assert _switches(result.steps) == [record.time, record.ended]
     # it went back to its target when the end-effector came within WAYPOINT_REACHED lengths
-    k = int(np.searchsorted(result.steps["t"], record["ended"]))
+    k = int(np.searchsorted(result.steps["t"], record.ended))
     assert np.linalg.norm(result.steps["x"][k, :2] - expected) <= WAYPOINT_REACHED * length
 
 
@@ -108,10 +109,10 @@ def test_the_detour_starts_after_the_rest_rule_holds_and_not_before(runs):
     limits = REST_SPEED * np.array([view.vmax, view.vmax * math.tan(view.phi_max) / view.link_length[0],
                                     *view.wmax])
     t, x = without.steps["t"], without.steps["x"]
-    window = (t >= record["time"] - DETOUR_REST) & (t <= record["time"])
+    window = (t >= record.time - DETOUR_REST) & (t <= record.time)
     assert np.all(np.abs(x[window, n + 3:]) < limits)          # at rest over the whole window
     # before the first switch the run is the paper's closed loop, step for step
-    before = result.steps["t"] < record["time"]
+    before = result.steps["t"] < record.time
     assert np.array_equal(result.steps["x"][before], without.steps["x"][:before.sum()])
     assert np.array_equal(result.steps["t"][before], without.steps["t"][:before.sum()])
 
@@ -127,10 +128,10 @@ def test_each_stretch_keeps_l_from_rising_and_the_account_covers_every_stretch(r
         rise = np.diff(L[lo:hi]) / np.maximum(scale[lo:hi][1:], scale[lo:hi][:-1])
         assert rise.max() <= result.statistics["lyapunov_rtol"]
     # on the detour, the rows' L is L with the waypoint as the target
-    k = int(np.searchsorted(t, record["time"], side="right"))
+    k = int(np.searchsorted(t, record.time, side="right"))
     p = np.array(scenario.parameters, float)
     f = parameter_layout(SHAPE)["target"]
-    p[f.offset:f.offset + 2] = record["waypoint"]
+    p[f.offset:f.offset + 2] = record.waypoint
     solver = load_solver(SHAPE, solver_dir)
     assert float(np.ravel(solver.evaluate(steps["x"][k], p)["lyapunov"])[0]) == pytest.approx(L[k], rel=1e-13)
     # the account: L at the very start, minima no larger than any row of any stretch
@@ -141,7 +142,7 @@ def test_each_stretch_keeps_l_from_rising_and_the_account_covers_every_stretch(r
             assert account.clearance_minimum[:, c].min() <= steps["clearance"][:, c].min()
             assert account.clearance_minimum[:, c].min() >= steps["clearance"][:, c].min() - 1e-3
     assert account.steps_accepted == result.statistics["accepted"]
-    assert account.steps_accepted > without.account.steps_accepted * (record["time"] / without.account.final_time)
+    assert account.steps_accepted > without.account.steps_accepted * (record.time / without.account.final_time)
 
 
 def test_detours_zero_is_the_paper_closed_loop(runs, solver_dir):
@@ -164,7 +165,7 @@ def test_a_detour_is_refused_when_no_waypoint_fits_and_not_asked_again(solver_di
     planner.ellipses[:, :2] = -100.0                                   # waypoints beside the ellipse: outside
     assert not planner.after_chunk(DETOUR_REST, x, p)
     (record,) = planner.records
-    assert record["waypoint"] is None and record["how"].startswith("no detour: ")
+    assert record.waypoint is None and record.how.startswith("no detour: ")
     assert np.array_equal(p, scenario.parameters)
     assert not planner.after_chunk(DETOUR_REST + 10.0, x, p) and len(planner.records) == 1   # same rest
 
@@ -183,7 +184,7 @@ def test_at_most_k_detours_per_robot(solver_dir):
     assert not np.array_equal(p, scenario.parameters)                 # the target in p is the waypoint
     assert planner.after_chunk(t + DETOUR_REST + 0.1, x, p) is False   # resting anew, too soon
     assert planner.after_chunk(t + 2 * DETOUR_REST + 0.2, x, p)        # rested on the way: back
-    assert planner.records[0]["how"] == "rested on the way"
+    assert planner.records[0].how == "rested on the way"
     assert np.array_equal(p, scenario.parameters)
     planner.after_chunk(t + 3 * DETOUR_REST, x, p)
     assert not planner.after_chunk(t + 5 * DETOUR_REST, x, p) and len(planner.records) == 1
@@ -277,10 +278,10 @@ def test_the_summary_says_l_is_non_increasing_per_stretch_not_over_the_run(runs)
 def test_a_jump_of_l_at_a_target_change_is_not_a_rise(runs):
     _, _, result = runs
     (record,) = result.statistics["detours"]
-    assert list(result.target_changes()) == [record["time"], record["ended"]]
+    assert list(result.target_changes()) == [record.time, record.ended]
     # L of the waypoint target is larger at the switch back: the samples jump up there ...
     t, L = np.asarray(result.t), np.asarray(result.lyapunov)
-    k = int(np.searchsorted(t, record["ended"], side="right")) - 1   # the start sample of the next stretch
+    k = int(np.searchsorted(t, record.ended, side="right")) - 1   # the start sample of the next stretch
     assert t[k - 1] == t[k] and L[k] > 10 * L[k - 1]                 # after the end sample of the detour
     # ... and that is not L rising along a stretch
     assert result.lyapunov_rise()[0] <= 1.0
@@ -296,9 +297,9 @@ def test_max_steps_holds_over_every_stretch(runs, solver_dir):
     assert capped.statistics["attempts"] <= 600, capped.statistics
     assert capped.status == "step_collapse" and "max_steps = 600" in capped.message
     # the cap was hit where the detour would have ended (the case above): the robot is still on it
-    assert capped.account.final_time == record["ended"]
+    assert capped.account.final_time == record.ended
     (capped_record,) = capped.statistics["detours"]
-    assert capped_record["ended"] is None and "still on it" in capped.message
+    assert capped_record.ended is None and "still on it" in capped.message
 
 
 def test_a_run_that_ends_on_a_detour_reports_no_target_change_at_its_end(runs, solver_dir):
@@ -306,12 +307,12 @@ def test_a_run_that_ends_on_a_detour_reports_no_target_change_at_its_end(runs, s
     (target_changes() would hide a rise of L over the last samples, the L figure mark one)."""
     scenario, _, result = runs
     (record,) = result.statistics["detours"]
-    end = 0.5 * (record["time"] + record["ended"])
+    end = 0.5 * (record.time + record.ended)
     cut = simulate(scenario.with_settings(detours=1, end_time=end), solver_output=solver_dir)
     assert cut.status != "arrived" and not np.isfinite(cut.account.arrival_time[0])
     (cut_record,) = cut.statistics["detours"]
-    assert cut_record["time"] == record["time"] and cut_record["ended"] is None
-    assert list(cut.target_changes()) == [record["time"]]
+    assert cut_record.time == record.time and cut_record.ended is None
+    assert list(cut.target_changes()) == [record.time]
     assert cut.statistics["stretches"] == 2
     assert "still on it when the run ended (end_time)" in cut.message
 
@@ -415,7 +416,7 @@ def _rest_limits(scenario):
 
 def test_pushing_hardest_is_the_largest_weight_over_value():
     from mmgen.layout import avoidance_layout
-    from mmgen.runtime.run.detours import pushing_hardest
+    from mmgen.runtime.result.terms import pushing_hardest
 
     scenario = random_scenario(SHAPE, SEED)
     p = np.array(scenario.parameters, float)
@@ -476,7 +477,7 @@ def test_a_slow_robot_still_closing_in_gets_no_detour(solver_dir):
     assert not planner.records and planner.resting_since[0] == start + DETOUR_REST
     x = moved(0.005)                                 # 0.5%: at rest
     planner.after_chunk(start + 2 * DETOUR_REST, x, p)
-    assert len(planner.records) == 1 and planner.records[0]["time"] == start + 2 * DETOUR_REST
+    assert len(planner.records) == 1 and planner.records[0].time == start + 2 * DETOUR_REST
 
 
 def test_nothing_pushing_gets_no_detour_in_words(solver_dir):
@@ -490,8 +491,8 @@ def test_nothing_pushing_gets_no_detour_in_words(solver_dir):
     planner.after_chunk(0.0, x, p)
     planner.after_chunk(DETOUR_REST, x, p)
     (record,) = planner.records
-    assert record["how"] == "no detour: held by nothing, not by a rod or an ellipse"
-    assert record["held_by"] == "nothing" and record["waypoint"] is None
+    assert record.how == "no detour: held by nothing, not by a rod or an ellipse"
+    assert record.held_by == "nothing" and record.waypoint is None
 
 
 def test_the_admissible_waypoint_on_the_shorter_way_is_taken(solver_dir):
@@ -519,10 +520,10 @@ def test_a_robot_at_rest_before_an_ellipse_gets_a_waypoint_beside_it(solver_dir)
     planner.after_chunk(0.0, x, p)
     assert planner.after_chunk(DETOUR_REST, x, p)
     (record,) = planner.records
-    assert record["obstacle"] == "ellipse 1" and "against ellipse 1" in record["held_by"]
+    assert record.obstacle == "ellipse 1" and "against ellipse 1" in record.held_by
     # beside the ellipse (centre (10, 5), semi-axes 1.5), across the axis to the target (17, 5), by
     # the larger semi-axis plus the robot's length 0.8 + 0.5; both sides are as short: the first
-    assert record["waypoint"] == pytest.approx([10.0, 5.0 + 1.5 + 1.3], abs=1e-12)
+    assert record.waypoint == pytest.approx((10.0, 5.0 + 1.5 + 1.3), abs=1e-12)
     f = parameter_layout(scenario.shape)["target"]
     assert list(p[f.offset:f.offset + 2]) == pytest.approx([10.0, 7.8], abs=1e-12)
 
@@ -556,3 +557,31 @@ def test_a_run_that_takes_no_detour_is_the_same_run(solver_dir):
         assert np.array_equal(plain.steps[name], allowed.steps[name])
     assert np.array_equal(plain.t, allowed.t) and np.array_equal(plain.states, allowed.states)
     assert plain.account.row() == allowed.account.row()
+
+
+def test_a_detour_record_is_declared_and_reads_back_from_its_plain_form():
+    import dataclasses
+
+    from mmgen.runtime.result.detour import (DetourRecord, statistics_from_json, statistics_to_json,
+                                             taken_detours)
+
+    taken = DetourRecord(robot=2, time=3.5, held_by="robot 2 link 1 (gripper) against rod 1", obstacle="rod 1",
+                         waypoint=(1.0, 2.5), ended=9.0, how="reached the waypoint")
+    refused = DetourRecord(robot=1, time=4.0, held_by="nothing", how="no detour: held by nothing, not by a rod "
+                                                                       "or an ellipse")
+    assert [f.name for f in dataclasses.fields(DetourRecord)] == ["robot", "time", "held_by", "obstacle",
+                                                                 "waypoint", "ended", "how"]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        taken.how = "changed"
+    assert taken.taken and not refused.taken
+    assert taken_detours({"detours": [refused, taken]}) == [taken] and taken_detours(None) == []
+    plain = taken.as_dict()
+    assert plain == {"robot": 2, "time": 3.5, "held_by": taken.held_by, "obstacle": "rod 1", "waypoint": [1.0, 2.5],
+                     "ended": 9.0, "how": "reached the waypoint"}
+    assert DetourRecord.from_dict(plain) == taken and DetourRecord.from_dict(refused.as_dict()) == refused
+    with pytest.raises(ValueError, match="unknown fields"):
+        DetourRecord.from_dict({**plain, "colour": "red"})
+    statistics = {"accepted": 3, "detours": [taken, refused]}
+    assert statistics_from_json(json.loads(json.dumps(statistics_to_json(statistics)))) == statistics
+    assert taken.with_end("rested on the way", ended=5.0) == dataclasses.replace(taken, how="rested on the way",
+                                                                                 ended=5.0)

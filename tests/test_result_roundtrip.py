@@ -184,3 +184,58 @@ def test_two_samples_are_enough_for_a_rise_of_l():
     two = grid_only_result([1.0, 2.0], scale=[1.0, 1.0], rtol=0.5)         # rise 1 over 0.5 * 1
     assert two.lyapunov_rise() == (2.0, 0) and not two.lyapunov_non_increasing()
     assert grid_only_result([1.0], scale=[1.0], rtol=0.5).lyapunov_rise() == (0.0, 0)
+
+
+# ------------------------------------------------------------ the file format
+
+def _rewrite(source, target, drop=(), **replace):
+    """Copy a saved run without the keys ``drop`` and with some keys replaced (a file of another version)."""
+    with np.load(source, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files if k not in drop}
+    arrays.update(replace)
+    with open(target, "wb") as handle:
+        np.savez(handle, **arrays)
+    return target
+
+
+def test_a_saved_run_holds_its_format_version_and_the_keys_of_the_one_table(solver_dir, tmp_path):
+    from mmgen.runtime.result import files
+
+    result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
+    with np.load(result.save_npz(tmp_path / "run.npz")) as data:
+        assert int(data["format_version"]) == files.FORMAT_VERSION == 2
+        assert {key.name for key in files.KEYS} <= set(data.files)
+        # every other key is one of a declared group
+        others = set(data.files) - {key.name for key in files.KEYS} - {"format_version"}
+        assert all(any(k == g or k.startswith(g) for g in files.GROUPS) for k in others), others
+        assert data["robot_clearance"].shape == (result.t.size, 2, 6)
+        assert data["steps_robot_clearance"].shape == (result.steps["t"].size, 2, 6)
+
+
+def test_a_file_without_a_version_reads_as_version_1(solver_dir, tmp_path):
+    """Files written before the version was stored have no robot clearances: they read with None."""
+    result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
+    path = result.save_npz(tmp_path / "run.npz")
+    old = _rewrite(path, tmp_path / "v1.npz", drop=("format_version", "robot_clearance", "steps_robot_clearance"))
+    loaded = sim.load_result(old)
+    assert loaded.robot_clearance is None and "robot_clearance" not in loaded.steps
+    expected = dataclasses.replace(result, robot_clearance=None,
+                                   steps={k: v for k, v in result.steps.items() if k != "robot_clearance"})
+    assert_same(expected, loaded)
+    # saved again, it is a version-2 file that still has no robot clearances, and reads the same
+    again = sim.load_result(loaded.save_npz(tmp_path / "again.npz"))
+    assert_same(expected, again)
+    with np.load(tmp_path / "again.npz") as data:
+        assert int(data["format_version"]) == 2 and "robot_clearance" not in data.files
+
+
+def test_a_file_of_a_later_version_or_without_a_key_of_its_version_is_refused(solver_dir, tmp_path):
+    result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
+    path = result.save_npz(tmp_path / "run.npz")
+    later = _rewrite(path, tmp_path / "v3.npz", format_version=np.int64(3))
+    with pytest.raises(ValueError, match="file format 3; this mmgen reads up to 2"):
+        sim.load_result(later)
+    for version, drop in ((1, ("format_version", "message")), (2, ("scenario_settings",))):
+        broken = _rewrite(path, tmp_path / f"broken{version}.npz", drop=drop)
+        with pytest.raises(ValueError, match=f"not a saved run of file format {version}: no {drop[-1]}"):
+            sim.load_result(broken)

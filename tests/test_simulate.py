@@ -514,7 +514,7 @@ def test_ctrl_c_while_the_run_is_accounted_keeps_the_whole_run(solver_dir, sigin
     """From Python: the KeyboardInterrupt used to escape simulate() here, losing the finished run."""
     scenario = make_scenario(SMALL, seed=0, end_time=3.0)
     full = sim.simulate(scenario, "c", solver_output=solver_dir)
-    _ctrl_c_before(monkeypatch, sim, "_build_result")
+    _ctrl_c_before(monkeypatch, sim, "build_result")
     try:
         result = sim.simulate(scenario, "c", solver_output=solver_dir)
     except KeyboardInterrupt:
@@ -536,7 +536,7 @@ def _simulate_here(tmp_path, solver_dir, capsys, *options):
     return status, capsys.readouterr().err
 
 
-@pytest.mark.parametrize("owner, name", [(sim, "_build_result"), (sim.SimulationResult, "save_npz")])
+@pytest.mark.parametrize("owner, name", [(sim, "build_result"), (sim.SimulationResult, "save_npz")])
 def test_command_ctrl_c_while_accounting_or_saving_finishes_the_save(tmp_path, solver_dir, capsys, sigint_default,
                                                                      monkeypatch, owner, name):
     _ctrl_c_before(monkeypatch, owner, name)
@@ -558,13 +558,13 @@ def test_command_ctrl_c_after_the_save_says_where_the_run_is(tmp_path, solver_di
 
 def test_command_interrupt_inside_the_save_leaves_no_partial_file(tmp_path, solver_dir, capsys, monkeypatch):
     """A KeyboardInterrupt that is no signal (raised by a library mid-write) cannot be held off."""
-    from mmgen.runtime import result as result_module
+    from mmgen.runtime.result import files as result_files
 
     def torn(handle, **arrays):
         handle.write(b"PK\x03\x04 half a file")
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(result_module.np, "savez", torn)
+    monkeypatch.setattr(result_files.np, "savez", torn)
     status, stderr = _simulate_here(tmp_path, solver_dir, capsys, "-q")
     assert status == 130, stderr
     assert stderr.strip().splitlines()[-1] == (f"mmgen simulate: interrupted while saving; {tmp_path / 'run.npz'} "

@@ -55,23 +55,16 @@ import numpy as np
 import pyarrow as pa
 
 from mmgen.layout import AVOIDANCE_FAMILIES
-from mmgen.runtime.result import taken_detours
+from mmgen.runtime.result.detour import taken_detours
+from mmgen.runtime.result.status import ROW_WORDS
 
 SCHEMA_VERSION = 2             # 2: the detours column
 VERSION_KEY = b"mmgen.campaign.schema_version"
 
-STATUS_WORDS = {
-    "arrived": "arrived",
-    "stalled": "stalled",
-    "end_time": "time limit",
-    "time limit": "time limit",
-    "left_domain": "left the domain",
-    "left the domain": "left the domain",
-    "step_collapse": "step collapse",
-    "step collapse": "step collapse",
-    "max_steps": "step collapse",
-    "error": "error",
-}
+# status -> the word a row stores: a run's status (mmgen.runtime.result.status, the ``row`` column of
+# its table), a word already (rows read back), the run outcome "max_steps", or "error" (the run raised)
+STATUS_WORDS = {**ROW_WORDS, **{word: word for word in ROW_WORDS.values()},
+                "max_steps": ROW_WORDS["step_collapse"], "error": "error"}
 OBSTACLE_FAMILIES = ("wall", "ellipse", "rod", "robot_pair")
 
 _F, _I, _S, _B = pa.float64(), pa.int64(), pa.string(), pa.bool_()

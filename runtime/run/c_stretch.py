@@ -21,8 +21,9 @@ import numpy as np
 from mmgen.layout import AVOIDANCE_FAMILIES, parameter_layout
 from mmgen.shape import Shape
 
-from mmgen.runtime.run.integration import LYAPUNOV_RTOL, Run, SimulationError, extrema_size, notify
-from mmgen.runtime.result import family_minima
+from mmgen.runtime.result.account import LYAPUNOV_RTOL, extrema_size
+from mmgen.runtime.result.terms import family_minima
+from mmgen.runtime.run.integration import Run, SimulationError, notify
 
 # Step attempts per call into C: about 5-10 ms on the paper's shape, so the
 # progress bar moves and Ctrl-C is seen promptly.

@@ -46,11 +46,13 @@ import numpy as np
 
 from mmgen import model
 from mmgen.mathops import FloatOps
-from mmgen.layout import avoidance_layout, parameter_layout, robot_pairs
+from mmgen.layout import avoidance_layout, parameter_layout
 from mmgen.shape import Shape
 
-from mmgen.runtime.run.integration import STALL_FRACTION
 from mmgen.runtime.base.names import describe_avoidance
+from mmgen.runtime.result.detour import DetourRecord
+from mmgen.runtime.result.outcome import STALL_FRACTION
+from mmgen.runtime.result.terms import pushing_hardest
 
 # Time units a robot rests before it takes a detour: longer than a platform's
 # turn on the spot, which also slows the end-effector, and short next to a run
@@ -66,45 +68,12 @@ REST_SPEED = 0.01
 WAYPOINT_REACHED = 0.25
 
 
-def obstacle_weights(shape: Shape, p) -> np.ndarray:
-    """The weight of each wall, ellipse, rod and robot-pair value in L (avoidance order; 0 elsewhere)."""
-    params = parameter_layout(shape)
-    layout = avoidance_layout(shape)
-    p = np.asarray(p, float)
-    N, B = shape.N, shape.bodies
-    field = lambda name: p[params[name].offset:params[name].offset + params[name].size]  # noqa: E731
-    weights = np.zeros(layout.size)
-    weights[layout["wall"].offset:][:layout["wall"].size] = field("alpha")
-    weights[layout["ellipse"].offset:][:layout["ellipse"].size] = field("gamma")
-    weights[layout["rod"].offset:][:layout["rod"].size] = field("sigma")
-    phi = field("phi").reshape(N, N, B, B)
-    pairs = [phi[i, j] + phi[j, i].T for i, j in robot_pairs(N)]
-    if pairs:
-        weights[layout["robot_pair"].offset:][:layout["robot_pair"].size] = np.ravel(pairs)
-    return weights
-
-
-def pushing_hardest(shape: Shape, avoidance, p, robot: int) -> int:
-    """The avoidance index of the wall, ellipse, rod or robot body pushing hardest on ``robot``
-    (largest weight / value among its positive values), or -1 if none."""
-    from mmgen.runtime.result import avoidance_robots
-
-    values = np.asarray(avoidance, float)
-    weights = obstacle_weights(shape, p)
-    robots = avoidance_robots(shape)
-    mine = ((robots[:, 0] == robot) | (robots[:, 1] == robot)) & (weights > 0) & (values > 0)
-    if not mine.any():
-        return -1
-    push = np.where(mine, weights / np.where(values > 0, values, 1.0), -np.inf)
-    return int(np.argmax(push))
-
-
 class DetourPlanner:
     """Decides, between chunks of a C run, when a robot's target moves to a waypoint and back.
 
     ``p`` (the run's parameter array, handed to the integrator on every call) is
     changed in place; a method that returns True asks for a new start at the
-    current state and time.  ``records``: one dict per detour (taken or refused).
+    current state and time.  ``records``: one :class:`DetourRecord` per detour (taken or refused).
     """
 
     def __init__(self, shape: Shape, scenario, solver, limit: int):
@@ -127,7 +96,7 @@ class DetourPlanner:
         self.refused_at = [None] * shape.N          # rest start of an episode already refused
         self.active = {}                             # robot -> index into records
         self.taken = [0] * shape.N
-        self.records: list[dict] = []
+        self.records: list[DetourRecord] = []
 
     # ---------------------------------------------------------- between chunks
 
@@ -138,7 +107,7 @@ class DetourPlanner:
         changed = False
         for i in range(self.shape.N):
             robot = x[i * rs:(i + 1) * rs]
-            target = self.targets[i] if i not in self.active else self.records[self.active[i]]["waypoint"]
+            target = self.targets[i] if i not in self.active else self.records[self.active[i]].waypoint
             distance = math.hypot(robot[0] - target[0], robot[1] - target[1])
             if i in self.active and distance <= WAYPOINT_REACHED * self.length:
                 changed |= self._end(i, t, p, "reached the waypoint")
@@ -170,7 +139,8 @@ class DetourPlanner:
         if outcome != "arrived":
             # no start follows: the robots stay on their detours (no target change at t)
             for i in list(self.active):
-                self.records[self.active.pop(i)]["how"] = f"still on it when the run ended ({outcome})"
+                k = self.active.pop(i)
+                self.records[k] = self.records[k].with_end(f"still on it when the run ended ({outcome})")
             return False
         for i in list(self.active):
             self._end(i, t, p, "arrived at the waypoint")
@@ -183,26 +153,24 @@ class DetourPlanner:
         out = self.solver.evaluate(x, p)
         k = pushing_hardest(self.shape, out["avoidance"], p, i)
         what = describe_avoidance(self.shape, k) if k >= 0 else {"family": "none", "text": "nothing"}
-        record = {"robot": i + 1, "time": float(t), "held_by": what["text"], "obstacle": None, "waypoint": None,
-                  "ended": None, "how": None}
-        self.records.append(record)
         position = np.asarray(x[i * rs:i * rs + 2], float)
+        obstacle = waypoint = None
         if what["family"] in ("rod", "ellipse"):
             family = avoidance_layout(self.shape)[what["family"]]
-            obstacle = int(np.unravel_index(k - family.offset, family.extents)[2])
-            record["obstacle"] = f"{what['family']} {obstacle + 1}"
-            options = (self._rod_waypoints(obstacle) if what["family"] == "rod"
-                       else self._ellipse_waypoints(obstacle, self.targets[i]))
+            which = int(np.unravel_index(k - family.offset, family.extents)[2])
+            obstacle = f"{what['family']} {which + 1}"
+            options = (self._rod_waypoints(which) if what["family"] == "rod"
+                       else self._ellipse_waypoints(which, self.targets[i]))
             waypoint = self._shortest_admissible(options, position, self.targets[i])
-            if waypoint is None:
-                record["how"] = f"no detour: no admissible waypoint round {record['obstacle']}"
+            how = None if waypoint is not None else f"no detour: no admissible waypoint round {obstacle}"
         else:
-            waypoint = None
-            record["how"] = f"no detour: held by {what['text']}, not by a rod or an ellipse"
+            how = f"no detour: held by {what['text']}, not by a rod or an ellipse"
+        self.records.append(DetourRecord(robot=i + 1, time=float(t), held_by=what["text"], obstacle=obstacle,
+                                         waypoint=None if waypoint is None else tuple(float(v) for v in waypoint),
+                                         how=how))
         if waypoint is None:
             self.refused_at[i] = self.resting_since[i]
             return False
-        record["waypoint"] = [float(v) for v in waypoint]
         self.taken[i] += 1
         self.active[i] = len(self.records) - 1
         self.resting_since[i] = None
@@ -210,8 +178,8 @@ class DetourPlanner:
         return True
 
     def _end(self, i: int, t: float, p, how: str) -> bool:
-        record = self.records[self.active.pop(i)]
-        record.update(ended=float(t), how=how)
+        k = self.active.pop(i)
+        self.records[k] = self.records[k].with_end(how, ended=float(t))
         self.resting_since[i] = None
         p[self.target_offset + 2 * i:self.target_offset + 2 * i + 2] = self.targets[i]
         return True
@@ -250,17 +218,3 @@ class DetourPlanner:
         values += [model.ellipse_avoidance(x, y, half, o1, o2, A, B, *model.ellipse_frame(FloatOps, psi))
                    for o1, o2, A, B, psi in self.ellipses]
         return all(v > 0 for v in values)
-
-
-def detour_summary(records) -> str:
-    """One clause per detour record (taken or refused), for a run's message."""
-    parts = []
-    for r in records:
-        if r["waypoint"] is None:
-            parts.append(f"robot {r['robot']} at t = {r['time']:.6g}: {r['how']}")
-        else:
-            back = (f"back to its target at t = {r['ended']:.6g} ({r['how']})" if r["ended"] is not None
-                    else r["how"] or "still on it")
-            parts.append(f"robot {r['robot']} round {r['obstacle']} by ({r['waypoint'][0]:.3f}, "
-                         f"{r['waypoint'][1]:.3f}) from t = {r['time']:.6g}, {back}")
-    return "; ".join(parts)

@@ -3,7 +3,8 @@
 The C integrator (templates/integrator.c.j2) and the scipy path
 (mmgen.runtime.run.scipy_stretch) accept a step only inside the domain of L
 and with L non-increasing within round-off; the arrival test and the
-joint-sign test are written here once for the Python side.
+joint-sign test are written here once for the Python side.  The rise allowance
+(LYAPUNOV_RTOL) and the EXTREMA layout are the account's (mmgen.runtime.result.account).
 """
 from __future__ import annotations
 
@@ -12,25 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, robot_pairs
+from mmgen.layout import avoidance_layout
 from mmgen.shape import Shape
 
 
 class SimulationError(ValueError):
     """A scenario or setting the integrator cannot run (one line, user facing)."""
-
-
-# A rise of L between two compared states is allowed up to this multiple of
-# L's round-off scale s(x) = L + sum_j |x_j dL/dx_j|.  Measured on random
-# states of the paper's shape: perturbing every component of x by up to two
-# ulps moves L by at most 1.8 eps s(x); two evaluations compared against each
-# other differ by twice that, and 64 eps leaves a margin of about 10 over it.
-LYAPUNOV_RTOL = 64 * np.finfo(float).eps
-
-# Closing in, for the stall rule (mmgen.runtime.run.simulate) and the detours'
-# rest rule (mmgen.runtime.run.detours): coming closer to the target by more than
-# this fraction of the distance still left.
-STALL_FRACTION = 0.01
 
 
 @dataclass
@@ -49,7 +37,7 @@ class Run:
     statistics: dict
     rejection: dict | None   # the last rejected step: reason, index, value, time, step, rise
     steps: dict | None = None            # step rows: t, x, controls, lyapunov, lyapunov_scale, clearance
-    extrema_value: np.ndarray | None = None   # EXTREMA layout (see extrema_values), run minima
+    extrema_value: np.ndarray | None = None   # EXTREMA layout (see result.account.extrema_values), run minima
     extrema_time: np.ndarray | None = None
     extrema_index: np.ndarray | None = None   # avoidance index of each robot-family minimum
     lyapunov_start: float = math.nan
@@ -66,45 +54,6 @@ EXTREMA_BRACKET = 0.15
 EXTREMA_SHALLOW = 1e-2
 RATE_STEP = 1e-6
 ARRIVAL_TOLERANCE = 1e-10
-
-
-def extrema_size(shape: Shape) -> int:
-    """Entries of the EXTREMA layout: robot-family minima, -|u|, -|speed|, -|xdot_i|."""
-    return shape.N * len(AVOIDANCE_FAMILIES) + 2 * shape.N * (shape.n + 2) + shape.N
-
-
-def robot_family_groups(shape: Shape) -> list:
-    """Per (robot, family), row-major: the avoidance indices robot i's family-f minimum is taken over."""
-    layout = avoidance_layout(shape)
-    groups = []
-    for i in range(shape.N):
-        for f in layout:
-            if not f.size:
-                groups.append(np.zeros(0, dtype=np.int64))
-            elif f.name == "robot_pair":
-                pairs = np.array(robot_pairs(shape.N)).reshape(-1, 2)
-                block = f.size // len(pairs)
-                mine = np.flatnonzero((pairs == i).any(axis=1))
-                groups.append((f.offset + mine[:, None] * block + np.arange(block)).ravel())
-            else:
-                block = f.size // shape.N
-                groups.append(f.offset + i * block + np.arange(block))
-    return groups
-
-
-def extrema_values(shape: Shape, x, xdot, controls, avoidance, groups=None) -> tuple[np.ndarray, np.ndarray]:
-    """The EXTREMA layout at one state (see <prefix>_integrator.h), every entry minimised, and the
-    avoidance index of each robot-family minimum (-1 for an empty family)."""
-    groups = robot_family_groups(shape) if groups is None else groups
-    rs, ns = shape.robot_state_size, shape.n + 2
-    x = np.asarray(x, float).reshape(shape.N, rs)
-    xdot = np.asarray(xdot, float).reshape(shape.N, rs)
-    avoidance = np.asarray(avoidance, float)
-    where = np.array([g[np.argmin(avoidance[g])] if g.size else -1 for g in groups], dtype=np.int64)
-    minima = np.where(where >= 0, avoidance[np.maximum(where, 0)], np.inf)
-    values = np.concatenate([minima, -np.abs(np.asarray(controls, float)), -np.abs(x[:, rs - ns:]).ravel(),
-                             -np.sqrt(np.sum(xdot * xdot, axis=1))])
-    return values, where
 
 
 def hermite_searches(f0, r0, f1, r1, h: float, running) -> list[tuple[int, float, float]]:

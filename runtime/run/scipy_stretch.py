@@ -17,10 +17,11 @@ import numpy as np
 from mmgen import model
 from mmgen.shape import Shape
 
-from mmgen.runtime.run.integration import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_EVALUATIONS, EXTREMA_SHALLOW, EXTREMA_TOLERANCE,
-                          LYAPUNOV_RTOL, RATE_STEP, Run, SimulationError, extrema_values, hermite_searches,
-                          joint_crossing, notify, robot_arrival, robot_family_groups)
-from mmgen.runtime.result import family_minima
+from mmgen.runtime.result.account import LYAPUNOV_RTOL, extrema_values
+from mmgen.runtime.result.terms import family_minima, robot_family_groups
+from mmgen.runtime.run.integration import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_EVALUATIONS, EXTREMA_SHALLOW,
+                                           EXTREMA_TOLERANCE, RATE_STEP, Run, SimulationError, hermite_searches,
+                                           joint_crossing, notify, robot_arrival)
 
 SCIPY_METHODS = ("RK45", "DOP853", "RK23", "Radau", "BDF", "LSODA")
 ROW_FIELDS = ("t", "x", "controls", "lyapunov", "lyapunov_scale", "clearance")

@@ -59,8 +59,10 @@ REVIEW_BUGS = {
         "runtime/scenario/checks.py", "w0_max = view.vmax * np.tan(view.phi_max) / view.link_length[0]",
         "w0_max = view.vmax * np.tan(view.phi_max)", RULES),
     "final error lost on load": (
-        "runtime/result/__init__.py", "arrival_time=data[\"arrival_time\"].copy(), final_error=data[\"final_error\"].copy(),",
-        "arrival_time=data[\"arrival_time\"].copy(), final_error=data[\"arrival_time\"].copy(),", RUNS),
+        "runtime/result/files.py",
+        "fields[key.owner][key.field] = _CODECS[key.kind][1](data[key.name]) if present else None",
+        "fields[key.owner][key.field] = _CODECS[key.kind][1](data[key.name.replace(\"final_error\", "
+        "\"arrival_time\")]) if present else None", RUNS),
     "Lyapunov rise accepted in C": (
         "templates/integrator.c.j2", "    return lb - la <= rtol * (sa > sb ? sa : sb);",
         "    return lb - la <= rtol * (sa > sb ? sa : sb) || 1;", RUNS),
@@ -69,11 +71,11 @@ REVIEW_BUGS = {
         "            if False:\n                return", RUNS),
     # second batch: what a run, a campaign and a tuning search report
     "closest approach of the robot farthest away": (
-        "runtime/result/__init__.py", "            i = int(np.argmin(column))\n            k = int(self.clearance_minimum_index[i, c])",
+        "runtime/result/account.py", "            i = int(np.argmin(column))\n            k = int(self.clearance_minimum_index[i, c])",
         "            i = int(np.argmax(column))\n            k = int(self.clearance_minimum_index[i, c])",
         RUNS + ["test_simulate.py"]),
     "peak control is the smallest one": (
-        "runtime/result/__init__.py", "k = robot * ns + int(np.argmax(self.control_peak[",
+        "runtime/result/account.py", "k = robot * ns + int(np.argmax(self.control_peak[",
         "k = robot * ns + int(np.argmin(self.control_peak[", RUNS),
     "rods numbered from 0 in messages": (
         "runtime/base/names.py", 'text = f"robot {i + 1} {body_name(shape, idx[1])} against rod {idx[2] + 1}"',

@@ -1,0 +1,202 @@
+"""A run's files: the .npz that keeps everything (written and read from one key table) and the CSV tables.
+
+Every key of a saved run is declared once, in :data:`KEYS` (one per field of
+the result and of its scenario) and :data:`GROUPS` (keys that come one per
+family, step-row column or account entry); :func:`write_npz` and
+:func:`read_npz` both go through them.  The file stores its
+``format_version``:
+
+- 1: the keys of mmgen 0.1 before the version was stored (a file without
+  ``format_version`` is read as version 1 if it has every version-1 key);
+- 2: ``format_version``, ``robot_clearance`` and ``steps_robot_clearance``
+  (each robot's clearances per family at every sample and step row, what the
+  overview figure draws); a version-1 file reads with ``robot_clearance`` None.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, is_dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mmgen.fileio import atomic_path
+from mmgen.shape import Shape
+
+from mmgen.runtime.scenario import RunSettings, Scenario
+from mmgen.runtime.result.account import RunAccount
+from mmgen.runtime.result.detour import statistics_from_json, statistics_to_json
+from mmgen.runtime.result.solution import dense_from_rows
+
+FORMAT_VERSION = 2
+VERSION_KEY = "format_version"
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of the .npz: the field it holds (of the result, or of its scenario) and how it is stored."""
+
+    owner: str                 # "result" or "scenario"
+    field: str
+    kind: str                  # a key of _CODECS
+    since: int = 1             # the format version that added it
+    optional: bool = False     # absent when the field is None
+
+    @property
+    def name(self) -> str:
+        return self.field if self.owner == "result" else f"scenario_{self.field}"
+
+
+def _settings_json(settings) -> str:
+    return json.dumps(asdict(settings) if is_dataclass(settings) else dict(vars(settings)))
+
+
+# kind -> (to the file: value, result -> array; from the file: array -> value)
+_CODECS = {
+    "floats": (lambda v, r: np.asarray(v, float), lambda a: a.copy()),
+    "text": (lambda v, r: np.str_(v), lambda a: str(a)),
+    "number": (lambda v, r: np.float64(v), lambda a: float(a)),
+    "json": (lambda v, r: np.str_(json.dumps(v)), lambda a: json.loads(str(a))),
+    # NaN rows when the scale was not recorded
+    "scale": (lambda v, r: np.asarray(v if v is not None else np.full(len(r.t), np.nan), float),
+              lambda a: None if np.all(np.isnan(a)) else a.copy()),
+    "statistics": (lambda v, r: np.str_(json.dumps(statistics_to_json(v))),
+                   lambda a: statistics_from_json(json.loads(str(a)))),
+    "shape": (lambda v, r: np.array(v.as_tuple(), dtype=np.int64), lambda a: Shape(*[int(x) for x in a])),
+    "settings": (lambda v, r: np.str_(_settings_json(v)), lambda a: RunSettings(**json.loads(str(a)))),
+}
+
+KEYS = (
+    Key("result", "t", "floats"),
+    Key("result", "states", "floats"),
+    Key("result", "controls", "floats"),
+    Key("result", "lyapunov", "floats"),
+    Key("result", "lyapunov_scale", "scale"),
+    Key("result", "status", "text"),
+    Key("result", "message", "text"),
+    Key("result", "arrival_time", "floats"),
+    Key("result", "final_error", "floats"),
+    Key("result", "method", "text"),
+    Key("result", "wall_time", "number"),
+    Key("result", "statistics", "statistics"),
+    Key("result", "failure", "json"),
+    Key("result", "robot_clearance", "floats", since=2, optional=True),
+    Key("scenario", "name", "text"),
+    Key("scenario", "description", "text"),
+    Key("scenario", "shape", "shape"),
+    Key("scenario", "parameters", "floats"),
+    Key("scenario", "initial_state", "floats"),
+    Key("scenario", "target_radius", "floats"),
+    Key("scenario", "settings", "settings"),
+)
+# Keys that come one per something (prefix: what they hold; since version 1 unless said).
+GROUPS = {
+    "families": "the avoidance families of the clearance samples (text array), each in clearance_<family>",
+    "clearance_": "clearance_<family>: the family's smallest avoidance value at each sample",
+    "steps_": "steps_<column>: the step rows (t, x, controls, lyapunov, lyapunov_scale, clearance; "
+              "robot_clearance since 2); the dense output as steps_dense_corrections (r3..r5: r1, r2 "
+              "follow from the rows bit for bit)",
+    "account_": "account_<array> and account_scalars (JSON): the RunAccount (RunAccount.ARRAYS, .SCALARS)",
+}
+
+
+def write_npz(result, path) -> Path:
+    """Everything in one .npz (numpy reads it), written atomically."""
+    path = Path(path)
+    if path.parent and not path.parent.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+    owners = {"result": result, "scenario": result.scenario}
+    arrays = {VERSION_KEY: np.int64(FORMAT_VERSION)}
+    for key in KEYS:
+        value = getattr(owners[key.owner], key.field)
+        if value is None and key.optional:
+            continue
+        arrays[key.name] = _CODECS[key.kind][0](value, result)
+    arrays["families"] = np.array(list(result.clearance), dtype=str)
+    for family, values in result.clearance.items():
+        arrays[f"clearance_{family}"] = np.asarray(values, float)
+    for name, values in (result.steps or {}).items():
+        if name == "dense":
+            nx = np.shape(values)[1] // 5
+            arrays["steps_dense_corrections"] = np.asarray(values, float)[:, 2 * nx:]
+        else:
+            arrays[f"steps_{name}"] = np.asarray(values, float)
+    if result.account is not None:
+        arrays.update(result.account.to_arrays())
+    with atomic_path(path) as temporary, open(temporary, "wb") as handle:
+        np.savez(handle, **arrays)       # uncompressed: doubles barely compress, and zlib cost 4x the run
+    return path
+
+
+def file_version(data) -> int:
+    """The format version of an opened .npz (1 for a file that does not store one)."""
+    return int(data[VERSION_KEY]) if VERSION_KEY in data.files else 1
+
+
+def read_npz(path) -> dict:
+    """The fields of the :class:`SimulationResult` saved in ``path``, its scenario made again."""
+    path = Path(path)
+    with np.load(path, allow_pickle=False) as data:
+        version = file_version(data)
+        if version > FORMAT_VERSION:
+            raise ValueError(f"{path}: saved run of file format {version}; this mmgen reads up to "
+                             f"{FORMAT_VERSION}")
+        missing = [key.name for key in KEYS if key.since <= version and not key.optional
+                   and key.name not in data.files]
+        missing += [name for name in ("families",) if name not in data.files]
+        if missing:
+            raise ValueError(f"{path}: not a saved run of file format {version}: no {', '.join(missing)}")
+        fields = {"result": {}, "scenario": {}}
+        for key in KEYS:
+            present = key.name in data.files
+            fields[key.owner][key.field] = _CODECS[key.kind][1](data[key.name]) if present else None
+        scenario = Scenario(**fields["scenario"])
+        # the step columns in the order they were saved, the dense output made again from the rows
+        steps = {("dense" if name == "steps_dense_corrections" else name[len("steps_"):]): data[name].copy()
+                 for name in data.files if name.startswith("steps_")}
+        if "dense" in steps:
+            steps["dense"] = dense_from_rows(steps["x"], steps["dense"])
+        return {**fields["result"], "scenario": scenario,
+                "clearance": {str(f): data[f"clearance_{f}"].copy() for f in data["families"]},
+                "steps": steps or None, "account": RunAccount.from_arrays(scenario.shape, data)}
+
+
+def _state_columns(shape: Shape) -> list[str]:
+    n = shape.n
+    names = ["x", "y"] + [f"th{m}" for m in range(n + 1)] + ["v"] + [f"w{m}" for m in range(n + 1)]
+    return [f"robot{i + 1}.{name}" for i in range(shape.N) for name in names]
+
+
+def _control_columns(shape: Shape) -> list[str]:
+    return [f"robot{i + 1}.u{r + 1}" for i in range(shape.N) for r in range(shape.n + 2)]
+
+
+def write_csv(result, directory) -> list[Path]:
+    """trajectory.csv (one row per sample) and robots.csv (arrival, final error)."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    shape = result.scenario.shape
+    families = list(result.clearance)
+    header = (["t"] + _state_columns(shape) + _control_columns(shape) + ["L"]
+              + [f"clearance.{f}" for f in families])
+    columns = [np.asarray(result.t)[:, None], np.asarray(result.states), np.asarray(result.controls),
+               np.asarray(result.lyapunov)[:, None]]
+    columns += [np.asarray(result.clearance[f])[:, None] for f in families]
+    table = np.hstack(columns) if len(result.t) else np.zeros((0, len(header)))
+    trajectory = directory / "trajectory.csv"
+    with atomic_path(trajectory) as temporary:
+        np.savetxt(temporary, table, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+    robots = directory / "robots.csv"
+    account = result.account
+    with atomic_path(robots) as temporary, open(temporary, "w") as handle:
+        handle.write("robot,arrived,arrival_time,final_error,peak_control,peak_control_time,"
+                     "peak_speed,peak_speed_time\n")
+        for i in range(shape.N):
+            arrived = bool(np.isfinite(result.arrival_time[i]))
+            control = account.peak_control(i) if account else None
+            speed = account.peak_speed(i) if account else None
+            peaks = (f"{control.value:.17g},{control.time:.17g},{speed.value:.17g},{speed.time:.17g}"
+                     if account else "nan,nan,nan,nan")
+            handle.write(f"{i + 1},{int(arrived)},{result.arrival_time[i]:.17g},{result.final_error[i]:.17g},"
+                         f"{peaks}\n")
+    return [trajectory, robots]
