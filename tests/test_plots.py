@@ -75,10 +75,10 @@ def test_platform_rectangle_turns_with_the_heading():
 
 def test_snapshot_times_are_evenly_spread_and_keep_both_ends():
     t = np.linspace(0.0, 10.0, 201)
-    idx = plots._sample_indices(t, 5)
+    idx = plots.sample_indices(t, 5)
     np.testing.assert_allclose(t[idx], [0.0, 2.5, 5.0, 7.5, 10.0])
     short = np.array([0.0, 1.0, 2.0])
-    assert list(plots._sample_indices(short, 5)) == [0, 1, 2]
+    assert list(plots.sample_indices(short, 5)) == [0, 1, 2]
 
 
 def test_robot_figures_plot_the_columns_the_state_layout_names():
@@ -123,7 +123,7 @@ def figure_kind(name, shape):
 
 def test_plot_run_writes_every_figure(run, solver_dir, tmp_path):
     groups = []
-    paths = plots.plot_run(run, tmp_path / "figures", solver_dir=solver_dir,
+    paths = plots.plot_run(run, tmp_path / "figures",
                            progress=lambda group, written: groups.append((group, len(written))))
     names = [p.name for p in paths]
     assert names == ["workspace.png", "lyapunov.png", "clearances.png", "overview.png"] + [
@@ -139,13 +139,13 @@ def test_plot_run_writes_every_figure(run, solver_dir, tmp_path):
 def drawn_figures(monkeypatch):
     """Every Figure the plots module saves, by file name (the saving itself still happens)."""
     figures = {}
-    save = plots._save
+    save = plots.canvas.save_figure
 
     def capture(figure, path, *args, **kwargs):
         figures[Path(path).name] = figure
         return save(figure, path, *args, **kwargs)
 
-    monkeypatch.setattr(plots, "_save", capture)
+    monkeypatch.setattr(plots.canvas, "save_figure", capture)
     return figures
 
 
@@ -327,3 +327,73 @@ def test_command_figure_format_and_resolution(solver_dir, tmp_path):
     path = plots.plot_lyapunov(result, tmp_path / "l.png", dpi=50)
     with Image.open(path) as image:
         assert image.size == expected_pixels("lyapunov", dpi=50)
+
+
+def _independent_clearances(shape, avoidance):
+    """(N, families) at one state, from describe_avoidance's words alone (not the layout groups the run uses)."""
+    from mmgen.layout import AVOIDANCE_FAMILIES
+    from mmgen.runtime.base.names import describe_avoidance
+
+    out = np.full((shape.N, len(AVOIDANCE_FAMILIES)), np.inf)
+    for k, value in enumerate(avoidance):
+        what = describe_avoidance(shape, k)
+        for robot in set(what["robots"]):
+            c = AVOIDANCE_FAMILIES.index(what["family"])
+            out[robot, c] = min(out[robot, c], value)
+    return out
+
+
+def test_each_robots_clearances_are_the_solvers_values_at_every_row(run, solver_dir):
+    """result.robot_clearance (grid) and steps["robot_clearance"] are, at each row, robot i's smallest
+    avoidance value of each family that concerns it, as the compiled solver's evaluate gives it there."""
+    shape = run.scenario.shape
+    solver = simulate_module.load_solver(shape, solver_dir)
+    p = np.asarray(run.scenario.parameters, float)
+    assert run.robot_clearance.shape == (run.t.size, shape.N, 6)
+    assert run.steps["robot_clearance"].shape == (run.steps["t"].size, shape.N, 6)
+    rows = [(run.states, run.robot_clearance), (run.steps["x"], run.steps["robot_clearance"])]
+    for states, clearances in rows:
+        for k in sorted({0, 1, len(states) // 2, len(states) - 1}):
+            avoidance = solver.evaluate(states[k], p)["avoidance"]
+            assert np.array_equal(clearances[k], _independent_clearances(shape, avoidance)), k
+    # and the families' minima over the robots are the run's family clearances
+    from mmgen.layout import AVOIDANCE_FAMILIES
+
+    for family, values in run.clearance.items():
+        assert np.array_equal(run.robot_clearance[:, :, AVOIDANCE_FAMILIES.index(family)].min(axis=1), values)
+
+
+def test_the_overview_draws_the_results_clearances(run, tmp_path, drawn_figures):
+    from mmgen.layout import AVOIDANCE_FAMILIES
+
+    plots.plot_overview(run, tmp_path / "overview.png")
+    figure = drawn_figures["overview.png"]
+    line = plots.timeline(run)
+    shape = run.scenario.shape
+    for i in range(shape.N):
+        low = figure.axes[2 * i + 1]
+        drawn = {l.get_label(): np.asarray(l.get_ydata()) for l in low.get_lines() if not l.get_label().startswith("_")}
+        families = [f for f in AVOIDANCE_FAMILIES if f != "robot_pair" or shape.N > 1]
+        assert list(drawn) == families
+        for family, values in drawn.items():
+            expected = line.robot_clearance[:, i, AVOIDANCE_FAMILIES.index(family)]
+            assert np.array_equal(values, np.where(expected > 0, expected, np.nan), equal_nan=True)
+
+
+def test_the_overview_of_a_run_saved_without_robot_clearances_says_so(run, tmp_path, drawn_figures):
+    """A file of format 1 has no per-robot clearances: the controls are drawn, the clearances' panels say why
+    they are empty (the figure never computes them: plots do not call the solver)."""
+    import dataclasses
+
+    old = dataclasses.replace(run, robot_clearance=None,
+                              steps={k: v for k, v in run.steps.items() if k != "robot_clearance"})
+    assert plots.timeline(old).robot_clearance is None
+    path = plots.plot_overview(old, tmp_path / "overview.png")
+    figure = drawn_figures["overview.png"]
+    for i in range(run.scenario.shape.N):
+        top, low = figure.axes[2 * i], figure.axes[2 * i + 1]
+        assert len(top.get_lines()) >= run.scenario.shape.n + 2
+        assert not low.get_lines()
+        assert [t.get_text() for t in low.texts] == [plots.NO_CLEARANCES]
+    with Image.open(path) as image:
+        assert image.size == expected_pixels(figure_kind("overview.png", run.scenario.shape))

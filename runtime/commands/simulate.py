@@ -283,8 +283,7 @@ def _figures(result, args, gif) -> list:
                 print(f"  figures: {group} ({len(paths)} file{'s' if len(paths) != 1 else ''})",
                       file=sys.stderr, flush=True)
 
-        saved += plot_run(result, Path(args.plots), fmt=args.format, dpi=args.dpi, progress=report,
-                          solver_dir=args.solver_dir)
+        saved += plot_run(result, Path(args.plots), fmt=args.format, dpi=args.dpi, progress=report)
     if gif is not None:
         from mmgen.runtime.base.outputs import prepare
 
