@@ -19,7 +19,7 @@ import pytest
 import mmgen
 from mmgen.layout import AVOIDANCE_FAMILIES
 from mmgen.runtime.run import simulate as sim
-from mmgen.runtime.run.integration import LYAPUNOV_RTOL
+from mmgen.runtime.result.account import LYAPUNOV_RTOL
 from mmgen.runtime.scenario import random_scenario
 
 SHAPE = mmgen.Shape(2, 2, 1, 1)
