@@ -42,9 +42,7 @@ as the C reader), for tests and for Python callers.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
