@@ -194,6 +194,7 @@ def main(argv=None) -> int:
     post = {"c unaccounted": [], "result": [], "summary": [], "save": [], "ratio": []}
     finals, evaluations, statuses = {}, {}, {}
     from mmgen.runtime.run.c_stretch import CIntegrator
+    from mmgen.runtime.run.restarts import run_in_stretches
 
     bare = CIntegrator(solver, shape)
     for round_ in range(args.repeat):
@@ -214,7 +215,7 @@ def main(argv=None) -> int:
             post["save"].append(time.perf_counter() - started)
         post["ratio"].append((post["result"][-1] + post["summary"][-1] + post["save"][-1]) / c.wall_time)
         started = time.perf_counter()
-        bare.run(scenario, account=False, keep_dense=False)
+        run_in_stretches(bare, scenario, account=False, keep_dense=False)
         post["c unaccounted"].append(time.perf_counter() - started)
         if args.post_only:
             say(f"round {round_ + 1}/{args.repeat}: c {times['c'][-1]:.4f} s (without accounting "

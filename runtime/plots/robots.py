@@ -74,9 +74,9 @@ def robot_figures(result, i: int) -> list[tuple[str, Figure]]:
     fields = robot_state_layout(shape)
     line = timeline(result)
     block = line.states[:, i * shape.robot_state_size:(i + 1) * shape.robot_state_size]
-    theta = block[:, fields["theta"].offset:fields["theta"].offset + n + 1]
-    v = block[:, fields["v"].offset]
-    omega = block[:, fields["omega"].offset:fields["omega"].offset + n + 1]
+    theta = block[:, fields["theta"].slice()]
+    v = block[:, fields["v"].index()]
+    omega = block[:, fields["omega"].slice()]
     # controls per robot: (u_i1, u_i2, u_i3..u_i,n+2) = d/dt (v, w_0, w_1..w_n)
     u = line.controls[:, i * (n + 2):(i + 1) * (n + 2)]
     name, r, t = robot_name(i), i + 1, line.t

@@ -74,7 +74,7 @@ def end_effector_path(shape, states, i: int):
     fields = robot_state_layout(shape)
     base = i * shape.robot_state_size
     states = np.asarray(states)
-    return states[:, base + fields["x"].offset], states[:, base + fields["y"].offset]
+    return states[:, base + fields["x"].index()], states[:, base + fields["y"].index()]
 
 
 def platform_outline(centre, angle: float, length: float, width: float) -> np.ndarray:

@@ -22,10 +22,10 @@ def avoidance_robots(shape: Shape) -> np.ndarray:
         rows = np.arange(f.size)
         if f.name == "robot_pair":
             pairs = np.array(robot_pairs(shape.N), dtype=np.int64).reshape(-1, 2)
-            out[f.offset:f.offset + f.size] = pairs[rows // (f.size // len(pairs))]
+            out[f.slice()] = pairs[rows // (f.size // len(pairs))]
         else:
             robot = rows // (f.size // shape.N)
-            out[f.offset:f.offset + f.size] = np.stack([robot, robot], axis=1)
+            out[f.slice()] = np.stack([robot, robot], axis=1)
     return out
 
 
@@ -54,7 +54,7 @@ def family_minima(shape: Shape, avoidance) -> np.ndarray:
     out = np.full(len(AVOIDANCE_FAMILIES), np.inf)
     for k, f in enumerate(avoidance_layout(shape)):
         if f.size:
-            out[k] = values[..., f.offset:f.offset + f.size].min()
+            out[k] = values[..., f.slice()].min()
     return out
 
 
@@ -76,15 +76,15 @@ def obstacle_weights(shape: Shape, p) -> np.ndarray:
     layout = avoidance_layout(shape)
     p = np.asarray(p, float)
     N, B = shape.N, shape.bodies
-    field = lambda name: p[params[name].offset:params[name].offset + params[name].size]  # noqa: E731
+    field = lambda name: p[params[name].slice()]  # noqa: E731
     weights = np.zeros(layout.size)
-    weights[layout["wall"].offset:][:layout["wall"].size] = field("alpha")
-    weights[layout["ellipse"].offset:][:layout["ellipse"].size] = field("gamma")
-    weights[layout["rod"].offset:][:layout["rod"].size] = field("sigma")
+    weights[layout["wall"].slice()] = field("alpha")
+    weights[layout["ellipse"].slice()] = field("gamma")
+    weights[layout["rod"].slice()] = field("sigma")
     phi = field("phi").reshape(N, N, B, B)
     pairs = [phi[i, j] + phi[j, i].T for i, j in robot_pairs(N)]
     if pairs:
-        weights[layout["robot_pair"].offset:][:layout["robot_pair"].size] = np.ravel(pairs)
+        weights[layout["robot_pair"].slice()] = np.ravel(pairs)
     return weights
 
 

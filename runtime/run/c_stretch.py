@@ -25,9 +25,9 @@ from mmgen.integrator_interface import C_TYPES, STRUCTS
 from mmgen.layout import AVOIDANCE_FAMILIES
 from mmgen.shape import Shape
 
-from mmgen.runtime.result.account import LYAPUNOV_RTOL, extrema_size
+from mmgen.runtime.result.account import extrema_size
 from mmgen.runtime.result.terms import family_minima
-from mmgen.runtime.run.integration import Run, SimulationError, notify
+from mmgen.runtime.run.integration import SimulationError, notify
 
 # Step attempts per call into C: about 5-10 ms on the paper's shape, so the
 # progress bar moves and Ctrl-C is seen promptly.
@@ -214,191 +214,67 @@ class CIntegrator:
         c.max_steps = int(s.max_steps) if s.max_steps and s.max_steps > 0 else 0
         return c
 
-    def run(self, scenario, progress=None, lyapunov_rtol=LYAPUNOV_RTOL, chunk_steps=CHUNK_STEPS,
-            max_step=0.0, keep_dense=True, account=True, detours=None) -> Run:
-        """The whole run; ``keep_dense``: also keep each step's dense-output coefficients;
-        ``account=False``: no step rows and no extrema (what the accounting costs, for benchmarks);
-        ``detours``: a :class:`mmgen.runtime.run.detours.DetourPlanner` watching the run between chunks
-        (each of its target changes starts the integrator again at the current state and time)."""
-        shape = self.shape
-        settings = self.settings(scenario, lyapunov_rtol, max_step)
-        status = self.Status()
-        x = np.array(scenario.initial_state, dtype=float)
-        p = np.array(scenario.parameters, dtype=float)
-        work = np.zeros(self.work_size)
+    def buffers(self, settings, keep_dense: bool):
+        """The sample and step-row buffers of one run (sized from its settings), and its extrema arrays
+        with the Extrema struct pointing at them."""
         grid_rows = int(self._capacity(ctypes.byref(settings), 0.0))
-        samples = RowBuffer(self.Samples, shape, max(2, min(grid_rows, INITIAL_ROWS)))
-        steps = RowBuffer(self.Samples, shape, INITIAL_ROWS, dense=keep_dense)
-        extrema_value, extrema_time = np.full(self.extrema_size, np.inf), np.full(self.extrema_size, np.nan)
-        extrema_index = np.full(shape.N * len(AVOIDANCE_FAMILIES), -1, dtype=np.int_)
-        extrema = self.Extrema(extrema_value.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
-                               extrema_time.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
-                               extrema_index.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
-        ptr = lambda a: a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
-        earlier = _Stretches(shape)
-        t0 = 0.0
-        while True:
-            # robots whose target in force is a waypoint: the planner alone knows the real targets
-            on_waypoint = detours.on_waypoint() if detours is not None else np.zeros(shape.N, bool)
-            code = self._start(ctypes.byref(settings), ctypes.byref(status), t0, ptr(x), ptr(p), ptr(work))
-            if code == self.code["bad_settings"]:
-                raise SimulationError("the integrator rejected the run settings (end_time, output_interval, "
-                                      "rtol/atol, min_step, arrival_speed or a target radius out of range)")
-            outcome, again = None, False
-            if code == self.code["left_domain"]:
-                outcome = "left_domain"
-            else:
-                running = (self.code["running"], self.code["need_room"])
-                try:
-                    while True:
-                        attempts = status.attempts
-                        # with detours, a call ends at every chunk_steps-th attempt of the stretch even
-                        # after a call cut short for room: the rule is checked at the same steps
-                        # whatever the buffers (output_interval, end_time) are
-                        budget = (chunk_steps - attempts % chunk_steps if detours is not None and chunk_steps > 0
-                                  else chunk_steps)
-                        code = self._integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p),
-                                               budget, ctypes.byref(samples.struct),
-                                               ctypes.byref(steps.struct) if account else None,
-                                               ctypes.byref(extrema) if account else None, ptr(work))
-                        if code in running:
-                            self._check_progress(code, status, attempts, samples, steps if account else None)
-                        if code == self.code["need_room"]:
-                            samples.drain(int(status.samples_needed))
-                            steps.drain(int(status.steps_needed))
-                        notify(progress, status.t)
-                        if code not in running:
-                            break
-                        # no decision once every step attempt is used: the next call ends the run
-                        # (max_steps counts the attempts of every stretch together)
-                        if code == self.code["running"] and detours is not None and status.t < settings.end_time \
-                                and not (0 < settings.max_steps <= status.attempts) \
-                                and detours.after_chunk(status.t, x, p):
-                            again = True
-                            break
-                except KeyboardInterrupt:
-                    outcome = "interrupted"
-            if outcome is None and not again and detours is not None:
-                # every robot arrived, one at its waypoint, at end_time: no start can follow
-                ended = self.outcomes[code] if status.t < settings.end_time else "end_time"
-                again = detours.after_segment(status.t, p, ended)
-            if not again:
-                break
-            # the next stretch starts where this one stopped: keep what its counters and extrema say,
-            # and its end as a sample (the next start's sample holds the new targets' values)
-            earlier.add(status, on_waypoint, extrema_value, extrema_time, extrema_index)
-            if account:
-                samples.append_row(steps, float(status.t))
-            t0 = float(status.t)
-            if settings.max_steps > 0:
-                settings.max_steps = max(1, settings.max_steps - int(status.attempts))
-        if earlier.merge_into(status, on_waypoint, extrema_value, extrema_time, extrema_index) \
-                and outcome is None and self.outcomes[code] == "arrived":
-            outcome = "end_time"        # every robot arrived, one of them at a waypoint, at end_time
-        rows, step_rows = samples.rows(), steps.rows()
-        if outcome is None:
-            outcome = self.outcomes[code]
-        if outcome in ("interrupted", "left_domain") and (not len(rows["t"]) or rows["t"][-1] < status.t):
-            # the state at status.t is accepted (or the initial state): keep it as the last sample
-            last = _sample_row(self.solver, shape, x, p, status.t)
-            rows = {name: np.concatenate([rows[name], last[name]]) for name in ROW_FIELDS}
-            if not len(step_rows["t"]) or step_rows["t"][-1] < status.t:
-                if keep_dense:
-                    last["dense"] = np.full((1, 5 * shape.state_size), np.nan)
-                step_rows = {name: np.concatenate([step_rows[name], last[name]]) for name in step_rows}
-        if outcome == "left_domain" or not np.isfinite(extrema_time).any():
-            extrema_value, extrema_time, extrema_index = None, None, None
-        arrived = np.array([bool(v) for v in status.arrived])
-        reason = self.rejections.get(status.last_rejection)
-        rejection = None
-        if reason not in (None, "none"):
-            rejection = {"reason": reason, "index": int(status.last_rejection_index),
-                         "value": float(status.last_rejection_value),
-                         "time": float(status.last_rejection_time), "step": float(status.last_rejection_step),
-                         "rise": float(status.last_rejection_rise)}
-        statistics = {**{name: int(getattr(status, name)) + earlier.counts[name] for name in _COUNTERS},
-                      "last_step": float(status.h), "final_time": float(status.t),
-                      "lyapunov_rtol": float(lyapunov_rtol)}
-        if detours is not None:
-            statistics["detours"] = detours.records
-            statistics["stretches"] = earlier.stretches + 1
-        order = np.argsort(step_rows["t"], kind="stable")
-        return Run(rows["t"], rows["x"], rows["controls"], rows["lyapunov"], rows["lyapunov_scale"],
-                   rows["clearance"], outcome, arrived,
-                   np.array([float(v) for v in status.arrival_time]), statistics, rejection,
-                   steps={name: values[order] for name, values in step_rows.items()},
-                   extrema_value=extrema_value, extrema_time=extrema_time, extrema_index=extrema_index,
-                   lyapunov_start=earlier.lyapunov_start if earlier.stretches else float(status.lyapunov_start),
-                   largest_rise=(max(earlier.largest_rise, float(status.largest_rise)) if status.accepted
-                                 else earlier.largest_rise if earlier.stretches else 0.0))
+        samples = RowBuffer(self.Samples, self.shape, max(2, min(grid_rows, INITIAL_ROWS)))
+        steps = RowBuffer(self.Samples, self.shape, INITIAL_ROWS, dense=keep_dense)
+        value, time = np.full(self.extrema_size, np.inf), np.full(self.extrema_size, np.nan)
+        index = np.full(self.shape.N * len(AVOIDANCE_FAMILIES), -1, dtype=np.int_)
+        extrema = self.Extrema(value.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                               time.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                               index.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+        return samples, steps, (value, time, index), extrema
+
+    def stretch(self, settings, status, t0: float, x, p, work, samples, steps, extrema, *, account=True,
+                chunk_steps=CHUNK_STEPS, progress=None, watch=None):
+        """One stretch from (t0, x) with the targets p holds: ``(code, outcome, cut)``.
+
+        Calls into C chunk by chunk until the integrator stops (``code``: its last return code) or,
+        between chunks, ``watch(t)`` says the targets in p changed (``cut``: the next stretch starts
+        at status.t).  ``outcome``: "left_domain" at the start, "interrupted" on Ctrl-C, else None
+        (the code says how it ended).  ``account=False``: no step rows and no extrema.
+        """
+        code = self._start(ctypes.byref(settings), ctypes.byref(status), t0, _pointer(x), _pointer(p),
+                           _pointer(work))
+        if code == self.code["bad_settings"]:
+            raise SimulationError("the integrator rejected the run settings (end_time, output_interval, "
+                                  "rtol/atol, min_step, arrival_speed or a target radius out of range)")
+        if code == self.code["left_domain"]:
+            return code, "left_domain", False
+        running = (self.code["running"], self.code["need_room"])
+        try:
+            while True:
+                attempts = status.attempts
+                # watched, a call ends at every chunk_steps-th attempt of the stretch even after a
+                # call cut short for room: the rule is checked at the same steps whatever the
+                # buffers (output_interval, end_time) are
+                budget = (chunk_steps - attempts % chunk_steps if watch is not None and chunk_steps > 0
+                          else chunk_steps)
+                code = self._integrate(ctypes.byref(settings), ctypes.byref(status), _pointer(x), _pointer(p),
+                                       budget, ctypes.byref(samples.struct),
+                                       ctypes.byref(steps.struct) if account else None,
+                                       ctypes.byref(extrema) if account else None, _pointer(work))
+                if code in running:
+                    self._check_progress(code, status, attempts, samples, steps if account else None)
+                if code == self.code["need_room"]:
+                    samples.drain(int(status.samples_needed))
+                    steps.drain(int(status.steps_needed))
+                notify(progress, status.t)
+                if code not in running:
+                    return code, None, False
+                # no decision once every step attempt is used: the next call ends the run
+                # (max_steps counts the attempts of every stretch together)
+                if code == self.code["running"] and watch is not None and status.t < settings.end_time \
+                        and not (0 < settings.max_steps <= status.attempts) and watch(status.t):
+                    return code, None, True
+        except KeyboardInterrupt:
+            return code, "interrupted", False
 
 
-_COUNTERS = ("accepted", "rejected", "rejected_error", "rejected_domain", "rejected_lyapunov", "evaluations",
-             "located_evaluations", "searches", "attempts")
-
-
-class _Stretches:
-    """What the stretches of a run before its last start said (a run with detours starts again
-    whenever a target changes): their counters, L at the very start, the largest rise, their
-    extrema, and the arrival times of robots that stayed arrived across a start."""
-
-    def __init__(self, shape: Shape):
-        self.shape = shape
-        self.stretches = 0
-        self.counts = {name: 0 for name in _COUNTERS}
-        self.lyapunov_start = math.nan
-        self.largest_rise = -math.inf
-        self.extrema = None
-        self.arrival = np.full(shape.N, np.nan)     # arrived since before the last start, and when
-
-    def add(self, status, on_waypoint, value, time, index):
-        if not self.stretches:
-            self.lyapunov_start = float(status.lyapunov_start)
-        self.stretches += 1
-        for name in _COUNTERS:
-            self.counts[name] += int(getattr(status, name))
-        if status.accepted:
-            self.largest_rise = max(self.largest_rise, float(status.largest_rise))
-        self._keep_extrema(value, time, index)
-        for i in range(self.shape.N):
-            # arrived at the end of this stretch: since its located arrival, or, if that was the
-            # stretch's start, since the arrival carried into it
-            if status.arrived[i] and not on_waypoint[i]:
-                here = float(status.arrival_time[i])
-                if not (here == status.t0 and np.isfinite(self.arrival[i])):
-                    self.arrival[i] = here
-            else:
-                self.arrival[i] = np.nan
-
-    def _keep_extrema(self, value, time, index):
-        if self.extrema is None:
-            self.extrema = (value.copy(), time.copy(), index.copy())
-            return
-        kept_value, kept_time, kept_index = self.extrema
-        better = value < kept_value
-        kept_value[better], kept_time[better] = value[better], time[better]
-        families = better[:index.size]
-        kept_index[families] = index[families]
-
-    def merge_into(self, status, on_waypoint, value, time, index) -> bool:
-        """The whole run's extrema and arrival times, from the last stretch's and the earlier ones';
-        True when a robot counted as arrived had arrived at a waypoint, not at its target."""
-        waypoint_arrival = False
-        for i in range(self.shape.N):
-            if on_waypoint[i] and status.arrived[i]:
-                status.arrived[i], waypoint_arrival = 0, True
-        if not self.stretches:
-            return waypoint_arrival
-        if self.extrema is not None:
-            kept_value, kept_time, kept_index = self.extrema
-            earlier = kept_value <= value
-            value[earlier], time[earlier] = kept_value[earlier], kept_time[earlier]
-            families = earlier[:index.size]
-            index[families] = kept_index[families]
-        for i in range(self.shape.N):
-            if status.arrived[i] and status.arrival_time[i] == status.t0 and np.isfinite(self.arrival[i]):
-                status.arrival_time[i] = self.arrival[i]
-        return waypoint_arrival
+def _pointer(array):
+    return array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
 def _free(buffer: RowBuffer) -> int:

@@ -85,10 +85,9 @@ class DetourPlanner:
         self.length = float(np.sum(view.link_length))
         self.eta = np.array(view.eta, float)
         params = parameter_layout(shape)
-        self.target_offset = params["target"].offset
-        self.rods = self.real_p[params["rod"].offset:params["rod"].offset + params["rod"].size].reshape(-1, 4)
-        self.ellipses = self.real_p[params["ellipse"].offset:
-                                    params["ellipse"].offset + params["ellipse"].size].reshape(-1, 5)
+        self.target = params["target"]
+        self.rods = params["rod"].view(self.real_p).reshape(-1, 4)
+        self.ellipses = params["ellipse"].view(self.real_p).reshape(-1, 5)
         self.speed_limit = REST_SPEED * np.array(
             [view.vmax, view.vmax * math.tan(view.phi_max) / view.link_length[0], *view.wmax], float)
         self.resting_since = [None] * shape.N
@@ -178,14 +177,14 @@ class DetourPlanner:
         self.taken[i] += 1
         self.active[i] = len(self.records) - 1
         self.resting_since[i] = None
-        p[self.target_offset + 2 * i:self.target_offset + 2 * i + 2] = waypoint
+        p[self.target.slice(i)] = waypoint
         return True
 
     def _end(self, i: int, t: float, p, how: str) -> bool:
         k = self.active.pop(i)
         self.records[k] = self.records[k].with_end(how, ended=float(t))
         self.resting_since[i] = None
-        p[self.target_offset + 2 * i:self.target_offset + 2 * i + 2] = self.targets[i]
+        p[self.target.slice(i)] = self.targets[i]
         return True
 
     def _rod_waypoints(self, rod: int) -> list:

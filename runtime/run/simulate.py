@@ -38,6 +38,7 @@ from mmgen.shape import Shape
 from mmgen.runtime.result import (FAMILY_NAMES, LYAPUNOV_RTOL, STATUS_WORDS, STATUSES, RunAccount, SimulationResult,
                                   build_result, load_result)
 from mmgen.runtime.run.c_stretch import CHUNK_STEPS, CIntegrator
+from mmgen.runtime.run.restarts import run_in_stretches
 from mmgen.runtime.run.detours import DetourPlanner
 from mmgen.runtime.run.integration import SimulationError
 from mmgen.runtime.run.scipy_stretch import SCIPY_METHODS, ScipyIntegrator
@@ -94,8 +95,8 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
             detours = (DetourPlanner(shape, scenario, solver, scenario.settings.detours)
                        if scenario.settings.detours else None)
             started = time.perf_counter()
-            run = integrator.run(scenario, progress, lyapunov_rtol, chunk_steps, max_step, keep_dense,
-                                 detours=detours)
+            run = run_in_stretches(integrator, scenario, progress, lyapunov_rtol, chunk_steps, max_step, keep_dense,
+                                   detours=detours)
             label = "c (Dormand-Prince 5(4))"
         else:
             integrator = ScipyIntegrator(solver, shape, scipy_method)

@@ -126,7 +126,7 @@ def apply_settings(scenario, settings: dict):
         else:
             f = layout[name]
             if f.size:
-                values[name] = p[f.offset:f.offset + f.size].reshape(f.extents) * float(value)
+                values[name] = f.view(p) * float(value)
     return scenario.with_parameters(**values)
 
 

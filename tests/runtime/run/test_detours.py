@@ -19,7 +19,7 @@ import pytest
 from mmgen.layout import AVOIDANCE_FAMILIES, parameter_layout
 from mmgen.shape import Shape
 from mmgen.runtime.scenario.random import random_scenario
-from mmgen.runtime.run.c_stretch import _Stretches
+from mmgen.runtime.run.restarts import EarlierStretches
 from mmgen.runtime.campaign import Store, campaign_from_toml, run_campaign
 from mmgen.runtime.run.detours import DETOUR_REST, REST_SPEED, WAYPOINT_REACHED, DetourPlanner
 from mmgen.runtime.run.integration import SimulationError
@@ -193,7 +193,7 @@ def test_at_most_k_detours_per_robot(solver_dir):
 
 def test_an_arrival_carried_across_a_start_keeps_its_time():
     shape = Shape(2, 1, 0, 0)
-    stretches = _Stretches(shape)
+    stretches = EarlierStretches(shape)
     size = 1
     value, time, index = np.zeros(size), np.zeros(size), np.zeros(size, dtype=np.int64)
     # stretch 1 (0 to 10): robot 1 arrived at 3, robot 2 on a waypoint, arrived there

@@ -21,6 +21,7 @@ from mmgen import model
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, parameter_layout
 from mmgen.mathops import FloatOps
 from mmgen.runtime.run import simulate as sim
+from mmgen.runtime.run.restarts import run_in_stretches
 from mmgen.sampling import random_problem
 
 import oracle
@@ -268,7 +269,7 @@ def test_runs_are_deterministic_and_reentrant(solver_dir):
     results = [None, None]
 
     def go(k, scenario):
-        results[k] = integrators[k].run(scenario, chunk_steps=3)
+        results[k] = run_in_stretches(integrators[k], scenario, chunk_steps=3)
 
     threads = [threading.Thread(target=go, args=(k, s)) for k, s in enumerate((a, b))]
     for thread in threads:
@@ -668,7 +669,7 @@ def test_a_library_that_makes_no_progress_is_an_internal_error_not_an_endless_lo
     integrator = sim.CIntegrator(sim.load_solver(scenario.shape, solver_dir), scenario.shape)
     calls = misbehaving_library(integrator, fault)
     with pytest.raises(IntegratorFault, match=message):
-        integrator.run(scenario, chunk_steps=5, account=account)
+        run_in_stretches(integrator, scenario, chunk_steps=5, account=account)
     assert len(calls) == 3                 # the first call that made no progress
 
 
@@ -691,7 +692,7 @@ def test_need_room_that_the_buffers_lack_is_drained_and_the_run_goes_on(small, s
         return code
 
     integrator._integrate = integrate
-    run = integrator.run(scenario, chunk_steps=5)
+    run = run_in_stretches(integrator, scenario, chunk_steps=5)
     assert asked and run.outcome == "arrived"
     np.testing.assert_array_equal(run.states, reference.states)
 
