@@ -48,9 +48,13 @@ __all__ = ["simulate", "SimulationError", "SCIPY_METHODS"]
 
 
 def _check_settings(scenario):
-    """Sizes and ranges of the scenario's arrays (its RunSettings checked themselves when made)."""
+    """Sizes and ranges of the arrays the C run reads, unless validate() accepted the scenario (a
+    file, a builder, a campaign run: checked once, where it was made; its RunSettings checked
+    themselves when made)."""
     from mmgen.runtime.scenario.checks import value_problems
 
+    if getattr(scenario, "validated", False):
+        return
     problems = value_problems(scenario)
     if problems:
         raise SimulationError("; ".join(problems))

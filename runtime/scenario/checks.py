@@ -364,12 +364,15 @@ def target_problems(scenario: Scenario) -> list[str]:
 # ------------------------------------------------------------ all of it
 
 def validate(scenario: Scenario) -> list[str]:
-    """Every problem that keeps ``scenario`` from running, one line each (empty: it can run)."""
+    """Every problem that keeps ``scenario`` from running, one line each (empty: it can run, and the
+    scenario is marked ``validated``)."""
     problems = value_problems(scenario)
     if problems:
         return problems
-    problems = start_problems(scenario)
-    return problems + target_problems(scenario)
+    problems = start_problems(scenario) + target_problems(scenario)
+    if not problems and isinstance(scenario, Scenario):
+        object.__setattr__(scenario, "validated", True)
+    return problems
 
 
 def solver_start_problems(scenario: Scenario, solver) -> list[str]:

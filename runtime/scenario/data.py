@@ -137,13 +137,16 @@ class RunSettings:
 
 # ------------------------------------------------------------ the scenario
 
-@dataclass
+@dataclass(frozen=True)
 class Scenario:
     """One runnable problem: p, x(0), target radii and run settings.
 
     Made by the TOML reader (:mod:`mmgen.runtime.scenario.toml_format`), the builders
     (:mod:`mmgen.runtime.scenario`) or directly; :func:`mmgen.runtime.scenario.checks.validate`
-    says whether it can run.
+    says whether it can run, and marks a scenario it accepts as validated, so that the run
+    does not check it a second time (a copy with other parameters is checked again; one with
+    other run settings, which check themselves, stays validated).  Frozen: no field can be
+    replaced by one of another size after the check.
     """
 
     name: str
@@ -153,6 +156,8 @@ class Scenario:
     initial_state: np.ndarray         # (x_1, ..., x_N), 2n+5 values per robot
     target_radius: np.ndarray         # (N,) arrival disk radius rt_i
     settings: RunSettings = field(default_factory=RunSettings)
+    # set by checks.validate on a scenario with no problem; a copy made by dataclasses.replace starts unset
+    validated: bool = field(default=False, init=False, repr=False, compare=False)
 
     def view(self) -> model.ParameterView:
         """Typed access to the parameters (targets, ellipses, weights ...)."""
@@ -190,7 +195,10 @@ class Scenario:
 
     def with_settings(self, **changes) -> "Scenario":
         """A copy with some run settings changed (``end_time=50``), checked like the file's."""
-        return replace(self, settings=self.settings.replace(**changes))
+        copy = replace(self, settings=self.settings.replace(**changes))
+        if self.validated:      # the settings checked themselves; nothing validate reads has changed
+            object.__setattr__(copy, "validated", True)
+        return copy
 
 
 __all__ = ["Scenario", "RunSettings", "ScenarioError", "SETTING_RULES", "INTEGER_SETTINGS", "INTEGER_END",

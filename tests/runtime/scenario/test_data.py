@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from mmgen.shape import Shape
 from mmgen.runtime.scenario import RunSettings, Scenario, ScenarioError
 from mmgen.runtime.scenario import checks, paper as paper_builder, random as random_builder
 
@@ -124,3 +125,38 @@ def test_state_slot_names_are_the_documented_robot_block():
         assert len(robot_state_layout(mmgen.Shape(1, n, 0, 0)).slot_names()) == mmgen.Shape(1, n, 0, 0).robot_state_size
     text = format_export(random_builder.random_scenario(shape, 0))
     assert "# one robot per line: " + " ".join(block) + "\n" in text
+
+
+# ------------------------------------------------------------ checked once, where it is made
+
+def test_validate_marks_a_scenario_it_accepts_and_a_copy_with_other_values_is_checked_again():
+    scenario = paper_builder.paper_scenario()               # the builder validated it
+    assert scenario.validated
+    bare = dataclasses.replace(scenario)                      # a copy: nothing says it was checked
+    assert not bare.validated and bare == scenario
+    assert checks.validate(bare) == [] and bare.validated
+    assert not scenario.with_parameters(alpha=0.5).validated  # other values: validate again
+    assert scenario.with_settings(end_time=5.0).validated     # settings check themselves
+    bad = dataclasses.replace(scenario, target_radius=np.full(scenario.shape.N, -1.0))
+    assert checks.validate(bad) and not bad.validated
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        scenario.parameters = np.zeros(3)                     # no field swapped after the check
+
+
+def test_the_run_checks_only_a_scenario_nobody_validated(monkeypatch, solver_dir):
+    from mmgen.runtime.run import simulate as run_module
+    from mmgen.runtime.run.integration import SimulationError
+
+    calls = []
+    real = checks.value_problems
+    monkeypatch.setattr(checks, "value_problems", lambda s: calls.append(s) or real(s))
+    scenario = random_builder.random_scenario(Shape(1, 1, 0, 0), 0).with_settings(end_time=0.5)
+    calls.clear()
+    run_module.simulate(scenario, solver_output=solver_dir)
+    assert calls == []                                          # validated where it was made
+    bare = dataclasses.replace(scenario)
+    run_module.simulate(bare, solver_output=solver_dir)
+    assert calls == [bare]                                      # made by hand: checked by the run
+    wrong = dataclasses.replace(scenario, parameters=np.zeros(3))
+    with pytest.raises(SimulationError, match="parameters: expected"):
+        run_module.simulate(wrong, solver_output=solver_dir)
