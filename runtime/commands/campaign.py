@@ -84,7 +84,8 @@ def _problems(path, exc) -> int:
 
 def _write(text: str, output, force: bool, what: str) -> int:
     from mmgen.commands.rules import UsageError
-    from mmgen.fileio import atomic_write_text
+
+    from mmgen.runtime.commands.common import write_output
 
     if output is None or output == "-":
         sys.stdout.write(text)
@@ -92,11 +93,9 @@ def _write(text: str, output, force: bool, what: str) -> int:
     path = Path(output)
     if path.exists() and not force:
         raise UsageError(f"{path} exists; use --force to overwrite it")
-    try:
-        atomic_write_text(path, text)
-    except OSError as exc:
-        print(f"mmgen campaign: error: cannot write {path}: {exc.strerror}", file=sys.stderr)
-        return exits.ENVIRONMENT
+    failed = write_output("campaign", path, text)
+    if failed is not None:
+        return failed
     print(f"wrote {path}: {what}", file=sys.stderr)
     return exits.DONE
 

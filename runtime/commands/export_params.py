@@ -40,10 +40,10 @@ def _load(path):
 
     try:
         if path is None:
-            from mmgen.runtime.builders.paper import paper_scenario
+            from mmgen.runtime.scenario.paper import paper_scenario
 
             return paper_scenario(), None
-        from mmgen.runtime.toml_io import load_scenario
+        from mmgen.runtime.scenario.toml_format import load_scenario
 
         return load_scenario(path), None
     except ScenarioError as exc:
@@ -54,10 +54,10 @@ def _load(path):
 
 def run(args) -> int:
     from mmgen.commands.rules import UsageError
-    from mmgen.exits import DONE, ENVIRONMENT
-    from mmgen.fileio import atomic_write_text
-    from mmgen.runtime.outputs import Output, exit_status, output_problems, prepare
-    from mmgen.runtime.signals import signals_deferred
+    from mmgen.exits import DONE
+    from mmgen.runtime.base.outputs import Output, exit_status, output_problems
+
+    from mmgen.runtime.commands.common import write_output
 
     path = None if args.output == "-" else Path(args.output)
     if path is not None:
@@ -80,12 +80,9 @@ def run(args) -> int:
     if path is None:
         sys.stdout.write(text)
         return DONE
-    try:
-        with signals_deferred():
-            atomic_write_text(prepare(path), text)
-    except OSError as exc:
-        print(f"mmgen export-params: error: cannot write {path}: {exc.strerror or exc}", file=sys.stderr)
-        return ENVIRONMENT
+    failed = write_output("export-params", path, text, prepare=True)
+    if failed is not None:
+        return failed
     shape = scenario.shape
     print(f"wrote {path}: scenario {scenario.name} for solver {shape.name} "
           f"({parameter_layout(shape).size} parameters, {shape.state_size} states, "

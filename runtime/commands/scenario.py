@@ -17,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from mmgen.exits import DONE, ENVIRONMENT, USAGE
+from mmgen.exits import DONE, USAGE
 
 from mmgen.commands import rules
 
@@ -149,9 +149,9 @@ def run(args) -> int:
 
 
 def _write(text: str, args, what: str) -> int:
-    from mmgen.fileio import atomic_write_text
-    from mmgen.runtime.base.outputs import Output, exit_status, output_problems, prepare
-    from mmgen.runtime.base.signals import signals_deferred
+    from mmgen.runtime.base.outputs import Output, exit_status, output_problems
+
+    from mmgen.runtime.commands.common import write_output
 
     if args.output is None or args.output == "-":
         sys.stdout.write(text)
@@ -162,12 +162,9 @@ def _write(text: str, args, what: str) -> int:
         for problem in problems:
             print(f"mmgen scenario: error: {problem.line}", file=sys.stderr)
         return exit_status(problems)
-    try:
-        with signals_deferred():
-            atomic_write_text(prepare(path), text)
-    except OSError as exc:
-        print(f"mmgen scenario: error: cannot write {path}: {exc.strerror or exc}", file=sys.stderr)
-        return ENVIRONMENT
+    failed = write_output("scenario", path, text, prepare=True)
+    if failed is not None:
+        return failed
     print(f"wrote {path}: {what}; edit it, check it with 'mmgen scenario --check {path}', "
           f"run it with 'mmgen simulate {path}'")
     return DONE
