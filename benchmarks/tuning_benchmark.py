@@ -67,7 +67,7 @@ from mmgen.runtime.run.simulate import load_solver, simulate
 from mmgen.runtime.tuning import FleetProblem, ScenarioProblem, parse_space, reference_clearances, tune
 from mmgen.runtime.tuning.evaluate import CampaignEvaluator, LocalEvaluator, evaluate_all, run_outcome
 from mmgen.runtime.tuning.objective import OBSTACLE_FAMILIES, run_cost
-from mmgen.runtime.commands.tune import DEFAULT_MAX_STEPS
+from mmgen.runtime.commands.tune_shared import DEFAULT_MAX_STEPS
 from mmgen.runtime.tuning.study import StudySettings, search
 
 def _shape(text: str) -> Shape:

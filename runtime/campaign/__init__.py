@@ -7,8 +7,8 @@
 Modules: :mod:`.spec` (campaign files, RunSpec), :mod:`.schema` (the row
 columns), :mod:`.local` (``run_one``, in process), :mod:`.dask` (the cluster
 executor), :mod:`.store` (Parquet part files), :mod:`.runner`
-(``run_campaign``), :mod:`.report` (summary, report.md, figures),
-:mod:`.cli` (``mmgen campaign``).
+(``run_campaign``), :mod:`.report` (summary, report.md, figures).  None of
+them prints or exits: the command is :mod:`mmgen.runtime.commands.campaign`.
 """
 from mmgen.runtime.campaign.local import run_batch, run_one
 from mmgen.runtime.campaign.runner import resolve_client, run_campaign

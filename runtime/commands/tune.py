@@ -16,20 +16,16 @@ that is there but cannot be read, or cannot be written, or a cluster that cannot
 """
 from __future__ import annotations
 
-import shlex
 import sys
-from contextlib import contextmanager
 from pathlib import Path
 
 from mmgen import exits
 from mmgen.commands.rules import integer
 
-EXIT_INTERRUPTED = 130
+from mmgen.runtime.commands.tune_shared import (DEFAULT_MAX_STEPS, EXIT_INTERRUPTED, Printer, command_line, fail,
+                                                open_evaluator, prepare_report, report_store, step_cap)
+
 DEFAULT_BUDGET = 200
-# The step cap of a search's runs (step attempts, accepted + rejected).  Measured on 120 runs of four
-# searches (README, tuning): the given weights take 1e4 attempts, arriving candidates 1.3e3 to 1.2e5,
-# far-off ones up to 3e5 (20 s for one (4,3,7,7) run); 1e5 trims the tail.
-DEFAULT_MAX_STEPS = 100_000
 
 
 # The runtime's one rule for numbers on the command line (ASCII decimals: int() alone also takes
@@ -76,15 +72,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--quiet", "-q", action="store_true", help="print only errors")
 
 
-def _fail(problems, source=None, status: int = exits.USAGE) -> int:
-    """Print each problem on its own line; ``status``: a file that is there but cannot be read is the
-    environment's fault (exit 3, as every other command says it), the rest is bad input (exit 2)."""
-    prefix = f"{source}: " if source else ""
-    for line in problems:
-        print(f"mmgen tune: error: {prefix}{line}", file=sys.stderr)
-    return status
-
-
 def read_scenario_file(path: Path):
     """(scenario, space, the [tuning] table or None) from a scenario file; raises ScenarioError/TuningError."""
     from mmgen.runtime.scenario import ScenarioError
@@ -93,7 +80,7 @@ def read_scenario_file(path: Path):
     from mmgen.runtime.tuning.space import TuningError, parse_space
 
     # read as `mmgen simulate` reads it, so the same file gets the same line and exit status (3 when
-    # it is there but cannot be read); the problems go without the path, which _fail puts in front
+    # it is there but cannot be read); the problems go without the path, which fail puts in front
     try:
         data = scenario_toml_data(decode_scenario(read_scenario_bytes(path)), source=None)
     except ScenarioError as exc:
@@ -131,109 +118,6 @@ def tuning_table_text(table) -> str:
         else:
             lines.append(f'{name} = "fixed"')
     return "\n".join(lines) + "\n"
-
-
-class _Printer:
-    """One line per round on stderr: the best so far."""
-
-    def __init__(self, quiet: bool, budget: int):
-        self.quiet, self.budget = quiet, budget
-        self.generation, self.best, self.count = None, None, 0
-
-    def __call__(self, trial):
-        if self.generation is not None and trial.generation != self.generation:
-            self.flush()
-        self.generation = trial.generation
-        self.count += 1
-        if self.best is None or (trial.cost, trial.number) < (self.best.cost, self.best.number):
-            self.best = trial
-
-    def flush(self):
-        if self.quiet or self.best is None:
-            return
-        b = self.best.record
-        what = b.get("status") or f"{b.get('arrived')}/{b.get('runs')} arrived"
-        arrival = f", all arrived by t = {b['arrival']:.4g}" if b.get("arrival") else ""
-        print(f"  round {self.generation}: {self.count}/{self.budget} evaluated; best cost {self.best.cost:.5g} "
-              f"(trial {self.best.number}: {what}{arrival})", file=sys.stderr, flush=True)
-
-
-@contextmanager
-def open_evaluator(args, store=None):
-    """The campaign engine's evaluator for ``--workers``/``--scheduler``; None (after a one-line message)
-    when the cluster cannot be started or reached."""
-    from mmgen.runtime.campaign import dask as executor
-
-    from mmgen.runtime.tuning.evaluate import CampaignEvaluator
-
-    if args.scheduler is None and args.workers == 1:
-        yield CampaignEvaluator(None, store, args.solver_dir)
-        return
-    try:
-        context = executor.connect(args.scheduler) if args.scheduler else executor.local_cluster(args.workers)
-        client = context.__enter__()
-    except Exception as exc:        # noqa: BLE001 - whatever the cluster says, in one line
-        where = f"the scheduler {args.scheduler}" if args.scheduler else f"a local cluster of {args.workers} workers"
-        text = str(exc).strip().splitlines()
-        print(f"mmgen tune: error: cannot reach {where}: {text[0] if text else type(exc).__name__}", file=sys.stderr)
-        yield None
-        return
-    try:
-        if not args.quiet and args.scheduler:
-            print(f"evaluating on {args.scheduler} (dashboard {executor.dashboard_address(client)})", file=sys.stderr)
-        yield CampaignEvaluator(client, store, args.solver_dir)
-    finally:
-        context.__exit__(None, None, None)
-
-
-def prepare_report(report: Path, args) -> int | None:
-    """Create the report folder; a new search (--force without --resume) clears its journal and runs.
-
-    Returns an exit status when the folder cannot be made, else None.
-    """
-    import shutil
-
-    try:
-        report.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        print(f"mmgen tune: error: cannot create {report}: {exc.strerror}", file=sys.stderr)
-        return exits.ENVIRONMENT
-    if args.force and not args.resume:
-        journal = report / "journal.jsonl"
-        if journal.exists():
-            journal.unlink()
-        if (report / "runs").exists():
-            shutil.rmtree(report / "runs")
-    return None
-
-
-def step_cap(args) -> int | None:
-    """--max-steps as the problems take it (None: no cap of the search's own)."""
-    return args.max_steps or None
-
-
-def _store(report: Path):
-    from mmgen.runtime.campaign import Store
-
-    return Store(report)
-
-
-def _command(args) -> str:
-    words = ["mmgen", "tune"]
-    if args.scenario:
-        words.append(args.scenario)
-    if args.campaign:
-        words += ["--campaign", args.campaign]
-    words += ["-o", str(args.output_path), "--budget", str(args.budget), "--seed", str(args.seed)]
-    if args.popsize:
-        words += ["--popsize", str(args.popsize)]
-    if args.train:
-        words += ["--train", str(args.train)]
-    if args.max_steps != DEFAULT_MAX_STEPS:
-        words += ["--max-steps", str(args.max_steps)]
-    if args.elitist:
-        words.append("--elitist")
-    return " ".join(shlex.quote(w) for w in words)
 
 
 def _tuned_text(scenario, settings: dict, source: str, cost: float) -> str:
@@ -284,7 +168,7 @@ def run(args) -> int:
         raise UsageError(f"{journal} exists: use --resume to continue that search or --force to start over")
     args.output_path = output
     if args.campaign:
-        from mmgen.runtime.tuning.fleet import run_fleet
+        from mmgen.runtime.commands.tune_fleet import run_fleet
 
         return run_fleet(args, source, output, report, journal)
     return _run_scenario(args, source, output, report, journal)
@@ -304,13 +188,13 @@ def _run_scenario(args, source, output, report, journal) -> int:
     try:
         scenario, space, table = read_scenario_file(source)
     except (ScenarioError, TuningError) as exc:
-        return _fail(exc.problems, str(source), getattr(exc, "exit_status", exits.USAGE))
+        return fail(exc.problems, str(source), getattr(exc, "exit_status", exits.USAGE))
     failed = prepare_report(report, args)
     if failed is not None:
         return failed
     quiet = args.quiet
-    printer = _Printer(quiet, args.budget)
-    with open_evaluator(args, _store(report)) as evaluator:
+    printer = Printer(quiet, args.budget)
+    with open_evaluator(args, report_store(report)) as evaluator:
         if evaluator is None:
             return exits.ENVIRONMENT
         try:
@@ -330,7 +214,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
             run_ = tune(problem, evaluator, args.budget, args.seed, journal, args.popsize, printer,
                         elitist=args.elitist)
         except JournalError as exc:
-            return _fail([str(exc)])
+            return fail([str(exc)])
         final = None
         if not run_.interrupted and run_.best is not None:
             try:        # the tuned setting once more, the same way: its cost must be the one the search saw
@@ -372,7 +256,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
                 return exits.ENVIRONMENT
     if not final_lines:
         final_lines = ["(interrupted: not run again; the best trial's record:)", "", f"`{best.record}`"]
-    paths = write_report(report, title=f"Tuning {scenario.name}", run=run_, space=space, command=_command(args),
+    paths = write_report(report, title=f"Tuning {scenario.name}", run=run_, space=space, command=command_line(args),
                          tuned_settings=settings, baseline=_outcome_lines(baseline), final=final_lines,
                          figure_title=f"{scenario.name}: cost of each candidate over the budget")
     if not quiet:

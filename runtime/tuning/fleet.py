@@ -1,4 +1,4 @@
-"""``mmgen tune --campaign``: one weight setting for a campaign's whole family of layouts.
+"""One weight setting for a campaign's whole family of layouts (``mmgen tune --campaign``).
 
 The campaign's runs (:mod:`mmgen.runtime.campaign`) are split in file order:
 the first ``--train`` are the training layouts (default: half), the rest
@@ -15,18 +15,24 @@ scenario file.
 TUNED.toml is the campaign file with the tuned setting as one-value
 ``[vary.scale]`` factors (``[vary] limit_floor``), so that
 ``mmgen campaign TUNED.toml`` reruns the family with it.
+
+    fleet = read_fleet("fleet.toml", train=40)      # CampaignError / TuningError on bad input
+    done = tune_fleet(fleet, LocalEvaluator(), budget=40)
+    done.rates, done.settings, done.tuned_campaign_text(Path("fleet-tuned.toml"))
+
+This module prints nothing and exits nowhere: the command
+(:mod:`mmgen.runtime.commands.tune_fleet`) does that with what it returns.
 """
 from __future__ import annotations
 
 import os
-import sys
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
-
-from mmgen import exits
 
 from mmgen.runtime.scenario.toml_format import toml_string
 from mmgen.runtime.tuning.space import FAMILIES, SearchSpace, TuningError, parse_space
+from mmgen.runtime.tuning.tune import FleetProblem, TuningRun, tune
 
 
 def toml_text(data: dict) -> str:
@@ -107,95 +113,129 @@ def _rates(label, outcomes) -> dict:
             "statuses": dict(sorted(statuses.items()))}
 
 
-def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> int:
-    from mmgen.runtime.campaign import CampaignError, Store, read_campaign
-    from mmgen.fileio import atomic_write_text
+@dataclass
+class Fleet:
+    """A campaign read for tuning: its runs in file order, the first ``train`` of them the training layouts."""
 
-    from mmgen.runtime.run.simulate import load_solver
+    spec: object
+    source: Path
+    runs: list
+    train: list
+    held: list
+    shape: object
+    space: SearchSpace
 
-    from mmgen.runtime.tuning.evaluate import evaluate_all
-    from mmgen.runtime.commands.tune import EXIT_INTERRUPTED, _Printer, _command, _fail, open_evaluator, prepare_report, step_cap
-    from mmgen.runtime.tuning.report import write_report
-    from mmgen.runtime.tuning.study import JournalError
-    from mmgen.runtime.tuning.tune import FleetProblem, tune
+    @property
+    def identity(self) -> dict:
+        """What a resumed search's journal must have been started for (besides the problem itself)."""
+        return {"campaign": self.spec.digest, "train": len(self.train)}
 
-    try:
-        spec = read_campaign(source)
-    except CampaignError as exc:
-        return _fail(exc.problems, str(source), exc.exit_status)
+
+def read_fleet(source, train: int | None = None) -> Fleet:
+    """The campaign file ``source`` split into ``train`` training layouts (default: half) and the held-out rest.
+
+    Raises CampaignError (the file; its ``exit_status`` says whether it is wrong or unreadable) or
+    TuningError (the split, the shapes, the [tuning] table), one line per problem.
+    """
+    from mmgen.runtime.campaign import read_campaign
+
+    source = Path(source)
+    spec = read_campaign(source)
     runs = spec.runs()
-    train_count = args.train if args.train is not None else len(runs) // 2
+    train_count = train if train is not None else len(runs) // 2
     if len(runs) < 2 or train_count >= len(runs):
-        return _fail([f"the campaign has {len(runs)} runs; --train {train_count} leaves none held out "
-                      f"(give a campaign of more runs or a smaller --train)"], str(source))
-    train, held = runs[:train_count], runs[train_count:]
+        raise TuningError([f"the campaign has {len(runs)} runs; --train {train_count} leaves none held out "
+                           f"(give a campaign of more runs or a smaller --train)"])
     shapes = {r.shape for r in runs}
     if len(shapes) != 1:
-        return _fail([f"the campaign's runs have {len(shapes)} shapes; tune one shape at a time"], str(source))
-    try:
-        space = campaign_space(spec, next(iter(shapes)))
-    except TuningError as exc:
-        return _fail(exc.problems, str(source))
-    failed = prepare_report(report, args)
-    if failed is not None:
-        return failed
-    load_solver(next(iter(shapes)), args.solver_dir)        # built here once, workers only load it
-    problem = FleetProblem(list(train), space, max_steps=step_cap(args))
-    if not args.quiet:
-        print(f"tuning campaign {spec.name}: {len(train)} training and {len(held)} held-out layouts, "
-              f"{len(space)} families, budget {args.budget} candidates ({args.budget * len(train)} runs), "
-              f"seed {args.seed}", file=sys.stderr)
-    printer = _Printer(args.quiet, args.budget)
-    with open_evaluator(args, Store(report)) as evaluator:
-        if evaluator is None:
-            return exits.ENVIRONMENT
-        try:
-            run = tune(problem, evaluator, args.budget, args.seed, journal, args.popsize, printer,
-                       identity={"campaign": spec.digest, "train": len(train)}, elitist=args.elitist)
-        except JournalError as exc:
-            return _fail([str(exc)])
-        printer.flush()
-        best = run.best
-        if best is None:
-            print("mmgen tune: interrupted before any candidate was evaluated; nothing written", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        settings = run.best_settings
-        rates = []
-        if not run.interrupted:
-            try:
-                for label, chosen in (("campaign's weights", {}), ("tuned", settings)):
-                    for part, layouts, tag in (("training", train, "train"), ("held-out", held, "held")):
-                        outcomes = evaluate_all(evaluator, layouts, chosen,
-                                                f"{'given' if not chosen else 'tuned'}-{tag}")
-                        rates.append({"setting": label, "layouts": part, **_rates(label, outcomes)})
-            except KeyboardInterrupt:
-                run.interrupted = True
-    note = (f"Tuned by mmgen tune --campaign {source} on its first {len(train)} runs: "
-            + (", ".join(f"{k} {'=' if k == 'limit_floor' else 'x'} {v:.6g}" for k, v in settings.items())
-               or "no candidate did better than the campaign's own weights (candidate 0), kept as they are"))
-    try:
-        atomic_write_text(output, tuned_campaign_text(spec, settings, source, output, note))
-    except OSError as exc:
-        print(f"mmgen tune: error: cannot write {output}: {exc.strerror}", file=sys.stderr)
-        return exits.ENVIRONMENT
-    final = ["| setting | layouts | arrived | success rate | 95% Wilson interval | outcomes |", "|---|---|---|---|---|---|"]
-    for r in rates:
-        final.append(f"| {r['setting']} | {r['layouts']} | {r['arrived']}/{r['runs']} | "
-                     f"{100 * r['arrived'] / r['runs']:.1f}% | {100 * r['low']:.1f}-{100 * r['high']:.1f}% | "
-                     f"{', '.join(f'{k} {v}' for k, v in r['statuses'].items())} |")
-    if not rates:
-        final = ["(interrupted: the success rates were not measured)"]
-    baseline = [f"Campaign {spec.name!r} ({source}): {len(runs)} runs of shape {next(iter(shapes)).name}; "
+        raise TuningError([f"the campaign's runs have {len(shapes)} shapes; tune one shape at a time"])
+    shape = next(iter(shapes))
+    space = campaign_space(spec, shape)
+    return Fleet(spec, source, runs, runs[:train_count], runs[train_count:], shape, space)
+
+
+@dataclass
+class FleetTuning:
+    """What :func:`tune_fleet` found: the search, and the success rates of the campaign's weights and the
+    tuned setting on the training and the held-out layouts, one dict each (``run.interrupted``: Ctrl-C
+    came during the search, then there are none, or during the rates, then those measured before it)."""
+
+    fleet: Fleet
+    run: TuningRun
+    rates: list
+
+    @property
+    def settings(self) -> dict:
+        return self.run.best_settings
+
+    def note(self) -> str:
+        fleet = self.fleet
+        return (f"Tuned by mmgen tune --campaign {fleet.source} on its first {len(fleet.train)} runs: "
+                + (", ".join(f"{k} {'=' if k == 'limit_floor' else 'x'} {v:.6g}" for k, v in self.settings.items())
+                   or "no candidate did better than the campaign's own weights (candidate 0), kept as they are"))
+
+    def tuned_campaign_text(self, output: Path) -> str:
+        """TUNED.toml's text, for the file ``output`` (the base scenario's path is made relative to it)."""
+        return tuned_campaign_text(self.fleet.spec, self.settings, self.fleet.source, output, self.note())
+
+    def rate_lines(self) -> list[str]:
+        """The rates as a Markdown table (one line when they were not measured)."""
+        if not self.rates:
+            return ["(interrupted: the success rates were not measured)"]
+        lines = ["| setting | layouts | arrived | success rate | 95% Wilson interval | outcomes |",
+                 "|---|---|---|---|---|---|"]
+        for r in self.rates:
+            lines.append(f"| {r['setting']} | {r['layouts']} | {r['arrived']}/{r['runs']} | "
+                         f"{100 * r['arrived'] / r['runs']:.1f}% | {100 * r['low']:.1f}-{100 * r['high']:.1f}% | "
+                         f"{', '.join(f'{k} {v}' for k, v in r['statuses'].items())} |")
+        return lines
+
+    def baseline_lines(self) -> list[str]:
+        fleet = self.fleet
+        train, held = fleet.train, fleet.held
+        return [f"Campaign {fleet.spec.name!r} ({fleet.source}): {len(fleet.runs)} runs of shape {fleet.shape.name}; "
                 f"training runs {train[0].run_id}..{train[-1].run_id}, held out {held[0].run_id}..{held[-1].run_id}."]
-    paths = write_report(report, title=f"Tuning campaign {spec.name}", run=run, space=space, command=_command(args),
-                         tuned_settings=settings, baseline=baseline, final=final,
-                         figure_title=f"{spec.name}: fleet cost (failures + mean run cost / 3) per candidate")
-    if not args.quiet:
-        print("\n".join(final))
-        print(f"wrote {output} (mmgen campaign {output} --output DIR reruns the family with it) and "
-              f"{', '.join(str(p) for p in paths)}")
-    if run.interrupted:
-        print(f"mmgen tune: interrupted after {len(run.trials)} of {args.budget} candidates; the best so far is in "
-              f"{output}; continue with --resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    return exits.DONE
+
+    def write_report(self, directory, command: str) -> list[Path]:
+        """trials.csv, objective.png, report.md (:func:`.report.write_report`); ``command`` reproduces the search."""
+        from mmgen.runtime.tuning.report import write_report
+
+        name = self.fleet.spec.name
+        return write_report(directory, title=f"Tuning campaign {name}", run=self.run, space=self.fleet.space,
+                            command=command, tuned_settings=self.settings, baseline=self.baseline_lines(),
+                            final=self.rate_lines(),
+                            figure_title=f"{name}: fleet cost (failures + mean run cost / 3) per candidate")
+
+
+def fleet_problem(fleet: Fleet, max_steps: int | None = None) -> FleetProblem:
+    return FleetProblem(list(fleet.train), fleet.space, max_steps=max_steps)
+
+
+def tune_fleet(fleet: Fleet, evaluator, budget: int, seed: int = 0, journal=None, popsize: int | None = None,
+               on_trial=None, max_steps: int | None = None, elitist: bool = False,
+               on_search_end=None) -> FleetTuning:
+    """Search one setting for ``fleet``'s training layouts (:func:`.tune.tune`), then measure the rates.
+
+    Ctrl-C during the search or the rates returns what was found so far
+    (``run.interrupted``).  ``on_trial(trial)``: each trial as it
+    is evaluated; ``on_search_end(run)``: the search is over and the rates
+    (two settings times every layout) come next.  Raises JournalError for a
+    journal of another search.
+    """
+    run = tune(fleet_problem(fleet, max_steps), evaluator, budget, seed, journal, popsize, on_trial,
+               identity=fleet.identity, elitist=elitist)
+    if on_search_end is not None:
+        on_search_end(run)
+    rates = []
+    if run.best is not None and not run.interrupted:
+        from mmgen.runtime.tuning.evaluate import evaluate_all
+
+        settings = run.best_settings
+        try:
+            for label, chosen in (("campaign's weights", {}), ("tuned", settings)):
+                for part, layouts, tag in (("training", fleet.train, "train"), ("held-out", fleet.held, "held")):
+                    outcomes = evaluate_all(evaluator, layouts, chosen, f"{'given' if not chosen else 'tuned'}-{tag}")
+                    rates.append({"setting": label, "layouts": part, **_rates(label, outcomes)})
+        except KeyboardInterrupt:       # the rates measured so far are kept
+            run.interrupted = True
+    return FleetTuning(fleet, run, rates)
