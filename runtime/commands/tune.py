@@ -175,6 +175,7 @@ def run(args) -> int:
 
 
 def _run_scenario(args, source, output, report, journal) -> int:
+    from mmgen.runtime.commands.common import write_output
     from mmgen.runtime.scenario import ScenarioError
     from mmgen.runtime.run.simulate import load_solver, simulate
 
@@ -229,13 +230,9 @@ def _run_scenario(args, source, output, report, journal) -> int:
         return EXIT_INTERRUPTED
     settings = run_.best_settings
     tuned = problem.scenarios(best.point)[0]
-    try:
-        from mmgen.fileio import atomic_write_text
-
-        atomic_write_text(output, _tuned_text(tuned, settings, str(source), best.cost) + tuning_table_text(table))
-    except OSError as exc:
-        print(f"mmgen tune: error: cannot write {output}: {exc.strerror}", file=sys.stderr)
-        return exits.ENVIRONMENT
+    failed = write_output("tune", output, _tuned_text(tuned, settings, str(source), best.cost) + tuning_table_text(table))
+    if failed is not None:
+        return failed
     final_lines, result = [], None
     if final is not None:
         final_lines = _outcome_lines(final)

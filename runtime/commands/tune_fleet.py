@@ -20,7 +20,7 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
     from mmgen.runtime.campaign import CampaignError, Store
     from mmgen.runtime.run.simulate import load_solver
 
-    from mmgen.fileio import atomic_write_text
+    from mmgen.runtime.commands.common import write_output
     from mmgen.runtime.tuning.fleet import read_fleet, tune_fleet
     from mmgen.runtime.tuning.space import TuningError
     from mmgen.runtime.tuning.study import JournalError
@@ -51,11 +51,9 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
         if done.run.best is None:
             print("mmgen tune: interrupted before any candidate was evaluated; nothing written", file=sys.stderr)
             return EXIT_INTERRUPTED
-    try:
-        atomic_write_text(output, done.tuned_campaign_text(output))
-    except OSError as exc:
-        print(f"mmgen tune: error: cannot write {output}: {exc.strerror}", file=sys.stderr)
-        return exits.ENVIRONMENT
+    failed = write_output("tune", output, done.tuned_campaign_text(output))
+    if failed is not None:
+        return failed
     final = done.rate_lines()
     paths = done.write_report(report, command_line(args))
     if not args.quiet:
