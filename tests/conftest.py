@@ -19,11 +19,14 @@ hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "reproduci
 
 @pytest.fixture
 def sigint_default():
-    """Ctrl-C at Python's default, as in a terminal (pytest started by `cmd &` has it ignored), and back
-    to what it was afterwards."""
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    """Ctrl-C at Python's default and SIGTERM at the system's, as in a terminal (pytest started by
+    `cmd &` has SIGINT ignored, and a command run in-process by an earlier test leaves both ignored),
+    and both back to what they were afterwards."""
+    previous = (signal.signal(signal.SIGINT, signal.default_int_handler),
+                signal.signal(signal.SIGTERM, signal.SIG_DFL))
     yield
-    signal.signal(signal.SIGINT, previous)
+    signal.signal(signal.SIGINT, previous[0])
+    signal.signal(signal.SIGTERM, previous[1])
 
 
 @pytest.fixture(scope="session")
@@ -46,3 +49,14 @@ def make_solver(solver_dir):
         return cache[key]
 
     return make
+
+
+@pytest.fixture(scope="module")
+def small(solver_dir):
+    """(scenario, its C run): a feasible random (2, 2, 1, 1) problem, seed 0 (support.make_scenario)."""
+    from support import SMALL, make_scenario
+
+    from mmgen.runtime.run.simulate import simulate
+
+    scenario = make_scenario(SMALL, seed=0)
+    return scenario, simulate(scenario, "c", solver_output=solver_dir)

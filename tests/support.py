@@ -37,6 +37,11 @@ HANG_GUARD = 600.0
 REPO = Path(__file__).resolve().parent.parent
 
 
+def field_values(scenario, name: str) -> np.ndarray:
+    """The values of parameter field ``name`` in the scenario's p, flat."""
+    return np.asarray(scenario.parameters, float)[parameter_layout(scenario.shape)[name].slice()]
+
+
 def relative(a, b) -> float:
     """|a - b| / |b| (2-norms; b = 0 counts as the smallest positive double)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -343,3 +348,38 @@ def canonical(rows):
             return [clean(v) for v in value]
         return value
     return sorted(({k: clean(v) for k, v in untimed(r).items()} for r in rows), key=lambda r: r["run_id"])
+
+
+SMALL = (2, 2, 1, 1)
+
+
+# A random problem of this shape and seed where robot 2 reaches its target
+# and its platform turning rate w_0 then runs into its speed limit U_2 = 0:
+# with the paper's exact L the limit barrier fades as F_2 -> 0 (measured:
+# plain RK45 accepts a state beyond the limit at t ~ 2.095).
+CROSSING = ((2, 3, 1, 1), 0)
+
+
+def make_scenario(shape_tuple, seed, radius=0.2, **settings):
+    """A feasible random problem (mmgen.sampling) as a Scenario."""
+    from mmgen.runtime.scenario import Scenario
+    from mmgen.sampling import random_problem
+
+    shape = mmgen.Shape(*shape_tuple)
+    p, (x0,) = random_problem(shape, seed=seed)
+    return Scenario(name=f"random-{shape.name}-seed{seed}", description="random feasible problem",
+                    shape=shape, parameters=p, initial_state=x0, target_radius=np.full(shape.N, radius),
+                    settings=run_settings(**settings))
+
+
+def ctrl_c_before(monkeypatch, owner, name):
+    """Press Ctrl-C as ``owner.name`` starts (it then runs on)."""
+    import signal
+
+    original = getattr(owner, name)
+
+    def pressed(*args, **kwargs):
+        signal.raise_signal(signal.SIGINT)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(owner, name, pressed)

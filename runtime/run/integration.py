@@ -13,11 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# The extremum search of both paths takes its numbers from the description the C header's #defines are
-# rendered from (hermite_searches uses two; the others are here for callers that read them from this module).
-from mmgen.integrator_interface import (ARRIVAL_TOLERANCE, EXTREMA_BRACKET, EXTREMA_DEPTH,  # noqa: F401
-                                        EXTREMA_EVALUATIONS, EXTREMA_GAIN, EXTREMA_SHALLOW, EXTREMA_TOLERANCE,
-                                        RATE_STEP)
+# The dip search of both paths takes its numbers from the description the C header's #defines are
+# rendered from.
+from mmgen.integrator_interface import EXTREMA_DEPTH, EXTREMA_GAIN
 from mmgen.layout import avoidance_layout
 from mmgen.shape import Shape
 

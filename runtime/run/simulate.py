@@ -33,10 +33,7 @@ import time
 
 import numpy as np
 
-from mmgen.shape import Shape
-
-from mmgen.runtime.result import (FAMILY_NAMES, LYAPUNOV_RTOL, STATUS_WORDS, STATUSES, RunAccount, SimulationResult,
-                                  build_result, load_result)
+from mmgen.runtime.result import LYAPUNOV_RTOL, STATUS_WORDS, SimulationResult, build_result
 from mmgen.runtime.run.c_stretch import CHUNK_STEPS, CIntegrator
 from mmgen.runtime.run.restarts import run_in_stretches
 from mmgen.runtime.run.detours import DetourPlanner

@@ -8,7 +8,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from support import canonical, run_mmgen, small_campaign
+from support import canonical, field_values, run_mmgen, small_campaign
 from mmgen.runtime.campaign import (CampaignError, Store, campaign_from_toml, make_runs, run_campaign,
                                     untimed)
 from mmgen.runtime.campaign.report import wilson
@@ -248,19 +248,12 @@ def test_overrides_reach_the_run_array_ones_too(tmp_path, solver_dir):
     view, base = built.view(), scenario.view()
     assert runs[0].run_id == "t1-000000" and built.settings.end_time == 4.0
     assert view.limit_floor == 0.5
-    assert np.array_equal(np.asarray(built.parameters)[_field(built, "gamma")], np.full(4, 0.25))
-    assert np.array_equal(np.asarray(built.parameters)[_field(built, "delta")],
-                          2.0 * np.asarray(scenario.parameters)[_field(scenario, "delta")])
+    assert np.array_equal(field_values(built, "gamma"), np.full(4, 0.25))
+    assert np.array_equal(field_values(built, "delta"),
+                          2.0 * field_values(scenario, "delta"))
     row = run_campaign(runs, Store(tmp_path / "s"), solver_output=solver_dir).rows()[0]
     assert row["limit_floor"] == 0.5 and row["scale.delta"] == 2.0 and "gamma" not in row
     assert base.limit_floor == 0.0
-
-
-def _field(scenario, name):
-    from mmgen.layout import parameter_layout
-
-    f = parameter_layout(scenario.shape)[name]
-    return slice(f.offset, f.offset + f.size)
 
 
 def test_row_is_the_whole_run(tmp_path, solver_dir):

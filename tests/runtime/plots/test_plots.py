@@ -15,8 +15,10 @@ from support import run_mmgen
 from mmgen.layout import parameter_layout
 from mmgen.runtime import plots
 from mmgen.runtime.scenario import Scenario, random_scenario, scenario_to_toml
-from mmgen.runtime.run import simulate as simulate_module
-from mmgen.runtime.run.simulate import SimulationResult, simulate
+from mmgen.runtime.result import load_result
+from mmgen.runtime.solvers import load_solver
+from mmgen.runtime.result import SimulationResult
+from mmgen.runtime.run.simulate import simulate
 
 SHAPE = (2, 2, 1, 1)
 PER_ROBOT = ["platform_velocities", "link_velocities", "orientations", "platform_controls", "link_controls"]
@@ -246,7 +248,7 @@ def test_simulate_command_writes_the_figures_and_the_animation(solver_dir, tmp_p
         with Image.open(path) as image:
             assert image.format == ("GIF" if path.suffix == ".gif" else "PNG")
     # the files show the saved run: redrawn from run.npz they are the same bytes
-    saved = simulate_module.load_result(tmp_path / "run.npz")
+    saved = load_result(tmp_path / "run.npz")
     for name, draw in (("workspace.png", plots.plot_workspace), ("lyapunov.png", plots.plot_lyapunov)):
         assert draw(saved, tmp_path / name).read_bytes() == (figures / name).read_bytes(), name
 
@@ -347,7 +349,7 @@ def test_each_robots_clearances_are_the_solvers_values_at_every_row(run, solver_
     """result.robot_clearance (grid) and steps["robot_clearance"] are, at each row, robot i's smallest
     avoidance value of each family that concerns it, as the compiled solver's evaluate gives it there."""
     shape = run.scenario.shape
-    solver = simulate_module.load_solver(shape, solver_dir)
+    solver = load_solver(shape, solver_dir)
     p = np.asarray(run.scenario.parameters, float)
     assert run.robot_clearance.shape == (run.t.size, shape.N, 6)
     assert run.steps["robot_clearance"].shape == (run.steps["t"].size, shape.N, 6)

@@ -17,6 +17,7 @@ import pytest
 import mmgen
 import oracle
 from mmgen.runtime.run import simulate as sim
+from mmgen.runtime.result import SimulationResult, load_result
 from mmgen.runtime.scenario import RunSettings, Scenario
 from mmgen.sampling import random_problem
 
@@ -110,23 +111,23 @@ def test_saved_run_reads_back_field_for_field(solver_dir, tmp_path, status, meth
     assert result.status == status, result.message
     if status != "arrived":
         assert result.message
-    loaded = sim.load_result(result.save_npz(tmp_path / "run.npz"))
+    loaded = load_result(result.save_npz(tmp_path / "run.npz"))
     assert_same(result, loaded)
     assert loaded.summary() == result.summary()
     # and saving what was loaded writes the same arrays again
-    again = sim.load_result(loaded.save_npz(tmp_path / "again.npz"))
+    again = load_result(loaded.save_npz(tmp_path / "again.npz"))
     assert_same(result, again)
 
 
 def test_the_comparison_sees_a_dropped_or_altered_field(solver_dir, tmp_path):
     """The walk above is not vacuous: a changed nested value, a NaN lost, a missing key each fail it."""
     result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
-    loaded = sim.load_result(result.save_npz(tmp_path / "run.npz"))
+    loaded = load_result(result.save_npz(tmp_path / "run.npz"))
     for change in (lambda r: r.statistics.update(accepted=-1),
                    lambda r: r.scenario.parameters.__setitem__(0, r.scenario.parameters[0] + 1e-12),
                    lambda r: r.clearance.pop(next(iter(r.clearance))),
                    lambda r: r.arrival_time.__setitem__(0, 0.0 if math.isnan(r.arrival_time[0]) else math.nan)):
-        altered = sim.load_result(result.save_npz(tmp_path / "x.npz"))
+        altered = load_result(result.save_npz(tmp_path / "x.npz"))
         change(altered)
         with pytest.raises(AssertionError):
             assert_same(loaded, altered)
@@ -135,7 +136,7 @@ def test_the_comparison_sees_a_dropped_or_altered_field(solver_dir, tmp_path):
 def test_saved_states_are_judged_inside_the_domain_by_the_oracle(solver_dir, tmp_path):
     """The failed run's saved samples (collapse after arrival) all lie inside the domain of L."""
     scenario = crossing_scenario()
-    loaded = sim.load_result(sim.simulate(scenario, "c", solver_output=solver_dir).save_npz(tmp_path / "c.npz"))
+    loaded = load_result(sim.simulate(scenario, "c", solver_output=solver_dir).save_npz(tmp_path / "c.npz"))
     P = oracle.unpack(scenario.shape.as_tuple(), loaded.scenario.parameters)
     assert min(oracle.flat_avoidance(P, x).min() for x in loaded.states) > 0
     assert loaded.failure["family"] == "speed" and loaded.failure["robots"] == [2]
@@ -145,7 +146,7 @@ def grid_only_result(lyapunov, scale=None, rtol=None):
     """A run with only its grid samples of L (no account: a result written before runs kept one)."""
     L = np.asarray(lyapunov, float)
     empty = np.zeros((L.size, 0))
-    return sim.SimulationResult(t=np.arange(L.size, dtype=float), states=empty, controls=empty, lyapunov=L,
+    return SimulationResult(t=np.arange(L.size, dtype=float), states=empty, controls=empty, lyapunov=L,
                                 clearance={}, status="arrived", message="", arrival_time=np.zeros(0),
                                 final_error=np.zeros(0), scenario=None, method="c", wall_time=0.0,
                                 lyapunov_scale=None if scale is None else np.asarray(scale, float),
@@ -217,13 +218,13 @@ def test_a_file_without_a_version_reads_as_version_1(solver_dir, tmp_path):
     result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
     path = result.save_npz(tmp_path / "run.npz")
     old = _rewrite(path, tmp_path / "v1.npz", drop=("format_version", "robot_clearance", "steps_robot_clearance"))
-    loaded = sim.load_result(old)
+    loaded = load_result(old)
     assert loaded.robot_clearance is None and "robot_clearance" not in loaded.steps
     expected = dataclasses.replace(result, robot_clearance=None,
                                    steps={k: v for k, v in result.steps.items() if k != "robot_clearance"})
     assert_same(expected, loaded)
     # saved again, it is a version-2 file that still has no robot clearances, and reads the same
-    again = sim.load_result(loaded.save_npz(tmp_path / "again.npz"))
+    again = load_result(loaded.save_npz(tmp_path / "again.npz"))
     assert_same(expected, again)
     with np.load(tmp_path / "again.npz") as data:
         assert int(data["format_version"]) == 2 and "robot_clearance" not in data.files
@@ -234,8 +235,8 @@ def test_a_file_of_a_later_version_or_without_a_key_of_its_version_is_refused(so
     path = result.save_npz(tmp_path / "run.npz")
     later = _rewrite(path, tmp_path / "v3.npz", format_version=np.int64(3))
     with pytest.raises(ValueError, match="file format 3; this mmgen reads up to 2"):
-        sim.load_result(later)
+        load_result(later)
     for version, drop in ((1, ("format_version", "message")), (2, ("scenario_settings",))):
         broken = _rewrite(path, tmp_path / f"broken{version}.npz", drop=drop)
         with pytest.raises(ValueError, match=f"not a saved run of file format {version}: no {drop[-1]}"):
-            sim.load_result(broken)
+            load_result(broken)

@@ -28,6 +28,8 @@ from mmgen.runtime.run.simulate import simulate
 from mmgen.runtime.solvers import load_solver
 from mmgen.runtime.scenario.toml_format import scenario_from_toml, scenario_to_toml
 
+from support import field_values
+
 SHAPE, SEED = Shape(1, 1, 1, 2), 2
 
 
@@ -40,23 +42,18 @@ def runs(solver_dir):
     return scenario, without, with_detours
 
 
-def _field(scenario, name):
-    f = parameter_layout(scenario.shape)[name]
-    return np.asarray(scenario.parameters, float)[f.offset:f.offset + f.size]
-
-
 def _admissible(scenario, w, length) -> bool:
     """The waypoint rule: inside the workspace by the robot's length, clear of rods and ellipses by half."""
-    eta = _field(scenario, "eta")
+    eta = field_values(scenario, "eta")
     if not (length <= w[0] <= eta[0] - length and length <= w[1] <= eta[1] - length):
         return False
-    for a1, b1, a2, b2 in _field(scenario, "rod").reshape(-1, 4):
+    for a1, b1, a2, b2 in field_values(scenario, "rod").reshape(-1, 4):
         # distance to the segment, sampled finely (an oracle, not the closed form)
         s = np.linspace(0.0, 1.0, 20001)[:, None]
         points = np.array([a1, b1]) + s * np.array([a2 - a1, b2 - b1])
         if np.min(np.linalg.norm(points - w, axis=1)) < 0.5 * length - 1e-4:
             return False
-    for o1, o2, A, B, psi in _field(scenario, "ellipse").reshape(-1, 5):
+    for o1, o2, A, B, psi in field_values(scenario, "ellipse").reshape(-1, 5):
         local = np.array([[math.cos(psi), math.sin(psi)], [-math.sin(psi), math.cos(psi)]]) @ (w - [o1, o2])
         if (local[0] / (A + 0.5 * length)) ** 2 + (local[1] / (B + 0.5 * length)) ** 2 <= 1.0:
             return False
@@ -81,9 +78,9 @@ def test_a_robot_at_rest_against_a_rod_goes_round_it_and_arrives(runs):
         in result.message
     # the waypoint from the rule: beyond an end of rod 1, along it, by the robot's length, on the
     # shorter way from where the end-effector was to the target
-    a, b = _field(scenario, "rod").reshape(-1, 4)[0].reshape(2, 2)
-    length = float(_field(scenario, "link_length").sum())
-    target = _field(scenario, "target")
+    a, b = field_values(scenario, "rod").reshape(-1, 4)[0].reshape(2, 2)
+    length = float(field_values(scenario, "link_length").sum())
+    target = field_values(scenario, "target")
     k = int(np.searchsorted(result.steps["t"], record.time))
     where = result.steps["x"][k, :2]
     ways = []
@@ -453,7 +450,7 @@ def test_a_robot_rests_only_with_every_speed_below_its_limit_share(component, so
 
 def test_a_slow_robot_still_closing_in_gets_no_detour(solver_dir):
     scenario = random_scenario(SHAPE, SEED)
-    target = _field(scenario, "target")
+    target = field_values(scenario, "target")
     radius = float(scenario.target_radius[0])
     planner = _planner(scenario, solver_dir)
     x = np.array(scenario.initial_state, float)

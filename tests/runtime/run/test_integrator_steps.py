@@ -18,7 +18,8 @@ import pytest
 
 import mmgen
 from mmgen.layout import AVOIDANCE_FAMILIES
-from mmgen.runtime.run import simulate as sim
+from mmgen.runtime.run.c_stretch import CIntegrator
+from mmgen.runtime.solvers import load_solver
 from mmgen.runtime.result.account import LYAPUNOV_RTOL
 from mmgen.runtime.scenario import random_scenario
 
@@ -86,7 +87,7 @@ def start(integrator, scenario):
 
 @pytest.fixture(scope="module")
 def integrator(solver_dir):
-    return sim.CIntegrator(sim.load_solver(SHAPE, solver_dir), SHAPE)
+    return CIntegrator(load_solver(SHAPE, solver_dir), SHAPE)
 
 
 def scenario_for(seed, rtol, atol, moving):
@@ -290,7 +291,7 @@ def test_a_joint_rejection_reports_the_angle_that_crossed_zero(solver_dir):
                         initial_state=np.array([8.0, 8.0, 0.3, 0.4, 0.6, 0.05, 0.0, 0.0, 0.0, 0.0, -1.8]),
                         target_radius=np.array([0.2]),
                         settings=RunSettings(end_time=3.0, rtol=0.1, atol=0.1, output_interval=0.05))
-    arm = sim.CIntegrator(sim.load_solver(shape, solver_dir), shape)
+    arm = CIntegrator(load_solver(shape, solver_dir), shape)
     joint = [(after, start) for before, after, start in step_by_step(arm, scenario, calls=3000)
              if after.rejected == before.rejected + 1 and arm.rejections[after.last_rejection] == "joint"]
     assert joint

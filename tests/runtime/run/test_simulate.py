@@ -1,4 +1,4 @@
-"""The integrators over the generated rhs: accuracy, the domain of L, reports, saving.
+"""The integrators over the generated rhs: accuracy, the domain of L, reports, interruption, the account.
 
 Every claim is checked against something computed independently: a tight
 scipy DOP853 solution of the compiled rhs, the model evaluated with plain
@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -21,30 +20,16 @@ from mmgen import model
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout, parameter_layout
 from mmgen.mathops import FloatOps
 from mmgen.runtime.run import simulate as sim
+from mmgen.runtime.result import RunAccount, load_result
+from mmgen.runtime.run.c_stretch import CIntegrator
+from mmgen.runtime.solvers import load_solver
 from mmgen.runtime.run.restarts import run_in_stretches
-from mmgen.sampling import random_problem
 
 import oracle
-from support import SEARCH_SLACK, account_by_brute_force, assert_account_matches, run_mmgen, run_settings, stuck_scenario, write_toml
+from support import (CROSSING, SMALL, account_by_brute_force, assert_account_matches, ctrl_c_before, make_scenario,
+                     run_mmgen, stuck_scenario)
 
-SMALL = (2, 2, 1, 1)
-RunAccountArrays = sim.RunAccount.ARRAYS
-# A random problem of this shape and seed where robot 2 reaches its target
-# and its platform turning rate w_0 then runs into its speed limit U_2 = 0:
-# with the paper's exact L the limit barrier fades as F_2 -> 0 (measured:
-# plain RK45 accepts a state beyond the limit at t ~ 2.095).
-CROSSING = ((2, 3, 1, 1), 0)
-
-
-def make_scenario(shape_tuple, seed, radius=0.2, **settings):
-    """A feasible random problem (mmgen.sampling) as a Scenario."""
-    from mmgen.runtime.scenario import Scenario
-
-    shape = mmgen.Shape(*shape_tuple)
-    p, (x0,) = random_problem(shape, seed=seed)
-    return Scenario(name=f"random-{shape.name}-seed{seed}", description="random feasible problem",
-                    shape=shape, parameters=p, initial_state=x0, target_radius=np.full(shape.N, radius),
-                    settings=run_settings(**settings))
+RunAccountArrays = RunAccount.ARRAYS
 
 
 def model_avoidance(scenario, x):
@@ -55,12 +40,6 @@ def model_avoidance(scenario, x):
 def model_lyapunov(scenario, x):
     return model.lyapunov(FloatOps, scenario.shape, [float(v) for v in x],
                           [float(v) for v in scenario.parameters])
-
-
-@pytest.fixture(scope="module")
-def small(solver_dir):
-    scenario = make_scenario(SMALL, seed=0)
-    return scenario, sim.simulate(scenario, "c", solver_output=solver_dir)
 
 
 # ------------------------------------------------------------------ accuracy
@@ -262,8 +241,8 @@ def test_runs_are_deterministic_and_reentrant(solver_dir):
     """Two runs interleaved chunk by chunk give the results of two runs alone."""
     a, b = make_scenario(SMALL, seed=0), make_scenario(SMALL, seed=3)
     alone = [sim.simulate(s, "c", solver_output=solver_dir) for s in (a, b)]
-    solver = sim.load_solver(a.shape, solver_dir)
-    integrators = [sim.CIntegrator(solver, a.shape) for _ in range(2)]
+    solver = load_solver(a.shape, solver_dir)
+    integrators = [CIntegrator(solver, a.shape) for _ in range(2)]
     import threading
 
     results = [None, None]
@@ -318,156 +297,19 @@ def test_ctrl_c_keeps_the_run_so_far(method, solver_dir, tmp_path):
     full = sim.simulate(scenario, method, solver_output=solver_dir)
     n = len(result.t) - 1                        # the last row is the state where it stopped
     np.testing.assert_array_equal(result.states[:n], full.states[:n])
-    loaded = sim.load_result(result.save_npz(tmp_path / "run.npz"))
+    loaded = load_result(result.save_npz(tmp_path / "run.npz"))
     assert loaded.status == "interrupted" and len(loaded.t) == len(result.t)
-
-
-def test_npz_round_trip_and_csv(small, tmp_path):
-    scenario, result = small
-    loaded = sim.load_result(result.save_npz(tmp_path / "deep" / "run.npz"))
-    for name in ("t", "states", "controls", "lyapunov", "arrival_time", "final_error"):
-        np.testing.assert_array_equal(getattr(loaded, name), getattr(result, name))
-    assert loaded.clearance.keys() == result.clearance.keys()
-    assert (loaded.status, loaded.message, loaded.method) == (result.status, result.message, result.method)
-    np.testing.assert_array_equal(loaded.scenario.parameters, scenario.parameters)
-    assert loaded.scenario.shape == scenario.shape and loaded.scenario.settings == scenario.settings
-    assert loaded.summary() == result.summary()
-    trajectory, robots = result.save_csv(tmp_path / "csv")
-    header = trajectory.read_text().splitlines()[0].split(",")
-    table = np.loadtxt(trajectory, delimiter=",", skiprows=1)
-    assert header[:3] == ["t", "robot1.x", "robot1.y"] and header[-1] == "clearance.joint"
-    assert table.shape == (len(result.t), len(header))
-    np.testing.assert_array_equal(table[:, 0], result.t)
-    np.testing.assert_array_equal(table[:, header.index("L")], result.lyapunov)
-    np.testing.assert_array_equal(table[:, header.index("robot2.v")],
-                                  result.states[:, scenario.shape.robot_state_size + scenario.shape.n + 3])
-    lines = robots.read_text().splitlines()
-    assert lines[0].startswith("robot,arrived,arrival_time,final_error,peak_control")
-    assert len(lines) == 1 + scenario.shape.N
-    for name in RunAccountArrays:
-        np.testing.assert_array_equal(getattr(loaded.account, name), getattr(result.account, name))
-    assert loaded.account.row() == result.account.row()
-    np.testing.assert_array_equal(loaded.steps["x"], result.steps["x"])
-    # the saved solution is the run's solution, bit for bit
-    times = np.linspace(result.t[0], result.t[-1], 997)
-    np.testing.assert_array_equal(loaded.solution()(times), result.solution()(times))
-
-
-def test_summary_names_arrivals_families_and_lyapunov(small):
-    scenario, result = small
-    text = result.summary()
-    assert "status: arrived" in text
-    for i in range(scenario.shape.N):
-        assert f"{result.arrival_time[i]:.6f}" in text
-        assert f"{result.account.peak_control(i).value:.4g}" in text
-    for family, e in result.account.family_minimum().items():
-        assert f"{sim.FAMILY_NAMES[family]:<13} {e.value:>10.4g} at t = {e.time:<8.5g} ({e.text})" in text
-    assert "L non-increasing: yes" in text
-
-
-# ------------------------------------------------------------------ the command
-
-
-def test_command_runs_a_scenario_file_and_saves(solver_dir, tmp_path):
-    scenario_file = write_toml(make_scenario(SMALL, seed=0), tmp_path / "small.toml")
-    proc = run_mmgen("simulate", scenario_file, "--output", tmp_path / "out.npz", "--csv", tmp_path / "csv",
-                     "--solver-dir", solver_dir, cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
-    assert "status: arrived" in proc.stdout and "L non-increasing: yes" in proc.stdout
-    result = sim.load_result(tmp_path / "out.npz")
-    assert result.status == "arrived" and result.scenario.shape == mmgen.Shape(*SMALL)
-    # the CSV files hold the saved run: every sample row, every robot's arrival
-    table = np.loadtxt(tmp_path / "csv" / "trajectory.csv", delimiter=",", skiprows=1)
-    np.testing.assert_array_equal(table[:, 0], result.t)
-    np.testing.assert_array_equal(table[:, 1:1 + result.states.shape[1]], result.states)
-    robots = (tmp_path / "csv" / "robots.csv").read_text().splitlines()[1:]
-    assert len(robots) == SMALL[0]
-    for i, line in enumerate(robots):
-        cells = line.split(",")
-        assert cells[0] == str(i + 1)
-        assert float(cells[2]) == pytest.approx(result.arrival_time[i], rel=1e-12)
-        assert float(cells[3]) == pytest.approx(result.final_error[i], rel=1e-12)
-
-
-def test_command_reports_a_collapse_and_exits_1(solver_dir, tmp_path):
-    shape_tuple, seed = CROSSING
-    scenario_file = write_toml(make_scenario(shape_tuple, seed, end_time=30.0), tmp_path / "crossing.toml")
-    proc = run_mmgen("simulate", scenario_file, "--solver-dir", solver_dir, cwd=tmp_path)
-    assert proc.returncode == 1, proc.stderr
-    assert "status: step size collapse: step size fell below min_step" in proc.stdout
-    assert "robot 2 speed limit on w_0" in proc.stdout
-    saved = sorted(tmp_path.glob("*.npz"))
-    assert len(saved) == 1 and sim.load_result(saved[0]).status == "step_collapse"
-
-
-def test_command_bad_input_is_one_line_exit_2(tmp_path):
-    proc = run_mmgen("simulate", tmp_path / "missing.toml", cwd=tmp_path)
-    assert proc.returncode == 2
-    assert proc.stderr.strip() == f"mmgen simulate: error: {tmp_path / 'missing.toml'}: the scenario file does not exist"
-    proc = run_mmgen("simulate", "--method", "fortran", cwd=tmp_path)
-    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
-    assert "Traceback" not in proc.stderr
-
-
-def test_command_bad_scenario_lists_every_problem(tmp_path):
-    scenario = make_scenario(SMALL, seed=0)
-    x0 = scenario.initial_state.copy()
-    n = scenario.shape.n
-    x0[n + 3] = 5.0                                     # robot 1 far above vmax
-    x0[scenario.shape.robot_state_size + 1] = -50.0    # robot 2 outside the workspace
-    scenario_file = write_toml(dataclasses.replace(scenario, initial_state=x0), tmp_path / "bad.toml")
-    proc = run_mmgen("simulate", scenario_file, cwd=tmp_path)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) >= 2 and all(line.startswith("mmgen simulate: error: ") for line in lines)
-    assert "Traceback" not in proc.stderr
-
-
-def test_command_ctrl_c_writes_the_run_so_far(solver_dir, tmp_path):
-    import signal
-
-    from support import OnTerminal
-
-    scenario_file = write_toml(stuck_scenario(), tmp_path / "stuck.toml")
-    command = [sys.executable, "-m", "mmgen.runtime.commands", "simulate", str(scenario_file), "--method", "scipy",
-               "--end-time", "20000", "--output", str(tmp_path / "stopped.npz"), "--solver-dir", str(solver_dir)]
-    # on a terminal, as a user runs it: the progress bar moving says the run has taken steps
-    proc = OnTerminal(command, cwd=tmp_path)
-    try:
-        assert proc.read_until(lambda text: "simulating stuck" in text, "the run started")
-        proc.bar_moved(beyond=1.0)                      # past several output samples
-        proc.process.send_signal(signal.SIGINT)
-        status, stderr, _ = proc.finish()
-    finally:
-        proc.kill()
-    assert status == 130, stderr
-    assert "interrupted at t = " in stderr and "stopped.npz" in stderr
-    result = sim.load_result(tmp_path / "stopped.npz")
-    assert result.status == "interrupted" and 0 < result.t[-1] < 20000
-    assert np.all(np.diff(result.t) > 0)
 
 
 # A Ctrl-C after the integrator's last step: delivered for real (signal.raise_signal runs the
 # handler before it returns) at the points where the run is accounted, saved, reported.
-
-def _ctrl_c_before(monkeypatch, owner, name):
-    """Press Ctrl-C as ``owner.name`` starts (it then runs on)."""
-    import signal
-
-    original = getattr(owner, name)
-
-    def pressed(*args, **kwargs):
-        signal.raise_signal(signal.SIGINT)
-        return original(*args, **kwargs)
-
-    monkeypatch.setattr(owner, name, pressed)
 
 
 def test_ctrl_c_while_the_run_is_accounted_keeps_the_whole_run(solver_dir, sigint_default, monkeypatch):
     """From Python: the KeyboardInterrupt used to escape simulate() here, losing the finished run."""
     scenario = make_scenario(SMALL, seed=0, end_time=3.0)
     full = sim.simulate(scenario, "c", solver_output=solver_dir)
-    _ctrl_c_before(monkeypatch, sim, "build_result")
+    ctrl_c_before(monkeypatch, sim, "build_result")
     try:
         result = sim.simulate(scenario, "c", solver_output=solver_dir)
     except KeyboardInterrupt:
@@ -478,82 +320,6 @@ def test_ctrl_c_while_the_run_is_accounted_keeps_the_whole_run(solver_dir, sigin
     np.testing.assert_array_equal(result.t, full.t)
     np.testing.assert_array_equal(result.states, full.states)
     assert result.account.final_time == full.account.final_time
-
-
-def _simulate_here(tmp_path, solver_dir, capsys, *options):
-    from mmgen.runtime.commands.main import main
-
-    scenario_file = write_toml(make_scenario(SMALL, seed=0, end_time=3.0), tmp_path / "small.toml")
-    status = main(["simulate", str(scenario_file), "-o", str(tmp_path / "run.npz"), "--solver-dir",
-                   str(solver_dir), *options])
-    return status, capsys.readouterr().err
-
-
-@pytest.mark.parametrize("owner, name", [(sim, "build_result"), (sim.SimulationResult, "save_npz")])
-def test_command_ctrl_c_while_accounting_or_saving_finishes_the_save(tmp_path, solver_dir, capsys, sigint_default,
-                                                                     monkeypatch, owner, name):
-    _ctrl_c_before(monkeypatch, owner, name)
-    status, stderr = _simulate_here(tmp_path, solver_dir, capsys, "-q")
-    assert status == 130, stderr
-    assert f"interrupted as the run ended; the run so far is in {tmp_path / 'run.npz'}" in stderr
-    assert sim.load_result(tmp_path / "run.npz").status == "end_time"      # whole, and as it ended
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.npz", "small.toml"]
-
-
-def test_command_ctrl_c_after_the_save_says_where_the_run_is(tmp_path, solver_dir, capsys, sigint_default,
-                                                             monkeypatch):
-    _ctrl_c_before(monkeypatch, sim.SimulationResult, "summary")      # printed after the save
-    status, stderr = _simulate_here(tmp_path, solver_dir, capsys)
-    assert status == 130, stderr
-    assert stderr.strip().splitlines()[-1] == f"mmgen simulate: interrupted; the run is in {tmp_path / 'run.npz'}"
-    assert sim.load_result(tmp_path / "run.npz").status == "end_time"
-
-
-def test_command_interrupt_inside_the_save_leaves_no_partial_file(tmp_path, solver_dir, capsys, monkeypatch):
-    """A KeyboardInterrupt that is no signal (raised by a library mid-write) cannot be held off."""
-    from mmgen.runtime.result import files as result_files
-
-    def torn(handle, **arrays):
-        handle.write(b"PK\x03\x04 half a file")
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(result_files.np, "savez", torn)
-    status, stderr = _simulate_here(tmp_path, solver_dir, capsys, "-q")
-    assert status == 130, stderr
-    assert stderr.strip().splitlines()[-1] == (f"mmgen simulate: interrupted while saving; {tmp_path / 'run.npz'} "
-                                               "was not written (no partial file)")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["small.toml"]
-
-
-def test_command_plots_and_animation(solver_dir, tmp_path):
-    scenario_file = write_toml(make_scenario(SMALL, seed=0), tmp_path / "small.toml")
-    proc = run_mmgen("simulate", "--animate", scenario_file, "--plots", tmp_path / "figures", "--quiet",
-                     "--solver-dir", solver_dir, cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
-    names = sorted(path.name for path in (tmp_path / "figures").iterdir())
-    assert names == sorted(["animation.gif", "workspace.png", "lyapunov.png", "clearances.png", "overview.png"] + [
-        f"robot{r}_{kind}.png" for r in (1, 2) for kind in ("platform_velocities", "link_velocities", "orientations",
-                                                            "platform_controls", "link_controls")])
-    # what the command drew is the figure of the run it saved (plots are deterministic)
-    from mmgen.runtime import plots
-
-    saved = sim.load_result(sorted(tmp_path.glob("*.npz"))[0])
-    again = plots.plot_workspace(saved, tmp_path / "again.png")
-    assert again.read_bytes() == (tmp_path / "figures" / "workspace.png").read_bytes()
-
-
-def test_default_command_runs_the_paper_scenario_and_scipy_agrees(solver_dir, tmp_path):
-    proc = run_mmgen("simulate", "--quiet", "--output", tmp_path / "paper.npz", "--solver-dir", solver_dir,
-                     cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
-    c_run = sim.load_result(tmp_path / "paper.npz")
-    assert c_run.status == "arrived" and c_run.scenario.name == "paper"
-    scipy_run = sim.simulate(c_run.scenario, "scipy", solver_output=solver_dir)
-    assert scipy_run.status == "arrived"
-    n = min(len(c_run.t), len(scipy_run.t)) - 1
-    np.testing.assert_allclose(scipy_run.t[:n], c_run.t[:n], atol=1e-9)
-    assert np.abs(scipy_run.states[:n] - c_run.states[:n]).max() < 1e-3
-    np.testing.assert_allclose(scipy_run.arrival_time, c_run.arrival_time, atol=0.05)
 
 
 # ------------------------------------------------------------------ exact accounting
@@ -666,7 +432,7 @@ def test_a_library_that_makes_no_progress_is_an_internal_error_not_an_endless_lo
     from mmgen.runtime.run.c_stretch import IntegratorFault
 
     scenario, _ = small
-    integrator = sim.CIntegrator(sim.load_solver(scenario.shape, solver_dir), scenario.shape)
+    integrator = CIntegrator(load_solver(scenario.shape, solver_dir), scenario.shape)
     calls = misbehaving_library(integrator, fault)
     with pytest.raises(IntegratorFault, match=message):
         run_in_stretches(integrator, scenario, chunk_steps=5, account=account)
@@ -677,7 +443,7 @@ def test_need_room_that_the_buffers_lack_is_drained_and_the_run_goes_on(small, s
     """The watchdog's other side: a library that asks for more rows than the buffers have free
     (here: as many as they hold, after real progress) is served, not stopped."""
     scenario, reference = small
-    integrator = sim.CIntegrator(sim.load_solver(scenario.shape, solver_dir), scenario.shape)
+    integrator = CIntegrator(load_solver(scenario.shape, solver_dir), scenario.shape)
     real, asked = integrator._integrate, []
 
     def integrate(settings, status, x, p, budget, samples, steps, extrema, work):
@@ -703,7 +469,7 @@ def test_a_run_cut_by_the_end_time_says_time_limit(solver_dir, tmp_path):
     assert proc.returncode == 1, proc.stderr
     assert "status: time limit: time limit t = 12 reached while the robots still made progress" in proc.stdout
     assert "stalled" not in proc.stdout
-    assert sim.load_result(tmp_path / "cut.npz").account.status == "end_time"
+    assert load_result(tmp_path / "cut.npz").account.status == "end_time"
 
 
 def test_scipy_counts_its_own_rejected_steps(small, solver_dir, monkeypatch):
@@ -725,7 +491,7 @@ def test_scipy_counts_its_own_rejected_steps(small, solver_dir, monkeypatch):
 def test_the_scipy_path_uses_the_header_constants(tmp_path):
     import re
 
-    from mmgen.runtime.run import integration
+    from mmgen.runtime.run import integration, scipy_stretch
 
     report = mmgen.generate(1, 1, output=tmp_path, compile=False)
     header = (report.directory / f"{report.config.prefix}_integrator.h").read_text()
@@ -733,4 +499,6 @@ def test_the_scipy_path_uses_the_header_constants(tmp_path):
                  "EXTREMA_SHALLOW",
                  "RATE_STEP", "ARRIVAL_TOLERANCE"):
         value = re.search(rf"#define \w+_{name} (\S+)", header).group(1)
-        assert float(value) == getattr(integration, name), name
+        # the value where the scipy path reads it: its stepping module, or the dip search it shares
+        reader = scipy_stretch if hasattr(scipy_stretch, name) else integration
+        assert float(value) == getattr(reader, name), name

@@ -1,0 +1,51 @@
+"""A run's files: the .npz read back field by field, the CSV tables, the summary text."""
+from __future__ import annotations
+
+import numpy as np
+
+from mmgen.runtime.result import FAMILY_NAMES, RunAccount, load_result
+
+RunAccountArrays = RunAccount.ARRAYS
+
+
+def test_npz_round_trip_and_csv(small, tmp_path):
+    scenario, result = small
+    loaded = load_result(result.save_npz(tmp_path / "deep" / "run.npz"))
+    for name in ("t", "states", "controls", "lyapunov", "arrival_time", "final_error"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(result, name))
+    assert loaded.clearance.keys() == result.clearance.keys()
+    assert (loaded.status, loaded.message, loaded.method) == (result.status, result.message, result.method)
+    np.testing.assert_array_equal(loaded.scenario.parameters, scenario.parameters)
+    assert loaded.scenario.shape == scenario.shape and loaded.scenario.settings == scenario.settings
+    assert loaded.summary() == result.summary()
+    trajectory, robots = result.save_csv(tmp_path / "csv")
+    header = trajectory.read_text().splitlines()[0].split(",")
+    table = np.loadtxt(trajectory, delimiter=",", skiprows=1)
+    assert header[:3] == ["t", "robot1.x", "robot1.y"] and header[-1] == "clearance.joint"
+    assert table.shape == (len(result.t), len(header))
+    np.testing.assert_array_equal(table[:, 0], result.t)
+    np.testing.assert_array_equal(table[:, header.index("L")], result.lyapunov)
+    np.testing.assert_array_equal(table[:, header.index("robot2.v")],
+                                  result.states[:, scenario.shape.robot_state_size + scenario.shape.n + 3])
+    lines = robots.read_text().splitlines()
+    assert lines[0].startswith("robot,arrived,arrival_time,final_error,peak_control")
+    assert len(lines) == 1 + scenario.shape.N
+    for name in RunAccountArrays:
+        np.testing.assert_array_equal(getattr(loaded.account, name), getattr(result.account, name))
+    assert loaded.account.row() == result.account.row()
+    np.testing.assert_array_equal(loaded.steps["x"], result.steps["x"])
+    # the saved solution is the run's solution, bit for bit
+    times = np.linspace(result.t[0], result.t[-1], 997)
+    np.testing.assert_array_equal(loaded.solution()(times), result.solution()(times))
+
+
+def test_summary_names_arrivals_families_and_lyapunov(small):
+    scenario, result = small
+    text = result.summary()
+    assert "status: arrived" in text
+    for i in range(scenario.shape.N):
+        assert f"{result.arrival_time[i]:.6f}" in text
+        assert f"{result.account.peak_control(i).value:.4g}" in text
+    for family, e in result.account.family_minimum().items():
+        assert f"{FAMILY_NAMES[family]:<13} {e.value:>10.4g} at t = {e.time:<8.5g} ({e.text})" in text
+    assert "L non-increasing: yes" in text
