@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from mmgen.commands import rules as cli_values
+from mmgen.commands import rules
 from mmgen.runtime.commands.scenario import example_text
 from mmgen.runtime.scenario.toml_format import load_scenario, scenario_from_toml
 
@@ -37,7 +37,7 @@ def test_a_positive_number_option_takes_only_finite_ascii_positives(text):
     import argparse
 
     try:
-        value = cli_values.positive(text)
+        value = rules.positive(text)
     except argparse.ArgumentTypeError as exc:
         assert str(exc).startswith("expected a positive number, got ")
         return
@@ -51,10 +51,10 @@ def test_a_seed_is_an_ascii_integer_in_range(text):
     import argparse
 
     try:
-        value = cli_values.seed(text)
+        value = rules.seed(text)
     except argparse.ArgumentTypeError:
         return
-    assert text.isascii() and 0 <= value <= cli_values.MAX_SEED and str(value) == text.lstrip("+").lstrip("0") or value == 0
+    assert text.isascii() and 0 <= value <= rules.MAX_SEED and str(value) == text.lstrip("+").lstrip("0") or value == 0
 
 
 @pytest.mark.parametrize("command, option, value", [
