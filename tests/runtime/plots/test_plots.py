@@ -324,7 +324,7 @@ def test_command_figure_format_and_resolution(solver_dir, tmp_path):
     assert done.returncode == 0, done.stderr
     assert sorted(p.suffix for p in (tmp_path / "svg").iterdir()) == [".svg"] * 14
     assert "figures: robots (10 files)" in done.stderr
-    result = __import__("mmgen.runtime.run.simulate", fromlist=["load_result"]).load_result(tmp_path / "run.npz")
+    result = load_result(tmp_path / "run.npz")
     np.testing.assert_allclose(np.diff(result.t[:-1]), 0.5)
     path = plots.plot_lyapunov(result, tmp_path / "l.png", dpi=50)
     with Image.open(path) as image:
