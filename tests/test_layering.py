@@ -176,3 +176,17 @@ HAND_WRITTEN_LIMIT = 700
 def test_no_hand_written_module_is_over_700_lines(module):
     lines = MODULES[module].read_text().count("\n")
     assert lines <= HAND_WRITTEN_LIMIT, f"{MODULES[module].relative_to(REPO)} has {lines} lines"
+
+
+def _other_hand_written() -> list[Path]:
+    """The hand-written Python beside the package: tests, benchmarks, examples (generated/ is not)."""
+    found = []
+    for folder in ("tests", "benchmarks", "examples"):
+        found += [p for p in sorted((REPO / folder).rglob("*.py")) if "results" not in p.relative_to(REPO).parts]
+    return found
+
+
+@pytest.mark.parametrize("path", _other_hand_written(), ids=lambda p: str(p.relative_to(REPO)))
+def test_no_hand_written_file_beside_the_package_is_over_700_lines(path):
+    lines = path.read_text().count("\n")
+    assert lines <= HAND_WRITTEN_LIMIT, f"{path.relative_to(REPO)} has {lines} lines"
