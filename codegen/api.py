@@ -10,12 +10,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .build import OutputError, acquire, compile_solver, solver_lock
-from .emit import CodegenConfig, render
+from .build import OutputError, acquire, compile_solver, library_name, solver_lock
+from .emit import FILE_TEMPLATES, CodegenConfig, render
 from .fileio import atomic_write_bytes
+from .paths import OutputPathError, check_output
 from .shape import Shape
 
-__all__ = ["generate", "solver", "load_wrapper", "write_files", "GenerationReport", "OutputError"]
+__all__ = ["generate", "solver", "load_wrapper", "write_files", "GenerationReport", "OutputError",
+           "OutputPathError", "check_output_folder"]
 
 
 @dataclass
@@ -75,6 +77,19 @@ def write_files(directory: Path, files: dict) -> list:
     return written
 
 
+def solver_file_names(prefix: str) -> list[str]:
+    """Every name the generator and the build write into a solver's folder."""
+    library = library_name(prefix)
+    return [target.format(prefix=prefix) for _, target in FILE_TEMPLATES] + [
+        f"{prefix}_layout.json", library, f".{library}.hash", f".{prefix}.lock",
+        f"__pycache__/{prefix}.cpython-{sys.version_info.major}{sys.version_info.minor}.pyc"]
+
+
+def check_output_folder(output, prefix: str) -> None:
+    """OutputPathError if ``output`` cannot hold the solver ``prefix`` (mmgen.paths: bad usage)."""
+    check_output(output, folder=True, inside=[f"{prefix}/{name}" for name in solver_file_names(prefix)])
+
+
 def generate(robots: int = 4, links: int = 3, ellipses: int = 7, rods: int = 7, *,
              backend: str = "casadi", controller: str = "exact", output=None,
              compile: bool = True, progress=None) -> GenerationReport:
@@ -82,10 +97,15 @@ def generate(robots: int = 4, links: int = 3, ellipses: int = 7, rods: int = 7, 
 
     Files go to ``output/<solver name>/`` (``output`` defaults to
     ``./generated``).  Returns a report with the paths, sizes and timings.
+    Raises OutputPathError (a ValueError) before any work when ``output`` is
+    unusable as given (mmgen.paths: a file, a path through a file, a name or
+    a path too long), OutputError when writing fails (permission, a full or
+    read-only file system: the machine).
     """
     config = CodegenConfig(Shape(robots, links, ellipses, rods), backend, controller)
     base = Path(output) if output is not None else default_output()
     directory = base / config.prefix
+    check_output_folder(base, config.prefix)        # the path as given, before any work
     started = time.perf_counter()
     solver = render(config, progress=progress)
     timings = dict(solver.timings)
@@ -154,8 +174,9 @@ def solver(robots: int = 4, links: int = 3, ellipses: int = 7, rods: int = 7, *,
     controls, lyapunov, gradient, terms, avoidance, evaluate), with
     ``.report`` holding the generation report.  One Solver may be shared by
     threads (each gets its own work array).  Raises ShapeError (a shape
-    that cannot be built), CompilerError (no usable compiler) or OutputError
-    (a folder that cannot be written).
+    that cannot be built), CompilerError (no usable compiler), OutputPathError
+    (an output path unusable as given) or OutputError (a folder that cannot
+    be written).
     """
     report = generate(robots, links, ellipses, rods, backend=backend, controller=controller,
                       output=output, compile=True, progress=progress)

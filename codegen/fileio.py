@@ -26,8 +26,8 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
     the body raises.
     """
     target = Path(target)
-    fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name[:64]}.",
-                                suffix=target.suffix)
+    prefix, suffix = _temporary_affixes(target.name)
+    fd, name = tempfile.mkstemp(dir=target.parent, prefix=prefix, suffix=suffix)
     os.close(fd)
     temporary = Path(name)
     try:
@@ -39,6 +39,19 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
     finally:
         if temporary.exists():
             temporary.unlink()
+
+
+def _temporary_affixes(name: str) -> tuple[str, str]:
+    return f".{name[:64]}.", Path(name).suffix
+
+
+def temporary_name_length(name: str) -> int:
+    """Bytes in the name of the temporary :func:`atomic_path` makes beside a file called ``name``."""
+    prefix, suffix = _temporary_affixes(name)
+    return len(os.fsencode(prefix)) + _RANDOM_CHARACTERS + len(os.fsencode(suffix))
+
+
+_RANDOM_CHARACTERS = 8      # tempfile's random part of a name
 
 
 def atomic_write_bytes(target: str | os.PathLike, data: bytes) -> None:

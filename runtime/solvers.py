@@ -29,6 +29,34 @@ def default_solver_dir() -> Path:
     return Path(base) / "mmgen" / "solvers"
 
 
+def solver_dir_option(solver_output=None) -> str:
+    """How the user named the solver folder, for messages: the option, the variable or the default."""
+    if solver_output is not None:
+        return "--solver-dir"
+    return "$MMGEN_CACHE_DIR" if os.environ.get("MMGEN_CACHE_DIR") else "the solver cache"
+
+
+def solver_dir_problem(shapes, solver_output=None) -> str | None:
+    """The line saying why the solver folder cannot hold the solvers of ``shapes``, or None.
+
+    The generator's own rule (mmgen.paths, as :func:`mmgen.generate` applies it
+    before any work), applied here before a command starts working: a file
+    given as the folder, a path through a file, a name or a path too long.
+    Bad usage (exit 2); a folder that cannot be written shows when building.
+    """
+    from mmgen.api import check_output_folder
+    from mmgen.emit import CodegenConfig
+    from mmgen.paths import OutputPathError
+
+    directory = Path(solver_output) if solver_output is not None else default_solver_dir()
+    for shape in shapes:
+        try:
+            check_output_folder(directory, CodegenConfig(shape).prefix)
+        except OutputPathError as exc:
+            return exc.line(solver_dir_option(solver_output))
+    return None
+
+
 def load_solver(shape: Shape, solver_output=None):
     """The compiled solver of ``shape`` in ``solver_output`` (default :func:`default_solver_dir`)."""
     import mmgen
@@ -43,4 +71,4 @@ def load_solver(shape: Shape, solver_output=None):
         return _SOLVERS[key]
 
 
-__all__ = ["load_solver", "default_solver_dir"]
+__all__ = ["load_solver", "default_solver_dir", "solver_dir_problem", "solver_dir_option"]

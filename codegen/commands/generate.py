@@ -27,21 +27,33 @@ def _size(nbytes: int) -> str:
 
 
 def run(args) -> int:
-    """Exit status (mmgen.exits): 0 generated, 2 a shape that cannot be built,
-    3 no usable compiler or an output folder that cannot be written."""
-    from mmgen.api import generate
+    """Exit status (mmgen.exits): 0 generated, 2 a shape that cannot be built or an output
+    path unusable as given (a file, a path through a file, a name too long), 3 no usable
+    compiler or an output folder that cannot be written (permission, full or read-only)."""
+    from mmgen.api import check_output_folder, default_output, generate
     from mmgen.build import CompilerError, OutputError
+    from mmgen.emit import CodegenConfig
+    from mmgen.paths import OutputPathError
     from mmgen.shape import Shape, ShapeError
 
     try:
-        Shape(args.robots, args.links, args.ellipses, args.rods)    # before any work
+        shape = Shape(args.robots, args.links, args.ellipses, args.rods)    # before any work
     except ShapeError as exc:
         raise UsageError(str(exc)) from None
+    try:
+        check_output_folder(args.output if args.output is not None else default_output(),
+                            CodegenConfig(shape, args.backend, args.controller).prefix)
+    except OutputPathError as exc:
+        raise UsageError(exc.line("--output" if args.output is not None else "the default output")) from None
     progress = Progress()
     try:
         report = generate(args.robots, args.links, args.ellipses, args.rods,
                           backend=args.backend, controller=args.controller,
                           output=args.output, compile=not args.no_compile, progress=progress)
+    except OutputPathError as exc:      # made unusable while it was generated
+        progress.done()
+        print(f"mmgen: error: {exc.line('--output')}", file=sys.stderr)
+        return exits.USAGE
     except (OutputError, CompilerError) as exc:
         progress.done()
         print(f"mmgen: error: {exc}", file=sys.stderr)

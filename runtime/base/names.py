@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from mmgen.layout import avoidance_layout, robot_pairs
+from mmgen.paths import shown_path  # noqa: F401 - paths as messages print them, here with the other names
 from mmgen.shape import Shape
 
 WALL_SIDES = ("left", "lower", "right", "upper")
@@ -23,12 +24,6 @@ def fmt(value) -> str:
         return f"{float(value):.6g}"
     except (OverflowError, TypeError, ValueError):
         return str(value)
-
-
-def shown_path(path) -> str:
-    """A path as messages print it: very long names shortened, so the message stays one line."""
-    text = str(path)
-    return text if len(text) <= 100 else f"{text[:60]}...{text[-20:]} ({len(text)} characters)"
 
 
 def point(xy) -> str:

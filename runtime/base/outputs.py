@@ -6,9 +6,11 @@ never a part); missing folders on the way to an output are created; an
 output is never one of the command's input files, nor another of its outputs.
 
 :func:`output_problems` finds, before any computing, every output that could
-not be written: a name too long for the file system, a folder where a file
-is to go (or a file where a folder is), a path through a file, the same file
-twice, an input given as an output (all bad usage, exit 2), a folder that
+not be written: a path unusable as given (mmgen.paths, the rule the generator
+applies to its folder too: a name or a whole path too long for the file
+system, a folder where a file is to go or a file where a folder is, a path
+through a file), the same file twice, an input given as an output (all bad
+usage, exit 2), a folder that
 cannot be written (permission, read-only file system, no space: the
 environment, exit 3).  Writability is probed by creating and removing a
 temporary file in the nearest existing folder, which is what the atomic
@@ -23,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mmgen.exits import ENVIRONMENT, USAGE
+from mmgen.paths import nearest_existing, path_problem
 
 from mmgen.runtime.base.names import shown_path as _shown
 
@@ -44,51 +47,14 @@ class OutputProblem:
     exit_status: int
 
 
-def _name_max(folder: Path) -> int:
-    try:
-        return os.pathconf(folder, "PC_NAME_MAX")
-    except (OSError, ValueError):
-        return 255
-
-
-def _nearest_existing(path: Path) -> Path:
-    for candidate in [path, *path.parents]:
-        try:
-            if candidate.exists() or candidate.is_symlink():
-                return candidate
-        except OSError:
-            continue
-    return Path(".")
-
-
-def _as_given(given: Path, path: Path) -> Path:
-    """``path`` relative to the working folder when the user gave a relative path."""
-    return path if Path(given).is_absolute() else Path(os.path.relpath(path))
-
-
 def _one(output: Output) -> OutputProblem | None:
-    path = Path(os.path.abspath(output.path))
     where = f"{output.option} {_shown(output.path)}"
-    try:
-        existing = _nearest_existing(path)
-    except OSError as exc:
-        return OutputProblem(f"{where}: {exc.strerror}", USAGE)
-    limit = _name_max(existing if existing.is_dir() else existing.parent)
-    tail = path.relative_to(existing).parts if existing != path else ()
-    for part in tail or (path.name,):
-        if len(os.fsencode(part)) > limit:
-            return OutputProblem(f"{where}: the name {part[:20]}... is {len(os.fsencode(part))} bytes long, "
-                                 f"the file system allows {limit}", USAGE)
-    if existing == path:
-        if output.folder and not path.is_dir():
-            return OutputProblem(f"{where}: is a file, expected a folder (or a path that does not exist)", USAGE)
-        if not output.folder and path.is_dir():
-            return OutputProblem(f"{where}: is a folder, expected a file name", USAGE)
-        folder = path if output.folder else path.parent
-    else:
-        if not existing.is_dir():
-            return OutputProblem(f"{where}: {_shown(_as_given(output.path, existing))} is not a folder", USAGE)
-        folder = existing
+    problem = path_problem(output.path, folder=output.folder)      # the path as given: bad usage
+    if problem:
+        return OutputProblem(f"{where}: {problem}", USAGE)
+    path = Path(os.path.abspath(output.path))
+    existing = nearest_existing(path)
+    folder = existing if existing.is_dir() else existing.parent
     try:
         fd, probe = tempfile.mkstemp(dir=folder, prefix=".mmgen-write-probe.")
         os.close(fd)
@@ -98,6 +64,11 @@ def _one(output: Output) -> OutputProblem | None:
         return OutputProblem(f"{where}: cannot write in {_shown(_as_given(output.path, folder))}: "
                              f"{exc.strerror}", status)
     return None
+
+
+def _as_given(given: Path, path: Path) -> Path:
+    """``path`` relative to the working folder when the user gave a relative path."""
+    return path if Path(given).is_absolute() else Path(os.path.relpath(path))
 
 
 def _same(a: Path, b: Path) -> bool:

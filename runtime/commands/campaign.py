@@ -180,6 +180,7 @@ def _run(path, args) -> int:
 
     from mmgen.commands.rules import UsageError
 
+    from mmgen.runtime.base.outputs import Output, exit_status, output_problems
     from mmgen.runtime.campaign.report import summary_lines, write_report
     from mmgen.runtime.campaign.runner import run_campaign
     from mmgen.runtime.campaign.spec_file import CampaignError, read_campaign
@@ -196,6 +197,11 @@ def _run(path, args) -> int:
     except CampaignError as exc:
         return _problems(path, exc)
     directory = Path(args.output)
+    problems = output_problems([Output("--output", directory, folder=True)], inputs=[path])
+    for problem in problems:
+        print(f"mmgen campaign: error: {problem.line}", file=sys.stderr)
+    if problems:
+        return exit_status(problems)
     try:
         store = open_campaign_folder(directory, spec, args.resume)
     except StoreError as exc:
@@ -295,8 +301,9 @@ def _build_solvers(todo) -> int:
     """Generate and compile each shape's solver here first, so workers on this machine only load it."""
     from mmgen.api import OutputError
     from mmgen.build import CompilerError
+    from mmgen.paths import OutputPathError
 
-    from mmgen.runtime.solvers import load_solver
+    from mmgen.runtime.solvers import load_solver, solver_dir_option, solver_dir_problem
 
     shapes = {}
     for run in todo:
@@ -304,9 +311,16 @@ def _build_solvers(todo) -> int:
             shapes.setdefault(run.shape.as_tuple(), run.shape)
         except Exception:                   # noqa: BLE001 - the run will be an error row
             continue
+    problem = solver_dir_problem(shapes.values())
+    if problem:
+        print(f"mmgen campaign: error: {problem}", file=sys.stderr)
+        return exits.USAGE
     for shape in shapes.values():
         try:
             load_solver(shape)
+        except OutputPathError as exc:          # made unusable since it was checked
+            print(f"mmgen campaign: error: {exc.line(solver_dir_option())}", file=sys.stderr)
+            return exits.USAGE
         except (OutputError, CompilerError, OSError) as exc:
             print(f"mmgen campaign: error: cannot build the solver of {shape.name}: {exc}", file=sys.stderr)
             return exits.ENVIRONMENT

@@ -87,9 +87,15 @@ def _controls_problems(scenario, solver_dir) -> list[str]:
 def _check(path: str, solver_dir) -> int:
     from mmgen.runtime.scenario import ScenarioError
     from mmgen.runtime.scenario.toml_format import load_scenario
+    from mmgen.runtime.solvers import solver_dir_problem
 
     try:
         scenario = load_scenario(path)
+        # a --solver-dir given that cannot hold the solver is bad usage; the cache by default only a note
+        problem = solver_dir_problem([scenario.shape], solver_dir) if solver_dir is not None else None
+        if problem:
+            print(f"mmgen scenario: error: {problem}", file=sys.stderr)
+            return USAGE
         problems = _controls_problems(scenario, solver_dir)
         if problems:
             raise ScenarioError(problems, path)

@@ -126,13 +126,17 @@ def _outputs(args, stem: str):
 def _solver(scenario, args):
     """(solver, None) or (None, exit status) after printing why it cannot be had."""
     from mmgen.build import CompilerError, OutputError
-    from mmgen.runtime.solvers import load_solver
+    from mmgen.paths import OutputPathError
+    from mmgen.runtime.solvers import load_solver, solver_dir_option
     from mmgen.shape import ShapeError
 
     try:
         return load_solver(scenario.shape, args.solver_dir), None
     except ShapeError as exc:
         _error(str(exc))
+        return None, USAGE
+    except OutputPathError as exc:          # made unusable since it was checked
+        _error(exc.line(solver_dir_option(args.solver_dir)))
         return None, USAGE
     except (OutputError, CompilerError, OSError) as exc:
         _error(str(exc))
@@ -171,6 +175,7 @@ def _run(args, received, stage) -> int:
     from mmgen.runtime.base.outputs import exit_status, output_problems
     from mmgen.runtime.scenario import ScenarioError
     from mmgen.runtime.run.simulate import SimulationError, simulate
+    from mmgen.runtime.solvers import solver_dir_problem
 
     scenario, problems, status = _load(args.scenario)
     if problems:
@@ -190,6 +195,10 @@ def _run(args, received, stage) -> int:
         for problem in problems:
             _error(problem.line)
         return exit_status(problems)
+    problem = solver_dir_problem([scenario.shape], args.solver_dir)
+    if problem:
+        _error(problem)
+        return USAGE
     # generate and compile first (once per shape), so that the run below is only the run
     solver, status = _solver(scenario, args)
     if solver is None:

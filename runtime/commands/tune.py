@@ -22,8 +22,9 @@ from pathlib import Path
 from mmgen import exits
 from mmgen.commands.rules import integer
 
-from mmgen.runtime.commands.tune_shared import (DEFAULT_MAX_STEPS, EXIT_INTERRUPTED, Printer, command_line, fail,
-                                                open_evaluator, prepare_report, report_store, step_cap)
+from mmgen.runtime.commands.tune_shared import (DEFAULT_MAX_STEPS, EXIT_INTERRUPTED, Printer, build_solver,
+                                                command_line, fail, open_evaluator, path_problems, prepare_report,
+                                                report_store, step_cap)
 
 DEFAULT_BUDGET = 200
 
@@ -178,8 +179,6 @@ def _run_scenario(args, source, output, report, journal) -> int:
     from mmgen.runtime.commands.common import write_output
     from mmgen.runtime.scenario import ScenarioError
     from mmgen.runtime.run.simulate import simulate
-    from mmgen.runtime.solvers import load_solver
-
     from mmgen.runtime.tuning.evaluate import evaluate_all
     from mmgen.runtime.tuning.objective import reference_clearances, run_cost
     from mmgen.runtime.tuning.report import write_report
@@ -191,7 +190,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
         scenario, space, table = read_scenario_file(source)
     except (ScenarioError, TuningError) as exc:
         return fail(exc.problems, str(source), getattr(exc, "exit_status", exits.USAGE))
-    failed = prepare_report(report, args)
+    failed = path_problems(args, scenario.shape, output, report) or prepare_report(report, args)
     if failed is not None:
         return failed
     quiet = args.quiet
@@ -200,7 +199,9 @@ def _run_scenario(args, source, output, report, journal) -> int:
         if evaluator is None:
             return exits.ENVIRONMENT
         try:
-            load_solver(scenario.shape, args.solver_dir)      # built here once, workers only load it
+            failed = build_solver(scenario.shape, args)      # built here once, workers only load it
+            if failed is not None:
+                return failed
             baseline = evaluate_all(evaluator, [scenario], {}, "given")[0]
         except KeyboardInterrupt:
             print("mmgen tune: interrupted before the search started", file=sys.stderr)

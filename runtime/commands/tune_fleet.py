@@ -12,14 +12,12 @@ from pathlib import Path
 
 from mmgen import exits
 
-from mmgen.runtime.commands.tune_shared import (EXIT_INTERRUPTED, Printer, command_line, fail, open_evaluator,
-                                                prepare_report, step_cap)
+from mmgen.runtime.commands.tune_shared import (EXIT_INTERRUPTED, Printer, build_solver, command_line, fail,
+                                                open_evaluator, path_problems, prepare_report, step_cap)
 
 
 def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> int:
     from mmgen.runtime.campaign import CampaignError, Store
-    from mmgen.runtime.solvers import load_solver
-
     from mmgen.runtime.commands.common import write_output
     from mmgen.runtime.tuning.fleet import read_fleet, tune_fleet
     from mmgen.runtime.tuning.space import TuningError
@@ -29,10 +27,10 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
         fleet = read_fleet(source, args.train)
     except (CampaignError, TuningError) as exc:
         return fail(exc.problems, str(source), getattr(exc, "exit_status", exits.USAGE))
-    failed = prepare_report(report, args)
+    failed = path_problems(args, fleet.shape, output, report) or prepare_report(report, args) \
+        or build_solver(fleet.shape, args)              # built here once, workers only load it
     if failed is not None:
         return failed
-    load_solver(fleet.shape, args.solver_dir)        # built here once, workers only load it
     train, held = fleet.train, fleet.held
     if not args.quiet:
         print(f"tuning campaign {fleet.spec.name}: {len(train)} training and {len(held)} held-out layouts, "

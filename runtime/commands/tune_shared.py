@@ -79,6 +79,45 @@ def open_evaluator(args, store=None):
         context.__exit__(None, None, None)
 
 
+def path_problems(args, shape, output: Path, report: Path) -> int | None:
+    """Before any work: -o, --report and the solver folder checked by the output rule (mmgen.paths);
+    an exit status after one line each when one is unusable, else None."""
+    from mmgen.runtime.base.outputs import Output, exit_status, output_problems
+    from mmgen.runtime.solvers import solver_dir_problem
+
+    problems = output_problems([Output("--output", output), Output("--report", report, folder=True)],
+                               inputs=[args.campaign or args.scenario])
+    for problem in problems:
+        print(f"mmgen tune: error: {problem.line}", file=sys.stderr)
+    if problems:
+        return exit_status(problems)
+    line = solver_dir_problem([shape], args.solver_dir)
+    if line:
+        print(f"mmgen tune: error: {line}", file=sys.stderr)
+        return exits.USAGE
+    return None
+
+
+def build_solver(shape, args) -> int | None:
+    """The shape's solver generated and compiled here once (workers only load it); an exit status after
+    one line when it cannot be had (2 a solver folder unusable as given, 3 no compiler, cannot write)."""
+    from mmgen.build import CompilerError, OutputError
+    from mmgen.paths import OutputPathError
+    from mmgen.runtime.solvers import load_solver, solver_dir_option
+
+    try:
+        load_solver(shape, args.solver_dir)
+    except OutputPathError as exc:
+        print(f"mmgen tune: error: {exc.line(solver_dir_option(args.solver_dir))}", file=sys.stderr)
+        return exits.USAGE
+    except (OutputError, CompilerError, OSError) as exc:
+        text = str(exc).strip().splitlines()
+        print(f"mmgen tune: error: cannot build the solver of {shape.name}: "
+              f"{text[0] if text else type(exc).__name__}", file=sys.stderr)
+        return exits.ENVIRONMENT
+    return None
+
+
 def prepare_report(report: Path, args) -> int | None:
     """Create the report folder; a new search (--force without --resume) clears its journal and runs.
 

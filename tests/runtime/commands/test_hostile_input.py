@@ -93,7 +93,7 @@ def test_simulate_exit_status_0_1_2_3(tmp_path, solver_dir):
     assert bad.returncode == 2
     (tmp_path / "a-file").write_text("")
     no_cache = run_mmgen("simulate", scenario, "-q", "--solver-dir", tmp_path / "a-file" / "cache", cwd=tmp_path)
-    assert no_cache.returncode == 3, no_cache.stderr
+    assert no_cache.returncode == 2, no_cache.stderr          # the path itself is wrong (issue 24, A)
     assert len(no_cache.stderr.strip().splitlines()) == 1 and "Traceback" not in no_cache.stderr
 
 
