@@ -53,6 +53,16 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    """The command; a MemoryError left (none foreseen: the settings are bounded) is one line, exit 3."""
+    from mmgen.runtime.commands.common import out_of_memory
+
+    try:
+        return _run_command(args)
+    except MemoryError:
+        return out_of_memory("campaign")
+
+
+def _run_command(args) -> int:
     from mmgen.commands.rules import UsageError
 
     items = list(args.items)

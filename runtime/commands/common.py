@@ -33,3 +33,10 @@ def write_output(command: str, path, text: str, *, prepare: bool = False) -> int
         print(f"mmgen {command}: error: cannot write {path}: {exc.strerror or exc}", file=sys.stderr)
         return exits.ENVIRONMENT
     return None
+
+
+def out_of_memory(command: str) -> int:
+    """The one line for a MemoryError no check foresaw, and exits.ENVIRONMENT (the machine's memory)."""
+    print(f"mmgen {command}: error: out of memory (the run's rows, or the figures, do not fit in this "
+          f"machine's memory: a coarser output_interval or a shorter end_time keeps fewer)", file=sys.stderr)
+    return exits.ENVIRONMENT

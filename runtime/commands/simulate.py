@@ -153,6 +153,10 @@ def run(args) -> int:
         except KeyboardInterrupt:
             print(f"mmgen simulate: {stage.interrupted()}", file=sys.stderr)
             return received.exit_status()
+        except MemoryError:         # saving or drawing; the run's own is caught in _run
+            from mmgen.runtime.commands.common import out_of_memory
+
+            return out_of_memory("simulate")
 
 
 class _Stage:
@@ -227,6 +231,10 @@ def _run(args, received, stage) -> int:
     except SimulationError as exc:
         _error(str(exc))
         return USAGE
+    except MemoryError:         # none foreseen (the settings are bounded), but one line and exit 3 if so
+        from mmgen.runtime.commands.common import out_of_memory
+
+        return out_of_memory("simulate")
     finally:
         received.hold()
     saved, status = _save(result, output, args, received, stage)

@@ -145,6 +145,16 @@ def _outcome_lines(outcome) -> list[str]:
 
 
 def run(args) -> int:
+    """The command; a MemoryError left (none foreseen: the settings are bounded) is one line, exit 3."""
+    from mmgen.runtime.commands.common import out_of_memory
+
+    try:
+        return _run_command(args)
+    except MemoryError:
+        return out_of_memory("tune")
+
+
+def _run_command(args) -> int:
     from mmgen.commands.rules import UsageError
 
     if (args.scenario is None) == (args.campaign is None):

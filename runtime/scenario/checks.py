@@ -29,7 +29,7 @@ from mmgen.shape import Shape
 
 from mmgen.runtime.base.names import (WALL_SIDES, body_name, describe_avoidance, fmt, joint_name, point, speed_name,
                     state_component_name)
-from mmgen.runtime.scenario.data import RunSettings, Scenario
+from mmgen.runtime.scenario.data import RunSettings, Scenario, samples_problem
 
 
 class QuietOps:
@@ -83,6 +83,10 @@ def value_problems(scenario: Scenario) -> list[str]:
         return [f"initial_state: expected {shape.state_size} values for {shape.name}, got shape {x0.shape}"]
     if radius.shape != (shape.N,):
         return [f"target_radius: expected {shape.N} values, got shape {radius.shape}"]
+    if isinstance(scenario.settings, RunSettings):
+        problem = samples_problem(shape, scenario.settings)
+        if problem:
+            problems.append(problem)
     for f in layout:
         values = p[f.slice()]
         rule = _RULES[f.name]

@@ -7,13 +7,14 @@ target radius and the :class:`RunSettings`.  The other modules of
 """
 from __future__ import annotations
 
+import math
 import numbers
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
 from mmgen import model
-from mmgen.layout import parameter_layout
+from mmgen.layout import AVOIDANCE_FAMILIES, parameter_layout
 from mmgen.shape import Shape
 
 from mmgen.runtime.base.names import inside, interval, kind
@@ -135,6 +136,43 @@ class RunSettings:
         return replace(self, **changes)
 
 
+# ------------------------------------------------------------ what a run keeps
+
+# The grid samples a run keeps (one row every output_interval up to end_time) are held in memory
+# until the run ends, then concatenated (twice their size for a moment) and saved.  A fixed bound,
+# not a share of this machine's memory: a scenario file valid here is valid everywhere (a campaign's
+# workers, another machine), and `mmgen scenario --check` gives the same answer on each.  1 GiB keeps
+# the peak near 2-3 GiB, which a laptop holds even with a few campaign workers at once, and is far
+# above any scenario's need: the paper's 200 / 0.1 is 2,001 rows (1.6 MB), the science campaigns'
+# few hundred / 0.05 some 10^4 rows (30 MB at N = 16).
+MAX_SAMPLE_BYTES = 2 ** 30
+
+
+def sample_row_bytes(shape: Shape) -> int:
+    """Bytes of one saved grid sample: t, the state, the controls, L and its scale, the clearance of
+    each avoidance family, overall and per robot (mmgen.runtime.result)."""
+    families = len(AVOIDANCE_FAMILIES)
+    return 8 * (3 + shape.state_size + shape.N * (shape.n + 2) + families * (1 + shape.N))
+
+
+def sample_rows(settings: "RunSettings") -> float:
+    """The grid samples of a run that goes to end_time: floor(end_time / output_interval) + 1."""
+    return math.floor(settings.end_time / settings.output_interval) + 1.0
+
+
+def samples_problem(shape: Shape, settings: "RunSettings") -> str | None:
+    """The line refusing run settings whose grid samples would not fit in :data:`MAX_SAMPLE_BYTES`."""
+    row = sample_row_bytes(shape)
+    rows = sample_rows(settings)
+    if rows * row <= MAX_SAMPLE_BYTES:
+        return None
+    most = MAX_SAMPLE_BYTES // row
+    return (f"settings output_interval: {settings.output_interval:.6g} with end_time {settings.end_time:.6g} "
+            f"asks for {rows:.3g} saved samples of {row} bytes ({rows * row / 2 ** 30:.3g} GiB); at most "
+            f"{MAX_SAMPLE_BYTES // 2 ** 30} GiB of samples ({most} rows for {shape.name}) are kept: "
+            f"output_interval must be at least {settings.end_time / (most - 1):.3g} for this end_time")
+
+
 # ------------------------------------------------------------ the scenario
 
 @dataclass(frozen=True)
@@ -196,10 +234,13 @@ class Scenario:
     def with_settings(self, **changes) -> "Scenario":
         """A copy with some run settings changed (``end_time=50``), checked like the file's."""
         copy = replace(self, settings=self.settings.replace(**changes))
+        problem = samples_problem(self.shape, copy.settings) if isinstance(self.shape, Shape) else None
+        if problem:
+            raise ScenarioError([problem], self.name)
         if self.validated:      # the settings checked themselves; nothing validate reads has changed
             object.__setattr__(copy, "validated", True)
         return copy
 
 
 __all__ = ["Scenario", "RunSettings", "ScenarioError", "SETTING_RULES", "INTEGER_SETTINGS", "INTEGER_END",
-           "setting_problem"]
+           "setting_problem", "samples_problem", "sample_rows", "sample_row_bytes", "MAX_SAMPLE_BYTES"]

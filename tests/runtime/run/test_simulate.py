@@ -396,7 +396,7 @@ def test_output_chunks_and_row_growth_do_not_change_the_run(small, solver_dir, m
     for name in RunAccountArrays:
         np.testing.assert_array_equal(getattr(run.account, name), getattr(reference.account, name))
     # a far end time allocates nothing up front: the run stops at arrival with what it recorded
-    far = sim.simulate(dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings, end_time=1e7)),
+    far = sim.simulate(dataclasses.replace(scenario, settings=dataclasses.replace(scenario.settings, end_time=1e5)),
                        "c", solver_output=solver_dir)
     assert far.status == "arrived" and len(far.t) == len(reference.t)
 
