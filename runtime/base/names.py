@@ -12,7 +12,6 @@ import math
 import numpy as np
 
 from mmgen.layout import avoidance_layout, robot_pairs
-from mmgen.paths import shown_path  # noqa: F401 - paths as messages print them, here with the other names
 from mmgen.shape import Shape
 
 WALL_SIDES = ("left", "lower", "right", "upper")

@@ -27,7 +27,7 @@ from pathlib import Path
 from mmgen.exits import ENVIRONMENT, USAGE
 from mmgen.paths import nearest_existing, path_problem
 
-from mmgen.runtime.base.names import shown_path as _shown
+from mmgen.paths import shown_path as _shown
 
 _USAGE_ERRORS = {errno.ENAMETOOLONG, errno.ENOTDIR, errno.EISDIR, errno.ELOOP, errno.EINVAL}
 

@@ -31,7 +31,8 @@ from pathlib import Path
 
 from mmgen.exits import ENVIRONMENT, USAGE
 
-from mmgen.runtime.base.names import kind, shown_path as shown
+from mmgen.paths import shown_path as shown
+from mmgen.runtime.base.names import kind
 
 MAX_FILE_BYTES = 64 * 2 ** 20     # the largest scenario a solver is built for is a few MiB
 MAX_NESTING = 16                  # tables and arrays, the document is 1 (phi in [robot.weights] is at 8)

@@ -43,7 +43,8 @@ from mmgen.layout import parameter_layout
 from mmgen.shape import Shape, ShapeError
 
 from mmgen.runtime.base import toml_read
-from mmgen.runtime.base.names import fmt, inside, interval, kind, point, shown_path
+from mmgen.paths import shown_path
+from mmgen.runtime.base.names import fmt, inside, interval, kind, point
 from mmgen.runtime.scenario.checks import validate
 from mmgen.runtime.scenario.data import (NONNEGATIVE, POSITIVE, SETTING_RULES, RunSettings, Scenario, ScenarioError,
                                          as_real, rule_problem, setting_problem)
