@@ -11,6 +11,13 @@ the parameter vector p (shape (691,)).
 Threads may share one Solver: the C functions keep their scratch in a work
 array the caller owns, and ctypes releases the GIL during a call, so each
 thread gets its own work array (created on its first call).
+
+Bad arguments raise SolverInputError (a SolverError, and a ValueError and a
+TypeError as Python's own argument errors are), with one line naming the
+argument, what it must be and what it was: never numpy's or ctypes' own
+exceptions.  Any real dtype is converted to float64 (bool, complex, strings
+and objects are refused); NaN and infinities are accepted, and the C
+functions count such a state as outside (see outside_count).
 """
 import ctypes
 import os
@@ -74,10 +81,45 @@ AVOIDANCE = {
 # Raw addresses (c_void_p) rather than POINTER(c_double): ndarray.ctypes.data_as
 # costs microseconds per argument, more than the C rhs of a small solver.
 _ADDRESS = ctypes.c_void_p
+_FLOAT64 = np.dtype(np.float64)
 
 
 class SolverError(RuntimeError):
-    """The library could not be loaded or was called with bad arguments."""
+    """The library could not be loaded, or was called with bad arguments (SolverInputError)."""
+
+
+class SolverInputError(SolverError, ValueError, TypeError):
+    """An argument a method cannot use; the message is one line: the argument, what it must be, what it was."""
+
+
+def _one_line(text, limit=60):
+    """``text`` without line breaks or other unprintable characters, cut to ``limit`` characters."""
+    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text[:4 * limit])
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _given(value):
+    """What a caller passed, in a few words on one line (never a whole repr)."""
+    if isinstance(value, np.ndarray):
+        return _one_line(f"an array of dtype {value.dtype} and shape {value.shape}", 120)
+    if value is None or isinstance(value, (bool, float, complex, str, bytes, np.generic)):
+        return _one_line(repr(value))
+    if isinstance(value, int):
+        return _one_line(repr(value)) if value.bit_length() <= 64 else f"an int of {value.bit_length()} bits"
+    kind = _one_line(type(value).__name__)
+    try:
+        count = len(value)
+        return f"a {kind} of {count} item{'' if count == 1 else 's'}"
+    except Exception:       # no len(), or a len() that fails
+        return f"a {kind}"
+
+
+def _expected(size, batch):
+    return f"shape ({size},) or (K, {size})" if batch else f"shape ({size},)"
+
+
+def _refuse(message):
+    return SolverInputError(_one_line(message, 400))
 
 
 _REBUILD = "'mmgen --robots 4 --links 3 --ellipses 7 --rods 7' (or 'make' in the solver's folder)"
@@ -136,12 +178,23 @@ class Solver:
     controller = CONTROLLER
 
     def __init__(self, library=None):
-        path = library or _library_path(os.path.dirname(os.path.abspath(__file__)))
+        if library is None:
+            path = _library_path(os.path.dirname(os.path.abspath(__file__)))
+        else:
+            try:
+                path = os.fspath(library)       # str or bytes, passed to dlopen as they are
+            except TypeError:
+                path = ""
+            if not path or (b"\0" if isinstance(path, bytes) else "\0") in path:
+                raise _refuse(f"library must be the path of a compiled {NAME} library (str or "
+                              f"os.PathLike) or None, got {_given(library)}")
         try:
             self._lib = ctypes.CDLL(path)
         except OSError as exc:
-            raise SolverError(f"cannot load {path}: {exc}") from None
-        _check_library(self._lib, path)
+            raise SolverError(_one_line(f"cannot load {path}: {exc}", 2000)) from None
+        except UnicodeDecodeError:      # ctypes reads dlopen's message, which quotes a non-UTF-8 path, as UTF-8
+            raise SolverError(_one_line(f"cannot load {path}: the system's loader refused it", 2000)) from None
+        _check_library(self._lib, _one_line(str(path), 1000))
         self.library_path = path
         self._evaluate = self._lib.mm_N4_n3_q7_z7_evaluate
         self._evaluate.restype = ctypes.c_int
@@ -162,22 +215,35 @@ class Solver:
 
     # ------------------------------------------------------------ checks
     @staticmethod
-    def _vector(value, size, what):
-        array = np.asarray(value)
+    def _vector(value, size, what, batch=True):
+        """(C-contiguous float64 array, batched?) of one vector of ``size`` or a (K, size) batch.
+
+        A float64 C-contiguous array passes through untouched (the fast path: the checks
+        read only its dtype, shape and flags; the messages are built only on refusal);
+        anything else is converted or refused.
+        """
+        try:
+            array = np.asarray(value)
+        except Exception as exc:     # ragged or too deeply nested lists, objects numpy cannot read
+            raise _refuse(f"{what} must be real numbers of {_expected(size, batch)}, got "
+                          f"{_given(value)} that is not an array ({type(exc).__name__}: {exc})") from None
         if array.dtype.kind not in "fiu":
-            raise SolverError(f"{what} must be real numbers, got dtype {array.dtype}")
-        array = np.ascontiguousarray(array, dtype=np.float64)
-        if array.ndim == 1 and array.shape[0] == size:
-            return array, False
-        if array.ndim == 2 and array.shape[1] == size:
-            return array, True
-        raise SolverError(f"{what} must have shape ({size},) or (K, {size}), got {array.shape}")
+            raise _refuse(f"{what} must be real numbers, got {_given(value)}"
+                          + ("" if isinstance(value, np.ndarray) else f" (read as dtype {array.dtype})"))
+        shape = array.shape
+        if len(shape) == 1 and shape[0] == size:
+            batched = False
+        elif batch and len(shape) == 2 and shape[1] == size:
+            batched = True
+        else:
+            raise _refuse(f"{what} must have {_expected(size, batch)}, got {shape}")
+        if array.dtype is not _FLOAT64 or not array.flags.c_contiguous:
+            with np.errstate(over="ignore"):     # a long double beyond float64 becomes inf
+                array = np.ascontiguousarray(array, dtype=np.float64)
+        return array, batched
 
     def _params(self, p):
-        array, batched = self._vector(p, PARAM_SIZE, "parameters p")
-        if batched:
-            raise SolverError(f"parameters p must have shape ({PARAM_SIZE},), got {array.shape}")
-        return array
+        return self._vector(p, PARAM_SIZE, "parameters p", batch=False)[0]
 
     def _run(self, x, p, **outputs):
         """Evaluate the requested outputs at one state or a batch."""
@@ -239,8 +305,18 @@ class Solver:
         return out
 
     def function_pointer(self, name):
-        """Address of an exported C function (for callers that bind it themselves)."""
-        return ctypes.cast(getattr(self._lib, f"{NAME}_{name}"), ctypes.c_void_p).value
+        """Address of an exported C function, named without the prefix ("rhs" for mm_N4_n3_q7_z7_rhs),
+        for callers that bind it themselves."""
+        if not (isinstance(name, str) and name.isascii() and name.isidentifier()):
+            raise _refuse(f"function name must be the name of a function of {NAME} without its "
+                          f"prefix (e.g. 'rhs'), got {_given(name)}")
+        try:
+            function = getattr(self._lib, f"{NAME}_{name}")
+        except AttributeError:
+            raise _refuse(f"function name must be the name of a function of {NAME} without its "
+                          f"prefix (e.g. 'rhs'), got {_given(name)}: {self.library_path} exports "
+                          f"no {NAME}_{name}") from None
+        return ctypes.cast(function, ctypes.c_void_p).value
 
 
 def load(library=None):
