@@ -28,6 +28,8 @@ import math
 import textwrap
 
 import numpy as np
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 import mmgen
 import oracle
@@ -383,3 +385,48 @@ def ctrl_c_before(monkeypatch, owner, name):
         return original(*args, **kwargs)
 
     monkeypatch.setattr(owner, name, pressed)
+
+
+# ------------------------------------------------------------------ hostile values for the APIs that take any object
+
+def assert_one_line(exc: BaseException) -> None:
+    """An error a user reads: a message of one line (no traceback of someone else's exception)."""
+    message = str(exc)
+    assert message and len(message.splitlines()) == 1 and message == message.strip(), repr(message)
+
+
+def numpy_arrays(shapes=None):
+    """Arrays of any dtype numpy has (numbers, bool, complex, dates, strings, bytes, objects) and
+    ``shapes`` (default any of up to 4 dimensions), C or Fortran ordered, sliced or read-only."""
+    dtypes = st.one_of(hnp.scalar_dtypes(), hnp.byte_string_dtypes(max_len=3), hnp.unicode_string_dtypes(max_len=3),
+                       st.sampled_from([np.dtype(object), np.dtype(np.longdouble), np.dtype(">f8"), np.dtype("<i2"),
+                                        np.dtype([("a", "f8")])]))
+    shapes = shapes if shapes is not None else hnp.array_shapes(min_dims=0, max_dims=4, min_side=0, max_side=4)
+    return st.builds(_arranged, hnp.arrays(dtypes, shapes), st.sampled_from(["C", "F", "sliced", "read-only"]))
+
+
+def _arranged(array: np.ndarray, how: str) -> np.ndarray:
+    """The same values in another memory layout: Fortran order, a strided view, or not writable."""
+    if how == "F":
+        return np.asfortranarray(array)
+    if how == "sliced":
+        return np.repeat(array, 2, axis=0)[::2] if array.ndim else array
+    if how == "read-only":
+        array = array.copy()
+        array.setflags(write=False)
+    return array
+
+
+def _containers(inner):
+    """Lists and tuples (of random depth and length) and dicts of ``inner`` values."""
+    return st.one_of(st.lists(inner, max_size=5), st.lists(inner, max_size=3).map(tuple),
+                     st.dictionaries(st.text(max_size=3), inner, max_size=2))
+
+
+def python_values(leaves=st.nothing()):
+    """Any Python value a caller might pass: None, numbers of every kind (huge ints, NaN, complex), text,
+    bytes, numpy scalars and arrays, ``leaves``, and lists, tuples and dicts of them nested at random."""
+    scalars = st.one_of(st.none(), st.booleans(), st.integers(), st.sampled_from([2 ** 64, -(2 ** 200), 10 ** 400]),
+                        st.floats(allow_nan=True, allow_infinity=True), st.complex_numbers(), st.text(max_size=8),
+                        st.binary(max_size=8), st.floats(width=32).map(np.float32), st.just(Ellipsis))
+    return st.recursive(st.one_of(scalars, numpy_arrays(), leaves), _containers, max_leaves=12)
