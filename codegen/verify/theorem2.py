@@ -3,7 +3,9 @@
 The RK4 is this package's own, not the runtime's integrator: code generation
 sits below the runtime and may not import it, and a few fixed steps from each
 sampled state (halved where a step would leave the domain of L) are all the
-check needs to visit states the closed loops reach.
+check needs to visit states the closed loops reach.  The visited states are
+summarised as the steps go (:class:`_LdotSummary`: the largest errors and
+Ldot, the counts), not kept: memory does not grow with ``--steps``.
 """
 from __future__ import annotations
 
@@ -60,20 +62,22 @@ def _theorem2_targets(shape, states, p):
     return out
 
 
-def _rk4_visits(solver, states, p, steps, dt, halvings=10):
-    """States visited by RK4 solutions of a closed loop from each sampled state.
+def _rk4_visits(solver, states, p, steps, dt, visit, halvings=10):
+    """Visit the states of RK4 solutions of a closed loop from each sampled state.
 
     Each solution takes ``steps`` accepted steps of at most ``dt``; a step
     that would leave the domain of L (or give a non-finite state) is retried
     at half the size, and a solution that still leaves at dt / 2^halvings
-    is cut there.  Returns (visited states, the avoidance family each cut
-    solution left through).
+    is cut there.  ``visit(batch)`` is called with the sampled states and
+    then with the states each round of steps reached; none is kept here, so
+    memory is that of the sampled states whatever ``steps`` is.  Returns the
+    avoidance family each cut solution left through.
     """
     x = np.array(states, dtype=float)
     h = np.full(len(x), float(dt))
-    done = np.zeros(len(x), dtype=int)
+    done = np.zeros(len(x), dtype=np.int64)
     alive = np.ones(len(x), dtype=bool)
-    visited = [x.copy()]
+    visit(x.copy())
     exits = []
     while True:
         idx = np.nonzero(alive & (done < steps))[0]
@@ -94,12 +98,43 @@ def _rk4_visits(solver, states, p, steps, dt, halvings=10):
         x[good] = nxt[ok]
         done[good] += 1
         h[good] = np.minimum(2 * h[good], dt)
-        visited.append(nxt[ok])
+        if ok.any():
+            visit(nxt[ok])
         h[bad] /= 2
         cut = h[bad] < dt / 2 ** halvings
         alive[bad[cut]] = False
         exits += _exit_families(solver, nxt[~ok][cut], p)
-    return np.concatenate(visited), exits
+    return exits
+
+
+class _LdotSummary:
+    """What an Ldot row reports about a set of states, gathered batch by batch (the states are not kept).
+
+    The same numbers as :func:`_ldot_row` on all the batches at once: the
+    largest differences (nan if any is nan, as numpy's max), the counts, the
+    largest Ldot and the states where Ldot > 0.
+    """
+
+    def __init__(self, tolerance):
+        self.tolerance = tolerance
+        self.count = self.bad = self.violations = 0
+        self.max_diff = self.max_rel = 0.0
+        self.max_ldot = -np.inf
+
+    def add(self, value, target, products):
+        diff = np.abs(value - target)
+        scale = np.sum(np.abs(products), axis=1)
+        rel = diff / np.maximum(scale, 1e-300)
+        self.count += len(value)
+        self.bad += int(np.count_nonzero(~(rel <= self.tolerance)))
+        self.max_diff = float(np.max([self.max_diff, np.max(diff)]))
+        self.max_rel = float(np.max([self.max_rel, np.max(rel)]))
+        self.max_ldot = float(np.max([self.max_ldot, np.max(value)]))
+        self.violations += int(np.count_nonzero(value > 0))
+
+    def row(self, index, check):
+        return Row("Ldot", None, index, check, "mismatch" if self.bad else "match", self.max_diff,
+                   self.max_rel, self.count, self.bad, [])
 
 
 def _exit_families(solver, states, p):
@@ -119,18 +154,20 @@ def _exit_families(solver, states, p):
 
 
 def _theorem2_row(loop, solver, exact_solver, states, p, shape, steps, dt, tolerance):
-    visits, exits = _rk4_visits(solver, states, p, steps, dt)
+    summary = _LdotSummary(tolerance)
+
+    def visit(batch):
+        xdot = solver._run(batch, p, xdot=True)[0]["xdot"]
+        products = exact_solver._run(batch, p, gradient=True)[0]["gradient"] * xdot
+        summary.add(np.sum(products, axis=1), _theorem2_targets(shape, batch, p), products)
+
+    exits = _rk4_visits(solver, states, p, steps, dt, visit)
     cut = len(exits)
-    out = solver._run(visits, p, xdot=True)[0]
-    gradient = exact_solver._run(visits, p, gradient=True)[0]["gradient"]
-    ldot = np.sum(gradient * out["xdot"], axis=1)
-    target = _theorem2_targets(shape, visits, p)
-    row = _ldot_row(f"Theorem 2, {loop} loop", ldot, target, gradient * out["xdot"],
-                    tolerance, "Theorem 2")
+    row = summary.row(f"Theorem 2, {loop} loop", "Theorem 2")
     row.loop = loop
-    row.max_ldot = float(np.max(ldot))
-    row.violations = int(np.count_nonzero(ldot > 0))
-    row.diagnosis.append(f"{len(visits)} states on RK4 solutions ({steps} steps of {dt} from each of "
+    row.max_ldot = summary.max_ldot
+    row.violations = summary.violations
+    row.diagnosis.append(f"{summary.count} states on RK4 solutions ({steps} steps of {dt} from each of "
                          f"{len(states)} sampled states, a step that would leave the domain of L is "
                          f"halved; {cut} solution{'s' if cut != 1 else ''} still left it at {dt}/2^10 "
                          f"and {'were' if cut != 1 else 'was'} cut there); "
@@ -148,12 +185,9 @@ def _theorem2_row(loop, solver, exact_solver, states, p, shape, steps, dt, toler
 
 def _ldot_row(index, value, target, products, tolerance, check):
     """Ldot against a target; the error is relative to sum_k |dL/dx_k xdot_k| (the dot product's size)."""
-    diff = np.abs(value - target)
-    scale = np.sum(np.abs(products), axis=1)
-    rel = diff / np.maximum(scale, 1e-300)
-    bad = ~(rel <= tolerance)
-    return Row("Ldot", None, index, check, "mismatch" if bad.any() else "match", float(np.max(diff)),
-               float(np.max(rel)), int(len(value)), int(np.count_nonzero(bad)), [])
+    summary = _LdotSummary(tolerance)
+    summary.add(value, target, products)
+    return summary.row(index, check)
 
 
 def _ldot_rows(ctx, tolerance, steps, dt, gaps, loop_names=("exact", "printed")):
