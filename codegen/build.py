@@ -245,4 +245,5 @@ def _compile(compiler: str, sources: list, output: Path, directory: Path) -> Non
         if len(lines) > 30:           # the first diagnostics say what is wrong
             lines = lines[:30] + [f"... ({len(lines) - 30} more lines)"]
         raise CompilerError(f"{compiler} failed on {', '.join(p.name for p in sources)} in "
-                            f"{directory}:\n" + "\n".join(lines))
+                            f"{directory}" + (":\n" + "\n".join(lines) if lines else
+                                              f" (exit status {proc.returncode}, no message)"))
