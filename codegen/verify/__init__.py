@@ -31,12 +31,14 @@ modules that import each other one way only, bottom to top:
 """
 from __future__ import annotations
 
+import contextlib
 import tempfile
 import time
 
 import numpy as np
 
-from ..layout import parameter_layout
+from ..build import OutputError
+from ..layout import avoidance_layout, parameter_layout, terms_layout
 from ..shape import Shape
 from .common import FAMILIES
 from .report import Report, Row, conclusion, format_report
@@ -44,9 +46,9 @@ from .symbolic import RegionOps, SymbolicCheck, _composite_symbolic, _symbolic_v
 from .terms import CompositionGaps, _Context, _numeric_rows
 from .theorem2 import _ldot_rows
 
-__all__ = ["DEFAULT_DT", "DEFAULT_SAMPLES", "DEFAULT_STEPS", "DEFAULT_TOLERANCE", "FAMILIES", "SYMBOLIC_LIMITS",
-           "CompositionGaps", "RegionOps", "Report", "Row", "SymbolicCheck", "conclusion", "format_report",
-           "run_check"]
+__all__ = ["DEFAULT_DT", "DEFAULT_SAMPLES", "DEFAULT_STEPS", "DEFAULT_TOLERANCE", "FAMILIES", "MAX_STEPS",
+           "MEMORY_BUDGET", "SYMBOLIC_LIMITS", "CompositionGaps", "RegionOps", "Report", "Row", "SymbolicCheck",
+           "bytes_per_sample", "conclusion", "format_report", "max_samples", "run_check"]
 
 DEFAULT_SAMPLES = 200
 DEFAULT_STEPS = 40
@@ -54,6 +56,46 @@ DEFAULT_DT = 0.05
 DEFAULT_TOLERANCE = 1e-8
 # --symbolic compares full sympy expressions of L; beyond this it takes minutes.
 SYMBOLIC_LIMITS = {"robots": 2, "links": 3, "ellipses": 2, "rods": 2}
+
+# What the check may hold at once; the command refuses a --samples that would need more.
+MEMORY_BUDGET = 2 * 2 ** 30
+# The RK4 states are summarised as they are visited, so --steps costs time, not memory; the
+# bound keeps the step counters far inside int64 (10^9 steps of one state is hours already).
+MAX_STEPS = 10 ** 9
+
+
+def bytes_per_sample(shape: Shape) -> int:
+    """An upper estimate of the memory the check holds per sampled state.
+
+    Every sampled state is evaluated by 12 solvers' worth of outputs (the
+    exact and the candidate solver, and both again with each of the five
+    obstacle families alone, for the family breakdown), each its xdot,
+    gradient, controls, terms and avoidance values; twice that for the
+    temporaries the comparisons make, and the Python views of each robot
+    (4 KB).  Measured with tracemalloc, per state added: 2.6 KB at N=1 n=2
+    q=1 z=1 (estimate 17 KB), 69 KB at N=6 n=2 q=3 z=3 (estimate 140 KB),
+    at most 103 KB at the default N=4 n=3 q=7 z=7 (estimate 137 KB).  The
+    diagnoses' views of the first 50 states are a fixed cost on top.
+    """
+    floats = (2 * shape.state_size + shape.N * (shape.n + 2) + shape.N * terms_layout(shape).size
+              + avoidance_layout(shape).size)
+    return 8 * 24 * floats + 4096 * shape.N
+
+
+def max_samples(shape: Shape) -> int:
+    """The most sampled states whose memory (:func:`bytes_per_sample`) fits in MEMORY_BUDGET."""
+    return MEMORY_BUDGET // bytes_per_sample(shape)
+
+
+def _solver_folder(output):
+    """``output``, or a temporary folder removed afterwards; OutputError if none can be made."""
+    if output is not None:
+        return contextlib.nullcontext(output)
+    try:
+        return tempfile.TemporaryDirectory(prefix="mmgen-verify-")
+    except OSError as exc:      # $TMPDIR (or /tmp) missing, read-only or full
+        raise OutputError(f"cannot create a temporary folder for the solvers ({exc}): "
+                          "set TMPDIR to a writable folder") from None
 
 
 def run_check(shape: Shape, samples: int = DEFAULT_SAMPLES, seed: int = 0, *,
@@ -64,6 +106,8 @@ def run_check(shape: Shape, samples: int = DEFAULT_SAMPLES, seed: int = 0, *,
 
     The default candidate is the printed controller; ``("sympy", "exact")``
     checks two derivations of L against each other (every row must match).
+    Raises CompilerError (no usable C compiler), OutputError (no writable
+    folder for the solvers) or SamplingError (no state inside the domain).
     """
     from .. import api, sampling
 
@@ -74,8 +118,7 @@ def run_check(shape: Shape, samples: int = DEFAULT_SAMPLES, seed: int = 0, *,
     p = np.array(p, dtype=float)
     p[parameter_layout(shape)["limit_floor"].offset] = 0.0     # the paper's L
     states = np.array(states)
-    with tempfile.TemporaryDirectory(prefix="mmgen-verify-") as scratch:
-        where = output or scratch
+    with _solver_folder(output) as where:
         if progress:
             progress("generating solvers")
         exact = api.solver(*shape.as_tuple(), output=where)
