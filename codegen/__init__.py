@@ -9,17 +9,13 @@ derivation and the C emission.  The runtime layer above it (the folder
 :func:`mmgen.api.generate` themselves (real signatures in ``help()``), and
 every submodule is an attribute (``mmgen.layout``, ``mmgen.model``, ...);
 both are imported on first use, so ``import mmgen`` (and ``mmgen --help``)
-stays fast.
+stays fast.  ``Shape`` and ``ShapeError`` too: this module imports nothing at
+module level, as the ``mmgen`` command imports it before it can handle Ctrl-C
+(a signal during an import here would end in a traceback).
 """
-from __future__ import annotations
-
-import importlib
-
-from .shape import Shape, ShapeError
-
 __version__ = "0.1.0"
 
-_FUNCTIONS = {"solver": "api", "generate": "api"}
+_FUNCTIONS = {"solver": "api", "generate": "api", "Shape": "shape", "ShapeError": "shape"}
 _SUBMODULES = ("api", "backends", "build", "commands", "emit", "exits", "fileio", "kernels",
                "layout", "mathops", "model", "printed", "reference", "sampling",
                "shape", "templates", "verify")
@@ -28,6 +24,8 @@ __all__ = ["Shape", "ShapeError", "solver", "generate"]
 
 
 def __getattr__(name: str):
+    import importlib
+
     if name in _FUNCTIONS:
         value = getattr(importlib.import_module(f".{_FUNCTIONS[name]}", __name__), name)
     elif name in _SUBMODULES:

@@ -123,6 +123,24 @@ def test_command_ctrl_c_after_the_save_says_where_the_run_is(tmp_path, solver_di
     assert load_result(tmp_path / "run.npz").status == "end_time"
 
 
+def test_a_command_run_in_process_leaves_the_signal_handlers_as_it_found_them(tmp_path, solver_dir, capsys,
+                                                                            sigint_default, monkeypatch):
+    """Issue 24 H: a stopped command leaves SIGINT and SIGTERM ignored on its way out, for the process
+    that exits with its status; main() called from Python (a notebook's second run, the next test)
+    must find Ctrl-C and SIGTERM handled as before."""
+    import signal
+
+    hook = sys.unraisablehook
+    ctrl_c_before(monkeypatch, SimulationResult, "summary")
+    status, stderr = _simulate_here(tmp_path, solver_dir, capsys)
+    assert status == 130, stderr
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert sys.unraisablehook is hook
+    with pytest.raises(KeyboardInterrupt):          # handled as documented again
+        signal.raise_signal(signal.SIGINT)
+
+
 def test_command_interrupt_inside_the_save_leaves_no_partial_file(tmp_path, solver_dir, capsys, monkeypatch):
     """A KeyboardInterrupt that is no signal (raised by a library mid-write) cannot be held off."""
     from mmgen.runtime.result import files as result_files

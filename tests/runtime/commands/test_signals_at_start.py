@@ -1,0 +1,72 @@
+"""Ctrl-C and SIGTERM at every point of a command's start (issue 24, F).
+
+Real processes.  A signal that lands in the package's imports must not end in
+a traceback: the entry module imports nothing before main() is in its handler,
+and main() can be made to signal itself at a named stage (``MMGEN_SIGNAL_AT``)
+so each point is interrupted for sure, not by a guessed delay.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from support import HANG_GUARD, SMALL, make_scenario, mmgen_command, start, write_toml
+
+HEAVY = ("mmgen.shape", "mmgen.commands.rules", "mmgen.exits", "argparse", "dataclasses", "inspect", "numpy")
+
+
+def _stderr_lines(text: str) -> list:
+    return [line for line in text.splitlines() if line.strip()]
+
+
+def test_the_entry_module_imports_nothing_heavy_before_main_runs():
+    """What the console script imports before main() can handle Ctrl-C: the window of a traceback."""
+    probe = (f"import sys; import mmgen.runtime.commands.main; "
+             f"print(' '.join(m for m in {HEAVY!r} if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=HANG_GUARD)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == []
+
+
+@pytest.mark.parametrize("stage", ["start", "imported", "parsed"])
+@pytest.mark.parametrize("args", [("simulate", "{toml}", "-o", "{tmp}/r.npz", "--solver-dir", "{solvers}"),
+                                  ("scenario", "--paper", "-o", "{tmp}/p.toml"),
+                                  ("--links", "1", "--robots", "1", "-o", "{tmp}/gen")],
+                         ids=["simulate", "scenario", "generate"])
+def test_ctrl_c_at_each_stage_of_the_start_is_one_line_and_130(tmp_path, solver_dir, stage, args):
+    toml = write_toml(make_scenario(SMALL, seed=0, end_time=1.0), tmp_path / "s.toml")
+    argv = [a.format(toml=toml, tmp=tmp_path, solvers=solver_dir) for a in args]
+    env = dict(os.environ, MMGEN_SIGNAL_AT=stage)
+    process = start(mmgen_command(*argv), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _, stderr = process.communicate(timeout=HANG_GUARD)
+    assert process.returncode == 130, stderr
+    assert len(_stderr_lines(stderr)) == 1 and "interrupted" in stderr, stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]          # nothing written
+
+
+@pytest.mark.parametrize("stage", ["start", "imported", "parsed"])
+def test_sigterm_at_each_stage_of_the_start_ends_it_silently(tmp_path, stage):
+    env = dict(os.environ, MMGEN_SIGNAL_AT=f"{stage}:TERM")
+    process = start(mmgen_command("scenario", "--paper", "-o", tmp_path / "p.toml"), env=env,
+                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _, stderr = process.communicate(timeout=HANG_GUARD)
+    assert process.returncode in (143, -signal.SIGTERM), stderr       # killed by SIGTERM: 143 for the shell
+    assert len(_stderr_lines(stderr)) <= 1, stderr
+    assert not (tmp_path / "p.toml").exists()
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_right_after_the_process_starts_never_shows_the_package(tmp_path, signum):
+    """Sent as soon as the process exists: it lands in the interpreter's own start (no output) or
+    in mmgen's, which handles it; a traceback through the package's imports is never shown."""
+    process = start(mmgen_command("scenario", "--paper", "-o", tmp_path / "p.toml"), stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE, text=True)
+    process.send_signal(signum)
+    _, stderr = process.communicate(timeout=HANG_GUARD)
+    assert process.returncode in (128 + signum, -signum), stderr
+    assert "mmgen" not in stderr.replace("mmgen: interrupted", ""), stderr
+    assert "site-packages/mmgen" not in stderr and "/codegen/" not in stderr and "/runtime/" not in stderr, stderr
