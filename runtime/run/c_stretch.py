@@ -1,8 +1,10 @@
 """ctypes binding of the generated C integrator (<prefix>_integrator.h).
 
-One call into C advances the run by at most ``chunk_steps`` step attempts;
-between calls the progress object is updated and Ctrl-C can land, so an
-interrupted run keeps every row recorded so far.  The rows (grid samples and
+One call into C advances the run by at most ``chunk_steps`` step attempts,
+and by fewer where attempts are slow: a call is meant to last at most
+``CALL_SECONDS`` (:class:`CallBudget`).  Between calls the progress object is
+updated and Ctrl-C can land, so an interrupted run keeps every row recorded
+so far, and a stop waits for one call at most whatever the shape.  The rows (grid samples and
 step rows) go into buffers that are drained into chunks whenever the
 integrator asks for room, so memory grows with what the run records, never
 with end_time / output_interval up front.
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import time
 from itertools import zip_longest
 
 import numpy as np
@@ -32,6 +35,12 @@ from mmgen.runtime.run.integration import SimulationError, notify
 # Step attempts per call into C: about 5-10 ms on the paper's shape, so the
 # progress bar moves and Ctrl-C is seen promptly.
 CHUNK_STEPS = 200
+# ... and at most this long (CPU time of the calling thread): at large shapes 200 attempts take
+# minutes (about 1 s each at 800,001 ellipses), and a stop is seen only between calls.
+CALL_SECONDS = 0.25
+# an attempt costs about this many evaluations of the rhs (six stages, the checks, the accounting),
+# for the first call's budget, from the time of the start's one evaluation
+EVALUATIONS_PER_ATTEMPT = 10
 # Rows a buffer starts with; it is drained when full and grown only when one
 # step needs more rows than it holds.
 INITIAL_ROWS = 4096
@@ -90,6 +99,37 @@ def _names(function) -> dict:
         names[code] = name.decode()
         code += 1
     return names
+
+
+class CallBudget:
+    """How many step attempts the next call into C may make: at most ``chunk_steps``, and about
+    ``seconds`` of the calling thread's CPU time at the cost per attempt measured so far.
+
+    Where the budget is below ``chunk_steps`` the run is cut into more calls; the integrator
+    carries its whole state from call to call, so the run is the same bit for bit (each call
+    evaluates the rhs once more at its start, which ``statistics["evaluations"]`` counts).  CPU
+    time, not the clock, so that a loaded machine does not change where the calls end: at the
+    paper's shape an attempt costs some 50 us and every call stays at ``chunk_steps``.
+    """
+
+    def __init__(self, chunk_steps: int, seconds: float = CALL_SECONDS):
+        self.chunk_steps, self.seconds = chunk_steps, seconds
+        self.per_attempt = 0.0           # CPU seconds per attempt, measured (0: not yet)
+        self.budget = chunk_steps
+
+    def started(self, start_seconds: float) -> None:
+        """The start evaluated the rhs once in ``start_seconds``: an estimate for the first call."""
+        if not self.per_attempt:
+            self._set(EVALUATIONS_PER_ATTEMPT * start_seconds, limit=self.chunk_steps)
+
+    def measured(self, seconds: float, attempts: int) -> None:
+        if attempts > 0:
+            self._set(seconds / attempts, limit=2 * self.budget)     # grow at most twofold per call
+
+    def _set(self, per_attempt: float, limit: int) -> None:
+        self.per_attempt = per_attempt
+        fits = int(self.seconds / per_attempt) if per_attempt > 0 else self.chunk_steps
+        self.budget = max(1, min(self.chunk_steps, limit, fits))
 
 
 class IntegratorFault(RuntimeError):
@@ -228,16 +268,23 @@ class CIntegrator:
         return samples, steps, (value, time, index), extrema
 
     def stretch(self, settings, status, t0: float, x, p, work, samples, steps, extrema, *, account=True,
-                chunk_steps=CHUNK_STEPS, progress=None, watch=None):
+                chunk_steps=CHUNK_STEPS, progress=None, watch=None, call_seconds=None):
         """One stretch from (t0, x) with the targets p holds: ``(code, outcome, cut)``.
 
         Calls into C chunk by chunk until the integrator stops (``code``: its last return code) or,
-        between chunks, ``watch(t)`` says the targets in p changed (``cut``: the next stretch starts
-        at status.t).  ``outcome``: "left_domain" at the start, "interrupted" on Ctrl-C, else None
-        (the code says how it ended).  ``account=False``: no step rows and no extrema.
+        at every ``chunk_steps``-th attempt, ``watch(t)`` says the targets in p changed (``cut``: the
+        next stretch starts at status.t).  A call makes at most ``chunk_steps`` attempts and lasts
+        about ``call_seconds`` (default CALL_SECONDS) at most (:class:`CallBudget`).  ``outcome``: "left_domain" at the start,
+        "interrupted" on Ctrl-C, else None (the code says how it ended).  ``account=False``: no step
+        rows and no extrema.
         """
+        budgets = (CallBudget(chunk_steps, CALL_SECONDS if call_seconds is None else call_seconds)
+                   if chunk_steps > 0 else None)
+        started = time.thread_time()
         code = self._start(ctypes.byref(settings), ctypes.byref(status), t0, _pointer(x), _pointer(p),
                            _pointer(work))
+        if budgets is not None:
+            budgets.started(time.thread_time() - started)
         if code == self.code["bad_settings"]:
             raise SimulationError("the integrator rejected the run settings (end_time, output_interval, "
                                   "rtol/atol, min_step, arrival_speed or a target radius out of range)")
@@ -247,15 +294,19 @@ class CIntegrator:
         try:
             while True:
                 attempts = status.attempts
-                # watched, a call ends at every chunk_steps-th attempt of the stretch even after a
-                # call cut short for room: the rule is checked at the same steps whatever the
-                # buffers (output_interval, end_time) are
-                budget = (chunk_steps - attempts % chunk_steps if watch is not None and chunk_steps > 0
-                          else chunk_steps)
+                budget = budgets.budget if budgets is not None else chunk_steps
+                if watch is not None and chunk_steps > 0:
+                    # watched, a call ends at every chunk_steps-th attempt of the stretch even after a
+                    # call cut short for room or time: the rule is checked at the same steps whatever
+                    # the buffers (output_interval, end_time) and the machine are
+                    budget = min(budget, chunk_steps - attempts % chunk_steps)
+                started = time.thread_time()
                 code = self._integrate(ctypes.byref(settings), ctypes.byref(status), _pointer(x), _pointer(p),
                                        budget, ctypes.byref(samples.struct),
                                        ctypes.byref(steps.struct) if account else None,
                                        ctypes.byref(extrema) if account else None, _pointer(work))
+                if budgets is not None:
+                    budgets.measured(time.thread_time() - started, status.attempts - attempts)
                 if code in running:
                     self._check_progress(code, status, attempts, samples, steps if account else None)
                 if code == self.code["need_room"]:
@@ -265,8 +316,10 @@ class CIntegrator:
                 if code not in running:
                     return code, None, False
                 # no decision once every step attempt is used: the next call ends the run
-                # (max_steps counts the attempts of every stretch together)
+                # (max_steps counts the attempts of every stretch together); none between the
+                # chunk_steps-th attempts either (a call cut short for time)
                 if code == self.code["running"] and watch is not None and status.t < settings.end_time \
+                        and (chunk_steps <= 0 or status.attempts % chunk_steps == 0) \
                         and not (0 < settings.max_steps <= status.attempts) and watch(status.t):
                     return code, None, True
         except KeyboardInterrupt:

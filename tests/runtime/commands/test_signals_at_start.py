@@ -1,4 +1,4 @@
-"""Ctrl-C and SIGTERM at every point of a command's start (issue 24, F).
+"""Ctrl-C and SIGTERM at every point of a command's start, and promptly at any shape (issue 24, F and G).
 
 Real processes.  A signal that lands in the package's imports must not end in
 a traceback: the entry module imports nothing before main() is in its handler,
@@ -11,10 +11,14 @@ import os
 import signal
 import subprocess
 import sys
+import textwrap
+import time
 
 import pytest
 
-from support import HANG_GUARD, SMALL, make_scenario, mmgen_command, start, write_toml
+from support import HANG_GUARD, OnTerminal, SMALL, make_scenario, mmgen_command, start, write_toml
+
+from mmgen.runtime.result import load_result
 
 HEAVY = ("mmgen.shape", "mmgen.commands.rules", "mmgen.exits", "argparse", "dataclasses", "inspect", "numpy")
 
@@ -70,3 +74,68 @@ def test_a_signal_right_after_the_process_starts_never_shows_the_package(tmp_pat
     assert process.returncode in (128 + signum, -signum), stderr
     assert "mmgen" not in stderr.replace("mmgen: interrupted", ""), stderr
     assert "site-packages/mmgen" not in stderr and "/codegen/" not in stderr and "/runtime/" not in stderr, stderr
+
+
+# ------------------------------------------------------------------ G: prompt at any shape
+
+# An integrator whose rhs costs EVALUATION seconds of CPU, as at 800,001 ellipses (64 ms): the
+# calls into C are wrapped to spend that per evaluation they made (sleeping would not count, as the
+# call budget is measured in CPU time).
+SLOW_RHS = textwrap.dedent("""\
+    import sys, time
+    from mmgen.runtime.run import c_stretch
+
+    EVALUATION = float(sys.argv[1])
+
+    def spin(seconds):
+        end = time.thread_time() + seconds
+        while time.thread_time() < end:
+            pass
+
+    original = c_stretch.CIntegrator.__init__
+
+    def slow(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        start, integrate = self._start, self._integrate
+
+        def slow_start(settings, status, *rest):
+            code = start(settings, status, *rest)
+            spin(EVALUATION)
+            return code
+
+        def slow_integrate(settings, status, *rest):
+            before = status._obj.evaluations
+            code = integrate(settings, status, *rest)
+            spin((status._obj.evaluations - before) * EVALUATION)
+            return code
+
+        self._start, self._integrate = slow_start, slow_integrate
+
+    c_stretch.CIntegrator.__init__ = slow
+    from mmgen.runtime.commands.main import entry
+    sys.argv = ["mmgen"] + sys.argv[2:]
+    sys.exit(entry())
+    """)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_run_with_a_slow_rhs_stops_within_a_second_and_keeps_its_rows(tmp_path, solver_dir, signum):
+    """200 attempts of about 7 evaluations of 10 ms: a call of today's fixed size lasts 14 s."""
+    # tight tolerances: thousands of attempts, far from arriving within the calls the test waits for
+    toml = write_toml(make_scenario(SMALL, seed=0, end_time=1000.0, rtol=1e-11, atol=1e-13), tmp_path / "s.toml")
+    (tmp_path / "slow.py").write_text(SLOW_RHS)
+    command = [sys.executable, str(tmp_path / "slow.py"), "0.01", "simulate", str(toml), "-o",
+               str(tmp_path / "r.npz"), "--solver-dir", str(solver_dir)]
+    terminal = OnTerminal(command, cwd=tmp_path)
+    try:
+        terminal.bar_moved()                    # a call into C is done
+        sent = time.monotonic()
+        terminal.process.send_signal(signum)
+        status, text, _ = terminal.finish()
+        waited = time.monotonic() - sent
+    finally:
+        terminal.kill()
+    assert status == 128 + signum, text
+    assert waited < 3.0, f"{waited:.1f} s from the signal to the end: {text}"
+    result = load_result(tmp_path / "r.npz")
+    assert result.status == "interrupted" and len(result.t) > 1
