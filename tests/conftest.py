@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 from pathlib import Path
 
 import pytest
@@ -17,11 +18,21 @@ hypothesis_settings.register_profile("explore", derandomize=False)
 hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "reproducible"))
 
 
+@pytest.fixture(autouse=True)
+def signal_handling_unchanged():
+    """Every test leaves SIGINT, SIGTERM and sys.unraisablehook as it found them: a test that leaked
+    them would make the tests after it depend on the order (issue 24 H), so it fails itself."""
+    before = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM), sys.unraisablehook)
+    yield
+    after = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM), sys.unraisablehook)
+    assert after == before, f"the test changed the signal handling (SIGINT, SIGTERM, unraisablehook): {after}"
+
+
 @pytest.fixture
 def sigint_default():
     """Ctrl-C at Python's default and SIGTERM at the system's, as in a terminal (pytest started by
-    `cmd &` has SIGINT ignored, and a command run in-process by an earlier test leaves both ignored),
-    and both back to what they were afterwards."""
+    `cmd &` has SIGINT ignored, and its children inherit that), and both back to what they were
+    afterwards."""
     previous = (signal.signal(signal.SIGINT, signal.default_int_handler),
                 signal.signal(signal.SIGTERM, signal.SIG_DFL))
     yield
