@@ -71,3 +71,11 @@ def small(solver_dir):
 
     scenario = make_scenario(SMALL, seed=0)
     return scenario, simulate(scenario, "c", solver_output=solver_dir)
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    """The random order's seed, also under -q (whose header hides it): a failure that depends on the
+    order is reproduced with the same -p randomly --randomly-seed=N."""
+    seed = getattr(config.option, "randomly_seed", None)
+    if seed is not None and getattr(config.option, "randomly_reorganize", True):
+        terminalreporter.write_line(f"test order: random, reproduce with -p randomly --randomly-seed={seed}")

@@ -1,8 +1,8 @@
 """ctypes binding of the generated C integrator (<prefix>_integrator.h).
 
 One call into C advances the run by at most ``chunk_steps`` step attempts,
-and by fewer where attempts are slow: a call is meant to last at most
-``CALL_SECONDS`` (:class:`CallBudget`).  Between calls the progress object is
+and by fewer at shapes where attempts are slow: a call is meant to last about
+``CALL_SECONDS`` at most (:func:`call_budget`, from the shape alone).  Between calls the progress object is
 updated and Ctrl-C can land, so an interrupted run keeps every row recorded
 so far, and a stop waits for one call at most whatever the shape.  The rows (grid samples and
 step rows) go into buffers that are drained into chunks whenever the
@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import time
 from itertools import zip_longest
 
 import numpy as np
@@ -35,12 +34,14 @@ from mmgen.runtime.run.integration import SimulationError, notify
 # Step attempts per call into C: about 5-10 ms on the paper's shape, so the
 # progress bar moves and Ctrl-C is seen promptly.
 CHUNK_STEPS = 200
-# ... and at most this long (CPU time of the calling thread): at large shapes 200 attempts take
-# minutes (about 1 s each at 800,001 ellipses), and a stop is seen only between calls.
+# ... and about this long at most: at large shapes 200 attempts take minutes (about 0.5 s each at
+# 800,001 ellipses), and a stop is seen only between calls.
 CALL_SECONDS = 0.25
-# an attempt costs about this many evaluations of the rhs (six stages, the checks, the accounting),
-# for the first call's budget, from the time of the start's one evaluation
+# an attempt costs about this many evaluations of the rhs (six stages, the checks, the accounting) ...
 EVALUATIONS_PER_ATTEMPT = 10
+# ... and an evaluation about this long per interaction (measured on this project's 2-core machines:
+# 3.7 us for the paper's 336 interactions, 64 ms for the 3.2 million of 800,001 ellipses)
+RHS_SECONDS_PER_INTERACTION = 11e-9
 # Rows a buffer starts with; it is drained when full and grown only when one
 # step needs more rows than it holds.
 INITIAL_ROWS = 4096
@@ -101,35 +102,32 @@ def _names(function) -> dict:
     return names
 
 
-class CallBudget:
-    """How many step attempts the next call into C may make: at most ``chunk_steps``, and about
-    ``seconds`` of the calling thread's CPU time at the cost per attempt measured so far.
+def interactions(shape: Shape) -> int:
+    """Kernel calls of one rhs that couple two things: body-wall, body-obstacle, body-body."""
+    bodies = shape.n + 1
+    return shape.N * bodies * (1 + shape.q + shape.z) + shape.N * (shape.N - 1) // 2 * bodies * bodies
+
+
+def attempt_seconds(shape: Shape) -> float:
+    """The nominal cost of one step attempt at ``shape``: a function of the shape alone."""
+    return EVALUATIONS_PER_ATTEMPT * RHS_SECONDS_PER_INTERACTION * max(1, interactions(shape))
+
+
+def call_budget(shape: Shape, chunk_steps: int, seconds: float = CALL_SECONDS) -> int:
+    """How many step attempts one call into C may make: at most ``chunk_steps``, and about ``seconds``
+    at the nominal cost of an attempt at this shape.
 
     Where the budget is below ``chunk_steps`` the run is cut into more calls; the integrator
     carries its whole state from call to call, so the run is the same bit for bit (each call
-    evaluates the rhs once more at its start, which ``statistics["evaluations"]`` counts).  CPU
-    time, not the clock, so that a loaded machine does not change where the calls end: at the
-    paper's shape an attempt costs some 50 us and every call stays at ``chunk_steps``.
+    evaluates the rhs once more at its start, which ``statistics["evaluations"]`` counts).  From
+    the shape, not from a measured time, so that where calls end, and every count a run reports,
+    is the same on every machine, under any load and in any worker (a measured budget made a
+    campaign's rows depend on the number of workers): at the paper's shape every call stays at
+    ``chunk_steps``; at 800,001 ellipses a call is one attempt.
     """
-
-    def __init__(self, chunk_steps: int, seconds: float = CALL_SECONDS):
-        self.chunk_steps, self.seconds = chunk_steps, seconds
-        self.per_attempt = 0.0           # CPU seconds per attempt, measured (0: not yet)
-        self.budget = chunk_steps
-
-    def started(self, start_seconds: float) -> None:
-        """The start evaluated the rhs once in ``start_seconds``: an estimate for the first call."""
-        if not self.per_attempt:
-            self._set(EVALUATIONS_PER_ATTEMPT * start_seconds, limit=self.chunk_steps)
-
-    def measured(self, seconds: float, attempts: int) -> None:
-        if attempts > 0:
-            self._set(seconds / attempts, limit=2 * self.budget)     # grow at most twofold per call
-
-    def _set(self, per_attempt: float, limit: int) -> None:
-        self.per_attempt = per_attempt
-        fits = int(self.seconds / per_attempt) if per_attempt > 0 else self.chunk_steps
-        self.budget = max(1, min(self.chunk_steps, limit, fits))
+    if chunk_steps <= 0:
+        return chunk_steps
+    return max(1, min(chunk_steps, int(seconds / attempt_seconds(shape))))
 
 
 class IntegratorFault(RuntimeError):
@@ -274,17 +272,13 @@ class CIntegrator:
         Calls into C chunk by chunk until the integrator stops (``code``: its last return code) or,
         at every ``chunk_steps``-th attempt, ``watch(t)`` says the targets in p changed (``cut``: the
         next stretch starts at status.t).  A call makes at most ``chunk_steps`` attempts and lasts
-        about ``call_seconds`` (default CALL_SECONDS) at most (:class:`CallBudget`).  ``outcome``: "left_domain" at the start,
+        about ``call_seconds`` (default CALL_SECONDS) at the shape's nominal cost (:func:`call_budget`).  ``outcome``: "left_domain" at the start,
         "interrupted" on Ctrl-C, else None (the code says how it ended).  ``account=False``: no step
         rows and no extrema.
         """
-        budgets = (CallBudget(chunk_steps, CALL_SECONDS if call_seconds is None else call_seconds)
-                   if chunk_steps > 0 else None)
-        started = time.thread_time()
+        budget_per_call = call_budget(self.shape, chunk_steps, CALL_SECONDS if call_seconds is None else call_seconds)
         code = self._start(ctypes.byref(settings), ctypes.byref(status), t0, _pointer(x), _pointer(p),
                            _pointer(work))
-        if budgets is not None:
-            budgets.started(time.thread_time() - started)
         if code == self.code["bad_settings"]:
             raise SimulationError("the integrator rejected the run settings (end_time, output_interval, "
                                   "rtol/atol, min_step, arrival_speed or a target radius out of range)")
@@ -294,19 +288,16 @@ class CIntegrator:
         try:
             while True:
                 attempts = status.attempts
-                budget = budgets.budget if budgets is not None else chunk_steps
+                budget = budget_per_call
                 if watch is not None and chunk_steps > 0:
                     # watched, a call ends at every chunk_steps-th attempt of the stretch even after a
                     # call cut short for room or time: the rule is checked at the same steps whatever
                     # the buffers (output_interval, end_time) and the machine are
                     budget = min(budget, chunk_steps - attempts % chunk_steps)
-                started = time.thread_time()
                 code = self._integrate(ctypes.byref(settings), ctypes.byref(status), _pointer(x), _pointer(p),
                                        budget, ctypes.byref(samples.struct),
                                        ctypes.byref(steps.struct) if account else None,
                                        ctypes.byref(extrema) if account else None, _pointer(work))
-                if budgets is not None:
-                    budgets.measured(time.thread_time() - started, status.attempts - attempts)
                 if code in running:
                     self._check_progress(code, status, attempts, samples, steps if account else None)
                 if code == self.code["need_room"]:

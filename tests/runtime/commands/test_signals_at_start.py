@@ -79,8 +79,8 @@ def test_a_signal_right_after_the_process_starts_never_shows_the_package(tmp_pat
 # ------------------------------------------------------------------ G: prompt at any shape
 
 # An integrator whose rhs costs EVALUATION seconds of CPU, as at 800,001 ellipses (64 ms): the
-# calls into C are wrapped to spend that per evaluation they made (sleeping would not count, as the
-# call budget is measured in CPU time).
+# calls into C are wrapped to spend that per evaluation they made, and the nominal cost of an
+# attempt, from which the call budget is sized, is set to what such a shape's would be.
 SLOW_RHS = textwrap.dedent("""\
     import sys, time
     from mmgen.runtime.run import c_stretch
@@ -112,6 +112,7 @@ SLOW_RHS = textwrap.dedent("""\
         self._start, self._integrate = slow_start, slow_integrate
 
     c_stretch.CIntegrator.__init__ = slow
+    c_stretch.attempt_seconds = lambda shape: c_stretch.EVALUATIONS_PER_ATTEMPT * EVALUATION
     from mmgen.runtime.commands.main import entry
     sys.argv = ["mmgen"] + sys.argv[2:]
     sys.exit(entry())

@@ -297,3 +297,21 @@ def test_a_joint_rejection_reports_the_angle_that_crossed_zero(solver_dir):
     assert joint
     for after, start in joint:
         assert np.sign(after.last_rejection_value) == -np.sign(start[5]) != 0, (start[5], after.last_rejection_value)
+
+
+def test_the_call_budget_is_a_function_of_the_shape_alone():
+    """Where the calls into C end decides the evaluation counts a run reports: from the shape alone, the
+    same on every machine and in every worker; full chunks at the paper's shape, one attempt a call at
+    800,001 ellipses (a rhs of 64 ms), about CALL_SECONDS at the nominal cost in between."""
+    from mmgen.runtime.run import c_stretch
+
+    paper, huge, mid = mmgen.Shape(4, 3, 7, 7), mmgen.Shape(1, 3, 800_001, 0), mmgen.Shape(64, 3, 20, 20)
+    assert c_stretch.call_budget(paper, 200) == 200
+    assert c_stretch.call_budget(huge, 200) == 1
+    budget = c_stretch.call_budget(mid, 200)
+    assert 1 < budget < 200
+    seconds = c_stretch.attempt_seconds(mid)
+    assert budget * seconds <= c_stretch.CALL_SECONDS < (budget + 1) * seconds
+    assert c_stretch.call_budget(mid, 200) == budget                 # no state, no clock
+    assert c_stretch.call_budget(paper, 0) == 0                      # 0: the caller's "no limit"
+    assert c_stretch.interactions(mmgen.Shape(2, 1, 3, 1)) == 2 * 2 * 5 + 1 * 4
