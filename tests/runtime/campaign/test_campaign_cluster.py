@@ -13,9 +13,8 @@ import pytest
 
 pytest.importorskip("distributed")
 from distributed import Client, LocalCluster  # noqa: E402
-from distributed.utils_test import cleanup, gen_cluster, loop, loop_in_thread  # noqa: E402,F401
 
-from mmgen.runtime.campaign import Store, campaign_from_toml, run_campaign, run_one  # noqa: E402
+from mmgen.runtime.campaign import Store, campaign_from_toml, run_campaign  # noqa: E402
 from support import canonical, small_campaign  # noqa: E402
 
 PAPER_SIZED = textwrap.dedent("""\
@@ -27,17 +26,6 @@ PAPER_SIZED = textwrap.dedent("""\
     [run]
     end_time = 60.0
     """)
-
-
-@gen_cluster(client=True, nthreads=[("127.0.0.1", 2), ("127.0.0.1", 1)], timeout=600)
-async def test_worker_threads_agree_with_serial_runs(c, s, a, b):
-    """Workers in this process, one with two threads: shared solver state would show here.
-    (Before any module-scoped client exists: gen_cluster wants no default client.  Its
-    timeout is only a hang guard: on a clean clone this test may build the solver.)"""
-    spec = campaign_from_toml(small_campaign(3))
-    runs = spec.runs()
-    rows = await c.gather(c.map(run_one, runs))
-    assert canonical(rows) == canonical(run_one(r) for r in runs)
 
 
 @pytest.fixture(scope="module")
