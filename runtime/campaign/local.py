@@ -46,9 +46,11 @@ def run_one(spec, solver_output=None) -> dict:
                                  worker)
         built = time.perf_counter() - started
         solver = load_solver(scenario.shape, solver_output)
-        # a row reads the run's account, never its dense output: keep that only for a saved result
-        # (an N = 16 run that stalls to its end time keeps gigabytes of it)
-        result = simulate(scenario, solver=solver, keep_dense=spec.record != "none",
+        # a row reads the run's account, never its dense output or the robots' clearances: keep them
+        # only for a saved result (an N = 16 run that stalls to its end time keeps gigabytes of dense
+        # output, and the clearances cost more than a small run)
+        saved = spec.record != "none"
+        result = simulate(scenario, solver=solver, keep_dense=saved, robot_clearance=saved,
                           **spec.simulate_options)
         if result.status == "interrupted":
             raise RunInterrupted(spec.run_id)

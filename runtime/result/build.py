@@ -26,8 +26,10 @@ def sample_clearances(shape, solver, p, states) -> np.ndarray:
     return robot_clearances(shape, solver.avoidance(states, p))
 
 
-def build_result(scenario, run, method: str, wall_time: float, solver) -> SimulationResult:
-    """The :class:`SimulationResult` of ``run`` (an integration path's run record) of ``scenario``."""
+def build_result(scenario, run, method: str, wall_time: float, solver, robot_clearance: bool = True) -> SimulationResult:
+    """The :class:`SimulationResult` of ``run`` (an integration path's run record) of ``scenario``;
+    ``robot_clearance=False``: without each robot's clearances (None), which only the overview figure
+    reads and which cost an evaluation of the avoidance values at every sample and step row."""
     shape = scenario.shape
     p = np.asarray(scenario.parameters, float)
     p_view = model.ParameterView(shape, [float(v) for v in p])
@@ -57,11 +59,12 @@ def build_result(scenario, run, method: str, wall_time: float, solver) -> Simula
         rhs_evaluations=int(run.statistics.get("evaluations", 0)),
         located_evaluations=int(run.statistics.get("located_evaluations", 0)))
     steps = run.steps
-    if steps is not None:
+    if steps is not None and robot_clearance:
         steps = {**steps, "robot_clearance": sample_clearances(shape, solver, p, steps["x"])}
     return SimulationResult(t=np.asarray(run.t), states=np.asarray(run.states), controls=np.asarray(run.controls),
                             lyapunov=np.asarray(run.lyapunov), clearance=clearance, status=status,
                             message=message, arrival_time=arrival, final_error=distance, scenario=scenario,
                             method=method, wall_time=wall_time, lyapunov_scale=np.asarray(run.scale),
                             statistics=run.statistics, failure=failure, steps=steps, account=account,
-                            robot_clearance=sample_clearances(shape, solver, p, run.states))
+                            robot_clearance=(sample_clearances(shape, solver, p, run.states) if robot_clearance
+                                             else None))

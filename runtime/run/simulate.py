@@ -61,7 +61,8 @@ def _check_settings(scenario):
 
 def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=None, solver_output=None,
              *, solver=None, lyapunov_rtol: float = LYAPUNOV_RTOL, max_step: float = 0.0,
-             chunk_steps: int = CHUNK_STEPS, keep_dense: bool = True) -> SimulationResult:
+             chunk_steps: int = CHUNK_STEPS, keep_dense: bool = True,
+             robot_clearance: bool = True) -> SimulationResult:
     """Integrate ``scenario`` from its initial state; see the module docstring.
 
     ``progress``: an object with ``.update(t)`` (e.g. mmgen.runtime.base.progress's
@@ -71,7 +72,10 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
     (a command that loaded it to report a build failure in its own words).  ``max_step``
     bounds the step size (0: none).  ``keep_dense``: keep every step's dense
     output (C path), so that ``result.solution()`` evaluates the solution at
-    any time.  Ctrl-C returns the run so far with status "interrupted".
+    any time.  ``robot_clearance``: keep each robot's clearances at every row (what
+    the overview figure draws; they cost an evaluation of the avoidance values per
+    row, 40 ms of a 0.1 s paper run).  Ctrl-C returns the run so far with status
+    "interrupted".
     """
     from mmgen.runtime.base.signals import ctrl_c_between_steps
 
@@ -109,7 +113,7 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
             received.hold()
         run.statistics["setup_time"] = setup
         started = time.perf_counter()
-        result = build_result(scenario, run, label, wall_time, solver)
+        result = build_result(scenario, run, label, wall_time, solver, robot_clearance=robot_clearance)
         run.statistics["accounting_time"] = time.perf_counter() - started
     if received is not None and received.signal is not None and result.status != "interrupted":
         result = _interrupted_as_it_ended(result)

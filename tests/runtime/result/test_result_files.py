@@ -49,3 +49,22 @@ def test_summary_names_arrivals_families_and_lyapunov(small):
     for family, e in result.account.family_minimum().items():
         assert f"{FAMILY_NAMES[family]:<13} {e.value:>10.4g} at t = {e.time:<8.5g} ({e.text})" in text
     assert "L non-increasing: yes" in text
+
+
+def test_a_run_without_robot_clearances_is_the_same_run_and_saves_and_loads(small, tmp_path, solver_dir):
+    """What a campaign row needs does not depend on the robots' clearances, which only the overview
+    figure reads: a run without them (a campaign run that saves no result) is the same run, field for
+    field, and its file says they are not there."""
+    from mmgen.runtime.run.simulate import simulate
+
+    scenario, result = small
+    bare = simulate(scenario, solver_output=solver_dir, robot_clearance=False)
+    assert bare.robot_clearance is None and "robot_clearance" not in bare.steps
+    assert result.robot_clearance is not None and result.robot_clearance.shape == (len(result.t), 2, 6)
+    for name in ("t", "states", "controls", "lyapunov", "arrival_time", "final_error"):
+        np.testing.assert_array_equal(getattr(bare, name), getattr(result, name))
+    for name in RunAccountArrays:
+        np.testing.assert_array_equal(getattr(bare.account, name), getattr(result.account, name))
+    assert bare.summary() == result.summary()
+    loaded = load_result(bare.save_npz(tmp_path / "bare.npz"))
+    assert loaded.robot_clearance is None and "robot_clearance" not in loaded.steps
