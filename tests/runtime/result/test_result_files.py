@@ -1,6 +1,8 @@
 """A run's files: the .npz read back field by field, the CSV tables, the summary text."""
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from mmgen.runtime.result import FAMILY_NAMES, RunAccount, load_result
@@ -65,6 +67,7 @@ def test_a_run_without_robot_clearances_is_the_same_run_and_saves_and_loads(smal
         np.testing.assert_array_equal(getattr(bare, name), getattr(result, name))
     for name in RunAccountArrays:
         np.testing.assert_array_equal(getattr(bare.account, name), getattr(result.account, name))
-    assert bare.summary() == result.summary()
+    untimed = lambda r: re.sub(r"integration [0-9.]+ s", "integration T s", r.summary())  # noqa: E731
+    assert untimed(bare) == untimed(result)          # the wall time of the run is its own
     loaded = load_result(bare.save_npz(tmp_path / "bare.npz"))
     assert loaded.robot_clearance is None and "robot_clearance" not in loaded.steps
