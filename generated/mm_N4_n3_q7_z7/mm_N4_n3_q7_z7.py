@@ -12,6 +12,11 @@ Threads may share one Solver: the C functions keep their scratch in a work
 array the caller owns, and ctypes releases the GIL during a call, so each
 thread gets its own work array (created on its first call).
 
+For loops that call with the same p, ``bound = solver.bind(p)`` then
+``bound.rhs(x, out)`` and ``bound.controls(x, out)`` write into the caller's
+float64 array ``out`` with the least work per call (see BoundSolver); a
+BoundSolver may be shared by threads as a Solver may.
+
 Bad arguments raise SolverInputError (a SolverError, and a ValueError and a
 TypeError as Python's own argument errors are), with one line naming the
 argument, what it must be and what it was: never numpy's or ctypes' own
@@ -82,6 +87,18 @@ AVOIDANCE = {
 # costs microseconds per argument, more than the C rhs of a small solver.
 _ADDRESS = ctypes.c_void_p
 _FLOAT64 = np.dtype(np.float64)
+# The one-state fast paths (rhs, BoundSolver) never read ndarray.ctypes (it builds
+# __array_interface__, several microseconds per array): x is copied into a ctypes
+# array by from_buffer_copy (one C call, which also refuses a non-contiguous
+# buffer), a result is a ctypes array seen through np.frombuffer, and the address
+# of a p or an out seen at the last call is kept beside the array itself.
+_STATE_BUFFER = ctypes.c_double * STATE_SIZE
+_PARAM_BUFFER = ctypes.c_double * PARAM_SIZE
+_STATE_SHAPE = (STATE_SIZE,)
+_PARAM_SHAPE = (PARAM_SIZE,)
+_CONTROL_SHAPE = (CONTROL_SIZE,)
+_CONTIGUOUS = (8,)          # the strides of a C-contiguous 1-D float64 array
+_NOTHING = (object(), None)  # the pair kept before a first call: no caller's argument is that object
 
 
 class SolverError(RuntimeError):
@@ -202,16 +219,37 @@ class Solver:
         self._batch = self._lib.mm_N4_n3_q7_z7_rhs_batch
         self._batch.restype = ctypes.c_int
         self._batch.argtypes = [ctypes.c_size_t] + [_ADDRESS] * 4
+        # Function objects of their own (lib[name], not the attribute function_pointer
+        # casts) with argtypes None: called only with ctypes objects, which ctypes passes
+        # without a from_param per argument.
+        self._rhs_one = self._lib["mm_N4_n3_q7_z7_rhs"]
+        self._controls_one = self._lib["mm_N4_n3_q7_z7_controls"]
+        for function in (self._rhs_one, self._controls_one):
+            function.restype = ctypes.c_int
+            function.argtypes = None
         self._scratch = threading.local()
+        self._last_p = _NOTHING          # (p, c_void_p of its data): replaced whole, so threads read a pair
 
     def _work(self):
         """Address of the calling thread's work array (the C code overwrites it)."""
         try:
             return self._scratch.address
         except AttributeError:
-            self._scratch.array = np.zeros(WORK_SIZE)
-            self._scratch.address = self._scratch.array.ctypes.data
+            self._new_work()
             return self._scratch.address
+
+    def _work_pointer(self):
+        """The calling thread's work array as a c_void_p (the fast paths' argument)."""
+        try:
+            return self._scratch.pointer
+        except AttributeError:
+            self._new_work()
+            return self._scratch.pointer
+
+    def _new_work(self):
+        self._scratch.array = np.zeros(WORK_SIZE)
+        self._scratch.address = self._scratch.array.ctypes.data
+        self._scratch.pointer = ctypes.c_void_p(self._scratch.address)
 
     # ------------------------------------------------------------ checks
     @staticmethod
@@ -245,6 +283,24 @@ class Solver:
     def _params(self, p):
         return self._vector(p, PARAM_SIZE, "parameters p", batch=False)[0]
 
+    def _params_argument(self, p):
+        """p as a C argument: the address of the caller's own array when it is a C-contiguous
+        float64 vector (kept for the next call with the same array), else a converted copy.
+
+        The kept pair holds a reference to p, so its data cannot be freed or moved (numpy
+        refuses to resize an array referenced elsewhere); dtype, shape and strides, which
+        can be changed in place, are checked at every call.
+        """
+        last = self._last_p
+        if p is last[0] and p.dtype is _FLOAT64 and p.shape == _PARAM_SHAPE and p.strides == _CONTIGUOUS:
+            return last[1]
+        array = self._params(p)
+        if array is p and p.flags.aligned:
+            pointer = ctypes.c_void_p(p.ctypes.data)
+            self._last_p = (p, pointer)
+            return pointer
+        return _PARAM_BUFFER.from_buffer_copy(array)
+
     def _run(self, x, p, **outputs):
         """Evaluate the requested outputs at one state or a batch."""
         x, batched = self._vector(x, STATE_SIZE, "state x")
@@ -267,6 +323,11 @@ class Solver:
     # ------------------------------------------------------------ API
     def rhs(self, x, p):
         """xdot = f(x, p); for a batch the whole loop runs in C."""
+        if type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == _STATE_SHAPE and x.strides == _CONTIGUOUS:
+            state = _STATE_BUFFER.from_buffer_copy(x)
+            xdot = _STATE_BUFFER()
+            self._rhs_one(state, self._params_argument(p), xdot, self._work_pointer())
+            return np.frombuffer(xdot, _FLOAT64)
         x, batched = self._vector(x, STATE_SIZE, "state x")
         p = self._params(p)
         xdot = np.empty_like(x)
@@ -279,6 +340,10 @@ class Solver:
 
     def controls(self, x, p):
         return self._run(x, p, controls=True)[0]["controls"]
+
+    def bind(self, p):
+        """A BoundSolver: this solver with a copy of p, for loops that call with the same p."""
+        return BoundSolver(self, p)
 
     def lyapunov(self, x, p):
         value = self._run(x, p, lyapunov=True)[0]["lyapunov"]
@@ -317,6 +382,84 @@ class Solver:
                           f"prefix (e.g. 'rhs'), got {_given(name)}: {self.library_path} exports "
                           f"no {NAME}_{name}") from None
         return ctypes.cast(function, ctypes.c_void_p).value
+
+
+class BoundSolver:
+    """A Solver with its parameter vector fixed: ``rhs(x, out)`` and ``controls(x, out)`` write
+    one state's xdot or controls into the caller's array ``out`` and return it.
+
+    p is copied when bound (a later change to the caller's p does not reach it; bind
+    again).  x is one state of shape (44,), any real dtype (converted as in Solver);
+    out must be a writable, aligned, C-contiguous float64 array of shape (44,) for rhs
+    and (20,) for controls, else SolverInputError.  An out used at the last
+    call is checked again only for what can change in place (dtype, shape, strides):
+    the bound object keeps a reference to it, so its memory stays where it was checked.
+    out may be x itself (x is copied before the call).  Threads may share a BoundSolver:
+    each gets its own work array, as with a Solver; two threads writing one out race,
+    as they would with any array.
+    """
+
+    name = NAME
+    shape = SHAPE
+    state_size = STATE_SIZE
+    param_size = PARAM_SIZE
+
+    def __init__(self, solver, p):
+        if not isinstance(solver, Solver):
+            raise _refuse(f"solver must be a {NAME} Solver, got {_given(solver)}")
+        self.solver = solver
+        self._p = _PARAM_BUFFER.from_buffer_copy(solver._params(p))
+        self._p_pointer = ctypes.c_void_p(ctypes.addressof(self._p))
+        self._last_rhs = _NOTHING        # (out, c_void_p of its data), replaced whole
+        self._last_controls = _NOTHING
+
+    @property
+    def p(self):
+        """A copy of the bound parameter vector."""
+        return np.array(self._p, dtype=np.float64)
+
+    def _state(self, x):
+        """x copied into a ctypes array (a state numpy must convert first goes through Solver's checks)."""
+        if type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == _STATE_SHAPE and x.strides == _CONTIGUOUS:
+            return _STATE_BUFFER.from_buffer_copy(x)
+        return _STATE_BUFFER.from_buffer_copy(self.solver._vector(x, STATE_SIZE, "state x", batch=False)[0])
+
+    @staticmethod
+    def _output(out, shape, what):
+        """(out, c_void_p of its data) for an out that can take the result, else SolverInputError."""
+        if not isinstance(out, np.ndarray):
+            raise _refuse(f"out must be a float64 array of shape {shape} for {what}, got {_given(out)}")
+        if out.dtype is not _FLOAT64 or out.shape != shape:
+            raise _refuse(f"out must be a float64 array of shape {shape} for {what}, got {_given(out)}")
+        flags = out.flags
+        if not (flags.c_contiguous and flags.writeable and flags.aligned):
+            wrong = [name for name, ok in (("C-contiguous", flags.c_contiguous), ("writable", flags.writeable),
+                                           ("aligned", flags.aligned)) if not ok]
+            raise _refuse(f"out must be a writable, aligned, C-contiguous float64 array for {what}, "
+                          f"got {_given(out)} that is not {' or '.join(wrong)}")
+        return out, ctypes.c_void_p(out.ctypes.data)
+
+    def rhs(self, x, out):
+        """xdot at one state x, written into out (returned)."""
+        last = self._last_rhs
+        if not (out is last[0] and out.dtype is _FLOAT64 and out.shape == _STATE_SHAPE
+                and out.strides == _CONTIGUOUS):
+            last = self._last_rhs = self._output(out, _STATE_SHAPE, "rhs")
+        if type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == _STATE_SHAPE and x.strides == _CONTIGUOUS:
+            state = _STATE_BUFFER.from_buffer_copy(x)
+        else:
+            state = self._state(x)
+        self.solver._rhs_one(state, self._p_pointer, last[1], self.solver._work_pointer())
+        return out
+
+    def controls(self, x, out):
+        """The controls at one state x, written into out (returned)."""
+        last = self._last_controls
+        if not (out is last[0] and out.dtype is _FLOAT64 and out.shape == _CONTROL_SHAPE
+                and out.strides == _CONTIGUOUS):
+            last = self._last_controls = self._output(out, _CONTROL_SHAPE, "controls")
+        self.solver._controls_one(self._state(x), self._p_pointer, last[1], self.solver._work_pointer())
+        return out
 
 
 def load(library=None):
