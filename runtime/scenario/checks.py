@@ -20,6 +20,7 @@ compiled solver: the controls and xdot at x(0).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -64,6 +65,88 @@ def _array(value, what: str, problems: list) -> np.ndarray | None:
         return None
 
 
+@lru_cache(maxsize=64)
+def _rule_slots(shape: Shape) -> dict:
+    """rule -> indices of p its fields hold (the unused phi entries of a robot against itself left out)."""
+    layout = parameter_layout(shape)
+    slots = {rule: [] for rule in set(_RULES.values())}
+    for f in layout:
+        indices = np.arange(f.slice().start, f.slice().stop)
+        if f.name == "phi":
+            indices = indices[~_unused_phi(shape)]
+        slots[_RULES[f.name]].append(indices)
+    slots = {rule: np.concatenate(parts) if parts else np.zeros(0, int) for rule, parts in slots.items()}
+    slots["every"] = np.concatenate(list(slots.values()))
+    return slots
+
+
+@lru_cache(maxsize=64)
+def _unused_phi(shape: Shape) -> np.ndarray:
+    """Which entries of the flat phi field are a robot against itself (unused, any value)."""
+    N, B = shape.N, shape.bodies
+    unused = np.zeros((N, N, B, B), bool)
+    for i in range(N):
+        unused[i, i] = True
+    unused = unused.ravel()
+    unused.flags.writeable = False
+    return unused
+
+
+def _in_range(shape: Shape, p: np.ndarray) -> bool:
+    """Whether every parameter obeys its _RULES entry, and every ellipse and rod has its size, in
+    a few vector operations (the common case; value_problems words the exceptions field by field)."""
+    slots = _rule_slots(shape)
+    with np.errstate(all="ignore"):
+        if not np.isfinite(p[slots["every"]]).all():
+            return False
+        if not ((p[slots["> 0"]] > 0).all() and (p[slots[">= 0"]] >= 0).all()):
+            return False
+        phi_max = p[slots["(0, pi/2)"]]
+        if not ((phi_max > 0) & (phi_max < math.pi / 2)).all():
+            return False
+    layout = parameter_layout(shape)
+    if shape.q and not (layout["ellipse"].view(p)[:, 2:4] > 0).all():
+        return False
+    if shape.z:
+        rods = layout["rod"].view(p)
+        if ((rods[:, 0] == rods[:, 2]) & (rods[:, 1] == rods[:, 3])).any():
+            return False
+    return True
+
+
+def _field_problems(shape: Shape, layout, p: np.ndarray) -> list[str]:
+    """Each parameter field against its _RULES entry, and each ellipse's and rod's size, in words."""
+    problems = []
+    for f in layout:
+        values = p[f.slice()]
+        rule = _RULES[f.name]
+        ok = np.isfinite(values)
+        if rule == "> 0":
+            ok &= values > 0
+        elif rule == ">= 0":
+            ok &= values >= 0
+        elif rule == "(0, pi/2)":
+            ok &= (values > 0) & (values < math.pi / 2)
+        if f.name == "phi":      # entries of a robot against itself are unused
+            ok |= _unused_phi(shape)
+        if not ok.all():
+            bad = np.flatnonzero(~ok)
+            names = f.slot_names()
+            first = ", ".join(f"{names[k]} = {fmt(values[k])}" for k in bad[:3])
+            more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
+            problems.append(f"parameter {f.name} must be {rule}: {first}{more}")
+    if layout["ellipse"].size:
+        axes = layout["ellipse"].view(p)[:, 2:4]
+        for l in np.flatnonzero(~(axes > 0).all(axis=1)):
+            problems.append(f"ellipse {l + 1}: semi-axes must be > 0, got {fmt(axes[l, 0])}, {fmt(axes[l, 1])}")
+    if layout["rod"].size:
+        rods = layout["rod"].view(p)
+        same = (rods[:, 0] == rods[:, 2]) & (rods[:, 1] == rods[:, 3])
+        for k in np.flatnonzero(same):
+            problems.append(f"rod {k + 1}: start and end are the same point; a rod needs length > 0")
+    return problems
+
+
 def value_problems(scenario: Scenario) -> list[str]:
     """Sizes and ranges of every parameter, the state and the target radii."""
     shape, problems = scenario.shape, []
@@ -87,37 +170,8 @@ def value_problems(scenario: Scenario) -> list[str]:
         problem = samples_problem(shape, scenario.settings)
         if problem:
             problems.append(problem)
-    for f in layout:
-        values = p[f.slice()]
-        rule = _RULES[f.name]
-        ok = np.isfinite(values)
-        if rule == "> 0":
-            ok &= values > 0
-        elif rule == ">= 0":
-            ok &= values >= 0
-        elif rule == "(0, pi/2)":
-            ok &= (values > 0) & (values < math.pi / 2)
-        if f.name == "phi":      # entries of a robot against itself are unused
-            N, B = shape.N, shape.bodies
-            unused = np.zeros((N, N, B, B), bool)
-            for i in range(N):
-                unused[i, i] = True
-            ok |= unused.ravel()
-        if not ok.all():
-            bad = np.flatnonzero(~ok)
-            names = f.slot_names()
-            first = ", ".join(f"{names[k]} = {fmt(values[k])}" for k in bad[:3])
-            more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
-            problems.append(f"parameter {f.name} must be {rule}: {first}{more}")
-    if layout["ellipse"].size:
-        axes = layout["ellipse"].view(p)[:, 2:4]
-        for l in np.flatnonzero(~(axes > 0).all(axis=1)):
-            problems.append(f"ellipse {l + 1}: semi-axes must be > 0, got {fmt(axes[l, 0])}, {fmt(axes[l, 1])}")
-    if layout["rod"].size:
-        rods = layout["rod"].view(p)
-        same = (rods[:, 0] == rods[:, 2]) & (rods[:, 1] == rods[:, 3])
-        for k in np.flatnonzero(same):
-            problems.append(f"rod {k + 1}: start and end are the same point; a rod needs length > 0")
+    if not _in_range(shape, p):
+        problems += _field_problems(shape, layout, p)
     for k in np.flatnonzero(~np.isfinite(x0)):
         problems.append(f"initial_state[{k}] ({state_component_name(shape, int(k))}) must be finite, "
                         f"got {x0[k]}")
@@ -312,8 +366,10 @@ def start_problems(scenario: Scenario) -> list[str]:
 
 def target_clearance_radius(scenario: Scenario) -> np.ndarray:
     """rt_i + l_n + e3: the gripper's circle fits around any point of target disk i."""
-    view = scenario.view()
-    return np.asarray(scenario.target_radius, float) + view.link_length[-1] + view.clearance[2]
+    layout = parameter_layout(scenario.shape)
+    p = np.asarray(scenario.parameters, dtype=float)
+    return (np.asarray(scenario.target_radius, float) + float(p[layout["link_length"].slice()][-1])
+            + float(p[layout["clearance"].slice()][2]))
 
 
 def _closest(target, rod):
@@ -379,6 +435,62 @@ def validate(scenario: Scenario) -> list[str]:
     return problems
 
 
+def targets_clear(scenario: Scenario) -> bool:
+    """Whether :func:`target_problems` finds nothing, in one numpy expression per family.
+
+    The same model functions and comparisons (a nan is a problem), applied to
+    every target against every wall, ellipse, rod and other target at once.
+    """
+    shape = scenario.shape
+    layout = parameter_layout(shape)
+    p = np.asarray(scenario.parameters, dtype=float)
+    eta1, eta2 = p[layout["eta"].slice()]
+    targets = layout["target"].view(p)
+    with np.errstate(all="ignore"):
+        R = target_clearance_radius(scenario)
+        x, y = targets[:, 0], targets[:, 1]
+        if not ((0 < x) & (x < eta1) & (0 < y) & (y < eta2)).all():
+            return False
+        if not all((side > 0).all() for side in model.wall_avoidance(x, y, R, eta1, eta2)):
+            return False
+        x, y, R = x[:, None], y[:, None], R[:, None]
+        if shape.q:
+            o1, o2, A, B, psi = layout["ellipse"].view(p).T
+            if not (model.ellipse_avoidance(x, y, R, o1, o2, A, B, *model.ellipse_frame(QuietOps, psi)) > 0).all():
+                return False
+        if shape.z:
+            if not (model.rod_avoidance(QuietOps, x, y, R, *layout["rod"].view(p).T) > 0).all():
+                return False
+        pairs = np.array(robot_pairs(shape.N), dtype=int).reshape(-1, 2)
+        i, j = pairs[:, 0], pairs[:, 1]
+        distance = np.hypot(targets[i, 0] - targets[j, 0], targets[i, 1] - targets[j, 1])
+        return bool((distance > R[i, 0] + R[j, 0]).all())
+
+
+def solver_feasible(scenario: Scenario, solver) -> bool:
+    """:func:`validate`'s verdict (True: no problem) with the start checked by the compiled solver.
+
+    The start's avoidance values come from one call of the solver's avoidance
+    function and L from its lyapunov function (the generated code of the same
+    model), instead of the model in Python; the values and the targets are
+    checked as validate checks them (:func:`targets_clear`).  For a builder
+    that draws many scenarios: a refused draw has no words here (call
+    validate for them).  An accepted scenario is marked validated.
+    """
+    if value_problems(scenario):
+        return False
+    x = np.asarray(scenario.initial_state, dtype=float)
+    p = np.asarray(scenario.parameters, dtype=float)
+    with np.errstate(all="ignore"):
+        values = solver.avoidance(x, p)
+        if not (np.isfinite(values) & (values > 0)).all() or not math.isfinite(solver.lyapunov(x, p)):
+            return False
+    if not targets_clear(scenario):
+        return False
+    object.__setattr__(scenario, "validated", True)
+    return True
+
+
 def solver_start_problems(scenario: Scenario, solver) -> list[str]:
     """What the compiled solver finds non-finite at x(0): L, avoidance values, controls, xdot.
 
@@ -409,4 +521,4 @@ def solver_start_problems(scenario: Scenario, solver) -> list[str]:
 
 
 __all__ = ["validate", "value_problems", "start_problems", "target_problems", "target_clearance_radius",
-           "solver_start_problems", "QuietOps"]
+           "targets_clear", "solver_feasible", "solver_start_problems", "QuietOps"]

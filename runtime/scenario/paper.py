@@ -148,9 +148,8 @@ def assemble(shape: Shape, *, name: str, description: str, size, geometry: dict,
     layout = parameter_layout(shape)
     p = np.zeros(layout.size)
 
-    def put(field, value):
-        f = layout[field]
-        p[f.slice()] = np.broadcast_to(np.asarray(value, float), f.extents if f.dims else ()).ravel()
+    def put(field, value):      # numpy's broadcasting into the field's block, seen in its extents
+        layout[field].view(p)[...] = value
 
     links = [geometry["link"]] * n if np.ndim(geometry["link"]) == 0 else list(geometry["link"])
     wmax = [limits["wmax"]] * n if np.ndim(limits["wmax"]) == 0 else list(limits["wmax"])

@@ -1,6 +1,13 @@
 """Random feasible scenarios of any shape, built with the paper scenario's rules.
 
-``mmgen scenario --random`` and the tests use them; campaigns draw many.
+``mmgen scenario --random`` and the tests use them; campaigns draw many, so a
+draw is kept cheap (a campaign run at (4,3,7,7) integrates in about 50 ms):
+the random numbers come from ``rng.random()`` and ``rng.integers`` (a scalar
+``rng.uniform`` or ``rng.choice`` costs 10 to 50 times more in argument
+handling, for the same numbers), and with the compiled solver at hand the
+feasibility check is :func:`mmgen.runtime.scenario.checks.solver_feasible`
+(every avoidance value in one C call, the targets in one numpy expression)
+instead of the model in Python.  Either way a seed gives the same scenario.
 """
 from __future__ import annotations
 
@@ -12,12 +19,18 @@ from mmgen import model
 from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
 
-from mmgen.runtime.scenario.checks import validate
+from mmgen.runtime.scenario.checks import solver_feasible, validate
 from mmgen.runtime.scenario.data import Scenario, ScenarioError
 from mmgen.runtime.scenario.paper import GEOMETRY, LIMITS, SETTINGS, assemble
 
+# [low, high) of each value of one ellipse (centre jitter x, y and semi-axes in cells, angle) and of one
+# rod (centre jitter x, y and half length in cells, angle), drawn in this order
+_ELLIPSE_LOW, _ELLIPSE_HIGH = np.array([-0.1, -0.1, 0.08, 0.08, -math.pi]), np.array([0.1, 0.1, 0.25, 0.25, math.pi])
+_ROD_LOW, _ROD_HIGH = np.array([-0.1, -0.1, 0.1, -math.pi]), np.array([0.1, 0.1, 0.3, math.pi])
+_SIGNS = (-1.0, 1.0)
 
-def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100) -> Scenario:
+
+def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100, *, solver=None) -> Scenario:
     """A random feasible scenario of any shape, built with the paper scenario's rules.
 
     The workspace is a grid of square cells, 2N + q + z of them, each wide
@@ -27,6 +40,10 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100) -> Scenari
     :func:`validate` accepts it.  Feasible means valid (inside the domain of
     L, targets reachable): convergence is likely with these weights but is
     not guaranteed for every seed.
+
+    ``solver``: the shape's compiled solver (a campaign worker has it loaded):
+    the check is then :func:`solver_feasible`, the same verdict in a fraction
+    of the time; without it the model runs in Python (no compiler needed).
     """
     rng = np.random.default_rng(seed)
     n = shape.n
@@ -36,43 +53,69 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100) -> Scenari
     columns = max(2, math.ceil(math.sqrt(cells)))
     rows = max(1, math.ceil(cells / columns))
     size = (columns * cell, rows * cell)
-    last = None
+    name = f"random-{shape.name}-seed{seed}"
+    description = (f"Random feasible scenario of shape N={shape.N}, n={n}, q={shape.q}, z={shape.z}, "
+                   f"seed {seed}\n(mmgen scenario --random), weights by the paper scenario's rules.")
+    scenario = None
     for _ in range(attempts):
-        order = rng.permutation(columns * rows)[:cells]
-        centres = [np.array([(k % columns + 0.5) * cell, (k // columns + 0.5) * cell]) for k in order]
-        starts = []
-        for i in range(shape.N):
-            heading = rng.uniform(-math.pi, math.pi)
-            arm = [rng.uniform(-0.6, 0.6)] + [rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 1.3)
-                                              for _ in range(2, n + 1)]
-            starts.append(_robot_in_cell(centres[i], heading, arm, cell, rng))
-        targets = [centres[shape.N + i] + rng.uniform(-0.2, 0.2, 2) * cell for i in range(shape.N)]
-        obstacle_cells = centres[2 * shape.N:]
-        ellipses = []
-        for l in range(shape.q):
-            o = obstacle_cells[l] + rng.uniform(-0.1, 0.1, 2) * cell
-            ellipses.append((o[0], o[1], *rng.uniform(0.08, 0.25, 2) * cell, rng.uniform(-math.pi, math.pi)))
-        rods = []
-        for k in range(shape.z):
-            c = obstacle_cells[shape.q + k] + rng.uniform(-0.1, 0.1, 2) * cell
-            half, angle = rng.uniform(0.1, 0.3) * cell, rng.uniform(-math.pi, math.pi)
-            d = half * np.array([math.cos(angle), math.sin(angle)])
-            rods.append((c[0] - d[0], c[1] - d[1], c[0] + d[0], c[1] + d[1]))
-        low = np.nextafter(0.0, 1.0)
-        scenario = assemble(shape, name=f"random-{shape.name}-seed{seed}",
-                            description=(f"Random feasible scenario of shape N={shape.N}, n={n}, "
-                                         f"q={shape.q}, z={shape.z}, seed {seed}\n(mmgen scenario "
-                                         "--random), weights by the paper scenario's rules."),
-                            size=size, geometry=GEOMETRY, limits=LIMITS, starts=starts, targets=targets,
-                            ellipses=ellipses, rods=rods,
-                            gamma=rng.uniform(low, 1.0, (shape.N, shape.bodies, shape.q)),
-                            sigma=rng.uniform(low, 1.0, (shape.N, shape.bodies, shape.z)),
-                            settings=SETTINGS)
-        last = validate(scenario)
-        if not last:
+        scenario = _draw(shape, rng, cell, columns, rows, size, name, description)
+        if solver is None:
+            last = validate(scenario)
+            if not last:
+                return scenario
+        elif solver_feasible(scenario, solver):
             return scenario
+    last = validate(scenario) if scenario is not None else ["attempts must be >= 1"]
+    if not last:        # the solver refused what the model accepts: a value within rounding of a boundary
+        last = ["the compiled solver finds the start outside the domain of L"]
     raise ScenarioError([f"no feasible random scenario of {shape.name} with seed {seed} after "
                          f"{attempts} draws; last problem: {last[0]}"])
+
+
+def _draw(shape: Shape, rng, cell, columns, rows, size, name, description) -> Scenario:
+    """One draw of the layout: the random numbers in the builder's fixed order.
+
+    ``lo + (hi - lo) * rng.random()`` is how Generator.uniform makes its number
+    from the same double, and ``_SIGNS[rng.integers(2)]`` is how choice picks;
+    the arrays of bounds draw their values in row-major order, as one call per
+    obstacle would.
+    """
+    N, n, uniform = shape.N, shape.n, rng.random
+    cells = 2 * N + shape.q + shape.z
+    order = rng.permutation(columns * rows)[:cells]
+    centres = np.empty((cells, 2))
+    centres[:, 0] = (order % columns + 0.5) * cell
+    centres[:, 1] = (order // columns + 0.5) * cell
+    starts = []
+    for i in range(N):
+        heading = _uniform(uniform, -math.pi, math.pi)
+        arm = [_uniform(uniform, -0.6, 0.6)]
+        for _ in range(2, n + 1):
+            sign = _SIGNS[rng.integers(2)]
+            arm.append(sign * _uniform(uniform, 0.5, 1.3))
+        starts.append(_robot_in_cell(centres[i], heading, arm, cell, rng))
+    targets = centres[N:2 * N] + rng.uniform(-0.2, 0.2, (N, 2)) * cell
+    ellipses = rng.uniform(_ELLIPSE_LOW, _ELLIPSE_HIGH, (shape.q, 5))
+    ellipses[:, :2] = centres[2 * N:2 * N + shape.q] + ellipses[:, :2] * cell
+    ellipses[:, 2:4] *= cell
+    rods = np.empty((shape.z, 4))
+    if shape.z:
+        drawn = rng.uniform(_ROD_LOW, _ROD_HIGH, (shape.z, 4))
+        middle = centres[2 * N + shape.q:] + drawn[:, :2] * cell
+        half = drawn[:, 2] * cell
+        # math.cos as before, not np.cos: numpy's vector cos is not promised to round as libm's
+        d = half[:, None] * np.array([(math.cos(a), math.sin(a)) for a in drawn[:, 3].tolist()])
+        rods[:, :2], rods[:, 2:] = middle - d, middle + d
+    low = np.nextafter(0.0, 1.0)
+    return assemble(shape, name=name, description=description, size=size, geometry=GEOMETRY, limits=LIMITS,
+                    starts=starts, targets=targets, ellipses=ellipses, rods=rods,
+                    gamma=rng.uniform(low, 1.0, (N, shape.bodies, shape.q)),
+                    sigma=rng.uniform(low, 1.0, (N, shape.bodies, shape.z)), settings=SETTINGS)
+
+
+def _uniform(random, low, high):
+    """rng.uniform(low, high) from one rng.random(): Generator.uniform computes low + (high - low) * u."""
+    return low + (high - low) * random()
 
 
 def _robot_in_cell(centre, heading, arm, cell, rng):
@@ -80,7 +123,8 @@ def _robot_in_cell(centre, heading, arm, cell, rng):
     theta = [heading] + list(arm)
     links = [GEOMETRY["platform_length"]] + [GEOMETRY["link"]] * len(arm)
     centres = model.body_centres(FloatOps, 0.0, 0.0, links, theta)
-    mean = np.mean(np.array(centres), axis=0)
-    xy = centre + rng.uniform(-0.05, 0.05, 2) * cell - mean
+    # the mean as np.mean(centres, axis=0) adds it up (body by body, then / count), in floats
+    mean_x = sum(c[0] for c in centres) / len(centres)
+    mean_y = sum(c[1] for c in centres) / len(centres)
+    xy = centre + rng.uniform(-0.05, 0.05, 2) * cell - np.array([mean_x, mean_y])
     return (float(xy[0]), float(xy[1]), *theta)
-
