@@ -38,14 +38,16 @@ def run_one(spec, solver_output=None) -> dict:
         from mmgen.runtime.run.simulate import simulate
         from mmgen.runtime.solvers import load_solver
 
-        scenario = spec.scenario()
+        # the solver first: a random base's draw is checked with it (loaded once per process)
+        solver = load_solver(spec.shape, solver_output)
+        building = time.perf_counter()
+        scenario = spec.scenario(solver)
         if spec.changes_base:
             problems = validate(scenario)
             if problems:
                 return error_row(spec, "invalid scenario: " + "; ".join(problems), time.perf_counter() - started,
                                  worker)
-        built = time.perf_counter() - started
-        solver = load_solver(scenario.shape, solver_output)
+        built = time.perf_counter() - building
         # a row reads the run's account, never its dense output or the robots' clearances: keep them
         # only for a saved result (an N = 16 run that stalls to its end time keeps gigabytes of dense
         # output, and the clearances cost more than a small run)

@@ -62,8 +62,12 @@ class RunSpec:
     def changes_base(self) -> bool:
         return bool(self.parameters or self.scales or self.settings)
 
-    def scenario(self) -> Scenario:
-        """The exact scenario of this run (what ``mmgen campaign show`` writes)."""
+    def scenario(self, solver=None) -> Scenario:
+        """The exact scenario of this run (what ``mmgen campaign show`` writes).
+
+        ``solver``: the shape's loaded solver, which checks a random base's draw
+        faster (the same scenario: :func:`mmgen.runtime.scenario.random.random_scenario`).
+        """
         if isinstance(self.base, Scenario):
             scenario = self.base
         elif self.base[0] == "paper":
@@ -73,7 +77,7 @@ class RunSpec:
         else:
             from mmgen.runtime.scenario.random import random_scenario
 
-            scenario = random_scenario(self.base[1], self.seed)
+            scenario = random_scenario(self.base[1], self.seed, solver=solver)
         if self.parameters:
             scenario = scenario.with_parameters(**dict(self.parameters))
         if self.scales:
