@@ -41,8 +41,8 @@ class QuietOps:
     sin, cos, tan, sqrt, fabs = np.sin, np.cos, np.tan, np.sqrt, np.fabs
 
     @staticmethod
-    def clip01(x):
-        return np.clip(x, 0.0, 1.0)
+    def clip01(x):      # np.clip's values (nan stays nan) without its argument handling (5-10 us a call)
+        return np.minimum(np.maximum(x, 0.0), 1.0)
 
 
 def _doubles(values) -> list:
@@ -435,6 +435,13 @@ def validate(scenario: Scenario) -> list[str]:
     return problems
 
 
+@lru_cache(maxsize=64)
+def _pair_indices(N: int):
+    """(i, j) index arrays of robot_pairs(N)."""
+    pairs = np.array(robot_pairs(N), dtype=int).reshape(-1, 2)
+    return pairs[:, 0], pairs[:, 1]
+
+
 def targets_clear(scenario: Scenario) -> bool:
     """Whether :func:`target_problems` finds nothing, in one numpy expression per family.
 
@@ -461,8 +468,7 @@ def targets_clear(scenario: Scenario) -> bool:
         if shape.z:
             if not (model.rod_avoidance(QuietOps, x, y, R, *layout["rod"].view(p).T) > 0).all():
                 return False
-        pairs = np.array(robot_pairs(shape.N), dtype=int).reshape(-1, 2)
-        i, j = pairs[:, 0], pairs[:, 1]
+        i, j = _pair_indices(shape.N)
         distance = np.hypot(targets[i, 0] - targets[j, 0], targets[i, 1] - targets[j, 1])
         return bool((distance > R[i, 0] + R[j, 0]).all())
 

@@ -75,12 +75,11 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100, *, solver=
 def _draw(shape: Shape, rng, cell, columns, rows, size, name, description) -> Scenario:
     """One draw of the layout: the random numbers in the builder's fixed order.
 
-    ``lo + (hi - lo) * rng.random()`` is how Generator.uniform makes its number
-    from the same double, and ``_SIGNS[rng.integers(2)]`` is how choice picks;
-    the arrays of bounds draw their values in row-major order, as one call per
-    obstacle would.
+    :func:`_uniform` makes Generator.uniform's numbers, ``_SIGNS[rng.integers(2)]``
+    is how choice picks; the arrays of bounds draw their values in row-major
+    order, as one call per obstacle would.
     """
-    N, n, uniform = shape.N, shape.n, rng.random
+    N, n = shape.N, shape.n
     cells = 2 * N + shape.q + shape.z
     order = rng.permutation(columns * rows)[:cells]
     centres = np.empty((cells, 2))
@@ -88,19 +87,19 @@ def _draw(shape: Shape, rng, cell, columns, rows, size, name, description) -> Sc
     centres[:, 1] = (order // columns + 0.5) * cell
     starts = []
     for i in range(N):
-        heading = _uniform(uniform, -math.pi, math.pi)
-        arm = [_uniform(uniform, -0.6, 0.6)]
+        heading = _uniform(rng, -math.pi, math.pi)
+        arm = [_uniform(rng, -0.6, 0.6)]
         for _ in range(2, n + 1):
             sign = _SIGNS[rng.integers(2)]
-            arm.append(sign * _uniform(uniform, 0.5, 1.3))
+            arm.append(sign * _uniform(rng, 0.5, 1.3))
         starts.append(_robot_in_cell(centres[i], heading, arm, cell, rng))
-    targets = centres[N:2 * N] + rng.uniform(-0.2, 0.2, (N, 2)) * cell
-    ellipses = rng.uniform(_ELLIPSE_LOW, _ELLIPSE_HIGH, (shape.q, 5))
+    targets = centres[N:2 * N] + _uniform(rng, -0.2, 0.2, (N, 2)) * cell
+    ellipses = _uniform(rng, _ELLIPSE_LOW, _ELLIPSE_HIGH, (shape.q, 5))
     ellipses[:, :2] = centres[2 * N:2 * N + shape.q] + ellipses[:, :2] * cell
     ellipses[:, 2:4] *= cell
     rods = np.empty((shape.z, 4))
     if shape.z:
-        drawn = rng.uniform(_ROD_LOW, _ROD_HIGH, (shape.z, 4))
+        drawn = _uniform(rng, _ROD_LOW, _ROD_HIGH, (shape.z, 4))
         middle = centres[2 * N + shape.q:] + drawn[:, :2] * cell
         half = drawn[:, 2] * cell
         # math.cos as before, not np.cos: numpy's vector cos is not promised to round as libm's
@@ -109,13 +108,14 @@ def _draw(shape: Shape, rng, cell, columns, rows, size, name, description) -> Sc
     low = np.nextafter(0.0, 1.0)
     return assemble(shape, name=name, description=description, size=size, geometry=GEOMETRY, limits=LIMITS,
                     starts=starts, targets=targets, ellipses=ellipses, rods=rods,
-                    gamma=rng.uniform(low, 1.0, (N, shape.bodies, shape.q)),
-                    sigma=rng.uniform(low, 1.0, (N, shape.bodies, shape.z)), settings=SETTINGS)
+                    gamma=_uniform(rng, low, 1.0, (N, shape.bodies, shape.q)),
+                    sigma=_uniform(rng, low, 1.0, (N, shape.bodies, shape.z)), settings=SETTINGS)
 
 
-def _uniform(random, low, high):
-    """rng.uniform(low, high) from one rng.random(): Generator.uniform computes low + (high - low) * u."""
-    return low + (high - low) * random()
+def _uniform(rng, low, high, size=None):
+    """rng.uniform(low, high, size) from rng.random: Generator.uniform computes low + (high - low) * u
+    from the same doubles, in the same order (row-major for a size), with far less argument handling."""
+    return low + (high - low) * (rng.random() if size is None else rng.random(size))
 
 
 def _robot_in_cell(centre, heading, arm, cell, rng):
@@ -126,5 +126,5 @@ def _robot_in_cell(centre, heading, arm, cell, rng):
     # the mean as np.mean(centres, axis=0) adds it up (body by body, then / count), in floats
     mean_x = sum(c[0] for c in centres) / len(centres)
     mean_y = sum(c[1] for c in centres) / len(centres)
-    xy = centre + rng.uniform(-0.05, 0.05, 2) * cell - np.array([mean_x, mean_y])
-    return (float(xy[0]), float(xy[1]), *theta)
+    jitter_x, jitter_y = _uniform(rng, -0.05, 0.05, 2).tolist()
+    return (float(centre[0]) + jitter_x * cell - mean_x, float(centre[1]) + jitter_y * cell - mean_y, *theta)
