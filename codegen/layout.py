@@ -44,11 +44,17 @@ class Field:
         With leading indices, the block under them: ``f.slice(i)`` is robot
         i's block of a per-robot field, ``f.slice(i, j)`` the (i, j) block.
         """
+        if not leading:
+            return self._whole
         if len(leading) > len(self.dims):
             raise IndexError(f"{self.name} takes at most {len(self.dims)} indices, got {len(leading)}")
         block = prod(self.extents[len(leading):])
         start = self.offset + self._flat(leading) * block
         return slice(start, start + block)
+
+    @cached_property
+    def _whole(self) -> slice:
+        return slice(self.offset, self.offset + self.size)
 
     def view(self, vector, *leading: int):
         """``vector[self.slice(*leading)]`` of a 1-D NumPy array, shaped as the field's remaining dims."""
