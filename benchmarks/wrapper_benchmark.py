@@ -22,11 +22,15 @@ two wrappers load the same library: today's (templates/wrapper.py.j2) and the on
 Every Python path cycles through the same --states feasible states (float64 arrays, one
 p); the values of old and new rhs and bound.rhs are checked equal bit for bit first.
 Per-round overhead = path - C rhs of the same round; medians over rounds are reported.
+With --clock cpu every path is timed in CPU time (time.process_time, and the harness's
+CLOCK_PROCESS_CPUTIME_ID): on a machine shared by more jobs than cores, wall time
+counts the waits for a core, CPU time does not.
 The machine is shared (2 cores, other engineers' jobs): the load average is printed;
 read the ratios and the overheads measured side by side, not the absolute ns.
 
     python benchmarks/wrapper_benchmark.py
     python benchmarks/wrapper_benchmark.py --shapes 1,1,0,0 4,3,7,7 --rounds 15 --json out.json
+    python benchmarks/wrapper_benchmark.py --clock cpu --rounds 15
 """
 from __future__ import annotations
 
@@ -80,22 +84,27 @@ def load_module(path: Path, name: str):
     return module
 
 
-def per_call(function, states, seconds: float) -> float:
-    """ns per call of function(x), cycling through ``states``, for at least ``seconds``."""
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
+
+
+def per_call(function, states, seconds: float, clock=time.perf_counter) -> float:
+    """ns per call of function(x), cycling through ``states``, for at least ``seconds`` of ``clock``."""
     calls = 0
-    started = time.perf_counter()
+    started = clock()
     while True:
         for x in states:
             function(x)
         calls += len(states)
-        elapsed = time.perf_counter() - started
+        elapsed = clock() - started
         if elapsed >= seconds:
             return elapsed / calls * 1e9
 
 
-def c_round(harness: Path, states_file: Path, library: str, prefix: str, work: int, seconds: float) -> float:
+def c_round(harness: Path, states_file: Path, library: str, prefix: str, work: int, seconds: float,
+            clock: str = "wall") -> float:
     out = subprocess.run([str(harness), str(states_file), "time", str(seconds), "1",
-                          f"mmgen:{library}:{prefix}_rhs:{work}"], capture_output=True, text=True, check=True)
+                          f"mmgen:{library}:{prefix}_rhs:{work}"], capture_output=True, text=True, check=True,
+                         env=dict(os.environ, RHS_TIMING_CLOCK=clock))
     return float(out.stdout.split()[0])
 
 
@@ -155,13 +164,14 @@ def bench_shape(shape_tuple, args, workdir: Path, harness: Path) -> dict:
         "new bound.controls": lambda x: bound.controls(x, controls_out),
     }
     rounds = {name: [] for name in ["C rhs", *paths]}
+    clock = CLOCKS[args.clock]
     for _ in range(args.rounds):
         rounds["C rhs"].append(c_round(harness, states_file, new.library_path, new.name,
-                                       new.module.WORK_SIZE, args.seconds))
+                                       new.module.WORK_SIZE, args.seconds, args.clock))
         for name, function in paths.items():
-            rounds[name].append(per_call(function, states, args.seconds))
+            rounds[name].append(per_call(function, states, args.seconds, clock))
     c = rounds["C rhs"]
-    result = {"shape": shape_tuple, "rounds": rounds,
+    result = {"shape": shape_tuple, "clock": args.clock, "rounds": rounds,
               "median_ns": {k: statistics.median(v) for k, v in rounds.items()},
               "median_over_c_ns": {k: statistics.median(t - ci for t, ci in zip(v, c))
                                    for k, v in rounds.items() if k != "C rhs" and not k.startswith("old: ")},
@@ -172,7 +182,8 @@ def bench_shape(shape_tuple, args, workdir: Path, harness: Path) -> dict:
 
 def report(result: dict) -> None:
     m, over = result["median_ns"], result["median_over_c_ns"]
-    print(f"\nshape {tuple(result['shape'])}: medians over {len(result['rounds']['C rhs'])} rounds, ns per call")
+    print(f"\nshape {tuple(result['shape'])}: medians over {len(result['rounds']['C rhs'])} rounds, "
+          f"ns per call ({result['clock']} time)")
     print(f"  {'path':24s} {'ns':>9s} {'over C rhs':>11s}")
     for name, value in m.items():
         extra = f"{over[name]:11.0f}" if name in over else ""
@@ -187,6 +198,9 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=0.1, help="length of one timing of one path")
     parser.add_argument("--states", type=int, default=16)
     parser.add_argument("--baseline", default="5c5a7ce", help="git revision of the old wrapper template")
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
+                        help="cpu: every path, the C harness too, in CPU time (for a loaded machine, "
+                             "where wall time counts waiting for a core)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     shapes = [tuple(int(v) for v in text.split(",")) for text in args.shapes]

@@ -17,6 +17,9 @@
  * verify: print xdot at every state, one line per state ("%.17g").
  * time: ROUNDS rounds; in each, every target cycles through the K states for
  * at least SECONDS; one line per round with "<ns per call>" per target.
+ * RHS_TIMING_CLOCK=cpu in the environment: SECONDS and the ns are this
+ * process's CPU time (CLOCK_PROCESS_CPUTIME_ID) instead of the monotonic
+ * clock, for a machine shared by more jobs than cores.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <dlfcn.h>
@@ -123,10 +126,12 @@ static void call(struct target *t, const double *x, const double *p, double *xdo
     }
 }
 
+static clockid_t timing_clock = CLOCK_MONOTONIC;
+
 static double now(void)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(timing_clock, &t);
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
@@ -185,6 +190,9 @@ int main(int argc, char **argv)
     }
     if (strcmp(argv[2], "time") != 0 || argc < 6) {
         die("mode must be verify TARGET or time SECONDS ROUNDS TARGET...", argv[2]);
+    }
+    if (getenv("RHS_TIMING_CLOCK") != NULL && strcmp(getenv("RHS_TIMING_CLOCK"), "cpu") == 0) {
+        timing_clock = CLOCK_PROCESS_CPUTIME_ID;
     }
     seconds = atof(argv[3]);
     rounds = atoi(argv[4]);
