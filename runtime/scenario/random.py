@@ -1,13 +1,14 @@
 """Random feasible scenarios of any shape, built with the paper scenario's rules.
 
 ``mmgen scenario --random`` and the tests use them; campaigns draw many, so a
-draw is kept cheap (a campaign run at (4,3,7,7) integrates in about 50 ms):
-the random numbers come from ``rng.random()`` and ``rng.integers`` (a scalar
-``rng.uniform`` or ``rng.choice`` costs 10 to 50 times more in argument
-handling, for the same numbers), and with the compiled solver at hand the
-feasibility check is :func:`mmgen.runtime.scenario.checks.solver_feasible`
-(every avoidance value in one C call, the targets in one numpy expression)
-instead of the model in Python.  Either way a seed gives the same scenario.
+draw is kept cheap (it was 9% of a (4,3,7,7) campaign run, benchmarks/
+campaign_throughput.py): the random numbers come from ``rng.random()`` and
+``rng.integers`` (a scalar ``rng.uniform`` or ``rng.choice`` took 20 and 30
+times as long, in argument handling, for the same numbers), and with the
+compiled solver at hand the feasibility check is
+:func:`mmgen.runtime.scenario.checks.solver_feasible` (every avoidance value
+in one C call, the targets in one numpy expression) instead of the model in
+Python.  Either way a seed gives the same scenario.
 """
 from __future__ import annotations
 
