@@ -21,6 +21,11 @@ rows say a run spends: scenario (``build_time``: drawing and checking the random
 scenario), integration (``wall_time``) and the rest of ``run_one`` (result,
 account, row).  The machine is shared: the load average is printed.
 
+Where the two revisions give random scenarios different defaults (issue 20's
+limit floor and detours came after 5c5a7ce), --paper-l sets limit_floor = 0 and
+detours = 0 in the campaign on both sides, so that they run the same scenarios
+(a changed base is checked again in every run, on both sides).
+
     python benchmarks/campaign_throughput.py
     python benchmarks/campaign_throughput.py --runs 300 --rounds 5 --json benchmarks/results/campaign_throughput.json
 """
@@ -46,9 +51,11 @@ from mmgen.runtime.campaign import Store, campaign_from_toml, run_campaign
 from mmgen.runtime.campaign.schema import untimed
 from mmgen.runtime.solvers import load_solver
 
-runs, workers, N, n, q, z = (int(v) for v in sys.argv[1:7])
+runs, workers, N, n, q, z, paper_l = (int(v) for v in sys.argv[1:8])
 text = ("name = 'throughput'\n[base]\nrandom = { robots = %d, links = %d, ellipses = %d, rods = %d }\n"
         "[vary]\nseed = { range = [0, %d] }\n" % (N, n, q, z, runs))
+if paper_l:     # the paper's L and no detours, set by the campaign on either revision
+    text += "limit_floor = [0.0]\n[run]\ndetours = 0\n"
 spec = campaign_from_toml(text)
 shape = spec.runs()[0].shape
 load_solver(shape)
@@ -102,7 +109,8 @@ def revision_of(python: Path) -> str:
 
 def one_round(python: Path, cache: Path, args) -> dict:
     env = dict(os.environ, MMGEN_CACHE_DIR=str(cache), PYTHONHASHSEED="0")
-    out = subprocess.run([str(python), "-c", CHILD, str(args.runs), str(args.workers), *map(str, args.shape)],
+    out = subprocess.run([str(python), "-c", CHILD, str(args.runs), str(args.workers), *map(str, args.shape),
+                          str(int(args.paper_l))],
                          capture_output=True, text=True, env=env)
     if out.returncode != 0:
         raise SystemExit(f"a campaign child of {python} failed:\n{out.stderr[-3000:]}")
@@ -122,6 +130,9 @@ def main() -> int:
                         help="an interpreter that has the old side installed already (instead of --baseline-dir)")
     parser.add_argument("--cache", type=Path, default=None,
                         help="solver cache folders <cache>/old and <cache>/new (default: a temporary folder)")
+    parser.add_argument("--paper-l", action="store_true",
+                        help="set limit_floor = 0 and detours = 0 in the campaign (both sides then run the same "
+                             "scenarios when the new side's random scenarios have other defaults)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     args.shape = tuple(int(v) for v in args.shape.split(","))
