@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .build import OutputError, acquire, compile_solver, library_name, solver_lock
-from .emit import FILE_TEMPLATES, CodegenConfig, render
+from .emit import FILE_TEMPLATES, JACOBIAN_TEMPLATES, CodegenConfig, render
 from .fileio import atomic_write_bytes
 from .paths import OutputPathError, check_output
 from .shape import Shape
@@ -80,7 +80,7 @@ def write_files(directory: Path, files: dict) -> list:
 def solver_file_names(prefix: str) -> list[str]:
     """Every name the generator and the build write into a solver's folder."""
     library = library_name(prefix)
-    return [target.format(prefix=prefix) for _, target in FILE_TEMPLATES] + [
+    return [target.format(prefix=prefix) for _, target in FILE_TEMPLATES + JACOBIAN_TEMPLATES] + [
         f"{prefix}_layout.json", library, f".{library}.hash", f".{prefix}.lock",
         f"__pycache__/{prefix}.cpython-{sys.version_info.major}{sys.version_info.minor}.pyc"]
 

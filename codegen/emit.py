@@ -17,6 +17,7 @@ import jinja2
 from . import __version__
 from . import integrator_interface
 from .backends import get_backend
+from .jacobian import NOMINAL, jacobian_sparsity, jacobian_specs, jacobian_work_size
 from .kernels import kernel_specs
 from .layout import avoidance_layout, parameter_layout, robot_state_layout, terms_layout
 from .shape import Shape
@@ -36,6 +37,12 @@ FILE_TEMPLATES = [
     ("wrapper.py.j2", "{prefix}.py"),
     ("integrator.h.j2", "{prefix}_integrator.h"),
     ("integrator.c.j2", "{prefix}_integrator.c"),
+]
+# The exact Jacobian (mmgen.jacobian): emitted for the exact controller only, whose
+# closed loop it differentiates; a printed-controller solver has none.
+JACOBIAN_TEMPLATES = [
+    ("jacobian.h.j2", "{prefix}_jacobian.h"),
+    ("jacobian.c.j2", "{prefix}_jacobian.c"),
 ]
 
 
@@ -125,6 +132,12 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         if progress:
             progress(f"deriving kernel {spec.name}")
         kernels.append(backend.derive(spec, shape))
+    jacobian_kernels = []
+    if config.controller == "exact":
+        for spec in jacobian_specs(shape):
+            if progress:
+                progress(f"deriving kernel {spec.name}")
+            jacobian_kernels.append(backend.derive(spec, shape))
     derived = time.perf_counter()
 
     calls = kernel_calls(shape)
@@ -139,6 +152,11 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         f"  {command}",
     ]
     work_size = solver_work_size(shape, config.controller)
+    colind, rows = jacobian_sparsity(shape)
+    jacobian = {
+        "format": "csc", "nrow": shape.state_size, "ncol": shape.state_size, "nnz": len(rows),
+        "work_size": jacobian_work_size(shape), "colind": colind, "row": rows,
+    } if jacobian_kernels else None
     layout_text = json.dumps({
         "name": prefix,
         "shape": {"robots": shape.N, "links": shape.n, "ellipses": shape.q, "rods": shape.z},
@@ -149,6 +167,7 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "terms_per_robot": terms.describe(),
         "avoidance": avoidance.describe(),
         "work_size": work_size,
+        **({"jacobian": jacobian} if jacobian else {}),
     }, indent=1) + "\n"
     context = {
         "banner": "/*\n" + "".join(f" * {line}\n" for line in banner_lines) + " */",
@@ -173,11 +192,18 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "total_operations": total_operations,
         "work_size": work_size,
         "layout_digest": hashlib.sha256(layout_text.encode()).hexdigest(),
+        "jacobian_kernels": jacobian_kernels,
+        "nominal_kernels": [k for k in kernels if k.name in NOMINAL],
+        "jacobian_nnz": len(rows),
+        "jacobian_work_size": jacobian_work_size(shape),
+        "jacobian_colind": colind,
+        "jacobian_row": rows,
     }
     env = _environment()
+    templates = FILE_TEMPLATES + (JACOBIAN_TEMPLATES if jacobian_kernels else [])
     files = {
         target.format(prefix=prefix): env.get_template(template).render(context)
-        for template, target in FILE_TEMPLATES
+        for template, target in templates
     }
     # The digest of this file is compiled into the library and the wrapper, so
     # a loader can tell a library generated for another layout from its own.

@@ -38,6 +38,11 @@ class _KernelPrinter(C99CodePrinter):
             text = f"(({self._print(condition)}) ? ({self._print(branch)}) : ({text}))"
         return text
 
+    def _print_DiracDelta(self, expr):
+        # The derivative of sign(|th|'s slope), which second derivatives (the Jacobian's
+        # tangent kernels) meet: zero wherever it is defined, as CasADi differentiates sign.
+        return "0.0"
+
     def _print_Pi(self, expr):
         return c_double(float(sp.pi))
 

@@ -106,7 +106,7 @@
 #define MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE 424
 #define MM_N4_N3_Q7_Z7_WORK_SIZE 174
 /* SHA-256 of mm_N4_n3_q7_z7_layout.json: shape, backend, controller, every layout. */
-#define MM_N4_N3_Q7_Z7_LAYOUT_DIGEST "58f3c0d216c46697a5327b7b3db59b08672f46497439193a877096c178d7645d"
+#define MM_N4_N3_Q7_Z7_LAYOUT_DIGEST "618f86a2dd42386176fce9d145a5f69fdef9d945b46aee23050596f06366b48b"
 
 /* Parameter field offsets into p. */
 #define MM_N4_N3_Q7_Z7_P_ETA 0

@@ -36,7 +36,7 @@ TERMS_SIZE = 96
 AVOIDANCE_SIZE = 424
 WORK_SIZE = 174
 # SHA-256 of mm_N4_n3_q7_z7_layout.json; the library reports the one it was built from.
-LAYOUT_DIGEST = "58f3c0d216c46697a5327b7b3db59b08672f46497439193a877096c178d7645d"
+LAYOUT_DIGEST = "618f86a2dd42386176fce9d145a5f69fdef9d945b46aee23050596f06366b48b"
 CONTROLLER = "exact"
 # name -> (offset, dims): the parameter, term and avoidance layouts of the header.
 PARAMETERS = {
@@ -77,6 +77,9 @@ AVOIDANCE = {
     "speed": (384, [4, 5]),
     "joint": (404, [4, 5]),
 }
+# d xdot / dx in compressed column storage (mm_N4_n3_q7_z7_jacobian.h; "jacobian" in the layout JSON).
+JACOBIAN_NNZ = 668
+JACOBIAN_WORK_SIZE = 321
 
 # Raw addresses (c_void_p) rather than POINTER(c_double): ndarray.ctypes.data_as
 # costs microseconds per argument, more than the C rhs of a small solver.
@@ -303,6 +306,57 @@ class Solver:
                                  lyapunov=True, avoidance=True)
         out["outside"] = outside
         return out
+
+    # ------------------------------------------------------------ Jacobian
+    def jacobian_sparsity(self):
+        """(colind, row) of d xdot / dx in compressed column storage, as the library reports it
+        (mm_N4_n3_q7_z7_jacobian_sparsity(): {nrow, ncol, colind[ncol + 1], row[nnz]})."""
+        try:
+            return self._jacobian_pattern
+        except AttributeError:
+            function = self._lib.mm_N4_n3_q7_z7_jacobian_sparsity
+            function.restype = ctypes.POINTER(ctypes.c_long)
+            function.argtypes = []
+            pattern = np.array(function()[:3 + STATE_SIZE + JACOBIAN_NNZ], dtype=np.int64)
+            if tuple(pattern[:2]) != (STATE_SIZE, STATE_SIZE) or pattern[2 + STATE_SIZE] != JACOBIAN_NNZ:
+                raise SolverError(f"{self.library_path} reports a Jacobian pattern of another size "
+                                  f"than this wrapper's: rebuild it with {_REBUILD}")
+            colind = np.array(pattern[2:3 + STATE_SIZE], dtype=np.intp)
+            row = np.array(pattern[3 + STATE_SIZE:], dtype=np.intp)
+            self._jacobian_pattern = colind, row
+            return self._jacobian_pattern
+
+    def jacobian_nonzeros(self, x, p):
+        """The JACOBIAN_NNZ values of d xdot / dx at x, in jacobian_sparsity()'s order
+        (shape (JACOBIAN_NNZ,), or (K, JACOBIAN_NNZ) for a batch)."""
+        return self._jacobian_run(x, p)[0]
+
+    def jacobian(self, x, p):
+        """d xdot / dx at x as a dense (STATE_SIZE, STATE_SIZE) array (a batch: (K, STATE_SIZE,
+        STATE_SIZE)); its structural zeros are exact zeros."""
+        values, batched = self._jacobian_run(x, p)
+        rows = values if batched else values[None, :]
+        colind, row = self.jacobian_sparsity()
+        dense = np.zeros((rows.shape[0], STATE_SIZE, STATE_SIZE))
+        dense[:, row, np.repeat(np.arange(STATE_SIZE), np.diff(colind))] = rows
+        return dense if batched else dense[0]
+
+    def _jacobian_run(self, x, p):
+        x, batched = self._vector(x, STATE_SIZE, "state x")
+        p = self._params(p)
+        states = x if batched else x[None, :]
+        try:
+            function, work = self._scratch.jacobian
+        except AttributeError:
+            function = self._lib.mm_N4_n3_q7_z7_jacobian
+            function.restype = ctypes.c_int
+            function.argtypes = [_ADDRESS] * 4
+            work = np.zeros(JACOBIAN_WORK_SIZE)
+            self._scratch.jacobian = function, work
+        values = np.empty((states.shape[0], JACOBIAN_NNZ))
+        for s in range(states.shape[0]):
+            function(_ptr(states[s]), _ptr(p), _ptr(values[s]), _ptr(work))
+        return (values if batched else values[0]), batched
 
     def function_pointer(self, name):
         """Address of an exported C function, named without the prefix ("rhs" for mm_N4_n3_q7_z7_rhs),
