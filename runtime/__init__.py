@@ -9,6 +9,7 @@ import, including those inside functions):
     solvers    the one place that gets a compiled solver (cache, thread and file lock)
     result     a run's data, its account, files, the solution interpolant
     run        one scenario run: integrator bindings, stretches, detours
+    analysis   the closed loop at a state: each robot's linearisation (mmgen analyze)
     plots      figures from results (never calling the run)
     campaign   many runs, here or on a Dask cluster, into one Parquet table
     tuning     weights that bring every robot home

@@ -26,13 +26,14 @@ LAYERS = [
     ("solvers", r"mmgen\.runtime\.solvers"),
     ("result", r"mmgen\.runtime\.result(\.[\w.]+)?"),
     ("run", r"mmgen\.runtime\.run(\.[\w.]+)?"),
+    ("analysis", r"mmgen\.runtime\.analysis(\.[\w.]+)?"),
     ("plots", r"mmgen\.runtime\.plots(\.[\w.]+)?"),
     ("campaign", r"mmgen\.runtime\.campaign(\.[\w.]+)?"),
     ("tuning", r"mmgen\.runtime\.tuning(\.[\w.]+)?"),
     ("commands", r"mmgen\.runtime\.commands(\.[\w.]+)?"),
 ]
 # Inside the scenario package the modules read in this order, too.
-SCENARIO_ORDER = ["data", "checks", "toml_format", "paper", "random", "params_file"]
+SCENARIO_ORDER = ["data", "checks", "toml_format", "paper", "defaults", "random", "params_file"]
 COMMAND_LAYERS = {"code generation commands", "commands"}
 
 

@@ -31,6 +31,8 @@ SUBCOMMANDS = {
     "simulate": ("mmgen.runtime.commands.simulate", "run a scenario (default: the paper's) and report, save, plot"),
     "scenario": ("mmgen.runtime.commands.scenario",
                  "write the paper's scenario or a random feasible one to a TOML file"),
+    "analyze": ("mmgen.runtime.commands.analyze",
+                "eigenvalues of each robot's linearisation at the end of a run or a given state"),
     "export-params": ("mmgen.runtime.commands.export_params",
                       "write a scenario's parameter vector and initial state for C programs"),
     "campaign": ("mmgen.runtime.commands.campaign",
