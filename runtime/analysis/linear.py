@@ -17,21 +17,24 @@ eigenvalues lambda = -rate + i omega.  What it tells at a target:
   angles th_0..th_n at a fixed end-effector cost nothing: n + 1 zero
   eigenvalues, nothing restoring the arm or the speed limits.
 
-The tolerance is relative (:data:`ZERO_TOLERANCE` times the block's largest
-entry): an exact zero of a non-normal matrix comes out of the eigensolver
-as about sqrt(round-off) times its norm, and a rate 1e-7 of the fastest is
-no decay on any time scale a run has.
+The tolerance is relative: :data:`ZERO_TOLERANCE` times the largest entry of
+the block balanced as the eigensolver balances it (LAPACK's gebal: a
+diagonal similarity, same eigenvalues), the scale its round-off is relative
+to.  Near an active barrier the raw entries span 16 orders of magnitude
+(1/S^2 of a joint value S ~ 1e-8) and balancing brings them to 8; the
+structural zeros at a target come out as exact zeros either way.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 
-ZERO_TOLERANCE = 1e-10
+ZERO_TOLERANCE = 1e-12
 MIX_SHARE = 0.05            # coordinates below this share of a mode are not named
 
 
@@ -143,7 +146,7 @@ def robot_spectrum(jacobian, xdot, shape: Shape, robot: int, floor: float) -> Ro
     rows = np.array(jacobian[own], float)
     rows[:, own] = 0.0
     names = coordinate_names(shape)
-    scale = float(np.max(np.abs(block)))
+    scale = float(np.max(np.abs(scipy.linalg.matrix_balance(block, permute=False)[0]))) if block.any() else 0.0
     tolerance = ZERO_TOLERANCE * max(scale, np.finfo(float).tiny)
     values, vectors = np.linalg.eig(block)
     order = np.argsort(-values.real, kind="stable")
