@@ -241,4 +241,10 @@ def _model_problems(spec: CampaignSpec) -> list[str]:
             problems += [f"{label}: {line}" for line in lines]
             continue
         problems += [f"{label}: {line}" for line in validate(scenario)]
+        varied = any(a.key == "detours" for a in spec.axes)
+        if spec.method != "c" and scenario.settings.detours and not varied:
+            # a random base takes the detours of new scenarios: say so now, not in every row
+            problems.append(f"{label}: [run] method = {spec.method!r} takes no detours, but the runs have "
+                            f"detours = {scenario.settings.detours} (from the base; a random base has the "
+                            f"default of new scenarios): set [run] detours = 0 or method = \"c\"")
     return problems

@@ -102,6 +102,12 @@ def _override(scenario, args):
     changes = {k: v for k, v in (("end_time", args.end_time), ("rtol", args.rtol), ("atol", args.atol),
                                  ("output_interval", args.output_interval), ("detours", args.detours))
                if v is not None}
+    if args.method == "scipy" and args.detours is None and scenario.settings.detours:
+        # the file's detours (new scenarios have them by default) against the method asked for on the
+        # command line: the command line wins, and says so; --detours K with scipy is still refused
+        print(f"note: --method scipy takes no detours: running without the scenario's [run] detours = "
+              f"{scenario.settings.detours} (they are the C integrator's)", file=sys.stderr)
+        changes["detours"] = 0
     return scenario.with_settings(**changes) if changes else scenario
 
 

@@ -1,6 +1,8 @@
 """Random feasible scenarios of any shape, built with the paper scenario's rules.
 
-``mmgen scenario --random`` and the tests use them; campaigns draw many.
+``mmgen scenario --random`` and the tests use them; campaigns draw many.  They get
+the limit floor and detours of new scenarios (:mod:`.defaults`, chosen by
+measurement); ``defaults=PAPER_L`` builds the same layout with the paper's L.
 """
 from __future__ import annotations
 
@@ -15,9 +17,11 @@ from mmgen.shape import Shape
 from mmgen.runtime.scenario.checks import validate
 from mmgen.runtime.scenario.data import Scenario, ScenarioError
 from mmgen.runtime.scenario.paper import GEOMETRY, LIMITS, SETTINGS, assemble
+from mmgen.runtime.scenario.defaults import NEW_SCENARIO_DEFAULTS, ScenarioDefaults
 
 
-def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100) -> Scenario:
+def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100,
+                    defaults: ScenarioDefaults = NEW_SCENARIO_DEFAULTS) -> Scenario:
     """A random feasible scenario of any shape, built with the paper scenario's rules.
 
     The workspace is a grid of square cells, 2N + q + z of them, each wide
@@ -26,7 +30,8 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100) -> Scenari
     at rest with random headings and bent arms; the draw is repeated until
     :func:`validate` accepts it.  Feasible means valid (inside the domain of
     L, targets reachable): convergence is likely with these weights but is
-    not guaranteed for every seed.
+    not guaranteed for every seed.  ``defaults``: the limit floor and the
+    detours setting (the layout does not depend on them).
     """
     rng = np.random.default_rng(seed)
     n = shape.n
@@ -67,7 +72,8 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100) -> Scenari
                             ellipses=ellipses, rods=rods,
                             gamma=rng.uniform(low, 1.0, (shape.N, shape.bodies, shape.q)),
                             sigma=rng.uniform(low, 1.0, (shape.N, shape.bodies, shape.z)),
-                            settings=SETTINGS)
+                            limit_floor=defaults.limit_floor,
+                            settings=SETTINGS.replace(detours=defaults.detours))
         last = validate(scenario)
         if not last:
             return scenario

@@ -13,6 +13,7 @@ from mmgen.runtime.campaign import (CampaignError, Store, campaign_from_toml, ma
                                     untimed)
 from mmgen.runtime.campaign.report import wilson
 from mmgen.runtime.result import load_result
+from mmgen.runtime.scenario import NEW_SCENARIO_DEFAULTS, PAPER_L
 from mmgen.runtime.scenario.random import random_scenario
 from mmgen.shape import Shape
 
@@ -231,7 +232,8 @@ def test_resume_runs_only_the_missing_and_never_duplicates(tmp_path, solver_dir)
 
 def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path, solver_dir):
     good = make_runs([random_scenario(SMALL, 0), random_scenario(SMALL, 1)], settings={"end_time": 5.0})
-    broken = make_runs([random_scenario(SMALL, 2)], method="nonsense", ids=["broken"])
+    # the paper's L: no detours, so that the method is what breaks (scipy methods take no detours)
+    broken = make_runs([random_scenario(SMALL, 2, defaults=PAPER_L)], method="nonsense", ids=["broken"])
     store = run_campaign([good[0], broken[0], good[1]], Store(tmp_path / "s"), solver_output=solver_dir)
     rows = {r["run_id"]: r for r in store.rows()}
     assert set(rows) == {"000000", "000001", "broken"}
@@ -253,7 +255,7 @@ def test_overrides_reach_the_run_array_ones_too(tmp_path, solver_dir):
                           2.0 * field_values(scenario, "delta"))
     row = run_campaign(runs, Store(tmp_path / "s"), solver_output=solver_dir).rows()[0]
     assert row["limit_floor"] == 0.5 and row["scale.delta"] == 2.0 and "gamma" not in row
-    assert base.limit_floor == 0.0
+    assert base.limit_floor == NEW_SCENARIO_DEFAULTS.limit_floor       # the base is left as it was
 
 
 def test_row_is_the_whole_run(tmp_path, solver_dir):

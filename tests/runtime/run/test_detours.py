@@ -1,7 +1,8 @@
 """Detours ([run] detours, mmgen.runtime.run.detours): a robot at rest against a rod goes round it.
 
-The stalling layout is the random (1, 1, 1, 2) layout of test_tuning: with its
-own weights the robot rests against rod 1, 4.6 from its target (asserted in the
+The stalling layout is the random (1, 1, 1, 2) layout of test_tuning, built with
+the paper's L (defaults=PAPER_L: no floor, no detours unless a test sets them):
+with its own weights the robot rests against rod 1, 4.6 from its target (asserted in the
 fixture, so these tests cannot pass on a run that never stalled).  The
 waypoint, the rest rule and the switch times are checked against the step rows
 and the layout's numbers, computed here from the rule in the module docstring.
@@ -23,7 +24,7 @@ from mmgen.runtime.run.restarts import EarlierStretches
 from mmgen.runtime.campaign import Store, campaign_from_toml, run_campaign
 from mmgen.runtime.run.detours import DETOUR_REST, REST_SPEED, WAYPOINT_REACHED, DetourPlanner
 from mmgen.runtime.run.integration import SimulationError
-from mmgen.runtime.scenario import RunSettings, ScenarioError
+from mmgen.runtime.scenario import PAPER_L, RunSettings, ScenarioError
 from mmgen.runtime.run.simulate import simulate
 from mmgen.runtime.solvers import load_solver
 from mmgen.runtime.scenario.toml_format import scenario_from_toml, scenario_to_toml
@@ -35,7 +36,7 @@ SHAPE, SEED = Shape(1, 1, 1, 2), 2
 
 @pytest.fixture(scope="module")
 def runs(solver_dir):
-    scenario = random_scenario(SHAPE, SEED)
+    scenario = random_scenario(SHAPE, SEED, defaults=PAPER_L)
     without = simulate(scenario, solver_output=solver_dir)
     assert without.status == "stalled" and "against rod 1" in without.message, without.message
     with_detours = simulate(scenario.with_settings(detours=1), solver_output=solver_dir)
@@ -151,7 +152,7 @@ def test_detours_zero_is_the_paper_closed_loop(runs, solver_dir):
 
 
 def test_a_detour_is_refused_when_no_waypoint_fits_and_not_asked_again(solver_dir):
-    scenario = random_scenario(SHAPE, SEED).with_settings(detours=3)
+    scenario = random_scenario(SHAPE, SEED, defaults=PAPER_L).with_settings(detours=3)
     solver = load_solver(SHAPE, solver_dir)
     planner = DetourPlanner(SHAPE, scenario, solver, 3)
     planner.rods[:] = [[-50.0, -50.0, -49.0, -49.0]] * len(planner.rods)   # waypoints beyond the rods: outside
@@ -169,7 +170,7 @@ def test_a_detour_is_refused_when_no_waypoint_fits_and_not_asked_again(solver_di
 
 
 def test_at_most_k_detours_per_robot(solver_dir):
-    scenario = random_scenario(SHAPE, SEED)
+    scenario = random_scenario(SHAPE, SEED, defaults=PAPER_L)
     solver = load_solver(SHAPE, solver_dir)
     planner = DetourPlanner(SHAPE, scenario, solver, 1)
     x = np.array(scenario.initial_state, float)
@@ -215,7 +216,7 @@ def test_detours_setting_is_checked_and_read(tmp_path):
         with pytest.raises(ScenarioError) as caught:
             RunSettings(detours=bad)
         assert str(caught.value) == f"settings detours: expected an integer >= 0, got {kind}"
-    scenario = random_scenario(SHAPE, SEED).with_settings(detours=2)
+    scenario = random_scenario(SHAPE, SEED, defaults=PAPER_L).with_settings(detours=2)
     text = scenario_to_toml(scenario)
     assert "detours = 2" in text
     assert scenario_from_toml(text).settings.detours == 2
@@ -224,7 +225,7 @@ def test_detours_setting_is_checked_and_read(tmp_path):
 
 
 def test_the_scipy_path_refuses_detours_in_words(solver_dir):
-    scenario = random_scenario(SHAPE, SEED).with_settings(detours=1)
+    scenario = random_scenario(SHAPE, SEED, defaults=PAPER_L).with_settings(detours=1)
     with pytest.raises(SimulationError, match=r"\[run\] detours = 1: detours are taken by the C integrator only"):
         simulate(scenario, "scipy", solver_output=solver_dir)
 
@@ -251,7 +252,7 @@ def test_the_command_line_takes_detours_as_a_user_runs_it(tmp_path, solver_dir):
     from support import run_mmgen
 
     path = tmp_path / "stalls.toml"
-    path.write_text(scenario_to_toml(random_scenario(SHAPE, SEED)))
+    path.write_text(scenario_to_toml(random_scenario(SHAPE, SEED, defaults=PAPER_L)))
     stalled = run_mmgen("simulate", path, "--solver-dir", solver_dir, cwd=tmp_path)
     assert stalled.returncode == 1 and "status: stalled" in stalled.stdout, stalled.stdout + stalled.stderr
     home = run_mmgen("simulate", path, "--detours", "1", "--solver-dir", solver_dir, cwd=tmp_path)
@@ -340,7 +341,7 @@ def test_an_integer_setting_beyond_64_bits_is_refused_in_one_line(tmp_path):
         with pytest.raises(ScenarioError, match=rf"settings {name}: expected an integer >= \d and < 2\*\*63"):
             RunSettings(**{name: huge})
         assert getattr(RunSettings(**{name: huge - 1}), name) == huge - 1
-    text = scenario_to_toml(random_scenario(SHAPE, SEED)).replace("detours = 0", f"detours = {10 ** 20}")
+    text = scenario_to_toml(random_scenario(SHAPE, SEED, defaults=PAPER_L)).replace("detours = 0", f"detours = {10 ** 20}")
     with pytest.raises(ScenarioError, match=r"\[run\] detours: expected an integer >= 0 and < 2\*\*63"):
         scenario_from_toml(text)
     for where in (f"[vary]\ndetours = [1, {10 ** 20}]\n", f"[vary]\nmax_steps = [{10 ** 20}]\n",
@@ -415,7 +416,7 @@ def test_pushing_hardest_is_the_largest_weight_over_value():
     from mmgen.layout import avoidance_layout
     from mmgen.runtime.result.terms import pushing_hardest
 
-    scenario = random_scenario(SHAPE, SEED)
+    scenario = random_scenario(SHAPE, SEED, defaults=PAPER_L)
     p = np.array(scenario.parameters, float)
     rods = avoidance_layout(SHAPE)["rod"]
     sigma = parameter_layout(SHAPE)["sigma"]
@@ -436,7 +437,7 @@ def test_pushing_hardest_is_the_largest_weight_over_value():
 @pytest.mark.parametrize("component", range(SHAPE.n + 2))
 def test_a_robot_rests_only_with_every_speed_below_its_limit_share(component, solver_dir):
     # l_0 = 1.6, not 1, so that rho_min = l_0 / tan(phi_max) is told from l_0 tan(phi_max)
-    scenario = random_scenario(SHAPE, SEED).with_parameters(link_length=[1.6, 0.5])
+    scenario = random_scenario(SHAPE, SEED, defaults=PAPER_L).with_parameters(link_length=[1.6, 0.5])
     limits = _rest_limits(scenario)
     for factor, rests in ((0.99, True), (1.01, False)):
         planner = _planner(scenario, solver_dir)
@@ -449,7 +450,7 @@ def test_a_robot_rests_only_with_every_speed_below_its_limit_share(component, so
 
 
 def test_a_slow_robot_still_closing_in_gets_no_detour(solver_dir):
-    scenario = random_scenario(SHAPE, SEED)
+    scenario = random_scenario(SHAPE, SEED, defaults=PAPER_L)
     target = field_values(scenario, "target")
     radius = float(scenario.target_radius[0])
     planner = _planner(scenario, solver_dir)
@@ -478,7 +479,7 @@ def test_a_slow_robot_still_closing_in_gets_no_detour(solver_dir):
 
 
 def test_nothing_pushing_gets_no_detour_in_words(solver_dir):
-    scenario = random_scenario(SHAPE, SEED)
+    scenario = random_scenario(SHAPE, SEED, defaults=PAPER_L)
     layout = parameter_layout(SHAPE)
     p = np.array(scenario.parameters, float)
     for name in ("alpha", "gamma", "sigma", "phi"):
@@ -493,7 +494,7 @@ def test_nothing_pushing_gets_no_detour_in_words(solver_dir):
 
 
 def test_the_admissible_waypoint_on_the_shorter_way_is_taken(solver_dir):
-    planner = _planner(random_scenario(SHAPE, SEED), solver_dir)
+    planner = _planner(random_scenario(SHAPE, SEED, defaults=PAPER_L), solver_dir)
     planner.rods[:] = [-50.0, -50.0, -49.0, -49.0]    # nothing near the points below
     planner.ellipses[:, :2], planner.ellipses[:, 2:4] = -100.0, 0.1
     near, far = np.array([6.0, 5.0]), np.array([9.0, 5.0])
@@ -526,7 +527,7 @@ def test_a_robot_at_rest_before_an_ellipse_gets_a_waypoint_beside_it(solver_dir)
 
 
 def test_ellipse_waypoints_lie_across_the_way_to_the_target(solver_dir):
-    planner = _planner(random_scenario(SHAPE, SEED), solver_dir)
+    planner = _planner(random_scenario(SHAPE, SEED, defaults=PAPER_L), solver_dir)
     o1, o2, A, B, _ = planner.ellipses[0]
     centre = np.array([o1, o2])
     for towards in (np.array([3.0, 4.0]), np.array([-0.6, 0.8]), np.array([1.0, 0.0])):

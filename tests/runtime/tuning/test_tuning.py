@@ -22,6 +22,7 @@ from support import complete_lines, start, wait_until
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 from mmgen.runtime.scenario.random import random_scenario
+from mmgen.runtime.scenario import PAPER_L
 from mmgen.runtime.scenario.toml_format import load_scenario, scenario_to_toml
 from mmgen.runtime.run.simulate import simulate
 from mmgen.runtime.tuning import (Journal, JournalError, ScenarioProblem, TuningError, apply_settings, parse_space,
@@ -34,7 +35,7 @@ STALL_SHAPE, STALL_SEED = Shape(1, 1, 1, 2), 2
 
 @pytest.fixture(scope="module")
 def stalling(solver_dir):
-    scenario = random_scenario(STALL_SHAPE, STALL_SEED)
+    scenario = random_scenario(STALL_SHAPE, STALL_SEED, defaults=PAPER_L)
     result = simulate(scenario, solver_output=solver_dir)
     assert result.status == "stalled", result.message
     return scenario
@@ -392,6 +393,7 @@ random = { robots = 1, links = 1, ellipses = 1, rods = 2 }
 seed = [2, 48, 0, 1, 3, 5]
 [run]
 end_time = 100.0
+detours = 0             # seeds 2 and 48 stall without detours: what the search has to change
 """
 
 
