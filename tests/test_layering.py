@@ -33,7 +33,7 @@ LAYERS = [
     ("commands", r"mmgen\.runtime\.commands(\.[\w.]+)?"),
 ]
 # Inside the scenario package the modules read in this order, too.
-SCENARIO_ORDER = ["data", "checks", "toml_format", "paper", "defaults", "random", "params_file"]
+SCENARIO_ORDER = ["data", "checks", "toml_format", "defaults", "paper", "random", "params_file"]
 COMMAND_LAYERS = {"code generation commands", "commands"}
 
 

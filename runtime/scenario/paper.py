@@ -54,6 +54,7 @@ from mmgen.shape import Shape
 
 from mmgen.runtime.scenario.checks import validate
 from mmgen.runtime.scenario.data import RunSettings, Scenario, ScenarioError
+from mmgen.runtime.scenario.defaults import NEW_SCENARIO_DEFAULTS
 
 PAPER_SHAPE = Shape(4, 3, 7, 7)
 # Of the obstacle seeds 0..59, 50 give runs that arrive (the others leave a robot in a
@@ -187,7 +188,7 @@ def assemble(shape: Shape, *, name: str, description: str, size, geometry: dict,
 
 # ------------------------------------------------------------ the paper's scenario
 
-PAPER_DESCRIPTION = """\
+PAPER_DESCRIPTION = f"""\
 Reconstruction of Section V of Singh, Sharma, Vanualailai and Prasad,
 'Autonomous Control of Multiple Mobile Manipulators': four 3-link mobile
 manipulators among 7 ellipses and 7 rods with seeded random positions and
@@ -196,7 +197,9 @@ III are lost; every other value is chosen here (see mmgen.runtime.scenario.paper
 the README): the robots cross the workspace corner to corner, heavy
 speed-barrier weights beta and overdamping delta keep the F-weighted
 obstacle terms from stalling them, and L is the paper's exact form
-(limit_floor = 0)."""
+(limit_floor = 0) with the paper's closed loop (no detours), unlike the
+defaults of new scenarios (limit_floor {NEW_SCENARIO_DEFAULTS.limit_floor:g}, \
+detours {NEW_SCENARIO_DEFAULTS.detours}: docs/analysis.md)."""
 
 
 def paper_corners(size=WORKSPACE, corner: float = CORNER):

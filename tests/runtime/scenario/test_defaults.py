@@ -42,7 +42,7 @@ def test_random_builder_gets_the_defaults_and_the_paper_l_is_one_setting_away(sh
 def test_the_paper_scenario_keeps_the_paper_l():
     scenario = paper_scenario()
     assert floor_and_detours(scenario) == (0.0, 0)
-    assert "limit_floor = 0" in scenario.description
+    assert "limit_floor = 0) with the paper's closed loop (no detours)" in " ".join(scenario.description.split())
 
 
 def test_scenario_command_writes_the_defaults(tmp_path):
