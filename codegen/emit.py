@@ -18,6 +18,7 @@ from . import __version__
 from . import integrator_interface
 from .backends import get_backend
 from .kernels import kernel_specs
+from .lanes import LANES, batch_work_size, lane_kernels
 from .layout import avoidance_layout, parameter_layout, robot_state_layout, terms_layout
 from .shape import Shape
 
@@ -102,10 +103,13 @@ def kernel_calls(shape: Shape) -> dict:
 
 
 def solver_work_size(shape: Shape, controller: str) -> int:
-    """Doubles of scratch one call of the solver uses (the layout in solver.c.j2)."""
+    """Doubles of scratch a call of the solver uses: the larger of one state's
+    (the layout in solver.c.j2) and a batch's (solver_batch.c.j2), so one
+    work array serves every function."""
     B = shape.bodies
-    return (B + 2 * shape.q * (1 + B) + 4 * shape.z + shape.N * (4 * B + 2)
-            + (2 * shape.N * B if controller == "printed" else 0))
+    single = (B + 2 * shape.q * (1 + B) + 4 * shape.z + shape.N * (4 * B + 2)
+              + (2 * shape.N * B if controller == "printed" else 0))
+    return max(single, batch_work_size(shape, controller, terms_layout(shape).size))
 
 
 def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
@@ -169,6 +173,8 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "avoidance_rows": _rows(avoidance),
         "robot_state_rows": _rows(robot_state_layout(shape)),
         "kernels": kernels,
+        "lane_kernels": lane_kernels(kernels),
+        "lanes": LANES,
         "interface": integrator_interface,
         "total_operations": total_operations,
         "work_size": work_size,

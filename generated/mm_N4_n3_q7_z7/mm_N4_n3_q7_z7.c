@@ -17,6 +17,9 @@
 
 #include <math.h>
 
+/* States the batch evaluates side by side (see mm_N4_n3_q7_z7_rhs_batch). */
+#define LANES MM_N4_N3_Q7_Z7_LANES
+
 /* radii: protective radii r_0..r_n of the bodies.
  * 13 operations after CSE. */
 static void k_radii(const double *restrict link_length, const double *restrict platform_width, const double *restrict clearance, double *restrict radius)
@@ -845,6 +848,29 @@ static void copy_values(double *restrict dst, const double *restrict src, int si
     }
 }
 
+/* The tables that depend on p only, at the start of work:
+ * radius[B] | frame[Q][2] | scale[Q][B][2] | rod_frame[Z][4]. */
+static void obstacle_tables(const double *restrict p, double *restrict work)
+{
+    enum { B = 4, Q = 7, Z = 7 };
+    double *restrict radius = work;
+    double *restrict frame = radius + B;
+    double *restrict scale = frame + 2 * Q;
+    int m;
+    double *restrict rod_frame = radius + B + 2 * Q + 2 * Q * B;
+    int k;
+    k_radii(p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH, p + MM_N4_N3_Q7_Z7_P_CLEARANCE, radius);
+    for (k = 0; k < Q; ++k) {
+        k_ellipse_frame(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k);
+        for (m = 0; m < B; ++m) {
+            k_ellipse_scale(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, radius + m, scale + 2 * (B * k + m));
+        }
+    }
+    for (k = 0; k < Z; ++k) {
+        k_rod_frame(p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k);
+    }
+}
+
 int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
     double *restrict xdot, double *restrict gradient, double *restrict controls,
     double *restrict terms, double *restrict lyapunov, double *restrict avoidance,
@@ -876,16 +902,7 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
     int k;
     int j, u, pair = 0;
 
-    k_radii(p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH, p + MM_N4_N3_Q7_Z7_P_CLEARANCE, radius);
-    for (k = 0; k < Q; ++k) {
-        k_ellipse_frame(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k);
-        for (m = 0; m < B; ++m) {
-            k_ellipse_scale(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, radius + m, scale + 2 * (B * k + m));
-        }
-    }
-    for (k = 0; k < Z; ++k) {
-        k_rod_frame(p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k);
-    }
+    obstacle_tables(p, work);
     for (i = 0; i < N; ++i) {
         k_robot_kinematics(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
                            centre + 2 * B * i, attraction + i);
@@ -1006,12 +1023,919 @@ int mm_N4_n3_q7_z7_rhs(const double *restrict x, const double *restrict p,
     return mm_N4_n3_q7_z7_evaluate(x, p, xdot, NULL, NULL, NULL, NULL, NULL, work);
 }
 
+/* robot_kinematics at LANES states: lane inputs state and every output
+ * as [element][lane]; the other inputs are shared. */
+static void kl_robot_kinematics(const double *restrict state, const double *restrict link_length, const double *restrict target, double *restrict centres, double *restrict attraction)
+{
+    int l;
+    for (l = 0; l < LANES; ++l) {
+        double w0, w1, w2, w3, w4, w5, w6, w7;
+        double w8, w9, w10, w11, w12, w13, w14, w15;
+        double w16;
+        w0 = state[l];
+        w1 = 0.5;
+        w2 = link_length[0];
+        w2 = w1 * w2;
+        w3 = state[8 + l];
+        w4 = cos(w3);
+        w4 = w2 * w4;
+        w4 = w0 - w4;
+        w5 = link_length[1];
+        w6 = state[12 + l];
+        w6 = w3 + w6;
+        w7 = cos(w6);
+        w8 = w5 * w7;
+        w4 = w4 - w8;
+        w8 = link_length[2];
+        w9 = state[16 + l];
+        w9 = w6 + w9;
+        w10 = cos(w9);
+        w11 = w8 * w10;
+        w4 = w4 - w11;
+        w12 = link_length[3];
+        w13 = state[20 + l];
+        w13 = w9 + w13;
+        w14 = cos(w13);
+        w15 = w12 * w14;
+        w4 = w4 - w15;
+        centres[l] = w4;
+        w4 = state[4 + l];
+        w3 = sin(w3);
+        w2 = w2 * w3;
+        w2 = w4 - w2;
+        w6 = sin(w6);
+        w3 = w5 * w6;
+        w2 = w2 - w3;
+        w9 = sin(w9);
+        w3 = w8 * w9;
+        w2 = w2 - w3;
+        w13 = sin(w13);
+        w16 = w12 * w13;
+        w2 = w2 - w16;
+        centres[4 + l] = w2;
+        w5 = w1 * w5;
+        w7 = w5 * w7;
+        w7 = w0 - w7;
+        w7 = w7 - w11;
+        w7 = w7 - w15;
+        centres[8 + l] = w7;
+        w5 = w5 * w6;
+        w5 = w4 - w5;
+        w5 = w5 - w3;
+        w5 = w5 - w16;
+        centres[12 + l] = w5;
+        w8 = w1 * w8;
+        w10 = w8 * w10;
+        w10 = w0 - w10;
+        w10 = w10 - w15;
+        centres[16 + l] = w10;
+        w8 = w8 * w9;
+        w8 = w4 - w8;
+        w8 = w8 - w16;
+        centres[20 + l] = w8;
+        w12 = w1 * w12;
+        w14 = w12 * w14;
+        w14 = w0 - w14;
+        centres[24 + l] = w14;
+        w12 = w12 * w13;
+        w12 = w4 - w12;
+        centres[28 + l] = w12;
+        w12 = target[0];
+        w0 = w0 - w12;
+        w0 = w0 * w0;
+        w12 = target[1];
+        w4 = w4 - w12;
+        w4 = w4 * w4;
+        w0 = w0 + w4;
+        w1 = w1 * w0;
+        attraction[l] = w1;
+    }
+}
+
+/* body_wall at LANES states: lane inputs centre, weight and every output
+ * as [element][lane]; the other inputs are shared. */
+static void kl_body_wall(const double *restrict centre, const double *restrict radius, const double *restrict eta, const double *restrict alpha, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
+{
+    int l;
+    for (l = 0; l < LANES; ++l) {
+        double w0, w1, w2, w3, w4, w5, w6, w7;
+        double w8, w9, w10, r0, r1, r2, r3;
+        w0 = alpha[0];
+        w1 = centre[l];
+        w2 = radius[0];
+        w3 = w1 - w2;
+        r0 = 1.0 / w3;
+        w0 = w0 * r0;
+        w4 = alpha[1];
+        w5 = centre[4 + l];
+        w6 = w5 - w2;
+        r1 = 1.0 / w6;
+        w4 = w4 * r1;
+        w7 = w0 + w4;
+        w8 = alpha[2];
+        w9 = eta[0];
+        w1 = w2 + w1;
+        w9 = w9 - w1;
+        r2 = 1.0 / w9;
+        w8 = w8 * r2;
+        w7 = w7 + w8;
+        w1 = alpha[3];
+        w10 = eta[1];
+        w2 = w2 + w5;
+        w10 = w10 - w2;
+        r3 = 1.0 / w10;
+        w1 = w1 * r3;
+        w7 = w7 + w1;
+        value[l] = w7;
+        w8 = w8 * r2;
+        w7 = weight[l];
+        w8 = w8 * w7;
+        w0 = w0 * r0;
+        w0 = w0 * w7;
+        w8 = w8 - w0;
+        adjoint[l] = w8;
+        w1 = w1 * r3;
+        w1 = w1 * w7;
+        w4 = w4 * r1;
+        w4 = w4 * w7;
+        w1 = w1 - w4;
+        adjoint[4 + l] = w1;
+        avoidance[l] = w3;
+        avoidance[4 + l] = w6;
+        avoidance[8 + l] = w9;
+        avoidance[12 + l] = w10;
+    }
+}
+
+/* body_ellipse at LANES states: lane inputs centre, weight and every output
+ * as [element][lane]; the other inputs are shared. */
+static void kl_body_ellipse(const double *restrict centre, const double *restrict ellipse, const double *restrict frame, const double *restrict scale, const double *restrict gamma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
+{
+    int l;
+    for (l = 0; l < LANES; ++l) {
+        double w0, w1, w2, w3, w4, w5, w6, w7;
+        double w8, w9, r0;
+        w0 = gamma[0];
+        w1 = 0.5;
+        w2 = centre[l];
+        w3 = ellipse[0];
+        w2 = w2 - w3;
+        w3 = frame[0];
+        w4 = w2 * w3;
+        w5 = centre[4 + l];
+        w6 = ellipse[1];
+        w5 = w5 - w6;
+        w6 = frame[1];
+        w7 = w5 * w6;
+        w4 = w4 + w7;
+        w7 = w4 * w4;
+        w8 = scale[0];
+        w7 = w7 * w8;
+        w5 = w5 * w3;
+        w2 = w2 * w6;
+        w5 = w5 - w2;
+        w2 = w5 * w5;
+        w9 = scale[1];
+        w2 = w2 * w9;
+        w7 = w7 + w2;
+        w2 = 1.0;
+        w7 = w7 - w2;
+        w7 = w1 * w7;
+        r0 = 1.0 / w7;
+        w0 = w0 * r0;
+        value[l] = w0;
+        w5 = 2.0 * w5;
+        w0 = w0 * r0;
+        w2 = weight[l];
+        w0 = w0 * w2;
+        w1 = w1 * w0;
+        w9 = w9 * w1;
+        w5 = w5 * w9;
+        w9 = w6 * w5;
+        w4 = 2.0 * w4;
+        w8 = w8 * w1;
+        w4 = w4 * w8;
+        w8 = w3 * w4;
+        w9 = w9 - w8;
+        adjoint[l] = w9;
+        w3 = w3 * w5;
+        w6 = w6 * w4;
+        w3 = w3 + w6;
+        w3 = -w3;
+        adjoint[4 + l] = w3;
+        avoidance[l] = w7;
+    }
+}
+
+/* body_rod at LANES states: lane inputs centre, weight and every output
+ * as [element][lane]; the other inputs are shared. */
+static void kl_body_rod(const double *restrict centre, const double *restrict radius, const double *restrict rod, const double *restrict frame, const double *restrict sigma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
+{
+    int l;
+    for (l = 0; l < LANES; ++l) {
+        double w0, w1, w2, w3, w4, w5, w6, w7;
+        double w8, w9, r0;
+        w0 = sigma[0];
+        w1 = 0.5;
+        w2 = centre[l];
+        w3 = rod[0];
+        w4 = w2 - w3;
+        w5 = frame[2];
+        w4 = w4 * w5;
+        w5 = centre[4 + l];
+        w6 = rod[1];
+        w7 = w5 - w6;
+        w8 = frame[3];
+        w7 = w7 * w8;
+        w4 = w4 + w7;
+        w7 = 0.0;
+        w7 = (double)(w4 < w7);
+        w7 = (double)(!w7);
+        w8 = 1.0;
+        w9 = (double)(w8 < w4);
+        w8 = (w9 ? w8 : 0.0);
+        w9 = (double)(!w9);
+        w9 = (w9 ? w4 : 0.0);
+        w8 = w8 + w9;
+        w9 = frame[0];
+        w9 = w8 * w9;
+        w9 = (w7 ? w9 : 0.0);
+        w3 = w3 + w9;
+        w2 = w2 - w3;
+        w3 = w2 * w2;
+        w9 = frame[1];
+        w8 = w8 * w9;
+        w7 = (w7 ? w8 : 0.0);
+        w6 = w6 + w7;
+        w5 = w5 - w6;
+        w6 = w5 * w5;
+        w3 = w3 + w6;
+        w6 = radius[0];
+        w6 = w6 * w6;
+        w3 = w3 - w6;
+        w3 = w1 * w3;
+        r0 = 1.0 / w3;
+        w0 = w0 * r0;
+        value[l] = w0;
+        w2 = 2.0 * w2;
+        w0 = w0 * r0;
+        w6 = weight[l];
+        w0 = w0 * w6;
+        w1 = w1 * w0;
+        w2 = w2 * w1;
+        w2 = -w2;
+        adjoint[l] = w2;
+        w5 = 2.0 * w5;
+        w5 = w5 * w1;
+        w5 = -w5;
+        adjoint[4 + l] = w5;
+        avoidance[l] = w3;
+    }
+}
+
+/* body_pair at LANES states: lane inputs centre_a, centre_b, weight_a, weight_b and every output
+ * as [element][lane]; the other inputs are shared. */
+static void kl_body_pair(const double *restrict centre_a, const double *restrict radius_a, const double *restrict centre_b, const double *restrict radius_b, const double *restrict phi_ab, const double *restrict phi_ba, const double *restrict weight_a, const double *restrict weight_b, double *restrict value_a, double *restrict value_b, double *restrict adjoint_a, double *restrict adjoint_b, double *restrict avoidance)
+{
+    int l;
+    for (l = 0; l < LANES; ++l) {
+        double w0, w1, w2, w3, w4, w5, w6, r0;
+        w0 = phi_ab[0];
+        w1 = 0.5;
+        w2 = centre_a[l];
+        w3 = centre_b[l];
+        w2 = w2 - w3;
+        w3 = w2 * w2;
+        w4 = centre_a[4 + l];
+        w5 = centre_b[4 + l];
+        w4 = w4 - w5;
+        w5 = w4 * w4;
+        w3 = w3 + w5;
+        w5 = radius_a[0];
+        w6 = radius_b[0];
+        w5 = w5 + w6;
+        w5 = w5 * w5;
+        w3 = w3 - w5;
+        w3 = w1 * w3;
+        r0 = 1.0 / w3;
+        w0 = w0 * r0;
+        value_a[l] = w0;
+        w5 = phi_ba[0];
+        w5 = w5 * r0;
+        value_b[l] = w5;
+        w2 = 2.0 * w2;
+        w5 = w5 * r0;
+        w6 = weight_b[l];
+        w5 = w5 * w6;
+        w0 = w0 * r0;
+        w6 = weight_a[l];
+        w0 = w0 * w6;
+        w5 = w5 + w0;
+        w1 = w1 * w5;
+        w2 = w2 * w1;
+        w5 = -w2;
+        adjoint_a[l] = w5;
+        w4 = 2.0 * w4;
+        w4 = w4 * w1;
+        w1 = -w4;
+        adjoint_a[4 + l] = w1;
+        adjoint_b[l] = w2;
+        adjoint_b[4 + l] = w4;
+        avoidance[l] = w3;
+    }
+}
+
+/* robot_closure at LANES states: lane inputs state, barrier, adjoint and every output
+ * as [element][lane]; the other inputs are shared. */
+static void kl_robot_closure(const double *restrict state, const double *restrict link_length, const double *restrict limits, const double *restrict target, const double *restrict beta, const double *restrict xi, const double *restrict delta, const double *restrict barrier, const double *restrict adjoint, double *restrict xdot, double *restrict gradient, double *restrict controls, double *restrict terms, double *restrict lyapunov, double *restrict speed, double *restrict joint)
+{
+    int l;
+    for (l = 0; l < LANES; ++l) {
+        double w0, w1, w2, w3, w4, w5, w6, w7;
+        double w8, w9, w10, w11, w12, w13, w14, w15;
+        double w16, w17, w18, w19, w20, w21, w22, w23;
+        double w24, w25, w26, w27, w28, w29, w30, w31;
+        double w32, w33, w34, w35, w36, w37, w38, w39;
+        double w40, w41, w42, w43, w44, w45, w46, w47;
+        double w48, w49, w50, w51, w52, w53, w54, w55;
+        double w56, w57, w58, w59, w60, w61, w62, w63;
+        double w64, w65, w66, w67, w68, w69, w70, w71;
+        double w72, w73, w74, w75, w76, r0, r1, r2;
+        double r3, r4, r5, r6, r7, r8, r9;
+        w0 = state[8 + l];
+        w1 = cos(w0);
+        w2 = state[24 + l];
+        w3 = w1 * w2;
+        w4 = link_length[3];
+        w5 = state[12 + l];
+        w6 = w0 + w5;
+        w7 = state[16 + l];
+        w8 = w6 + w7;
+        w9 = state[20 + l];
+        w10 = w8 + w9;
+        w11 = sin(w10);
+        w12 = w4 * w11;
+        w13 = link_length[2];
+        w14 = sin(w8);
+        w15 = w13 * w14;
+        w15 = w12 + w15;
+        w16 = link_length[1];
+        w17 = sin(w6);
+        w18 = w16 * w17;
+        w18 = w15 + w18;
+        w19 = link_length[0];
+        w0 = sin(w0);
+        w20 = w19 * w0;
+        w20 = w18 + w20;
+        w21 = state[28 + l];
+        w22 = w20 * w21;
+        w3 = w3 - w22;
+        w22 = state[32 + l];
+        w23 = w18 * w22;
+        w3 = w3 - w23;
+        w23 = state[36 + l];
+        w24 = w15 * w23;
+        w3 = w3 - w24;
+        w24 = state[40 + l];
+        w25 = w12 * w24;
+        w3 = w3 - w25;
+        xdot[l] = w3;
+        w3 = w0 * w2;
+        w10 = cos(w10);
+        w25 = w4 * w10;
+        w8 = cos(w8);
+        w26 = w13 * w8;
+        w26 = w25 + w26;
+        w6 = cos(w6);
+        w27 = w16 * w6;
+        w27 = w26 + w27;
+        w28 = w19 * w1;
+        w28 = w27 + w28;
+        w29 = w28 * w21;
+        w3 = w3 + w29;
+        w29 = w27 * w22;
+        w3 = w3 + w29;
+        w29 = w26 * w23;
+        w3 = w3 + w29;
+        w29 = w25 * w24;
+        w3 = w3 + w29;
+        xdot[4 + l] = w3;
+        xdot[8 + l] = w21;
+        xdot[12 + l] = w22;
+        xdot[16 + l] = w23;
+        xdot[20 + l] = w24;
+        w3 = delta[0];
+        w3 = w3 * w2;
+        w29 = adjoint[24 + l];
+        w30 = adjoint[16 + l];
+        w31 = w29 + w30;
+        w32 = adjoint[8 + l];
+        w31 = w31 + w32;
+        w33 = adjoint[l];
+        w31 = w31 + w33;
+        w34 = state[l];
+        w35 = target[0];
+        w34 = w34 - w35;
+        w35 = 2.0 * w34;
+        w36 = 0.5;
+        w37 = beta[0];
+        w38 = limits[0];
+        w39 = w38 * w38;
+        w39 = w36 * w39;
+        w40 = w2 * w2;
+        w40 = w36 * w40;
+        w39 = w39 - w40;
+        r0 = 1.0 / w39;
+        w37 = w37 * r0;
+        w41 = beta[1];
+        w42 = limits[1];
+        w42 = tan(w42);
+        w38 = w38 * w42;
+        w38 = w38 / w19;
+        w38 = w38 * w38;
+        w38 = w36 * w38;
+        w42 = w21 * w21;
+        w42 = w36 * w42;
+        w38 = w38 - w42;
+        r1 = 1.0 / w38;
+        w41 = w41 * r1;
+        w43 = w37 + w41;
+        w44 = beta[2];
+        w45 = limits[2];
+        w45 = w45 * w45;
+        w45 = w36 * w45;
+        w46 = w22 * w22;
+        w46 = w36 * w46;
+        w45 = w45 - w46;
+        r2 = 1.0 / w45;
+        w44 = w44 * r2;
+        w43 = w43 + w44;
+        w47 = beta[3];
+        w48 = limits[3];
+        w48 = w48 * w48;
+        w48 = w36 * w48;
+        w49 = w23 * w23;
+        w49 = w36 * w49;
+        w48 = w48 - w49;
+        r3 = 1.0 / w48;
+        w47 = w47 * r3;
+        w43 = w43 + w47;
+        w50 = beta[4];
+        w51 = limits[4];
+        w51 = w51 * w51;
+        w51 = w36 * w51;
+        w52 = w24 * w24;
+        w52 = w36 * w52;
+        w51 = w51 - w52;
+        r4 = 1.0 / w51;
+        w50 = w50 * r4;
+        w43 = w43 + w50;
+        w53 = xi[0];
+        w54 = fabs(w7);
+        r5 = 1.0 / w54;
+        w53 = w53 * r5;
+        w55 = xi[1];
+        w56 = 3.141592653589793;
+        w57 = w56 - w54;
+        r6 = 1.0 / w57;
+        w55 = w55 * r6;
+        w58 = w53 + w55;
+        w59 = xi[2];
+        w60 = fabs(w9);
+        r7 = 1.0 / w60;
+        w59 = w59 * r7;
+        w58 = w58 + w59;
+        w61 = xi[3];
+        w56 = w56 - w60;
+        r8 = 1.0 / w56;
+        w61 = w61 * r8;
+        w58 = w58 + w61;
+        w62 = xi[4];
+        w63 = 1.5707963267948966;
+        w64 = w63 - w5;
+        w64 = w36 * w64;
+        w63 = w63 + w5;
+        w5 = w64 * w63;
+        r9 = 1.0 / w5;
+        w62 = w62 * r9;
+        w58 = w58 + w62;
+        w43 = w43 + w58;
+        w58 = 1.0;
+        w65 = barrier[l];
+        w65 = w58 + w65;
+        w66 = w43 + w65;
+        w66 = w36 * w66;
+        w35 = w35 * w66;
+        w31 = w31 + w35;
+        w67 = w1 * w31;
+        w68 = adjoint[28 + l];
+        w69 = adjoint[20 + l];
+        w70 = w68 + w69;
+        w71 = adjoint[12 + l];
+        w70 = w70 + w71;
+        w72 = adjoint[4 + l];
+        w70 = w70 + w72;
+        w73 = state[4 + l];
+        w74 = target[1];
+        w73 = w73 - w74;
+        w74 = 2.0 * w73;
+        w74 = w74 * w66;
+        w70 = w70 + w74;
+        w66 = w0 * w70;
+        w67 = w67 + w66;
+        w3 = w3 + w67;
+        w37 = w37 * r0;
+        w34 = w34 * w34;
+        w73 = w73 * w73;
+        w34 = w34 + w73;
+        w34 = w36 * w34;
+        w73 = limits[5];
+        w73 = w34 + w73;
+        w37 = w37 * w73;
+        w37 = w58 + w37;
+        w3 = w3 / w37;
+        w3 = -w3;
+        xdot[24 + l] = w3;
+        w66 = delta[1];
+        w66 = w66 * w21;
+        w28 = w28 * w70;
+        w20 = w20 * w31;
+        w28 = w28 - w20;
+        w20 = w36 * w4;
+        w75 = w20 * w29;
+        w76 = w4 * w30;
+        w75 = w75 + w76;
+        w76 = w4 * w32;
+        w75 = w75 + w76;
+        w76 = w4 * w33;
+        w75 = w75 + w76;
+        w11 = w11 * w75;
+        w20 = w20 * w68;
+        w75 = w4 * w69;
+        w20 = w20 + w75;
+        w75 = w4 * w71;
+        w20 = w20 + w75;
+        w4 = w4 * w72;
+        w20 = w20 + w4;
+        w10 = w10 * w20;
+        w11 = w11 - w10;
+        w10 = w36 * w13;
+        w20 = w10 * w69;
+        w4 = w13 * w71;
+        w20 = w20 + w4;
+        w4 = w13 * w72;
+        w20 = w20 + w4;
+        w8 = w8 * w20;
+        w8 = w11 - w8;
+        w10 = w10 * w30;
+        w20 = w13 * w32;
+        w10 = w10 + w20;
+        w13 = w13 * w33;
+        w10 = w10 + w13;
+        w14 = w14 * w10;
+        w8 = w8 + w14;
+        w14 = w36 * w16;
+        w10 = w14 * w71;
+        w13 = w16 * w72;
+        w10 = w10 + w13;
+        w6 = w6 * w10;
+        w6 = w8 - w6;
+        w14 = w14 * w32;
+        w16 = w16 * w33;
+        w14 = w14 + w16;
+        w17 = w17 * w14;
+        w6 = w6 + w17;
+        w19 = w36 * w19;
+        w17 = w19 * w72;
+        w1 = w1 * w17;
+        w1 = w6 - w1;
+        w19 = w19 * w33;
+        w0 = w0 * w19;
+        w1 = w1 + w0;
+        w28 = w28 + w1;
+        w66 = w66 + w28;
+        w41 = w41 * r1;
+        w41 = w41 * w73;
+        w41 = w58 + w41;
+        w66 = w66 / w41;
+        w66 = -w66;
+        xdot[28 + l] = w66;
+        w0 = delta[2];
+        w0 = w0 * w22;
+        w27 = w27 * w70;
+        w18 = w18 * w31;
+        w27 = w27 - w18;
+        w62 = w62 * r9;
+        w62 = w62 * w73;
+        w64 = w64 * w62;
+        w6 = w6 - w64;
+        w63 = w63 * w62;
+        w36 = w36 * w63;
+        w6 = w6 + w36;
+        w27 = w27 + w6;
+        w0 = w0 + w27;
+        w44 = w44 * r2;
+        w44 = w44 * w73;
+        w44 = w58 + w44;
+        w0 = w0 / w44;
+        w0 = -w0;
+        xdot[32 + l] = w0;
+        w63 = delta[3];
+        w63 = w63 * w23;
+        w26 = w26 * w70;
+        w15 = w15 * w31;
+        w26 = w26 - w15;
+        w7 = (w7 > 0.0 ? 1.0 : (w7 < 0.0 ? -1.0 : 0.0));
+        w55 = w55 * r6;
+        w55 = w55 * w73;
+        w55 = w7 * w55;
+        w8 = w8 + w55;
+        w53 = w53 * r5;
+        w53 = w53 * w73;
+        w7 = w7 * w53;
+        w8 = w8 - w7;
+        w26 = w26 + w8;
+        w63 = w63 + w26;
+        w47 = w47 * r3;
+        w47 = w47 * w73;
+        w47 = w58 + w47;
+        w63 = w63 / w47;
+        w63 = -w63;
+        xdot[36 + l] = w63;
+        w53 = delta[4];
+        w53 = w53 * w24;
+        w25 = w25 * w70;
+        w12 = w12 * w31;
+        w25 = w25 - w12;
+        w9 = (w9 > 0.0 ? 1.0 : (w9 < 0.0 ? -1.0 : 0.0));
+        w61 = w61 * r8;
+        w61 = w61 * w73;
+        w61 = w9 * w61;
+        w11 = w11 + w61;
+        w59 = w59 * r7;
+        w59 = w59 * w73;
+        w9 = w9 * w59;
+        w11 = w11 - w9;
+        w25 = w25 + w11;
+        w53 = w53 + w25;
+        w50 = w50 * r4;
+        w50 = w50 * w73;
+        w58 = w58 + w50;
+        w53 = w53 / w58;
+        w53 = -w53;
+        xdot[40 + l] = w53;
+        gradient[l] = w31;
+        gradient[4 + l] = w70;
+        gradient[8 + l] = w1;
+        gradient[12 + l] = w6;
+        gradient[16 + l] = w8;
+        gradient[20 + l] = w11;
+        w2 = w2 * w37;
+        gradient[24 + l] = w2;
+        w21 = w21 * w41;
+        gradient[28 + l] = w21;
+        w22 = w22 * w44;
+        gradient[32 + l] = w22;
+        w23 = w23 * w47;
+        gradient[36 + l] = w23;
+        w24 = w24 * w58;
+        gradient[40 + l] = w24;
+        controls[l] = w3;
+        controls[4 + l] = w66;
+        controls[8 + l] = w0;
+        controls[12 + l] = w63;
+        controls[16 + l] = w53;
+        terms[l] = w35;
+        terms[4 + l] = w74;
+        terms[8 + l] = w33;
+        terms[12 + l] = w72;
+        terms[16 + l] = w32;
+        terms[20 + l] = w71;
+        terms[24 + l] = w30;
+        terms[28 + l] = w69;
+        terms[32 + l] = w29;
+        terms[36 + l] = w68;
+        w68 = 0.0;
+        terms[40 + l] = w68;
+        w36 = w36 - w64;
+        terms[44 + l] = w36;
+        w55 = w55 - w7;
+        terms[48 + l] = w55;
+        w61 = w61 - w9;
+        terms[52 + l] = w61;
+        terms[56 + l] = w37;
+        terms[60 + l] = w41;
+        terms[64 + l] = w44;
+        terms[68 + l] = w47;
+        terms[72 + l] = w58;
+        terms[76 + l] = w67;
+        terms[80 + l] = w28;
+        terms[84 + l] = w27;
+        terms[88 + l] = w26;
+        terms[92 + l] = w25;
+        w34 = w34 * w65;
+        w73 = w73 * w43;
+        w34 = w34 + w73;
+        w40 = w40 + w42;
+        w40 = w40 + w46;
+        w40 = w40 + w49;
+        w40 = w40 + w52;
+        w34 = w34 + w40;
+        lyapunov[l] = w34;
+        speed[l] = w39;
+        speed[4 + l] = w38;
+        speed[8 + l] = w45;
+        speed[12 + l] = w48;
+        speed[16 + l] = w51;
+        joint[l] = w54;
+        joint[4 + l] = w57;
+        joint[8 + l] = w60;
+        joint[12 + l] = w56;
+        joint[16 + l] = w5;
+    }
+}
+
+/* sum[k] += values[k] over size elements of LANES lanes. */
+static void add_lanes(double *restrict sum, const double *restrict values, int size)
+{
+    int k;
+    for (k = 0; k < LANES * size; ++k) {
+        sum[k] += values[k];
+    }
+}
+
+/* Per lane, counts values that are not strictly positive (NaN counts as outside). */
+static void count_outside_lanes(int *restrict outside, const double *restrict values, int size)
+{
+    int k, l;
+    for (k = 0; k < size; ++k) {
+        for (l = 0; l < LANES; ++l) {
+            outside[l] += !(values[LANES * k + l] > 0.0);
+        }
+    }
+}
+
+/* LANES states at x (one after the other): each one's xdot, and how many of
+ * them lie outside (their outside counts as <prefix>_evaluate's, summed with
+ * `shared`, the count that depends on p only).  `tables` holds the obstacle
+ * tables of p; lanes: see the work layout in <prefix>_rhs_batch. */
+static int rhs_lanes(const double *restrict x, const double *restrict p, double *restrict xdot,
+    const double *restrict tables, double *restrict lanes, int shared)
+{
+    enum { N = 4, B = 4, Q = 7, Z = 7,
+           RS = 11, SS = 44, NC = 5,
+           NJ = 5, NT = 24 };
+    const double *restrict radius = tables;
+    const double *restrict frame = radius + B;
+    const double *restrict scale = frame + 2 * Q;
+    const double *restrict rod_frame = radius + B + 2 * Q + 2 * Q * B;
+    /* lanes: centre[N][B][2] | attraction[N] | barrier[N] | adjoint[N][B][2]
+     *        | state[RS] | rate[RS] | gradient[RS] | controls[NC] | terms[NT] | lyapunov
+     *        | speed[NC] | joint[NJ], each element as LANES lanes */
+    double *restrict centre = lanes;
+    double *restrict attraction = centre + LANES * 2 * N * B;
+    double *restrict barrier = attraction + LANES * N;
+    double *restrict adjoint = barrier + LANES * N;
+    double *restrict state = adjoint + LANES * 2 * N * B;
+    double *restrict rate = state + LANES * RS;
+    double *restrict gradient = rate + LANES * RS;
+    double *restrict controls = gradient + LANES * RS;
+    double *restrict terms = controls + LANES * NC;
+    double *restrict lyapunov = terms + LANES * NT;
+    double *restrict speed = lyapunov + LANES;
+    double *restrict joint = speed + LANES * NC;
+    double value[LANES], grad[2 * LANES], wall[4 * LANES];
+    double value_b[LANES], grad_b[2 * LANES];
+    double single[LANES];
+    int outside[LANES];
+    int i, m, j, l, count = 0;
+    int k;
+    int u;
+
+    for (l = 0; l < LANES; ++l) {
+        outside[l] = shared;
+    }
+    for (i = 0; i < N; ++i) {
+        for (j = 0; j < RS; ++j) {
+            for (l = 0; l < LANES; ++l) {
+                state[LANES * j + l] = x[SS * l + RS * i + j];
+            }
+        }
+        kl_robot_kinematics(state, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
+                            centre + LANES * 2 * B * i, attraction + LANES * i);
+        for (l = 0; l < LANES; ++l) {
+            barrier[LANES * i + l] = 0.0;
+        }
+        for (m = 0; m < LANES * 2 * B; ++m) {
+            adjoint[LANES * 2 * B * i + m] = 0.0;
+        }
+    }
+
+    /* Walls, ellipses and rods: every body of every robot. */
+    for (i = 0; i < N; ++i) {
+        double *restrict weight = attraction + LANES * i;
+        double *restrict sum = barrier + LANES * i;
+        for (m = 0; m < B; ++m) {
+            const double *restrict c = centre + LANES * 2 * (B * i + m);
+            double *restrict adj = adjoint + LANES * 2 * (B * i + m);
+            kl_body_wall(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * i + m), weight,
+                         value, grad, wall);
+            add_lanes(sum, value, 1);
+            add_lanes(adj, grad, 2);
+            count_outside_lanes(outside, wall, 4);
+            for (k = 0; k < Q; ++k) {
+                kl_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (B * k + m),
+                                p + MM_N4_N3_Q7_Z7_P_GAMMA + Q * (B * i + m) + k, weight, value, grad, single);
+                add_lanes(sum, value, 1);
+                add_lanes(adj, grad, 2);
+                count_outside_lanes(outside, single, 1);
+            }
+            for (k = 0; k < Z; ++k) {
+                kl_body_rod(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
+                            p + MM_N4_N3_Q7_Z7_P_SIGMA + Z * (B * i + m) + k, weight, value, grad, single);
+                add_lanes(sum, value, 1);
+                add_lanes(adj, grad, 2);
+                count_outside_lanes(outside, single, 1);
+            }
+        }
+    }
+
+    /* Other robots: every body of robot i against every body of robot j > i. */
+    for (i = 0; i < N; ++i) {
+        for (j = i + 1; j < N; ++j) {
+            for (m = 0; m < B; ++m) {
+                for (u = 0; u < B; ++u) {
+                    kl_body_pair(centre + LANES * 2 * (B * i + m), radius + m,
+                                 centre + LANES * 2 * (B * j + u), radius + u,
+                                 p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * i + j) + m) + u,
+                                 p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * j + i) + u) + m,
+                                 attraction + LANES * i, attraction + LANES * j,
+                                 value, value_b, grad, grad_b, single);
+                    add_lanes(barrier + LANES * i, value, 1);
+                    add_lanes(barrier + LANES * j, value_b, 1);
+                    add_lanes(adjoint + LANES * 2 * (B * i + m), grad, 2);
+                    add_lanes(adjoint + LANES * 2 * (B * j + u), grad_b, 2);
+                    count_outside_lanes(outside, single, 1);
+                }
+            }
+        }
+    }
+
+    /* Each robot: chain rule through its body centres, g, G, controls, xdot. */
+    for (i = 0; i < N; ++i) {
+        for (j = 0; j < RS; ++j) {
+            for (l = 0; l < LANES; ++l) {
+                state[LANES * j + l] = x[SS * l + RS * i + j];
+            }
+        }
+        kl_robot_closure(state, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_VMAX,
+                         p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i, p + MM_N4_N3_Q7_Z7_P_BETA + NC * i,
+                         p + MM_N4_N3_Q7_Z7_P_XI + NJ * i, p + MM_N4_N3_Q7_Z7_P_DELTA + NC * i,
+                         barrier + LANES * i, adjoint + LANES * 2 * B * i,
+                         rate, gradient, controls, terms, lyapunov, speed, joint);
+        count_outside_lanes(outside, speed, NC);
+        count_outside_lanes(outside, joint, NJ);
+        for (l = 0; l < LANES; ++l) {
+            int bad = !isfinite(lyapunov[l]);
+            for (j = RS - NC; j < RS; ++j) {
+                bad |= !isfinite(rate[LANES * j + l]);
+            }
+            outside[l] += bad;
+        }
+        for (j = 0; j < RS; ++j) {
+            for (l = 0; l < LANES; ++l) {
+                xdot[SS * l + RS * i + j] = rate[LANES * j + l];
+            }
+        }
+    }
+    for (l = 0; l < LANES; ++l) {
+        count += outside[l] != 0;
+    }
+    return count;
+}
+
 int mm_N4_n3_q7_z7_rhs_batch(size_t count, const double *restrict x, const double *restrict p,
     double *restrict xdot, double *restrict work)
 {
-    size_t s;
-    int outside = 0;
-    for (s = 0; s < count; ++s) {
+    /* work: the obstacle tables of p (as in <prefix>_evaluate) | the lanes' values */
+    enum { N = 4, B = 4, Q = 7, Z = 7 };
+    double *restrict lanes = work + B + 2 * Q * (1 + B) + 4 * Z;
+    size_t s = 0;
+    int i, shared = 0, outside = 0;
+
+    if (count >= LANES) {
+        obstacle_tables(p, work);
+        /* the unused phi[i][i], checked as in <prefix>_evaluate */
+        for (i = 0; i < N; ++i) {
+            shared += count_nonfinite(p + MM_N4_N3_Q7_Z7_P_PHI + B * B * (N * i + i), B * B) != 0;
+        }
+        for (; s + LANES <= count; s += LANES) {
+            outside += rhs_lanes(x + s * MM_N4_N3_Q7_Z7_STATE_SIZE, p, xdot + s * MM_N4_N3_Q7_Z7_STATE_SIZE, work, lanes,
+                                 shared);
+        }
+    }
+    /* the last count % LANES states, one at a time */
+    for (; s < count; ++s) {
         outside += mm_N4_n3_q7_z7_evaluate(x + s * MM_N4_N3_Q7_Z7_STATE_SIZE, p, xdot + s * MM_N4_N3_Q7_Z7_STATE_SIZE,
                                          NULL, NULL, NULL, NULL, NULL, work) != 0;
     }

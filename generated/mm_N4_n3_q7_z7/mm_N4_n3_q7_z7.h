@@ -104,9 +104,11 @@
 #define MM_N4_N3_Q7_Z7_TERMS_PER_ROBOT 24
 #define MM_N4_N3_Q7_Z7_TERMS_SIZE 96
 #define MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE 424
-#define MM_N4_N3_Q7_Z7_WORK_SIZE 174
+#define MM_N4_N3_Q7_Z7_WORK_SIZE 682
+/* States mm_N4_n3_q7_z7_rhs_batch evaluates side by side. */
+#define MM_N4_N3_Q7_Z7_LANES 4
 /* SHA-256 of mm_N4_n3_q7_z7_layout.json: shape, backend, controller, every layout. */
-#define MM_N4_N3_Q7_Z7_LAYOUT_DIGEST "58f3c0d216c46697a5327b7b3db59b08672f46497439193a877096c178d7645d"
+#define MM_N4_N3_Q7_Z7_LAYOUT_DIGEST "27eff8e7d4860bfdbc6bce1cd23f4c783ca9bf66a3f6a2b152c2fea051a5921c"
 
 /* Parameter field offsets into p. */
 #define MM_N4_N3_Q7_Z7_P_ETA 0
@@ -154,7 +156,13 @@ int mm_N4_n3_q7_z7_rhs(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM
     double *MM_N4_N3_Q7_Z7_RESTRICT xdot, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
 /* The right-hand side at `count` states stored one after the other; returns
- * how many of them lie outside the domain of L. */
+ * how many of them lie outside the domain of L.  MM_N4_N3_Q7_Z7_LANES states at a
+ * time run side by side (the state-dependent values stored as
+ * [element][lane], plain C99 loops over the lane index that the compiler
+ * turns into SIMD instructions: SSE2 on any x86-64, wider where the build
+ * flags allow); the last count % MM_N4_N3_Q7_Z7_LANES states run one at a time.
+ * Every lane does the single call's operations in its order: each state's
+ * xdot is bit for bit the one mm_N4_n3_q7_z7_rhs gives. */
 int mm_N4_n3_q7_z7_rhs_batch(size_t count, const double *MM_N4_N3_Q7_Z7_RESTRICT x,
     const double *MM_N4_N3_Q7_Z7_RESTRICT p, double *MM_N4_N3_Q7_Z7_RESTRICT xdot, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 

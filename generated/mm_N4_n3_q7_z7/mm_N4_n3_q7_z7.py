@@ -34,9 +34,9 @@ CONTROL_SIZE = 20
 TERMS_PER_ROBOT = 24
 TERMS_SIZE = 96
 AVOIDANCE_SIZE = 424
-WORK_SIZE = 174
+WORK_SIZE = 682
 # SHA-256 of mm_N4_n3_q7_z7_layout.json; the library reports the one it was built from.
-LAYOUT_DIGEST = "58f3c0d216c46697a5327b7b3db59b08672f46497439193a877096c178d7645d"
+LAYOUT_DIGEST = "27eff8e7d4860bfdbc6bce1cd23f4c783ca9bf66a3f6a2b152c2fea051a5921c"
 CONTROLLER = "exact"
 # name -> (offset, dims): the parameter, term and avoidance layouts of the header.
 PARAMETERS = {
