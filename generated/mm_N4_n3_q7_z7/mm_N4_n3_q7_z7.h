@@ -104,11 +104,11 @@
 #define MM_N4_N3_Q7_Z7_TERMS_PER_ROBOT 24
 #define MM_N4_N3_Q7_Z7_TERMS_SIZE 96
 #define MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE 424
-#define MM_N4_N3_Q7_Z7_WORK_SIZE 682
+#define MM_N4_N3_Q7_Z7_WORK_SIZE 1262
 /* States mm_N4_n3_q7_z7_rhs_batch evaluates side by side. */
-#define MM_N4_N3_Q7_Z7_LANES 4
+#define MM_N4_N3_Q7_Z7_LANES 8
 /* SHA-256 of mm_N4_n3_q7_z7_layout.json: shape, backend, controller, every layout. */
-#define MM_N4_N3_Q7_Z7_LAYOUT_DIGEST "27eff8e7d4860bfdbc6bce1cd23f4c783ca9bf66a3f6a2b152c2fea051a5921c"
+#define MM_N4_N3_Q7_Z7_LAYOUT_DIGEST "a30bcca54e1cb22cf80d057a3d693cb0f5686ae15c110bbc5c4fee393a3577e8"
 
 /* Parameter field offsets into p. */
 #define MM_N4_N3_Q7_Z7_P_ETA 0

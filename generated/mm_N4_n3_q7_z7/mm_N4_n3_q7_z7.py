@@ -34,9 +34,9 @@ CONTROL_SIZE = 20
 TERMS_PER_ROBOT = 24
 TERMS_SIZE = 96
 AVOIDANCE_SIZE = 424
-WORK_SIZE = 682
+WORK_SIZE = 1262
 # SHA-256 of mm_N4_n3_q7_z7_layout.json; the library reports the one it was built from.
-LAYOUT_DIGEST = "27eff8e7d4860bfdbc6bce1cd23f4c783ca9bf66a3f6a2b152c2fea051a5921c"
+LAYOUT_DIGEST = "a30bcca54e1cb22cf80d057a3d693cb0f5686ae15c110bbc5c4fee393a3577e8"
 CONTROLLER = "exact"
 # name -> (offset, dims): the parameter, term and avoidance layouts of the header.
 PARAMETERS = {
