@@ -11,10 +11,13 @@
  *
  * usage: batch_timing INPUT LIB PREFIX WORK_SIZE verify
  *        batch_timing INPUT LIB PREFIX WORK_SIZE time SECONDS ROUNDS
+ *        batch_timing clock SECONDS
  * INPUT: binary file of int32 nx, int32 np, int32 K, then p[np], then x[K][nx]
  *        (the format of rhs_timing.c).
  * verify: one line per state, "<index> <max |batch - single|> <bit-identical 0/1>".
- * time: one line per round, "<ns per state, single> <ns per state, batch>".
+ * time: one line per round, "<ns per state, single> <ns per state, batch>
+ *       <ns per dependent double add>" (the last: see clock_add).
+ * clock: ns per dependent double add, alone.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <dlfcn.h>
@@ -50,6 +53,29 @@ static double now(void)
 }
 
 static volatile int sink;
+static volatile double seed_value = 1e-300;
+
+/* ns per double add in a chain of dependent adds, over >= seconds.  The
+ * compiler may not reorder or merge them (no -ffast-math), so each waits
+ * for the one before: with the add latency in cycles (3 on AMD Zen 3 and
+ * Intel since Skylake... 4 there) this gives the cycles per ns the process
+ * actually gets on a loaded machine, measured on the same clock as the
+ * targets. */
+static double clock_add(double seconds)
+{
+    long adds = 0;
+    double start = now(), elapsed, step = seed_value, sum = 0.0;
+    int i;
+    do {
+        for (i = 0; i < 1000000; ++i) {
+            sum += step;
+        }
+        adds += 1000000;
+        elapsed = now() - start;
+    } while (elapsed < seconds);
+    seed_value = sum;
+    return 1e9 * elapsed / (double)adds;
+}
 
 /* ns per state of `which` (0: single calls, 1: one batch call), over >= seconds. */
 static double time_target(int which, rhs_fn rhs, batch_fn batch, int nx, int count, const double *p,
@@ -84,8 +110,13 @@ int main(int argc, char **argv)
     batch_fn batch;
     FILE *file;
 
+    if (argc == 3 && strcmp(argv[1], "clock") == 0) {
+        printf("%.4f\n", clock_add(atof(argv[2])));
+        return 0;
+    }
     if (argc < 6) {
-        die("usage: batch_timing INPUT LIB PREFIX WORK_SIZE verify | time SECONDS ROUNDS", NULL);
+        die("usage: batch_timing INPUT LIB PREFIX WORK_SIZE verify | time SECONDS ROUNDS | clock SECONDS",
+            NULL);
     }
     file = fopen(argv[1], "rb");
     if (!file || fread(header, sizeof(int), 3, file) != 3) {
@@ -139,11 +170,12 @@ int main(int argc, char **argv)
     seconds = atof(argv[6]);
     rounds = atoi(argv[7]);
     for (round = 0; round < rounds; ++round) {
-        double ns[2];
+        double ns[2], add;
         int first = round % 2;
         ns[first] = time_target(first, rhs, batch, nx, count, p, x, single, work, seconds);
         ns[!first] = time_target(!first, rhs, batch, nx, count, p, x, batched, work, seconds);
-        printf("%.1f %.1f\n", ns[0], ns[1]);
+        add = clock_add(0.2 * seconds);
+        printf("%.1f %.1f %.4f\n", ns[0], ns[1], add);
         fflush(stdout);
     }
     return 0;
