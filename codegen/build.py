@@ -39,6 +39,17 @@ from .fileio import atomic_path, atomic_write_text
 FLAGS = ["-O2", "-fPIC", "-shared", "-std=c99"]
 STAMP_VERSION = 2
 
+# What MMGEN_SIMD adds to FLAGS.  The generated C is the same portable C99
+# either way; the flag decides what the compiler makes of the batch's lane
+# loops (templates/solver_batch.c.j2): SSE2, the x86-64 baseline, without
+# one, 4-wide AVX2 with "avx2" (benchmarks/README.md: about 0.5x the single
+# call per state instead of 0.75x).  "auto" picks avx2 where this machine
+# has it and falls back to the portable build elsewhere.  Not the default:
+# an AVX2 library in a cache folder shared with an older machine would die
+# there with SIGILL, and the portable one runs everywhere.
+SIMD_FLAGS = {"portable": [], "avx2": ["-mavx2"]}
+SIMD_CHOICES = ("portable", "avx2", "auto")
+
 
 class CompilerError(RuntimeError):
     """No C compiler, or the compiler rejected the generated code or produced no library."""
@@ -54,6 +65,28 @@ class BuildResult:
     rebuilt: bool
     seconds: float
     compiler: str
+
+
+def _has_avx2() -> bool:
+    try:
+        with open("/proc/cpuinfo") as handle:
+            return any(line.startswith("flags") and " avx2" in line for line in handle)
+    except OSError:
+        return False
+
+
+def build_flags() -> list:
+    """FLAGS and what $MMGEN_SIMD (portable, avx2 or auto; default portable) adds to them."""
+    choice = os.environ.get("MMGEN_SIMD", "").strip().lower() or "portable"
+    if choice not in SIMD_CHOICES:
+        raise CompilerError(f"MMGEN_SIMD={os.environ['MMGEN_SIMD']!r}: expected one of "
+                            + ", ".join(SIMD_CHOICES))
+    if choice == "auto":
+        choice = "avx2" if _has_avx2() else "portable"
+    elif choice == "avx2" and not _has_avx2():
+        raise CompilerError("MMGEN_SIMD=avx2, but this machine's processor has no AVX2 (/proc/cpuinfo): "
+                            "unset it, or use auto to build the portable library here")
+    return FLAGS + SIMD_FLAGS[choice]
 
 
 def find_compiler() -> str:
@@ -109,11 +142,11 @@ def _sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _source_key(sources: list, headers: list) -> str:
+def _source_key(sources: list, headers: list, flags: list) -> str:
     digest = hashlib.sha256()
     for path in sources + headers:
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-    digest.update(" ".join(FLAGS).encode())
+    digest.update(" ".join(flags).encode())
     return digest.hexdigest()
 
 
@@ -187,7 +220,8 @@ def compile_solver(directory: Path, prefix: str, compiler: str | None = None,
     library = directory / library_name(prefix)
     stamp = directory / f".{library.name}.hash"
     requested = compiler or (os.environ.get("CC", "").strip() or None)
-    key = _source_key(sources, headers)
+    flags = build_flags()
+    key = _source_key(sources, headers, flags)
     built_with = _warm(library, stamp, key, requested)
     if built_with is not None:
         return BuildResult(library, False, 0.0, built_with)
@@ -197,7 +231,7 @@ def compile_solver(directory: Path, prefix: str, compiler: str | None = None,
     with acquire(solver_lock(directory, prefix), directory):
         # Another process may have built it while this one waited (or was
         # between installing the library and its stamp when this one looked).
-        key = _source_key(sources, headers)
+        key = _source_key(sources, headers, flags)
         built_with = _warm(library, stamp, key, requested)
         if built_with is not None:
             return BuildResult(library, False, 0.0, built_with)
@@ -206,14 +240,14 @@ def compile_solver(directory: Path, prefix: str, compiler: str | None = None,
         _remove_dead_temporaries(library)
         try:
             with atomic_path(library) as temporary:
-                _compile(compiler, sources, temporary, directory)
+                _compile(compiler, flags, sources, temporary, directory)
                 problem = check_library(temporary, symbols)
                 if problem:
                     raise CompilerError(f"{compiler} exited 0 but its output for {prefix} is not a "
                                         f"usable library ({problem}): check $CC and the compiler")
                 library_hash = _sha256(temporary)
             record = {"version": STAMP_VERSION, "key": key, "compiler": compiler,
-                      "flags": FLAGS, "library_sha256": library_hash}
+                      "flags": flags, "library_sha256": library_hash}
             atomic_write_text(stamp, json.dumps(record, indent=1) + "\n")
         except OSError as exc:
             raise OutputError(f"cannot write the library for {prefix} in {directory} "
@@ -234,8 +268,8 @@ def _remove_dead_temporaries(library: Path) -> None:
             pass
 
 
-def _compile(compiler: str, sources: list, output: Path, directory: Path) -> None:
-    command = [*shlex.split(compiler), *FLAGS, "-o", str(output), *map(str, sources), "-lm"]
+def _compile(compiler: str, flags: list, sources: list, output: Path, directory: Path) -> None:
+    command = [*shlex.split(compiler), *flags, "-o", str(output), *map(str, sources), "-lm"]
     try:
         proc = subprocess.run(command, capture_output=True, text=True)
     except OSError as exc:

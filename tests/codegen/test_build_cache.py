@@ -295,3 +295,32 @@ def test_a_killed_build_leaves_no_lock_behind(tmp_path):
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         fcntl.flock(handle, fcntl.LOCK_UN)
     assert load(output)["rebuilt"] is True
+
+
+def has_avx2() -> bool:
+    try:
+        return any(line.startswith("flags") and " avx2" in line for line in open("/proc/cpuinfo"))
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not has_avx2(), reason="needs an AVX2 machine (Linux /proc/cpuinfo)")
+def test_mmgen_simd_avx2_builds_with_mavx2_as_its_own_cache_key(built):
+    """The flag reaches the compiler and the key: switching rebuilds, the same choice reuses, xdot is the same."""
+    portable = load(built)
+    assert portable["rebuilt"] is False
+    stamp = folder(built) / f".lib{NAME}.so.hash"
+    wide = load(built, env=dict(os.environ, MMGEN_SIMD="avx2"))
+    assert wide["rebuilt"] is True and "-mavx2" in json.loads(stamp.read_text())["flags"]
+    assert wide["xdot"] == portable["xdot"]
+    assert load(built, env=dict(os.environ, MMGEN_SIMD="auto"))["rebuilt"] is False
+    back = load(built, env={k: v for k, v in os.environ.items() if k != "MMGEN_SIMD"})
+    assert back["rebuilt"] is True and "-mavx2" not in json.loads(stamp.read_text())["flags"]
+
+
+def test_an_unknown_mmgen_simd_is_one_line_naming_it(tmp_path):
+    proc = run_cli_in(tmp_path / "cache", dict(os.environ, MMGEN_SIMD="sse9"))
+    assert proc.returncode == 3
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "MMGEN_SIMD='sse9'" in lines[0] and "avx2" in lines[0], proc.stderr
+    assert not library(tmp_path / "cache").exists()
