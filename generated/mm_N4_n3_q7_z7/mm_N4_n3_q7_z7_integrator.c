@@ -637,53 +637,81 @@ static int start_arrival(const mm_N4_n3_q7_z7_integrator_settings *settings,
     return all;
 }
 
-/* Lowers robot-family entry e of out to value a (avoidance index k); NaN counts as lowest. */
-static void lower_entry(double *restrict out, int e, double a, int k)
+/* The running minimum (best, at) of robot-family entries lowered by the
+ * values[0 .. count) (avoidance indices first, first + 1, ...); NaN counts
+ * as lowest.  Held in registers, not in out[]: a store and a reload per
+ * value made this loop the accounting's second largest cost. */
+static void lower_run(double *best, long *at, const double *restrict values, int first, int count)
 {
-    if (!(a >= out[e])) {
-        out[e] = a;
-        out[NE + e] = (double)k;
+    double b = *best;
+    long a = *at;
+    int k;
+    for (k = 0; k < count; ++k) {
+        if (!(values[k] >= b)) {
+            b = values[k];
+            a = first + k;
+        }
     }
+    *best = b;
+    *at = a;
 }
 
 /* out[FAMILIES * i + f]: robot i's smallest avoidance value of family f (a
- * robot pair counts for both robots), out[NE + FAMILIES * i + f] its index. */
+ * robot pair counts for both robots), out[NE + FAMILIES * i + f] its index;
+ * each robot's values are visited in the layout's order, so ties and NaNs
+ * resolve as a scan of the whole layout would. */
 static void robot_family_minima(const double *restrict avoidance, double *restrict out)
 {
-    int k;
-    for (k = 0; k < NRF; ++k) {
-        out[k] = HUGE_VAL;
-        out[NE + k] = -1.0;
-    }
-    for (k = 0; k < 64; ++k) {
-        int index = MM_N4_N3_Q7_Z7_A_WALL + k;
-        lower_entry(out, NF * (k / 16) + 0, avoidance[index], index);
-    }
-    for (k = 0; k < 112; ++k) {
-        int index = MM_N4_N3_Q7_Z7_A_ELLIPSE + k;
-        lower_entry(out, NF * (k / 28) + 1, avoidance[index], index);
-    }
-    for (k = 0; k < 112; ++k) {
-        int index = MM_N4_N3_Q7_Z7_A_ROD + k;
-        lower_entry(out, NF * (k / 28) + 2, avoidance[index], index);
-    }
-    {
-        /* pairs (i, j), i < j, in order (1,2), (1,3), ..., (N-1,N) */
-        static const short first[] = { 0, 0, 0, 1, 1, 2,  };
-        static const short second[] = { 1, 2, 3, 2, 3, 3,  };
-        for (k = 0; k < 96; ++k) {
-            int pair = k / 16, index = MM_N4_N3_Q7_Z7_A_ROBOT_PAIR + k;
-            lower_entry(out, NF * first[pair] + 3, avoidance[index], index);
-            lower_entry(out, NF * second[pair] + 3, avoidance[index], index);
+    int i;
+    for (i = 0; i < NR; ++i) {
+        double best;
+        long at;
+        best = HUGE_VAL;
+        at = -1;
+        lower_run(&best, &at, avoidance + MM_N4_N3_Q7_Z7_A_WALL + 16 * i,
+                  MM_N4_N3_Q7_Z7_A_WALL + 16 * i, 16);
+        out[NF * i + 0] = best;
+        out[NE + NF * i + 0] = (double)at;
+        best = HUGE_VAL;
+        at = -1;
+        lower_run(&best, &at, avoidance + MM_N4_N3_Q7_Z7_A_ELLIPSE + 28 * i,
+                  MM_N4_N3_Q7_Z7_A_ELLIPSE + 28 * i, 28);
+        out[NF * i + 1] = best;
+        out[NE + NF * i + 1] = (double)at;
+        best = HUGE_VAL;
+        at = -1;
+        lower_run(&best, &at, avoidance + MM_N4_N3_Q7_Z7_A_ROD + 28 * i,
+                  MM_N4_N3_Q7_Z7_A_ROD + 28 * i, 28);
+        out[NF * i + 2] = best;
+        out[NE + NF * i + 2] = (double)at;
+        {
+            /* robot i's pairs (j, i), j < i, then (i, j), j > i: ascending in the layout */
+            int j;
+            best = HUGE_VAL;
+            at = -1;
+            for (j = 0; j < NR; ++j) {
+                int a = j < i ? j : i, b = j < i ? i : j;
+                if (j != i) {
+                    int pair = a * NR - a * (a + 1) / 2 + (b - a - 1);
+                    int first = MM_N4_N3_Q7_Z7_A_ROBOT_PAIR + 16 * pair;
+                    lower_run(&best, &at, avoidance + first, first, 16);
+                }
+            }
         }
-    }
-    for (k = 0; k < 20; ++k) {
-        int index = MM_N4_N3_Q7_Z7_A_SPEED + k;
-        lower_entry(out, NF * (k / 5) + 4, avoidance[index], index);
-    }
-    for (k = 0; k < 20; ++k) {
-        int index = MM_N4_N3_Q7_Z7_A_JOINT + k;
-        lower_entry(out, NF * (k / 5) + 5, avoidance[index], index);
+        out[NF * i + 3] = best;
+        out[NE + NF * i + 3] = (double)at;
+        best = HUGE_VAL;
+        at = -1;
+        lower_run(&best, &at, avoidance + MM_N4_N3_Q7_Z7_A_SPEED + 5 * i,
+                  MM_N4_N3_Q7_Z7_A_SPEED + 5 * i, 5);
+        out[NF * i + 4] = best;
+        out[NE + NF * i + 4] = (double)at;
+        best = HUGE_VAL;
+        at = -1;
+        lower_run(&best, &at, avoidance + MM_N4_N3_Q7_Z7_A_JOINT + 5 * i,
+                  MM_N4_N3_Q7_Z7_A_JOINT + 5 * i, 5);
+        out[NF * i + 5] = best;
+        out[NE + NF * i + 5] = (double)at;
     }
 }
 
