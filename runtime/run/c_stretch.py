@@ -147,19 +147,27 @@ class RowBuffer:
         self._allocate(capacity)
 
     def _allocate(self, capacity: int):
-        self.arrays = {name: np.zeros((capacity, w) if w else capacity) for name, w in self.widths.items()}
+        # empty, not zeros: the integrator writes every row it counts, and only those are read
+        self.arrays = {name: np.empty((capacity, w) if w else capacity) for name, w in self.widths.items()}
         self.struct.capacity, self.struct.count = capacity, 0
         for name, array in self.arrays.items():
             setattr(self.struct, name, array.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
 
     def drain(self, room: int = 0):
-        """Move the written rows into a chunk; grow the buffer if it holds fewer than ``room`` rows."""
+        """Move the written rows into a chunk; the buffer holds at least ``room`` rows afterwards.
+
+        The written rows are handed over as they are (views) and the buffer is
+        replaced, not copied out of: a run's step rows with dense output are
+        megabytes, and every copy of them is fresh memory whose page faults
+        cost as much as a fifth of the integration (benchmarks/README.md, "The C").
+        """
         count = self.struct.count
+        capacity = self.struct.capacity
         if count:
-            self.chunks.append({name: array[:count].copy() for name, array in self.arrays.items()})
-        self.struct.count = 0
-        if room > self.struct.capacity:
-            self._allocate(max(room, 2 * self.struct.capacity))
+            self.chunks.append({name: array[:count] for name, array in self.arrays.items()})
+            self._allocate(max(room, 2 * capacity) if room > capacity else capacity)
+        elif room > capacity:
+            self._allocate(max(room, 2 * capacity))
 
     def append_row(self, source: "RowBuffer", t: float):
         """Append ``source``'s last row at time t (an accepted step's end), unless this buffer's last
@@ -179,6 +187,8 @@ class RowBuffer:
         self.drain()
         if not self.chunks:
             return {name: np.zeros((0, w) if w else 0) for name, w in self.widths.items()}
+        if len(self.chunks) == 1:
+            return dict(self.chunks[0])
         return {name: np.concatenate([c[name] for c in self.chunks]) for name in self.widths}
 
 
