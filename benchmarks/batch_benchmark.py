@@ -150,7 +150,8 @@ def main(argv=None):
                     same = "yes" if r["identical"] else f"no (max diff {r['max_difference']:.3g})"
                     print(f"{text:>10} {states:>4} {label:>11} {r['single_ns']:>9.1f} {r['batch_ns']:>9.1f} "
                           f"{r['ratio']:>6.3f} {r['operations']['total']:>7} {r['ghz_effective']:>5.2f} "
-                          f"{r['single_ops_per_cycle']:>9.2f} {r['batch_ops_per_cycle']:>9.2f}  {same}", flush=True)
+                          f"{r['single_ops_per_cycle']:>9.2f} {r['batch_ops_per_cycle']:>9.2f}  {same}",
+                          flush=True)
                     records.append({"shape": text, "states": states, "build": label, "flags": " ".join(flags),
                                     **r})
     write_results(Path(args.out), records, args)

@@ -86,7 +86,8 @@ def lane_kernel(kernel: KernelCode) -> LaneKernel:
         name=kernel.name, inputs=list(kernel.inputs), outputs=list(kernel.outputs),
         lane_inputs=[name for name, _ in kernel.inputs if name in STATE_INPUTS],
         shared_reads=[f"{name}_{index} = {name}[{index}]" for name, index in hoisted],
-        invariants=invariants, lane_locals=lane_locals, segments=segments, unused_inputs=list(kernel.unused_inputs))
+        invariants=invariants, lane_locals=lane_locals, segments=segments,
+        unused_inputs=list(kernel.unused_inputs))
 
 
 # Ordered comparisons raise FE_INVALID on a NaN, so under the default
