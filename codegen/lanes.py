@@ -80,7 +80,6 @@ def lane_kernel(kernel: KernelCode) -> LaneKernel:
         hoisted = sorted({m.groups() for s in statements for m in shared.finditer(s)},
                          key=lambda g: (shared_names.index(g[0]), int(g[1])))
         statements = [shared.sub(lambda m: f"{m.group(1)}_{m.group(2)}", s) for s in statements]
-    statements = [_quiet_comparisons(s) for s in statements]
     invariants, lane_locals, segments = _split_at_calls(statements, list(kernel.locals))
     return LaneKernel(
         name=kernel.name, inputs=list(kernel.inputs), outputs=list(kernel.outputs),
@@ -90,22 +89,10 @@ def lane_kernel(kernel: KernelCode) -> LaneKernel:
         unused_inputs=list(kernel.unused_inputs))
 
 
-# Ordered comparisons raise FE_INVALID on a NaN, so under the default
-# -ftrapping-math gcc will not execute them for every lane (if-conversion),
-# and a loop with one is not vectorized.  The C99 macros compare quietly and
-# give the same truth value for every pair of doubles.
-_COMPARISON = re.compile(r"(-?[\w.]+) (<=|>=|<|>) (-?[\w.]+)")
-_QUIET = {"<": "isless", ">": "isgreater", "<=": "islessequal", ">=": "isgreaterequal"}
-
-
-def _quiet_comparisons(statement: str) -> str:
-    return _COMPARISON.sub(lambda m: f"{_QUIET[m.group(2)]}({m.group(1)}, {m.group(3)})", statement)
-
-
 # Functions a vector loop may contain: the compiler inlines them as
 # instructions.  Any other call (sin, cos, tan; sqrt, which sets errno) is
 # an opaque library call that stops vectorization of the loop around it.
-_INLINE = frozenset({"fabs", "isless", "isgreater", "islessequal", "isgreaterequal", "double"})
+_INLINE = frozenset({"fabs", "double"})
 _CALL = re.compile(r"\b([A-Za-z_]\w*)\(")
 _ASSIGNMENT = re.compile(r"^\s*(\w+) = (.*);\s*$")
 _NAME = re.compile(r"\b[A-Za-z_]\w*\b")
@@ -115,10 +102,13 @@ def _calls(statement: str) -> bool:
     return any(name not in _INLINE for name in _CALL.findall(statement))
 
 
-# A select "c ? a : 0.0" whose arm a is computed in the same loop: gcc sinks
-# a's computation into the branch that uses it, where a floating-point
-# operation may trap, and then cannot if-convert the loop.  Such a select
-# starts a new loop, so its arms are read from the previous loop's arrays.
+# A select "c ? a : 0.0" whose arm a is computed in the same loop: gcc turns
+# the select and the arithmetic around it into branches (in the rod kernel
+# "b + (c ? a : 0.0)" became "c ? b + a : b + 0.0"), a floating-point
+# operation in a branch may trap under the default -ftrapping-math, and so
+# gcc cannot if-convert the loop and does not vectorize it (its ifcvt dump:
+# "tree could trap").  Such a select starts a new loop, so its arms are read
+# from the previous loop's arrays.
 _SELECT = re.compile(r"\? ([A-Za-z_]\w*) :|: ([A-Za-z_]\w*)\)")
 
 

@@ -1305,9 +1305,9 @@ static void kl_body_rod(const double *restrict centre, const double *restrict ra
         w7_1 = w5_2[l] - w6_1;
         w7_2 = w7_1 * w8_1;
         w4_3[l] = w4_2 + w7_2;
-        w7_4 = (double)(isless(w4_3[l], w7_3));
+        w7_4 = (double)(w4_3[l] < w7_3);
         w7_5[l] = (double)(!w7_4);
-        w9_1 = (double)(isless(w8_2, w4_3[l]));
+        w9_1 = (double)(w8_2 < w4_3[l]);
         w8_3[l] = (w9_1 ? w8_2 : 0.0);
         w9_2[l] = (double)(!w9_1);
     }
@@ -1673,7 +1673,7 @@ static void kl_robot_closure(const double *restrict state, const double *restric
         w44_4 = w44_3 * w73_5;
         w44_5[l] = w58_5 + w44_4;
         w63_5[l] = w63_4 * w23_2[l];
-        w7_2 = (isgreater(w7_1, 0.0) ? 1.0 : (isless(w7_1, 0.0) ? -1.0 : 0.0));
+        w7_2 = (w7_1 > 0.0 ? 1.0 : (w7_1 < 0.0 ? -1.0 : 0.0));
         w55_3 = w55_2 * r6_1;
         w55_4 = w55_3 * w73_5;
         w55_5[l] = w7_2 * w55_4;
@@ -1684,7 +1684,7 @@ static void kl_robot_closure(const double *restrict state, const double *restric
         w47_4 = w47_3 * w73_5;
         w47_5[l] = w58_5 + w47_4;
         w53_6[l] = w53_5 * w24_2[l];
-        w9_2 = (isgreater(w9_1, 0.0) ? 1.0 : (isless(w9_1, 0.0) ? -1.0 : 0.0));
+        w9_2 = (w9_1 > 0.0 ? 1.0 : (w9_1 < 0.0 ? -1.0 : 0.0));
         w61_3 = w61_2 * r8_1;
         w61_4 = w61_3 * w73_5;
         w61_5[l] = w9_2 * w61_4;

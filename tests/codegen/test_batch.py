@@ -10,6 +10,7 @@ states outside the domain and NaNs in p placed in some lanes only.
 from __future__ import annotations
 
 import ctypes
+import re
 import shutil
 import subprocess
 import sys
@@ -20,6 +21,7 @@ import pytest
 import mmgen
 from mmgen import sampling
 from mmgen.lanes import LANES
+from support import REPO
 
 SHAPES = {
     "N4n3q7z7": ((4, 3, 7, 7), "casadi", "exact"),
@@ -116,3 +118,35 @@ def test_a_wider_simd_build_gives_the_same_bits(make_solver, tmp_path):
     xdot, outside = call_batch(solver, np.array(states), p, library=wide)
     assert outside == 0
     assert xdot.tobytes() == np.array([solver.rhs(x, p) for x in states]).tobytes()
+
+
+@pytest.mark.skipif(not shutil.which("gcc"), reason="needs gcc (its -fopt-info report)")
+def test_gcc_vectorizes_every_lane_loop_without_a_library_call(tmp_path):
+    """The batch's speed rests on gcc -O2 vectorizing the lane loops (benchmarks/README.md, "The C").
+
+    A quiet comparison turned back into '<', a select left in the loop that
+    computes its arm, or a call left among vector statements each make gcc
+    give up on a loop, silently: the bits stay right and only the speed goes.
+    """
+    from mmgen.build import FLAGS
+
+    source = REPO / "generated" / "mm_N4_n3_q7_z7" / "mm_N4_n3_q7_z7.c"
+    lines = source.read_text().splitlines()
+    lane_loops, inside, loop, calls = {}, None, None, re.compile(r"\b(sin|cos|tan|sqrt)\(")
+    for number, line in enumerate(lines, 1):
+        if line.startswith("static void kl_"):
+            inside, loop = line.split("(")[0].split()[-1], None
+        elif line.startswith("}"):
+            inside = None
+        elif inside and line.strip() == "for (l = 0; l < LANES; ++l) {":
+            lane_loops[number], loop = inside, number
+        elif inside and loop and calls.search(line):
+            lane_loops[loop] = None          # a loop of library calls stays scalar
+    vector_loops = {number: name for number, name in lane_loops.items() if name}
+    assert len(set(vector_loops.values())) == 6, lane_loops      # the six lane kernels of the exact controller
+    report = subprocess.run(["gcc", *FLAGS, "-fopt-info-vec-optimized", "-o", str(tmp_path / "lib.so"),
+                             str(source), "-lm"], capture_output=True, text=True, check=True).stderr
+    vectorized = {int(m.group(1)) for m in re.finditer(rf"{source.name}:(\d+):\d+: optimized: loop vectorized",
+                                                       report)}
+    missed = {number: name for number, name in vector_loops.items() if number not in vectorized}
+    assert not missed, f"gcc did not vectorize the lane loops at lines {missed}"
