@@ -44,6 +44,7 @@ class LaneKernel:
     inputs: list            # [(name, size)], the C arguments in order, as the scalar kernel's
     outputs: list
     lane_inputs: list       # the inputs in the lane layout
+    accumulated: list       # the outputs added into (ACCUMULATED), not written
     shared_reads: list      # "name_k = name[k]": shared values read before the lane loops
     invariants: list        # "w_k = ...;": values the same in every lane, computed once before the loops
     lane_locals: list       # locals live across lane loops: arrays of LANES
@@ -59,6 +60,14 @@ class LaneLoop:
     statements: list
 
 
+# Outputs of the body kernels that the batch sums over interactions (barrier
+# values, adjoints): a lane kernel adds into the sum itself ("+=", the single
+# call's addition with its operands, in its order for each sum) instead of
+# writing a value that a separate loop then adds.
+ACCUMULATED = frozenset({"value", "value_a", "value_b", "adjoint", "adjoint_a", "adjoint_b",
+                         "printed", "printed_a", "printed_b"})
+
+
 def lane_kernel(kernel: KernelCode) -> LaneKernel:
     """The lane version of ``kernel``: same arguments, state-dependent ones in the lane layout."""
     lane_names = [name for name, _ in kernel.inputs if name in STATE_INPUTS]
@@ -70,6 +79,11 @@ def lane_kernel(kernel: KernelCode) -> LaneKernel:
         return f"{match.group(1)}[{offset} + l]" if offset else f"{match.group(1)}[l]"
 
     statements = [pattern.sub(reindex, s) for s in kernel.statements]
+    accumulated = [name for name, _ in kernel.outputs
+                   if name in ACCUMULATED and kernel.name.startswith(("body_", "printed_body_"))]
+    if accumulated:
+        store = re.compile(r"^(\s*(?:" + "|".join(accumulated) + r")\[[^\]]*\]) = ")
+        statements = [store.sub(r"\1 += ", s) for s in statements]
     # Shared values are read once, before the lane loop: gcc sinks a load
     # into the branch of a select that uses it, and a load there may fault,
     # so the loop could not be if-converted and vectorized.
@@ -83,7 +97,7 @@ def lane_kernel(kernel: KernelCode) -> LaneKernel:
     invariants, lane_locals, segments = _split_at_calls(statements, list(kernel.locals))
     return LaneKernel(
         name=kernel.name, inputs=list(kernel.inputs), outputs=list(kernel.outputs),
-        lane_inputs=[name for name, _ in kernel.inputs if name in STATE_INPUTS],
+        lane_inputs=[name for name, _ in kernel.inputs if name in STATE_INPUTS], accumulated=accumulated,
         shared_reads=[f"{name}_{index} = {name}[{index}]" for name, index in hoisted],
         invariants=invariants, lane_locals=lane_locals, segments=segments,
         unused_inputs=list(kernel.unused_inputs))

@@ -1132,7 +1132,8 @@ static void kl_robot_kinematics(const double *restrict state, const double *rest
 }
 
 /* body_wall at LANES states: lane inputs centre, weight and every output
- * as [element][lane]; the other inputs are shared. */
+ * as [element][lane]; the other inputs are shared.  Adds into value, adjoint
+ * (the sums over interactions, as <prefix>_evaluate adds to them). */
 static void kl_body_wall(const double *restrict centre, const double *restrict radius, const double *restrict eta, const double *restrict alpha, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
 {
     int l;
@@ -1175,20 +1176,20 @@ static void kl_body_wall(const double *restrict centre, const double *restrict r
         r3_1 = 1.0 / w10_2;
         w1_4 = w1_3 * r3_1;
         w7_3 = w7_2 + w1_4;
-        value[l] = w7_3;
+        value[l] += w7_3;
         w8_3 = w8_2 * r2_1;
         w7_4 = weight[l];
         w8_4 = w8_3 * w7_4;
         w0_3 = w0_2 * r0_1;
         w0_4 = w0_3 * w7_4;
         w8_5 = w8_4 - w0_4;
-        adjoint[l] = w8_5;
+        adjoint[l] += w8_5;
         w1_5 = w1_4 * r3_1;
         w1_6 = w1_5 * w7_4;
         w4_3 = w4_2 * r1_1;
         w4_4 = w4_3 * w7_4;
         w1_7 = w1_6 - w4_4;
-        adjoint[8 + l] = w1_7;
+        adjoint[8 + l] += w1_7;
         avoidance[l] = w3_1;
         avoidance[8 + l] = w6_1;
         avoidance[16 + l] = w9_2;
@@ -1197,7 +1198,8 @@ static void kl_body_wall(const double *restrict centre, const double *restrict r
 }
 
 /* body_ellipse at LANES states: lane inputs centre, weight and every output
- * as [element][lane]; the other inputs are shared. */
+ * as [element][lane]; the other inputs are shared.  Adds into value, adjoint
+ * (the sums over interactions, as <prefix>_evaluate adds to them). */
 static void kl_body_ellipse(const double *restrict centre, const double *restrict ellipse, const double *restrict frame, const double *restrict scale, const double *restrict gamma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
 {
     int l;
@@ -1243,7 +1245,7 @@ static void kl_body_ellipse(const double *restrict centre, const double *restric
         w7_6 = w1_1 * w7_5;
         r0_1 = 1.0 / w7_6;
         w0_2 = w0_1 * r0_1;
-        value[l] = w0_2;
+        value[l] += w0_2;
         w5_5 = 2.0 * w5_4;
         w0_3 = w0_2 * r0_1;
         w2_7 = weight[l];
@@ -1257,18 +1259,19 @@ static void kl_body_ellipse(const double *restrict centre, const double *restric
         w4_4 = w4_3 * w8_2;
         w8_3 = w3_2 * w4_4;
         w9_4 = w9_3 - w8_3;
-        adjoint[l] = w9_4;
+        adjoint[l] += w9_4;
         w3_3 = w3_2 * w5_6;
         w6_3 = w6_2 * w4_4;
         w3_4 = w3_3 + w6_3;
         w3_5 = -w3_4;
-        adjoint[8 + l] = w3_5;
+        adjoint[8 + l] += w3_5;
         avoidance[l] = w7_6;
     }
 }
 
 /* body_rod at LANES states: lane inputs centre, weight and every output
- * as [element][lane]; the other inputs are shared.  4 loops over the
+ * as [element][lane]; the other inputs are shared.  Adds into value, adjoint
+ * (the sums over interactions, as <prefix>_evaluate adds to them).  4 loops over the
  * lanes: the library calls apart, so that the loops between them vectorize. */
 static void kl_body_rod(const double *restrict centre, const double *restrict radius, const double *restrict rod, const double *restrict frame, const double *restrict sigma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
 {
@@ -1341,7 +1344,7 @@ static void kl_body_rod(const double *restrict centre, const double *restrict ra
         w3_6 = w1_1 * w3_5;
         r0_1 = 1.0 / w3_6;
         w0_2 = w0_1 * r0_1;
-        value[l] = w0_2;
+        value[l] += w0_2;
         w2_3 = 2.0 * w2_2[l];
         w0_3 = w0_2 * r0_1;
         w6_6 = weight[l];
@@ -1349,17 +1352,18 @@ static void kl_body_rod(const double *restrict centre, const double *restrict ra
         w1_2 = w1_1 * w0_4;
         w2_4 = w2_3 * w1_2;
         w2_5 = -w2_4;
-        adjoint[l] = w2_5;
+        adjoint[l] += w2_5;
         w5_4 = 2.0 * w5_3;
         w5_5 = w5_4 * w1_2;
         w5_6 = -w5_5;
-        adjoint[8 + l] = w5_6;
+        adjoint[8 + l] += w5_6;
         avoidance[l] = w3_6;
     }
 }
 
 /* body_pair at LANES states: lane inputs centre_a, centre_b, weight_a, weight_b and every output
- * as [element][lane]; the other inputs are shared. */
+ * as [element][lane]; the other inputs are shared.  Adds into value_a, value_b, adjoint_a, adjoint_b
+ * (the sums over interactions, as <prefix>_evaluate adds to them). */
 static void kl_body_pair(const double *restrict centre_a, const double *restrict radius_a, const double *restrict centre_b, const double *restrict radius_b, const double *restrict phi_ab, const double *restrict phi_ba, const double *restrict weight_a, const double *restrict weight_b, double *restrict value_a, double *restrict value_b, double *restrict adjoint_a, double *restrict adjoint_b, double *restrict avoidance)
 {
     int l;
@@ -1393,9 +1397,9 @@ static void kl_body_pair(const double *restrict centre_a, const double *restrict
         w3_5 = w1_1 * w3_4;
         r0_1 = 1.0 / w3_5;
         w0_2 = w0_1 * r0_1;
-        value_a[l] = w0_2;
+        value_a[l] += w0_2;
         w5_7 = w5_6 * r0_1;
-        value_b[l] = w5_7;
+        value_b[l] += w5_7;
         w2_3 = 2.0 * w2_2;
         w5_8 = w5_7 * r0_1;
         w6_2 = weight_b[l];
@@ -1407,13 +1411,13 @@ static void kl_body_pair(const double *restrict centre_a, const double *restrict
         w1_2 = w1_1 * w5_10;
         w2_4 = w2_3 * w1_2;
         w5_11 = -w2_4;
-        adjoint_a[l] = w5_11;
+        adjoint_a[l] += w5_11;
         w4_3 = 2.0 * w4_2;
         w4_4 = w4_3 * w1_2;
         w1_3 = -w4_4;
-        adjoint_a[8 + l] = w1_3;
-        adjoint_b[l] = w2_4;
-        adjoint_b[8 + l] = w4_4;
+        adjoint_a[8 + l] += w1_3;
+        adjoint_b[l] += w2_4;
+        adjoint_b[8 + l] += w4_4;
         avoidance[l] = w3_5;
     }
 }
@@ -1887,15 +1891,6 @@ static void kl_robot_closure(const double *restrict state, const double *restric
     }
 }
 
-/* sum[k] += values[k] over size elements of LANES lanes. */
-static void add_lanes(double *restrict sum, const double *restrict values, int size)
-{
-    int k;
-    for (k = 0; k < LANES * size; ++k) {
-        sum[k] += values[k];
-    }
-}
-
 /* Per lane, counts values that are not strictly positive (NaN counts as outside). */
 static void count_outside_lanes(int *restrict outside, const double *restrict values, int size)
 {
@@ -1936,8 +1931,7 @@ static int rhs_lanes(const double *restrict x, const double *restrict p, double 
     double *restrict lyapunov = terms + LANES * NT;
     double *restrict speed = lyapunov + LANES;
     double *restrict joint = speed + LANES * NC;
-    double value[LANES], grad[2 * LANES], wall[4 * LANES];
-    double value_b[LANES], grad_b[2 * LANES];
+    double wall[4 * LANES];
     double single[LANES];
     int outside[LANES];
     int i, m, j, l, count = 0;
@@ -1971,22 +1965,16 @@ static int rhs_lanes(const double *restrict x, const double *restrict p, double 
             const double *restrict c = centre + LANES * 2 * (B * i + m);
             double *restrict adj = adjoint + LANES * 2 * (B * i + m);
             kl_body_wall(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * i + m), weight,
-                         value, grad, wall);
-            add_lanes(sum, value, 1);
-            add_lanes(adj, grad, 2);
+                         sum, adj, wall);
             count_outside_lanes(outside, wall, 4);
             for (k = 0; k < Q; ++k) {
                 kl_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (B * k + m),
-                                p + MM_N4_N3_Q7_Z7_P_GAMMA + Q * (B * i + m) + k, weight, value, grad, single);
-                add_lanes(sum, value, 1);
-                add_lanes(adj, grad, 2);
+                                p + MM_N4_N3_Q7_Z7_P_GAMMA + Q * (B * i + m) + k, weight, sum, adj, single);
                 count_outside_lanes(outside, single, 1);
             }
             for (k = 0; k < Z; ++k) {
                 kl_body_rod(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
-                            p + MM_N4_N3_Q7_Z7_P_SIGMA + Z * (B * i + m) + k, weight, value, grad, single);
-                add_lanes(sum, value, 1);
-                add_lanes(adj, grad, 2);
+                            p + MM_N4_N3_Q7_Z7_P_SIGMA + Z * (B * i + m) + k, weight, sum, adj, single);
                 count_outside_lanes(outside, single, 1);
             }
         }
@@ -2002,11 +1990,8 @@ static int rhs_lanes(const double *restrict x, const double *restrict p, double 
                                  p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * i + j) + m) + u,
                                  p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * j + i) + u) + m,
                                  attraction + LANES * i, attraction + LANES * j,
-                                 value, value_b, grad, grad_b, single);
-                    add_lanes(barrier + LANES * i, value, 1);
-                    add_lanes(barrier + LANES * j, value_b, 1);
-                    add_lanes(adjoint + LANES * 2 * (B * i + m), grad, 2);
-                    add_lanes(adjoint + LANES * 2 * (B * j + u), grad_b, 2);
+                                 barrier + LANES * i, barrier + LANES * j,
+                                 adjoint + LANES * 2 * (B * i + m), adjoint + LANES * 2 * (B * j + u), single);
                     count_outside_lanes(outside, single, 1);
                 }
             }
