@@ -42,8 +42,8 @@ STAMP_VERSION = 2
 # What MMGEN_SIMD adds to FLAGS.  The generated C is the same portable C99
 # either way; the flag decides what the compiler makes of the batch's lane
 # loops (templates/solver_batch.c.j2): SSE2, the x86-64 baseline, without
-# one, 4-wide AVX2 with "avx2" (benchmarks/README.md: about 0.5x the single
-# call per state instead of 0.75x).  "auto" picks avx2 where this machine
+# one, 4-wide AVX2 with "avx2" (benchmarks/README.md: about 0.45x the single
+# call per state instead of 0.66x).  "auto" picks avx2 where this machine
 # has it and falls back to the portable build elsewhere.  Not the default:
 # an AVX2 library in a cache folder shared with an older machine would die
 # there with SIGILL, and the portable one runs everywhere.
