@@ -19,6 +19,7 @@ from . import integrator_interface
 from .backends import get_backend
 from .jacobian import NOMINAL, jacobian_sparsity, jacobian_specs, jacobian_work_size
 from .kernels import kernel_specs
+from .lanes import LANES, batch_work_size, lane_kernels
 from .layout import avoidance_layout, parameter_layout, robot_state_layout, terms_layout
 from .shape import Shape
 
@@ -108,11 +109,18 @@ def kernel_calls(shape: Shape) -> dict:
             "printed_body_rod": N * B * shape.z, "printed_body_pair": shape.pairs * B * B}
 
 
-def solver_work_size(shape: Shape, controller: str) -> int:
-    """Doubles of scratch one call of the solver uses (the layout in solver.c.j2)."""
+def single_state_work_size(shape: Shape, controller: str) -> int:
+    """Doubles of scratch one state's evaluation uses (the layout in solver.c.j2)."""
     B = shape.bodies
     return (B + 2 * shape.q * (1 + B) + 4 * shape.z + shape.N * (4 * B + 2)
             + (2 * shape.N * B if controller == "printed" else 0))
+
+
+def solver_work_size(shape: Shape, controller: str) -> int:
+    """Doubles of scratch a call of the solver uses: the larger of one state's
+    and a batch's (solver_batch.c.j2), so one work array serves every function."""
+    return max(single_state_work_size(shape, controller),
+               batch_work_size(shape, controller, terms_layout(shape).size))
 
 
 def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
@@ -188,6 +196,8 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "avoidance_rows": _rows(avoidance),
         "robot_state_rows": _rows(robot_state_layout(shape)),
         "kernels": kernels,
+        "lane_kernels": lane_kernels(kernels),
+        "lanes": LANES,
         "interface": integrator_interface,
         "total_operations": total_operations,
         "work_size": work_size,

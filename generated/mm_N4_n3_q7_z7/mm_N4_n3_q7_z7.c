@@ -17,6 +17,9 @@
 
 #include <math.h>
 
+/* States the batch evaluates side by side (see mm_N4_n3_q7_z7_rhs_batch). */
+#define LANES MM_N4_N3_Q7_Z7_LANES
+
 /* radii: protective radii r_0..r_n of the bodies.
  * 13 operations after CSE. */
 static void k_radii(const double *restrict link_length, const double *restrict platform_width, const double *restrict clearance, double *restrict radius)
@@ -845,6 +848,29 @@ static void copy_values(double *restrict dst, const double *restrict src, int si
     }
 }
 
+/* The tables that depend on p only, at the start of work:
+ * radius[B] | frame[Q][2] | scale[Q][B][2] | rod_frame[Z][4]. */
+static void obstacle_tables(const double *restrict p, double *restrict work)
+{
+    enum { B = 4, Q = 7, Z = 7 };
+    double *restrict radius = work;
+    double *restrict frame = radius + B;
+    double *restrict scale = frame + 2 * Q;
+    int m;
+    double *restrict rod_frame = radius + B + 2 * Q + 2 * Q * B;
+    int k;
+    k_radii(p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH, p + MM_N4_N3_Q7_Z7_P_CLEARANCE, radius);
+    for (k = 0; k < Q; ++k) {
+        k_ellipse_frame(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k);
+        for (m = 0; m < B; ++m) {
+            k_ellipse_scale(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, radius + m, scale + 2 * (B * k + m));
+        }
+    }
+    for (k = 0; k < Z; ++k) {
+        k_rod_frame(p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k);
+    }
+}
+
 int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
     double *restrict xdot, double *restrict gradient, double *restrict controls,
     double *restrict terms, double *restrict lyapunov, double *restrict avoidance,
@@ -876,16 +902,7 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
     int k;
     int j, u, pair = 0;
 
-    k_radii(p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH, p + MM_N4_N3_Q7_Z7_P_CLEARANCE, radius);
-    for (k = 0; k < Q; ++k) {
-        k_ellipse_frame(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k);
-        for (m = 0; m < B; ++m) {
-            k_ellipse_scale(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, radius + m, scale + 2 * (B * k + m));
-        }
-    }
-    for (k = 0; k < Z; ++k) {
-        k_rod_frame(p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k);
-    }
+    obstacle_tables(p, work);
     for (i = 0; i < N; ++i) {
         k_robot_kinematics(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
                            centre + 2 * B * i, attraction + i);
@@ -1006,12 +1023,1036 @@ int mm_N4_n3_q7_z7_rhs(const double *restrict x, const double *restrict p,
     return mm_N4_n3_q7_z7_evaluate(x, p, xdot, NULL, NULL, NULL, NULL, NULL, work);
 }
 
+/* robot_kinematics at LANES states: lane inputs state and every output
+ * as [element][lane]; the other inputs are shared.  3 loops over the
+ * lanes: the library calls apart, so that the loops between them vectorize. */
+static void kl_robot_kinematics(const double *restrict state, const double *restrict link_length, const double *restrict target, double *restrict centres, double *restrict attraction)
+{
+    int l;
+    const double link_length_0 = link_length[0];
+    const double link_length_1 = link_length[1];
+    const double link_length_2 = link_length[2];
+    const double link_length_3 = link_length[3];
+    const double target_0 = target[0];
+    const double target_1 = target[1];
+    const double w1_1 = 0.5;
+    const double w2_1 = link_length_0;
+    const double w2_2 = w1_1 * w2_1;
+    const double w5_1 = link_length_1;
+    const double w8_2 = link_length_2;
+    const double w12_1 = link_length_3;
+    const double w5_2 = w1_1 * w5_1;
+    const double w8_3 = w1_1 * w8_2;
+    const double w12_2 = w1_1 * w12_1;
+    const double w12_5 = target_0;
+    const double w12_6 = target_1;
+    double w0_1[LANES], w3_1[LANES], w4_1[LANES], w6_2[LANES], w7_1[LANES], w9_2[LANES], w10_1[LANES], w13_2[LANES];
+    double w14_1[LANES], w4_7[LANES], w3_2[LANES], w6_3[LANES], w9_3[LANES], w13_3[LANES], w1_2[LANES];
+
+    for (l = 0; l < LANES; ++l) {
+        double w6_1, w9_1, w13_1, w0_2, w0_3, w4_8, w4_9, w0_4;
+        w0_1[l] = state[l];
+        w3_1[l] = state[16 + l];
+        w6_1 = state[24 + l];
+        w6_2[l] = w3_1[l] + w6_1;
+        w9_1 = state[32 + l];
+        w9_2[l] = w6_2[l] + w9_1;
+        w13_1 = state[40 + l];
+        w13_2[l] = w9_2[l] + w13_1;
+        w4_7[l] = state[8 + l];
+        w0_2 = w0_1[l] - w12_5;
+        w0_3 = w0_2 * w0_2;
+        w4_8 = w4_7[l] - w12_6;
+        w4_9 = w4_8 * w4_8;
+        w0_4 = w0_3 + w4_9;
+        w1_2[l] = w1_1 * w0_4;
+    }
+
+    for (l = 0; l < LANES; ++l) {
+        w4_1[l] = cos(w3_1[l]);
+        w7_1[l] = cos(w6_2[l]);
+        w10_1[l] = cos(w9_2[l]);
+        w14_1[l] = cos(w13_2[l]);
+        w3_2[l] = sin(w3_1[l]);
+        w6_3[l] = sin(w6_2[l]);
+        w9_3[l] = sin(w9_2[l]);
+        w13_3[l] = sin(w13_2[l]);
+    }
+
+    for (l = 0; l < LANES; ++l) {
+        double w4_2, w4_3, w8_1, w4_4, w11_1, w4_5, w15_1, w4_6;
+        double w2_3, w2_4, w3_3, w2_5, w3_4, w2_6, w16_1, w2_7;
+        double w7_2, w7_3, w7_4, w7_5, w5_3, w5_4, w5_5, w5_6;
+        double w10_2, w10_3, w10_4, w8_4, w8_5, w8_6, w14_2, w14_3;
+        double w12_3, w12_4;
+        w4_2 = w2_2 * w4_1[l];
+        w4_3 = w0_1[l] - w4_2;
+        w8_1 = w5_1 * w7_1[l];
+        w4_4 = w4_3 - w8_1;
+        w11_1 = w8_2 * w10_1[l];
+        w4_5 = w4_4 - w11_1;
+        w15_1 = w12_1 * w14_1[l];
+        w4_6 = w4_5 - w15_1;
+        centres[l] = w4_6;
+        w2_3 = w2_2 * w3_2[l];
+        w2_4 = w4_7[l] - w2_3;
+        w3_3 = w5_1 * w6_3[l];
+        w2_5 = w2_4 - w3_3;
+        w3_4 = w8_2 * w9_3[l];
+        w2_6 = w2_5 - w3_4;
+        w16_1 = w12_1 * w13_3[l];
+        w2_7 = w2_6 - w16_1;
+        centres[8 + l] = w2_7;
+        w7_2 = w5_2 * w7_1[l];
+        w7_3 = w0_1[l] - w7_2;
+        w7_4 = w7_3 - w11_1;
+        w7_5 = w7_4 - w15_1;
+        centres[16 + l] = w7_5;
+        w5_3 = w5_2 * w6_3[l];
+        w5_4 = w4_7[l] - w5_3;
+        w5_5 = w5_4 - w3_4;
+        w5_6 = w5_5 - w16_1;
+        centres[24 + l] = w5_6;
+        w10_2 = w8_3 * w10_1[l];
+        w10_3 = w0_1[l] - w10_2;
+        w10_4 = w10_3 - w15_1;
+        centres[32 + l] = w10_4;
+        w8_4 = w8_3 * w9_3[l];
+        w8_5 = w4_7[l] - w8_4;
+        w8_6 = w8_5 - w16_1;
+        centres[40 + l] = w8_6;
+        w14_2 = w12_2 * w14_1[l];
+        w14_3 = w0_1[l] - w14_2;
+        centres[48 + l] = w14_3;
+        w12_3 = w12_2 * w13_3[l];
+        w12_4 = w4_7[l] - w12_3;
+        centres[56 + l] = w12_4;
+        attraction[l] = w1_2[l];
+    }
+}
+
+/* body_wall at LANES states: lane inputs centre, weight and every output
+ * as [element][lane]; the other inputs are shared.  Adds into value, adjoint
+ * (the sums over interactions, as <prefix>_evaluate adds to them). */
+static void kl_body_wall(const double *restrict centre, const double *restrict radius, const double *restrict eta, const double *restrict alpha, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
+{
+    int l;
+    const double radius_0 = radius[0];
+    const double eta_0 = eta[0];
+    const double eta_1 = eta[1];
+    const double alpha_0 = alpha[0];
+    const double alpha_1 = alpha[1];
+    const double alpha_2 = alpha[2];
+    const double alpha_3 = alpha[3];
+    const double w0_1 = alpha_0;
+    const double w2_1 = radius_0;
+    const double w4_1 = alpha_1;
+    const double w8_1 = alpha_2;
+    const double w9_1 = eta_0;
+    const double w1_3 = alpha_3;
+    const double w10_1 = eta_1;
+
+    for (l = 0; l < LANES; ++l) {
+        double w1_1, w3_1, r0_1, w0_2, w5_1, w6_1, r1_1, w4_2;
+        double w7_1, w1_2, w9_2, r2_1, w8_2, w7_2, w2_2, w10_2;
+        double r3_1, w1_4, w7_3, w8_3, w7_4, w8_4, w0_3, w0_4;
+        double w8_5, w1_5, w1_6, w4_3, w4_4, w1_7;
+        w1_1 = centre[l];
+        w3_1 = w1_1 - w2_1;
+        r0_1 = 1.0 / w3_1;
+        w0_2 = w0_1 * r0_1;
+        w5_1 = centre[8 + l];
+        w6_1 = w5_1 - w2_1;
+        r1_1 = 1.0 / w6_1;
+        w4_2 = w4_1 * r1_1;
+        w7_1 = w0_2 + w4_2;
+        w1_2 = w2_1 + w1_1;
+        w9_2 = w9_1 - w1_2;
+        r2_1 = 1.0 / w9_2;
+        w8_2 = w8_1 * r2_1;
+        w7_2 = w7_1 + w8_2;
+        w2_2 = w2_1 + w5_1;
+        w10_2 = w10_1 - w2_2;
+        r3_1 = 1.0 / w10_2;
+        w1_4 = w1_3 * r3_1;
+        w7_3 = w7_2 + w1_4;
+        value[l] += w7_3;
+        w8_3 = w8_2 * r2_1;
+        w7_4 = weight[l];
+        w8_4 = w8_3 * w7_4;
+        w0_3 = w0_2 * r0_1;
+        w0_4 = w0_3 * w7_4;
+        w8_5 = w8_4 - w0_4;
+        adjoint[l] += w8_5;
+        w1_5 = w1_4 * r3_1;
+        w1_6 = w1_5 * w7_4;
+        w4_3 = w4_2 * r1_1;
+        w4_4 = w4_3 * w7_4;
+        w1_7 = w1_6 - w4_4;
+        adjoint[8 + l] += w1_7;
+        avoidance[l] = w3_1;
+        avoidance[8 + l] = w6_1;
+        avoidance[16 + l] = w9_2;
+        avoidance[24 + l] = w10_2;
+    }
+}
+
+/* body_ellipse at LANES states: lane inputs centre, weight and every output
+ * as [element][lane]; the other inputs are shared.  Adds into value, adjoint
+ * (the sums over interactions, as <prefix>_evaluate adds to them). */
+static void kl_body_ellipse(const double *restrict centre, const double *restrict ellipse, const double *restrict frame, const double *restrict scale, const double *restrict gamma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
+{
+    int l;
+    const double ellipse_0 = ellipse[0];
+    const double ellipse_1 = ellipse[1];
+    const double frame_0 = frame[0];
+    const double frame_1 = frame[1];
+    const double scale_0 = scale[0];
+    const double scale_1 = scale[1];
+    const double gamma_0 = gamma[0];
+    const double w0_1 = gamma_0;
+    const double w1_1 = 0.5;
+    const double w3_1 = ellipse_0;
+    const double w3_2 = frame_0;
+    const double w6_1 = ellipse_1;
+    const double w6_2 = frame_1;
+    const double w8_1 = scale_0;
+    const double w9_1 = scale_1;
+    const double w2_6 = 1.0;
+
+    for (l = 0; l < LANES; ++l) {
+        double w2_1, w2_2, w4_1, w5_1, w5_2, w7_1, w4_2, w7_2;
+        double w7_3, w5_3, w2_3, w5_4, w2_4, w2_5, w7_4, w7_5;
+        double w7_6, r0_1, w0_2, w5_5, w0_3, w2_7, w0_4, w1_2;
+        double w9_2, w5_6, w9_3, w4_3, w8_2, w4_4, w8_3, w9_4;
+        double w3_3, w6_3, w3_4, w3_5;
+        w2_1 = centre[l];
+        w2_2 = w2_1 - w3_1;
+        w4_1 = w2_2 * w3_2;
+        w5_1 = centre[8 + l];
+        w5_2 = w5_1 - w6_1;
+        w7_1 = w5_2 * w6_2;
+        w4_2 = w4_1 + w7_1;
+        w7_2 = w4_2 * w4_2;
+        w7_3 = w7_2 * w8_1;
+        w5_3 = w5_2 * w3_2;
+        w2_3 = w2_2 * w6_2;
+        w5_4 = w5_3 - w2_3;
+        w2_4 = w5_4 * w5_4;
+        w2_5 = w2_4 * w9_1;
+        w7_4 = w7_3 + w2_5;
+        w7_5 = w7_4 - w2_6;
+        w7_6 = w1_1 * w7_5;
+        r0_1 = 1.0 / w7_6;
+        w0_2 = w0_1 * r0_1;
+        value[l] += w0_2;
+        w5_5 = 2.0 * w5_4;
+        w0_3 = w0_2 * r0_1;
+        w2_7 = weight[l];
+        w0_4 = w0_3 * w2_7;
+        w1_2 = w1_1 * w0_4;
+        w9_2 = w9_1 * w1_2;
+        w5_6 = w5_5 * w9_2;
+        w9_3 = w6_2 * w5_6;
+        w4_3 = 2.0 * w4_2;
+        w8_2 = w8_1 * w1_2;
+        w4_4 = w4_3 * w8_2;
+        w8_3 = w3_2 * w4_4;
+        w9_4 = w9_3 - w8_3;
+        adjoint[l] += w9_4;
+        w3_3 = w3_2 * w5_6;
+        w6_3 = w6_2 * w4_4;
+        w3_4 = w3_3 + w6_3;
+        w3_5 = -w3_4;
+        adjoint[8 + l] += w3_5;
+        avoidance[l] = w7_6;
+    }
+}
+
+/* body_rod at LANES states: lane inputs centre, weight and every output
+ * as [element][lane]; the other inputs are shared.  Adds into value, adjoint
+ * (the sums over interactions, as <prefix>_evaluate adds to them).  4 loops over the
+ * lanes: the library calls apart, so that the loops between them vectorize. */
+static void kl_body_rod(const double *restrict centre, const double *restrict radius, const double *restrict rod, const double *restrict frame, const double *restrict sigma, const double *restrict weight, double *restrict value, double *restrict adjoint, double *restrict avoidance)
+{
+    int l;
+    const double radius_0 = radius[0];
+    const double rod_0 = rod[0];
+    const double rod_1 = rod[1];
+    const double frame_0 = frame[0];
+    const double frame_1 = frame[1];
+    const double frame_2 = frame[2];
+    const double frame_3 = frame[3];
+    const double sigma_0 = sigma[0];
+    const double w0_1 = sigma_0;
+    const double w1_1 = 0.5;
+    const double w3_1 = rod_0;
+    const double w5_1 = frame_2;
+    const double w6_1 = rod_1;
+    const double w8_1 = frame_3;
+    const double w7_3 = 0.0;
+    const double w8_2 = 1.0;
+    const double w9_4 = frame_0;
+    const double w9_7 = frame_1;
+    const double w6_4 = radius_0;
+    const double w6_5 = w6_4 * w6_4;
+    double w2_1[LANES], w5_2[LANES], w4_3[LANES], w7_5[LANES], w8_3[LANES], w9_2[LANES], w8_4[LANES], w9_5[LANES];
+    double w2_2[LANES], w3_3[LANES], w8_5[LANES];
+
+    for (l = 0; l < LANES; ++l) {
+        double w4_1, w4_2, w7_1, w7_2, w7_4, w9_1;
+        w2_1[l] = centre[l];
+        w4_1 = w2_1[l] - w3_1;
+        w4_2 = w4_1 * w5_1;
+        w5_2[l] = centre[8 + l];
+        w7_1 = w5_2[l] - w6_1;
+        w7_2 = w7_1 * w8_1;
+        w4_3[l] = w4_2 + w7_2;
+        w7_4 = (double)(w4_3[l] < w7_3);
+        w7_5[l] = (double)(!w7_4);
+        w9_1 = (double)(w8_2 < w4_3[l]);
+        w8_3[l] = (w9_1 ? w8_2 : 0.0);
+        w9_2[l] = (double)(!w9_1);
+    }
+
+    for (l = 0; l < LANES; ++l) {
+        double w9_3;
+        w9_3 = (w9_2[l] ? w4_3[l] : 0.0);
+        w8_4[l] = w8_3[l] + w9_3;
+        w9_5[l] = w8_4[l] * w9_4;
+    }
+
+    for (l = 0; l < LANES; ++l) {
+        double w9_6, w3_2;
+        w9_6 = (w7_5[l] ? w9_5[l] : 0.0);
+        w3_2 = w3_1 + w9_6;
+        w2_2[l] = w2_1[l] - w3_2;
+        w3_3[l] = w2_2[l] * w2_2[l];
+        w8_5[l] = w8_4[l] * w9_7;
+    }
+
+    for (l = 0; l < LANES; ++l) {
+        double w7_6, w6_2, w5_3, w6_3, w3_4, w3_5, w3_6, r0_1;
+        double w0_2, w2_3, w0_3, w6_6, w0_4, w1_2, w2_4, w2_5;
+        double w5_4, w5_5, w5_6;
+        w7_6 = (w7_5[l] ? w8_5[l] : 0.0);
+        w6_2 = w6_1 + w7_6;
+        w5_3 = w5_2[l] - w6_2;
+        w6_3 = w5_3 * w5_3;
+        w3_4 = w3_3[l] + w6_3;
+        w3_5 = w3_4 - w6_5;
+        w3_6 = w1_1 * w3_5;
+        r0_1 = 1.0 / w3_6;
+        w0_2 = w0_1 * r0_1;
+        value[l] += w0_2;
+        w2_3 = 2.0 * w2_2[l];
+        w0_3 = w0_2 * r0_1;
+        w6_6 = weight[l];
+        w0_4 = w0_3 * w6_6;
+        w1_2 = w1_1 * w0_4;
+        w2_4 = w2_3 * w1_2;
+        w2_5 = -w2_4;
+        adjoint[l] += w2_5;
+        w5_4 = 2.0 * w5_3;
+        w5_5 = w5_4 * w1_2;
+        w5_6 = -w5_5;
+        adjoint[8 + l] += w5_6;
+        avoidance[l] = w3_6;
+    }
+}
+
+/* body_pair at LANES states: lane inputs centre_a, centre_b, weight_a, weight_b and every output
+ * as [element][lane]; the other inputs are shared.  Adds into value_a, value_b, adjoint_a, adjoint_b
+ * (the sums over interactions, as <prefix>_evaluate adds to them). */
+static void kl_body_pair(const double *restrict centre_a, const double *restrict radius_a, const double *restrict centre_b, const double *restrict radius_b, const double *restrict phi_ab, const double *restrict phi_ba, const double *restrict weight_a, const double *restrict weight_b, double *restrict value_a, double *restrict value_b, double *restrict adjoint_a, double *restrict adjoint_b, double *restrict avoidance)
+{
+    int l;
+    const double radius_a_0 = radius_a[0];
+    const double radius_b_0 = radius_b[0];
+    const double phi_ab_0 = phi_ab[0];
+    const double phi_ba_0 = phi_ba[0];
+    const double w0_1 = phi_ab_0;
+    const double w1_1 = 0.5;
+    const double w5_3 = radius_a_0;
+    const double w6_1 = radius_b_0;
+    const double w5_4 = w5_3 + w6_1;
+    const double w5_5 = w5_4 * w5_4;
+    const double w5_6 = phi_ba_0;
+
+    for (l = 0; l < LANES; ++l) {
+        double w2_1, w3_1, w2_2, w3_2, w4_1, w5_1, w4_2, w5_2;
+        double w3_3, w3_4, w3_5, r0_1, w0_2, w5_7, w2_3, w5_8;
+        double w6_2, w5_9, w0_3, w6_3, w0_4, w5_10, w1_2, w2_4;
+        double w5_11, w4_3, w4_4, w1_3;
+        w2_1 = centre_a[l];
+        w3_1 = centre_b[l];
+        w2_2 = w2_1 - w3_1;
+        w3_2 = w2_2 * w2_2;
+        w4_1 = centre_a[8 + l];
+        w5_1 = centre_b[8 + l];
+        w4_2 = w4_1 - w5_1;
+        w5_2 = w4_2 * w4_2;
+        w3_3 = w3_2 + w5_2;
+        w3_4 = w3_3 - w5_5;
+        w3_5 = w1_1 * w3_4;
+        r0_1 = 1.0 / w3_5;
+        w0_2 = w0_1 * r0_1;
+        value_a[l] += w0_2;
+        w5_7 = w5_6 * r0_1;
+        value_b[l] += w5_7;
+        w2_3 = 2.0 * w2_2;
+        w5_8 = w5_7 * r0_1;
+        w6_2 = weight_b[l];
+        w5_9 = w5_8 * w6_2;
+        w0_3 = w0_2 * r0_1;
+        w6_3 = weight_a[l];
+        w0_4 = w0_3 * w6_3;
+        w5_10 = w5_9 + w0_4;
+        w1_2 = w1_1 * w5_10;
+        w2_4 = w2_3 * w1_2;
+        w5_11 = -w2_4;
+        adjoint_a[l] += w5_11;
+        w4_3 = 2.0 * w4_2;
+        w4_4 = w4_3 * w1_2;
+        w1_3 = -w4_4;
+        adjoint_a[8 + l] += w1_3;
+        adjoint_b[l] += w2_4;
+        adjoint_b[8 + l] += w4_4;
+        avoidance[l] = w3_5;
+    }
+}
+
+/* robot_closure at LANES states: lane inputs state, barrier, adjoint and every output
+ * as [element][lane]; the other inputs are shared.  3 loops over the
+ * lanes: the library calls apart, so that the loops between them vectorize. */
+static void kl_robot_closure(const double *restrict state, const double *restrict link_length, const double *restrict limits, const double *restrict target, const double *restrict beta, const double *restrict xi, const double *restrict delta, const double *restrict barrier, const double *restrict adjoint, double *restrict xdot, double *restrict gradient, double *restrict controls, double *restrict terms, double *restrict lyapunov, double *restrict speed, double *restrict joint)
+{
+    int l;
+    const double link_length_0 = link_length[0];
+    const double link_length_1 = link_length[1];
+    const double link_length_2 = link_length[2];
+    const double link_length_3 = link_length[3];
+    const double limits_0 = limits[0];
+    const double limits_1 = limits[1];
+    const double limits_2 = limits[2];
+    const double limits_3 = limits[3];
+    const double limits_4 = limits[4];
+    const double limits_5 = limits[5];
+    const double target_0 = target[0];
+    const double target_1 = target[1];
+    const double beta_0 = beta[0];
+    const double beta_1 = beta[1];
+    const double beta_2 = beta[2];
+    const double beta_3 = beta[3];
+    const double beta_4 = beta[4];
+    const double xi_0 = xi[0];
+    const double xi_1 = xi[1];
+    const double xi_2 = xi[2];
+    const double xi_3 = xi[3];
+    const double xi_4 = xi[4];
+    const double delta_0 = delta[0];
+    const double delta_1 = delta[1];
+    const double delta_2 = delta[2];
+    const double delta_3 = delta[3];
+    const double delta_4 = delta[4];
+    const double w4_1 = link_length_3;
+    const double w13_1 = link_length_2;
+    const double w16_1 = link_length_1;
+    const double w19_1 = link_length_0;
+    const double w3_11 = delta_0;
+    const double w35_1 = target_0;
+    const double w36_1 = 0.5;
+    const double w37_1 = beta_0;
+    const double w38_1 = limits_0;
+    const double w39_1 = w38_1 * w38_1;
+    const double w39_2 = w36_1 * w39_1;
+    const double w41_1 = beta_1;
+    const double w42_1 = limits_1;
+    const double w42_2 = tan(w42_1);
+    const double w38_2 = w38_1 * w42_2;
+    const double w38_3 = w38_2 / w19_1;
+    const double w38_4 = w38_3 * w38_3;
+    const double w38_5 = w36_1 * w38_4;
+    const double w44_1 = beta_2;
+    const double w45_1 = limits_2;
+    const double w45_2 = w45_1 * w45_1;
+    const double w45_3 = w36_1 * w45_2;
+    const double w47_1 = beta_3;
+    const double w48_1 = limits_3;
+    const double w48_2 = w48_1 * w48_1;
+    const double w48_3 = w36_1 * w48_2;
+    const double w50_1 = beta_4;
+    const double w51_1 = limits_4;
+    const double w51_2 = w51_1 * w51_1;
+    const double w51_3 = w36_1 * w51_2;
+    const double w53_1 = xi_0;
+    const double w55_1 = xi_1;
+    const double w56_1 = 3.141592653589793;
+    const double w59_1 = xi_2;
+    const double w61_1 = xi_3;
+    const double w62_1 = xi_4;
+    const double w63_1 = 1.5707963267948966;
+    const double w58_5 = 1.0;
+    const double w74_1 = target_1;
+    const double w73_4 = limits_5;
+    const double w66_4 = delta_1;
+    const double w20_4 = w36_1 * w4_1;
+    const double w10_4 = w36_1 * w13_1;
+    const double w14_3 = w36_1 * w16_1;
+    const double w19_2 = w36_1 * w19_1;
+    const double w0_4 = delta_2;
+    const double w63_4 = delta_3;
+    const double w53_5 = delta_4;
+    const double w68_2 = 0.0;
+    double w0_1[LANES], w1_1[LANES], w2_1[LANES], w6_1[LANES], w8_1[LANES], w10_1[LANES], w11_1[LANES], w14_1[LANES];
+    double w17_1[LANES], w0_2[LANES], w21_1[LANES], w22_2[LANES], w23_2[LANES], w24_2[LANES], w10_2[LANES], w8_2[LANES];
+    double w6_2[LANES], w3_12[LANES], w29_5[LANES], w30_1[LANES], w32_1[LANES], w33_1[LANES], w39_3[LANES], w38_6[LANES];
+    double w45_4[LANES], w48_4[LANES], w51_4[LANES], w54_1[LANES], w57_1[LANES], w60_1[LANES], w56_2[LANES], w5_2[LANES];
+    double w35_3[LANES], w31_4[LANES], w68_1[LANES], w69_1[LANES], w71_1[LANES], w72_1[LANES], w74_3[LANES], w70_4[LANES];
+    double w37_5[LANES], w66_5[LANES], w75_4[LANES], w20_8[LANES], w20_11[LANES], w10_7[LANES], w10_9[LANES], w14_5[LANES];
+    double w17_3[LANES], w19_3[LANES], w41_5[LANES], w0_5[LANES], w64_3[LANES], w36_2[LANES], w44_5[LANES], w63_5[LANES];
+    double w55_5[LANES], w7_3[LANES], w47_5[LANES], w53_6[LANES], w61_5[LANES], w9_3[LANES], w58_6[LANES], w2_2[LANES];
+    double w21_2[LANES], w22_3[LANES], w23_3[LANES], w24_3[LANES], w36_3[LANES], w55_6[LANES], w61_6[LANES], w34_8[LANES];
+
+    for (l = 0; l < LANES; ++l) {
+        double w5_1, w7_1, w9_1, w31_1, w31_2, w31_3, w34_1, w34_2;
+        double w35_2, w40_1, w40_2, r0_1, w37_2, w42_3, w42_4, r1_1;
+        double w41_2, w43_1, w46_1, w46_2, r2_1, w44_2, w43_2, w49_1;
+        double w49_2, r3_1, w47_2, w43_3, w52_1, w52_2, r4_1, w50_2;
+        double w43_4, r5_1, w53_2, r6_1, w55_2, w58_1, r7_1, w59_2;
+        double w58_2, r8_1, w61_2, w58_3, w64_1, w64_2, w63_2, r9_1;
+        double w62_2, w58_4, w43_5, w65_1, w65_2, w66_1, w66_2, w70_1;
+        double w70_2, w70_3, w73_1, w73_2, w74_2, w37_3, w34_3, w73_3;
+        double w34_4, w34_5, w73_5, w37_4, w75_1, w76_1, w75_2, w76_2;
+        double w75_3, w76_3, w20_5, w75_5, w20_6, w75_6, w20_7, w4_2;
+        double w20_9, w4_3, w20_10, w4_4, w10_5, w20_12, w10_6, w13_2;
+        double w10_8, w13_3, w14_4, w16_2, w41_3, w41_4, w62_3, w62_4;
+        double w63_3, w44_3, w44_4, w7_2, w55_3, w55_4, w53_3, w53_4;
+        double w47_3, w47_4, w9_2, w61_3, w61_4, w59_3, w59_4, w50_3;
+        double w50_4, w34_6, w73_6, w34_7, w40_3, w40_4, w40_5, w40_6;
+        w0_1[l] = state[16 + l];
+        w2_1[l] = state[48 + l];
+        w5_1 = state[24 + l];
+        w6_1[l] = w0_1[l] + w5_1;
+        w7_1 = state[32 + l];
+        w8_1[l] = w6_1[l] + w7_1;
+        w9_1 = state[40 + l];
+        w10_1[l] = w8_1[l] + w9_1;
+        w21_1[l] = state[56 + l];
+        w22_2[l] = state[64 + l];
+        w23_2[l] = state[72 + l];
+        w24_2[l] = state[80 + l];
+        w3_12[l] = w3_11 * w2_1[l];
+        w29_5[l] = adjoint[48 + l];
+        w30_1[l] = adjoint[32 + l];
+        w31_1 = w29_5[l] + w30_1[l];
+        w32_1[l] = adjoint[16 + l];
+        w31_2 = w31_1 + w32_1[l];
+        w33_1[l] = adjoint[l];
+        w31_3 = w31_2 + w33_1[l];
+        w34_1 = state[l];
+        w34_2 = w34_1 - w35_1;
+        w35_2 = 2.0 * w34_2;
+        w40_1 = w2_1[l] * w2_1[l];
+        w40_2 = w36_1 * w40_1;
+        w39_3[l] = w39_2 - w40_2;
+        r0_1 = 1.0 / w39_3[l];
+        w37_2 = w37_1 * r0_1;
+        w42_3 = w21_1[l] * w21_1[l];
+        w42_4 = w36_1 * w42_3;
+        w38_6[l] = w38_5 - w42_4;
+        r1_1 = 1.0 / w38_6[l];
+        w41_2 = w41_1 * r1_1;
+        w43_1 = w37_2 + w41_2;
+        w46_1 = w22_2[l] * w22_2[l];
+        w46_2 = w36_1 * w46_1;
+        w45_4[l] = w45_3 - w46_2;
+        r2_1 = 1.0 / w45_4[l];
+        w44_2 = w44_1 * r2_1;
+        w43_2 = w43_1 + w44_2;
+        w49_1 = w23_2[l] * w23_2[l];
+        w49_2 = w36_1 * w49_1;
+        w48_4[l] = w48_3 - w49_2;
+        r3_1 = 1.0 / w48_4[l];
+        w47_2 = w47_1 * r3_1;
+        w43_3 = w43_2 + w47_2;
+        w52_1 = w24_2[l] * w24_2[l];
+        w52_2 = w36_1 * w52_1;
+        w51_4[l] = w51_3 - w52_2;
+        r4_1 = 1.0 / w51_4[l];
+        w50_2 = w50_1 * r4_1;
+        w43_4 = w43_3 + w50_2;
+        w54_1[l] = fabs(w7_1);
+        r5_1 = 1.0 / w54_1[l];
+        w53_2 = w53_1 * r5_1;
+        w57_1[l] = w56_1 - w54_1[l];
+        r6_1 = 1.0 / w57_1[l];
+        w55_2 = w55_1 * r6_1;
+        w58_1 = w53_2 + w55_2;
+        w60_1[l] = fabs(w9_1);
+        r7_1 = 1.0 / w60_1[l];
+        w59_2 = w59_1 * r7_1;
+        w58_2 = w58_1 + w59_2;
+        w56_2[l] = w56_1 - w60_1[l];
+        r8_1 = 1.0 / w56_2[l];
+        w61_2 = w61_1 * r8_1;
+        w58_3 = w58_2 + w61_2;
+        w64_1 = w63_1 - w5_1;
+        w64_2 = w36_1 * w64_1;
+        w63_2 = w63_1 + w5_1;
+        w5_2[l] = w64_2 * w63_2;
+        r9_1 = 1.0 / w5_2[l];
+        w62_2 = w62_1 * r9_1;
+        w58_4 = w58_3 + w62_2;
+        w43_5 = w43_4 + w58_4;
+        w65_1 = barrier[l];
+        w65_2 = w58_5 + w65_1;
+        w66_1 = w43_5 + w65_2;
+        w66_2 = w36_1 * w66_1;
+        w35_3[l] = w35_2 * w66_2;
+        w31_4[l] = w31_3 + w35_3[l];
+        w68_1[l] = adjoint[56 + l];
+        w69_1[l] = adjoint[40 + l];
+        w70_1 = w68_1[l] + w69_1[l];
+        w71_1[l] = adjoint[24 + l];
+        w70_2 = w70_1 + w71_1[l];
+        w72_1[l] = adjoint[8 + l];
+        w70_3 = w70_2 + w72_1[l];
+        w73_1 = state[8 + l];
+        w73_2 = w73_1 - w74_1;
+        w74_2 = 2.0 * w73_2;
+        w74_3[l] = w74_2 * w66_2;
+        w70_4[l] = w70_3 + w74_3[l];
+        w37_3 = w37_2 * r0_1;
+        w34_3 = w34_2 * w34_2;
+        w73_3 = w73_2 * w73_2;
+        w34_4 = w34_3 + w73_3;
+        w34_5 = w36_1 * w34_4;
+        w73_5 = w34_5 + w73_4;
+        w37_4 = w37_3 * w73_5;
+        w37_5[l] = w58_5 + w37_4;
+        w66_5[l] = w66_4 * w21_1[l];
+        w75_1 = w20_4 * w29_5[l];
+        w76_1 = w4_1 * w30_1[l];
+        w75_2 = w75_1 + w76_1;
+        w76_2 = w4_1 * w32_1[l];
+        w75_3 = w75_2 + w76_2;
+        w76_3 = w4_1 * w33_1[l];
+        w75_4[l] = w75_3 + w76_3;
+        w20_5 = w20_4 * w68_1[l];
+        w75_5 = w4_1 * w69_1[l];
+        w20_6 = w20_5 + w75_5;
+        w75_6 = w4_1 * w71_1[l];
+        w20_7 = w20_6 + w75_6;
+        w4_2 = w4_1 * w72_1[l];
+        w20_8[l] = w20_7 + w4_2;
+        w20_9 = w10_4 * w69_1[l];
+        w4_3 = w13_1 * w71_1[l];
+        w20_10 = w20_9 + w4_3;
+        w4_4 = w13_1 * w72_1[l];
+        w20_11[l] = w20_10 + w4_4;
+        w10_5 = w10_4 * w30_1[l];
+        w20_12 = w13_1 * w32_1[l];
+        w10_6 = w10_5 + w20_12;
+        w13_2 = w13_1 * w33_1[l];
+        w10_7[l] = w10_6 + w13_2;
+        w10_8 = w14_3 * w71_1[l];
+        w13_3 = w16_1 * w72_1[l];
+        w10_9[l] = w10_8 + w13_3;
+        w14_4 = w14_3 * w32_1[l];
+        w16_2 = w16_1 * w33_1[l];
+        w14_5[l] = w14_4 + w16_2;
+        w17_3[l] = w19_2 * w72_1[l];
+        w19_3[l] = w19_2 * w33_1[l];
+        w41_3 = w41_2 * r1_1;
+        w41_4 = w41_3 * w73_5;
+        w41_5[l] = w58_5 + w41_4;
+        w0_5[l] = w0_4 * w22_2[l];
+        w62_3 = w62_2 * r9_1;
+        w62_4 = w62_3 * w73_5;
+        w64_3[l] = w64_2 * w62_4;
+        w63_3 = w63_2 * w62_4;
+        w36_2[l] = w36_1 * w63_3;
+        w44_3 = w44_2 * r2_1;
+        w44_4 = w44_3 * w73_5;
+        w44_5[l] = w58_5 + w44_4;
+        w63_5[l] = w63_4 * w23_2[l];
+        w7_2 = (w7_1 > 0.0 ? 1.0 : (w7_1 < 0.0 ? -1.0 : 0.0));
+        w55_3 = w55_2 * r6_1;
+        w55_4 = w55_3 * w73_5;
+        w55_5[l] = w7_2 * w55_4;
+        w53_3 = w53_2 * r5_1;
+        w53_4 = w53_3 * w73_5;
+        w7_3[l] = w7_2 * w53_4;
+        w47_3 = w47_2 * r3_1;
+        w47_4 = w47_3 * w73_5;
+        w47_5[l] = w58_5 + w47_4;
+        w53_6[l] = w53_5 * w24_2[l];
+        w9_2 = (w9_1 > 0.0 ? 1.0 : (w9_1 < 0.0 ? -1.0 : 0.0));
+        w61_3 = w61_2 * r8_1;
+        w61_4 = w61_3 * w73_5;
+        w61_5[l] = w9_2 * w61_4;
+        w59_3 = w59_2 * r7_1;
+        w59_4 = w59_3 * w73_5;
+        w9_3[l] = w9_2 * w59_4;
+        w50_3 = w50_2 * r4_1;
+        w50_4 = w50_3 * w73_5;
+        w58_6[l] = w58_5 + w50_4;
+        w2_2[l] = w2_1[l] * w37_5[l];
+        w21_2[l] = w21_1[l] * w41_5[l];
+        w22_3[l] = w22_2[l] * w44_5[l];
+        w23_3[l] = w23_2[l] * w47_5[l];
+        w24_3[l] = w24_2[l] * w58_6[l];
+        w36_3[l] = w36_2[l] - w64_3[l];
+        w55_6[l] = w55_5[l] - w7_3[l];
+        w61_6[l] = w61_5[l] - w9_3[l];
+        w34_6 = w34_5 * w65_2;
+        w73_6 = w73_5 * w43_5;
+        w34_7 = w34_6 + w73_6;
+        w40_3 = w40_2 + w42_4;
+        w40_4 = w40_3 + w46_2;
+        w40_5 = w40_4 + w49_2;
+        w40_6 = w40_5 + w52_2;
+        w34_8[l] = w34_7 + w40_6;
+    }
+
+    for (l = 0; l < LANES; ++l) {
+        w1_1[l] = cos(w0_1[l]);
+        w11_1[l] = sin(w10_1[l]);
+        w14_1[l] = sin(w8_1[l]);
+        w17_1[l] = sin(w6_1[l]);
+        w0_2[l] = sin(w0_1[l]);
+        w10_2[l] = cos(w10_1[l]);
+        w8_2[l] = cos(w8_1[l]);
+        w6_2[l] = cos(w6_1[l]);
+    }
+
+    for (l = 0; l < LANES; ++l) {
+        double w3_1, w12_1, w15_1, w15_2, w18_1, w18_2, w20_1, w20_2;
+        double w22_1, w3_2, w23_1, w3_3, w24_1, w3_4, w25_1, w3_5;
+        double w3_6, w25_2, w26_1, w26_2, w27_1, w27_2, w28_1, w28_2;
+        double w29_1, w3_7, w29_2, w3_8, w29_3, w3_9, w29_4, w3_10;
+        double w67_1, w66_3, w67_2, w3_13, w3_14, w3_15, w28_3, w20_3;
+        double w28_4, w11_2, w10_3, w11_3, w8_3, w8_4, w14_2, w8_5;
+        double w6_3, w6_4, w17_2, w6_5, w1_2, w1_3, w0_3, w1_4;
+        double w28_5, w66_6, w66_7, w66_8, w27_3, w18_3, w27_4, w6_6;
+        double w6_7, w27_5, w0_6, w0_7, w0_8, w26_3, w15_3, w26_4;
+        double w8_6, w8_7, w26_5, w63_6, w63_7, w63_8, w25_3, w12_2;
+        double w25_4, w11_4, w11_5, w25_5, w53_7, w53_8, w53_9;
+        w3_1 = w1_1[l] * w2_1[l];
+        w12_1 = w4_1 * w11_1[l];
+        w15_1 = w13_1 * w14_1[l];
+        w15_2 = w12_1 + w15_1;
+        w18_1 = w16_1 * w17_1[l];
+        w18_2 = w15_2 + w18_1;
+        w20_1 = w19_1 * w0_2[l];
+        w20_2 = w18_2 + w20_1;
+        w22_1 = w20_2 * w21_1[l];
+        w3_2 = w3_1 - w22_1;
+        w23_1 = w18_2 * w22_2[l];
+        w3_3 = w3_2 - w23_1;
+        w24_1 = w15_2 * w23_2[l];
+        w3_4 = w3_3 - w24_1;
+        w25_1 = w12_1 * w24_2[l];
+        w3_5 = w3_4 - w25_1;
+        xdot[l] = w3_5;
+        w3_6 = w0_2[l] * w2_1[l];
+        w25_2 = w4_1 * w10_2[l];
+        w26_1 = w13_1 * w8_2[l];
+        w26_2 = w25_2 + w26_1;
+        w27_1 = w16_1 * w6_2[l];
+        w27_2 = w26_2 + w27_1;
+        w28_1 = w19_1 * w1_1[l];
+        w28_2 = w27_2 + w28_1;
+        w29_1 = w28_2 * w21_1[l];
+        w3_7 = w3_6 + w29_1;
+        w29_2 = w27_2 * w22_2[l];
+        w3_8 = w3_7 + w29_2;
+        w29_3 = w26_2 * w23_2[l];
+        w3_9 = w3_8 + w29_3;
+        w29_4 = w25_2 * w24_2[l];
+        w3_10 = w3_9 + w29_4;
+        xdot[8 + l] = w3_10;
+        xdot[16 + l] = w21_1[l];
+        xdot[24 + l] = w22_2[l];
+        xdot[32 + l] = w23_2[l];
+        xdot[40 + l] = w24_2[l];
+        w67_1 = w1_1[l] * w31_4[l];
+        w66_3 = w0_2[l] * w70_4[l];
+        w67_2 = w67_1 + w66_3;
+        w3_13 = w3_12[l] + w67_2;
+        w3_14 = w3_13 / w37_5[l];
+        w3_15 = -w3_14;
+        xdot[48 + l] = w3_15;
+        w28_3 = w28_2 * w70_4[l];
+        w20_3 = w20_2 * w31_4[l];
+        w28_4 = w28_3 - w20_3;
+        w11_2 = w11_1[l] * w75_4[l];
+        w10_3 = w10_2[l] * w20_8[l];
+        w11_3 = w11_2 - w10_3;
+        w8_3 = w8_2[l] * w20_11[l];
+        w8_4 = w11_3 - w8_3;
+        w14_2 = w14_1[l] * w10_7[l];
+        w8_5 = w8_4 + w14_2;
+        w6_3 = w6_2[l] * w10_9[l];
+        w6_4 = w8_5 - w6_3;
+        w17_2 = w17_1[l] * w14_5[l];
+        w6_5 = w6_4 + w17_2;
+        w1_2 = w1_1[l] * w17_3[l];
+        w1_3 = w6_5 - w1_2;
+        w0_3 = w0_2[l] * w19_3[l];
+        w1_4 = w1_3 + w0_3;
+        w28_5 = w28_4 + w1_4;
+        w66_6 = w66_5[l] + w28_5;
+        w66_7 = w66_6 / w41_5[l];
+        w66_8 = -w66_7;
+        xdot[56 + l] = w66_8;
+        w27_3 = w27_2 * w70_4[l];
+        w18_3 = w18_2 * w31_4[l];
+        w27_4 = w27_3 - w18_3;
+        w6_6 = w6_5 - w64_3[l];
+        w6_7 = w6_6 + w36_2[l];
+        w27_5 = w27_4 + w6_7;
+        w0_6 = w0_5[l] + w27_5;
+        w0_7 = w0_6 / w44_5[l];
+        w0_8 = -w0_7;
+        xdot[64 + l] = w0_8;
+        w26_3 = w26_2 * w70_4[l];
+        w15_3 = w15_2 * w31_4[l];
+        w26_4 = w26_3 - w15_3;
+        w8_6 = w8_5 + w55_5[l];
+        w8_7 = w8_6 - w7_3[l];
+        w26_5 = w26_4 + w8_7;
+        w63_6 = w63_5[l] + w26_5;
+        w63_7 = w63_6 / w47_5[l];
+        w63_8 = -w63_7;
+        xdot[72 + l] = w63_8;
+        w25_3 = w25_2 * w70_4[l];
+        w12_2 = w12_1 * w31_4[l];
+        w25_4 = w25_3 - w12_2;
+        w11_4 = w11_3 + w61_5[l];
+        w11_5 = w11_4 - w9_3[l];
+        w25_5 = w25_4 + w11_5;
+        w53_7 = w53_6[l] + w25_5;
+        w53_8 = w53_7 / w58_6[l];
+        w53_9 = -w53_8;
+        xdot[80 + l] = w53_9;
+        gradient[l] = w31_4[l];
+        gradient[8 + l] = w70_4[l];
+        gradient[16 + l] = w1_4;
+        gradient[24 + l] = w6_7;
+        gradient[32 + l] = w8_7;
+        gradient[40 + l] = w11_5;
+        gradient[48 + l] = w2_2[l];
+        gradient[56 + l] = w21_2[l];
+        gradient[64 + l] = w22_3[l];
+        gradient[72 + l] = w23_3[l];
+        gradient[80 + l] = w24_3[l];
+        controls[l] = w3_15;
+        controls[8 + l] = w66_8;
+        controls[16 + l] = w0_8;
+        controls[24 + l] = w63_8;
+        controls[32 + l] = w53_9;
+        terms[l] = w35_3[l];
+        terms[8 + l] = w74_3[l];
+        terms[16 + l] = w33_1[l];
+        terms[24 + l] = w72_1[l];
+        terms[32 + l] = w32_1[l];
+        terms[40 + l] = w71_1[l];
+        terms[48 + l] = w30_1[l];
+        terms[56 + l] = w69_1[l];
+        terms[64 + l] = w29_5[l];
+        terms[72 + l] = w68_1[l];
+        terms[80 + l] = w68_2;
+        terms[88 + l] = w36_3[l];
+        terms[96 + l] = w55_6[l];
+        terms[104 + l] = w61_6[l];
+        terms[112 + l] = w37_5[l];
+        terms[120 + l] = w41_5[l];
+        terms[128 + l] = w44_5[l];
+        terms[136 + l] = w47_5[l];
+        terms[144 + l] = w58_6[l];
+        terms[152 + l] = w67_2;
+        terms[160 + l] = w28_5;
+        terms[168 + l] = w27_5;
+        terms[176 + l] = w26_5;
+        terms[184 + l] = w25_5;
+        lyapunov[l] = w34_8[l];
+        speed[l] = w39_3[l];
+        speed[8 + l] = w38_6[l];
+        speed[16 + l] = w45_4[l];
+        speed[24 + l] = w48_4[l];
+        speed[32 + l] = w51_4[l];
+        joint[l] = w54_1[l];
+        joint[8 + l] = w57_1[l];
+        joint[16 + l] = w60_1[l];
+        joint[24 + l] = w56_2[l];
+        joint[32 + l] = w5_2[l];
+    }
+}
+
+/* Per lane, counts values that are not strictly positive (NaN counts as outside). */
+static void count_outside_lanes(int *restrict outside, const double *restrict values, int size)
+{
+    int k, l;
+    for (k = 0; k < size; ++k) {
+        for (l = 0; l < LANES; ++l) {
+            outside[l] += !(values[LANES * k + l] > 0.0);
+        }
+    }
+}
+
+/* LANES states at x (one after the other): each one's xdot, and how many of
+ * them lie outside (their outside counts as <prefix>_evaluate's, summed with
+ * `shared`, the count that depends on p only).  `tables` holds the obstacle
+ * tables of p; lanes: see the work layout in <prefix>_rhs_batch. */
+static int rhs_lanes(const double *restrict x, const double *restrict p, double *restrict xdot,
+    const double *restrict tables, double *restrict lanes, int shared)
+{
+    enum { N = 4, B = 4, Q = 7, Z = 7,
+           RS = 11, SS = 44, NC = 5,
+           NJ = 5, NT = 24 };
+    const double *restrict radius = tables;
+    const double *restrict frame = radius + B;
+    const double *restrict scale = frame + 2 * Q;
+    const double *restrict rod_frame = radius + B + 2 * Q + 2 * Q * B;
+    /* lanes: centre[N][B][2] | attraction[N] | barrier[N] | adjoint[N][B][2]
+     *        | state[RS] | rate[RS] | gradient[RS] | controls[NC] | terms[NT] | lyapunov
+     *        | speed[NC] | joint[NJ], each element as LANES lanes */
+    double *restrict centre = lanes;
+    double *restrict attraction = centre + LANES * 2 * N * B;
+    double *restrict barrier = attraction + LANES * N;
+    double *restrict adjoint = barrier + LANES * N;
+    double *restrict state = adjoint + LANES * 2 * N * B;
+    double *restrict rate = state + LANES * RS;
+    double *restrict gradient = rate + LANES * RS;
+    double *restrict controls = gradient + LANES * RS;
+    double *restrict terms = controls + LANES * NC;
+    double *restrict lyapunov = terms + LANES * NT;
+    double *restrict speed = lyapunov + LANES;
+    double *restrict joint = speed + LANES * NC;
+    double wall[4 * LANES];
+    double single[LANES];
+    int outside[LANES];
+    int i, m, j, l, count = 0;
+    int k;
+    int u;
+
+    for (l = 0; l < LANES; ++l) {
+        outside[l] = shared;
+    }
+    for (i = 0; i < N; ++i) {
+        for (j = 0; j < RS; ++j) {
+            for (l = 0; l < LANES; ++l) {
+                state[LANES * j + l] = x[SS * l + RS * i + j];
+            }
+        }
+        kl_robot_kinematics(state, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
+                            centre + LANES * 2 * B * i, attraction + LANES * i);
+        for (l = 0; l < LANES; ++l) {
+            barrier[LANES * i + l] = 0.0;
+        }
+        for (m = 0; m < LANES * 2 * B; ++m) {
+            adjoint[LANES * 2 * B * i + m] = 0.0;
+        }
+    }
+
+    /* Walls, ellipses and rods: every body of every robot. */
+    for (i = 0; i < N; ++i) {
+        double *restrict weight = attraction + LANES * i;
+        double *restrict sum = barrier + LANES * i;
+        for (m = 0; m < B; ++m) {
+            const double *restrict c = centre + LANES * 2 * (B * i + m);
+            double *restrict adj = adjoint + LANES * 2 * (B * i + m);
+            kl_body_wall(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * i + m), weight,
+                         sum, adj, wall);
+            count_outside_lanes(outside, wall, 4);
+            for (k = 0; k < Q; ++k) {
+                kl_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (B * k + m),
+                                p + MM_N4_N3_Q7_Z7_P_GAMMA + Q * (B * i + m) + k, weight, sum, adj, single);
+                count_outside_lanes(outside, single, 1);
+            }
+            for (k = 0; k < Z; ++k) {
+                kl_body_rod(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
+                            p + MM_N4_N3_Q7_Z7_P_SIGMA + Z * (B * i + m) + k, weight, sum, adj, single);
+                count_outside_lanes(outside, single, 1);
+            }
+        }
+    }
+
+    /* Other robots: every body of robot i against every body of robot j > i. */
+    for (i = 0; i < N; ++i) {
+        for (j = i + 1; j < N; ++j) {
+            for (m = 0; m < B; ++m) {
+                for (u = 0; u < B; ++u) {
+                    kl_body_pair(centre + LANES * 2 * (B * i + m), radius + m,
+                                 centre + LANES * 2 * (B * j + u), radius + u,
+                                 p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * i + j) + m) + u,
+                                 p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * j + i) + u) + m,
+                                 attraction + LANES * i, attraction + LANES * j,
+                                 barrier + LANES * i, barrier + LANES * j,
+                                 adjoint + LANES * 2 * (B * i + m), adjoint + LANES * 2 * (B * j + u), single);
+                    count_outside_lanes(outside, single, 1);
+                }
+            }
+        }
+    }
+
+    /* Each robot: chain rule through its body centres, g, G, controls, xdot. */
+    for (i = 0; i < N; ++i) {
+        for (j = 0; j < RS; ++j) {
+            for (l = 0; l < LANES; ++l) {
+                state[LANES * j + l] = x[SS * l + RS * i + j];
+            }
+        }
+        kl_robot_closure(state, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_VMAX,
+                         p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i, p + MM_N4_N3_Q7_Z7_P_BETA + NC * i,
+                         p + MM_N4_N3_Q7_Z7_P_XI + NJ * i, p + MM_N4_N3_Q7_Z7_P_DELTA + NC * i,
+                         barrier + LANES * i, adjoint + LANES * 2 * B * i,
+                         rate, gradient, controls, terms, lyapunov, speed, joint);
+        count_outside_lanes(outside, speed, NC);
+        count_outside_lanes(outside, joint, NJ);
+        for (l = 0; l < LANES; ++l) {
+            int bad = !isfinite(lyapunov[l]);
+            for (j = RS - NC; j < RS; ++j) {
+                bad |= !isfinite(rate[LANES * j + l]);
+            }
+            outside[l] += bad;
+        }
+        for (j = 0; j < RS; ++j) {
+            for (l = 0; l < LANES; ++l) {
+                xdot[SS * l + RS * i + j] = rate[LANES * j + l];
+            }
+        }
+    }
+    for (l = 0; l < LANES; ++l) {
+        count += outside[l] != 0;
+    }
+    return count;
+}
+
 int mm_N4_n3_q7_z7_rhs_batch(size_t count, const double *restrict x, const double *restrict p,
     double *restrict xdot, double *restrict work)
 {
-    size_t s;
-    int outside = 0;
-    for (s = 0; s < count; ++s) {
+    /* work: the obstacle tables of p (as in <prefix>_evaluate) | the lanes' values */
+    enum { N = 4, B = 4, Q = 7, Z = 7 };
+    double *restrict lanes = work + B + 2 * Q * (1 + B) + 4 * Z;
+    size_t s = 0;
+    int i, shared = 0, outside = 0;
+
+    if (count >= LANES) {
+        obstacle_tables(p, work);
+        /* the unused phi[i][i], checked as in <prefix>_evaluate */
+        for (i = 0; i < N; ++i) {
+            shared += count_nonfinite(p + MM_N4_N3_Q7_Z7_P_PHI + B * B * (N * i + i), B * B) != 0;
+        }
+        for (; s + LANES <= count; s += LANES) {
+            outside += rhs_lanes(x + s * MM_N4_N3_Q7_Z7_STATE_SIZE, p, xdot + s * MM_N4_N3_Q7_Z7_STATE_SIZE, work, lanes,
+                                 shared);
+        }
+    }
+    /* the last count % LANES states, one at a time */
+    for (; s < count; ++s) {
         outside += mm_N4_n3_q7_z7_evaluate(x + s * MM_N4_N3_Q7_Z7_STATE_SIZE, p, xdot + s * MM_N4_N3_Q7_Z7_STATE_SIZE,
                                          NULL, NULL, NULL, NULL, NULL, work) != 0;
     }

@@ -34,9 +34,9 @@ CONTROL_SIZE = 20
 TERMS_PER_ROBOT = 24
 TERMS_SIZE = 96
 AVOIDANCE_SIZE = 424
-WORK_SIZE = 174
+WORK_SIZE = 1262
 # SHA-256 of mm_N4_n3_q7_z7_layout.json; the library reports the one it was built from.
-LAYOUT_DIGEST = "618f86a2dd42386176fce9d145a5f69fdef9d945b46aee23050596f06366b48b"
+LAYOUT_DIGEST = "0dd940f45fc85101526185e36e13eb4d9f2ed9db16eca2b84cd8a3f488262a66"
 CONTROLLER = "exact"
 # name -> (offset, dims): the parameter, term and avoidance layouts of the header.
 PARAMETERS = {

@@ -120,12 +120,13 @@ def test_layout_json_and_header_describe_the_library_pattern(make_solver):
 @pytest.mark.parametrize("shape_tuple", [(1, 1, 0, 0), (1, 5, 0, 0), (8, 3, 14, 14), (32, 1, 56, 0), (2, 4, 0, 9)],
                          ids=str)
 def test_jacobian_work_holds_the_evaluate_it_calls(shape_tuple):
-    """The Jacobian first calls <prefix>_evaluate with its own work array: it must be at least WORK_SIZE."""
-    from mmgen.emit import solver_work_size
+    """The Jacobian first calls <prefix>_evaluate with its own work array: it must hold what one
+    state's evaluation uses (the batch's larger share of WORK_SIZE is not touched by evaluate)."""
+    from mmgen.emit import single_state_work_size
     from mmgen.jacobian import jacobian_work_size
 
     shape = Shape(*shape_tuple)
-    assert jacobian_work_size(shape) >= solver_work_size(shape, "exact")
+    assert jacobian_work_size(shape) >= single_state_work_size(shape, "exact")
 
 
 def test_nonzeros_batches_and_structural_zeros(make_solver):
