@@ -8,6 +8,10 @@ from mmgen import exits
 from .progress import Progress
 from .rules import UsageError, add_shape_arguments
 
+# Generation has no negative answer: it is done, or the input or the machine is at fault.
+EXIT_STATUS_HELP = ("exit status: 0 done, 2 bad input or usage, "
+                    "3 environment (no C compiler, a folder that cannot be written)")
+
 
 def add_arguments(parser):
     add_shape_arguments(parser)
@@ -16,7 +20,9 @@ def add_arguments(parser):
     from mmgen.emit import CONTROLLERS
 
     parser.add_argument("--controller", choices=sorted(CONTROLLERS), default="exact",
-                        help="controls from the exact derivative of L (default) or another variant")
+                        help="exact: the controls of Theorem 1 from the exact derivative of L (default); "
+                             "printed: the f, g, G terms and controls as the paper prints them (L, its "
+                             "gradient and system (1) stay exact), to simulate what the printed ones do")
     parser.add_argument("--output", "-o", default=None, metavar="DIR",
                         help="output folder; the solver goes to DIR/<solver name>/ (default ./generated)")
     parser.add_argument("--no-compile", action="store_true", help="write the sources only")

@@ -70,6 +70,12 @@ count = integer(0)
 EXIT_STATUS_HELP = ("exit status: 0 done, 1 ran but did not converge, 2 bad input or usage, "
                     "3 environment (no C compiler, a file or folder that cannot be read or written)")
 
+# The one output policy of every command, printed at the end of each one's --help.
+OUTPUT_POLICY_HELP = ("outputs: a file the command writes is replaced (atomically) if it exists, and missing "
+                      "folders are created; work that --resume continues (a campaign folder's rows, a tuning "
+                      "journal) is never thrown away: without --resume (or, for tune, --force to start over) the "
+                      "command refuses it")
+
 
 class UsageError(Exception):
     """Bad command-line input: printed as one line, exit status mmgen.exits.USAGE (2)."""

@@ -13,6 +13,7 @@ listed), 3 environment (no compiler, cluster unreachable, folder unwritable),
 """
 from __future__ import annotations
 
+import argparse
 import os
 import signal
 import sys
@@ -48,7 +49,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--resume", action="store_true", help="run only the runs missing from DIR")
     parser.add_argument("--batch-size", type=count, default=None, metavar="B",
                         help="runs per Dask task (default: shrinking batches, each 1/(2 x workers) of the runs left, 1 to 64)")
-    parser.add_argument("--force", "-f", action="store_true", help="overwrite FILE (show, --example)")
+    parser.add_argument("--force", "-f", action="store_true", help=argparse.SUPPRESS)   # accepted, changes nothing
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar and no summary")
 
 
@@ -69,7 +70,7 @@ def _run_command(args) -> int:
     if args.example:
         if items:
             raise UsageError("--example takes no file (it writes one)")
-        return _write(example_text(), args.output, args.force, "the example campaign")
+        return _write(example_text(), args.output, "the example campaign")
     if not items:
         raise UsageError("expected a campaign FILE (or show DIR RUN, report DIR, --example)")
     if items[0] == "show" and not Path("show").is_file():
@@ -92,17 +93,14 @@ def _problems(path, exc) -> int:
     return exc.exit_status
 
 
-def _write(text: str, output, force: bool, what: str) -> int:
-    from mmgen.commands.rules import UsageError
-
+def _write(text: str, output, what: str) -> int:
+    """Write FILE (or standard output for None or '-'); a file that exists is replaced, as by every command."""
     from mmgen.runtime.commands.common import write_output
 
     if output is None or output == "-":
         sys.stdout.write(text)
         return exits.DONE
     path = Path(output)
-    if path.exists() and not force:
-        raise UsageError(f"{path} exists; use --force to overwrite it")
     failed = write_output("campaign", path, text)
     if failed is not None:
         return failed
@@ -138,7 +136,7 @@ def _show(directory, run_id, args) -> int:
               file=sys.stderr)
         return exits.USAGE
     text = scenario_to_toml(run.scenario())
-    code = _write(text, args.output, args.force, f"run {run.run_id} of campaign {spec.name!r}")
+    code = _write(text, args.output, f"run {run.run_id} of campaign {spec.name!r}")
     if code == exits.DONE and args.output not in (None, "-"):
         print(f"reproduce it: mmgen simulate {args.output}{run.simulate_flags}", file=sys.stderr)
     return code

@@ -9,8 +9,7 @@ from mmgen.layout import parameter_layout
 from mmgen.runtime.scenario.params_file import DEFAULT_STEP, MAX_STEPS, format_export
 
 EPILOG = """exit status: 0 written; 2 bad usage or a scenario with problems (nothing written);
-3 environment (a file that cannot be read or written).
-An output file that exists is replaced (atomically); missing folders are created."""
+3 environment (a file that cannot be read or written)."""
 
 
 def add_arguments(parser):

@@ -42,20 +42,22 @@ SUBCOMMANDS = {
 def _build_parser(command: str):
     import importlib
 
-    from mmgen.commands.rules import EXIT_STATUS_HELP, Parser
+    from mmgen.commands.rules import EXIT_STATUS_HELP, OUTPUT_POLICY_HELP, Parser
 
     module_name, help_text = SUBCOMMANDS[command]
     module = importlib.import_module(module_name)
-    prog = "mmgen" if command == "generate" else f"mmgen {command}"
-    parser = Parser(prog=prog, description=help_text, epilog=EXIT_STATUS_HELP)
+    epilog = getattr(module, "EXIT_STATUS_HELP", EXIT_STATUS_HELP)     # a command that cannot end in 1 says so
+    parser = Parser(prog=f"mmgen {command}", description=help_text, epilog=epilog)
     module.add_arguments(parser)
+    parser.epilog = f"{parser.epilog}\n{OUTPUT_POLICY_HELP}"
     return parser, module.run
 
 
 def _top_help() -> str:
-    from mmgen.commands.rules import EXIT_STATUS_HELP
+    from mmgen.commands.rules import EXIT_STATUS_HELP, OUTPUT_POLICY_HELP
 
-    lines = ["usage: mmgen [generate] --links n --robots N [--ellipses q] [--rods z] [options]",
+    lines = ["usage: mmgen [generate] [--robots N] [--links n] [--ellipses q] [--rods z] [options]",
+             "         (defaults: the paper's shape, N = 4, n = 3, q = 7, z = 7)",
              "       mmgen COMMAND [options]", "", "commands:"]
     for name, (_, text) in SUBCOMMANDS.items():
         lines.append(f"  {name:<14} {text}")
@@ -63,6 +65,7 @@ def _top_help() -> str:
     lines.append("'mmgen COMMAND --help' describes each command's options.")
     lines.append("")
     lines.append(EXIT_STATUS_HELP)
+    lines.append(OUTPUT_POLICY_HELP)
     return "\n".join(lines)
 
 
@@ -113,7 +116,12 @@ def _stage(name: str) -> None:
 
 def _main(argv) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in ("-h", "--help"):
+    if not argv:
+        # A bare `mmgen` is someone asking what there is, not a request to write ./generated:
+        # the help, on stderr with the usage status (generating takes `mmgen generate`, or options).
+        print(_top_help(), file=sys.stderr)
+        return 2
+    if argv[0] in ("-h", "--help"):
         print(_top_help())
         return 0
     if argv and argv[0] in ("--version",):

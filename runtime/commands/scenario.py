@@ -24,7 +24,7 @@ from mmgen.commands import rules
 EXAMPLE = "two_robots.toml"
 EPILOG = """exit status: 0 written, or checked and sound; 2 bad usage or a scenario with problems
 (one line each); 3 environment (a file that cannot be read or written).
-An output file that exists is replaced (atomically); --force is accepted and changes nothing."""
+--force is accepted and changes nothing."""
 
 # the exit statuses this command used to have (kept for code that imported them)
 EXIT_OK, EXIT_INVALID = DONE, USAGE

@@ -26,8 +26,7 @@ from mmgen.commands import rules
 
 EPILOG = """exit status: 0 every robot arrived, 1 the run ended otherwise (not converged),
 2 bad input or usage (nothing was run), 3 environment (no C compiler, cannot read or write a file),
-130 / 143 stopped by Ctrl-C / SIGTERM (the run so far is saved).
-Outputs that exist are replaced (atomically); missing folders are created."""
+130 / 143 stopped by Ctrl-C / SIGTERM (the run so far is saved)."""
 
 
 def add_arguments(parser) -> None:

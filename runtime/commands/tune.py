@@ -67,7 +67,9 @@ def add_arguments(parser) -> None:
                         help="--campaign: the first K runs are the training layouts, the rest are held out "
                              "(default: half)")
     parser.add_argument("--resume", action="store_true", help="continue the search in the report folder's journal")
-    parser.add_argument("--force", "-f", action="store_true", help="overwrite TUNED.toml and start a new journal")
+    parser.add_argument("--force", "-f", action="store_true",
+                        help="start the search over: clear the report folder's journal and runs "
+                             "(TUNED.toml is replaced either way)")
     parser.add_argument("--solver-dir", default=None, metavar="DIR",
                         help="folder of the compiled solvers (default: $MMGEN_CACHE_DIR or ~/.cache/mmgen/solvers)")
     parser.add_argument("--quiet", "-q", action="store_true", help="print only errors")
@@ -171,8 +173,6 @@ def _run_command(args) -> int:
         raise UsageError(f"--output {output}: folder {output.parent} does not exist")
     if output.resolve() == source.resolve():
         raise UsageError(f"--output {output} would overwrite the input file")
-    if output.exists() and not (args.force or args.resume):
-        raise UsageError(f"{output} exists; use --force to overwrite it (or --resume to continue its search)")
     report = Path(args.report) if args.report else output.with_suffix(".tuning")
     journal = report / "journal.jsonl"
     if journal.exists() and not (args.resume or args.force):
