@@ -4,6 +4,8 @@
 #   make                                   solver ../generated/mm_N4_n3_q7_z7, output in build/
 #   make run                               export the paper scenario (mmgen export-params) and run it
 #   make run PARAMS=my.txt                 run a parameter file of your own
+#   make run MMGEN=/path/to/mmgen          the mmgen that exports the scenario (default: the one on
+#                                          PATH, else the repository's ../.venv/bin/mmgen)
 #   make SOLVER_DIR=out/mm_N2_n2_q1_z1     another generated solver (any folder mmgen wrote)
 #   make BUILD_DIR=/tmp/mm CC=clang CFLAGS="-O3 -march=native"
 #
@@ -14,7 +16,9 @@
 SOLVER_DIR ?= ../generated/mm_N4_n3_q7_z7
 BUILD_DIR ?= build
 CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic
-MMGEN ?= mmgen
+# `make run` calls mmgen; a shell where the venv is not activated has none on PATH,
+# so the repository's own .venv (README, "Start here") is tried before giving up.
+MMGEN ?= $(or $(shell command -v mmgen 2>/dev/null),$(wildcard $(abspath ../.venv/bin/mmgen)),mmgen)
 PARAMS ?= $(BUILD_DIR)/paper.txt
 AR ?= ar
 
@@ -61,6 +65,7 @@ $(BUILD_DIR)/closed_loop_shared: closed_loop.c $(SHARED_LIBRARY) $(HEADERS)
 		-Wl,-rpath,$(abspath $(BUILD_DIR)) $(LDFLAGS) -lm -o $@
 
 $(BUILD_DIR)/paper.txt:
+	@command -v $(firstword $(MMGEN)) >/dev/null 2>&1 || { echo "examples/Makefile: no mmgen command ($(MMGEN)): activate the venv (. .venv/bin/activate) or run make run MMGEN=/path/to/mmgen" >&2; exit 2; }
 	@mkdir -p $(dir $@)
 	$(MMGEN) export-params -o $@
 

@@ -258,6 +258,26 @@ def test_makefile_builds_another_solver_for_its_own_scenarios_only(tmp_path, pap
     assert len(proc.stderr.strip().splitlines()) == 1
 
 
+def test_make_run_finds_the_repositorys_venv_or_says_how_to_name_mmgen(tmp_path):
+    """README "Start here": `make -C examples run` in a shell without the venv activated (issue 23, item 2)."""
+    repo = tmp_path / "repo"
+    shutil.copytree(EXAMPLES, repo / "examples", ignore=shutil.ignore_patterns("build"))
+    path = os.pathsep.join(d for d in os.environ["PATH"].split(os.pathsep)
+                           if not (Path(d) / "mmgen").exists())        # no mmgen on PATH
+    env = dict(os.environ, PATH=path)
+    common = ["make", "-C", repo / "examples", f"SOLVER_DIR={SOLVER_DIR}", "run"]
+    proc = subprocess.run(common, env=env, capture_output=True, text=True)
+    assert proc.returncode != 0
+    assert "no mmgen command" in proc.stderr and "MMGEN=/path/to/mmgen" in proc.stderr
+    assert "Error 127" not in proc.stderr and not (repo / "examples" / "build" / "paper.txt").exists()
+    script = Path(sys.executable).parent / "mmgen"
+    (repo / ".venv" / "bin").mkdir(parents=True)
+    (repo / ".venv" / "bin" / "mmgen").symlink_to(script)               # the README's venv, not activated
+    proc = subprocess.run(common, env=env, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "status arrived" in proc.stdout
+
+
 def test_makefile_names_a_missing_solver(tmp_path):
     proc = run(["make", "-C", EXAMPLES, f"SOLVER_DIR={tmp_path / 'nothing'}",
                 f"BUILD_DIR={tmp_path / 'build'}"], check=False)
