@@ -17,9 +17,9 @@ from mmgen.runtime.campaign.runner import resolve_client, run_campaign
 from mmgen.runtime.campaign.schema import SCHEMA_VERSION, STATUS_WORDS, TIMING, arrow_schema, row_from_result, untimed
 from mmgen.runtime.campaign.runs import CampaignSpec, RunSpec, make_runs
 from mmgen.runtime.campaign.spec_file import CampaignError, campaign_from_toml, read_campaign
-from mmgen.runtime.campaign.store import Store, StoreError, load_campaign_folder, open_campaign_folder
+from mmgen.runtime.campaign.store import Store, StoreError, load_campaign_folder, open_campaign_folder, read_runs
 
 __all__ = ["run_one", "run_batch", "run_campaign", "resolve_client", "SCHEMA_VERSION", "STATUS_WORDS",
            "TIMING", "arrow_schema", "row_from_result", "untimed", "CampaignError", "CampaignSpec", "RunSpec",
            "campaign_from_toml", "make_runs", "read_campaign", "Store", "StoreError", "load_campaign_folder",
-           "open_campaign_folder"]
+           "open_campaign_folder", "read_runs"]

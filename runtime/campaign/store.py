@@ -7,7 +7,8 @@ Layout of a campaign folder DIR:
   into place (:func:`mmgen.fileio.atomic_path`), so a crash or Ctrl-C loses
   at most the runs in flight and never leaves a torn file.  Temporaries
   start with a dot, which pyarrow's and pandas' dataset readers skip:
-  ``pandas.read_parquet("DIR/runs")`` reads the table while it grows.
+  :func:`read_runs` (or ``pyarrow.parquet.read_table("DIR/runs")``) reads the
+  table while it grows.
 - ``DIR/results/<run id>.npz``: whole results, when the campaign records them;
 - ``DIR/campaign.toml``, ``DIR/base.toml``, ``DIR/manifest.json``: the campaign
   as run (so ``--resume`` and ``show`` need nothing else);
@@ -197,6 +198,27 @@ def load_campaign_folder(directory):
     spec = campaign_from_toml(text, str(directory / "campaign.toml"), base_dir=directory,
                               base_text=base.read_text() if base.exists() else None)
     return spec, Store(directory, spec.columns)
+
+
+def read_runs(directory):
+    """The rows of the campaign folder ``directory``, one per run, in run-id order.
+
+    A pandas DataFrame when pandas is installed (``pip install 'mmgen[analysis]'``),
+    else the pyarrow Table: pandas is not a dependency of mmgen, and a loader that
+    demanded it would fail on a plain install.  Reads the part files that are there,
+    so a campaign still running gives the runs finished so far.
+    """
+    directory = Path(directory)
+    if not (directory / "runs").is_dir():
+        raise StoreError(f"{directory} is not a campaign folder (no runs/ folder)")
+    table = Store(directory).table()
+    if table.num_rows:
+        table = table.sort_by("run_id")
+    try:
+        import pandas  # noqa: F401  (only whether it is there)
+    except ImportError:
+        return table
+    return table.to_pandas()
 
 
 def schema_version(path) -> int | None:

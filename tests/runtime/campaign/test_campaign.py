@@ -229,6 +229,38 @@ def test_resume_runs_only_the_missing_and_never_duplicates(tmp_path, solver_dir)
     assert store.write(store.rows()) == 0                               # a row is stored once
 
 
+def test_read_runs_gives_every_row_in_run_id_order_as_pandas_or_arrow(tmp_path, solver_dir, monkeypatch):
+    """The README's loader: the rows written, sorted, as a DataFrame with pandas and a Table without."""
+    import builtins
+
+    import pyarrow as pa
+
+    from mmgen.runtime.campaign import StoreError, read_runs
+
+    runs = make_runs([random_scenario(SMALL, s) for s in range(3)], settings={"end_time": 5.0})
+    store = Store(tmp_path / "s")
+    run_campaign([runs[2], runs[0]], store, solver_output=solver_dir)    # written out of order
+    run_campaign(runs, store, solver_output=solver_dir)
+    stored = {r["run_id"]: r["status"] for r in Store(tmp_path / "s").rows()}
+    real_import = builtins.__import__
+
+    def without_pandas(name, *args, **kwargs):
+        if name == "pandas" or name.startswith("pandas."):
+            raise ImportError("no pandas here")
+        return real_import(name, *args, **kwargs)
+    monkeypatch.setattr(builtins, "__import__", without_pandas)
+    table = read_runs(tmp_path / "s")
+    assert isinstance(table, pa.Table)
+    assert table.column("run_id").to_pylist() == sorted(stored)
+    assert table.column("status").to_pylist() == [stored[k] for k in sorted(stored)]
+    monkeypatch.setattr(builtins, "__import__", real_import)
+    pandas = pytest.importorskip("pandas", reason="the DataFrame branch needs pandas ('.[analysis]')")
+    frame = read_runs(tmp_path / "s")
+    assert isinstance(frame, pandas.DataFrame) and list(frame["run_id"]) == sorted(stored)
+    with pytest.raises(StoreError, match="not a campaign folder"):
+        read_runs(tmp_path)
+
+
 def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path, solver_dir):
     good = make_runs([random_scenario(SMALL, 0), random_scenario(SMALL, 1)], settings={"end_time": 5.0})
     broken = make_runs([random_scenario(SMALL, 2)], method="nonsense", ids=["broken"])
