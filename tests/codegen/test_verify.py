@@ -206,7 +206,7 @@ def test_symbolic_check_sees_zero_and_nonzero(monkeypatch):
 
 # Every row of the report at N = 2, n = 2, q = 1, z = 1 on the unaltered transcription:
 # (term, index) -> (verdict, cause, transcription, families that differ numerically).
-# What README "What the check finds in the paper" states, row by row; a printed term that is
+# What docs/paper-check.md "What the check finds in the paper" states, row by row; a printed term that is
 # "repaired" or mistyped in mmgen.printed changes a verdict, a cause or a family here.
 WALLS, ELLIPSES, RODS, OTHERS, LIMITS = "walls", "ellipses", "rods", "other robots", "limits"
 PINNED = {

@@ -315,7 +315,7 @@ def test_a_run_that_ends_on_a_detour_reports_no_target_change_at_its_end(runs, s
 
 
 def test_the_samples_stay_on_the_grid_after_a_start(runs):
-    """The README's grid k * output_interval holds over every stretch: a start at a target change
+    """docs/simulation.md's grid k * output_interval holds over every stretch: a start at a target change
     adds its start sample at the switch time, and the samples after it are on the grid again (they
     were at switch time + k * output_interval)."""
     scenario, without, result = runs
@@ -350,7 +350,7 @@ def test_an_integer_setting_beyond_64_bits_is_refused_in_one_line(tmp_path):
 
 
 def test_the_samples_hold_both_values_at_a_target_change(runs):
-    """The README: at a start L and the controls jump, and the samples and step rows hold both
+    """docs/detours.md: at a start L and the controls jump, and the samples and step rows hold both
     values at that time (the samples held only the new stretch's start)."""
     _, _, result = runs
     t, L = np.asarray(result.t), np.asarray(result.lyapunov)

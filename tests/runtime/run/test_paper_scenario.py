@@ -2,7 +2,7 @@
 
 The run is checked against the model evaluated independently with plain
 floats (mmgen.model, FloatOps) at every saved sample, not only against the
-integrator's own bookkeeping.  The last tests keep the README's account of
+integrator's own bookkeeping.  The last tests keep docs/paper-scenario.md's account of
 the tuning honest: what the chosen weights avoid is measured, not asserted.
 """
 from __future__ import annotations

@@ -142,10 +142,10 @@ def test_base_document_loads_with_the_values_written():
 
 
 def documented_run_defaults() -> dict:
-    """The README's table of [run] keys: key -> default (None where it says none)."""
+    """The table of [run] keys in docs/scenarios.md: key -> default (None where it says none)."""
     from support import REPO
 
-    lines = (REPO / "README.md").read_text(encoding="utf-8").splitlines()
+    lines = (REPO / "docs" / "scenarios.md").read_text(encoding="utf-8").splitlines()
     start = next(k for k, line in enumerate(lines) if line.startswith("| `[run]` key | default |"))
     table = {}
     for line in lines[start + 2:]:
@@ -157,7 +157,7 @@ def documented_run_defaults() -> dict:
 
 
 def test_the_run_defaults_are_the_documented_ones():
-    """A scenario that leaves a [run] key out runs with the README's default for it (the README is the
+    """A scenario that leaves a [run] key out runs with the documented default for it (docs/scenarios.md is the
     reference: a changed default in RunSettings must change the documentation too)."""
     documented = documented_run_defaults()
     assert set(documented) == {f.name for f in fields(RunSettings)} | {"target_radius"}
