@@ -17,6 +17,8 @@ Conventions (see ../shared/paper/NOTES.md):
 """
 from __future__ import annotations
 
+import math
+
 from .layout import parameter_layout, robot_pairs
 from .shape import Shape
 
@@ -170,14 +172,22 @@ def pair_avoidance(x_a, y_a, r_a, x_b, y_b, r_b):
     return 0.5 * ((x_a - x_b) ** 2 + (y_a - y_b) ** 2 - (r_a + r_b) ** 2)
 
 
-def speed_avoidance(ops, kinetic, vmax, phi_max, l0, wmax):
-    """U_i1, U_i2, U_i,m+2 written in the kinetic variables e = nu^2/2.
-
-    U_i2 bounds |w_0| by vmax / rho_min with rho_min = l_0 / tan(phi_max).
-    """
+def speed_limits(ops, vmax, phi_max, l0, wmax):
+    """The bounds of v, w_0, w_1..w_n: U_i2 bounds |w_0| by vmax / rho_min with rho_min = l_0 / tan(phi_max)."""
     w0_max = vmax * ops.tan(phi_max) / l0
-    limits = [vmax, w0_max] + list(wmax)
+    return [vmax, w0_max] + list(wmax)
+
+
+def speed_avoidance(ops, kinetic, vmax, phi_max, l0, wmax):
+    """U_i1, U_i2, U_i,m+2 written in the kinetic variables e = nu^2/2."""
+    limits = speed_limits(ops, vmax, phi_max, l0, wmax)
     return [0.5 * lim ** 2 - e for lim, e in zip(limits, kinetic)]
+
+
+def speed_margin(limit: float, value: float) -> float:
+    """How far a speed is below its limit, in its own unit, from U = limit^2/2 - speed^2/2 = value
+    (U is half a difference of squares: a summary reports the margin a user reads instead)."""
+    return limit - math.sqrt(max(limit * limit - 2.0 * value, 0.0))
 
 
 def joint_avoidance(ops, theta):
@@ -189,6 +199,14 @@ def joint_avoidance(ops, theta):
         values.append(ops.pi - ops.fabs(theta[m]))
     values.append(0.5 * (ops.pi / 2 - theta[1]) * (ops.pi / 2 + theta[1]))
     return values
+
+
+def joint_margin(n: int, k: int, value: float) -> float:
+    """The angle (rad) between a joint and its limit, from joint-limit value S_i,k+1 = value: the
+    values for links 2..n are that angle already; link 1's is (pi/2 - th_1)(pi/2 + th_1)/2."""
+    if k < 2 * n - 2:
+        return value
+    return math.pi / 2 - math.sqrt(max(math.pi ** 2 / 4 - 2.0 * value, 0.0))
 
 
 def target_attraction(x, y, target):

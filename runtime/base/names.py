@@ -15,6 +15,9 @@ from mmgen.layout import avoidance_layout, robot_pairs
 from mmgen.shape import Shape
 
 WALL_SIDES = ("left", "lower", "right", "upper")
+# The unit of each obstacle family's avoidance value (> 0 is clear), as the model writes it:
+# a wall's is a distance, an ellipse's a ratio, a rod's and a pair's half a difference of squares.
+AVOIDANCE_UNITS = {"wall": "units", "ellipse": "dimensionless", "rod": "units^2", "robot_pair": "units^2"}
 
 
 def fmt(value) -> str:

@@ -105,6 +105,10 @@ def summary_lines(spec, rows, directory, total: int | None = None) -> list:
     for status, count in modes.most_common():
         lines.append(f"| {status} | {count} | {100 * count / len(rows):.1f}% |")
     lines.append("")
+    if modes.get("settling"):
+        lines += ["settling: at end_time every robot was inside its target disk, some still faster than "
+                  "arrival_speed (creeping in, not stuck): not counted as arrived; a longer end_time or a "
+                  "larger arrival_speed tells them apart.", ""]
     errors = [r for r in rows if r["status"] == "error"]
     if errors:
         lines += ["Runs that raised (first 5):", ""]
@@ -199,10 +203,13 @@ def success_figure(rows, column: str, path: Path, drawn: bool) -> Path:
 
 
 def failure_map(rows, path: Path) -> Path:
-    """Starts and end positions of the robots that did not arrive, as fractions of the workspace."""
+    """Starts and end positions of the robots that did not arrive, as fractions of the workspace.
+
+    A robot of a "settling" run ended inside its target disk, only still faster than arrival_speed:
+    its end is drawn apart from the others', which did not get there (stalled, time limit, ...)."""
     figure = _figure(5.5, 5.5)
     axes = figure.add_subplot()
-    starts, ends = [], []
+    starts, ends = [], {"settling": [], "other": []}
     for r in rows:
         if r["status"] == "error" or r["success"]:
             continue
@@ -210,13 +217,19 @@ def failure_map(rows, path: Path) -> Path:
         for i, t in enumerate(r["arrival_time"]):
             if t is None or not np.isfinite(t):
                 starts.append((r["start_x"][i] / W, r["start_y"][i] / H))
-                ends.append((r["final_x"][i] / W, r["final_y"][i] / H))
+                ends["settling" if r["status"] == "settling" else "other"].append(
+                    (r["final_x"][i] / W, r["final_y"][i] / H))
     if starts:
-        s, e = np.array(starts), np.array(ends)
+        s = np.array(starts)
         axes.scatter(s[:, 0], s[:, 1], s=12, marker="o", facecolors="none", edgecolors="tab:blue",
                      label="start of a robot that did not arrive")
-        axes.scatter(e[:, 0], e[:, 1], s=14, marker="x", color="tab:red", label="where it ended (stall)")
-        axes.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8)
+        for which, marker, color, label in (
+                ("other", "x", "tab:red", "where it ended, short of its target"),
+                ("settling", "+", "tab:green", "where it ended, inside its target (settling)")):
+            if ends[which]:
+                e = np.array(ends[which])
+                axes.scatter(e[:, 0], e[:, 1], s=14, marker=marker, color=color, label=label)
+        axes.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1, fontsize=8)
     axes.set_xlim(0, 1)
     axes.set_ylim(0, 1)
     axes.set_aspect("equal")

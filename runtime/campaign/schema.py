@@ -8,8 +8,9 @@ What the numbers are (read from the whole run, not from printed output):
 
 - ``status``: one of :data:`STATUS_WORDS`' values: "arrived" (every robot in
   its target disk with every speed below arrival_speed), "stalled" (a robot
-  stopped closing in on its target over the last 10% of the run), "time
-  limit" (end_time reached otherwise), "left the domain" (the initial state
+  stopped closing in on its target over the last 10% of the run), "settling"
+  (end_time reached with every robot inside its target disk, some still faster
+  than arrival_speed), "time limit" (end_time reached otherwise), "left the domain" (the initial state
   is outside the domain of L), "step collapse" (the step size fell below
   min_step or max_steps was used up), "error" (the run raised: ``message``
   has the exception).  ``success`` is status == "arrived".

@@ -13,6 +13,8 @@ from matplotlib.figure import Figure
 
 from mmgen.fileio import atomic_path
 
+from mmgen.runtime.base.names import AVOIDANCE_UNITS
+
 # Figure sizes in inches and the resolution: a PNG of kind k is
 # FIGURE_SIZE[k] * DPI pixels (no tight bounding box, so sizes are fixed).
 DPI = 110
@@ -44,10 +46,7 @@ FAMILY_TITLES = {
     "joint": "joint limits: min $S_{ip}$",
 }
 FAMILY_UNITS = {
-    "wall": "units",
-    "ellipse": "dimensionless",
-    "rod": "units$^2$",
-    "robot_pair": "units$^2$",
+    **{family: unit.replace("^2", "$^2$") for family, unit in AVOIDANCE_UNITS.items()},
     "speed": "(units or rad / time unit)$^2$",
     "joint": "rad or rad$^2$",
 }

@@ -29,8 +29,11 @@ STALL_FRACTION = 0.01
 # the end (closer than it was earlier in that window by as much: a robot
 # that swung past and is coming back has its next approach still to come);
 # otherwise the run was cut while it made progress or still moved ("time
-# limit").  A stalled robot sits at a local minimum of L only if the
-# gradient of L over its configuration (x, y, th_0..th_n) at the end is below
+# limit"), or, when every robot that has not arrived is inside its target
+# disk over that whole window and only moves faster than arrival_speed, while
+# it settles ("settling"; a robot swinging through its target is not).
+# A stalled robot sits at a local minimum of L only if the gradient of L
+# over its configuration (x, y, th_0..th_n) at the end is below
 # LOCAL_MINIMUM_GRADIENT times its value at the start; otherwise it is "no
 # progress: held by" the obstacle term pushing hardest on it.  All of this reads the step rows (the
 # solution), not the grid.
@@ -101,6 +104,24 @@ def _stalled_robots(shape, p_view, t, states, arrived, radius):
         else:
             stalled.append((i, float(distance[-1, i])))
     return stalled, swinging
+
+
+def _settled_inside(shape, p_view, t, states, radius, robots) -> bool:
+    """Whether each of ``robots`` stayed inside its target disk over the whole last window of the run
+    (the stall rule's window): creeping in at the end, not swinging through its target."""
+    t = np.asarray(t, float)
+    if not robots or len(t) < 2:
+        return False
+    window = t >= t[-1] - max(STALL_WINDOW * (t[-1] - t[0]), STALL_MIN_WINDOW)
+    if window.all():                     # a run shorter than the window: not long enough to tell
+        return False
+    rs = shape.robot_state_size
+    for i in robots:
+        target = p_view.target(i)
+        d = np.hypot(states[window, i * rs] - target[0], states[window, i * rs + 1] - target[1])
+        if not np.all(d < radius[i]):
+            return False
+    return True
 
 
 def _blocking_obstacle(shape, avoidance, p, robot) -> str:
@@ -174,6 +195,13 @@ def describe_outcome(scenario, run, solver, final, distance) -> tuple[str, str, 
                              f"units: {verdict}")
             failure = {"stalled": [i + 1 for i, _ in stalled], "distance_to_target": distance.tolist()}
             message = f"time limit t = {t_final:g} reached; " + "; ".join(parts)
+        elif _settled_inside(shape, p_view, solution["t"], np.asarray(solution["x"]), radius, pending):
+            status = "settling"
+            parts = [f"robot {i + 1} largest speed {float(np.abs(x_final[i * rs + n + 3:(i + 1) * rs]).max()):.3g}"
+                     for i in pending]
+            message = (f"time limit t = {t_final:g} reached with every robot inside its target disk, still "
+                       f"moving faster than arrival_speed = {scenario.settings.arrival_speed:g}: "
+                       + ", ".join(parts))
         else:
             parts = []
             swings = {i: (closest, when) for i, closest, when in swinging}

@@ -26,6 +26,10 @@ STATUS_TABLE = {
     "left_domain": StatusWords("outside the domain of L", "left the domain"),
     "interrupted": StatusWords("interrupted", None),
     "stalled": StatusWords("stalled", "stalled"),
+    # At the time limit every robot is inside its target disk but some still move faster than
+    # arrival_speed (a positive limit floor keeps the arms creeping): not a failure to get there,
+    # and not "arrived" either, so it has a word of its own rather than "time limit".
+    "settling": StatusWords("settling", "settling"),
 }
 STATUSES = tuple(STATUS_TABLE)
 # The status in words, as the summary prints it.

@@ -1,8 +1,13 @@
 """A run's summary in words: outcome, per robot, per family, L; every number from the account."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from mmgen import model
+from mmgen.layout import avoidance_layout
+from mmgen.runtime.base.names import AVOIDANCE_UNITS
 from mmgen.runtime.result.account import LYAPUNOV_RTOL
 from mmgen.runtime.result.status import STATUS_WORDS
 
@@ -14,6 +19,35 @@ FAMILY_NAMES = {
     "speed": "speed limits",
     "joint": "joint limits",
 }
+
+
+def _when(time: float) -> str:
+    """"(t = 2.6)", padded after the parenthesis so the columns line up."""
+    return f"{f'(t = {time:.5g})':<15}"
+
+
+def _arrival(result, i: int) -> str:
+    """Robot i's arrival time, or why there is none: inside its target but still moving, or not there."""
+    time = result.account.arrival_time[i]
+    if np.isfinite(time):
+        return f"{time:.6f}"
+    radius = np.broadcast_to(np.asarray(result.scenario.target_radius, float), (result.scenario.shape.N,))
+    return "settling" if result.final_error[i] < radius[i] else "not arrived"
+
+
+def limit_margin(shape, parameters, family: str, extremum) -> tuple[float, str]:
+    """A speed or joint limit's extremum as the margin left in the unit a user reads: (margin, unit).
+
+    The avoidance values are half differences of squares (U = (vmax^2 - v^2)/2); the model inverts
+    them (model.speed_margin, model.joint_margin)."""
+    field = avoidance_layout(shape)[family]
+    _, entry = np.unravel_index(extremum.index - field.offset, field.extents)
+    if family == "joint":
+        return model.joint_margin(shape.n, int(entry), extremum.value), "rad"
+    view = model.ParameterView(shape, [float(v) for v in np.asarray(parameters, float)])
+    limits = model.speed_limits(math, view.vmax, view.phi_max, view.link_length[0], view.wmax)
+    unit = "units/time unit" if entry == 0 else "rad/time unit"          # v, or a turning rate
+    return model.speed_margin(float(limits[entry]), extremum.value), unit
 
 
 def summary_text(result) -> str:
@@ -37,19 +71,26 @@ def summary_text(result) -> str:
         return "\n".join(lines)
     lines.append("  robot  arrival time  final error  peak control (when)         peak speed (when)")
     for i in range(shape.N):
-        arrival = "-" if not np.isfinite(account.arrival_time[i]) else f"{account.arrival_time[i]:.6f}"
         control, speed = account.peak_control(i), account.peak_speed(i)
-        lines.append(f"  {i + 1:>5}  {arrival:>12}  {result.final_error[i]:>11.4g}  "
+        lines.append(f"  {i + 1:>5}  {_arrival(result, i):>12}  {result.final_error[i]:>11.4g}  "
                      f"{control.value:>8.4g} |u_{i + 1},{control.index % (shape.n + 2) + 1}| "
-                     f"(t = {control.time:<8.5g}) {speed.value:>8.4g} "
+                     f"{_when(control.time)} {speed.value:>8.4g} "
                      f"{speed.text.split(' ', 2)[2]} (t = {speed.time:.5g})")
-    lines.append("closest approach over the whole run (smallest avoidance value; > 0 is clear; "
-                 "to 4 digits):")
+    if any(_arrival(result, i) == "settling" for i in range(shape.N)):
+        lines.append(f"  (settling: inside its target disk, still faster than arrival_speed = "
+                     f"{sc.settings.arrival_speed:g} at the end)")
+    lines.append("closest approach over the whole run (> 0 is clear; to 4 digits): obstacles as the "
+                 "smallest avoidance value, limits as the margin left")
     for family, e in account.family_minimum().items():
         if e.value <= 0:
             lines.append(f"  WARNING: {e.text} reached {e.value:.3g} at t = {e.time:.6g}: the solution's "
                          f"dense output left the domain of L between the points the integrator checked")
-        lines.append(f"  {FAMILY_NAMES[family]:<13} {e.value:>10.4g} at t = {e.time:<8.5g} ({e.text})")
+        if family in AVOIDANCE_UNITS:
+            value, unit = e.value, AVOIDANCE_UNITS[family]
+        else:
+            value, unit = limit_margin(shape, sc.parameters, family, e)
+            unit += " from the limit"
+        lines.append(f"  {FAMILY_NAMES[family]:<13} {value:>10.4g} {unit:<28} at t = {e.time:<8.5g} ({e.text})")
     ratio = account.lyapunov_largest_rise / float(stats.get("lyapunov_rtol", LYAPUNOV_RTOL) or 1.0)
     if ratio <= 1.0:
         detail = ("it fell between every two compared points of every step" if ratio <= 0 else

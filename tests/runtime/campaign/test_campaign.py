@@ -200,8 +200,8 @@ def test_every_status_of_a_run_has_its_word():
 
     # an interrupted run is never a row (run_one raises instead)
     assert set(STATUSES) - {"interrupted"} <= set(STATUS_WORDS)
-    assert set(STATUS_WORDS.values()) == {"arrived", "stalled", "time limit", "left the domain", "step collapse",
-                                          "error"}
+    assert set(STATUS_WORDS.values()) == {"arrived", "stalled", "settling", "time limit", "left the domain",
+                                          "step collapse", "error"}
 
 
 def test_wilson_interval_closed_forms():

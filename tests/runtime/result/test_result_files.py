@@ -49,8 +49,47 @@ def test_summary_names_arrivals_families_and_lyapunov(small):
         assert f"{result.arrival_time[i]:.6f}" in text
         assert f"{result.account.peak_control(i).value:.4g}" in text
     for family, e in result.account.family_minimum().items():
-        assert f"{FAMILY_NAMES[family]:<13} {e.value:>10.4g} at t = {e.time:<8.5g} ({e.text})" in text
+        if family in ("speed", "joint"):
+            continue                                  # as margins: the next test
+        assert re.search(rf"{FAMILY_NAMES[family]} +{re.escape(f'{e.value:.4g}')} (units|dimensionless|units\^2) +"
+                         rf"at t = {re.escape(f'{e.time:.5g}')} +\({re.escape(e.text)}\)", text), family
     assert "L non-increasing: yes" in text
+    assert "(t = " in text and not re.search(r"\(t = [^)]* \)", text)     # no padding inside parentheses
+
+
+def test_speed_and_joint_limits_are_reported_as_the_margin_left_in_their_units(small):
+    """Issue 23, item 6: the summary's limit lines read the margin off the solution itself: the
+    speed's limit (vmax, vmax tan(phi_max) / l_0, or wmax) less |speed|, the joint's angle to its
+    limit, at the reported time, computed here from the state and the scenario, not from U or S."""
+    scenario, result = small
+    shape = scenario.shape
+    text = result.summary()
+    rs, n = shape.robot_state_size, shape.n
+    view = scenario.view()
+    minima = result.account.family_minimum()
+    x = result.solution()(np.array([minima["speed"].time, minima["joint"].time]))
+    speed, joint = minima["speed"], minima["joint"]
+    robot, slot = divmod(speed.index - _layout(shape)["speed"].offset, n + 2)
+    limits = [view.vmax, view.vmax * np.tan(view.phi_max) / view.link_length[0], *view.wmax]
+    margin = limits[slot] - abs(x[0][robot * rs + n + 3 + slot])
+    unit = "units/time unit" if slot == 0 else "rad/time unit"
+    line = next(line for line in text.splitlines() if line.lstrip().startswith("speed limits"))
+    assert f"{margin:.4g} {unit} from the limit" in line, (line, margin)
+    robot, entry = divmod(joint.index - _layout(shape)["joint"].offset, 2 * n - 1)
+    th = x[1][robot * rs + 2:robot * rs + 3 + n]                 # th_0..th_n
+    if entry == 2 * n - 2:
+        angle = np.pi / 2 - abs(th[1])
+    else:
+        m = 2 + entry // 2
+        angle = abs(th[m]) if entry % 2 == 0 else np.pi - abs(th[m])
+    line = next(line for line in text.splitlines() if line.lstrip().startswith("joint limits"))
+    assert f"{angle:.4g} rad from the limit" in line, (line, angle)
+
+
+def _layout(shape):
+    from mmgen.layout import avoidance_layout
+
+    return avoidance_layout(shape)
 
 
 def test_a_run_without_robot_clearances_is_the_same_run_and_saves_and_loads(small, tmp_path, solver_dir):

@@ -202,14 +202,22 @@ def test_a_robot_swinging_back_past_its_target_is_not_called_stalled(solver_dir)
     time unit", while it was closing in at 0.24 per time unit)."""
     full = sim.simulate(make_scenario(SMALL, seed=0, end_time=40.0), "c", solver_output=solver_dir)
     assert full.status == "arrived" and 6.9 < full.account.final_time < 7.0
-    verdicts = {}
+    verdicts, farthest = {}, {}
     for end in np.round(np.arange(1.0, 6.9, 0.1), 1):
         cut = sim.simulate(make_scenario(SMALL, seed=0, end_time=float(end)), "c", solver_output=solver_dir)
-        verdicts[float(end)] = cut.status
+        verdicts[float(end)], farthest[float(end)] = cut.status, float(np.max(cut.final_error))
         if end in (3.7, 3.8, 3.9):
             assert "time limit t = " in cut.message and "reached while the robots were still moving" in cut.message
             assert "robot 2 (" in cut.message and "closing in again after its closest approach 0.0" in cut.message
-    assert set(verdicts.values()) == {"end_time"}, {e: v for e, v in verdicts.items() if v != "end_time"}
+    # never stalled; "settling" (issue 23, item 7) exactly where both robots have been inside their
+    # 0.2 target disks at every cut of the last time unit (the cuts 0.1 apart: robot 2 swings through
+    # its target at 2.6 and is back inside for good from 4.0), "time limit" before
+    radius = float(np.max(make_scenario(SMALL, seed=0).target_radius))
+    inside = {e: all(farthest[round(e - k / 10, 1)] < radius for k in range(11) if round(e - k / 10, 1) in farthest)
+              and e > 1.0 for e in farthest}          # a run no longer than the window cannot tell
+    expected = {e: "settling" if inside[e] else "end_time" for e in verdicts}
+    assert verdicts == expected, {e: (v, expected[e]) for e, v in verdicts.items() if v != expected[e]}
+    assert "settling" in verdicts.values() and verdicts[2.6] == "end_time"    # passing through is not settling
     # a robot at rest in a true local minimum is still stalled
     assert sim.simulate(stuck_scenario(), "c", solver_output=solver_dir).status == "stalled"
 
