@@ -134,9 +134,28 @@ def document(text: str | bytes, source: str | None, what: str, error, deepest: s
 
 # ------------------------------------------------------------ the names in a document
 
+def nearest_key(key: str, allowed) -> str | None:
+    """The accepted key a mistyped ``key`` most likely meant ('weigths' -> 'weights'), or None."""
+    import difflib
+
+    close = difflib.get_close_matches(key, [str(a) for a in allowed], n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
 def unknown_key(key: str, allowed, where: str) -> str:
-    """The line for a key of table ``where`` that is not one of ``allowed`` (listed in the order given)."""
-    return f"{where}: unknown key {key!r} (expected one of: {', '.join(allowed)})"
+    """The line for a key of table ``where`` that is not one of ``allowed`` (listed in the order given),
+    with the nearest accepted key as a suggestion."""
+    allowed = list(allowed)
+    guess = nearest_key(key, allowed)
+    hint = f"did you mean {guess!r}? " if guess is not None else ""
+    return f"{where}: unknown key {key!r} ({hint}expected one of: {', '.join(allowed)})"
+
+
+def misspelled_keys(table: dict, allowed) -> set[str]:
+    """The accepted keys that ``table`` lacks but has a near miss of: what its unknown keys stand for,
+    so that a reader can leave out the "missing" lines that would only repeat the typo."""
+    return {guess for key in table if key not in allowed
+            for guess in [nearest_key(key, allowed)] if guess is not None and guess not in table}
 
 
 def unknown_keys(table: dict, allowed, where: str) -> list[str]:

@@ -70,15 +70,19 @@ class _Reader:
 
     def __init__(self):
         self.problems: list[str] = []
+        # (where, key) of accepted keys a mistyped one stands for ('[weigths]' for 'weights'): their
+        # "missing" lines would only repeat the typo the unknown-key line already names
+        self.mistyped: set[tuple[str, str]] = set()
 
     def problem(self, text: str):
         self.problems.append(text)
 
     def keys(self, table: dict, allowed, where: str):
         self.problems += toml_read.unknown_keys(table, sorted(allowed), where)     # listed alphabetically
+        self.mistyped |= {(where, key) for key in toml_read.misspelled_keys(table, allowed)}
 
     def table(self, data: dict, key: str, required: bool = True) -> dict | None:
-        return toml_read.table(data, key, self.problems, required)
+        return toml_read.table(data, key, self.problems, required and ("top level", key) not in self.mistyped)
 
     def tables(self, data: dict, key: str) -> list:
         value = data.get(key, [])
@@ -117,7 +121,8 @@ class _Reader:
 
     def required(self, table: dict, key: str, where: str, expected: str):
         if key not in table:
-            self.problem(f"{where}: missing {key!r} ({expected})")
+            if (where, key) not in self.mistyped:
+                self.problem(f"{where}: missing {key!r} ({expected})")
             return None
         return table[key]
 
@@ -340,7 +345,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
             radius[i] = reader.number(table["target_radius"], f"{where} target_radius", **TARGET_RADIUS)
         elif default_radius is not None:
             radius[i] = default_radius
-        else:
+        elif ("top level", "run") not in reader.mistyped and ("[run]", "target_radius") not in reader.mistyped:
             reader.problem(f"{where}: missing 'target_radius' (a number > 0; or give one for every "
                            f"robot as [run] target_radius)")
         own = table.get("weights", {})
@@ -359,6 +364,8 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
                       or (name == "phi" and N == 1))
         if not needed:
             put(name, np.ones(layout[name].size))      # no such terms in L: any value
+        elif ("top level", "weights") in reader.mistyped or ("[weights]", name) in reader.mistyped:
+            pass                                       # the mistyped key's line says it already
         elif len(which) == N:
             reader.problem(f"[weights] {name}: missing (give it in [weights] for every robot, or in "
                            f"each robot's [robot.weights])")

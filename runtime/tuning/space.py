@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mmgen.layout import parameter_layout
+from mmgen.runtime.base.toml_read import unknown_key
 
 FAMILIES = ("alpha", "gamma", "sigma", "phi", "beta", "xi", "delta", "limit_floor")
 WEIGHT_FAMILIES = FAMILIES[:-1]
@@ -158,7 +159,7 @@ def parse_space(table, shape) -> SearchSpace:
         raise TuningError([f"[tuning]: expected a table, got {type(table).__name__}"])
     for key in table:
         if key not in FAMILIES:
-            problems.append(f"[tuning]: unknown key {key!r} (expected one of: {', '.join(FAMILIES)})")
+            problems.append(unknown_key(key, FAMILIES, "[tuning]"))
     present = active_families(shape)
     dimensions, fixed = [], []
     for name in FAMILIES:

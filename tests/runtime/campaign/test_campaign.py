@@ -168,9 +168,10 @@ def test_unknown_campaign_keys_are_listed_as_scenario_keys_are():
         "end_time = 20.0", "end_time = 20.0\ntarget_radius = -1")
     with pytest.raises(CampaignError) as caught:
         campaign_from_toml(text)
-    assert caught.value.problems == ["[sampling]: unknown key 'replicate' (expected one of: replicates)",
-                                     "[run] target_radius: expected a number > 0, got -1",
-                                     "[record]: unknown key 'result' (expected one of: results)"]
+    assert caught.value.problems == [
+        "[sampling]: unknown key 'replicate' (did you mean 'replicates'? expected one of: replicates)",
+        "[run] target_radius: expected a number > 0, got -1",
+        "[record]: unknown key 'result' (did you mean 'results'? expected one of: results)"]
 
 
 def test_values_the_model_refuses_are_reported_by_the_scenario_validation():

@@ -223,8 +223,9 @@ def test_rule_toml_syntax():
 def test_rule_unknown_key_names_the_typo_and_the_choices():
     doc = edited(**{"weights.gama": 0.5})
     problems = problems_of(doc)
-    assert any(p.startswith("[weights]: unknown key 'gama' (expected one of: alpha, beta, delta, gamma,")
-               for p in problems), problems
+    assert any(p.startswith("[weights]: unknown key 'gama' (did you mean 'gamma'? expected one of: alpha, beta, "
+                            "delta, gamma,") for p in problems), problems
+    assert not any("gamma" in p and "missing" in p for p in problems), problems    # not its knock-on line
 
 
 def test_rule_missing_table():
