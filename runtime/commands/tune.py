@@ -278,6 +278,8 @@ def _run_scenario(args, source, output, report, journal) -> int:
         print(f"mmgen tune: interrupted after {len(run_.trials)} of {args.budget} candidates; the best so far is in "
               f"{output}; continue with --resume", file=sys.stderr)
         return EXIT_INTERRUPTED
+    for line in space.at_bounds(best.point):
+        print(f"mmgen tune: warning: {line}", file=sys.stderr)
     arrived = final.arrived if final is not None else best.record.get("status") == "arrived"
     if final is not None and final.status == "stalled" and not tuned.settings.detours:
         # a rest against a rod or an ellipse that no weight removes is what detours are for

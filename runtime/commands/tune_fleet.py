@@ -58,6 +58,8 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
         print("\n".join(final))
         print(f"wrote {output} (mmgen campaign {output} --output DIR reruns the family with it) and "
               f"{', '.join(str(p) for p in paths)}")
+    for line in fleet.space.at_bounds(done.run.best.point):
+        print(f"mmgen tune: warning: {line}", file=sys.stderr)
     if done.run.interrupted:
         print(f"mmgen tune: interrupted after {len(done.run.trials)} of {args.budget} candidates; the best so far "
               f"is in {output}; continue with --resume", file=sys.stderr)

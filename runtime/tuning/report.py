@@ -113,6 +113,9 @@ def write_report(directory, *, title: str, run, space, command: str, tuned_setti
     lines += ["", "## Tuned setting", "", "| family | meaning | factor on the given values (limit_floor: value) |",
               "|---|---|---|"]
     lines += [f"| {name} | {MEANING[name]} | {_fmt(float(value), 6)} |" for name, value in tuned_settings.items()]
+    warnings = space.at_bounds(best.point) if best is not None else []
+    if warnings:
+        lines += ["", "**At the edge of the search box:**", ""] + [f"- {line}" for line in warnings]
     if best is not None:
         lines += ["", f"Best trial {best.number} (generation {best.generation}), cost {best.cost:.6g} "
                   f"({TIER_WORDS.get(best.record.get('tier'), '?')})"

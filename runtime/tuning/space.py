@@ -48,6 +48,11 @@ class TuningError(ValueError):
         super().__init__("\n".join(prefix + p for p in self.problems))
 
 
+# A best coordinate within this fraction of a range's (log) width from its end is "at the bound"
+# (5% of the default 4 decades is a factor 1.6): the tuner then warns that the optimum may lie beyond.
+BOUND_MARGIN = 0.05
+
+
 @dataclass(frozen=True)
 class Dimension:
     """One searched family: log-uniform between low and high."""
@@ -109,6 +114,25 @@ class SearchSpace:
         lines += [f"{name} ({MEANING[name]}): fixed at "
                   + ("the file's" if value is None else f"{'' if name == 'limit_floor' else 'factor '}{value:g}")
                   for name, value in self.fixed]
+        return lines
+
+    def at_bounds(self, u) -> list[str]:
+        """One line per searched family whose coordinate in ``u`` lies within BOUND_MARGIN of an end of
+        its range: the best may lie beyond the box, and a search that ends there says so."""
+        if u is None:
+            return []
+        lines = []
+        for d, v in zip(self.dimensions, u):
+            v = min(max(float(v), 0.0), 1.0)
+            if d.high == d.low or BOUND_MARGIN < v < 1.0 - BOUND_MARGIN:
+                continue
+            side, bound, wider = (("lower", d.low, [d.low / 10.0, d.high]) if v <= BOUND_MARGIN else
+                                  ("upper", d.high, [d.low, d.high * 10.0]))
+            what = "value" if d.name == "limit_floor" else "factor"
+            lines.append(f"{d.name} {what} {d.value(v):.3g} sits at the {side} bound {bound:g} of its search "
+                         f"range [{d.low:g}, {d.high:g}]: the best setting may lie beyond it; widen the range "
+                         f"in the scenario's [tuning] table ({d.name} = [{wider[0]:g}, {wider[1]:g}]) and search "
+                         f"again")
         return lines
 
     def identity(self) -> list:

@@ -305,8 +305,38 @@ def test_cli_tunes_a_stalling_scenario(stalling, stalling_file, solver_dir, tmp_
     rows = list(csv.DictReader(lines))
     assert [r["given"] for r in rows] == ["1"] + ["0"] * 19            # candidate 0 ran the file's own weights
     assert rows[0]["delta"] == rows[0]["sigma"] == "" and rows[1]["delta"] != ""
+    # item 9 of issue 23: a best setting at an end of its range is named, in the report and on stderr
+    best = min(rows, key=lambda r: (float(r["cost"]), int(r["number"])))
+    bounds = {"beta": (0.1, 10.0), **{name: (0.01, 100.0) for name in ("gamma", "sigma", "phi", "delta")},
+              "limit_floor": (1e-4, 1.0)}
+    for name, (low, high) in bounds.items():
+        if name not in best or best[name] == "":
+            continue
+        u = (np.log10(float(best[name])) - np.log10(low)) / (np.log10(high) - np.log10(low))
+        at_edge = u <= 0.05 or u >= 0.95
+        assert (f"mmgen tune: warning: {name} " in done.stderr) == at_edge, (name, u, done.stderr)
+        assert (f"- {name} " in text and "sits at the" in text) == at_edge, name
     again = run_mmgen("tune", stalling_file, "-o", tuned, "--budget", 20, "--solver-dir", solver_dir, "-q")
     assert again.returncode == 2 and "exists" in again.stderr
+
+
+def test_a_best_setting_at_an_end_of_its_range_is_named_with_a_wider_range():
+    from mmgen.runtime.tuning.space import BOUND_MARGIN, Dimension, SearchSpace
+
+    space = SearchSpace((Dimension("sigma", 0.01, 100.0), Dimension("beta", 0.01, 100.0),
+                         Dimension("limit_floor", 1e-4, 1.0), Dimension("delta", 0.01, 100.0)))
+    # sigma x0.0127 and beta x0.0146 (the issue's run): 0.026 and 0.041 of the 4 decades from 0.01
+    u = [np.log10(1.27) / 4, np.log10(1.46) / 4, 1.0 - BOUND_MARGIN / 2, 0.5]
+    lines = space.at_bounds(u)
+    assert lines == [
+        "sigma factor 0.0127 sits at the lower bound 0.01 of its search range [0.01, 100]: the best setting may "
+        "lie beyond it; widen the range in the scenario's [tuning] table (sigma = [0.001, 100]) and search again",
+        "beta factor 0.0146 sits at the lower bound 0.01 of its search range [0.01, 100]: the best setting may "
+        "lie beyond it; widen the range in the scenario's [tuning] table (beta = [0.001, 100]) and search again",
+        "limit_floor value 0.794 sits at the upper bound 1 of its search range [0.0001, 1]: the best setting may "
+        "lie beyond it; widen the range in the scenario's [tuning] table (limit_floor = [0.0001, 10]) and search "
+        "again"]
+    assert space.at_bounds([0.06, 0.94, 0.5, 0.5]) == [] and space.at_bounds(None) == []
 
 
 def test_cli_budget_one_keeps_the_given_weights_exactly(stalling, stalling_file, solver_dir, tmp_path):
