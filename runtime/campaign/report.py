@@ -194,7 +194,16 @@ def success_figure(rows, column: str, path: Path, drawn: bool) -> Path:
             rates.append(k / n)
             low.append(k / n - lo)
             high.append(hi - k / n)
-        axes.errorbar(xs, rates, yerr=[low, high], fmt="o-", capsize=3)
+        # levels of a grid are separate cells: points, not a line through values never run
+        # (a drawn value's quantile bins are a sampled curve, joined)
+        axes.errorbar(xs, rates, yerr=[low, high], fmt="o-" if drawn else "o", capsize=3)
+        if not drawn:
+            axes.set_xticks(xs)
+            axes.set_xticklabels([_fmt(x) for x in xs])
+            if len(xs) > 1:
+                pad = 0.15 * (max(xs) - min(xs))
+                axes.set_xlim(min(xs) - pad, max(xs) + pad)
+    axes.set_title(f"success rate against {column} ({len(pairs)} runs)", fontsize=10)
     axes.set_xlabel(column + (" (quantile bins)" if drawn else ""))
     axes.set_ylabel("success rate (95% Wilson)")
     axes.set_ylim(-0.02, 1.02)
@@ -253,6 +262,7 @@ def histograms(rows, path: Path) -> Path:
         if values.size:
             axes.hist(values, bins=min(40, max(5, int(math.sqrt(values.size)))))
         axes.set_title(title, fontsize=9)
+        axes.set_ylabel("runs")
     return _save(figure, path)
 
 

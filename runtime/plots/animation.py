@@ -10,7 +10,7 @@ from PIL import Image
 
 from mmgen.fileio import atomic_path
 
-from mmgen.runtime.plots.canvas import ANIMATION_DPI, ANIMATION_FPS, ANIMATION_SIZE, MAX_FRAMES, sample_indices
+from mmgen.runtime.plots.canvas import ANIMATION_DPI, ANIMATION_FRAME_MS, ANIMATION_SIZE, MAX_FRAMES, sample_indices
 from mmgen.runtime.plots.scene import RobotDrawing, Workspace, draw_environment, end_effector_path, robot_colour, robot_name
 from mmgen.runtime.plots.timeline import check_run
 
@@ -70,7 +70,7 @@ class _AnimationFrames:
 
 
 def animate_run(result, path, max_frames: int = MAX_FRAMES) -> Path:
-    """A GIF of the run: at most `max_frames` frames evenly spaced in time, ANIMATION_FPS per second.
+    """A GIF of the run: at most `max_frames` frames evenly spaced in time, ANIMATION_FRAME_MS apart.
 
     Frames share one palette (taken from the first, middle and last frame), so
     static parts do not flicker; the last frame is held for a moment.
@@ -86,7 +86,7 @@ def animate_run(result, path, max_frames: int = MAX_FRAMES) -> Path:
         montage.paste(image, (0, row * image.height))
     palette = montage.quantize(colors=128, method=Image.Quantize.FASTOCTREE)
     images = [scene.render(k).quantize(palette=palette, dither=Image.Dither.NONE) for k in frames]
-    durations = [int(round(1000 / ANIMATION_FPS))] * len(images)
+    durations = [ANIMATION_FRAME_MS] * len(images)
     durations[-1] = 1500
     with atomic_path(path) as temporary:
         images[0].save(temporary, format="GIF", save_all=True, append_images=images[1:], duration=durations,

@@ -29,7 +29,10 @@ OVERVIEW_COLUMNS = 4
 OVERVIEW_TILE = (3.4, 3.6)   # inches per robot: controls above, clearances below
 ANIMATION_SIZE = (6.0, 6.0)
 ANIMATION_DPI = 80
-ANIMATION_FPS = 15
+# A GIF stores each frame's delay in hundredths of a second, so 15 frames/s (66.7 ms) cannot be
+# written (it was rounded to 60 ms, 16.7 frames/s): 70 ms a frame, 14.3 frames/s, is what plays.
+ANIMATION_FRAME_MS = 70
+ANIMATION_FPS = 1000.0 / ANIMATION_FRAME_MS
 MAX_FRAMES = 150
 SNAPSHOTS = 5            # robots drawn at this many evenly spaced times in the workspace figure
 

@@ -4,6 +4,7 @@ The exact extrema of the run (``result.account``) are marked on the curves.
 """
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -98,6 +99,11 @@ def plot_lyapunov(result, path: Path, dpi: float | None = None) -> Path:
     return canvas.save_figure(figure, path, dpi)
 
 
+# Characters per line of a clearance panel's minimum annotation: a third of the 11-inch figure in
+# x-small type holds about 45; 34 leaves the margins.
+ANNOTATION_CHARACTERS = 34
+
+
 def _exact_minimum(ax, result, family: str):
     """Mark the run's exact minimum of the family (from the account), red when not positive."""
     account = getattr(result, "account", None)
@@ -110,9 +116,13 @@ def _exact_minimum(ax, result, family: str):
     t = np.asarray(result.t)
     right_half = t.size and e.time > 0.5 * (t[0] + t[-1])
     ax.plot(e.time, e.value, "o", color=colour, markersize=4, zorder=5)
-    ax.annotate(f"min {e.value:.4g} at t = {e.time:.4g}\n{e.text}", (e.time, e.value),
-                xytext=(-6 if right_half else 6, 8), textcoords="offset points",
-                ha="right" if right_half else "left", fontsize="x-small", color=colour)
+    # the text sits inside the panel, in the half away from the point, wrapped to the panel's width,
+    # with an arrow to the point: next to the point a long pair name ran past the panel's edge
+    text = "\n".join(textwrap.wrap(f"min {e.value:.4g} at t = {e.time:.4g}: {e.text}", ANNOTATION_CHARACTERS))
+    ax.annotate(text, (e.time, e.value), xytext=(0.03 if right_half else 0.97, 0.96), textcoords="axes fraction",
+                ha="left" if right_half else "right", va="top", fontsize="x-small", color=colour,
+                arrowprops=dict(arrowstyle="-", color=colour, linewidth=0.6, shrinkB=3),
+                bbox=dict(boxstyle="round,pad=0.2", facecolor="white", edgecolor="none", alpha=0.8))
 
 
 def plot_clearances(result, path: Path, dpi: float | None = None) -> Path:

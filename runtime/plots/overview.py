@@ -8,9 +8,10 @@ from matplotlib import colormaps
 
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout
 
+from mmgen.runtime.result.summary import FAMILY_NAMES
 from mmgen.runtime.result.terms import robot_family_groups
 from mmgen.runtime.plots import canvas
-from mmgen.runtime.plots.canvas import OVERVIEW_COLUMNS, OVERVIEW_TILE, new_figure, subscript
+from mmgen.runtime.plots.canvas import OVERVIEW_COLUMNS, OVERVIEW_TILE, TIME_LABEL, new_figure, subscript
 from mmgen.runtime.plots.scene import robot_colour, robot_name
 from mmgen.runtime.plots.timeline import mark_arrival, status_line, timeline
 
@@ -58,12 +59,16 @@ def plot_overview(result, path: Path, dpi: float | None = None) -> Path:
                 if groups[i * len(AVOIDANCE_FAMILIES) + c].size:
                     values = clearances[:, i, c]
                     low.plot(t, np.where(values > 0, values, np.nan), linewidth=0.9, color=colours(c),
-                             label=f.name)
+                             label=FAMILY_NAMES[f.name])
                     outside = values <= 0
                     if outside.any():
                         low.plot(t[outside], np.full(outside.sum(), positive_floor), "|", color="tab:red")
             low.set_yscale("log")
         low.tick_params(labelsize="x-small")
+        top.set_ylabel("|u| (log)", fontsize="x-small")
+        low.set_ylabel("smallest avoidance\nvalue (log)", fontsize="x-small")
+        if row == rows - 1 or i + columns >= shape.N:          # the lowest tile of its column
+            low.set_xlabel(TIME_LABEL, fontsize="x-small")
         mark_arrival(top, result, i)
         if i == 0:
             top.legend(fontsize="xx-small", ncol=2, loc="best")

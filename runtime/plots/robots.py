@@ -1,11 +1,13 @@
 """Figs. 3-9 of each robot: platform and link velocities, orientations, controls, with log-magnitude panels."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from mmgen import model
 from mmgen.layout import robot_state_layout
 
 from mmgen.runtime.plots import canvas
@@ -14,11 +16,12 @@ from mmgen.runtime.plots.scene import robot_name
 from mmgen.runtime.plots.timeline import mark_arrival, timeline
 
 def _series(result, i: int, title: str, ylabel: str, curves, t=None, magnitude: bool = False,
-            peaks=()) -> Figure:
+            peaks=(), limits=()) -> Figure:
     """One time-series figure: a line per (label, values), the zero line, robot i's arrival.
 
     ``magnitude``: a second panel below with |value| on a log scale (what the
-    tail after arrival does); ``peaks``: (time, value, label) points marked.
+    tail after arrival does); ``peaks``: (time, value, label) points marked;
+    ``limits``: per curve its bound (+-, dashed in the curve's colour, on both panels), or None.
     """
     figure = new_figure(FIGURE_SIZE["series"] if magnitude else FIGURE_SIZE["lyapunov"])
     axes = figure.subplots(2, 1, sharex=True, height_ratios=(3, 2)) if magnitude else [figure.add_subplot()]
@@ -26,6 +29,11 @@ def _series(result, i: int, title: str, ylabel: str, curves, t=None, magnitude: 
     t = np.asarray(result.t if t is None else t)
     lines = [ax.plot(t, values, linewidth=1.3, label=label)[0] for label, values in curves]
     ax.axhline(0.0, color="black", linewidth=0.6)
+    for line, bound in zip(lines, limits):
+        if bound is not None:
+            for sign in (1.0, -1.0):
+                ax.axhline(sign * bound, color=line.get_color(), linestyle="--", linewidth=0.9,
+                           label=f"limit $\\pm${bound:.3g} ({line.get_label().split(' ')[0]})" if sign > 0 else None)
     for when, value, label in peaks:
         ax.plot(when, value, "v" if value < 0 else "^", color="black", markersize=5, zorder=5)
         ax.annotate(label, (when, value), xytext=(4, 0), textcoords="offset points", fontsize="x-small",
@@ -41,6 +49,9 @@ def _series(result, i: int, title: str, ylabel: str, curves, t=None, magnitude: 
             magnitude_values = np.abs(np.asarray(values, float))
             low.plot(t, np.where(magnitude_values > 0, magnitude_values, np.nan), linewidth=1.0,
                      color=line.get_color())
+        for line, bound in zip(lines, limits):
+            if bound is not None:
+                low.axhline(bound, color=line.get_color(), linestyle="--", linewidth=0.9)
         low.set_yscale("log")
         low.set_ylabel("|value| (log)")
         low.grid(True, alpha=0.3, which="both")
@@ -80,16 +91,21 @@ def robot_figures(result, i: int) -> list[tuple[str, Figure]]:
     # controls per robot: (u_i1, u_i2, u_i3..u_i,n+2) = d/dt (v, w_0, w_1..w_n)
     u = line.controls[:, i * (n + 2):(i + 1) * (n + 2)]
     name, r, t = robot_name(i), i + 1, line.t
+    # the bounds the speed barriers U keep |v|, |w_0|, |w_m| under (the model's one definition)
+    view = model.ParameterView(shape, [float(value) for value in np.asarray(result.scenario.parameters, float)])
+    bounds = [float(b) for b in model.speed_limits(math, view.vmax, view.phi_max, view.link_length[0], view.wmax)]
     return [
         (f"robot{r}_platform_velocities",
          _series(result, i, f"Velocities of the wheeled platform of {name}",
                  "velocity (units / time unit, rad / time unit)",
                  [(f"$v_{{{r}}}$ (units / time unit)", v),
-                  (f"$\\omega_{{{subscript(r, 0)}}}$ (rad / time unit)", omega[:, 0])], t, magnitude=True)),
+                  (f"$\\omega_{{{subscript(r, 0)}}}$ (rad / time unit)", omega[:, 0])], t, magnitude=True,
+                 limits=bounds[:2])),
         (f"robot{r}_link_velocities",
          _series(result, i, f"Rotational velocities of the {n} links of {name}",
                  "angular velocity (rad / time unit)",
-                 [(f"$\\omega_{{{subscript(r, m)}}}$", omega[:, m]) for m in range(1, n + 1)], t, magnitude=True)),
+                 [(f"$\\omega_{{{subscript(r, m)}}}$", omega[:, m]) for m in range(1, n + 1)], t, magnitude=True,
+                 limits=bounds[2:])),
         (f"robot{r}_orientations",
          _series(result, i, f"Orientations of the articulated bodies of {name}", "angle (rad)",
                  [(f"$\\theta_{{{subscript(r, 0)}}}$ (platform heading)", theta[:, 0])]

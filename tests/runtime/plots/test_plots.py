@@ -104,7 +104,8 @@ def test_robot_figures_plot_the_columns_the_state_layout_names():
     figures = {f"{name}.png": figure for name, figure in plots.robot_figures(result, 1)}
     assert list(figures) == list(expected)
     for name, values in expected.items():
-        curves = [line for line in figures[name].axes[0].get_lines() if not line.get_label().startswith("_")]
+        curves = [line for line in figures[name].axes[0].get_lines()
+                  if not line.get_label().startswith(("_", "limit"))]
         assert [float(line.get_ydata()[0]) for line in curves] == values, name
     x, y = plots.end_effector_path(shape, result.states, 1)
     assert (x[0], y[0]) == (10.0, 11.0)
@@ -376,7 +377,9 @@ def test_the_overview_draws_the_results_clearances(run, tmp_path, drawn_figures)
         low = figure.axes[2 * i + 1]
         drawn = {l.get_label(): np.asarray(l.get_ydata()) for l in low.get_lines() if not l.get_label().startswith("_")}
         families = [f for f in AVOIDANCE_FAMILIES if f != "robot_pair" or shape.N > 1]
-        assert list(drawn) == families
+        names = {plots_family_name(f): f for f in families}          # labelled in words, not code names
+        assert list(drawn) == list(names)
+        drawn = {names[label]: values for label, values in drawn.items()}
         for family, values in drawn.items():
             expected = line.robot_clearance[:, i, AVOIDANCE_FAMILIES.index(family)]
             assert np.array_equal(values, np.where(expected > 0, expected, np.nan), equal_nan=True)
@@ -399,3 +402,95 @@ def test_the_overview_of_a_run_saved_without_robot_clearances_says_so(run, tmp_p
         assert [t.get_text() for t in low.texts] == [plots.NO_CLEARANCES]
     with Image.open(path) as image:
         assert image.size == expected_pixels(figure_kind("overview.png", run.scenario.shape))
+
+
+def plots_family_name(family: str) -> str:
+    from mmgen.runtime.result import FAMILY_NAMES
+
+    return FAMILY_NAMES[family]
+
+
+# ------------------------------------------------ what a reader needs on each figure (issue 23, item 8)
+
+def test_velocity_figures_draw_each_speed_limit_at_plus_and_minus(run):
+    """The limits from the scenario, computed here: vmax, vmax tan(phi_max) / l_0 for w_0, wmax_m per link."""
+    view = run.scenario.view()
+    expected = {"platform_velocities": [view.vmax, view.vmax * math.tan(view.phi_max) / view.link_length[0]],
+                "link_velocities": list(view.wmax)}
+    figures = dict(plots.robot_figures(run, 0))
+    for kind, bounds in expected.items():
+        ax = figures[f"robot1_{kind}"].axes[0]
+        levels = sorted(float(line.get_ydata()[0]) for line in ax.get_lines() if line.get_linestyle() == "--")
+        assert np.allclose(levels, sorted([*bounds, *(-b for b in bounds)]), rtol=1e-12), kind   # one pair each
+        labels = [line.get_label() for line in ax.get_lines() if line.get_label().startswith("limit")]
+        assert len(labels) == len(bounds) and all(f"{b:.3g}" in label for b, label in zip(bounds, labels))
+        assert ax.get_ylim()[1] >= max(bounds) and ax.get_ylim()[0] <= -max(bounds)   # the limits are in view
+
+
+def test_the_overview_labels_its_axes_in_words(run, tmp_path, drawn_figures):
+    plots.plot_overview(run, tmp_path / "overview.png")
+    figure = drawn_figures["overview.png"]
+    shape = run.scenario.shape
+    for i in range(shape.N):
+        top, low = figure.axes[2 * i], figure.axes[2 * i + 1]
+        assert top.get_ylabel() == "|u| (log)" and "avoidance" in low.get_ylabel()
+        assert low.get_xlabel() == plots.TIME_LABEL
+    texts = [text.get_text() for text in figure.axes[1].get_legend().get_texts()]    # robot 1's clearances
+    assert "robot_pair" not in " ".join(texts) and "other robots" in texts
+
+
+def test_the_gif_plays_at_the_frame_delay_it_states_and_draws_only_the_path_so_far(run, tmp_path):
+    from mmgen.runtime.plots.animation import _AnimationFrames
+    from mmgen.runtime.plots.scene import Workspace
+
+    path = plots.animate_run(run, tmp_path / "run.gif", max_frames=12)
+    with Image.open(path) as gif:
+        delays = []
+        for k in range(gif.n_frames):
+            gif.seek(k)
+            delays.append(gif.info["duration"])
+    assert delays[:-1] == [70] * (len(delays) - 1) and delays[-1] == 1500
+    assert plots.ANIMATION_FPS == pytest.approx(1000 / 70)
+    scene = _AnimationFrames(run, Workspace.from_scenario(run.scenario))
+    for k in (0, 5, len(run.t) // 2):
+        scene.render(k)
+        for i, line in enumerate(scene.paths):
+            x, y = plots.end_effector_path(run.scenario.shape, run.states[:k + 1], i)
+            assert np.array_equal(line.get_xdata(), x) and len(line.get_xdata()) == k + 1
+
+
+def test_campaign_figures_title_their_rates_and_label_their_counts(monkeypatch, tmp_path):
+    """A grid's two levels are two points with their intervals, not a line through values never run."""
+    from mmgen.runtime.campaign import report
+
+    drawn = {}
+    monkeypatch.setattr(report, "_save", lambda figure, path: drawn.setdefault(Path(path).name, figure))
+    rows = [{"limit_floor": value, "success": ok, "status": "arrived" if ok else "stalled", "last_arrival": 5.0,
+             "min_clearance": 0.1, "steps": 100, "wall_time": 0.01}
+            for value, ok in [(0.0, True), (0.0, True), (0.0, False), (1.0, False), (1.0, False)]]
+    report.success_figure(rows, "limit_floor", tmp_path / "success_vs_limit_floor.png", drawn=False)
+    ax = drawn["success_vs_limit_floor.png"].axes[0]
+    assert ax.get_title() == "success rate against limit_floor (5 runs)"
+    data = [line for line in ax.get_lines() if len(line.get_xdata()) == 2]
+    assert data and data[0].get_linestyle() == "None"                  # points, no joining line
+    assert list(data[0].get_ydata()) == [2 / 3, 0.0]
+    report.histograms(rows, tmp_path / "histograms.png")
+    assert [a.get_ylabel() for a in drawn["histograms.png"].axes] == ["runs"] * 4
+
+
+def test_clearance_annotations_stay_inside_their_panels(run):
+    """Each panel's exact-minimum note, drawn, lies within its panel's box (it ran past the edge)."""
+    figure = plots.clearance_figure(run)
+    FigureCanvasAgg(figure).draw()
+    renderer = figure.canvas.get_renderer()
+    notes = 0
+    for ax in figure.axes:
+        box = ax.get_window_extent(renderer)
+        for text in ax.texts:
+            if not text.get_text().startswith("min "):
+                continue
+            notes += 1
+            extent = text.get_window_extent(renderer)
+            assert box.x0 <= extent.x0 and extent.x1 <= box.x1 and box.y0 <= extent.y0 and extent.y1 <= box.y1, \
+                (text.get_text(), extent, box)
+    assert notes == len(run.account.family_minimum())
