@@ -38,7 +38,7 @@ from mmgen.runtime.plots.all_figures import FIGURE_GROUPS, plot_run
 from mmgen.runtime.plots.animation import animate_run
 from mmgen.runtime.plots.canvas import (ANIMATION_DPI, ANIMATION_FPS, ANIMATION_SIZE, DPI, FAMILY_TITLES, FAMILY_UNITS,
                                         FIGURE_SIZE, FORMAT, LENGTH_UNIT, MAX_FRAMES, OVERVIEW_COLUMNS, OVERVIEW_TILE,
-                                        SNAPSHOTS, TIME_LABEL, sample_indices)
+                                        SNAPSHOTS, TIME_LABEL, sample_indices, scene_size)
 from mmgen.runtime.plots.figures import clearance_figure, plot_clearances, plot_lyapunov, plot_workspace
 from mmgen.runtime.plots.overview import NO_CLEARANCES, plot_overview
 from mmgen.runtime.plots.robots import plot_robot, robot_figures
@@ -51,6 +51,6 @@ __all__ = ["plot_run", "FIGURE_GROUPS", "animate_run", "plot_workspace", "plot_l
            "clearance_figure", "plot_overview", "NO_CLEARANCES", "plot_robot", "robot_figures", "Workspace",
            "RobotPose", "RobotDrawing", "robot_pose", "end_effector_path", "platform_outline", "link_polyline",
            "robot_colour", "robot_name", "draw_environment", "environment_legend_handles", "Timeline", "timeline",
-           "sample_indices", "DPI", "FORMAT", "FIGURE_SIZE", "OVERVIEW_COLUMNS", "OVERVIEW_TILE", "ANIMATION_SIZE",
+           "sample_indices", "scene_size", "DPI", "FORMAT", "FIGURE_SIZE", "OVERVIEW_COLUMNS", "OVERVIEW_TILE", "ANIMATION_SIZE",
            "ANIMATION_DPI", "ANIMATION_FPS", "MAX_FRAMES", "SNAPSHOTS", "TIME_LABEL", "LENGTH_UNIT", "FAMILY_TITLES",
            "FAMILY_UNITS"]

@@ -10,7 +10,8 @@ from PIL import Image
 
 from mmgen.fileio import atomic_path
 
-from mmgen.runtime.plots.canvas import ANIMATION_DPI, ANIMATION_FRAME_MS, ANIMATION_SIZE, MAX_FRAMES, sample_indices
+from mmgen.runtime.plots.canvas import (ANIMATION_DPI, ANIMATION_FRAME_MS, ANIMATION_SIZE, MAX_FRAMES, sample_indices,
+                                        scene_size)
 from mmgen.runtime.plots.scene import RobotDrawing, Workspace, draw_environment, end_effector_path, robot_colour, robot_name
 from mmgen.runtime.plots.timeline import check_run
 
@@ -28,7 +29,8 @@ class _AnimationFrames:
         self.states = np.asarray(result.states)
         self.t = np.asarray(result.t)
         shape = workspace.shape
-        self.figure = Figure(figsize=ANIMATION_SIZE, dpi=ANIMATION_DPI, layout="constrained")
+        self.figure = Figure(figsize=scene_size(ANIMATION_SIZE, workspace.eta, "animation"), dpi=ANIMATION_DPI,
+                             layout="constrained")
         self.canvas = FigureCanvasAgg(self.figure)
         ax = self.figure.add_subplot()
         draw_environment(ax, workspace)

@@ -55,6 +55,22 @@ FAMILY_UNITS = {
 }
 
 
+# Inches a workspace figure spends beside the scene: the y label and ticks at the side; the title,
+# x label and (workspace.png) legend above and below.  SCENE_CHROME[kind] = (side, above + below).
+SCENE_CHROME = {"workspace": (1.0, 2.2), "animation": (0.9, 1.0)}
+
+
+def scene_size(base, eta, kind: str) -> tuple[float, float]:
+    """(width, height) in inches of a figure that draws the eta1 x eta2 workspace to scale: ``base``'s
+    width and the height the scene needs at that width, so a non-square workspace leaves no blank
+    bands (a square canvas did).  Kept within 0.5 to 2 times the width for extreme workspaces."""
+    side, chrome = SCENE_CHROME[kind]
+    width = float(base[0])
+    height = (width - side) * float(eta[1]) / float(eta[0]) + chrome
+    # whole half inches: exact in binary, so height x DPI is a whole number of pixels at any DPI
+    return width, round(2.0 * min(max(height, 0.5 * width), 2.0 * width)) / 2.0
+
+
 def new_figure(size) -> Figure:
     figure = Figure(figsize=size, dpi=DPI, layout="constrained")
     FigureCanvasAgg(figure)

@@ -26,7 +26,7 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
     workspace = Workspace.from_scenario(result.scenario)
     line = timeline(result)
     states, t = line.states, line.t
-    figure = new_figure(FIGURE_SIZE["workspace"])
+    figure = new_figure(canvas.scene_size(FIGURE_SIZE["workspace"], workspace.eta, "workspace"))
     ax = figure.add_subplot()
     draw_environment(ax, workspace)
     shape = workspace.shape

@@ -116,10 +116,12 @@ def expected_pixels(kind, dpi=plots.DPI):
     return round(width * dpi), round(height * dpi)
 
 
-def figure_kind(name, shape):
+def figure_kind(name, shape, eta=None):
     if name == "overview.png":
         columns = min(plots.OVERVIEW_COLUMNS, shape.N)
         return plots.OVERVIEW_TILE[0] * columns, plots.OVERVIEW_TILE[1] * -(-shape.N // columns)
+    if name == "workspace.png" and eta is not None:
+        return plots.scene_size(plots.FIGURE_SIZE["workspace"], eta, "workspace")
     return {"workspace.png": "workspace", "clearances.png": "clearances", "lyapunov.png": "lyapunov"}.get(
         name, "lyapunov" if name.endswith("orientations.png") else "series")
 
@@ -135,7 +137,8 @@ def test_plot_run_writes_every_figure(run, solver_dir, tmp_path):
     for path in paths:
         with Image.open(path) as image:
             assert image.format == "PNG"
-            assert image.size == expected_pixels(figure_kind(path.name, run.scenario.shape)), path.name
+            assert image.size == expected_pixels(figure_kind(path.name, run.scenario.shape,
+                                                             run.scenario.view().eta)), path.name
 
 
 @pytest.fixture
@@ -218,7 +221,8 @@ def test_animation_is_a_small_gif_of_moving_robots(run, tmp_path):
     with Image.open(path) as gif:
         assert gif.format == "GIF"
         assert gif.n_frames == 24
-        assert gif.size == tuple(round(s * plots.ANIMATION_DPI) for s in plots.ANIMATION_SIZE)
+        size = plots.scene_size(plots.ANIMATION_SIZE, run.scenario.view().eta, "animation")
+        assert gif.size == tuple(round(s * plots.ANIMATION_DPI) for s in size)
         gif.seek(0)
         first = np.asarray(gif.convert("RGB")).copy()
         gif.seek(gif.n_frames - 1)
@@ -494,3 +498,23 @@ def test_clearance_annotations_stay_inside_their_panels(run):
             assert box.x0 <= extent.x0 and extent.x1 <= box.x1 and box.y0 <= extent.y0 and extent.y1 <= box.y1, \
                 (text.get_text(), extent, box)
     assert notes == len(run.account.family_minimum())
+
+
+@pytest.mark.parametrize("eta", [(18.0, 12.0), (24.0, 24.0), (12.0, 20.0)])
+def test_a_workspace_is_drawn_to_scale_without_blank_bands(run, eta):
+    """The scene fills its figure whatever the workspace's shape (18 x 12 on the square canvas left
+    a third of the height blank): the figure is as tall as the scene needs at its width."""
+    width, height = plots.scene_size(plots.FIGURE_SIZE["workspace"], eta, "workspace")
+    assert width == plots.FIGURE_SIZE["workspace"][0]
+    assert abs(height - ((width - 1.0) * eta[1] / eta[0] + 2.2)) <= 0.25 and (2 * height).is_integer()
+
+
+def test_the_workspace_figure_of_a_wide_workspace_has_its_scene_fill_the_figure(run, tmp_path, drawn_figures):
+    assert tuple(run.scenario.view().eta) == (18.0, 12.0)         # wider than tall
+    plots.plot_workspace(run, tmp_path / "workspace.png")
+    figure = drawn_figures["workspace.png"]
+    renderer = figure.canvas.get_renderer()
+    scene = figure.axes[0].get_window_extent(renderer)
+    page = figure.bbox
+    # measured: 0.73 of the height (0.93 of the width) at 8 x 7 in; the square 8 x 8 canvas gave 0.64
+    assert scene.height / page.height > 0.7 and scene.width / page.width > 0.9, (scene, page)
