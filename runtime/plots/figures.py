@@ -17,7 +17,7 @@ from mmgen.runtime.result import across_changes, taken_detours
 from mmgen.runtime.plots import canvas
 from mmgen.runtime.plots.canvas import (FAMILY_TITLES, FAMILY_UNITS, FIGURE_SIZE, SNAPSHOTS, TIME_LABEL, new_figure,
                                         sample_indices, use_log_scale)
-from mmgen.runtime.plots.scene import (RobotDrawing, Workspace, draw_environment, end_effector_path,
+from mmgen.runtime.plots.scene import (RobotDrawing, Workspace, draw_environment, end_effector_path, separate_labels,
                                        environment_legend_handles, robot_colour, robot_name, robot_pose)
 from mmgen.runtime.plots.timeline import status_line, timeline
 
@@ -28,7 +28,7 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
     states, t = line.states, line.t
     figure = new_figure(canvas.scene_size(FIGURE_SIZE["workspace"], workspace.eta, "workspace"))
     ax = figure.add_subplot()
-    draw_environment(ax, workspace)
+    target_labels = draw_environment(ax, workspace)
     shape = workspace.shape
     snapshots = sample_indices(t, SNAPSHOTS)
     for rank, k in enumerate(snapshots):
@@ -36,15 +36,16 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
         strength = (rank + 1) / len(snapshots)
         for i in range(shape.N):
             RobotDrawing(ax, workspace, i, states[k], alpha=strength, zorder=3 + rank)
+    names = []
     for i in range(shape.N):
         ax.plot(*end_effector_path(shape, states, i), color=robot_colour(i, shape.N), linewidth=1.4, zorder=10)
         start = robot_pose(workspace, states[0], i)
         # the name sits above the starting platform, clear of its bodies
-        ax.annotate(robot_name(i), start.centres[0] + [0.0, workspace.radii[0]], xytext=(0, 8),
-                    textcoords="offset points",
-                    ha="center", va="center", fontsize=10, fontweight="bold", zorder=20,
-                    bbox=dict(boxstyle="round,pad=0.15", facecolor="white",
-                              edgecolor=robot_colour(i, shape.N), alpha=0.8))
+        names.append(ax.annotate(robot_name(i), start.centres[0] + [0.0, workspace.radii[0]], xytext=(0, 8),
+                                 textcoords="offset points",
+                                 ha="center", va="center", fontsize=10, fontweight="bold", zorder=20,
+                                 bbox=dict(boxstyle="round,pad=0.15", facecolor="white",
+                                           edgecolor=robot_colour(i, shape.N), alpha=0.8)))
     times = ", ".join(f"{t[k]:.3g}" for k in snapshots)
     ax.set_title(f"{result.scenario.name}: paths of the end-effectors ({status_line(result)})\n"
                  f"bodies drawn at t = {times}, faint to strong", fontsize="medium")
@@ -61,6 +62,7 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
                               label="detour waypoint Wi"))
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08),
               ncol=len(handles) if len(handles) <= 8 else 6, fontsize="small", frameon=False)
+    separate_labels(figure, names, target_labels)
     return canvas.save_figure(figure, path, dpi)
 
 

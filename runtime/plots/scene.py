@@ -160,6 +160,7 @@ def draw_environment(ax, workspace: Workspace):
         ax.plot([a1, a2], [b1, b2], color="0.2", linewidth=3.5, solid_capstyle="butt", zorder=2)
         ax.text(0.5 * (a1 + a2), 0.5 * (b1 + b2), f"R{k + 1}", **label)   # "rod k + 1"
     count = workspace.shape.N
+    target_labels = []
     for i, (centre, radius) in enumerate(zip(workspace.targets, workspace.target_radius)):
         colour = robot_colour(i, count)
         ax.add_patch(Circle(centre, radius, facecolor=colour, edgecolor=colour, alpha=0.3,
@@ -170,14 +171,35 @@ def draw_environment(ax, workspace: Workspace):
                             zorder=30))
         ax.plot(*centre, marker="X", color=colour, markersize=9, markeredgecolor="black", markeredgewidth=0.8,
                 zorder=30)
-        ax.annotate(f"T{i + 1}", centre, xytext=(6, -6), textcoords="offset points", fontsize=7,
-                    fontweight="bold", color=colour, zorder=31)
+        target_labels.append(ax.annotate(f"T{i + 1}", centre, xytext=LABEL_OFFSETS[0], textcoords="offset points",
+                                         fontsize=7, fontweight="bold", color=colour, zorder=31))
     margin = 0.03 * max(eta1, eta2)
     ax.set_xlim(-margin, eta1 + margin)
     ax.set_ylim(-margin, eta2 + margin)
     ax.set_aspect("equal")
     ax.set_xlabel(f"x ({LENGTH_UNIT})")
     ax.set_ylabel(f"y ({LENGTH_UNIT})")
+    return target_labels
+
+
+# Where a target's label may sit around its marker (points), tried in this order until it overlaps
+# no other label: a robot that starts on another's target put its name right over that target's.
+LABEL_OFFSETS = ((6, -6), (6, 6), (-6, 6), (-6, -6), (12, -14), (-12, 14), (0, -18), (0, 18))
+
+
+def separate_labels(figure, fixed, movable) -> None:
+    """Move each annotation of ``movable`` to the first of LABEL_OFFSETS where its box overlaps none
+    of ``fixed`` and of the movable ones placed before it (drawn once to know the boxes)."""
+    figure.canvas.draw()
+    renderer = figure.canvas.get_renderer()
+    taken = [label.get_window_extent(renderer) for label in fixed]
+    for label in movable:
+        for offset in LABEL_OFFSETS:
+            label.xyann = offset
+            box = label.get_window_extent(renderer)
+            if not any(box.overlaps(other) for other in taken):
+                break
+        taken.append(label.get_window_extent(renderer))
 
 
 def environment_legend_handles(workspace: Workspace):

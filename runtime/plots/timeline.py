@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mmgen.layout import AVOIDANCE_FAMILIES
+from mmgen.runtime.result.status import STATUS_WORDS
 
 from mmgen.runtime.plots.scene import robot_name
 
@@ -76,7 +77,9 @@ def check_run(result) -> None:
 
 
 def status_line(result) -> str:
-    status = getattr(result, "status", "")
+    """How the run ended, in the summary's words ("time limit", "settling"), and its time span."""
+    code = getattr(result, "status", "")
+    status = STATUS_WORDS.get(code, code)
     t = np.asarray(result.t)
     return f"{status}, t = {t[0]:g} .. {t[-1]:.4g}" if t.size else str(status)
 

@@ -518,3 +518,39 @@ def test_the_workspace_figure_of_a_wide_workspace_has_its_scene_fill_the_figure(
     page = figure.bbox
     # measured: 0.73 of the height (0.93 of the width) at 8 x 7 in; the square 8 x 8 canvas gave 0.64
     assert scene.height / page.height > 0.7 and scene.width / page.width > 0.9, (scene, page)
+
+
+def test_start_and_target_labels_do_not_cover_each_other(solver_dir, tmp_path, drawn_figures):
+    """Each robot of the paper's scenario starts in the corner where another one's target is: the
+    robot names and the target labels T1..T4 are drawn apart (A1 sat under T3)."""
+    from dataclasses import replace
+
+    from mmgen.runtime.scenario.paper import paper_scenario
+
+    scenario = paper_scenario()
+    scenario = replace(scenario, settings=replace(scenario.settings, end_time=0.5))
+    result = simulate(scenario, method="c", solver_output=solver_dir)
+    plots.plot_workspace(result, tmp_path / "workspace.png")
+    figure = drawn_figures["workspace.png"]
+    FigureCanvasAgg(figure).draw()
+    renderer = figure.canvas.get_renderer()
+    labels = [text for text in figure.axes[0].texts
+              if text.get_text().startswith(("T", "$A_")) and len(text.get_text()) < 10]
+    assert len(labels) == 2 * scenario.shape.N
+    boxes = [(text.get_text(), text.get_window_extent(renderer)) for text in labels]
+    overlapping = [(a, b) for k, (a, box) in enumerate(boxes) for b, other in boxes[k + 1:] if box.overlaps(other)]
+    assert overlapping == []
+
+
+def test_figure_titles_say_how_the_run_ended_in_the_summarys_words(solver_dir):
+    """A run cut at t = 3 is "time limit" in its figure titles, as in its summary, not the code "end_time"."""
+    from dataclasses import replace
+
+    from mmgen.runtime.plots.timeline import status_line
+
+    scenario = random_scenario(mmgen.Shape(*SHAPE), seed=0)
+    cut = simulate(replace(scenario, settings=replace(scenario.settings, end_time=3.0)), method="c",
+                   solver_output=solver_dir)
+    assert cut.status == "end_time" and "status: time limit" in cut.summary()
+    assert status_line(cut) == "time limit, t = 0 .. 3"
+    assert status_line(cut) in plots.clearance_figure(cut)._suptitle.get_text()
