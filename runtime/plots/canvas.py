@@ -13,6 +13,8 @@ from matplotlib.figure import Figure
 
 from mmgen.fileio import atomic_path
 
+from mmgen.runtime.base.names import AVOIDANCE_UNITS
+
 # Figure sizes in inches and the resolution: a PNG of kind k is
 # FIGURE_SIZE[k] * DPI pixels (no tight bounding box, so sizes are fixed).
 DPI = 110
@@ -27,7 +29,10 @@ OVERVIEW_COLUMNS = 4
 OVERVIEW_TILE = (3.4, 3.6)   # inches per robot: controls above, clearances below
 ANIMATION_SIZE = (6.0, 6.0)
 ANIMATION_DPI = 80
-ANIMATION_FPS = 15
+# A GIF stores each frame's delay in hundredths of a second, so 15 frames/s (66.7 ms) cannot be
+# written (it was rounded to 60 ms, 16.7 frames/s): 70 ms a frame, 14.3 frames/s, is what plays.
+ANIMATION_FRAME_MS = 70
+ANIMATION_FPS = 1000.0 / ANIMATION_FRAME_MS
 MAX_FRAMES = 150
 SNAPSHOTS = 5            # robots drawn at this many evenly spaced times in the workspace figure
 
@@ -44,13 +49,26 @@ FAMILY_TITLES = {
     "joint": "joint limits: min $S_{ip}$",
 }
 FAMILY_UNITS = {
-    "wall": "units",
-    "ellipse": "dimensionless",
-    "rod": "units$^2$",
-    "robot_pair": "units$^2$",
+    **{family: unit.replace("^2", "$^2$") for family, unit in AVOIDANCE_UNITS.items()},
     "speed": "(units or rad / time unit)$^2$",
     "joint": "rad or rad$^2$",
 }
+
+
+# Inches a workspace figure spends beside the scene: the y label and ticks at the side; the title,
+# x label and (workspace.png) legend above and below.  SCENE_CHROME[kind] = (side, above + below).
+SCENE_CHROME = {"workspace": (1.0, 2.2), "animation": (0.9, 1.0)}
+
+
+def scene_size(base, eta, kind: str) -> tuple[float, float]:
+    """(width, height) in inches of a figure that draws the eta1 x eta2 workspace to scale: ``base``'s
+    width and the height the scene needs at that width, so a non-square workspace leaves no blank
+    bands (a square canvas did).  Kept within 0.5 to 2 times the width for extreme workspaces."""
+    side, chrome = SCENE_CHROME[kind]
+    width = float(base[0])
+    height = (width - side) * float(eta[1]) / float(eta[0]) + chrome
+    # whole half inches: exact in binary, so height x DPI is a whole number of pixels at any DPI
+    return width, round(2.0 * min(max(height, 0.5 * width), 2.0 * width)) / 2.0
 
 
 def new_figure(size) -> Figure:

@@ -4,6 +4,7 @@ The exact extrema of the run (``result.account``) are marked on the curves.
 """
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,7 @@ from mmgen.runtime.result import across_changes, taken_detours
 from mmgen.runtime.plots import canvas
 from mmgen.runtime.plots.canvas import (FAMILY_TITLES, FAMILY_UNITS, FIGURE_SIZE, SNAPSHOTS, TIME_LABEL, new_figure,
                                         sample_indices, use_log_scale)
-from mmgen.runtime.plots.scene import (RobotDrawing, Workspace, draw_environment, end_effector_path,
+from mmgen.runtime.plots.scene import (RobotDrawing, Workspace, draw_environment, end_effector_path, separate_labels,
                                        environment_legend_handles, robot_colour, robot_name, robot_pose)
 from mmgen.runtime.plots.timeline import status_line, timeline
 
@@ -25,9 +26,9 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
     workspace = Workspace.from_scenario(result.scenario)
     line = timeline(result)
     states, t = line.states, line.t
-    figure = new_figure(FIGURE_SIZE["workspace"])
+    figure = new_figure(canvas.scene_size(FIGURE_SIZE["workspace"], workspace.eta, "workspace"))
     ax = figure.add_subplot()
-    draw_environment(ax, workspace)
+    target_labels = draw_environment(ax, workspace)
     shape = workspace.shape
     snapshots = sample_indices(t, SNAPSHOTS)
     for rank, k in enumerate(snapshots):
@@ -35,15 +36,16 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
         strength = (rank + 1) / len(snapshots)
         for i in range(shape.N):
             RobotDrawing(ax, workspace, i, states[k], alpha=strength, zorder=3 + rank)
+    names = []
     for i in range(shape.N):
         ax.plot(*end_effector_path(shape, states, i), color=robot_colour(i, shape.N), linewidth=1.4, zorder=10)
         start = robot_pose(workspace, states[0], i)
         # the name sits above the starting platform, clear of its bodies
-        ax.annotate(robot_name(i), start.centres[0] + [0.0, workspace.radii[0]], xytext=(0, 8),
-                    textcoords="offset points",
-                    ha="center", va="center", fontsize=10, fontweight="bold", zorder=20,
-                    bbox=dict(boxstyle="round,pad=0.15", facecolor="white",
-                              edgecolor=robot_colour(i, shape.N), alpha=0.8))
+        names.append(ax.annotate(robot_name(i), start.centres[0] + [0.0, workspace.radii[0]], xytext=(0, 8),
+                                 textcoords="offset points",
+                                 ha="center", va="center", fontsize=10, fontweight="bold", zorder=20,
+                                 bbox=dict(boxstyle="round,pad=0.15", facecolor="white",
+                                           edgecolor=robot_colour(i, shape.N), alpha=0.8)))
     times = ", ".join(f"{t[k]:.3g}" for k in snapshots)
     ax.set_title(f"{result.scenario.name}: paths of the end-effectors ({status_line(result)})\n"
                  f"bodies drawn at t = {times}, faint to strong", fontsize="medium")
@@ -60,6 +62,7 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
                               label="detour waypoint Wi"))
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08),
               ncol=len(handles) if len(handles) <= 8 else 6, fontsize="small", frameon=False)
+    separate_labels(figure, names, target_labels)
     return canvas.save_figure(figure, path, dpi)
 
 
@@ -98,6 +101,11 @@ def plot_lyapunov(result, path: Path, dpi: float | None = None) -> Path:
     return canvas.save_figure(figure, path, dpi)
 
 
+# Characters per line of a clearance panel's minimum annotation: a third of the 11-inch figure in
+# x-small type holds about 45; 34 leaves the margins.
+ANNOTATION_CHARACTERS = 34
+
+
 def _exact_minimum(ax, result, family: str):
     """Mark the run's exact minimum of the family (from the account), red when not positive."""
     account = getattr(result, "account", None)
@@ -110,9 +118,13 @@ def _exact_minimum(ax, result, family: str):
     t = np.asarray(result.t)
     right_half = t.size and e.time > 0.5 * (t[0] + t[-1])
     ax.plot(e.time, e.value, "o", color=colour, markersize=4, zorder=5)
-    ax.annotate(f"min {e.value:.4g} at t = {e.time:.4g}\n{e.text}", (e.time, e.value),
-                xytext=(-6 if right_half else 6, 8), textcoords="offset points",
-                ha="right" if right_half else "left", fontsize="x-small", color=colour)
+    # the text sits inside the panel, in the half away from the point, wrapped to the panel's width,
+    # with an arrow to the point: next to the point a long pair name ran past the panel's edge
+    text = "\n".join(textwrap.wrap(f"min {e.value:.4g} at t = {e.time:.4g}: {e.text}", ANNOTATION_CHARACTERS))
+    ax.annotate(text, (e.time, e.value), xytext=(0.03 if right_half else 0.97, 0.96), textcoords="axes fraction",
+                ha="left" if right_half else "right", va="top", fontsize="x-small", color=colour,
+                arrowprops=dict(arrowstyle="-", color=colour, linewidth=0.6, shrinkB=3),
+                bbox=dict(boxstyle="round,pad=0.2", facecolor="white", edgecolor="none", alpha=0.8))
 
 
 def plot_clearances(result, path: Path, dpi: float | None = None) -> Path:

@@ -169,9 +169,10 @@ def test_unknown_campaign_keys_are_listed_as_scenario_keys_are():
         "end_time = 20.0", "end_time = 20.0\ntarget_radius = -1")
     with pytest.raises(CampaignError) as caught:
         campaign_from_toml(text)
-    assert caught.value.problems == ["[sampling]: unknown key 'replicate' (expected one of: replicates)",
-                                     "[run] target_radius: expected a number > 0, got -1",
-                                     "[record]: unknown key 'result' (expected one of: results)"]
+    assert caught.value.problems == [
+        "[sampling]: unknown key 'replicate' (did you mean 'replicates'? expected one of: replicates)",
+        "[run] target_radius: expected a number > 0, got -1",
+        "[record]: unknown key 'result' (did you mean 'results'? expected one of: results)"]
 
 
 def test_values_the_model_refuses_are_reported_by_the_scenario_validation():
@@ -201,8 +202,8 @@ def test_every_status_of_a_run_has_its_word():
 
     # an interrupted run is never a row (run_one raises instead)
     assert set(STATUSES) - {"interrupted"} <= set(STATUS_WORDS)
-    assert set(STATUS_WORDS.values()) == {"arrived", "stalled", "time limit", "left the domain", "step collapse",
-                                          "error"}
+    assert set(STATUS_WORDS.values()) == {"arrived", "stalled", "settling", "time limit", "left the domain",
+                                          "step collapse", "error"}
 
 
 def test_wilson_interval_closed_forms():
@@ -228,6 +229,38 @@ def test_resume_runs_only_the_missing_and_never_duplicates(tmp_path, solver_dir)
     assert sorted(table.column("run_id").to_pylist()) == [r.run_id for r in runs]
     assert table.column("end_time").to_pylist() == [10.0] * 5
     assert store.write(store.rows()) == 0                               # a row is stored once
+
+
+def test_read_runs_gives_every_row_in_run_id_order_as_pandas_or_arrow(tmp_path, solver_dir, monkeypatch):
+    """The README's loader: the rows written, sorted, as a DataFrame with pandas and a Table without."""
+    import builtins
+
+    import pyarrow as pa
+
+    from mmgen.runtime.campaign import StoreError, read_runs
+
+    runs = make_runs([random_scenario(SMALL, s) for s in range(3)], settings={"end_time": 5.0})
+    store = Store(tmp_path / "s")
+    run_campaign([runs[2], runs[0]], store, solver_output=solver_dir)    # written out of order
+    run_campaign(runs, store, solver_output=solver_dir)
+    stored = {r["run_id"]: r["status"] for r in Store(tmp_path / "s").rows()}
+    real_import = builtins.__import__
+
+    def without_pandas(name, *args, **kwargs):
+        if name == "pandas" or name.startswith("pandas."):
+            raise ImportError("no pandas here")
+        return real_import(name, *args, **kwargs)
+    monkeypatch.setattr(builtins, "__import__", without_pandas)
+    table = read_runs(tmp_path / "s")
+    assert isinstance(table, pa.Table)
+    assert table.column("run_id").to_pylist() == sorted(stored)
+    assert table.column("status").to_pylist() == [stored[k] for k in sorted(stored)]
+    monkeypatch.setattr(builtins, "__import__", real_import)
+    pandas = pytest.importorskip("pandas", reason="the DataFrame branch needs pandas ('.[analysis]')")
+    frame = read_runs(tmp_path / "s")
+    assert isinstance(frame, pandas.DataFrame) and list(frame["run_id"]) == sorted(stored)
+    with pytest.raises(StoreError, match="not a campaign folder"):
+        read_runs(tmp_path)
 
 
 def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path, solver_dir):
