@@ -49,7 +49,7 @@ nav:
       - The paper's scenario: paper-scenario.md
       - The check of the paper: paper-check.md
       - Science tables: science.md
-      # the lead adds at merge: the Jacobian / linear analysis page (analysis.md)
+      - At the target, and the defaults: analysis.md
   - The code:
       - The generated solver: solver.md
       - Embedding the C: embedding.md
