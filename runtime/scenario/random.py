@@ -1,7 +1,9 @@
 """Random feasible scenarios of any shape, built with the paper scenario's rules.
 
-``mmgen scenario --random`` and the tests use them; campaigns draw many, so a
-draw is kept cheap (it was 9% of a (4,3,7,7) campaign run, benchmarks/
+``mmgen scenario --random`` and the tests use them; campaigns draw many.  They get
+the limit floor and detours of new scenarios (:mod:`.defaults`, chosen by
+measurement); ``defaults=PAPER_L`` builds the same layout with the paper's L.
+A draw is kept cheap (it was 9% of a (4,3,7,7) campaign run, benchmarks/
 campaign_throughput.py): the random numbers come from ``rng.random()`` and
 ``rng.integers`` (a scalar ``rng.uniform`` or ``rng.choice`` took 20 and 30
 times as long, in argument handling, for the same numbers), and with the
@@ -23,6 +25,7 @@ from mmgen.shape import Shape
 from mmgen.runtime.scenario.checks import solver_feasible, validate
 from mmgen.runtime.scenario.data import Scenario, ScenarioError
 from mmgen.runtime.scenario.paper import GEOMETRY, LIMITS, SETTINGS, assemble
+from mmgen.runtime.scenario.defaults import NEW_SCENARIO_DEFAULTS, ScenarioDefaults
 
 # [low, high) of each value of one ellipse (centre jitter x, y and semi-axes in cells, angle) and of one
 # rod (centre jitter x, y and half length in cells, angle), drawn in this order
@@ -31,7 +34,8 @@ _ROD_LOW, _ROD_HIGH = np.array([-0.1, -0.1, 0.1, -math.pi]), np.array([0.1, 0.1,
 _SIGNS = (-1.0, 1.0)
 
 
-def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100, *, solver=None) -> Scenario:
+def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100,
+                    defaults: ScenarioDefaults = NEW_SCENARIO_DEFAULTS, *, solver=None) -> Scenario:
     """A random feasible scenario of any shape, built with the paper scenario's rules.
 
     The workspace is a grid of square cells, 2N + q + z of them, each wide
@@ -40,7 +44,8 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100, *, solver=
     at rest with random headings and bent arms; the draw is repeated until
     :func:`validate` accepts it.  Feasible means valid (inside the domain of
     L, targets reachable): convergence is likely with these weights but is
-    not guaranteed for every seed.
+    not guaranteed for every seed.  ``defaults``: the limit floor and the
+    detours setting (the layout does not depend on them).
 
     ``solver``: the shape's compiled solver (a campaign worker has it loaded):
     the check is then :func:`solver_feasible`, the same verdict in a fraction
@@ -59,7 +64,7 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100, *, solver=
                    f"seed {seed}\n(mmgen scenario --random), weights by the paper scenario's rules.")
     scenario = None
     for _ in range(attempts):
-        scenario = _draw(shape, rng, cell, columns, rows, size, name, description)
+        scenario = _draw(shape, rng, cell, columns, rows, size, name, description, defaults)
         if solver is None:
             last = validate(scenario)
             if not last:
@@ -73,7 +78,7 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100, *, solver=
                          f"{attempts} draws; last problem: {last[0]}"])
 
 
-def _draw(shape: Shape, rng, cell, columns, rows, size, name, description) -> Scenario:
+def _draw(shape: Shape, rng, cell, columns, rows, size, name, description, defaults) -> Scenario:
     """One draw of the layout: the random numbers in the builder's fixed order.
 
     :func:`_uniform` makes Generator.uniform's numbers, ``_SIGNS[rng.integers(2)]``
@@ -110,7 +115,8 @@ def _draw(shape: Shape, rng, cell, columns, rows, size, name, description) -> Sc
     return assemble(shape, name=name, description=description, size=size, geometry=GEOMETRY, limits=LIMITS,
                     starts=starts, targets=targets, ellipses=ellipses, rods=rods,
                     gamma=_uniform(rng, low, 1.0, (N, shape.bodies, shape.q)),
-                    sigma=_uniform(rng, low, 1.0, (N, shape.bodies, shape.z)), settings=SETTINGS)
+                    sigma=_uniform(rng, low, 1.0, (N, shape.bodies, shape.z)),
+                    limit_floor=defaults.limit_floor, settings=SETTINGS.replace(detours=defaults.detours))
 
 
 def _uniform(rng, low, high, size=None):

@@ -5,7 +5,8 @@ compiled solver, checks a draw with solver_feasible (one avoidance call, the
 targets vectorised) instead of the model in Python.  Held here:
 
 - the draws are the builder's as it was before (``_builder_before``: its draw
-  code verbatim, the Python check), bit for bit, with and without a solver;
+  code verbatim, the Python check, with issue 20's defaults), bit for bit, with
+  and without a solver, for both defaults;
 - solver_feasible gives validate's verdict on draws pushed across every
   boundary validate checks (walls, ellipses, rods, other robots, speeds,
   joints, L, the targets, the value ranges);
@@ -23,14 +24,15 @@ from mmgen import model
 from mmgen.layout import parameter_layout
 from mmgen.mathops import FloatOps
 from mmgen.runtime.scenario.checks import solver_feasible, target_problems, targets_clear, validate
+from mmgen.runtime.scenario.defaults import NEW_SCENARIO_DEFAULTS, PAPER_L
 from mmgen.runtime.scenario.paper import GEOMETRY, LIMITS, SETTINGS, assemble
 from mmgen.runtime.scenario.random import random_scenario
 
 SHAPES = [(1, 1, 0, 0), (2, 2, 1, 1), (3, 1, 0, 2), (2, 4, 3, 0), (2, 9, 1, 1)]
 
 
-def _builder_before(shape, seed, attempts=100):
-    """runtime/scenario/random.py at 5c5a7ce (before issue 22), its draws and check unchanged."""
+def _builder_before(shape, seed, attempts=100, defaults=NEW_SCENARIO_DEFAULTS):
+    """runtime/scenario/random.py before issue 22 (5c5a7ce, with issue 20's defaults), draws and check unchanged."""
     rng = np.random.default_rng(seed)
     n = shape.n
     reach = GEOMETRY["platform_length"] + n * GEOMETRY["link"]
@@ -68,7 +70,8 @@ def _builder_before(shape, seed, attempts=100):
         scenario = assemble(shape, name="before", description="", size=size, geometry=GEOMETRY, limits=LIMITS,
                             starts=starts, targets=targets, ellipses=ellipses, rods=rods,
                             gamma=rng.uniform(low, 1.0, (shape.N, shape.bodies, shape.q)),
-                            sigma=rng.uniform(low, 1.0, (shape.N, shape.bodies, shape.z)), settings=SETTINGS)
+                            sigma=rng.uniform(low, 1.0, (shape.N, shape.bodies, shape.z)),
+                            limit_floor=defaults.limit_floor, settings=SETTINGS.replace(detours=defaults.detours))
         if not validate(scenario):
             return scenario
     raise AssertionError("no feasible draw")
@@ -79,11 +82,14 @@ def test_a_seed_gives_the_scenario_it_gave_before(shape_tuple, make_solver):
     shape = mmgen.Shape(*shape_tuple)
     solver = make_solver(*shape_tuple)
     for seed in range(25):
-        before = _builder_before(shape, seed)
-        for scenario in (random_scenario(shape, seed), random_scenario(shape, seed, solver=solver)):
+        defaults = (NEW_SCENARIO_DEFAULTS, PAPER_L)[seed % 2]
+        before = _builder_before(shape, seed, defaults=defaults)
+        for scenario in (random_scenario(shape, seed, defaults=defaults),
+                         random_scenario(shape, seed, defaults=defaults, solver=solver)):
             assert scenario.parameters.tobytes() == before.parameters.tobytes(), (shape_tuple, seed)
             assert scenario.initial_state.tobytes() == before.initial_state.tobytes(), (shape_tuple, seed)
             assert scenario.target_radius.tobytes() == before.target_radius.tobytes()
+            assert scenario.settings == before.settings
             assert scenario.validated
 
 
