@@ -14,7 +14,9 @@ interpreter, --rounds rounds alternating, each making the scenarios of seeds
                  the targets and value ranges vectorised).
 
 Each child prints a SHA-256 of every scenario's p, x(0) and target radii: all three
-must agree (the same scenarios for the same seeds), else MISMATCH and exit 1.  The
+must agree (the same scenarios for the same seeds), else MISMATCH and exit 1; a
+revision that has issue 20's defaults builds with ``defaults=PAPER_L`` (what every
+random scenario got before), which changes two settings and not the draw.  The
 new-solver child also times the parts of one scenario (draw and assemble, value
 ranges, the solver's two calls, the targets).  Each time is reported as wall time
 and as the child's CPU time (time.process_time): on a shared machine a process
@@ -50,6 +52,11 @@ from mmgen.runtime.solvers import load_solver
 N, n, q, z, seeds, with_solver = (int(v) for v in sys.argv[1:7])
 shape = mmgen.Shape(N, n, q, z)
 options = {"solver": load_solver(shape)} if with_solver else {}
+try:        # issue 20's defaults give a new scenario other settings (not another layout): the old ones
+    from mmgen.runtime.scenario.defaults import PAPER_L
+    options["defaults"] = PAPER_L
+except ImportError:
+    pass
 random_scenario(shape, 0, **options)
 started, cpu = time.perf_counter(), time.process_time()
 made = [random_scenario(shape, seed, **options) for seed in range(seeds)]
