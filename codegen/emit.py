@@ -96,7 +96,7 @@ def kernel_calls(shape: Shape) -> dict:
     return {"radii": 1, "ellipse_frame": shape.q, "ellipse_scale": shape.q * B,
             "rod_frame": shape.z, "robot_kinematics": N, "body_wall": N * B,
             "body_ellipse": N * B * shape.q, "body_rod": N * B * shape.z,
-            "body_pair": shape.pairs * B * B, "robot_closure": N,
+            "body_pair": shape.pairs * B * B, "robot_closure": N, "robot_plant": 0,
             "printed_body_wall": N * B, "printed_body_ellipse": N * B * shape.q,
             "printed_body_rod": N * B * shape.z, "printed_body_pair": shape.pairs * B * B}
 

@@ -250,6 +250,23 @@ def _robot_closure(shape: Shape, controller: str = "exact") -> KernelSpec:
         eliminate=(("kinetic", lambda ops, a: kinetic_of_state(shape, a["state"])),))
 
 
+def _robot_plant(shape: Shape) -> KernelSpec:
+    """System (1) with the accelerations given, not computed: the plant a sampled controller drives."""
+    n, B = shape.n, shape.bodies
+
+    def build(ops, grad, a):
+        state = a["state"]
+        theta, nu = state[2:n + 3], state[n + 3:]
+        J = model.velocity_map(ops, a["link_length"], theta)
+        qdot = [model.sum_list([J[r][c] * nu[c] for c in range(n + 2)]) for r in range(n + 3)]
+        return {"xdot": qdot + list(a["controls"])}
+
+    return KernelSpec(
+        "robot_plant", "system (1) of one robot with given accelerations u: xdot = (J(q) nu, u)",
+        (("state", shape.robot_state_size), ("link_length", B), ("controls", n + 2)),
+        (("xdot", shape.robot_state_size),), build)
+
+
 def kernel_specs(shape: Shape, controller: str = "exact") -> list[KernelSpec]:
     specs = [_radii(shape), _robot_kinematics(shape), _body_wall(shape)]
     if shape.q:
@@ -261,6 +278,7 @@ def kernel_specs(shape: Shape, controller: str = "exact") -> list[KernelSpec]:
     if controller == "printed":
         specs += _printed_body_kernels(shape)
     specs.append(_robot_closure(shape, controller))
+    specs.append(_robot_plant(shape))
     return specs
 
 

@@ -817,6 +817,86 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     joint[4] = w5;
 }
 
+/* robot_plant: system (1) of one robot with given accelerations u: xdot = (J(q) nu, u).
+ * 43 operations after CSE. */
+static void k_robot_plant(const double *restrict state, const double *restrict link_length, const double *restrict controls, double *restrict xdot)
+{
+    double w0, w1, w2, w3, w4, w5, w6, w7;
+    double w8, w9, w10, w11, w12, w13, w14, w15;
+    w0 = state[2];
+    w1 = cos(w0);
+    w2 = state[6];
+    w3 = w1 * w2;
+    w4 = link_length[3];
+    w5 = state[3];
+    w5 = w0 + w5;
+    w6 = state[4];
+    w6 = w5 + w6;
+    w7 = state[5];
+    w7 = w6 + w7;
+    w8 = sin(w7);
+    w8 = w4 * w8;
+    w9 = link_length[2];
+    w10 = sin(w6);
+    w10 = w9 * w10;
+    w10 = w8 + w10;
+    w11 = link_length[1];
+    w12 = sin(w5);
+    w12 = w11 * w12;
+    w12 = w10 + w12;
+    w13 = link_length[0];
+    w0 = sin(w0);
+    w14 = w13 * w0;
+    w14 = w12 + w14;
+    w15 = state[7];
+    w14 = w14 * w15;
+    w3 = w3 - w14;
+    w14 = state[8];
+    w12 = w12 * w14;
+    w3 = w3 - w12;
+    w12 = state[9];
+    w10 = w10 * w12;
+    w3 = w3 - w10;
+    w10 = state[10];
+    w8 = w8 * w10;
+    w3 = w3 - w8;
+    xdot[0] = w3;
+    w0 = w0 * w2;
+    w7 = cos(w7);
+    w4 = w4 * w7;
+    w6 = cos(w6);
+    w9 = w9 * w6;
+    w9 = w4 + w9;
+    w5 = cos(w5);
+    w11 = w11 * w5;
+    w11 = w9 + w11;
+    w13 = w13 * w1;
+    w13 = w11 + w13;
+    w13 = w13 * w15;
+    w0 = w0 + w13;
+    w11 = w11 * w14;
+    w0 = w0 + w11;
+    w9 = w9 * w12;
+    w0 = w0 + w9;
+    w4 = w4 * w10;
+    w0 = w0 + w4;
+    xdot[1] = w0;
+    xdot[2] = w15;
+    xdot[3] = w14;
+    xdot[4] = w12;
+    xdot[5] = w10;
+    w10 = controls[0];
+    xdot[6] = w10;
+    w10 = controls[1];
+    xdot[7] = w10;
+    w10 = controls[2];
+    xdot[8] = w10;
+    w10 = controls[3];
+    xdot[9] = w10;
+    w10 = controls[4];
+    xdot[10] = w10;
+}
+
 /* Counts values that are not strictly positive: NaN counts as outside. */
 static int count_outside(const double *restrict values, int size)
 {
@@ -1016,6 +1096,22 @@ int mm_N4_n3_q7_z7_rhs_batch(size_t count, const double *restrict x, const doubl
                                          NULL, NULL, NULL, NULL, NULL, work) != 0;
     }
     return outside;
+}
+
+int mm_N4_n3_q7_z7_plant_rhs(const double *restrict x, const double *restrict u, const double *restrict p,
+    double *restrict xdot)
+{
+    enum { N = 4, RS = 11, NC = 5 };
+    int i, bad = 0;
+    for (i = 0; i < N; ++i) {
+        k_robot_plant(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, u + i * NC, xdot + i * RS);
+    }
+    /* the kinematics is finite wherever x, u and the link lengths are: a NaN or an overflow
+     * anywhere shows in xdot */
+    for (i = 0; i < N * RS; ++i) {
+        bad += !isfinite(xdot[i]);
+    }
+    return bad;
 }
 
 int mm_N4_n3_q7_z7_controls(const double *restrict x, const double *restrict p,

@@ -158,6 +158,14 @@ int mm_N4_n3_q7_z7_rhs(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM
 int mm_N4_n3_q7_z7_rhs_batch(size_t count, const double *MM_N4_N3_Q7_Z7_RESTRICT x,
     const double *MM_N4_N3_Q7_Z7_RESTRICT p, double *MM_N4_N3_Q7_Z7_RESTRICT xdot, double *MM_N4_N3_Q7_Z7_RESTRICT work);
 
+/* The plant alone: system (1) with the accelerations u given (CONTROL_SIZE, the
+ * controls layout: per robot dv/dt, dw_0/dt, ..., dw_n/dt) instead of computed,
+ * xdot = (J(q) nu, u).  What a sampled controller drives between its samples;
+ * reads only the link lengths of p, needs no work array and is defined
+ * everywhere (no domain of L).  Returns the number of non-finite entries of xdot. */
+int mm_N4_n3_q7_z7_plant_rhs(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT u,
+    const double *MM_N4_N3_Q7_Z7_RESTRICT p, double *MM_N4_N3_Q7_Z7_RESTRICT xdot);
+
 /* The acceleration controls of Theorem 1. */
 int mm_N4_n3_q7_z7_controls(const double *MM_N4_N3_Q7_Z7_RESTRICT x, const double *MM_N4_N3_Q7_Z7_RESTRICT p,
     double *MM_N4_N3_Q7_Z7_RESTRICT controls, double *MM_N4_N3_Q7_Z7_RESTRICT work);

@@ -202,6 +202,9 @@ class Solver:
         self._batch = self._lib.mm_N4_n3_q7_z7_rhs_batch
         self._batch.restype = ctypes.c_int
         self._batch.argtypes = [ctypes.c_size_t] + [_ADDRESS] * 4
+        self._plant = self._lib.mm_N4_n3_q7_z7_plant_rhs
+        self._plant.restype = ctypes.c_int
+        self._plant.argtypes = [_ADDRESS] * 4
         self._scratch = threading.local()
 
     def _work(self):
@@ -275,6 +278,22 @@ class Solver:
         else:
             self._evaluate(_ptr(x), _ptr(p), _ptr(xdot), None, None, None, None, None,
                            self._work())
+        return xdot
+
+    def plant_rhs(self, x, u, p):
+        """System (1) with the accelerations ``u`` given (controls layout): xdot = (J(q) nu, u).
+
+        x: one state or a (K, STATE_SIZE) batch, u: one control vector or a (K, CONTROL_SIZE)
+        batch matching it.  Defined everywhere (no domain of L)."""
+        x, batched = self._vector(x, STATE_SIZE, "state x")
+        u, u_batched = self._vector(u, CONTROL_SIZE, "accelerations u")
+        p = self._params(p)
+        if batched != u_batched or (batched and u.shape[0] != x.shape[0]):
+            raise _refuse(f"accelerations u must match the states: {x.shape} states, {u.shape} accelerations")
+        xdot = np.empty_like(x)
+        states, accelerations, rates = (x, u, xdot) if batched else (x[None], u[None], xdot[None])
+        for s in range(states.shape[0]):
+            self._plant(_ptr(states[s]), _ptr(accelerations[s]), _ptr(p), _ptr(rates[s]))
         return xdot
 
     def controls(self, x, p):
