@@ -36,6 +36,8 @@ FILE_TEMPLATES = [
     ("wrapper.py.j2", "{prefix}.py"),
     ("integrator.h.j2", "{prefix}_integrator.h"),
     ("integrator.c.j2", "{prefix}_integrator.c"),
+    ("held.h.j2", "{prefix}_held.h"),
+    ("held.c.j2", "{prefix}_held.c"),
 ]
 
 

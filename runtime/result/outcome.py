@@ -149,6 +149,10 @@ def describe_outcome(scenario, run, solver, final, distance) -> tuple[str, str, 
         text, failure = _rejection_text(shape, run.rejection)
         message = f"the initial state is not inside the domain of L: {failure.get('where', '?')} " \
                   f"(value {run.rejection['value']:.3g})"
+    elif outcome in ("contact", "speed_limit", "joint_limit"):
+        failure = dict(run.statistics["event"])
+        failure["distance_to_target"] = distance.tolist()
+        message = f"{failure['message']}; distance to target: {far}"
     elif outcome == "interrupted":
         message = f"interrupted at t = {t_final:.6g} (of {scenario.settings.end_time:g}); distance to target: {far}"
     else:

@@ -26,6 +26,10 @@ STATUS_TABLE = {
     "left_domain": StatusWords("outside the domain of L", "left the domain"),
     "interrupted": StatusWords("interrupted", None),
     "stalled": StatusWords("stalled", "stalled"),
+    # a sampled run ([implementation]) ends where the plant leaves the domain of L (mmgen.runtime.run.contact)
+    "contact": StatusWords("contact", "contact"),
+    "speed_limit": StatusWords("speed limit exceeded", "speed limit"),
+    "joint_limit": StatusWords("joint limit reached", "joint limit"),
 }
 STATUSES = tuple(STATUS_TABLE)
 # The status in words, as the summary prints it.

@@ -58,7 +58,11 @@ def summary_text(result) -> str:
     else:
         verdict = f"NO: it rose by {ratio:.3g} times the round-off allowance"
     stretches = int(stats.get("stretches", 1) or 1)
-    if stretches > 1:       # the targets, and with them L, changed between stretches (detours)
+    if stats.get("control_samples"):     # Theorem 1 is about the continuous loop; held inputs may raise L
+        lines.append(f"L along the sampled run ({stats['control_samples']} control samples; a held input may "
+                     f"raise it, Theorem 1 is about the continuous loop): from {account.lyapunov_start:.6g} "
+                     f"to {account.lyapunov_end:.6g}")
+    elif stretches > 1:       # the targets, and with them L, changed between stretches (detours)
         lines.append(f"L non-increasing along each of the {stretches} stretches between target changes "
                      f"(detours; L jumps where a target changes): {verdict}")
     else:

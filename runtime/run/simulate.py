@@ -36,6 +36,7 @@ import numpy as np
 from mmgen.runtime.result import LYAPUNOV_RTOL, STATUS_WORDS, SimulationResult, build_result
 from mmgen.runtime.run.c_stretch import CHUNK_STEPS, CIntegrator
 from mmgen.runtime.run.restarts import run_in_stretches
+from mmgen.runtime.run.sampled import SampledLoop
 from mmgen.runtime.run.detours import DetourPlanner
 from mmgen.runtime.run.integration import SimulationError
 from mmgen.runtime.run.scipy_stretch import SCIPY_METHODS, ScipyIntegrator
@@ -84,6 +85,14 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
     if method == "scipy" and scenario.settings.detours:
         raise SimulationError(f"[run] detours = {scenario.settings.detours}: detours are taken by the C "
                               f"integrator only; use method 'c' or set detours = 0")
+    sampled = scenario.implementation.sampled
+    if sampled and method == "scipy":
+        raise SimulationError("[implementation] control_period > 0: the sampled loop is integrated by the generated "
+                              "held-interval integrator only (scipy's methods would step across the sample "
+                              "instants); use method 'c'")
+    if sampled and scenario.settings.detours:
+        raise SimulationError(f"[run] detours = {scenario.settings.detours}: detours are planned for the continuous "
+                              f"loop only; set detours = 0 for a sampled run ([implementation] control_period > 0)")
     _check_settings(scenario)
     shape = scenario.shape
     # Ctrl-C before the run raises at once; during it, between steps (the
@@ -95,7 +104,12 @@ def simulate(scenario, method: str = "c", scipy_method: str = "RK45", progress=N
         setup = time.perf_counter() - started
         if received is not None:
             progress = received.running(progress)
-        if method == "c":
+        if sampled:
+            loop = SampledLoop(solver, scenario)
+            started = time.perf_counter()
+            run = loop.run(progress)
+            label = f"c sampled (T = {scenario.implementation.control_period:g}, held-interval Dormand-Prince 5(4))"
+        elif method == "c":
             integrator = CIntegrator(solver, shape)
             detours = (DetourPlanner(shape, scenario, solver, scenario.settings.detours)
                        if scenario.settings.detours else None)

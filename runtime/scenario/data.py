@@ -17,7 +17,7 @@ from mmgen import model
 from mmgen.layout import AVOIDANCE_FAMILIES, parameter_layout
 from mmgen.shape import Shape
 
-from mmgen.runtime.base.names import inside, interval, kind
+from mmgen.runtime.base.names import fmt, inside, interval, kind
 
 
 class ScenarioError(ValueError):
@@ -136,6 +136,143 @@ class RunSettings:
         return replace(self, **changes)
 
 
+# ------------------------------------------------------------ the implementation model
+
+# The controller as a robot runs it: the [implementation] table of a scenario.  Off by default:
+# Implementation() is the ideal continuous loop of the paper, and a scenario without the table runs
+# exactly as it always has.  Each field is one part placed between controller and plant
+# (docs/implementation.md):
+# - control_period T: the controller is evaluated at t_k = k T on the measured state, its
+#   accelerations held until its next output (zero-order hold);
+# - accel_limit: |dv/dt| and each |dw_m/dt| clipped to it, per component (one for all robots or one each);
+# - noise_position, noise_angle, noise_speed: standard deviations of the Gaussian measurement noise on
+#   (x, y), th_0..th_n and v, w_0..w_n, from numpy.random.default_rng(noise_seed), one draw per sample;
+# - delay: measurement to actuation: the input computed at t_k acts from t_k + delay;
+# - arrival_dwell: arrived when the true state stays inside the target disk with every speed below
+#   [run] arrival_speed for this long.
+# Every effect needs a sampled loop (control_period > 0): the continuous loop is the ideal one.
+
+# field -> (rule, what it is, for messages and the file's comments)
+IMPLEMENTATION_RULES = {
+    "control_period": (NONNEGATIVE, "controller period T; 0 = the continuous (ideal) loop"),
+    "accel_limit": ("limit", "largest |dv/dt| and |dw_m/dt| (one number, or one per robot); inf = none"),
+    "noise_position": (NONNEGATIVE, "standard deviation of the measured x, y"),
+    "noise_angle": (NONNEGATIVE, "standard deviation of the measured th_0..th_n (rad)"),
+    "noise_speed": (NONNEGATIVE, "standard deviation of the measured v, w_0..w_n"),
+    "noise_seed": ("count0", "seed of the measurement noise (numpy default_rng)"),
+    "delay": (NONNEGATIVE, "time from measurement to actuation"),
+    "arrival_dwell": (NONNEGATIVE, "arrived: inside the target, speeds below arrival_speed, for this long"),
+}
+IMPLEMENTATION_KEYS = tuple(IMPLEMENTATION_RULES)
+
+
+def _limit_problem(value, robots: int | None) -> str | None:
+    """accel_limit: a number > 0 (inf allowed) or a list of one per robot."""
+    expected = "a number > 0 (inf: no limit)" + (f" or a list of {robots}, one per robot" if robots else "")
+    values = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value]
+    if isinstance(value, (list, tuple, np.ndarray)) and robots is not None and len(values) != robots:
+        return f"expected {expected}, got a list of {len(values)}"
+    for v in values:
+        real = as_real(v)
+        if real is None or math.isnan(real):
+            return f"expected {expected}, got {kind(v)}"
+        if not real > 0.0:
+            return f"expected {expected}, got {fmt(real)}"
+    return None
+
+
+def implementation_problem(name: str, value, robots: int | None = None) -> str | None:
+    """What is wrong with ``value`` for the [implementation] field ``name``, or None."""
+    rule = IMPLEMENTATION_RULES[name][0]
+    if rule == "limit":
+        return _limit_problem(value, robots)
+    if rule == "count0" and isinstance(value, numbers.Integral) and not isinstance(value, bool) \
+            and value >= INTEGER_END:
+        return f"expected an integer >= 0 and < 2**63, got {kind(value)}"
+    return rule_problem(rule, value)
+
+
+@dataclass(frozen=True)
+class Implementation:
+    """How the controller is implemented (sampled, limited, noisy, late); the defaults are the ideal loop.
+
+    Checked once, when made, against the field rules; :meth:`robot_problems` checks what needs the
+    number of robots (a per-robot accel_limit).
+    """
+
+    control_period: float = 0.0
+    accel_limit: float | tuple = math.inf
+    noise_position: float = 0.0
+    noise_angle: float = 0.0
+    noise_speed: float = 0.0
+    noise_seed: int = 0
+    delay: float = 0.0
+    arrival_dwell: float = 0.0
+
+    def __post_init__(self):
+        problems = self.problems()
+        if problems:
+            raise ScenarioError(problems)
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "accel_limit":
+                value = (tuple(float(v) for v in value) if isinstance(value, (list, tuple, np.ndarray))
+                         else float(value))
+            else:
+                value = int(value) if f.name == "noise_seed" else float(value)
+            object.__setattr__(self, f.name, value)
+
+    def problems(self, robots: int | None = None) -> list[str]:
+        """One line per field outside its range, then what the fields ask for together."""
+        lines = [f"[implementation] {f.name}: {problem}" for f in fields(self)
+                 if (problem := implementation_problem(f.name, getattr(self, f.name), robots))]
+        if lines:
+            return lines
+        if self.control_period == 0.0:
+            asked = [name for name in ("accel_limit", "noise_position", "noise_angle", "noise_speed", "delay",
+                                       "arrival_dwell") if self._effect(name)]
+            lines += [f"[implementation] {name}: needs control_period > 0 (a sampled loop); control_period = 0 "
+                      f"is the continuous loop, which is the ideal one (exact state, no delay, no limits)"
+                      for name in asked]
+        return lines
+
+    def _effect(self, name: str) -> bool:
+        value = getattr(self, name)
+        if name == "accel_limit":
+            return any(math.isfinite(v) for v in np.atleast_1d(value))
+        return value != 0.0
+
+    @property
+    def sampled(self) -> bool:
+        """Is this a sampled loop (anything but the ideal continuous one)?"""
+        return self.control_period > 0.0
+
+    def limits(self, robots: int) -> np.ndarray:
+        """accel_limit per robot (inf: none)."""
+        return np.broadcast_to(np.asarray(self.accel_limit, float), (robots,)).copy()
+
+    def noise_scale(self, shape) -> np.ndarray:
+        """Per state component, the standard deviation of its measurement noise."""
+        n, rs = shape.n, shape.robot_state_size
+        robot = np.concatenate([[self.noise_position] * 2, [self.noise_angle] * (n + 1),
+                                [self.noise_speed] * (n + 2)])
+        assert robot.size == rs
+        return np.tile(robot, shape.N)
+
+    def replace(self, **changes) -> "Implementation":
+        unknown = sorted(set(changes) - set(IMPLEMENTATION_KEYS))
+        if unknown:
+            raise ScenarioError([f"unknown [implementation] field {name!r} (expected one of: "
+                                 f"{', '.join(IMPLEMENTATION_KEYS)})" for name in unknown])
+        return replace(self, **changes)
+
+    @property
+    def ideal(self) -> bool:
+        """The paper's continuous loop, no effect on (what a scenario without [implementation] runs)."""
+        return self == Implementation()
+
+
+
 # ------------------------------------------------------------ what a run keeps
 
 # The grid samples a run keeps (one row every output_interval up to end_time) are held in memory
@@ -194,6 +331,7 @@ class Scenario:
     initial_state: np.ndarray         # (x_1, ..., x_N), 2n+5 values per robot
     target_radius: np.ndarray         # (N,) arrival disk radius rt_i
     settings: RunSettings = field(default_factory=RunSettings)
+    implementation: Implementation = field(default_factory=Implementation)
     # set by checks.validate on a scenario with no problem; a copy made by dataclasses.replace starts unset
     validated: bool = field(default=False, init=False, repr=False, compare=False)
 
@@ -241,6 +379,17 @@ class Scenario:
             object.__setattr__(copy, "validated", True)
         return copy
 
+    def with_implementation(self, **changes) -> "Scenario":
+        """A copy with some [implementation] fields changed (``control_period=0.01``), checked like the file's."""
+        implementation = self.implementation.replace(**changes)
+        problems = implementation.problems(self.shape.N if isinstance(self.shape, Shape) else None)
+        if problems:
+            raise ScenarioError(problems, self.name)
+        copy = replace(self, implementation=implementation)
+        if self.validated:
+            object.__setattr__(copy, "validated", True)
+        return copy
 
-__all__ = ["Scenario", "RunSettings", "ScenarioError", "SETTING_RULES", "INTEGER_SETTINGS", "INTEGER_END",
+
+__all__ = ["Scenario", "RunSettings", "Implementation", "IMPLEMENTATION_KEYS", "IMPLEMENTATION_RULES", "implementation_problem", "ScenarioError", "SETTING_RULES", "INTEGER_SETTINGS", "INTEGER_END",
            "setting_problem", "samples_problem", "sample_rows", "sample_row_bytes", "MAX_SAMPLE_BYTES"]

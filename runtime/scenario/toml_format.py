@@ -46,10 +46,11 @@ from mmgen.runtime.base import toml_read
 from mmgen.paths import shown_path
 from mmgen.runtime.base.names import fmt, inside, interval, kind, point
 from mmgen.runtime.scenario.checks import validate
-from mmgen.runtime.scenario.data import (NONNEGATIVE, POSITIVE, SETTING_RULES, RunSettings, Scenario, ScenarioError,
-                                         as_real, rule_problem, setting_problem)
+from mmgen.runtime.scenario.data import (IMPLEMENTATION_KEYS, IMPLEMENTATION_RULES, NONNEGATIVE, POSITIVE,
+                                         SETTING_RULES, Implementation, RunSettings, Scenario, ScenarioError,
+                                         as_real, implementation_problem, rule_problem, setting_problem)
 
-_TOP_KEYS = {"name", "description", "workspace", "geometry", "limits", "weights", "run",
+_TOP_KEYS = {"name", "description", "workspace", "geometry", "limits", "weights", "run", "implementation",
              "robot", "ellipse", "rod",
              "tuning"}      # what mmgen tune searches; read and checked by mmgen.runtime.tuning.space
 _WEIGHT_KEYS = ("alpha", "beta", "gamma", "sigma", "phi", "xi", "delta")
@@ -216,6 +217,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     limits = reader.table(data, "limits") or {}
     weights = reader.table(data, "weights", required=False) or {}
     run = reader.table(data, "run", required=False) or {}
+    implementation_table = reader.table(data, "implementation", required=False) or {}
     robots = reader.tables(data, "robot")
     ellipses = reader.tables(data, "ellipse")
     rods = reader.tables(data, "rod")
@@ -315,6 +317,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
                 settings[f.name] = run[f.name]
     default_radius = (reader.number(run["target_radius"], "[run] target_radius", **TARGET_RADIUS)
                       if "target_radius" in run else None)
+    implementation = read_implementation(implementation_table, N, reader.problems)
 
     # weights for every robot, then each robot
     defaults = _read_weights(reader, weights, shape, "[weights]")
@@ -369,11 +372,45 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     if reader.problems or provisional:
         raise ScenarioError(reader.problems, source)
     scenario = Scenario(name=title, description=description, shape=shape, parameters=p,
-                        initial_state=x0, target_radius=radius, settings=RunSettings(**settings))
+                        initial_state=x0, target_radius=radius, settings=RunSettings(**settings),
+                        implementation=implementation)
     problems = validate(scenario)
     if problems:
         raise ScenarioError(problems, source)
     return scenario
+
+
+def read_implementation(table: dict, robots: int, problems: list) -> Implementation:
+    """The [implementation] table (absent: the ideal loop); every problem appended to ``problems``."""
+    problems += toml_read.unknown_keys(table, sorted(IMPLEMENTATION_KEYS), "[implementation]")
+    values, bad = {}, False
+    for name in IMPLEMENTATION_KEYS:
+        if name in table:
+            problem = implementation_problem(name, table[name], robots)
+            if problem:
+                problems.append(f"[implementation] {name}: {problem}")
+                bad = True
+            else:
+                values[name] = table[name]
+    if bad:
+        return Implementation()
+    try:
+        return Implementation(**values)
+    except ScenarioError as exc:        # what the fields ask for together (effects need a sampled loop)
+        problems += exc.problems
+        return Implementation()
+
+
+def implementation_toml(implementation: Implementation) -> list[str]:
+    """The [implementation] table of a scenario file: none for the ideal loop, so its files stay as they were."""
+    if implementation.ideal:
+        return []
+    lines = ["", "[implementation]"]
+    for name in IMPLEMENTATION_KEYS:
+        value = getattr(implementation, name)
+        value = list(value) if isinstance(value, tuple) else value
+        lines.append(f"{name} = {_toml_value(value)}  # {IMPLEMENTATION_RULES[name][1]}")
+    return lines
 
 
 def _links_from_robots(robots) -> int:
@@ -522,6 +559,7 @@ def scenario_to_toml(scenario: Scenario) -> str:
     out += ["", "[run]"] + [f"{key} = {_toml_value(value)}" for key, value in settings.items()]
     if common_radius:
         out.append(f"target_radius = {_toml_value(radius[0])}  # every robot's arrival disk")
+    out += implementation_toml(scenario.implementation)
     for i in range(shape.N):
         state = x0[i * rs:(i + 1) * rs]
         out += ["", "[[robot]]",

@@ -1,0 +1,90 @@
+"""<prefix>_held_interval: the plant over one held interval, and contact located as an outcome.
+
+The planted contact: one robot coasting at constant speed straight at the left wall with u = 0 (a
+rigid translation), so each body centre moves at -v in x and body m touches the wall when
+x_m(t) - r_m = 0, at t_m = (x_m(0) - r_m) / v; the first of them is the contact, written here from
+the oracle's body centres and radii (tests/oracle.py, from the paper), not from the generated code.
+"""
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+import mmgen
+import oracle
+from support import one_arm
+
+from mmgen.runtime.run import c_held
+from mmgen.runtime.run.contact import describe_event
+
+
+@pytest.fixture(scope="module")
+def arm(make_solver):
+    solver = make_solver(1, 2)
+    return solver, c_held.HeldPlant(solver, mmgen.Shape(1, 2, 0, 0))
+
+
+def coasting(v=0.5, x_end=6.0):
+    P, scenario = one_arm([x_end, 8.0, math.pi, 0.6, 0.4, v, 0.0, 0.0, 0.0], 1e-9, 20.0)
+    return P, np.asarray(scenario.parameters, float), np.array(scenario.initial_state, float)
+
+
+def test_a_coasting_robot_touches_the_wall_at_the_closed_form_time(arm):
+    solver, plant = arm
+    v = 0.5
+    P, p, x = coasting(v)
+    centres = oracle.body_centres(P, x[0], x[1], x[2:5])
+    r = oracle.radii(P)
+    times = [(c[0] - r[m]) / v for m, c in enumerate(centres)]
+    first = int(np.argmin(times))
+    code, t, index = plant.interval(0.0, 20.0, x, np.zeros(4), p, 1e-10, 1e-12)
+    assert code == c_held.EVENT
+    assert abs(t - times[first]) < 1e-9, (t, times[first])
+    event = describe_event(solver, plant.shape, p, index, t, x, np.zeros(4))
+    body = "platform" if first == 0 else f"link {first}"
+    assert event["status"] == "contact", event
+    assert re.fullmatch(f"robot 1 {body}( \\(gripper\\))? against the left wall", event["where"]), event
+    assert event["closing_speed"] == pytest.approx(v, rel=1e-6)
+    # the rows end at the contact, and their interpolant reaches it (the cut step's coefficients)
+    from mmgen.runtime.result.solution import Solution
+
+    t_rows, x_rows, dense = plant.rows()
+    assert t_rows[-1] == t
+    np.testing.assert_allclose(x_rows[-1], x, atol=0)
+    solution = Solution({"t": np.concatenate([[0.0], t_rows]), "dense": np.vstack([np.full((1, dense.shape[1]),
+                                                                                            np.nan), dense])})
+    np.testing.assert_allclose(solution(t), x, atol=1e-12)
+    mid = 0.5 * (t_rows[-2] + t)
+    exact = coasting(v)[2]
+    exact[0] -= v * mid
+    np.testing.assert_allclose(solution(mid), exact, atol=1e-9)
+
+
+def test_a_held_interval_that_meets_nothing_reaches_its_end(arm):
+    solver, plant = arm
+    P, p, x = coasting(0.5, x_end=12.0)
+    code, t, index = plant.interval(0.0, 1.0, x, np.zeros(4), p, 1e-10, 1e-12)
+    assert (code, t, index) == (c_held.REACHED, 1.0, -1)
+    assert x[0] == pytest.approx(12.0 - 0.5, abs=1e-10)
+
+
+def test_a_speed_limit_is_an_event_too(arm):
+    """Accelerating at 0.5 from v = 0.5 towards vmax = 1: U_1 = 0 when v = vmax, at t = 1."""
+    solver, plant = arm
+    P, p, x = coasting(0.5, x_end=12.0)
+    x[2] = 0.0                                       # heading +x, into the open
+    code, t, index = plant.interval(0.0, 5.0, x, np.array([0.5, 0, 0, 0]), p, 1e-10, 1e-12)
+    event = describe_event(solver, plant.shape, p, index, t, x, np.array([0.5, 0, 0, 0]))
+    assert code == c_held.EVENT and event["status"] == "speed_limit", event
+    assert abs(t - (P.vmax - 0.5) / 0.5) < 1e-9
+    assert event["closing_speed"] == pytest.approx(0.5, rel=1e-6)
+
+
+def test_bad_arguments_are_refused_in_words(arm):
+    solver, plant = arm
+    P, p, x = coasting()
+    with pytest.raises(ValueError, match="refused"):
+        plant.interval(1.0, 1.0, x, np.zeros(4), p, 1e-10, 1e-12)
