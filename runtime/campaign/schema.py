@@ -30,6 +30,9 @@ What the numbers are (read from the whole run, not from printed output):
   ``min_clearance`` is the smallest of walls, ellipses, rods and other robots.
 - ``peak_control``, ``peak_speed``: per robot, the largest |u| and the largest
   |v|, |w_m| over the run.
+- ``effort``: per robot, the integral of |u_i|^2 over the run (exact for a sampled run, the
+  trapezoid rule over the step ends for the continuous one; NaN from the output samples);
+  ``saturated_time``: per robot, how long some control of it was clipped to its accel_limit.
 - ``lyapunov_start``, ``lyapunov_end``: L(x(0)), L at the end;
   ``lyapunov_rise``: the largest rise of L as a multiple of its round-off
   allowance (<= 1: non-increasing), between compared points of accepted steps
@@ -58,7 +61,7 @@ from mmgen.layout import AVOIDANCE_FAMILIES
 from mmgen.runtime.result.detour import taken_detours
 from mmgen.runtime.result.status import ROW_WORDS
 
-SCHEMA_VERSION = 2             # 2: the detours column
+SCHEMA_VERSION = 3             # 2: the detours column; 3: effort, saturated_time
 VERSION_KEY = b"mmgen.campaign.schema_version"
 
 # status -> the word a row stores: a run's status (mmgen.runtime.result.status, the ``row`` column of
@@ -79,6 +82,7 @@ OUTCOME = ([("status", _S), ("message", _S), ("success", _B), ("robots_arrived",
            + [(f"min_{family}_time", _F) for family in AVOIDANCE_FAMILIES]
            + [(f"min_{family}_pair", _S) for family in AVOIDANCE_FAMILIES]
            + [("min_clearance", _F), ("peak_control", _FL), ("peak_speed", _FL),
+              ("effort", _FL), ("saturated_time", _FL),
               ("lyapunov_start", _F), ("lyapunov_end", _F), ("lyapunov_rise", _F),
               ("steps", _I), ("rejections", _I), ("rhs_calls", _I),
               ("start_x", _FL), ("start_y", _FL), ("final_x", _FL), ("final_y", _FL),
@@ -174,6 +178,8 @@ def _exact(shape, account) -> dict:
     rejected = account.steps_rejected
     out.update(peak_control=[account.peak_control(i).value for i in range(shape.N)],
                peak_speed=[account.peak_speed(i).value for i in range(shape.N)],
+               effort=[account.effort(i) for i in range(shape.N)],
+               saturated_time=_floats(account.saturated_time),
                lyapunov_start=float(account.lyapunov_start), lyapunov_end=float(account.lyapunov_end),
                lyapunov_rise=float(account.lyapunov_largest_rise), steps=int(account.steps_accepted),
                rejections=None if rejected is None else int(rejected), rhs_calls=int(account.rhs_evaluations))
@@ -203,7 +209,8 @@ def _sampled(shape, result) -> dict:
         peaks = speeds = np.full(shape.N, math.nan)
     L = np.asarray(result.lyapunov, dtype=float)
     stats = result.statistics
-    out.update(peak_control=_floats(peaks), peak_speed=_floats(speeds),
+    out.update(peak_control=_floats(peaks), peak_speed=_floats(speeds), effort=_floats(np.full(shape.N, math.nan)),
+               saturated_time=_floats(np.full(shape.N, math.nan)),
                lyapunov_start=float(L[0]) if L.size else math.nan,
                lyapunov_end=float(L[-1]) if L.size else math.nan,
                lyapunov_rise=float(result.lyapunov_rise()[0]),

@@ -132,7 +132,7 @@ class Store:
 MANIFEST = "manifest.json"
 # Older results schemas whose folders a campaign resumes into: each later one only added columns
 # (2: detours_taken), which the older rows read as null.
-READS_SCHEMAS = (1,)
+READS_SCHEMAS = (1, 2)     # older rows read on; columns they lack are null
 
 
 def open_campaign_folder(directory, spec, resume: bool) -> Store:

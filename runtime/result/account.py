@@ -88,7 +88,12 @@ class RunAccount:
       rises up to lyapunov_rtol; negative: it fell everywhere);
     - ``steps_accepted``, ``steps_rejected`` (None if the method does not
       tell), ``rhs_evaluations`` (integration), ``located_evaluations``
-      (rates and extremum searches).
+      (rates and extremum searches);
+    - ``control_square_integral`` (CONTROL_SIZE,): the integral of u_k^2 over the run (a sampled
+      run: exact, its input is piecewise constant; the continuous loop: the trapezoid rule over the
+      accepted step ends), :func:`effort_of_steps`;
+    - ``saturated_time`` (N,): how long some control of robot i was clipped to its accel_limit (0
+      without a limit).  Both are NaN in files written before they existed.
     """
 
     shape: Shape
@@ -111,9 +116,12 @@ class RunAccount:
     steps_rejected: int | None
     rhs_evaluations: int
     located_evaluations: int
+    control_square_integral: np.ndarray | None = None
+    saturated_time: np.ndarray | None = None
 
     ARRAYS = ("arrival_time", "clearance_minimum", "clearance_minimum_time", "clearance_minimum_index",
               "control_peak", "control_peak_time", "speed_peak", "speed_peak_time", "rate_peak", "rate_peak_time")
+    EFFORT = ("control_square_integral", "saturated_time")
     SCALARS = ("status", "final_time", "lyapunov_start", "lyapunov_end", "lyapunov_largest_rise",
                "steps_accepted", "steps_rejected", "rhs_evaluations", "located_evaluations")
 
@@ -163,6 +171,17 @@ class RunAccount:
         return Extremum(float(self.speed_peak[k]), float(self.speed_peak_time[k]), k,
                         _speed_component_name(self.shape, k), (robot,))
 
+    def __post_init__(self):
+        nu, N = self.shape.N * (self.shape.n + 2), self.shape.N
+        for name, size in zip(self.EFFORT, (nu, N)):
+            value = getattr(self, name)
+            object.__setattr__(self, name, np.full(size, np.nan) if value is None else np.asarray(value, float))
+
+    def effort(self, robot: int) -> float:
+        """The integral of |u_i|^2 (every control of robot i, 0-based) over the run."""
+        ns = self.shape.n + 2
+        return float(np.sum(self.control_square_integral[robot * ns:(robot + 1) * ns]))
+
     def row(self) -> dict:
         """Flat scalars (one table row): the stable fields above, per family and per robot."""
         out = {name: getattr(self, name) for name in self.SCALARS}
@@ -177,11 +196,13 @@ class RunAccount:
             out[f"peak_control_{i + 1}_time"] = peak.time
             out[f"peak_speed_{i + 1}"] = self.peak_speed(i).value
             out[f"peak_rate_{i + 1}"] = float(self.rate_peak[i])
+            out[f"effort_{i + 1}"] = self.effort(i)
+            out[f"saturated_time_{i + 1}"] = float(self.saturated_time[i])
         return out
 
     def to_arrays(self) -> dict:
         """npz-ready arrays (prefix ``account_``)."""
-        out = {f"account_{name}": np.asarray(getattr(self, name)) for name in self.ARRAYS}
+        out = {f"account_{name}": np.asarray(getattr(self, name)) for name in self.ARRAYS + self.EFFORT}
         out["account_scalars"] = np.str_(json.dumps({name: getattr(self, name) for name in self.SCALARS}))
         return out
 
@@ -190,4 +211,15 @@ class RunAccount:
         if "account_scalars" not in data:
             return None
         return cls(shape=shape, **{name: data[f"account_{name}"].copy() for name in cls.ARRAYS},
+                   **{name: data[f"account_{name}"].copy() for name in cls.EFFORT if f"account_{name}" in data},
                    **json.loads(str(data["account_scalars"])))
+
+
+def effort_of_steps(shape: Shape, t, controls) -> tuple[np.ndarray, np.ndarray]:
+    """(integral of u_k^2, saturated time per robot) of a continuous run from its step rows: the
+    trapezoid rule over the accepted step ends (the controls are smooth along a step), no limit."""
+    t = np.asarray(t, float)
+    u2 = np.asarray(controls, float) ** 2
+    if t.size < 2:
+        return np.zeros(shape.N * (shape.n + 2)), np.zeros(shape.N)
+    return np.sum(0.5 * (u2[1:] + u2[:-1]) * np.diff(t)[:, None], axis=0), np.zeros(shape.N)

@@ -12,7 +12,7 @@ import numpy as np
 from mmgen import model
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout
 
-from mmgen.runtime.result.account import RunAccount, extrema_values
+from mmgen.runtime.result.account import RunAccount, effort_of_steps, extrema_values
 from mmgen.runtime.result.data import SimulationResult
 from mmgen.runtime.result.outcome import describe_outcome, distance_to_target
 from mmgen.runtime.result.terms import robot_clearances
@@ -49,6 +49,13 @@ def build_result(scenario, run, method: str, wall_time: float, solver, robot_cle
         value, index = extrema_values(shape, scenario.initial_state, start["xdot"], start["controls"],
                                       start["avoidance"])
         time_ = np.zeros(value.size)
+    effort = run.statistics.get("effort")
+    if effort is not None:          # a sampled run counts its held inputs exactly (mmgen.runtime.run.sampled)
+        square, saturated = effort["square_integral"], effort["robot_saturated_time"]
+    elif run.steps is not None and len(run.steps["t"]):
+        square, saturated = effort_of_steps(shape, run.steps["t"], run.steps["controls"])
+    else:
+        square, saturated = effort_of_steps(shape, run.t, run.controls)
     account = RunAccount.from_extrema(
         shape, value, time_, index, status=status, final_time=t_final, arrival_time=arrival,
         lyapunov_start=float(run.lyapunov_start if np.isfinite(run.lyapunov_start) else run.lyapunov[0]),
@@ -57,7 +64,8 @@ def build_result(scenario, run, method: str, wall_time: float, solver, robot_cle
         steps_rejected=(None if run.statistics.get("rejected_error", 0) is None
                         else int(run.statistics.get("rejected", 0))),
         rhs_evaluations=int(run.statistics.get("evaluations", 0)),
-        located_evaluations=int(run.statistics.get("located_evaluations", 0)))
+        located_evaluations=int(run.statistics.get("located_evaluations", 0)),
+        control_square_integral=square, saturated_time=saturated)
     steps = run.steps
     if steps is not None and robot_clearance:
         steps = {**steps, "robot_clearance": sample_clearances(shape, solver, p, steps["x"])}

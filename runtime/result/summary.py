@@ -35,14 +35,17 @@ def summary_text(result) -> str:
     lines.append(f"status: {STATUS_WORDS.get(result.status, result.status)}: {result.message}")
     if account is None:
         return "\n".join(lines)
-    lines.append("  robot  arrival time  final error  peak control (when)         peak speed (when)")
+    sampled = bool(stats.get("control_samples"))
+    lines.append("  robot  arrival time  final error  peak control (when)         peak speed (when)"
+                 + ("      int |u|^2  saturated" if sampled else ""))
     for i in range(shape.N):
         arrival = "-" if not np.isfinite(account.arrival_time[i]) else f"{account.arrival_time[i]:.6f}"
         control, speed = account.peak_control(i), account.peak_speed(i)
         lines.append(f"  {i + 1:>5}  {arrival:>12}  {result.final_error[i]:>11.4g}  "
                      f"{control.value:>8.4g} |u_{i + 1},{control.index % (shape.n + 2) + 1}| "
                      f"(t = {control.time:<8.5g}) {speed.value:>8.4g} "
-                     f"{speed.text.split(' ', 2)[2]} (t = {speed.time:.5g})")
+                     f"{speed.text.split(' ', 2)[2]} (t = {speed.time:.5g})"
+                     + (f"  {account.effort(i):>10.4g}  {account.saturated_time[i]:>9.4g}" if sampled else ""))
     lines.append("closest approach over the whole run (smallest avoidance value; > 0 is clear; "
                  "to 4 digits):")
     for family, e in account.family_minimum().items():

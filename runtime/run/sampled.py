@@ -115,19 +115,22 @@ class SampledLoop:
             outcome = "interrupted"
         return self._record(outcome, event, x, t, segments, arrival, samples, braking)
 
-    @staticmethod
-    def effort(segments) -> dict:
+    def effort(self, segments) -> dict:
         """Per control, of the input acting on the plant: peak |u| and when it started to act, the integral
-        of u^2 (exact for a piecewise constant input) and the time spent saturated."""
+        of u^2 (exact for a piecewise constant input) and the time spent saturated (per control, and
+        per robot: some control of it clipped)."""
         start = np.array([s[0] for s in segments])
         duration = np.array([s[1] - s[0] for s in segments])
         u = np.array([s[2] for s in segments])
         clipped = np.array([s[3] for s in segments])
         magnitude = np.abs(u)
         first = np.argmax(magnitude, axis=0)
+        robots = clipped.shape[1] // self.nc
+        any_clipped = clipped.reshape(len(duration), robots, self.nc).any(axis=2)
         return {"peak": magnitude.max(axis=0), "peak_time": start[first],
                 "square_integral": (u * u * duration[:, None]).sum(axis=0),
-                "saturated_time": (clipped * duration[:, None]).sum(axis=0)}
+                "saturated_time": (clipped * duration[:, None]).sum(axis=0),
+                "robot_saturated_time": (any_clipped * duration[:, None]).sum(axis=0)}
 
     def _left_domain(self, x, start) -> Run:
         k = int(np.argmin(start["avoidance"]))

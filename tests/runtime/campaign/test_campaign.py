@@ -201,7 +201,9 @@ def test_every_status_of_a_run_has_its_word():
     # an interrupted run is never a row (run_one raises instead)
     assert set(STATUSES) - {"interrupted"} <= set(STATUS_WORDS)
     assert set(STATUS_WORDS.values()) == {"arrived", "stalled", "time limit", "left the domain", "step collapse",
-                                          "error"}
+                                          "error",
+                                          # a sampled run's ends ([implementation], issue 19)
+                                          "contact", "speed limit", "joint limit"}
 
 
 def test_wilson_interval_closed_forms():
@@ -334,8 +336,10 @@ def test_a_second_run_into_the_same_folder_needs_resume(tmp_path, cache_env):
 
 
 def test_a_folder_of_results_schema_1_is_resumed_with_its_rows_kept(tmp_path, cache_env):
-    """Schema 2 only added detours_taken: a folder written before it resumes (the N = 16 science cells)."""
+    """Schema 2 only added detours_taken (3: effort): a folder written before it resumes (the N = 16 science cells)."""
     import json
+
+    from mmgen.runtime.campaign import SCHEMA_VERSION
 
     import pyarrow as pa
 
@@ -359,10 +363,10 @@ def test_a_folder_of_results_schema_1_is_resumed_with_its_rows_kept(tmp_path, ca
     assert [r["run_id"] for r in rows] == sorted(table["run_id"].to_pylist())        # none lost, none twice
     assert [r["detours_taken"] for r in rows] == [None, None, 0, 0]                  # not recorded, then 0
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["schema_version"] == 2 and manifest["rows_of_older_schemas"] == [1]
+    assert manifest["schema_version"] == SCHEMA_VERSION and manifest["rows_of_older_schemas"] == [1]
     (out / "manifest.json").write_text(json.dumps({**manifest, "schema_version": 7}))
     future = run_mmgen("campaign", tmp_path / "c.toml", "-o", out, "-w", "0", "-q", "--resume")
-    assert future.returncode == 2 and "results schema 7, this mmgen writes 2" in future.stderr
+    assert future.returncode == 2 and f"results schema 7, this mmgen writes {SCHEMA_VERSION}" in future.stderr
 
 
 def test_example_campaign_is_valid(tmp_path):

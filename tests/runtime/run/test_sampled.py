@@ -173,3 +173,30 @@ def test_effects_without_a_period_are_refused_every_problem_at_once():
     assert "delay: expected a number >= 0" in message and "a list of 3" in message, message
     with pytest.raises(ScenarioError, match="noise_speed: needs control_period > 0"):
         scenario_from_toml(text.replace("delay = -1\naccel_limit = [1, 2, 3]\n", ""))
+
+
+def test_effort_is_in_the_account_the_npz_and_the_summary(tmp_path):
+    """The continuous loop's integral of u^2 against an independent fine trapezoid over its dense
+    samples; the sampled one's is exact (checked above); both survive the npz."""
+    from mmgen.runtime.result import load_result
+
+    _, scenario = short_arm(end_time=2.0)
+    ideal = simulate(scenario)
+    t = np.linspace(0.0, 2.0, 4001)
+    from mmgen.runtime.solvers import load_solver
+
+    solver = load_solver(scenario.shape)
+    from mmgen.runtime.result.solution import Solution
+
+    states = Solution(ideal.steps)(t)
+    u = solver.controls(states, np.asarray(scenario.parameters, float))
+    fine = np.trapezoid(u ** 2, t, axis=0) if hasattr(np, "trapezoid") else np.trapz(u ** 2, t, axis=0)
+    np.testing.assert_allclose(ideal.account.control_square_integral, fine, rtol=2e-2)
+    sampled = simulate(scenario.with_implementation(control_period=0.01, accel_limit=0.3))
+    assert sampled.account.saturated_time[0] > 0 and np.all(ideal.account.saturated_time == 0)
+    path = tmp_path / "run.npz"
+    sampled.save_npz(path)
+    back = load_result(path)
+    np.testing.assert_array_equal(back.account.control_square_integral, sampled.account.control_square_integral)
+    np.testing.assert_array_equal(back.account.saturated_time, sampled.account.saturated_time)
+    assert "int |u|^2" in sampled.summary() and "int |u|^2" not in ideal.summary()
