@@ -20,6 +20,7 @@ from mmgen.shape import Shape
 
 from mmgen.runtime.base.names import kind as _kind
 from mmgen.runtime.scenario import INTEGER_END, INTEGER_SETTINGS, SETTING_RULES
+from mmgen.runtime.scenario.data import IMPLEMENTATION_KEYS
 from mmgen.runtime.scenario.toml_format import RUN_KEYS
 
 SHAPE_KEYS = ("robots", "links", "ellipses", "rods")
@@ -44,7 +45,8 @@ def is_integer(value) -> bool:
 class Axis:
     """One varied quantity: a grid of values or a distribution drawn per run.
 
-    ``kind`` is seed, shape, parameter, scale or setting; ``column`` is its
+    ``kind`` is seed, shape, parameter, scale, setting or implementation (an [implementation]
+    field, accel_limit one number for every robot); ``column`` is its
     column in the results (``scale.delta`` for a scale, else the key).
     """
 
@@ -59,7 +61,7 @@ class Axis:
 
     @property
     def integer(self) -> bool:
-        return self.kind in ("seed", "shape") or self.key in INTEGER_SETTINGS
+        return self.kind in ("seed", "shape") or self.key in INTEGER_SETTINGS or self.key == "noise_seed"
 
     def draw(self, rng: np.random.Generator):
         name, args = self.distribution
@@ -154,14 +156,16 @@ def axis_kind(key: str, base_kind: str, scale: bool):
         return "parameter", None
     if key in SETTING_KEYS:
         return "setting", None
-    known = ("seed", *SHAPE_KEYS, *PARAMETER_KEYS, *SETTING_KEYS)
+    if key in IMPLEMENTATION_KEYS:
+        return "implementation", None
+    known = ("seed", *SHAPE_KEYS, *PARAMETER_KEYS, *SETTING_KEYS, *IMPLEMENTATION_KEYS)
     return None, f"[vary] {key}: unknown key (expected one of: {', '.join(known)}; or [vary.scale] for factors)"
 
 
 def read_axis(kind: str, key: str, value, where: str, problems: list) -> Axis | None:
     """The axis a [vary] value describes, or None after adding its problems to ``problems``."""
     integer = Axis(kind, key).integer
-    minimum = {"seed": 0, "shape": 0 if key in ("ellipses", "rods") else 1}.get(
+    minimum = {"seed": 0, "shape": 0 if key in ("ellipses", "rods") else 1, "implementation": 0}.get(
         kind, 0 if SETTING_RULES.get(key) == "count0" else 1)
 
     def check_value(v, label):
@@ -169,7 +173,7 @@ def read_axis(kind: str, key: str, value, where: str, problems: list) -> Axis | 
             if not is_integer(v) or v < minimum:
                 problems.append(f"{label}: expected an integer >= {minimum}, got {_kind(v)}")
                 return False
-            if key in INTEGER_SETTINGS and v >= INTEGER_END:
+            if (key in INTEGER_SETTINGS or key == "noise_seed") and v >= INTEGER_END:
                 problems.append(f"{label}: expected an integer >= {minimum} and < 2**63, got {_kind(v)}")
                 return False
         elif not is_number(v):

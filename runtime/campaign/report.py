@@ -93,14 +93,14 @@ def summary_lines(spec, rows, directory, total: int | None = None) -> list:
                   "| " + " | ".join(columns) + " | runs | success [95% CI] | failure modes | median last arrival |",
                   "|" + "---|" * (len(columns) + 4)]
         for values, group in cells(rows, columns):
-            modes = Counter(r["status"] for r in group if not r["success"])
+            modes = Counter(failure_mode(r) for r in group if not r["success"])
             mode_text = ", ".join(f"{m} {c}" for m, c in modes.most_common()) or "-"
             arrivals = [r["last_arrival"] for r in group if r["success"]]
             median = f"{np.median(arrivals):.4g}" if arrivals else "-"
             lines.append("| " + " | ".join(_fmt(v) for v in values) + f" | {len(group)} | {_rate(group)} | "
                          f"{mode_text} | {median} |")
         lines.append("")
-    modes = Counter(r["status"] for r in rows)
+    modes = Counter(failure_mode(r) if not r["success"] else r["status"] for r in rows)
     lines += ["## Outcomes", "", "| status | runs | share |", "|---|---|---|"]
     for status, count in modes.most_common():
         lines.append(f"| {status} | {count} | {100 * count / len(rows):.1f}% |")
@@ -110,6 +110,7 @@ def summary_lines(spec, rows, directory, total: int | None = None) -> list:
         lines += ["Runs that raised (first 5):", ""]
         lines += [f"- run {r['run_id']}: {r['message']}" for r in errors[:5]]
         lines.append("")
+    lines += effort_lines(rows)
     lines += ["## Arrival times", "",
               f"Time the last robot arrived, over the {sum(bool(r['success']) for r in rows)} successful runs: "
               f"{_quantiles(r['last_arrival'] for r in rows if r['success'])}.",
@@ -136,6 +137,29 @@ def summary_lines(spec, rows, directory, total: int | None = None) -> list:
                   f"`{reproduce(directory, r['run_id'], flags)}`" for r in failures[:5]]
         lines.append("")
     return lines
+
+
+def failure_mode(row) -> str:
+    """The status, a contact with the family of what was touched ("contact (ellipse)")."""
+    family = row.get("event_family")
+    return f"{row['status']} ({FAMILY_WORDS.get(family, family)})" if row["status"] == "contact" and family \
+        else row["status"]
+
+
+FAMILY_WORDS = {"wall": "wall", "ellipse": "ellipse", "rod": "rod", "robot_pair": "other robot"}
+
+
+def effort_lines(rows) -> list:
+    """Median effort (integral of |u_i|^2) and saturated time per robot, when the rows have them."""
+    effort = [e for r in rows if r["status"] != "error" for e in (r.get("effort") or []) if e is not None
+              and np.isfinite(e)]
+    if not effort:
+        return []
+    saturated = [s for r in rows if r["status"] != "error" for s in (r.get("saturated_time") or [])
+                 if s is not None and np.isfinite(s)]
+    return ["## Effort", "",
+            f"Integral of |u_i|^2 over the run, per robot: {_quantiles(effort)}.",
+            f"Time a robot spent saturated (some control clipped to accel_limit): {_quantiles(saturated)}.", ""]
 
 
 def _values(spec, row) -> str:
@@ -188,8 +212,9 @@ def success_figure(rows, column: str, path: Path, drawn: bool) -> Path:
             lo, hi = wilson(k, n)
             xs.append(x)
             rates.append(k / n)
-            low.append(k / n - lo)
-            high.append(hi - k / n)
+            # the interval's ends are rounded: at 0 of n the lower one can sit 1e-17 above 0
+            low.append(max(0.0, k / n - lo))
+            high.append(max(0.0, hi - k / n))
         axes.errorbar(xs, rates, yerr=[low, high], fmt="o-", capsize=3)
     axes.set_xlabel(column + (" (quantile bins)" if drawn else ""))
     axes.set_ylabel("success rate (95% Wilson)")

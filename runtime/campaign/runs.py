@@ -31,7 +31,8 @@ class RunSpec:
     ``base`` is a :class:`Scenario`, ``("paper",)`` or ``("random", Shape)``;
     ``seed`` the layout seed of a paper or random base.  ``parameters`` set
     fields to one number, ``scales`` multiply them, ``settings`` replace run
-    settings (and ``target_radius``); ``values`` are the varied values as
+    settings (and ``target_radius``), ``implementation`` [implementation] fields; ``values`` are the
+    varied values as
     (column, value) for the results row.
     """
 
@@ -41,6 +42,7 @@ class RunSpec:
     parameters: tuple = ()
     scales: tuple = ()
     settings: tuple = ()
+    implementation: tuple = ()       # [implementation] fields (Scenario.with_implementation)
     method: str = "c"
     values: tuple = ()
     campaign: str = "run"
@@ -60,7 +62,7 @@ class RunSpec:
 
     @property
     def changes_base(self) -> bool:
-        return bool(self.parameters or self.scales or self.settings)
+        return bool(self.parameters or self.scales or self.settings or self.implementation)
 
     def scenario(self) -> Scenario:
         """The exact scenario of this run (what ``mmgen campaign show`` writes)."""
@@ -88,6 +90,8 @@ class RunSpec:
             scenario = scenario.with_settings(**settings)
         if radius is not None:
             scenario = replace(scenario, target_radius=np.full(scenario.shape.N, float(radius)))
+        if self.implementation:
+            scenario = scenario.with_implementation(**dict(self.implementation))
         description = scenario.description
         note = f"Run {self.run_id} of campaign {self.campaign!r}"
         if self.values:
@@ -135,6 +139,13 @@ def make_runs(scenarios, *, parameters=None, scales=None, settings=None, method:
             for k, (run_id, scenario) in enumerate(zip(ids, scenarios))]
 
 
+def noisy(implementation: dict, base: Scenario | None) -> bool:
+    """Does a run with these [implementation] fields (over the base scenario's) measure with noise?"""
+    own = base.implementation if base is not None else None
+    return any(float(implementation.get(name, getattr(own, name, 0.0))) > 0.0
+               for name in ("noise_position", "noise_angle", "noise_speed"))
+
+
 # ------------------------------------------------------------ the campaign
 
 @dataclass(eq=False)
@@ -153,6 +164,7 @@ class CampaignSpec:
     method: str
     record: str
     tuning: dict | None = None        # the [tuning] table, as read (mmgen tune --campaign checks it)
+    implementation: dict = field(default_factory=dict)   # the [implementation] table: every run's
     text: str = ""                    # the campaign file as read
     base_text: str = ""               # the scenario file as read (scenario base)
     source: str = "campaign"
@@ -202,7 +214,7 @@ class CampaignSpec:
 
     def _spec(self, index, replicate, chosen, seed_axis, layout_sequence) -> RunSpec:
         by_kind = {kind: [(a.key, chosen[a.column]) for a in self.axes if a.kind == kind]
-                   for kind in ("seed", "shape", "parameter", "scale", "setting")}
+                   for kind in ("seed", "shape", "parameter", "scale", "setting", "implementation")}
         seed = None
         if self.base_kind == "scenario":
             base = self.base_scenario
@@ -217,8 +229,14 @@ class CampaignSpec:
                 base = ("random", self.shape_for(dict(by_kind["shape"])))
         settings = dict(self.settings)
         settings.update(by_kind["setting"])
+        implementation = dict(self.implementation)
+        implementation.update(by_kind["implementation"])
+        if noisy(implementation, self.base_scenario) and "noise_seed" not in implementation:
+            # run k's own noise, from its SeedSequence: the same whatever the workers or their order
+            implementation["noise_seed"] = int(layout_sequence.generate_state(2, np.uint32)[1])
         return RunSpec(run_id=f"{index:06d}", base=base, seed=seed, parameters=tuple(by_kind["parameter"]),
                        scales=tuple(by_kind["scale"]), settings=tuple(sorted(settings.items())),
+                       implementation=tuple(sorted(implementation.items())),
                        method=self.method, values=tuple(chosen.items()), campaign=self.name, index=index,
                        replicate=replicate, record=self.record)
 
@@ -244,19 +262,29 @@ class CampaignSpec:
                     yield f"[base] random{' with ' + label if label else ''}", exc
                     continue
             settings = tuple(sorted(self.settings.items()))
+            # the implementation fields go together (a noise needs a period): the base probe takes each
+            # varied one's first extreme, the probes of an axis change that one
+            implementation = {**self.implementation, **{a.key: a.extremes()[0] for a in self.axes
+                                                        if a.kind == "implementation"}}
             probe = RunSpec("probe", base, seed=seed if seed is not None else (0 if self.base_kind == "random"
                                                                                 else None),
-                            settings=settings, campaign=self.name)
+                            settings=settings, implementation=tuple(sorted(implementation.items())),
+                            campaign=self.name)
             yield (f"[base]{' with ' + label if label else ''}", probe)
             for a in self.axes:
-                if a.kind not in ("parameter", "scale", "setting"):
+                if a.kind not in ("parameter", "scale", "setting", "implementation"):
                     continue
                 for value in a.extremes():
-                    change = {"parameter": "parameters", "scale": "scales", "setting": "settings"}[a.kind]
+                    change = {"parameter": "parameters", "scale": "scales", "setting": "settings",
+                              "implementation": "implementation"}[a.kind]
                     if a.kind == "setting":
                         merged = dict(self.settings)
                         merged[a.key] = value
                         varied = replace(probe, settings=tuple(sorted(merged.items())))
+                    elif a.kind == "implementation":
+                        merged = dict(implementation)
+                        merged[a.key] = value
+                        varied = replace(probe, implementation=tuple(sorted(merged.items())))
                     else:
                         varied = replace(probe, **{change: ((a.key, value),)})
                     where = "[vary.scale]" if a.kind == "scale" else "[vary]"

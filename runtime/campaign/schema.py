@@ -33,6 +33,10 @@ What the numbers are (read from the whole run, not from printed output):
 - ``effort``: per robot, the integral of |u_i|^2 over the run (exact for a sampled run, the
   trapezoid rule over the step ends for the continuous one; NaN from the output samples);
   ``saturated_time``: per robot, how long some control of it was clipped to its accel_limit.
+- ``event_family``, ``event_time``, ``closing_speed``: a sampled run that left the domain of L
+  (status contact, speed limit, joint limit): the family of the avoidance value that reached 0
+  (wall, ellipse, rod, robot_pair, speed, joint), when (located to 1e-10) and how fast it closed;
+  null otherwise.
 - ``lyapunov_start``, ``lyapunov_end``: L(x(0)), L at the end;
   ``lyapunov_rise``: the largest rise of L as a multiple of its round-off
   allowance (<= 1: non-increasing), between compared points of accepted steps
@@ -83,6 +87,7 @@ OUTCOME = ([("status", _S), ("message", _S), ("success", _B), ("robots_arrived",
            + [(f"min_{family}_pair", _S) for family in AVOIDANCE_FAMILIES]
            + [("min_clearance", _F), ("peak_control", _FL), ("peak_speed", _FL),
               ("effort", _FL), ("saturated_time", _FL),
+              ("event_family", _S), ("event_time", _F), ("closing_speed", _F),
               ("lyapunov_start", _F), ("lyapunov_end", _F), ("lyapunov_rise", _F),
               ("steps", _I), ("rejections", _I), ("rhs_calls", _I),
               ("start_x", _FL), ("start_y", _FL), ("final_x", _FL), ("final_y", _FL),
@@ -162,8 +167,17 @@ def row_from_result(spec, result, run_time: float, worker: str, build_time: floa
                final_x=_floats(x_end[0::rs]), final_y=_floats(x_end[1::rs]),
                workspace_x=float(eta[0]), workspace_y=float(eta[1]),
                detours_taken=len(taken_detours(result.statistics)),
+               **_event(result.statistics.get("event")),
                wall_time=float(result.wall_time), build_time=build_time, run_time=run_time, worker=worker)
     return row
+
+
+def _event(event) -> dict:
+    """The columns of the event that ended a sampled run (None: no event)."""
+    if not event:
+        return {"event_family": None, "event_time": None, "closing_speed": None}
+    return {"event_family": event["family"], "event_time": float(event["time"]),
+            "closing_speed": float(event["closing_speed"])}
 
 
 def _exact(shape, account) -> dict:

@@ -23,6 +23,10 @@ A campaign file (TOML; ``mmgen campaign --example`` writes a commented one):
   own draws and, on a random base whose seed is not varied, its own layout;
 - ``[run]`` RunSettings fields, ``target_radius`` and ``method`` ("c" or a
   scipy method name) for every run;
+- ``[implementation]`` the scenario file's [implementation] fields (control_period, accel_limit,
+  noise_*, delay, arrival_dwell: docs/implementation.md) for every run, over the base scenario's;
+  each may be varied in ``[vary]`` too.  A run with noise whose noise_seed is neither given nor
+  varied measures with its own seed drawn from its SeedSequence (below);
 - ``[record] results = "none" | "failures" | "all"``: which runs also keep
   their whole result (samples) as DIR/results/RUN.npz.
 - ``[tuning]``: what ``mmgen tune --campaign`` searches (the scenario file's
@@ -48,12 +52,13 @@ from mmgen.runtime.base import toml_read
 from mmgen.runtime.base.names import kind as _kind
 from mmgen.runtime.scenario import INTEGER_SETTINGS, ScenarioError
 from mmgen.runtime.scenario.checks import validate
+from mmgen.runtime.scenario.data import IMPLEMENTATION_KEYS, implementation_problem
 from mmgen.runtime.scenario.toml_format import (decode_scenario, read_scenario_bytes, run_value_problem,
                                                 scenario_from_toml)
 from mmgen.runtime.campaign.axes import SHAPE_KEYS, SETTING_KEYS, is_integer, is_number, read_vary
 from mmgen.runtime.campaign.runs import CampaignSpec
 
-TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "record",
+TOP_KEYS = ("name", "description", "seed", "base", "vary", "sampling", "run", "implementation", "record",
             "tuning")       # what mmgen tune --campaign searches; read and checked by mmgen.runtime.tuning
 RECORD_CHOICES = ("none", "failures", "all")
 # how deep the deepest value of a campaign file is, for the nesting message (the document is 1)
@@ -111,6 +116,7 @@ def campaign_from_toml(text: str | bytes, source: str = "<string>", base_dir=Non
     base, vary, sampling, run, record = (toml_read.table(data, k, problems) or {}
                                          for k in ("base", "vary", "sampling", "run", "record"))
     tuning = toml_read.table(data, "tuning", problems)
+    implementation = _read_implementation(toml_read.table(data, "implementation", problems) or {}, problems)
 
     # the base
     base_kind, base_scenario, base_shape, scenario_problems = None, None, {}, []
@@ -191,6 +197,7 @@ def campaign_from_toml(text: str | bytes, source: str = "<string>", base_dir=Non
     spec = CampaignSpec(name=name, description=description, seed=seed, base_kind=base_kind,
                         base_scenario=base_scenario, base_shape=base_shape, axes=axes, replicates=replicates,
                         settings=settings, method=method, record=results, tuning=tuning, text=text,
+                        implementation=implementation,
                         base_text=base_text or "", source=source)
     problems = _model_problems(spec)
     if problems:
@@ -242,3 +249,19 @@ def _model_problems(spec: CampaignSpec) -> list[str]:
             continue
         problems += [f"{label}: {line}" for line in validate(scenario)]
     return problems
+
+
+def _read_implementation(table: dict, problems: list) -> dict:
+    """The [implementation] table of a campaign: each field checked alone (together, and a per-robot
+    accel_limit against N, by the probes: the scenario check)."""
+    problems += toml_read.unknown_keys(table, IMPLEMENTATION_KEYS, "[implementation]")
+    out = {}
+    for name in IMPLEMENTATION_KEYS:
+        if name in table:
+            problem = implementation_problem(name, table[name])
+            if problem:
+                problems.append(f"[implementation] {name}: {problem}")
+            else:
+                value = table[name]
+                out[name] = tuple(value) if isinstance(value, list) else value
+    return out

@@ -67,6 +67,25 @@ def add_arguments(parser) -> None:
                              "scenario's [run] detours, 0 unless it sets one); see the README, Detours")
     parser.add_argument("--max-step", type=rules.positive, default=None, metavar="H",
                         help="largest step size (default: none)")
+    sampled = parser.add_argument_group(
+        "implementation (the controller as a robot runs it; default: the scenario's [implementation], "
+        "none = the ideal continuous loop; docs/implementation.md)")
+    sampled.add_argument("--control-period", type=rules.nonnegative, default=None, metavar="T",
+                         help="evaluate the controller every T on the measured state and hold its output "
+                              "(0: the continuous loop)")
+    sampled.add_argument("--accel-limit", type=rules.positive, default=None, metavar="A",
+                         help="clip every |dv/dt| and |dw_m/dt| of every robot to A")
+    sampled.add_argument("--noise-position", type=rules.nonnegative, default=None, metavar="SD",
+                         help="standard deviation of the measured x, y")
+    sampled.add_argument("--noise-angle", type=rules.nonnegative, default=None, metavar="SD",
+                         help="standard deviation of the measured th_0..th_n (rad)")
+    sampled.add_argument("--noise-speed", type=rules.nonnegative, default=None, metavar="SD",
+                         help="standard deviation of the measured v, w_0..w_n")
+    sampled.add_argument("--noise-seed", type=rules.seed, default=None, metavar="S", help="seed of the noise")
+    sampled.add_argument("--delay", type=rules.nonnegative, default=None, metavar="D",
+                         help="time from measurement to actuation")
+    sampled.add_argument("--arrival-dwell", type=rules.nonnegative, default=None, metavar="D",
+                         help="arrived: inside the target with speeds below arrival_speed for D")
     parser.add_argument("--solver-dir", default=None, metavar="DIR",
                         help="folder of the compiled solvers (default: $MMGEN_CACHE_DIR or ~/.cache/mmgen/solvers)")
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar and no summary")
@@ -102,7 +121,14 @@ def _override(scenario, args):
     changes = {k: v for k, v in (("end_time", args.end_time), ("rtol", args.rtol), ("atol", args.atol),
                                  ("output_interval", args.output_interval), ("detours", args.detours))
                if v is not None}
-    return scenario.with_settings(**changes) if changes else scenario
+    scenario = scenario.with_settings(**changes) if changes else scenario
+    implementation = {name: getattr(args, name) for name in IMPLEMENTATION_FLAGS if getattr(args, name) is not None}
+    return scenario.with_implementation(**implementation) if implementation else scenario
+
+
+# the [implementation] fields the command line sets (--control-period for control_period, ...)
+IMPLEMENTATION_FLAGS = ("control_period", "accel_limit", "noise_position", "noise_angle", "noise_speed",
+                        "noise_seed", "delay", "arrival_dwell")
 
 
 def _outputs(args, stem: str):

@@ -24,6 +24,7 @@ from mmgen.fileio import atomic_path
 from mmgen.shape import Shape
 
 from mmgen.runtime.scenario import RunSettings, Scenario
+from mmgen.runtime.scenario.data import Implementation
 from mmgen.runtime.result.account import RunAccount
 from mmgen.runtime.result.detour import statistics_from_json, statistics_to_json
 from mmgen.runtime.result.solution import dense_from_rows
@@ -64,7 +65,17 @@ _CODECS = {
                    lambda a: statistics_from_json(json.loads(str(a)))),
     "shape": (lambda v, r: np.array(v.as_tuple(), dtype=np.int64), lambda a: Shape(*[int(x) for x in a])),
     "settings": (lambda v, r: np.str_(_settings_json(v)), lambda a: RunSettings(**json.loads(str(a)))),
+    # the [implementation] fields as JSON (accel_limit a number or a list); absent: the ideal loop
+    "implementation": (lambda v, r: np.str_(json.dumps(_implementation_json(v))),
+                       lambda a: Implementation(**{k: tuple(v) if isinstance(v, list) else v
+                                                   for k, v in json.loads(str(a)).items()})),
 }
+
+
+def _implementation_json(implementation) -> dict:
+    out = asdict(implementation)
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()
+            if not (k == "accel_limit" and v == float("inf"))}        # no limit: the default, not "Infinity"
 
 KEYS = (
     Key("result", "t", "floats"),
@@ -88,6 +99,8 @@ KEYS = (
     Key("scenario", "initial_state", "floats"),
     Key("scenario", "target_radius", "floats"),
     Key("scenario", "settings", "settings"),
+    # written for a sampled run only: the file of an ideal run is what it always was
+    Key("scenario", "implementation", "implementation", since=2, optional=True),
 )
 # Keys that come one per something (prefix: what they hold; since version 1 unless said).
 GROUPS = {
@@ -109,7 +122,7 @@ def write_npz(result, path) -> Path:
     arrays = {VERSION_KEY: np.int64(FORMAT_VERSION)}
     for key in KEYS:
         value = getattr(owners[key.owner], key.field)
-        if value is None and key.optional:
+        if key.optional and (value is None or getattr(value, "ideal", False)):
             continue
         arrays[key.name] = _CODECS[key.kind][0](value, result)
     arrays["families"] = np.array(list(result.clearance), dtype=str)
@@ -150,6 +163,8 @@ def read_npz(path) -> dict:
         for key in KEYS:
             present = key.name in data.files
             fields[key.owner][key.field] = _CODECS[key.kind][1](data[key.name]) if present else None
+        if fields["scenario"]["implementation"] is None:
+            fields["scenario"]["implementation"] = Implementation()
         scenario = Scenario(**fields["scenario"])
         # the step columns in the order they were saved, the dense output made again from the rows
         steps = {("dense" if name == "steps_dense_corrections" else name[len("steps_"):]): data[name].copy()

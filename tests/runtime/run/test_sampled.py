@@ -200,3 +200,20 @@ def test_effort_is_in_the_account_the_npz_and_the_summary(tmp_path):
     np.testing.assert_array_equal(back.account.control_square_integral, sampled.account.control_square_integral)
     np.testing.assert_array_equal(back.account.saturated_time, sampled.account.saturated_time)
     assert "int |u|^2" in sampled.summary() and "int |u|^2" not in ideal.summary()
+
+
+def test_the_command_line_sets_the_implementation_and_refuses_in_one_line(tmp_path):
+    from support import run_mmgen
+
+    proc = run_mmgen("simulate", str(EXAMPLE), "--control-period", "0.02", "--accel-limit", "0.5",
+                     "--end-time", "1", "-o", str(tmp_path / "r.npz"), cwd=tmp_path)
+    assert proc.returncode == 1 and "c sampled (T = 0.02" in proc.stdout and "int |u|^2" in proc.stdout, \
+        proc.stdout + proc.stderr
+    from mmgen.runtime.result import load_result
+
+    saved = load_result(tmp_path / "r.npz")
+    assert saved.scenario.implementation.accel_limit == 0.5 and np.max(np.abs(saved.controls)) <= 0.5
+    refused = run_mmgen("simulate", str(EXAMPLE), "--noise-speed", "0.1", "-o", str(tmp_path / "s.npz"),
+                        cwd=tmp_path)
+    assert refused.returncode == 2 and refused.stderr.count("\n") == 1 and "needs control_period > 0" in \
+        refused.stderr, refused.stderr
