@@ -57,10 +57,14 @@ enum { NX = MM_N4_N3_Q7_Z7_STATE_SIZE, NA = MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE, NR = 
 /* Below this fraction of the interval a step size ends the call (STEP_COLLAPSE). */
 #define COLLAPSE 1e-12
 
-/* Work: k1..k7, stage, end, dense, interpolated state, avoidance values, the solver's work. */
+/* Work: k1..k7, stage, end, dense, interpolated state, avoidance values, the solver's work, the
+ * step-size control kept across a NEED_ROOM return. */
 typedef struct {
     double *k[7];
     double *stage, *end, *dense, *point, *avoidance, *solver;
+    /* resume[0..3]: set by a NEED_ROOM return (1, its time, the error memory, rejected?) so
+     * that the call after it continues the step-size control as if it had not returned */
+    double *resume;
 } held_scratch;
 
 static void carve(double *work, held_scratch *w)
@@ -75,6 +79,7 @@ static void carve(double *work, held_scratch *w)
     w->point = work + 10 * NX;
     w->avoidance = work + 11 * NX;
     w->solver = w->avoidance + NA;
+    w->resume = w->solver + MM_N4_N3_Q7_Z7_WORK_SIZE;
 }
 
 long mm_N4_n3_q7_z7_held_work_size(void)
@@ -228,14 +233,23 @@ int mm_N4_n3_q7_z7_held_interval(double *restrict t, double t_end, double *restr
         return MM_N4_N3_Q7_Z7_HELD_BAD_ARGUMENTS;
     }
     carve(work, &w);
+    if (w.resume[0] == 1.0 && w.resume[1] == *t) {
+        memory = w.resume[2];
+        previous_rejected = w.resume[3] != 0.0;
+    }
+    w.resume[0] = 0.0;
     mm_N4_n3_q7_z7_plant_rhs(x, u, p, w.k[0]);
     ++counters[2];
     while (*t < t_end) {
         double size = step, err, fac, *swap;
         long bad;
         int last = 0;
-        if (capacity - *count < 2) {
+        if (row_t && capacity - *count < 2) {
             *h = step;
+            w.resume[0] = 1.0;
+            w.resume[1] = *t;
+            w.resume[2] = memory;
+            w.resume[3] = previous_rejected;
             return MM_N4_N3_Q7_Z7_HELD_NEED_ROOM;
         }
         if (*t + 1.01 * size >= t_end) {
@@ -284,15 +298,17 @@ int mm_N4_n3_q7_z7_held_interval(double *restrict t, double t_end, double *restr
                     }
                 }
                 interpolate(hi, size, x, &w);
-                if (row_dense) {
+                if (row_t && row_dense) {
                     dense_row(hi, size, x, &w, row_dense + 5 * NX * *count);
                 }
                 *t = hi >= 1.0 ? (last ? t_end : *t + size) : *t + hi * size;
                 for (j = 0; j < NX; ++j) {
                     x[j] = w.point[j];
                 }
-                write_row(*count, *t, x, row_t, row_x);
-                ++*count;
+                if (row_t) {
+                    write_row(*count, *t, x, row_t, row_x);
+                    ++*count;
+                }
                 ++counters[0];
                 *event_index = bad;
                 *h = step;
@@ -300,12 +316,14 @@ int mm_N4_n3_q7_z7_held_interval(double *restrict t, double t_end, double *restr
             }
         }
         /* accepted: its row, then move on */
-        if (row_dense) {
+        if (row_t && row_dense) {
             dense_row(1.0, size, x, &w, row_dense + 5 * NX * *count);
         }
         *t = last ? t_end : *t + size;
-        write_row(*count, *t, w.end, row_t, row_x);
-        ++*count;
+        if (row_t) {
+            write_row(*count, *t, w.end, row_t, row_x);
+            ++*count;
+        }
         ++counters[0];
         fac = pow(err, EXPONENT) / pow(memory, BETA) / SAFETY;
         fac = fac > SHRINK_MAX ? SHRINK_MAX : (fac < 1.0 / GROW_MAX ? 1.0 / GROW_MAX : fac);

@@ -29,7 +29,11 @@
  * appends the located point with the coefficients of its step cut there (the
  * rows' interpolant reaches the event).  With fewer than
  * 2 free rows the call returns HELD_NEED_ROOM with x and *t at the last
- * accepted step: drain the rows (reset *count) and call again.
+ * accepted step: drain the rows (reset *count) and call again with the same
+ * arguments and work; the steps are then those of a call with room enough
+ * (the step-size control is kept in the work), so the solution does not
+ * depend on the capacity.  row_t = NULL: no rows at all (an embedded loop
+ * that wants only the state; row_x, row_dense and count are not touched).
  *
  * counters[0..2] grow by the accepted steps, rejected steps and evaluations of
  * the plant rhs; counters[3] by the avoidance evaluations.  *h is the step
@@ -40,7 +44,7 @@
 
 #include "mm_N4_n3_q7_z7.h"
 
-#define MM_N4_N3_Q7_Z7_HELD_WORK_SIZE (11 * MM_N4_N3_Q7_Z7_STATE_SIZE + MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE + MM_N4_N3_Q7_Z7_WORK_SIZE)
+#define MM_N4_N3_Q7_Z7_HELD_WORK_SIZE (11 * MM_N4_N3_Q7_Z7_STATE_SIZE + MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE + MM_N4_N3_Q7_Z7_WORK_SIZE + 4)
 /* Bisection of an event time stops below this (absolute, in t). */
 #define MM_N4_N3_Q7_Z7_HELD_EVENT_TOLERANCE 1e-10
 

@@ -33,8 +33,8 @@ def _bind(lib, name, restype, argtypes, library):
 class HeldPlant:
     """<prefix>_held_interval and <prefix>_controls of one compiled solver, with their buffers."""
 
-    def __init__(self, solver, shape: Shape):
-        self.shape = shape
+    def __init__(self, solver, shape: Shape, rows: int = ROWS):
+        self.shape, self.capacity = shape, rows
         prefix, library = solver.name, solver.library_path
         lib = ctypes.CDLL(library)
         self._held = _bind(lib, f"{prefix}_held_interval", ctypes.c_int,
@@ -49,9 +49,9 @@ class HeldPlant:
         self.work = np.zeros(int(work_size()))
         self._solver_work = np.zeros(self.work.size)        # at least the solver's WORK_SIZE
         nx = shape.state_size
-        self._t = np.zeros(ROWS)
-        self._x = np.zeros((ROWS, nx))
-        self._dense = np.zeros((ROWS, 5 * nx))
+        self._t = np.zeros(rows)
+        self._x = np.zeros((rows, nx))
+        self._dense = np.zeros((rows, 5 * nx))
         self._count = np.zeros(1, dtype=_LONG)
         self.counters = np.zeros(4, dtype=_LONG)    # accepted, rejected, plant evaluations, avoidance evaluations
         self._event = np.zeros(1, dtype=_LONG)
@@ -100,7 +100,7 @@ class HeldPlant:
         time, h, count, row_t, row_x, dense, counters, event, work = self._fixed
         addresses = x.ctypes.data, u.ctypes.data, p.ctypes.data
         while True:
-            code = self._held(time, t_end, addresses[0], addresses[1], addresses[2], rtol, atol, h, ROWS, count,
+            code = self._held(time, t_end, addresses[0], addresses[1], addresses[2], rtol, atol, h, self.capacity, count,
                               row_t, row_x, dense, counters, event, work)
             if code == NEED_ROOM:
                 self.drain()

@@ -88,3 +88,21 @@ def test_bad_arguments_are_refused_in_words(arm):
     P, p, x = coasting()
     with pytest.raises(ValueError, match="refused"):
         plant.interval(1.0, 1.0, x, np.zeros(4), p, 1e-10, 1e-12)
+
+
+def test_the_steps_do_not_depend_on_how_many_rows_the_buffer_holds(make_solver):
+    """A buffer of 2 rows returns NEED_ROOM after every step; the steps must be those of one call
+    (the step-size control kept across the returns), bit for bit."""
+    solver = make_solver(1, 2)
+    shape = mmgen.Shape(1, 2, 0, 0)
+    P, p, x0 = coasting(0.5, x_end=12.0)
+    x0[5:] = [0.3, 0.2, -0.4, 0.6]                    # turning, links moving: steps of varying size
+    runs = []
+    for rows in (2, 5, c_held.ROWS):
+        plant, x = c_held.HeldPlant(solver, shape, rows=rows), x0.copy()
+        code, t, _ = plant.interval(0.0, 6.0, x, np.array([0.05, 0.1, -0.2, 0.1]), p, 1e-12, 1e-14)
+        runs.append((code, t, x, *plant.rows()))
+    for other in runs[1:]:
+        assert other[:2] == runs[0][:2] and other[3].size > 20
+        for a, b in zip(runs[0][2:], other[2:]):
+            np.testing.assert_array_equal(a, b)
