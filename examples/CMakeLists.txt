@@ -66,3 +66,13 @@ foreach(variant IN ITEMS static shared)
     target_compile_options(${program} PRIVATE -Wall -Wextra -Wpedantic)
   endif()
 endforeach()
+
+# The sampled-data loop (fixed rate, saturation, seeded noise, delay) on the static library.
+add_executable(sampled_loop sampled_loop.c)
+target_compile_definitions(sampled_loop PRIVATE
+  SOLVER=${MMGEN_SOLVER} SOLVER_MACROS=${MMGEN_SOLVER_MACROS})
+target_link_libraries(sampled_loop PRIVATE mmgen::solver)
+set_target_properties(sampled_loop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(sampled_loop PRIVATE -Wall -Wextra -Wpedantic)
+endif()

@@ -42,6 +42,7 @@ from mmgen.runtime.result.terms import robot_family_groups
 from mmgen.runtime.run import c_held
 from mmgen.runtime.run.contact import describe_event
 from mmgen.runtime.run.integration import Run, notify
+from mmgen.runtime.run.noise import normals
 
 
 class SampledLoop:
@@ -56,13 +57,14 @@ class SampledLoop:
         self.nc = shape.n + 2
         self.limit = np.repeat(self.imp.limits(shape.N), self.nc)
         self.sigma = self.imp.noise_scale(shape)
-        self.rng = np.random.default_rng(self.imp.noise_seed)
         self.speed_index = np.concatenate([np.arange(shape.n + 3, shape.robot_state_size) + i * shape.robot_state_size
                                            for i in range(shape.N)])
 
-    def command(self, x_true: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
-        """(input after saturation, which components were clipped, braking?) from a measurement of x_true."""
-        measured = x_true + self.sigma * self.rng.standard_normal(x_true.size) if self.sigma.any() else x_true
+    def command(self, x_true: np.ndarray, sample: int = 0) -> tuple[np.ndarray, np.ndarray, bool]:
+        """(input after saturation, which components were clipped, braking?) from the measurement of
+        x_true at sample ``sample`` (its noise: :func:`mmgen.runtime.run.noise.normals`)."""
+        measured = (x_true + self.sigma * normals(self.imp.noise_seed, sample, x_true.size) if self.sigma.any()
+                    else x_true)
         measured = np.ascontiguousarray(measured)
         u = np.empty(self.limit.size)
         outside = self.plant.controls(measured, self.p, u)
@@ -90,7 +92,7 @@ class SampledLoop:
         try:
             while outcome is None:
                 if samples * T <= t:             # a sample instant (t is exactly k T here)
-                    u, clipped, brake = self.command(x)
+                    u, clipped, brake = self.command(x, samples)
                     braking += brake
                     queue.append((samples * T + delay, u, clipped))
                     samples += 1

@@ -146,7 +146,7 @@ class RunSettings:
 #   accelerations held until its next output (zero-order hold);
 # - accel_limit: |dv/dt| and each |dw_m/dt| clipped to it, per component (one for all robots or one each);
 # - noise_position, noise_angle, noise_speed: standard deviations of the Gaussian measurement noise on
-#   (x, y), th_0..th_n and v, w_0..w_n, from numpy.random.default_rng(noise_seed), one draw per sample;
+#   (x, y), th_0..th_n and v, w_0..w_n (mmgen.runtime.run.noise: a function of seed, sample, component);
 # - delay: measurement to actuation: the input computed at t_k acts from t_k + delay;
 # - arrival_dwell: arrived when the true state stays inside the target disk with every speed below
 #   [run] arrival_speed for this long.
@@ -159,7 +159,7 @@ IMPLEMENTATION_RULES = {
     "noise_position": (NONNEGATIVE, "standard deviation of the measured x, y"),
     "noise_angle": (NONNEGATIVE, "standard deviation of the measured th_0..th_n (rad)"),
     "noise_speed": (NONNEGATIVE, "standard deviation of the measured v, w_0..w_n"),
-    "noise_seed": ("count0", "seed of the measurement noise (numpy default_rng)"),
+    "noise_seed": ("count0", "seed of the measurement noise (counter based: mmgen.runtime.run.noise)"),
     "delay": (NONNEGATIVE, "time from measurement to actuation"),
     "arrival_dwell": (NONNEGATIVE, "arrived: inside the target, speeds below arrival_speed, for this long"),
 }

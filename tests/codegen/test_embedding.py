@@ -211,6 +211,9 @@ def test_other_shapes_compile_warning_free_with_the_example(compiler, shape, tmp
     report = mmgen.generate(*shape, output=tmp_path, compile=False)
     build_example(tmp_path / "closed_loop", compiler=compiler, flags=["-O2"],
                   solver_dir=report.directory)
+    name = report.directory.name          # and the sampled-data loop on the held-interval integrator
+    run([compiler, *STRICT, "-O2", f"-I{report.directory}", f"-DSOLVER={name}", f"-DSOLVER_MACROS={name.upper()}",
+         EXAMPLES / "sampled_loop.c", *solver_sources(report.directory), "-lm", "-o", tmp_path / "sampled_loop"])
 
 
 # ------------------------------------------------------------- build files
@@ -218,7 +221,7 @@ def test_other_shapes_compile_warning_free_with_the_example(compiler, shape, tmp
 def test_makefile_builds_libraries_and_example(tmp_path, paper_export):
     build = tmp_path / "build"
     run(["make", "-C", EXAMPLES, f"BUILD_DIR={build}", "CFLAGS=" + " ".join([*STRICT, "-O2"])])
-    for name in (f"lib{SOLVER}.a", f"lib{SOLVER}.so", "closed_loop", "closed_loop_shared"):
+    for name in (f"lib{SOLVER}.a", f"lib{SOLVER}.so", "closed_loop", "closed_loop_shared", "sampled_loop"):
         assert (build / name).is_file(), f"make did not produce {name}"
     symbols = run(["nm", "-g", build / f"lib{SOLVER}.so"]).stdout
     assert f"{SOLVER}_rhs" in symbols and f"{SOLVER}_evaluate" in symbols
