@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from mmgen import exits
-from mmgen.commands.rules import integer
+from mmgen.commands.rules import integer, positive
 
 from mmgen.runtime.commands.tune_shared import (DEFAULT_MAX_STEPS, EXIT_INTERRUPTED, Printer, build_solver,
                                                 command_line, fail, open_evaluator, path_problems, prepare_report,
@@ -66,6 +66,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--train", type=_count, default=None, metavar="K",
                         help="--campaign: the first K runs are the training layouts, the rest are held out "
                              "(default: half)")
+    parser.add_argument("--accel-limit", type=positive, default=None, metavar="A",
+                        help="rank first the weights under which every robot arrives with every |dv/dt|, "
+                             "|dw_m/dt| <= A over the run (a run peaking above ranks like one closer than "
+                             "the reference clearances); docs/implementation.md")
     parser.add_argument("--resume", action="store_true", help="continue the search in the report folder's journal")
     parser.add_argument("--force", "-f", action="store_true", help="overwrite TUNED.toml and start a new journal")
     parser.add_argument("--solver-dir", default=None, metavar="DIR",
@@ -216,7 +220,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
         except KeyboardInterrupt:
             print("mmgen tune: interrupted before the search started", file=sys.stderr)
             return EXIT_INTERRUPTED
-        reference = reference_clearances(baseline)
+        reference = reference_clearances(baseline, args.accel_limit)
         problem = ScenarioProblem(scenario, space, reference, step_cap(args))
         if not quiet:
             sh = scenario.shape

@@ -42,7 +42,7 @@ def run_fleet(args, source: Path, output: Path, report: Path, journal: Path) -> 
             return exits.ENVIRONMENT
         try:
             done = tune_fleet(fleet, evaluator, args.budget, args.seed, journal, args.popsize, printer,
-                              max_steps=step_cap(args), elitist=args.elitist,
+                              max_steps=step_cap(args), elitist=args.elitist, accel_limit=args.accel_limit,
                               on_search_end=lambda run: printer.flush())
         except JournalError as exc:
             return fail([str(exc)])

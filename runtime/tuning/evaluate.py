@@ -105,7 +105,9 @@ def outcome_from_row(row, step_cap: int | None = None) -> RunOutcome:
     return RunOutcome(status=status, end_time=math.nan,
                       arrival_time=tuple(float(v) for v in row["arrival_time"]),
                       final_error=tuple(float(v) for v in row["final_error"]),
-                      initial_error=(), minima=minima, message=str(row.get("message") or ""))
+                      initial_error=(), minima=minima, message=str(row.get("message") or ""),
+                      peak_control=max((float(v) for v in row.get("peak_control") or [] if v is not None),
+                                       default=math.nan))
 
 
 class _Sink:

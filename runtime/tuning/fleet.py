@@ -207,13 +207,16 @@ class FleetTuning:
                             figure_title=f"{name}: fleet cost (failures + mean run cost / 3) per candidate")
 
 
-def fleet_problem(fleet: Fleet, max_steps: int | None = None) -> FleetProblem:
-    return FleetProblem(list(fleet.train), fleet.space, max_steps=max_steps)
+def fleet_problem(fleet: Fleet, max_steps: int | None = None, accel_limit: float | None = None) -> FleetProblem:
+    problem = FleetProblem(list(fleet.train), fleet.space, max_steps=max_steps)
+    if accel_limit is not None:         # a run that peaks above it ranks like one closer than the reference
+        problem.reference["accel_limit"] = float(accel_limit)
+    return problem
 
 
 def tune_fleet(fleet: Fleet, evaluator, budget: int, seed: int = 0, journal=None, popsize: int | None = None,
                on_trial=None, max_steps: int | None = None, elitist: bool = False,
-               on_search_end=None) -> FleetTuning:
+               on_search_end=None, accel_limit: float | None = None) -> FleetTuning:
     """Search one setting for ``fleet``'s training layouts (:func:`.tune.tune`), then measure the rates.
 
     Ctrl-C during the search or the rates returns what was found so far
@@ -222,7 +225,7 @@ def tune_fleet(fleet: Fleet, evaluator, budget: int, seed: int = 0, journal=None
     (two settings times every layout) come next.  Raises JournalError for a
     journal of another search.
     """
-    run = tune(fleet_problem(fleet, max_steps), evaluator, budget, seed, journal, popsize, on_trial,
+    run = tune(fleet_problem(fleet, max_steps, accel_limit), evaluator, budget, seed, journal, popsize, on_trial,
                identity=fleet.identity, elitist=elitist)
     if on_search_end is not None:
         on_search_end(run)

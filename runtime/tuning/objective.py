@@ -6,10 +6,16 @@ smaller than a reference, then for speed:
 
 - tier 0, arrived and clear: ``cost = T / end_time`` in [0, 1), T the time the
   last robot arrived;
-- tier 1, arrived but some obstacle family came closer than its reference:
+- tier 1, arrived but some obstacle family came closer than its reference, or
+  (``mmgen tune --accel-limit A``) some control peaked above A:
   ``cost = 1 + s / (1 + s)`` in [1, 2), s the shortfall in decades summed over
   the families, ``s = sum_f max(0, log10(reference_f / m_f))``, m_f the smallest
-  avoidance value of family f over the run;
+  avoidance value of family f over the run, plus the excess in decades
+  ``max(0, log10(peak |u| / A))`` (the reference's ``accel_limit`` entry): weights
+  under which every robot arrives with every |dv/dt|, |dw_m/dt| <= A rank first.
+  (To tune the loop that saturates at A instead, give the scenario an
+  [implementation] table with control_period and accel_limit: its runs are then
+  sampled and clipped, docs/implementation.md);
 - tier 2, did not arrive (stalled, end time, step-size collapse, left the
   domain): ``cost = 2 + mean_i g_i`` in [2, 3], ranked by how close the robots
   came: g_i = 0 for a robot that arrived, else its remaining fraction of the
@@ -54,6 +60,7 @@ class RunOutcome:
     initial_error: tuple           # per robot: the same at t = 0
     minima: dict = field(default_factory=dict)   # family -> smallest avoidance value over the run
     message: str = ""
+    peak_control: float = math.nan                # the largest |u| of any robot and control over the run
 
     @property
     def arrived(self) -> bool:
@@ -70,7 +77,8 @@ class RunOutcome:
                 "arrival_time": [_json_float(v) for v in self.arrival_time],
                 "final_error": [_json_float(v) for v in self.final_error],
                 "initial_error": [_json_float(v) for v in self.initial_error],
-                "minima": {k: _json_float(v) for k, v in self.minima.items()}, "message": self.message}
+                "minima": {k: _json_float(v) for k, v in self.minima.items()}, "message": self.message,
+                "peak_control": _json_float(self.peak_control)}
 
     @classmethod
     def from_dict(cls, data: dict) -> "RunOutcome":
@@ -78,7 +86,8 @@ class RunOutcome:
                    arrival_time=tuple(_float(v) for v in data["arrival_time"]),
                    final_error=tuple(_float(v) for v in data["final_error"]),
                    initial_error=tuple(_float(v) for v in data["initial_error"]),
-                   minima={k: _float(v) for k, v in data["minima"].items()}, message=data.get("message", ""))
+                   minima={k: _float(v) for k, v in data["minima"].items()}, message=data.get("message", ""),
+                   peak_control=_float(data.get("peak_control")))
 
     @classmethod
     def failure(cls, message: str, n_robots: int, end_time: float = math.nan) -> "RunOutcome":
@@ -106,17 +115,33 @@ def initial_errors(scenario) -> tuple:
     return tuple(math.dist(x0[i * rs:i * rs + 2], view.target(i)) for i in range(shape.N))
 
 
-def reference_clearances(outcome: RunOutcome | None) -> dict:
-    """Per obstacle family, the clearance a tuned run should keep (see the module docstring)."""
+def reference_clearances(outcome: RunOutcome | None, accel_limit: float | None = None) -> dict:
+    """Per obstacle family, the clearance a tuned run should keep (see the module docstring), and with
+    ``accel_limit`` the largest |u| it may ask for (the entry ``accel_limit``)."""
     if outcome is not None and outcome.arrived:
-        return {f: outcome.minima[f] for f in OBSTACLE_FAMILIES if f in outcome.minima}
-    return {f: DEFAULT_CLEARANCE for f in OBSTACLE_FAMILIES}
+        reference = {f: outcome.minima[f] for f in OBSTACLE_FAMILIES if f in outcome.minima}
+    else:
+        reference = {f: DEFAULT_CLEARANCE for f in OBSTACLE_FAMILIES}
+    if accel_limit is not None:
+        reference["accel_limit"] = float(accel_limit)
+    return reference
+
+
+def limit_excess(outcome: RunOutcome, reference: dict) -> float:
+    """Decades by which the run's peak |u| exceeds the reference's accel_limit (0 without one)."""
+    limit = reference.get("accel_limit")
+    if limit is None or not math.isfinite(outcome.peak_control):
+        return 0.0 if limit is None or not math.isnan(outcome.peak_control) else math.inf
+    return max(0.0, math.log10(outcome.peak_control / limit))
 
 
 def clearance_shortfall(outcome: RunOutcome, reference: dict) -> float:
-    """Decades by which the run's closest approaches fall below the reference, summed over families."""
-    total = 0.0
+    """Decades by which the run's closest approaches fall below the reference, summed over families,
+    plus the decades of :func:`limit_excess`."""
+    total = limit_excess(outcome, reference)
     for family, ref in reference.items():
+        if family == "accel_limit":
+            continue
         m = outcome.minima.get(family)
         if m is None or not math.isfinite(m) or not ref > 0:
             continue

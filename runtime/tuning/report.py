@@ -17,7 +17,7 @@ from mmgen.fileio import atomic_path, atomic_write_text
 from mmgen.runtime.tuning.space import MEANING
 
 OBJECTIVE_DPI = 110
-TIER_WORDS = {0: "arrived", 1: "arrived, closer than the reference", 2: "did not arrive"}
+TIER_WORDS = {0: "arrived", 1: "arrived, closer than the reference (or above --accel-limit)", 2: "did not arrive"}
 
 
 def rounds(trials) -> list[dict]:
