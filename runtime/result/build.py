@@ -67,12 +67,16 @@ def build_result(scenario, run, method: str, wall_time: float, solver, robot_cle
         located_evaluations=int(run.statistics.get("located_evaluations", 0)),
         control_square_integral=square, saturated_time=saturated)
     steps = run.steps
-    if steps is not None and robot_clearance:
-        steps = {**steps, "robot_clearance": sample_clearances(shape, solver, p, steps["x"])}
+    if steps is not None and robot_clearance:        # a sampled run has them from its avoidance values
+        steps = {**steps, "robot_clearance": steps["robot_clearance"] if "robot_clearance" in steps
+                 else sample_clearances(shape, solver, p, steps["x"])}
+    elif steps is not None:
+        steps = {k: v for k, v in steps.items() if k != "robot_clearance"}
     return SimulationResult(t=np.asarray(run.t), states=np.asarray(run.states), controls=np.asarray(run.controls),
                             lyapunov=np.asarray(run.lyapunov), clearance=clearance, status=status,
                             message=message, arrival_time=arrival, final_error=distance, scenario=scenario,
                             method=method, wall_time=wall_time, lyapunov_scale=np.asarray(run.scale),
                             statistics=run.statistics, failure=failure, steps=steps, account=account,
-                            robot_clearance=(sample_clearances(shape, solver, p, run.states) if robot_clearance
-                                             else None))
+                            robot_clearance=(None if not robot_clearance else run.robot_clearance
+                                             if run.robot_clearance is not None
+                                             else sample_clearances(shape, solver, p, run.states)))

@@ -93,14 +93,31 @@ class HeldPlant:
         """u(x) of Theorem 1 into ``out``; returns how many avoidance values are <= 0 at x."""
         return int(self._controls(x.ctypes.data, p.ctypes.data, out.ctypes.data, self._solver_address))
 
+    def bind(self, x: np.ndarray, u: np.ndarray, p: np.ndarray, rtol: float, atol: float,
+             measured: np.ndarray, command: np.ndarray) -> None:
+        """Fix the arrays of a run (the sampled loop's hot path, :meth:`advance` and :meth:`control`,
+        then costs no address look-up): x advanced in place, u the acting input, measured the state
+        the controller sees, command where its output goes."""
+        self._bound = (x.ctypes.data, u.ctypes.data, p.ctypes.data, float(rtol), float(atol))
+        self._control_arguments = (measured.ctypes.data, p.ctypes.data, command.ctypes.data, self._solver_address)
+
+    def control(self) -> int:
+        """u(measured) into the bound command buffer; how many avoidance values are <= 0 there."""
+        return self._controls(*self._control_arguments)
+
     def interval(self, t: float, t_end: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, rtol: float,
                  atol: float) -> tuple[int, float, int]:
         """(code, time reached, event index) of the plant from (t, x) to t_end with u held; x is advanced."""
+        self._bound = (x.ctypes.data, u.ctypes.data, p.ctypes.data, float(rtol), float(atol))
+        return self.advance(t, t_end)
+
+    def advance(self, t: float, t_end: float) -> tuple[int, float, int]:
+        """:meth:`interval` on the bound arrays (which must stay alive and in place)."""
         self._time[0] = t
         time, h, count, row_t, row_x, dense, counters, event, work = self._fixed
-        addresses = x.ctypes.data, u.ctypes.data, p.ctypes.data
+        x, u, p, rtol, atol = self._bound
         while True:
-            code = self._held(time, t_end, addresses[0], addresses[1], addresses[2], rtol, atol, h, self.capacity, count,
+            code = self._held(time, t_end, x, u, p, rtol, atol, h, self.capacity, count,
                               row_t, row_x, dense, counters, event, work)
             if code == NEED_ROOM:
                 self.drain()

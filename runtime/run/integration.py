@@ -45,6 +45,7 @@ class Run:
     extrema_index: np.ndarray | None = None   # avoidance index of each robot-family minimum
     lyapunov_start: float = math.nan
     largest_rise: float = 0.0                 # max (L_b - L_a) / max(s_a, s_b) over accepted comparisons
+    robot_clearance: np.ndarray | None = None  # (samples, N, families), when the path has them already
 
 
 

@@ -38,7 +38,7 @@ import numpy as np
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout
 
 from mmgen.runtime.result.solution import Solution
-from mmgen.runtime.result.terms import robot_family_groups
+from mmgen.runtime.result.terms import robot_clearances, robot_family_groups
 from mmgen.runtime.run import c_held
 from mmgen.runtime.run.contact import describe_event
 from mmgen.runtime.run.integration import Run, notify
@@ -60,24 +60,39 @@ class SampledLoop:
         self.speed_index = np.concatenate([np.arange(shape.n + 3, shape.robot_state_size) + i * shape.robot_state_size
                                            for i in range(shape.N)])
 
+        self.noisy, self.limited = bool(self.sigma.any()), bool(np.isfinite(self.limit).any())
+        nx, nu = shape.state_size, self.limit.size
+        # the buffers the C calls see (HeldPlant.bind): the true state, the acting input, the
+        # measured state, the controller's output
+        self.x, self.acting = np.zeros(nx), np.zeros(nu)
+        self.measured, self.output = np.zeros(nx), np.zeros(nu)
+        self.unclipped = np.zeros(nu, dtype=bool)
+        self.plant.bind(self.x, self.acting, self.p, scenario.settings.rtol, scenario.settings.atol, self.measured,
+                        self.output)
+
     def command(self, x_true: np.ndarray, sample: int = 0) -> tuple[np.ndarray, np.ndarray, bool]:
         """(input after saturation, which components were clipped, braking?) from the measurement of
         x_true at sample ``sample`` (its noise: :func:`mmgen.runtime.run.noise.normals`)."""
-        measured = (x_true + self.sigma * normals(self.imp.noise_seed, sample, x_true.size) if self.sigma.any()
-                    else x_true)
-        measured = np.ascontiguousarray(measured)
-        u = np.empty(self.limit.size)
-        outside = self.plant.controls(measured, self.p, u)
-        braking = bool(outside) or not np.all(np.isfinite(u))
+        measured = self.measured
+        if self.noisy:
+            np.add(x_true, self.sigma * normals(self.imp.noise_seed, sample, x_true.size), out=measured)
+        else:
+            measured[:] = x_true
+        # the count is of avoidance values <= 0 and of robots whose L or controls are not finite
+        braking = self.plant.control() != 0
+        u = self.output.copy()
         if braking:
             u = -measured[self.speed_index] / self.imp.control_period
+        if not self.limited:
+            return u, self.unclipped, braking
         held = np.clip(u, -self.limit, self.limit)
         return held, held != u, braking
 
     def run(self, progress=None) -> Run:
         shape, settings, imp = self.shape, self.scenario.settings, self.imp
         T, delay, end = imp.control_period, imp.delay, settings.end_time
-        x = np.array(self.scenario.initial_state, dtype=float)
+        x = self.x
+        x[:] = self.scenario.initial_state
         start = self.solver.evaluate(x, self.p)
         if start["outside"]:
             return self._left_domain(x, start)
@@ -96,11 +111,12 @@ class SampledLoop:
                     braking += brake
                     queue.append((samples * T + delay, u, clipped))
                     samples += 1
-                while queue and queue[0][0] <= t:
-                    _, u_now, clipped_now = queue.popleft()
-                t_next = min(samples * T, queue[0][0] if queue else np.inf, end)
-                code, t_new, index = self.plant.interval(t, t_next, x, u_now, self.p,
-                                                                        settings.rtol, settings.atol)
+                if queue and queue[0][0] <= t:
+                    while queue and queue[0][0] <= t:
+                        _, u_now, clipped_now = queue.popleft()
+                    self.acting[:] = u_now
+                t_next = min(samples * T, queue[0][0] if queue else math.inf, end)
+                code, t_new, index = self.plant.advance(t, t_next)
                 segments.append((t, t_new, u_now, clipped_now))
                 all_arrived = arrival.watch(t_new, x)
                 t = t_new
@@ -115,7 +131,7 @@ class SampledLoop:
                     outcome = "end_time"
         except KeyboardInterrupt:
             outcome = "interrupted"
-        return self._record(outcome, event, x, t, segments, arrival, samples, braking)
+        return self._record(outcome, event, x.copy(), t, segments, arrival, samples, braking)
 
     def effort(self, segments) -> dict:
         """Per control, of the input acting on the plant: peak |u| and when it started to act, the integral
@@ -155,6 +171,7 @@ class SampledLoop:
         return {"t": t, "x": x, "controls": inputs[which], "lyapunov": lyapunov,
                 "lyapunov_scale": np.abs(lyapunov) + np.sum(np.abs(x * out["gradient"]), axis=1),
                 "clearance": self._family_minima(out["avoidance"]),
+                "robot_clearance": robot_clearances(self.shape, out["avoidance"]),
                 "avoidance": out["avoidance"]}
 
     def _record(self, outcome, event, x, t, segments, arrival, samples, braking) -> Run:
@@ -193,8 +210,10 @@ class SampledLoop:
         del steps["avoidance"]
         for row in (rows, steps):
             row.pop("avoidance", None)
+        sample_clearance = rows.pop("robot_clearance")
         return Run(rows["t"], rows["x"], rows["controls"], rows["lyapunov"], rows["lyapunov_scale"],
                    rows["clearance"], outcome, arrival.arrived_array(), arrival.arrival_time(), statistics, rejection,
+                   robot_clearance=sample_clearance,
                    steps=steps, extrema_value=value, extrema_time=time, extrema_index=index,
                    lyapunov_start=float(steps["lyapunov"][0]),
                    largest_rise=float(np.max(np.diff(steps["lyapunov"]) / np.maximum(
@@ -208,28 +227,38 @@ class SampledLoop:
                 out[:, k] = avoidance[:, f.slice()].min(axis=1)
         return out
 
+    def _step_end_rates(self, steps) -> np.ndarray:
+        """xdot at every step row, from the dense output: its derivative at a step's end is h f there
+        (r2 - r3 - r4 in the rows' form, see <prefix>_held.h), so f = (r2 - r3 - r4) / h, to round-off,
+        without evaluating the plant again; the first row's (t = 0) from the plant."""
+        t, dense, nx = steps["t"], steps["dense"], self.shape.state_size
+        xdot = np.empty((len(t), nx))
+        xdot[0] = self.plant.plant_rows(steps["x"][:1], steps["controls"][:1], self.p)[0]
+        if len(t) > 1:
+            r2, r3, r4 = dense[1:, nx:2 * nx], dense[1:, 2 * nx:3 * nx], dense[1:, 3 * nx:4 * nx]
+            xdot[1:] = (r2 - r3 - r4) / np.diff(t)[:, None]
+        return xdot
+
     def _extrema(self, steps):
         """The EXTREMA layout's minima over the step rows (step ends and the located event; not searched
         inside steps as the continuous integrator does)."""
         shape, t = self.shape, steps["t"]
         rs, ns = shape.robot_state_size, shape.n + 2
         avoidance, x = steps["avoidance"], steps["x"]
-        xdot = self.plant.plant_rows(x, steps["controls"], self.p)
+        xdot = self._step_end_rates(steps)
         groups = robot_family_groups(shape)
-        minima = np.full((len(t), len(groups)), np.inf)
-        where = np.full((len(t), len(groups)), -1, dtype=np.int64)
-        for k, g in enumerate(groups):
-            if g.size:
-                pick = np.argmin(avoidance[:, g], axis=1)
-                where[:, k] = g[pick]
-                minima[:, k] = avoidance[np.arange(len(t)), g[pick]]
+        minima = steps["robot_clearance"].reshape(len(t), len(groups))       # each group's minimum per row
+        rows_of_minimum = np.argmin(minima, axis=0)
+        # which avoidance value took each group's minimum, at the row where the minimum is
+        where = np.array([g[np.argmin(avoidance[r, g])] if g.size else -1
+                          for g, r in zip(groups, rows_of_minimum)], dtype=np.int64)
         robots = x.reshape(len(t), shape.N, rs)
         rates = xdot.reshape(len(t), shape.N, rs)
         values = np.hstack([minima, -np.abs(steps["controls"]), -np.abs(robots[:, :, rs - ns:]).reshape(len(t), -1),
                             -np.sqrt(np.sum(rates * rates, axis=2))])
         first = np.argmin(values, axis=0)            # the first row taking each minimum
         columns = np.arange(values.shape[1])
-        return values[first, columns], t[first], where[first[:len(groups)], np.arange(len(groups))]
+        return values[first, columns], t[first], where
 
 
 class ArrivalWatch:
@@ -239,21 +268,21 @@ class ArrivalWatch:
         from mmgen import model
 
         view = model.ParameterView(shape, [float(v) for v in p])
-        self.shape, self.radius, self.speed, self.dwell = shape, radius, speed, dwell
-        self.targets = [view.target(i) for i in range(shape.N)]
-        self.radius = [float(r) for r in radius]
+        self.shape, self.speed, self.dwell = shape, speed, dwell
+        self.targets = [tuple(float(c) for c in view.target(i)) for i in range(shape.N)]
+        self.radius2 = [float(r) * float(r) for r in radius]
         self.since = [math.nan] * shape.N
         self.arrived = [False] * shape.N
 
     def watch(self, t: float, x: np.ndarray) -> bool:
-        """Update with the true state x at the end t of a held interval; True when every robot has arrived."""
-        shape = self.shape
-        rs, n = shape.robot_state_size, shape.n
-        values = x.tolist()          # a few robots: plain floats beat numpy's per-call cost here
-        for i in range(shape.N):
-            robot = values[i * rs:(i + 1) * rs]
-            dx, dy = robot[0] - self.targets[i][0], robot[1] - self.targets[i][1]
-            holds = dx * dx + dy * dy < self.radius[i] ** 2 and max(map(abs, robot[n + 3:])) < self.speed
+        """Update with the true state x at the end t of a held interval; True when every robot has arrived.
+        Plain floats: a few robots, called at every interval (numpy's per-call cost is larger here)."""
+        rs, first = self.shape.robot_state_size, self.shape.n + 3
+        values = x.tolist()
+        for i, (tx, ty) in enumerate(self.targets):
+            dx, dy = values[i * rs] - tx, values[i * rs + 1] - ty
+            holds = dx * dx + dy * dy < self.radius2[i] and max(map(abs, values[i * rs + first:(i + 1) * rs])) \
+                < self.speed
             if not holds:
                 self.since[i] = math.nan
             elif math.isnan(self.since[i]):

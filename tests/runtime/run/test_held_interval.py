@@ -106,3 +106,19 @@ def test_the_steps_do_not_depend_on_how_many_rows_the_buffer_holds(make_solver):
         assert other[:2] == runs[0][:2] and other[3].size > 20
         for a, b in zip(runs[0][2:], other[2:]):
             np.testing.assert_array_equal(a, b)
+
+
+def test_the_dense_rows_derivative_at_a_step_end_is_the_plant_there(arm):
+    """(r2 - r3 - r4) / h = f(x_end, u): what the sampled loop reads its peak rates from."""
+    solver = arm[0]
+    plant = c_held.HeldPlant(solver, mmgen.Shape(1, 2, 0, 0))
+    P, p, x = coasting(0.5, x_end=12.0)
+    x[5:] = [0.3, 0.2, -0.4, 0.6]
+    u = np.array([0.05, 0.1, -0.2, 0.1])
+    plant.interval(0.0, 2.0, x, u, p, 1e-10, 1e-12)
+    t, rows, dense = plant.rows()
+    nx = rows.shape[1]
+    h = np.diff(np.concatenate([[0.0], t]))
+    rates = (dense[:, nx:2 * nx] - dense[:, 2 * nx:3 * nx] - dense[:, 3 * nx:4 * nx]) / h[:, None]
+    exact = np.array([solver.plant_rhs(r, u, p) for r in rows])
+    np.testing.assert_allclose(rates, exact, rtol=1e-9, atol=1e-12)
