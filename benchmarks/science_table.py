@@ -2,6 +2,8 @@
 """The README's science table from the campaign folders of benchmarks/campaigns/science_*.toml.
 
     python benchmarks/science_table.py science/default science/default16 science/damping science/floor
+    python benchmarks/science_table.py science/implementation-period science/implementation-limit \
+        science/implementation-noise --wide           # issue 19: rate, limits, noise
 
 Reads every folder's Parquet rows, groups them by setting (damping scale,
 limit floor) and cell (N, n), and prints one Markdown table per setting:
@@ -15,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tomllib
+from pathlib import Path
 from collections import Counter, defaultdict
 
 import numpy as np
@@ -34,7 +38,31 @@ def setting_of(row) -> str:
     detours = row.get("detours")
     if detours is not None and detours == detours and detours > 0:      # NaN: a folder without the column
         parts.append(f"detours {int(detours)}")
+    # the implementation model (issue 19; docs/implementation.md): varied or the campaign's fixed values
+    period = row.get("control_period")
+    if period is not None:
+        parts.append("continuous loop" if period == 0 else f"sampled T = {period:g}")
+    for key, label in (("accel_limit", "|u| <= {:g}"), ("noise_position", "position noise {:g}"),
+                       ("noise_angle", "angle noise {:g}"), ("noise_speed", "speed noise {:g}"),
+                       ("delay", "delay {:g}")):
+        value = row.get(key)
+        if value is not None and value == value and value != 0 and value != float("inf"):
+            parts.append(label.format(value))
     return ", ".join(parts) or DEFAULT
+
+
+def failure_mode(row) -> str:
+    """The status; a contact with what it touched (the row's event_family, issue 19)."""
+    family = row.get("event_family")
+    return f"contact ({family})" if row["status"] == "contact" and family else row["status"]
+
+
+def fixed_implementation(folder) -> dict:
+    """The [implementation] table of the campaign a folder ran (campaign.toml): values every row shares."""
+    path = Path(folder) / "campaign.toml"
+    if not path.is_file():
+        return {}
+    return dict(tomllib.loads(path.read_text()).get("implementation", {}))
 
 
 def main(argv=None) -> int:
@@ -46,7 +74,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     seen, groups = set(), defaultdict(list)
     for folder in args.folders:
+        fixed = fixed_implementation(folder)
         for row in pq.read_table(f"{folder}/runs").to_pylist():
+            row = {**fixed, **row}
             setting = setting_of(row)
             key = (setting, row["N"], row["n"], row["seed"])
             if key in seen:
@@ -64,7 +94,7 @@ def main(argv=None) -> int:
                 continue
             k, total = sum(bool(r["success"]) for r in rows), len(rows)
             low, high = wilson(k, total)
-            modes = Counter(r["status"] for r in rows if not r["success"])
+            modes = Counter(failure_mode(r) for r in rows if not r["success"])
             arrivals = [r["last_arrival"] for r in rows if r["success"]]
             short = f" (of {args.target}: stopped early)" if total < args.target else ""
             print(f"| {N} | {n} | {rows[0]['q']} | {total}{short} | {100 * k / total:.1f}% "
@@ -93,7 +123,7 @@ def wide(groups) -> int:
             q = rows[0]["q"]
             k, total = sum(bool(r["success"]) for r in rows), len(rows)
             low, high = wilson(k, total)
-            modes = Counter(r["status"] for r in rows if not r["success"]).most_common(1)
+            modes = Counter(failure_mode(r) for r in rows if not r["success"]).most_common(1)
             main = f"; {modes[0][0]} {modes[0][1]}" if modes else ""
             entries.append(f"{100 * k / total:.0f}% [{100 * low:.0f}, {100 * high:.0f}] of {total}{main}")
         print(f"| {N} | {n} | {q} | " + " | ".join(entries) + " |")
