@@ -103,6 +103,7 @@ class SampledLoop:
         arrival = ArrivalWatch(shape, self.p, np.asarray(self.scenario.target_radius, float), settings.arrival_speed,
                                imp.arrival_dwell)
         outcome, event, samples, braking = None, None, 0, 0
+        counters = self.plant.counters
         t = 0.0
         try:
             while outcome is None:
@@ -129,6 +130,8 @@ class SampledLoop:
                     outcome = "arrived"
                 elif t >= end:
                     outcome = "end_time"
+                elif 0 < settings.max_steps <= counters[0] + counters[1]:     # accepted + rejected attempts
+                    outcome = "max_steps"
         except KeyboardInterrupt:
             outcome = "interrupted"
         return self._record(outcome, event, x.copy(), t, segments, arrival, samples, braking)

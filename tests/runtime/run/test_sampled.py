@@ -217,3 +217,10 @@ def test_the_command_line_sets_the_implementation_and_refuses_in_one_line(tmp_pa
                         cwd=tmp_path)
     assert refused.returncode == 2 and refused.stderr.count("\n") == 1 and "needs control_period > 0" in \
         refused.stderr, refused.stderr
+
+
+def test_max_steps_ends_a_sampled_run_too():
+    _, scenario = short_arm(end_time=3.0)
+    run = simulate(scenario.with_implementation(control_period=0.01).with_settings(max_steps=50))
+    assert run.status == "step_collapse" and "max_steps = 50" in run.message, run.message
+    assert 50 <= run.statistics["accepted"] + run.statistics["rejected"] < 60
