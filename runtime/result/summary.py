@@ -48,8 +48,12 @@ def summary_text(result) -> str:
                      + (f"  {account.effort(i):>10.4g}  {account.saturated_time[i]:>9.4g}" if sampled else ""))
     lines.append("closest approach over the whole run (smallest avoidance value; > 0 is clear; "
                  "to 4 digits):")
+    event = stats.get("event") or {}
     for family, e in account.family_minimum().items():
-        if e.value <= 0:
+        if e.value <= 0 and e.index == event.get("index"):
+            lines.append(f"  {e.text} reached 0 at t = {e.time:.9g}: the {event['status'].replace('_', ' ')} "
+                         f"that ended the run")
+        elif e.value <= 0:
             lines.append(f"  WARNING: {e.text} reached {e.value:.3g} at t = {e.time:.6g}: the solution's "
                          f"dense output left the domain of L between the points the integrator checked")
         lines.append(f"  {FAMILY_NAMES[family]:<13} {e.value:>10.4g} at t = {e.time:<8.5g} ({e.text})")
@@ -62,9 +66,10 @@ def summary_text(result) -> str:
         verdict = f"NO: it rose by {ratio:.3g} times the round-off allowance"
     stretches = int(stats.get("stretches", 1) or 1)
     if stats.get("control_samples"):     # Theorem 1 is about the continuous loop; held inputs may raise L
+        end = ("; the run ended on the boundary of its domain, where L is not defined" if event
+               else f" to {account.lyapunov_end:.6g}")
         lines.append(f"L along the sampled run ({stats['control_samples']} control samples; a held input may "
-                     f"raise it, Theorem 1 is about the continuous loop): from {account.lyapunov_start:.6g} "
-                     f"to {account.lyapunov_end:.6g}")
+                     f"raise it, Theorem 1 is about the continuous loop): from {account.lyapunov_start:.6g}{end}")
     elif stretches > 1:       # the targets, and with them L, changed between stretches (detours)
         lines.append(f"L non-increasing along each of the {stretches} stretches between target changes "
                      f"(detours; L jumps where a target changes): {verdict}")

@@ -80,9 +80,9 @@ def describe_event(solver, shape, p, index: int, t: float, x, u) -> dict:
     rate = (ahead - value) / RATE_STEP
     closing = -rate / _gradient_norm(shape, p, x, family, idx)
     status = EVENT_STATUS[family]
-    head = {"contact": "contact", "speed_limit": "speed limit exceeded", "joint_limit": "joint limit reached"}[status]
     unit = {"contact": "closing speed", "speed_limit": "acceleration", "joint_limit": "joint rate"}[status]
     return {"status": status, "family": family, "index": int(index), "where": what["text"],
             "robots": [r + 1 for r in what["robots"]], "time": float(t), "value": value,
             "closing_speed": float(closing),
-            "message": f"{head}: {what['text']} at t = {t:.9f} ({unit} {closing:.4g})"}
+            # the summary prints the status in words before it ("contact: robot 1 link 2 against ...")
+            "message": f"{what['text']} at t = {t:.9f} ({unit} {closing:.4g})"}

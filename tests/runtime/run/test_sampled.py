@@ -120,7 +120,9 @@ def test_a_robot_coasting_at_a_wall_ends_in_a_contact_at_its_closed_form_time():
     assert abs(event["time"] - min(times)) < 1e-9, (event, min(times))
     assert "against the left wall" in event["where"] and event["closing_speed"] == pytest.approx(v, rel=1e-6)
     assert run.t[-1] == event["time"] and run.steps["t"][-1] == event["time"]
-    assert "contact" in run.message and "robot 1" in run.message
+    summary = run.summary()
+    assert "status: contact: robot 1 " in summary and "against the left wall at t = " in summary, summary
+    assert "the contact that ended the run" in summary and "WARNING" not in summary, summary
 
 
 def test_outside_its_domain_the_controller_brakes():
