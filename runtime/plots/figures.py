@@ -58,8 +58,16 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
     if waypoints:
         handles.append(Line2D([], [], marker="P", color="0.5", markeredgecolor="black", linestyle="none",
                               label="detour waypoint Wi"))
+    event = (getattr(result, "statistics", None) or {}).get("event")
+    if event:       # a sampled run that ended at the boundary of the domain: where, on the last state
+        for robot, body in event.get("bodies", []):
+            centre = robot_pose(workspace, states[-1], robot).centres[body]
+            ax.plot(*centre, marker="*", color="red", markersize=16, markeredgecolor="black", markeredgewidth=0.8,
+                    linestyle="none", zorder=40)
+        handles.append(Line2D([], [], marker="*", color="red", markeredgecolor="black", linestyle="none",
+                              label=f"{event['status'].replace('_', ' ')} at t = {event['time']:.6g}"))
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.08),
-              ncol=len(handles) if len(handles) <= 8 else 6, fontsize="small", frameon=False)
+              ncol=len(handles) if len(handles) <= 7 else 4, fontsize="small", frameon=False)
     return canvas.save_figure(figure, path, dpi)
 
 

@@ -81,8 +81,15 @@ def describe_event(solver, shape, p, index: int, t: float, x, u) -> dict:
     closing = -rate / _gradient_norm(shape, p, x, family, idx)
     status = EVENT_STATUS[family]
     unit = {"contact": "closing speed", "speed_limit": "acceleration", "joint_limit": "joint rate"}[status]
+    robots = list(what["robots"])
+    if family == "robot_pair":             # the two bodies, robot by robot
+        bodies = [[robots[0], idx[1]], [robots[1], idx[2]]]
+    elif family in ("wall", "ellipse", "rod"):
+        bodies = [[robots[0], idx[1]]]
+    else:                                  # a speed or joint limit: the robot's platform marks it
+        bodies = [[robots[0], 0]]
     return {"status": status, "family": family, "index": int(index), "where": what["text"],
-            "robots": [r + 1 for r in what["robots"]], "time": float(t), "value": value,
+            "robots": [r + 1 for r in robots], "bodies": bodies, "time": float(t), "value": value,
             "closing_speed": float(closing),
             # the summary prints the status in words before it ("contact: robot 1 link 2 against ...")
             "message": f"{what['text']} at t = {t:.9f} ({unit} {closing:.4g})"}

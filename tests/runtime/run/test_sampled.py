@@ -106,7 +106,7 @@ def test_no_saved_input_beyond_the_accel_limit_and_the_saturated_time_is_counted
                                rtol=1e-12)
 
 
-def test_a_robot_coasting_at_a_wall_ends_in_a_contact_at_its_closed_form_time():
+def test_a_robot_coasting_at_a_wall_ends_in_a_contact_at_its_closed_form_time(tmp_path):
     """accel_limit 1e-12: the loop coasts at v; the first body to touch the left wall does so at
     (x_m - r_m) / v (the oracle's centres and radii); the run ends there, its samples too."""
     v = 0.5
@@ -123,6 +123,11 @@ def test_a_robot_coasting_at_a_wall_ends_in_a_contact_at_its_closed_form_time():
     summary = run.summary()
     assert "status: contact: robot 1 " in summary and "against the left wall at t = " in summary, summary
     assert "the contact that ended the run" in summary and "WARNING" not in summary, summary
+    # the figure marks the body that touched, at the last state (the located contact)
+    assert event["bodies"] == [[0, int(np.argmin(times))]]
+    from mmgen.runtime.plots import plot_workspace
+
+    assert plot_workspace(run, tmp_path / "workspace.png").stat().st_size > 10_000
 
 
 def test_outside_its_domain_the_controller_brakes():
