@@ -122,3 +122,44 @@ def test_the_dense_rows_derivative_at_a_step_end_is_the_plant_there(arm):
     rates = (dense[:, nx:2 * nx] - dense[:, 2 * nx:3 * nx] - dense[:, 3 * nx:4 * nx]) / h[:, None]
     exact = np.array([solver.plant_rhs(r, u, p) for r in rows])
     np.testing.assert_allclose(rates, exact, rtol=1e-9, atol=1e-12)
+
+
+def _plant_rhs_test_module():
+    """tests/codegen/test_plant_rhs.py: its closed-form kinematics (written from the unicycle facts)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "codegen" / "test_plant_rhs.py"
+    spec = importlib.util.spec_from_file_location("closed_form_kinematics", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("case", ["line", "turn", "turn with moving links"])
+def test_the_held_interval_integrator_follows_closed_form_kinematics(arm, case):
+    """One robot, a constant held input, integrated by <prefix>_held_interval over [0, 4] at the
+    runtime's tolerances: the straight line at constant acceleration and the constant turns."""
+    solver, plant = arm
+    closed = _plant_rhs_test_module()
+    P, _ = one_arm([3.0, 4.0, 0.3, 0.4, 0.5, 0.0, 0.0, 0.0, 0.0], 1e-9, 5.0)
+    p = oracle.pack(P)
+    nu, u = {"line": ([0.3, 0.0, 0.0, 0.0], [0.2, 0.0, 0.1, -0.3]),
+             "turn": ([0.4, 0.25, 0.0, 0.0], [0.0] * 4),
+             "turn with moving links": ([0.4, -0.3, 0.2, 0.15], [0.0] * 4)}[case]
+    x0 = np.array([3.0, 4.0, 0.3, 0.4, -0.5] + nu)
+    for t_end in (0.5, 2.0, 3.0):
+        x = x0.copy()
+        code, t, _ = c_held.HeldPlant(solver, plant.shape).interval(0.0, t_end, x, np.array(u), p, 1e-10, 1e-12)
+        assert (code, t) == (c_held.REACHED, t_end)
+        np.testing.assert_allclose(x, closed.closed_form(P, x0, u, t_end), rtol=0, atol=1e-8)
+    # held on to t = 4, two of them meet a limit at a closed-form time: v = 0.3 + 0.2 t reaches
+    # vmax at 3.5; th_2 = -0.5 + 0.15 t reaches 0 (a joint limit) at 10/3
+    expected = {"line": ("speed_limit", "v (platform speed)", (P.vmax - 0.3) / 0.2),
+                "turn with moving links": ("joint_limit", "th_2", 0.5 / 0.15)}.get(case)
+    if expected:
+        x = x0.copy()
+        code, t, index = c_held.HeldPlant(solver, plant.shape).interval(0.0, 4.0, x, np.array(u), p, 1e-10, 1e-12)
+        event = describe_event(solver, plant.shape, p, index, t, x, np.array(u))
+        assert code == c_held.EVENT and event["status"] == expected[0] and expected[1] in event["where"], event
+        assert abs(t - expected[2]) < 1e-9, (t, expected)
