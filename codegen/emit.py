@@ -17,7 +17,9 @@ import jinja2
 from . import __version__
 from . import integrator_interface
 from .backends import get_backend
+from .jacobian import NOMINAL, jacobian_sparsity, jacobian_specs, jacobian_work_size
 from .kernels import kernel_specs
+from .lanes import LANES, batch_work_size, lane_kernels
 from .layout import avoidance_layout, parameter_layout, robot_state_layout, terms_layout
 from .shape import Shape
 
@@ -38,6 +40,12 @@ FILE_TEMPLATES = [
     ("integrator.c.j2", "{prefix}_integrator.c"),
     ("held.h.j2", "{prefix}_held.h"),
     ("held.c.j2", "{prefix}_held.c"),
+]
+# The exact Jacobian (mmgen.jacobian): emitted for the exact controller only, whose
+# closed loop it differentiates; a printed-controller solver has none.
+JACOBIAN_TEMPLATES = [
+    ("jacobian.h.j2", "{prefix}_jacobian.h"),
+    ("jacobian.c.j2", "{prefix}_jacobian.c"),
 ]
 
 
@@ -103,11 +111,18 @@ def kernel_calls(shape: Shape) -> dict:
             "printed_body_rod": N * B * shape.z, "printed_body_pair": shape.pairs * B * B}
 
 
-def solver_work_size(shape: Shape, controller: str) -> int:
-    """Doubles of scratch one call of the solver uses (the layout in solver.c.j2)."""
+def single_state_work_size(shape: Shape, controller: str) -> int:
+    """Doubles of scratch one state's evaluation uses (the layout in solver.c.j2)."""
     B = shape.bodies
     return (B + 2 * shape.q * (1 + B) + 4 * shape.z + shape.N * (4 * B + 2)
             + (2 * shape.N * B if controller == "printed" else 0))
+
+
+def solver_work_size(shape: Shape, controller: str) -> int:
+    """Doubles of scratch a call of the solver uses: the larger of one state's
+    and a batch's (solver_batch.c.j2), so one work array serves every function."""
+    return max(single_state_work_size(shape, controller),
+               batch_work_size(shape, controller, terms_layout(shape).size))
 
 
 def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
@@ -127,6 +142,12 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         if progress:
             progress(f"deriving kernel {spec.name}")
         kernels.append(backend.derive(spec, shape))
+    jacobian_kernels = []
+    if config.controller == "exact":
+        for spec in jacobian_specs(shape):
+            if progress:
+                progress(f"deriving kernel {spec.name}")
+            jacobian_kernels.append(backend.derive(spec, shape))
     derived = time.perf_counter()
 
     calls = kernel_calls(shape)
@@ -141,6 +162,11 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         f"  {command}",
     ]
     work_size = solver_work_size(shape, config.controller)
+    colind, rows = jacobian_sparsity(shape)
+    jacobian = {
+        "format": "csc", "nrow": shape.state_size, "ncol": shape.state_size, "nnz": len(rows),
+        "work_size": jacobian_work_size(shape), "colind": colind, "row": rows,
+    } if jacobian_kernels else None
     layout_text = json.dumps({
         "name": prefix,
         "shape": {"robots": shape.N, "links": shape.n, "ellipses": shape.q, "rods": shape.z},
@@ -151,6 +177,7 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "terms_per_robot": terms.describe(),
         "avoidance": avoidance.describe(),
         "work_size": work_size,
+        **({"jacobian": jacobian} if jacobian else {}),
     }, indent=1) + "\n"
     context = {
         "banner": "/*\n" + "".join(f" * {line}\n" for line in banner_lines) + " */",
@@ -171,15 +198,24 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "avoidance_rows": _rows(avoidance),
         "robot_state_rows": _rows(robot_state_layout(shape)),
         "kernels": kernels,
+        "lane_kernels": lane_kernels(kernels),
+        "lanes": LANES,
         "interface": integrator_interface,
         "total_operations": total_operations,
         "work_size": work_size,
         "layout_digest": hashlib.sha256(layout_text.encode()).hexdigest(),
+        "jacobian_kernels": jacobian_kernels,
+        "nominal_kernels": [k for k in kernels if k.name in NOMINAL],
+        "jacobian_nnz": len(rows),
+        "jacobian_work_size": jacobian_work_size(shape),
+        "jacobian_colind": colind,
+        "jacobian_row": rows,
     }
     env = _environment()
+    templates = FILE_TEMPLATES + (JACOBIAN_TEMPLATES if jacobian_kernels else [])
     files = {
         target.format(prefix=prefix): env.get_template(template).render(context)
-        for template, target in FILE_TEMPLATES
+        for template, target in templates
     }
     # The digest of this file is compiled into the library and the wrapper, so
     # a loader can tell a library generated for another layout from its own.

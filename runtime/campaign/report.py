@@ -105,6 +105,10 @@ def summary_lines(spec, rows, directory, total: int | None = None) -> list:
     for status, count in modes.most_common():
         lines.append(f"| {status} | {count} | {100 * count / len(rows):.1f}% |")
     lines.append("")
+    if modes.get("settling"):
+        lines += ["settling: at end_time every robot was inside its target disk, some still faster than "
+                  "arrival_speed (creeping in, not stuck): not counted as arrived; a longer end_time or a "
+                  "larger arrival_speed tells them apart.", ""]
     errors = [r for r in rows if r["status"] == "error"]
     if errors:
         lines += ["Runs that raised (first 5):", ""]
@@ -215,7 +219,16 @@ def success_figure(rows, column: str, path: Path, drawn: bool) -> Path:
             # the interval's ends are rounded: at 0 of n the lower one can sit 1e-17 above 0
             low.append(max(0.0, k / n - lo))
             high.append(max(0.0, hi - k / n))
-        axes.errorbar(xs, rates, yerr=[low, high], fmt="o-", capsize=3)
+        # levels of a grid are separate cells: points, not a line through values never run
+        # (a drawn value's quantile bins are a sampled curve, joined)
+        axes.errorbar(xs, rates, yerr=[low, high], fmt="o-" if drawn else "o", capsize=3)
+        if not drawn:
+            axes.set_xticks(xs)
+            axes.set_xticklabels([_fmt(x) for x in xs])
+            if len(xs) > 1:
+                pad = 0.15 * (max(xs) - min(xs))
+                axes.set_xlim(min(xs) - pad, max(xs) + pad)
+    axes.set_title(f"success rate against {column} ({len(pairs)} runs)", fontsize=10)
     axes.set_xlabel(column + (" (quantile bins)" if drawn else ""))
     axes.set_ylabel("success rate (95% Wilson)")
     axes.set_ylim(-0.02, 1.02)
@@ -224,10 +237,13 @@ def success_figure(rows, column: str, path: Path, drawn: bool) -> Path:
 
 
 def failure_map(rows, path: Path) -> Path:
-    """Starts and end positions of the robots that did not arrive, as fractions of the workspace."""
+    """Starts and end positions of the robots that did not arrive, as fractions of the workspace.
+
+    A robot of a "settling" run ended inside its target disk, only still faster than arrival_speed:
+    its end is drawn apart from the others', which did not get there (stalled, time limit, ...)."""
     figure = _figure(5.5, 5.5)
     axes = figure.add_subplot()
-    starts, ends = [], []
+    starts, ends = [], {"settling": [], "other": []}
     for r in rows:
         if r["status"] == "error" or r["success"]:
             continue
@@ -235,13 +251,19 @@ def failure_map(rows, path: Path) -> Path:
         for i, t in enumerate(r["arrival_time"]):
             if t is None or not np.isfinite(t):
                 starts.append((r["start_x"][i] / W, r["start_y"][i] / H))
-                ends.append((r["final_x"][i] / W, r["final_y"][i] / H))
+                ends["settling" if r["status"] == "settling" else "other"].append(
+                    (r["final_x"][i] / W, r["final_y"][i] / H))
     if starts:
-        s, e = np.array(starts), np.array(ends)
+        s = np.array(starts)
         axes.scatter(s[:, 0], s[:, 1], s=12, marker="o", facecolors="none", edgecolors="tab:blue",
                      label="start of a robot that did not arrive")
-        axes.scatter(e[:, 0], e[:, 1], s=14, marker="x", color="tab:red", label="where it ended (stall)")
-        axes.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, fontsize=8)
+        for which, marker, color, label in (
+                ("other", "x", "tab:red", "where it ended, short of its target"),
+                ("settling", "+", "tab:green", "where it ended, inside its target (settling)")):
+            if ends[which]:
+                e = np.array(ends[which])
+                axes.scatter(e[:, 0], e[:, 1], s=14, marker=marker, color=color, label=label)
+        axes.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1, fontsize=8)
     axes.set_xlim(0, 1)
     axes.set_ylim(0, 1)
     axes.set_aspect("equal")
@@ -265,6 +287,7 @@ def histograms(rows, path: Path) -> Path:
         if values.size:
             axes.hist(values, bins=min(40, max(5, int(math.sqrt(values.size)))))
         axes.set_title(title, fontsize=9)
+        axes.set_ylabel("runs")
     return _save(figure, path)
 
 

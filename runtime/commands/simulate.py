@@ -26,8 +26,7 @@ from mmgen.commands import rules
 
 EPILOG = """exit status: 0 every robot arrived, 1 the run ended otherwise (not converged),
 2 bad input or usage (nothing was run), 3 environment (no C compiler, cannot read or write a file),
-130 / 143 stopped by Ctrl-C / SIGTERM (the run so far is saved).
-Outputs that exist are replaced (atomically); missing folders are created."""
+130 / 143 stopped by Ctrl-C / SIGTERM (the run so far is saved)."""
 
 
 def add_arguments(parser) -> None:
@@ -121,8 +120,20 @@ def _override(scenario, args):
     changes = {k: v for k, v in (("end_time", args.end_time), ("rtol", args.rtol), ("atol", args.atol),
                                  ("output_interval", args.output_interval), ("detours", args.detours))
                if v is not None}
-    scenario = scenario.with_settings(**changes) if changes else scenario
+    if args.method == "scipy" and args.detours is None and scenario.settings.detours:
+        # the file's detours (new scenarios have them by default) against the method asked for on the
+        # command line: the command line wins, and says so; --detours K with scipy is still refused
+        print(f"note: --method scipy takes no detours: running without the scenario's [run] detours = "
+              f"{scenario.settings.detours} (they are the C integrator's)", file=sys.stderr)
+        changes["detours"] = 0
     implementation = {name: getattr(args, name) for name in IMPLEMENTATION_FLAGS if getattr(args, name) is not None}
+    if implementation.get("control_period", 0.0) > 0 and args.detours is None and scenario.settings.detours:
+        # the same rule for a sampled loop asked for here: it takes no detours, and says so
+        print(f"note: a sampled run (--control-period) takes no detours: running without the scenario's "
+              f"[run] detours = {scenario.settings.detours} (they are planned for the continuous loop)",
+              file=sys.stderr)
+        changes["detours"] = 0
+    scenario = scenario.with_settings(**changes) if changes else scenario
     return scenario.with_implementation(**implementation) if implementation else scenario
 
 

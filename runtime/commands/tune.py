@@ -71,7 +71,9 @@ def add_arguments(parser) -> None:
                              "|dw_m/dt| <= A over the run (a run peaking above ranks like one closer than "
                              "the reference clearances); docs/implementation.md")
     parser.add_argument("--resume", action="store_true", help="continue the search in the report folder's journal")
-    parser.add_argument("--force", "-f", action="store_true", help="overwrite TUNED.toml and start a new journal")
+    parser.add_argument("--force", "-f", action="store_true",
+                        help="start the search over: clear the report folder's journal and runs "
+                             "(TUNED.toml is replaced either way)")
     parser.add_argument("--solver-dir", default=None, metavar="DIR",
                         help="folder of the compiled solvers (default: $MMGEN_CACHE_DIR or ~/.cache/mmgen/solvers)")
     parser.add_argument("--quiet", "-q", action="store_true", help="print only errors")
@@ -175,8 +177,6 @@ def _run_command(args) -> int:
         raise UsageError(f"--output {output}: folder {output.parent} does not exist")
     if output.resolve() == source.resolve():
         raise UsageError(f"--output {output} would overwrite the input file")
-    if output.exists() and not (args.force or args.resume):
-        raise UsageError(f"{output} exists; use --force to overwrite it (or --resume to continue its search)")
     report = Path(args.report) if args.report else output.with_suffix(".tuning")
     journal = report / "journal.jsonl"
     if journal.exists() and not (args.resume or args.force):
@@ -282,11 +282,19 @@ def _run_scenario(args, source, output, report, journal) -> int:
         print(f"mmgen tune: interrupted after {len(run_.trials)} of {args.budget} candidates; the best so far is in "
               f"{output}; continue with --resume", file=sys.stderr)
         return EXIT_INTERRUPTED
+    for line in space.at_bounds(best.point):
+        print(f"mmgen tune: warning: {line}", file=sys.stderr)
     arrived = final.arrived if final is not None else best.record.get("status") == "arrived"
     if final is not None and final.status == "stalled" and not tuned.settings.detours:
         # a rest against a rod or an ellipse that no weight removes is what detours are for
         print(f"mmgen tune: the tuned setting still stalls; a robot at rest against a rod or an ellipse "
               f"goes round it with detours: set [run] detours = 2 in {output} (README, Detours)", file=sys.stderr)
+    if arrived and final is not None and args.accel_limit is not None and not final.peak_control <= args.accel_limit:
+        # the limit is part of what was asked: arriving above it is not done
+        print(f"mmgen tune: the best setting found arrives but peaks at |u| = {final.peak_control:.4g} > "
+              f"--accel-limit {args.accel_limit:g}; a larger --budget, or a scenario sampled and clipped at "
+              f"the limit ([implementation], docs/implementation.md)", file=sys.stderr)
+        arrived = False
     return exits.DONE if arrived else exits.NOT_CONVERGED
 
 

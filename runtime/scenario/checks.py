@@ -367,10 +367,21 @@ def target_problems(scenario: Scenario) -> list[str]:
 
 # ------------------------------------------------------------ all of it
 
+def implementation_problems(scenario: Scenario) -> list[str]:
+    """What [implementation] and [run] ask for together: a sampled loop takes no detours (they are
+    planned for the continuous loop; docs/implementation.md)."""
+    implementation = getattr(scenario, "implementation", None)
+    detours = getattr(scenario.settings, "detours", 0)
+    if implementation is not None and implementation.sampled and detours:
+        return [f"[run] detours = {detours}: detours are planned for the continuous loop only; set [run] detours "
+                f"= 0 for a sampled run ([implementation] control_period = {implementation.control_period:g})"]
+    return []
+
+
 def validate(scenario: Scenario) -> list[str]:
     """Every problem that keeps ``scenario`` from running, one line each (empty: it can run, and the
     scenario is marked ``validated``)."""
-    problems = value_problems(scenario)
+    problems = value_problems(scenario) + implementation_problems(scenario)
     if problems:
         return problems
     problems = start_problems(scenario) + target_problems(scenario)

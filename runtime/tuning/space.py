@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mmgen.layout import parameter_layout
+from mmgen.runtime.base.toml_read import unknown_key
 
 FAMILIES = ("alpha", "gamma", "sigma", "phi", "beta", "xi", "delta", "limit_floor")
 WEIGHT_FAMILIES = FAMILIES[:-1]
@@ -45,6 +46,11 @@ class TuningError(ValueError):
         self.problems = list(problems)
         prefix = f"{source}: " if source else ""
         super().__init__("\n".join(prefix + p for p in self.problems))
+
+
+# A best coordinate within this fraction of a range's (log) width from its end is "at the bound"
+# (5% of the default 4 decades is a factor 1.6): the tuner then warns that the optimum may lie beyond.
+BOUND_MARGIN = 0.05
 
 
 @dataclass(frozen=True)
@@ -110,6 +116,25 @@ class SearchSpace:
                   for name, value in self.fixed]
         return lines
 
+    def at_bounds(self, u) -> list[str]:
+        """One line per searched family whose coordinate in ``u`` lies within BOUND_MARGIN of an end of
+        its range: the best may lie beyond the box, and a search that ends there says so."""
+        if u is None:
+            return []
+        lines = []
+        for d, v in zip(self.dimensions, u):
+            v = min(max(float(v), 0.0), 1.0)
+            if d.high == d.low or BOUND_MARGIN < v < 1.0 - BOUND_MARGIN:
+                continue
+            side, bound, wider = (("lower", d.low, [d.low / 10.0, d.high]) if v <= BOUND_MARGIN else
+                                  ("upper", d.high, [d.low, d.high * 10.0]))
+            what = "value" if d.name == "limit_floor" else "factor"
+            lines.append(f"{d.name} {what} {d.value(v):.3g} sits at the {side} bound {bound:g} of its search "
+                         f"range [{d.low:g}, {d.high:g}]: the best setting may lie beyond it; widen the range "
+                         f"in the scenario's [tuning] table ({d.name} = [{wider[0]:g}, {wider[1]:g}]) and search "
+                         f"again")
+        return lines
+
     def identity(self) -> list:
         """A JSON-able description (a resumed search must have the same space)."""
         return [[d.name, d.low, d.high] for d in self.dimensions] + [[name, value] for name, value in self.fixed]
@@ -158,7 +183,7 @@ def parse_space(table, shape) -> SearchSpace:
         raise TuningError([f"[tuning]: expected a table, got {type(table).__name__}"])
     for key in table:
         if key not in FAMILIES:
-            problems.append(f"[tuning]: unknown key {key!r} (expected one of: {', '.join(FAMILIES)})")
+            problems.append(unknown_key(key, FAMILIES, "[tuning]"))
     present = active_families(shape)
     dimensions, fixed = [], []
     for name in FAMILIES:

@@ -13,6 +13,7 @@ from mmgen.runtime.campaign import (CampaignError, Store, campaign_from_toml, ma
                                     untimed)
 from mmgen.runtime.campaign.report import wilson
 from mmgen.runtime.result import load_result
+from mmgen.runtime.scenario import NEW_SCENARIO_DEFAULTS, PAPER_L
 from mmgen.runtime.scenario.random import random_scenario
 from mmgen.shape import Shape
 
@@ -168,9 +169,10 @@ def test_unknown_campaign_keys_are_listed_as_scenario_keys_are():
         "end_time = 20.0", "end_time = 20.0\ntarget_radius = -1")
     with pytest.raises(CampaignError) as caught:
         campaign_from_toml(text)
-    assert caught.value.problems == ["[sampling]: unknown key 'replicate' (expected one of: replicates)",
-                                     "[run] target_radius: expected a number > 0, got -1",
-                                     "[record]: unknown key 'result' (expected one of: results)"]
+    assert caught.value.problems == [
+        "[sampling]: unknown key 'replicate' (did you mean 'replicates'? expected one of: replicates)",
+        "[run] target_radius: expected a number > 0, got -1",
+        "[record]: unknown key 'result' (did you mean 'results'? expected one of: results)"]
 
 
 def test_values_the_model_refuses_are_reported_by_the_scenario_validation():
@@ -200,8 +202,8 @@ def test_every_status_of_a_run_has_its_word():
 
     # an interrupted run is never a row (run_one raises instead)
     assert set(STATUSES) - {"interrupted"} <= set(STATUS_WORDS)
-    assert set(STATUS_WORDS.values()) == {"arrived", "stalled", "time limit", "left the domain", "step collapse",
-                                          "error",
+    assert set(STATUS_WORDS.values()) == {"arrived", "stalled", "settling", "time limit", "left the domain",
+                                          "step collapse", "error",
                                           # a sampled run's ends ([implementation], issue 19)
                                           "contact", "speed limit", "joint limit"}
 
@@ -231,9 +233,42 @@ def test_resume_runs_only_the_missing_and_never_duplicates(tmp_path, solver_dir)
     assert store.write(store.rows()) == 0                               # a row is stored once
 
 
+def test_read_runs_gives_every_row_in_run_id_order_as_pandas_or_arrow(tmp_path, solver_dir, monkeypatch):
+    """The README's loader: the rows written, sorted, as a DataFrame with pandas and a Table without."""
+    import builtins
+
+    import pyarrow as pa
+
+    from mmgen.runtime.campaign import StoreError, read_runs
+
+    runs = make_runs([random_scenario(SMALL, s) for s in range(3)], settings={"end_time": 5.0})
+    store = Store(tmp_path / "s")
+    run_campaign([runs[2], runs[0]], store, solver_output=solver_dir)    # written out of order
+    run_campaign(runs, store, solver_output=solver_dir)
+    stored = {r["run_id"]: r["status"] for r in Store(tmp_path / "s").rows()}
+    real_import = builtins.__import__
+
+    def without_pandas(name, *args, **kwargs):
+        if name == "pandas" or name.startswith("pandas."):
+            raise ImportError("no pandas here")
+        return real_import(name, *args, **kwargs)
+    monkeypatch.setattr(builtins, "__import__", without_pandas)
+    table = read_runs(tmp_path / "s")
+    assert isinstance(table, pa.Table)
+    assert table.column("run_id").to_pylist() == sorted(stored)
+    assert table.column("status").to_pylist() == [stored[k] for k in sorted(stored)]
+    monkeypatch.setattr(builtins, "__import__", real_import)
+    pandas = pytest.importorskip("pandas", reason="the DataFrame branch needs pandas ('.[analysis]')")
+    frame = read_runs(tmp_path / "s")
+    assert isinstance(frame, pandas.DataFrame) and list(frame["run_id"]) == sorted(stored)
+    with pytest.raises(StoreError, match="not a campaign folder"):
+        read_runs(tmp_path)
+
+
 def test_a_run_that_raises_is_an_error_row_and_the_campaign_goes_on(tmp_path, solver_dir):
     good = make_runs([random_scenario(SMALL, 0), random_scenario(SMALL, 1)], settings={"end_time": 5.0})
-    broken = make_runs([random_scenario(SMALL, 2)], method="nonsense", ids=["broken"])
+    # the paper's L: no detours, so that the method is what breaks (scipy methods take no detours)
+    broken = make_runs([random_scenario(SMALL, 2, defaults=PAPER_L)], method="nonsense", ids=["broken"])
     store = run_campaign([good[0], broken[0], good[1]], Store(tmp_path / "s"), solver_output=solver_dir)
     rows = {r["run_id"]: r for r in store.rows()}
     assert set(rows) == {"000000", "000001", "broken"}
@@ -255,7 +290,7 @@ def test_overrides_reach_the_run_array_ones_too(tmp_path, solver_dir):
                           2.0 * field_values(scenario, "delta"))
     row = run_campaign(runs, Store(tmp_path / "s"), solver_output=solver_dir).rows()[0]
     assert row["limit_floor"] == 0.5 and row["scale.delta"] == 2.0 and "gamma" not in row
-    assert base.limit_floor == 0.0
+    assert base.limit_floor == NEW_SCENARIO_DEFAULTS.limit_floor       # the base is left as it was
 
 
 def test_row_is_the_whole_run(tmp_path, solver_dir):

@@ -34,6 +34,7 @@ CAMPAIGN = textwrap.dedent("""\
     accel_limit = 2.0
     [run]
     end_time = 8.0
+    detours = 0
     """)
 
 

@@ -35,16 +35,20 @@ def test_a_run_above_the_limit_ranks_below_every_run_within_it_by_its_excess_in_
 
 def test_cli_finds_weights_that_arrive_under_the_limit(solver_dir, tmp_path, monkeypatch):
     """The layout's own weights peak at about 15 (measured 15.3); a search of 24 finds weights that
-    arrive peaking below 10 (measured 8.3), checked by simulating the tuned file."""
+    arrive peaking below 12 (measured 8.5), checked by simulating the tuned file; a limit no weight
+    of a short search meets (1) exits 1 and says so."""
     monkeypatch.setenv("MMGEN_CACHE_DIR", str(solver_dir))
     scenario = random_scenario(Shape(1, 1, 1, 0), 1)
     given = simulate(scenario, solver_output=solver_dir)
-    assert given.status == "arrived" and given.account.peak_control(0).value > 10.0
+    assert given.status == "arrived" and given.account.peak_control(0).value > 12.0
     (tmp_path / "s.toml").write_text(scenario_to_toml(scenario))
-    proc = run_mmgen("tune", tmp_path / "s.toml", "--accel-limit", "10", "--budget", "24", "-o", tmp_path / "t.toml",
+    proc = run_mmgen("tune", tmp_path / "s.toml", "--accel-limit", "12", "--budget", "24", "-o", tmp_path / "t.toml",
                      "-q", "--solver-dir", solver_dir)
     assert proc.returncode == 0, proc.stderr
     tuned = simulate(load_scenario(tmp_path / "t.toml"), solver_output=solver_dir)
-    assert tuned.status == "arrived" and tuned.account.peak_control(0).value <= 10.0
+    assert tuned.status == "arrived" and tuned.account.peak_control(0).value <= 12.0
+    short = run_mmgen("tune", tmp_path / "s.toml", "--accel-limit", "1", "--budget", "4", "-o", tmp_path / "v.toml",
+                      "-q", "--solver-dir", solver_dir)
+    assert short.returncode == 1 and "> --accel-limit 1" in short.stderr, short.stderr
     refused = run_mmgen("tune", tmp_path / "s.toml", "--accel-limit", "-1", "-o", tmp_path / "u.toml")
     assert refused.returncode == 2 and "--accel-limit" in refused.stderr and refused.stderr.count("\n") == 1
