@@ -87,7 +87,9 @@ def runtime_disagreement(scenario, t_final, x_final, solver_output) -> float:
     same_end = dataclasses.replace(scenario, settings=dataclasses.replace(
         settings, end_time=t_final, arrival_speed=0.0))
     result = simulate(same_end, method="c", solver_output=solver_output)
-    assert result.status == "end_time", result.message
+    # ran to the end time: with arrival_speed 0 nothing arrives; robots inside their disks at the end
+    # are "settling" (issue 23), robots elsewhere "end_time"
+    assert result.status in ("end_time", "settling"), result.message
     assert result.t[-1] == pytest.approx(t_final, abs=1e-12)
     x_runtime = result.states[-1]
     return float(np.max(np.abs(x_final - x_runtime) / (settings.atol + settings.rtol

@@ -1,7 +1,8 @@
 """The status word "settling" (issue 23, item 7): every robot inside its target disk at the end time,
 creeping faster than arrival_speed, is neither "arrived" nor a failure to get there.
 
-The scenario is run 1 of the example campaign (limit_floor = 1), which the README's tour runs: its
+The scenario is run 1 of the example campaign with its second limit floor set to 1 (the example
+itself now keeps the measured floor 0.01, issue 20, under which the run arrives): its
 robots end a few thousandths from their targets, moving at about 0.002 against arrival_speed 0.001.
 Whether the robots are inside and still moving is read here from the saved states and the
 scenario, not from the status.
@@ -23,10 +24,17 @@ from support import run_mmgen
 def creeping(tmp_path_factory):
     """(folder, scenario file) of the example campaign's run 1 (limit_floor = 1)."""
     folder = tmp_path_factory.mktemp("settling")
-    run = campaign_from_toml(example_text()).runs()[1]
+    run = campaign_from_toml(creeping_campaign()).runs()[1]
     assert run.run_id == "000001"
     save_scenario(run.scenario(), folder / "creeping.toml")
     return folder, "creeping.toml"
+
+
+def creeping_campaign() -> str:
+    """The example campaign with limit_floor 1 in place of 0.01 (a floor that keeps the arms creeping)."""
+    text = example_text()
+    assert "limit_floor = [0.0, 0.01]" in text
+    return text.replace("limit_floor = [0.0, 0.01]", "limit_floor = [0.0, 1.0]")
 
 
 def _arrival_column(summary: str) -> list[str]:
@@ -84,11 +92,11 @@ def test_a_campaign_row_report_and_failure_map_say_settling(tmp_path, solver_dir
     from mmgen.runtime.campaign import Store, read_runs, run_campaign
     from mmgen.runtime.campaign import report
 
-    spec = campaign_from_toml(example_text())
+    spec = campaign_from_toml(creeping_campaign())
     runs = spec.runs()[:2]                            # seed 0 with limit_floor 0 and 1
     run_campaign(runs, Store(tmp_path / "c", spec.columns), solver_output=solver_dir)
     table = read_runs(tmp_path / "c")
-    statuses = dict(zip(list(table["run_id"]), list(table["status"])))
+    statuses = dict(zip(table["run_id"].to_pylist(), table["status"].to_pylist()))
     assert statuses == {"000000": "arrived", "000001": "settling"}
     rows = Store(tmp_path / "c").rows()
     drawn = {}
