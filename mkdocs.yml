@@ -49,11 +49,11 @@ nav:
       - The paper's scenario: paper-scenario.md
       - The check of the paper: paper-check.md
       - Science tables: science.md
-      # the lead adds at merge: the Jacobian / linear analysis page (analysis.md)
+      - The linear analysis at the target: analysis.md
   - The code:
       - The generated solver: solver.md
       - Embedding the C: embedding.md
-      # the lead adds at merge: the sampled-control implementation page (implementation.md)
+      - The controller as a robot runs it: implementation.md
       - Scale and speed: benchmarks.md
       - Tests: tests.md
       - Python API: api.md
