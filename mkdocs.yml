@@ -53,7 +53,7 @@ nav:
   - The code:
       - The generated solver: solver.md
       - Embedding the C: embedding.md
-      # the lead adds at merge: the sampled-control implementation page (implementation.md)
+      - The controller as a robot runs it: implementation.md
       - Scale and speed: benchmarks.md
       - Tests: tests.md
       - Python API: api.md

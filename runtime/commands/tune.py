@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from mmgen import exits
-from mmgen.commands.rules import integer
+from mmgen.commands.rules import integer, positive
 
 from mmgen.runtime.commands.tune_shared import (DEFAULT_MAX_STEPS, EXIT_INTERRUPTED, Printer, build_solver,
                                                 command_line, fail, open_evaluator, path_problems, prepare_report,
@@ -66,6 +66,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--train", type=_count, default=None, metavar="K",
                         help="--campaign: the first K runs are the training layouts, the rest are held out "
                              "(default: half)")
+    parser.add_argument("--accel-limit", type=positive, default=None, metavar="A",
+                        help="rank first the weights under which every robot arrives with every |dv/dt|, "
+                             "|dw_m/dt| <= A over the run (a run peaking above ranks like one closer than "
+                             "the reference clearances); docs/implementation.md")
     parser.add_argument("--resume", action="store_true", help="continue the search in the report folder's journal")
     parser.add_argument("--force", "-f", action="store_true",
                         help="start the search over: clear the report folder's journal and runs "
@@ -216,7 +220,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
         except KeyboardInterrupt:
             print("mmgen tune: interrupted before the search started", file=sys.stderr)
             return EXIT_INTERRUPTED
-        reference = reference_clearances(baseline)
+        reference = reference_clearances(baseline, args.accel_limit)
         problem = ScenarioProblem(scenario, space, reference, step_cap(args))
         if not quiet:
             sh = scenario.shape
@@ -285,6 +289,12 @@ def _run_scenario(args, source, output, report, journal) -> int:
         # a rest against a rod or an ellipse that no weight removes is what detours are for
         print(f"mmgen tune: the tuned setting still stalls; a robot at rest against a rod or an ellipse "
               f"goes round it with detours: set [run] detours = 2 in {output} (README, Detours)", file=sys.stderr)
+    if arrived and final is not None and args.accel_limit is not None and not final.peak_control <= args.accel_limit:
+        # the limit is part of what was asked: arriving above it is not done
+        print(f"mmgen tune: the best setting found arrives but peaks at |u| = {final.peak_control:.4g} > "
+              f"--accel-limit {args.accel_limit:g}; a larger --budget, or a scenario sampled and clipped at "
+              f"the limit ([implementation], docs/implementation.md)", file=sys.stderr)
+        arrived = False
     return exits.DONE if arrived else exits.NOT_CONVERGED
 
 

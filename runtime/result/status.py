@@ -30,6 +30,10 @@ STATUS_TABLE = {
     # arrival_speed (a positive limit floor keeps the arms creeping): not a failure to get there,
     # and not "arrived" either, so it has a word of its own rather than "time limit".
     "settling": StatusWords("settling", "settling"),
+    # a sampled run ([implementation]) ends where the plant leaves the domain of L (mmgen.runtime.run.contact)
+    "contact": StatusWords("contact", "contact"),
+    "speed_limit": StatusWords("speed limit exceeded", "speed limit"),
+    "joint_limit": StatusWords("joint limit reached", "joint limit"),
 }
 STATUSES = tuple(STATUS_TABLE)
 # The status in words, as the summary prints it.

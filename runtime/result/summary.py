@@ -69,20 +69,27 @@ def summary_text(result) -> str:
     lines.append(f"status: {STATUS_WORDS.get(result.status, result.status)}: {result.message}")
     if account is None:
         return "\n".join(lines)
-    lines.append("  robot  arrival time  final error  peak control (when)         peak speed (when)")
+    sampled = bool(stats.get("control_samples"))
+    lines.append("  robot  arrival time  final error  peak control (when)         peak speed (when)"
+                 + ("      int |u|^2  saturated" if sampled else ""))
     for i in range(shape.N):
         control, speed = account.peak_control(i), account.peak_speed(i)
         lines.append(f"  {i + 1:>5}  {_arrival(result, i):>12}  {result.final_error[i]:>11.4g}  "
                      f"{control.value:>8.4g} |u_{i + 1},{control.index % (shape.n + 2) + 1}| "
                      f"{_when(control.time)} {speed.value:>8.4g} "
-                     f"{speed.text.split(' ', 2)[2]} (t = {speed.time:.5g})")
+                     f"{speed.text.split(' ', 2)[2]} (t = {speed.time:.5g})"
+                     + (f"  {account.effort(i):>10.4g}  {account.saturated_time[i]:>9.4g}" if sampled else ""))
     if any(_arrival(result, i) == "settling" for i in range(shape.N)):
         lines.append(f"  (settling: inside its target disk, still faster than arrival_speed = "
                      f"{sc.settings.arrival_speed:g} at the end)")
     lines.append("closest approach over the whole run (> 0 is clear; to 4 digits): obstacles as the "
                  "smallest avoidance value, limits as the margin left")
+    event = stats.get("event") or {}
     for family, e in account.family_minimum().items():
-        if e.value <= 0:
+        if e.value <= 0 and e.index == event.get("index"):
+            lines.append(f"  {e.text} reached 0 at t = {e.time:.9g}: the {event['status'].replace('_', ' ')} "
+                         f"that ended the run")
+        elif e.value <= 0:
             lines.append(f"  WARNING: {e.text} reached {e.value:.3g} at t = {e.time:.6g}: the solution's "
                          f"dense output left the domain of L between the points the integrator checked")
         if family in AVOIDANCE_UNITS:
@@ -99,7 +106,12 @@ def summary_text(result) -> str:
     else:
         verdict = f"NO: it rose by {ratio:.3g} times the round-off allowance"
     stretches = int(stats.get("stretches", 1) or 1)
-    if stretches > 1:       # the targets, and with them L, changed between stretches (detours)
+    if stats.get("control_samples"):     # Theorem 1 is about the continuous loop; held inputs may raise L
+        end = ("; the run ended on the boundary of its domain, where L is not defined" if event
+               else f" to {account.lyapunov_end:.6g}")
+        lines.append(f"L along the sampled run ({stats['control_samples']} control samples; a held input may "
+                     f"raise it, Theorem 1 is about the continuous loop): from {account.lyapunov_start:.6g}{end}")
+    elif stretches > 1:       # the targets, and with them L, changed between stretches (detours)
         lines.append(f"L non-increasing along each of the {stretches} stretches between target changes "
                      f"(detours; L jumps where a target changes): {verdict}")
     else:
