@@ -38,6 +38,8 @@ FILE_TEMPLATES = [
     ("wrapper.py.j2", "{prefix}.py"),
     ("integrator.h.j2", "{prefix}_integrator.h"),
     ("integrator.c.j2", "{prefix}_integrator.c"),
+    ("held.h.j2", "{prefix}_held.h"),
+    ("held.c.j2", "{prefix}_held.c"),
 ]
 # The exact Jacobian (mmgen.jacobian): emitted for the exact controller only, whose
 # closed loop it differentiates; a printed-controller solver has none.
@@ -104,7 +106,7 @@ def kernel_calls(shape: Shape) -> dict:
     return {"radii": 1, "ellipse_frame": shape.q, "ellipse_scale": shape.q * B,
             "rod_frame": shape.z, "robot_kinematics": N, "body_wall": N * B,
             "body_ellipse": N * B * shape.q, "body_rod": N * B * shape.z,
-            "body_pair": shape.pairs * B * B, "robot_closure": N,
+            "body_pair": shape.pairs * B * B, "robot_closure": N, "robot_plant": 0,
             "printed_body_wall": N * B, "printed_body_ellipse": N * B * shape.q,
             "printed_body_rod": N * B * shape.z, "printed_body_pair": shape.pairs * B * B}
 

@@ -87,7 +87,9 @@ def runtime_disagreement(scenario, t_final, x_final, solver_output) -> float:
     same_end = dataclasses.replace(scenario, settings=dataclasses.replace(
         settings, end_time=t_final, arrival_speed=0.0))
     result = simulate(same_end, method="c", solver_output=solver_output)
-    assert result.status == "end_time", result.message
+    # ran to the end time: with arrival_speed 0 nothing arrives; robots inside their disks at the end
+    # are "settling" (issue 23), robots elsewhere "end_time"
+    assert result.status in ("end_time", "settling"), result.message
     assert result.t[-1] == pytest.approx(t_final, abs=1e-12)
     x_runtime = result.states[-1]
     return float(np.max(np.abs(x_final - x_runtime) / (settings.atol + settings.rtol
@@ -211,6 +213,9 @@ def test_other_shapes_compile_warning_free_with_the_example(compiler, shape, tmp
     report = mmgen.generate(*shape, output=tmp_path, compile=False)
     build_example(tmp_path / "closed_loop", compiler=compiler, flags=["-O2"],
                   solver_dir=report.directory)
+    name = report.directory.name          # and the sampled-data loop on the held-interval integrator
+    run([compiler, *STRICT, "-O2", f"-I{report.directory}", f"-DSOLVER={name}", f"-DSOLVER_MACROS={name.upper()}",
+         EXAMPLES / "sampled_loop.c", *solver_sources(report.directory), "-lm", "-o", tmp_path / "sampled_loop"])
 
 
 # ------------------------------------------------------------- build files
@@ -218,7 +223,7 @@ def test_other_shapes_compile_warning_free_with_the_example(compiler, shape, tmp
 def test_makefile_builds_libraries_and_example(tmp_path, paper_export):
     build = tmp_path / "build"
     run(["make", "-C", EXAMPLES, f"BUILD_DIR={build}", "CFLAGS=" + " ".join([*STRICT, "-O2"])])
-    for name in (f"lib{SOLVER}.a", f"lib{SOLVER}.so", "closed_loop", "closed_loop_shared"):
+    for name in (f"lib{SOLVER}.a", f"lib{SOLVER}.so", "closed_loop", "closed_loop_shared", "sampled_loop"):
         assert (build / name).is_file(), f"make did not produce {name}"
     symbols = run(["nm", "-g", build / f"lib{SOLVER}.so"]).stdout
     assert f"{SOLVER}_rhs" in symbols and f"{SOLVER}_evaluate" in symbols
