@@ -465,7 +465,7 @@ class BoundSolver:
     again).  x is one state of shape (44,), any real dtype (converted as in Solver);
     out must be a writable, aligned, C-contiguous float64 array of shape (44,) for rhs
     and (20,) for controls, else SolverInputError.  An out used at the last
-    call is checked again only for what can change in place (dtype, shape, strides):
+    call is checked again only for what can change in place (dtype, shape, strides, writable):
     the bound object keeps a reference to it, so its memory stays where it was checked.
     out may be x itself (x is copied before the call).  Threads may share a BoundSolver:
     each gets its own work array, as with a Solver; two threads writing one out race,
@@ -516,7 +516,7 @@ class BoundSolver:
         """xdot at one state x, written into out (returned)."""
         last = self._last_rhs
         if not (out is last[0] and out.dtype is _FLOAT64 and out.shape == _STATE_SHAPE
-                and out.strides == _CONTIGUOUS):
+                and out.strides == _CONTIGUOUS and out.flags.writeable):
             last = self._last_rhs = self._output(out, _STATE_SHAPE, "rhs")
         if type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == _STATE_SHAPE and x.strides == _CONTIGUOUS:
             state = _STATE_BUFFER.from_buffer_copy(x)
@@ -529,7 +529,7 @@ class BoundSolver:
         """The controls at one state x, written into out (returned)."""
         last = self._last_controls
         if not (out is last[0] and out.dtype is _FLOAT64 and out.shape == _CONTROL_SHAPE
-                and out.strides == _CONTIGUOUS):
+                and out.strides == _CONTIGUOUS and out.flags.writeable):
             last = self._last_controls = self._output(out, _CONTROL_SHAPE, "controls")
         self.solver._controls_one(self._state(x), self._p_pointer, last[1], self.solver._work_pointer())
         return out

@@ -109,6 +109,15 @@ def test_a_kept_array_changed_in_place_is_checked_again(solver):
         with pytest.raises(solver.module.SolverInputError, match="C-contiguous"):
             bound.rhs(x, view)
 
+    for method, size in (("rhs", SHAPE.state_size), ("controls", SHAPE.N * (SHAPE.n + 2))):
+        kept = np.zeros(size)
+        getattr(bound, method)(x, kept)
+        kept[:] = 7.0
+        kept.flags.writeable = False     # the same object, made read-only after its first use
+        with pytest.raises(solver.module.SolverInputError, match="writable"):
+            getattr(bound, method)(x, kept)
+        assert (kept == 7.0).all()
+
 
 def test_out_may_be_x_itself(solver):
     bound = solver.bind(P0)
