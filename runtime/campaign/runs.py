@@ -20,7 +20,7 @@ import numpy as np
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape
 
-from mmgen.runtime.scenario import INTEGER_SETTINGS, Scenario
+from mmgen.runtime.scenario import INTEGER_SETTINGS, NEW_SCENARIO_DEFAULTS, Scenario, ScenarioDefaults
 from mmgen.runtime.campaign.axes import cells
 
 
@@ -28,7 +28,8 @@ from mmgen.runtime.campaign.axes import cells
 class RunSpec:
     """Everything one run needs, small and picklable: a worker builds the scenario from it.
 
-    ``base`` is a :class:`Scenario`, ``("paper",)`` or ``("random", Shape)``;
+    ``base`` is a :class:`Scenario`, ``("paper",)`` or ``("random", Shape, ScenarioDefaults)``
+    (the limit floor and detours its layouts get: the campaign folder's record of them);
     ``seed`` the layout seed of a paper or random base.  ``parameters`` set
     fields to one number, ``scales`` multiply them, ``settings`` replace run
     settings (and ``target_radius``), ``implementation`` [implementation] fields; ``values`` are the
@@ -79,7 +80,7 @@ class RunSpec:
         else:
             from mmgen.runtime.scenario.random import random_scenario
 
-            scenario = random_scenario(self.base[1], self.seed, solver=solver)
+            scenario = random_scenario(self.base[1], self.seed, defaults=self.base[2], solver=solver)
         if self.parameters:
             scenario = scenario.with_parameters(**dict(self.parameters))
         if self.scales:
@@ -172,6 +173,9 @@ class CampaignSpec:
     text: str = ""                    # the campaign file as read
     base_text: str = ""               # the scenario file as read (scenario base)
     source: str = "campaign"
+    # what a random base's layouts get (limit floor, detours): the file's, else those of new
+    # scenarios when the campaign folder was begun (the folder records them: store.py)
+    random_defaults: ScenarioDefaults = NEW_SCENARIO_DEFAULTS
     _runs: list | None = field(default=None, repr=False)
 
     @property
@@ -195,6 +199,10 @@ class CampaignSpec:
         if "rods" not in values and "rods_per_robot" in b:
             z = math.ceil(b["rods_per_robot"] * N - 1e-9)
         return Shape(N, n, q, z)
+
+    def with_random_defaults(self, defaults: ScenarioDefaults) -> "CampaignSpec":
+        """The same campaign, its random layouts built with ``defaults`` (a folder's record)."""
+        return self if defaults == self.random_defaults else replace(self, random_defaults=defaults, _runs=None)
 
     def runs(self) -> list[RunSpec]:
         if self._runs is None:
@@ -230,7 +238,7 @@ class CampaignSpec:
             if self.base_kind == "paper":
                 base = ("paper",)
             else:
-                base = ("random", self.shape_for(dict(by_kind["shape"])))
+                base = ("random", self.shape_for(dict(by_kind["shape"])), self.random_defaults)
         settings = dict(self.settings)
         settings.update(by_kind["setting"])
         implementation = dict(self.implementation)
@@ -261,7 +269,7 @@ class CampaignSpec:
                 base = ("paper",)
             else:
                 try:
-                    base = ("random", self.shape_for(values))
+                    base = ("random", self.shape_for(values), self.random_defaults)
                 except ValueError as exc:
                     yield f"[base] random{' with ' + label if label else ''}", exc
                     continue

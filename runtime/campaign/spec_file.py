@@ -7,7 +7,9 @@ A campaign file (TOML; ``mmgen campaign --example`` writes a commented one):
   campaign file), ``paper = true`` or ``random = {robots, links, ellipses,
   rods}`` (``ellipses_per_robot`` / ``rods_per_robot`` instead of the counts
   scale the obstacles with N, hence with the workspace, which random layouts
-  size to hold 2N + q + z cells);
+  size to hold 2N + q + z cells; ``limit_floor`` and ``detours`` in the table
+  set what the layouts get instead of the defaults of new scenarios, which a
+  campaign folder records when it is begun, so that it replays as it was made);
 - ``[vary]`` one key per varied quantity: ``seed`` (the layout seed of a
   random or paper base), ``robots``/``links``/``ellipses``/``rods`` (a random
   base's shape), a parameter field of the layout set to one number
@@ -44,13 +46,14 @@ campaign do not depend on how many workers run it or in which order.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from mmgen.exits import USAGE
 
 from mmgen.runtime.base import toml_read
 from mmgen.runtime.base.names import kind as _kind
-from mmgen.runtime.scenario import INTEGER_SETTINGS, ScenarioError
+from mmgen.runtime.scenario import INTEGER_SETTINGS, NEW_SCENARIO_DEFAULTS, ScenarioDefaults, ScenarioError
 from mmgen.runtime.scenario.checks import validate
 from mmgen.runtime.scenario.data import IMPLEMENTATION_KEYS, implementation_problem
 from mmgen.runtime.scenario.toml_format import (decode_scenario, read_scenario_bytes, run_value_problem,
@@ -194,11 +197,14 @@ def campaign_from_toml(text: str | bytes, source: str = "<string>", base_dir=Non
     if problems:
         raise CampaignError(problems, source, status)
 
+    # the random builder's limit floor and detours: the file's, else those of new scenarios
+    random_defaults = ScenarioDefaults(limit_floor=base_shape.pop("limit_floor", NEW_SCENARIO_DEFAULTS.limit_floor),
+                                       detours=base_shape.pop("detours", NEW_SCENARIO_DEFAULTS.detours))
     spec = CampaignSpec(name=name, description=description, seed=seed, base_kind=base_kind,
                         base_scenario=base_scenario, base_shape=base_shape, axes=axes, replicates=replicates,
                         settings=settings, method=method, record=results, tuning=tuning, text=text,
-                        implementation=implementation,
-                        base_text=base_text or "", source=source)
+                        implementation=implementation, base_text=base_text or "", source=source,
+                        random_defaults=random_defaults)
     problems = _model_problems(spec)
     if problems:
         raise CampaignError(problems, source)
@@ -210,11 +216,21 @@ def _read_random_base(value, problems) -> dict:
         problems.append(f"[base] random: expected a table {{robots = N, links = n, ellipses = q, rods = z}}, "
                         f"got {_kind(value)}")
         return {}
-    allowed = SHAPE_KEYS + ("ellipses_per_robot", "rods_per_robot")
+    allowed = SHAPE_KEYS + ("ellipses_per_robot", "rods_per_robot", "limit_floor", "detours")
     out = {}
     for key, v in value.items():
         if key not in allowed:
             problems.append(toml_read.unknown_key(key, allowed, "[base] random"))
+        elif key == "limit_floor":
+            if not is_number(v) or not math.isfinite(v) or v < 0:
+                problems.append(f"[base] random limit_floor: expected a finite number >= 0, got {_kind(v)}")
+            else:
+                out[key] = float(v)
+        elif key == "detours":
+            if not is_integer(v) or v < 0:
+                problems.append(f"[base] random detours: expected an integer >= 0, got {_kind(v)}")
+            else:
+                out[key] = v
         elif key.endswith("_per_robot"):
             if not is_number(v) or v < 0:
                 problems.append(f"[base] random {key}: expected a number >= 0, got {_kind(v)}")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import threading
 import uuid
+from dataclasses import asdict
 from pathlib import Path
 
 import pyarrow as pa
@@ -30,6 +31,7 @@ import pyarrow.parquet as pq
 
 from mmgen.fileio import atomic_path, atomic_write_bytes, atomic_write_text
 
+from mmgen.runtime.scenario import PAPER_L, ScenarioDefaults
 from mmgen.runtime.campaign.schema import FIXED, SCHEMA_VERSION, VERSION_KEY, arrow_schema
 
 
@@ -137,7 +139,11 @@ READS_SCHEMAS = (1, 2)     # older rows read on; columns they lack are null
 
 
 def open_campaign_folder(directory, spec, resume: bool) -> Store:
-    """The Store of campaign ``spec`` in ``directory``: new, or (``resume``) the same campaign's.
+    """(spec, store) of campaign ``spec`` in ``directory``: new, or (``resume``) the same campaign's.
+
+    A folder begun earlier gives back the spec with the limit floor and detours its random
+    layouts were made with (:func:`recorded_random_defaults`), so a resumed campaign's rows
+    are those of one campaign even after the defaults of new scenarios changed.
 
     Refuses (StoreError) a folder that holds another campaign, or this one's
     rows without ``resume``.
@@ -169,7 +175,7 @@ def open_campaign_folder(directory, spec, resume: bool) -> Store:
                 atomic_write_text(manifest_path, json.dumps(manifest, indent=2) + "\n")
             except OSError as exc:
                 raise StoreError(f"cannot write {manifest_path}: {exc.strerror or exc}") from None
-        return store
+        return spec.with_random_defaults(recorded_random_defaults(manifest)), store
     if directory.exists() and any(directory.iterdir()):
         raise StoreError(f"{directory} exists and is not a campaign folder; use a new or empty --output")
     try:
@@ -180,10 +186,27 @@ def open_campaign_folder(directory, spec, resume: bool) -> Store:
         atomic_write_text(manifest_path, json.dumps({
             "name": spec.name, "digest": spec.digest, "schema_version": SCHEMA_VERSION,
             "runs": len(spec.runs()), "base": spec.base_kind,
+            "random_defaults": asdict(spec.random_defaults),
             "source": spec.source}, indent=2) + "\n")
     except OSError as exc:
         raise StoreError(f"cannot write the campaign folder {directory}: {exc.strerror or exc}") from None
-    return store
+    return spec, store
+
+
+def recorded_random_defaults(manifest: dict) -> ScenarioDefaults:
+    """The limit floor and detours a folder's random layouts were made with: its manifest's record,
+    else the paper's L (limit floor 0, no detours), which every random layout got before the
+    folders recorded it (issue 20)."""
+    if "random_defaults" not in manifest:
+        return PAPER_L
+    record = manifest["random_defaults"]
+    floor = record.get("limit_floor") if isinstance(record, dict) else None
+    detours = record.get("detours") if isinstance(record, dict) else None
+    if (not isinstance(floor, (int, float)) or isinstance(floor, bool) or not floor >= 0
+            or not isinstance(detours, int) or isinstance(detours, bool) or detours < 0):
+        raise StoreError(f"{MANIFEST}: random_defaults: expected {{\"limit_floor\": a number >= 0, "
+                         f"\"detours\": an integer >= 0}}, got {json.dumps(record)[:80]}")
+    return ScenarioDefaults(limit_floor=float(floor), detours=detours)
 
 
 def load_campaign_folder(directory):
@@ -197,6 +220,11 @@ def load_campaign_folder(directory):
     base = directory / "base.toml"
     spec = campaign_from_toml(text, str(directory / "campaign.toml"), base_dir=directory,
                               base_text=base.read_text() if base.exists() else None)
+    try:
+        manifest = json.loads((directory / MANIFEST).read_text())
+    except (OSError, ValueError) as exc:
+        raise StoreError(f"{directory / MANIFEST} is unreadable ({exc})") from None
+    spec = spec.with_random_defaults(recorded_random_defaults(manifest))
     return spec, Store(directory, spec.columns)
 
 

@@ -211,7 +211,7 @@ def _run(path, args) -> int:
     if problems:
         return exit_status(problems)
     try:
-        store = open_campaign_folder(directory, spec, args.resume)
+        spec, store = open_campaign_folder(directory, spec, args.resume)
     except StoreError as exc:
         print(f"mmgen campaign: error: {exc}", file=sys.stderr)
         return exits.USAGE
