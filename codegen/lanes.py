@@ -22,10 +22,11 @@ import re
 from dataclasses import dataclass
 
 from .backends.common import KernelCode
+from .shape import BATCH_LANES
 
 # 8 lanes: two AVX2 (four SSE2) vectors per operation; measured as fast as 4
 # (benchmarks/batch_benchmark.py) with room for wider units.
-LANES = 8
+LANES = BATCH_LANES
 
 # Kernels the batch evaluates per lane (the obstacle tables depend on p only
 # and are computed once per batch with the scalar kernels).

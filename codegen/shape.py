@@ -17,6 +17,9 @@ INDEX_LIMIT = 2**31 - 1
 # n = 128; each doubling of n multiplies the memory by about 5, so n = 512
 # would need some 25 GB.  256 links (about 5 GB) is the limit.
 MAX_LINKS = 256
+# States a batch call evaluates side by side (codegen/lanes.py, solver_batch.c.j2): the
+# batch's share of the work array grows with it, so the size bound here must know it.
+BATCH_LANES = 8
 
 
 class ShapeError(ValueError):
@@ -57,12 +60,15 @@ class Shape:
         avoidance values, state, work: the sizes layout.py and emit.py lay
         out; tests/test_shape_bounds.py holds them equal)."""
         N, n, q, z, B = self.robots, self.links, self.ellipses, self.rods, self.links + 1
+        tables = B + 2 * q * (1 + B) + 4 * z
         return {
             "parameters": 9 + B + n + 2 * N + 5 * q + 4 * z + N * B * (4 + q + z)
                           + N * N * B * B + N * (4 * n + 3),
             "avoidance values": N * B * (4 + q + z) + N * (N - 1) // 2 * B * B + N * (3 * n + 1),
             "state": N * (2 * n + 5),
-            "work": B + 2 * q * (1 + B) + 4 * z + N * (4 * B + 2) + 2 * N * B,
+            "work": max(tables + N * (4 * B + 2) + 2 * N * B,     # one state (printed: the larger)
+                        tables + BATCH_LANES * (N * (4 * B + 2) + 2 * N * B + 3 * (2 * n + 5)
+                                                + 2 * (n + 2) + (4 + 5 * B) + 1 + (2 * n - 1))),
         }
 
     def _size_problem(self) -> str | None:

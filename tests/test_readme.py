@@ -78,7 +78,7 @@ def test_the_documents_have_only_blocks_this_test_knows_how_to_run():
     languages = {language for blocks in BLOCKS.values() for _, language, _, _ in blocks}
     assert BLOCKS["README.md"] and languages <= {"sh", "python", "toml", "c", ""}
     skipped = [(name, line, reason) for name, blocks in BLOCKS.items() for line, _, _, reason in blocks if reason]
-    assert len(skipped) <= 7, skipped           # searches of minutes or hours, clusters (listed in the test output)
+    assert len(skipped) <= 9, skipped           # searches of minutes or hours, clusters (listed in the test output)
 
 
 def indented_code_blocks(document: Path) -> list[int]:

@@ -211,12 +211,17 @@ def test_submodules_are_attributes_of_a_fresh_import():
 def test_help_states_the_exit_status_scheme():
     from mmgen import exits
 
-    for args in (["--help"], ["generate", "--help"]):
-        proc = run_mmgen(*args)
-        assert proc.returncode == exits.DONE
-        text = " ".join(proc.stdout.split())
-        assert (f"exit status: {exits.DONE} done, {exits.NOT_CONVERGED} ran but did not converge, "
-                f"{exits.USAGE} bad input or usage, {exits.ENVIRONMENT} environment") in text
+    proc = run_mmgen("--help")
+    assert proc.returncode == exits.DONE
+    text = " ".join(proc.stdout.split())
+    assert (f"exit status: {exits.DONE} done, {exits.NOT_CONVERGED} ran but did not converge, "
+            f"{exits.USAGE} bad input or usage, {exits.ENVIRONMENT} environment") in text
+    # generate cannot "not converge": its help lists only what it can return (issue 23, item 10)
+    proc = run_mmgen("generate", "--help")
+    assert proc.returncode == exits.DONE
+    text = " ".join(proc.stdout.split())
+    assert (f"exit status: {exits.DONE} done, {exits.USAGE} bad input or usage, {exits.ENVIRONMENT} environment"
+            in text) and "did not converge" not in text
 
 
 def test_slow_steps_are_announced_only_on_a_terminal(tmp_path, monkeypatch):

@@ -95,8 +95,9 @@ def test_a_campaign_row_report_and_failure_map_say_settling(tmp_path, solver_dir
     spec = campaign_from_toml(creeping_campaign())
     runs = spec.runs()[:2]                            # seed 0 with limit_floor 0 and 1
     run_campaign(runs, Store(tmp_path / "c", spec.columns), solver_output=solver_dir)
-    table = read_runs(tmp_path / "c")
-    statuses = dict(zip(table["run_id"].to_pylist(), table["status"].to_pylist()))
+    table = read_runs(tmp_path / "c")                 # a DataFrame with pandas, else a pyarrow Table
+    column = (lambda name: list(table[name])) if hasattr(table, "iloc") else (lambda name: table[name].to_pylist())
+    statuses = dict(zip(column("run_id"), column("status")))
     assert statuses == {"000000": "arrived", "000001": "settling"}
     rows = Store(tmp_path / "c").rows()
     drawn = {}
