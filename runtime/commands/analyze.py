@@ -129,17 +129,19 @@ def _solver(scenario, args):
 def _state(scenario, saved, solver, args):
     """(state, words for where it is, None) or (None, None, exit status)."""
     from mmgen.runtime.run.simulate import SimulationError, simulate
+    from mmgen.runtime.scenario import ScenarioError
 
     if saved is not None:
         x = saved.steps["x"][-1] if saved.steps and "x" in saved.steps else saved.states[-1]
         t = saved.steps["t"][-1] if saved.steps and "t" in saved.steps else saved.t[-1]
         return x, f"t = {t:.6g}, the final state of {args.state} ({saved.status})", None
-    if args.at is not None:
-        scenario = scenario.with_settings(end_time=args.at)
     try:
+        if args.at is not None:
+            scenario = scenario.with_settings(end_time=args.at)
         result = simulate(scenario, solver=solver, keep_dense=False, robot_clearance=False)
-    except SimulationError as exc:
-        _error(str(exc))
+    except (SimulationError, ScenarioError) as exc:
+        for line in getattr(exc, "problems", None) or [str(exc)]:
+            _error(f"--at {args.at:g}: {line}" if isinstance(exc, ScenarioError) else line)
         return None, None, USAGE
     t = float(result.t[-1])
     if args.at is not None and t < args.at:

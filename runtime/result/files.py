@@ -165,6 +165,7 @@ def read_npz(path) -> dict:
             fields[key.owner][key.field] = _CODECS[key.kind][1](data[key.name]) if present else None
         if fields["scenario"]["implementation"] is None:
             fields["scenario"]["implementation"] = Implementation()
+        _check_sizes(path, fields, data)
         scenario = Scenario(**fields["scenario"])
         # the step columns in the order they were saved, the dense output made again from the rows
         steps = {("dense" if name == "steps_dense_corrections" else name[len("steps_"):]): data[name].copy()
@@ -174,6 +175,31 @@ def read_npz(path) -> dict:
         return {**fields["result"], "scenario": scenario,
                 "clearance": {str(f): data[f"clearance_{f}"].copy() for f in data["families"]},
                 "steps": steps or None, "account": RunAccount.from_arrays(scenario.shape, data)}
+
+
+def _check_sizes(path, fields: dict, data) -> None:
+    """Refuse (ValueError, one line) a file whose arrays do not have its shape's sizes: a damaged or
+    hand-edited file would otherwise fail deep inside the model with an IndexError, or be read wrong."""
+    from mmgen.layout import parameter_layout
+
+    shape = fields["scenario"]["shape"]
+    if not isinstance(shape, Shape):
+        raise ValueError(f"{path}: scenario_shape is not a shape (robots, links, ellipses, rods)")
+    state = shape.state_size
+    expected = {"scenario_parameters": (parameter_layout(shape).size,), "scenario_initial_state": (state,)}
+    for name, size in expected.items():
+        if name in data.files and np.shape(data[name]) != size:
+            raise ValueError(f"{path}: {name} has shape {np.shape(data[name])}, {shape.name} needs {size}")
+    for name in [n for n in data.files if n.startswith("steps_")] + ["states"]:
+        if name not in data.files:
+            continue
+        values = data[name]
+        if values.dtype.kind not in "fiu":
+            raise ValueError(f"{path}: {name} holds {values.dtype} values, not real numbers")
+        if name in ("states", "steps_x") and (values.ndim != 2 or values.shape[1] != state):
+            raise ValueError(f"{path}: {name} has shape {values.shape}, {shape.name} needs (rows, {state})")
+    if "steps_x" in data.files and len(data["steps_x"]) == 0:
+        raise ValueError(f"{path}: steps_x has no rows: a saved run has at least its initial state")
 
 
 def _state_columns(shape: Shape) -> list[str]:

@@ -30,7 +30,7 @@ from mmgen.shape import Shape
 
 from mmgen.runtime.base.names import (WALL_SIDES, body_name, describe_avoidance, fmt, joint_name, point, speed_name,
                     state_component_name)
-from mmgen.runtime.scenario.data import RunSettings, Scenario, samples_problem
+from mmgen.runtime.scenario.data import RunSettings, Scenario, sampled_run_problems, samples_problem
 
 
 class QuietOps:
@@ -427,11 +427,15 @@ def implementation_problems(scenario: Scenario) -> list[str]:
     """What [implementation] and [run] ask for together: a sampled loop takes no detours (they are
     planned for the continuous loop; docs/implementation.md)."""
     implementation = getattr(scenario, "implementation", None)
-    detours = getattr(scenario.settings, "detours", 0)
-    if implementation is not None and implementation.sampled and detours:
-        return [f"[run] detours = {detours}: detours are planned for the continuous loop only; set [run] detours "
-                f"= 0 for a sampled run ([implementation] control_period = {implementation.control_period:g})"]
-    return []
+    if implementation is None or not implementation.sampled:
+        return []
+    settings = scenario.settings
+    problems = []
+    if settings.detours:
+        problems.append(f"[run] detours = {settings.detours}: detours are planned for the continuous loop only; set "
+                        f"[run] detours = 0 for a sampled run ([implementation] control_period = "
+                        f"{implementation.control_period:g})")
+    return problems + sampled_run_problems(settings, implementation)
 
 
 def validate(scenario: Scenario) -> list[str]:

@@ -310,6 +310,26 @@ def samples_problem(shape: Shape, settings: "RunSettings") -> str | None:
             f"output_interval must be at least {settings.end_time / (most - 1):.3g} for this end_time")
 
 
+def sampled_run_problems(settings: "RunSettings", implementation: "Implementation") -> list[str]:
+    """What a sampled loop cannot do with these run settings, one line each (checked wherever either
+    changes: the file, with_settings, with_implementation)."""
+    if implementation is None or not implementation.sampled:
+        return []
+    problems = []
+    period, end = implementation.control_period, settings.end_time
+    # each held interval takes at least one step: more samples than max_steps cannot reach end_time,
+    # and would only fill memory with step rows before giving up
+    if end / period > settings.max_steps:
+        problems.append(f"[implementation] control_period: {period:.6g} with end_time {end:.6g} asks for "
+                        f"{end / period:.3g} samples, more than [run] max_steps = {settings.max_steps} (each held "
+                        f"interval takes at least one step): control_period must be at least "
+                        f"{end / settings.max_steps:.3g} for this end_time, or raise max_steps")
+    if implementation.delay >= end:
+        problems.append(f"[implementation] delay: {implementation.delay:.6g} is not less than end_time {end:.6g}: "
+                        f"no measured input would act before the run ends")
+    return problems
+
+
 # ------------------------------------------------------------ the scenario
 
 @dataclass(frozen=True)
@@ -373,8 +393,9 @@ class Scenario:
         """A copy with some run settings changed (``end_time=50``), checked like the file's."""
         copy = replace(self, settings=self.settings.replace(**changes))
         problem = samples_problem(self.shape, copy.settings) if isinstance(self.shape, Shape) else None
-        if problem:
-            raise ScenarioError([problem], self.name)
+        problems = ([problem] if problem else []) + sampled_run_problems(copy.settings, self.implementation)
+        if problems:
+            raise ScenarioError(problems, self.name)
         if self.validated:      # the settings checked themselves; nothing validate reads has changed
             object.__setattr__(copy, "validated", True)
         return copy
@@ -383,6 +404,7 @@ class Scenario:
         """A copy with some [implementation] fields changed (``control_period=0.01``), checked like the file's."""
         implementation = self.implementation.replace(**changes)
         problems = implementation.problems(self.shape.N if isinstance(self.shape, Shape) else None)
+        problems = problems or sampled_run_problems(self.settings, implementation)
         if problems:
             raise ScenarioError(problems, self.name)
         copy = replace(self, implementation=implementation)
@@ -392,4 +414,4 @@ class Scenario:
 
 
 __all__ = ["Scenario", "RunSettings", "Implementation", "IMPLEMENTATION_KEYS", "IMPLEMENTATION_RULES", "implementation_problem", "ScenarioError", "SETTING_RULES", "INTEGER_SETTINGS", "INTEGER_END",
-           "setting_problem", "samples_problem", "sample_rows", "sample_row_bytes", "MAX_SAMPLE_BYTES"]
+           "setting_problem", "samples_problem", "sampled_run_problems", "sample_rows", "sample_row_bytes", "MAX_SAMPLE_BYTES"]
