@@ -228,6 +228,7 @@ def test_the_command_line_sets_the_implementation_and_refuses_in_one_line(tmp_pa
 
 def test_max_steps_ends_a_sampled_run_too():
     _, scenario = short_arm(end_time=3.0)
-    run = simulate(scenario.with_implementation(control_period=0.01).with_settings(max_steps=50))
-    assert run.status == "step_collapse" and "max_steps = 50" in run.message, run.message
-    assert 50 <= run.statistics["accepted"] + run.statistics["rejected"] < 60
+    # 30 samples (fewer than max_steps: a run with more is refused before it starts), 57 steps unbounded
+    run = simulate(scenario.with_implementation(control_period=0.1).with_settings(max_steps=40))
+    assert run.status == "step_collapse" and "max_steps = 40" in run.message, run.message
+    assert 40 <= run.statistics["accepted"] + run.statistics["rejected"] < 50
