@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -150,10 +151,24 @@ def main() -> int:
                 rounds[side].append(one_round(pythons[side], caches[side], args))
         load_after = os.getloadavg()
 
-    if rounds["old"][0]["untimed"] != rounds["new"][0]["untimed"]:
-        differ = [a["run_id"] for a, b in zip(rounds["old"][0]["untimed"], rounds["new"][0]["untimed"]) if a != b]
-        print(f"MISMATCH: {len(differ)} runs differ between the sides (first: {differ[:5]})")
+    # a later results schema only adds columns (effort, saturated_time, event_*: schema 3): the sides
+    # must agree on every column both have
+    old_rows, new_rows = rounds["old"][0]["untimed"], rounds["new"][0]["untimed"]
+    common = sorted(set(old_rows[0]) & set(new_rows[0])) if old_rows and new_rows else []
+    added = sorted(set(new_rows[0]) - set(old_rows[0])) if old_rows and new_rows else []
+    def same(a, b):              # NaN (a run with no arrival) equals NaN
+        return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+    differ = [a["run_id"] for a, b in zip(old_rows, new_rows) if not all(same(a[k], b[k]) for k in common)]
+    if differ or len(old_rows) != len(new_rows):
+        first = next((a, b) for a, b in zip(old_rows, new_rows) if a["run_id"] == differ[0]) if differ else None
+        keys = [k for k in common if first and not same(first[0][k], first[1][k])]
+        print(f"MISMATCH: {len(differ)} runs differ between the sides (first: {differ[:5]}; in {keys}: "
+              f"{[(first[0][k], first[1][k]) for k in keys][:3] if first else ''})")
         return 1
+    if added:
+        print(f"the same rows on both sides in the {len(common)} columns they share; the new side adds "
+              f"{', '.join(added)}")
     rate = {side: [r["runs"] / r["elapsed"] for r in rs] for side, rs in rounds.items()}
     ratios = [n / o for n, o in zip(rate["new"], rate["old"])]
     statuses: dict = {}
