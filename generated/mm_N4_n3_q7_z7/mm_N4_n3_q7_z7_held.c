@@ -16,7 +16,7 @@
 enum { NX = MM_N4_N3_Q7_Z7_STATE_SIZE, NA = MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE, NR = 4,
        RS = 11, NS = 5, NJ = 5 };
 
-/* Butcher tableau, error weights and dense output of DOPRI5 (Hairer, Norsett, Wanner). */
+/* Butcher tableau (a_ij, b_j = a_7j since the method is FSAL). */
 #define A21 (1.0 / 5.0)
 #define A31 (3.0 / 40.0)
 #define A32 (9.0 / 40.0)
@@ -37,22 +37,25 @@ enum { NX = MM_N4_N3_Q7_Z7_STATE_SIZE, NA = MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE, NR = 
 #define A74 (125.0 / 192.0)
 #define A75 (-2187.0 / 6784.0)
 #define A76 (11.0 / 84.0)
+/* Error estimate: 5th- minus 4th-order weights. */
 #define E1 (71.0 / 57600.0)
 #define E3 (-71.0 / 16695.0)
 #define E4 (71.0 / 1920.0)
 #define E5 (-17253.0 / 339200.0)
 #define E6 (22.0 / 525.0)
 #define E7 (-1.0 / 40.0)
+/* Dense output (4th order continuous extension). */
 #define D1 (-12715105075.0 / 11282082432.0)
 #define D3 (87487479700.0 / 32700410799.0)
 #define D4 (-10690763975.0 / 1880347072.0)
 #define D5 (701980252875.0 / 199316789632.0)
 #define D6 (-1453857185.0 / 822651844.0)
 #define D7 (69997945.0 / 29380423.0)
+/* Step-size controller (PI, Hairer's defaults). */
 #define SAFETY 0.9
-#define GROW_MAX 10.0
-#define SHRINK_MAX 5.0
-#define EXPONENT 0.17
+#define GROW_MAX 10.0          /* h grows at most by this factor per step */
+#define SHRINK_MAX 5.0         /* an error rejection shrinks h at most by this factor */
+#define EXPONENT 0.17          /* 1/5 - 0.75 * BETA */
 #define BETA 0.04
 /* Below this fraction of the interval a step size ends the call (STEP_COLLAPSE). */
 #define COLLAPSE 1e-12
