@@ -57,12 +57,26 @@ def failure_mode(row) -> str:
     return f"contact ({family})" if row["status"] == "contact" and family else row["status"]
 
 
-def fixed_implementation(folder) -> dict:
-    """The [implementation] table of the campaign a folder ran (campaign.toml): values every row shares."""
+def fixed_settings(folder) -> dict:
+    """What every row of a folder shares without a column of its own: the limit floor and detours its random
+    layouts got (the manifest's random_defaults, or the paper's L for a folder made before they were recorded,
+    then the random table's own values, then [run] detours) and the campaign's [implementation] table."""
+    import json
+    fixed = {"limit_floor": 0.0, "detours": 0}
+    manifest = Path(folder) / "manifest.json"
+    if manifest.is_file():
+        fixed.update(json.loads(manifest.read_text()).get("random_defaults") or {})
     path = Path(folder) / "campaign.toml"
     if not path.is_file():
-        return {}
-    return dict(tomllib.loads(path.read_text()).get("implementation", {}))
+        return fixed
+    campaign = tomllib.loads(path.read_text())
+    random = campaign.get("base", {}).get("random")
+    if isinstance(random, dict):
+        fixed.update({key: random[key] for key in ("limit_floor", "detours") if key in random})
+    if "detours" in campaign.get("run", {}):
+        fixed["detours"] = campaign["run"]["detours"]
+    fixed.update(campaign.get("implementation", {}))
+    return fixed
 
 
 def main(argv=None) -> int:
@@ -74,9 +88,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     seen, groups = set(), defaultdict(list)
     for folder in args.folders:
-        fixed = fixed_implementation(folder)
+        fixed = fixed_settings(folder)
         for row in pq.read_table(f"{folder}/runs").to_pylist():
-            row = {**fixed, **row}
+            row = {**fixed, **{k: v for k, v in row.items() if v is not None}}
             setting = setting_of(row)
             key = (setting, row["N"], row["n"], row["seed"])
             if key in seen:
