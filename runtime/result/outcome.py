@@ -224,4 +224,8 @@ def describe_outcome(scenario, run, solver, final, distance) -> tuple[str, str, 
             message = f"time limit t = {t_final:g} reached while the robots {how}; not arrived: " + ", ".join(parts)
     if run.statistics.get("detours"):
         message += f"; detours: {detour_summary(run.statistics['detours'])}"
+    braked = run.statistics.get("braking_samples")
+    if braked:          # a stall or time limit reached by braking is not the controller's own doing
+        message += (f"; the controller braked at {braked} of {run.statistics['control_samples']} samples "
+                    f"(the measured state outside the domain of L)")
     return status, message, failure

@@ -109,7 +109,9 @@ def summary_text(result) -> str:
     if stats.get("control_samples"):     # Theorem 1 is about the continuous loop; held inputs may raise L
         end = ("; the run ended on the boundary of its domain, where L is not defined" if event
                else f" to {account.lyapunov_end:.6g}")
-        lines.append(f"L along the sampled run ({stats['control_samples']} control samples; a held input may "
+        braked = stats.get("braking_samples") or 0
+        samples = f"{stats['control_samples']} control samples" + (f", {braked} braking" if braked else "")
+        lines.append(f"L along the sampled run ({samples}; a held input may "
                      f"raise it, Theorem 1 is about the continuous loop): from {account.lyapunov_start:.6g}{end}")
     elif stretches > 1:       # the targets, and with them L, changed between stretches (detours)
         lines.append(f"L non-increasing along each of the {stretches} stretches between target changes "

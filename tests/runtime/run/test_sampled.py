@@ -145,6 +145,20 @@ def test_outside_its_domain_the_controller_brakes():
     np.testing.assert_array_equal(clipped, [True, False, False, False])
 
 
+def test_a_run_that_brakes_says_how_often_in_its_message_and_summary():
+    """Speed noise above vmax puts the measured state outside the domain at many samples: the run's
+    message and summary count them (it would otherwise read as the controller's own stall)."""
+    _, scenario = short_arm(end_time=1.0)
+    braking = simulate(scenario.with_implementation(control_period=0.05, noise_speed=2.0, noise_seed=3))
+    braked, samples = braking.statistics["braking_samples"], braking.statistics["control_samples"]
+    assert 0 < braked <= samples
+    assert f"the controller braked at {braked} of {samples} samples" in braking.message
+    assert f"{samples} control samples, {braked} braking;" in braking.summary()
+    calm = simulate(scenario.with_implementation(control_period=0.05))
+    assert calm.statistics["braking_samples"] == 0
+    assert "braked" not in calm.message and "braking" not in calm.summary()
+
+
 def test_noise_is_reproducible_by_seed_and_a_noisy_run_comes_home_by_the_dwell_rule():
     P, scenario = homing_arm()
     noisy = dict(control_period=0.01, noise_position=1e-3, noise_angle=1e-3, noise_speed=1e-3, arrival_dwell=0.5)
