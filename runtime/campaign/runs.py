@@ -253,7 +253,9 @@ class CampaignSpec:
                        replicate=replicate, record=self.record)
 
     def probes(self):
-        """(label, scenario) pairs that :func:`read_campaign` checks with the scenario validation."""
+        """(label, probe, changed) triples that :func:`read_campaign` checks with the scenario validation:
+        ``changed`` is the (key, value) a [vary] probe changes from its shape's base probe (None for the
+        base probe itself, which takes every varied implementation field's first extreme)."""
         shapes = [{}]
         if self.base_kind == "random":
             shape_axes = [a for a in self.axes if a.kind == "shape"]
@@ -271,7 +273,7 @@ class CampaignSpec:
                 try:
                     base = ("random", self.shape_for(values), self.random_defaults)
                 except ValueError as exc:
-                    yield f"[base] random{' with ' + label if label else ''}", exc
+                    yield f"[base] random{' with ' + label if label else ''}", exc, None
                     continue
             settings = tuple(sorted(self.settings.items()))
             # the implementation fields go together (a noise needs a period): the base probe takes each
@@ -282,7 +284,7 @@ class CampaignSpec:
                                                                                 else None),
                             settings=settings, implementation=tuple(sorted(implementation.items())),
                             campaign=self.name)
-            yield (f"[base]{' with ' + label if label else ''}", probe)
+            yield (f"[base]{' with ' + label if label else ''}", probe, None)
             for a in self.axes:
                 if a.kind not in ("parameter", "scale", "setting", "implementation"):
                     continue
@@ -300,6 +302,7 @@ class CampaignSpec:
                     else:
                         varied = replace(probe, **{change: ((a.key, value),)})
                     where = "[vary.scale]" if a.kind == "scale" else "[vary]"
-                    yield (f"{where} {a.key} = {value!r}{' with ' + label if label else ''}", varied)
+                    yield (f"{where} {a.key} = {value!r}{' with ' + label if label else ''}", varied,
+                           (a.key, value))
 
 

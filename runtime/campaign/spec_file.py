@@ -251,26 +251,54 @@ def _read_random_base(value, problems) -> dict:
 
 
 def _model_problems(spec: CampaignSpec) -> list[str]:
-    """Every probe scenario checked by the scenario validation itself, problems labelled."""
+    """Every probe scenario checked by the scenario validation itself, each problem once, labelled.
+
+    A shape's base probe takes every varied implementation field's first extreme (a noise needs its
+    period), so a bad first extreme shows in the base probe and in the probe of every other axis: it is
+    said once, under the value that caused it (the one probe of its axis that has it)."""
+    groups = []                                     # per shape: [(label, problems, changed), ...], base first
+    for label, probe, changed in spec.probes():
+        if changed is None:
+            groups.append([])
+        groups[-1].append((label, _probe_problems(spec, probe), changed))
     problems = []
-    for label, probe in spec.probes():
-        if isinstance(probe, Exception):
-            problems.append(f"{label}: {probe}")
-            continue
-        try:
-            scenario = probe.scenario()
-        except (ScenarioError, ValueError) as exc:
-            lines = exc.problems if isinstance(exc, ScenarioError) else [str(exc)]
-            problems += [f"{label}: {line}" for line in lines]
-            continue
-        problems += [f"{label}: {line}" for line in validate(scenario)]
-        varied = any(a.key == "detours" for a in spec.axes)
-        if spec.method != "c" and scenario.settings.detours and not varied:
-            # a random base takes the detours of new scenarios: say so now, not in every row
-            problems.append(f"{label}: [run] method = {spec.method!r} takes no detours, but the runs have "
-                            f"detours = {scenario.settings.detours} (from the base; a random base has the "
-                            f"default of new scenarios): set [run] detours = 0 or method = \"c\"")
+    for (base_label, base_lines, _), *varied in groups:
+        for line in base_lines:
+            problems.append(f"{_cause(line, varied) or base_label}: {line}")
+        said = set(base_lines)
+        for label, lines, _ in varied:
+            for line in lines:
+                if line not in said:
+                    said.add(line)
+                    problems.append(f"{label}: {line}")
     return problems
+
+
+def _cause(line: str, varied) -> str | None:
+    """The label of the one [vary] value whose probe has this problem while the other values of its axis
+    do not (the base probe took that value), or None."""
+    for label, lines, (key, _) in varied:
+        others = [other for _, other, (k, _) in varied if k == key and other is not lines]
+        if line in lines and others and all(line not in other for other in others):
+            return label
+    return None
+
+
+def _probe_problems(spec: CampaignSpec, probe) -> list[str]:
+    if isinstance(probe, Exception):
+        return [str(probe)]
+    try:
+        scenario = probe.scenario()
+    except (ScenarioError, ValueError) as exc:
+        return list(exc.problems) if isinstance(exc, ScenarioError) else [str(exc)]
+    lines = list(validate(scenario))
+    varied = any(a.key == "detours" for a in spec.axes)
+    if spec.method != "c" and scenario.settings.detours and not varied:
+        # a random base takes the detours of new scenarios: say so now, not in every row
+        lines.append(f"[run] method = {spec.method!r} takes no detours, but the runs have "
+                     f"detours = {scenario.settings.detours} (from the base; a random base has the "
+                     f"default of new scenarios): set [run] detours = 0 or method = \"c\"")
+    return lines
 
 
 def _read_implementation(table: dict, problems: list) -> dict:

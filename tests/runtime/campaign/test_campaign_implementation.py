@@ -85,6 +85,26 @@ def test_bad_implementation_values_are_refused_every_one_at_once():
         raise AssertionError("accepted a negative period")
 
 
+def test_a_bad_varied_value_is_said_once_under_the_value_that_caused_it():
+    """The base probe takes every varied implementation field's first extreme, so a bad first value
+    showed under [base], under its own [vary] line and under every other axis's probe."""
+    from mmgen.runtime.campaign import CampaignError
+
+    text = CAMPAIGN.replace("control_period = [0.01, 0.02]",
+                            "accel_limit = [-1.0, 5.0]\narrival_speed = [0.001, 0.01]").replace(
+        "accel_limit = 2.0", "control_period = 0.01")
+    with pytest.raises(CampaignError) as caught:
+        campaign_from_toml(text)
+    problems = caught.value.problems
+    assert [p for p in problems if "accel_limit" in p] == [
+        "[vary] accel_limit = -1.0: [implementation] accel_limit: expected a number > 0 (inf: no limit), got -1"]
+    assert len(problems) == 1, problems
+    fixed = CAMPAIGN.replace("noise_speed = 0.002", "noise_speed = 0.002\ndelay = -1.0")
+    with pytest.raises(CampaignError) as caught:              # a fixed bad value: once, as the table's
+        campaign_from_toml(fixed)
+    assert len([p for p in caught.value.problems if "delay" in p]) == 1, caught.value.problems
+
+
 def test_a_campaign_of_long_periods_reports_contacts_by_family(tmp_path, cache_env):
     """At T = 0.5 the held inputs drive robots into what they avoid: the rows and the report say into what."""
     text = CAMPAIGN.replace("control_period = [0.01, 0.02]", "control_period = [0.5]").replace(
