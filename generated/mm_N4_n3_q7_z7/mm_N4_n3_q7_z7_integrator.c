@@ -482,6 +482,9 @@ typedef struct {
     double *end_values, *end_rate;      /* ... and at its end */
     double *located;                    /* extrema layout at a located point */
     double *solver;
+    /* whether start_rate / end_rate are the forward-difference rates or, for a
+     * step the accounting screened out, bounds (see may_search) */
+    int start_rate_exact, end_rate_exact;
 } scratch;
 
 static void carve(double *work, scratch *w)
@@ -505,6 +508,8 @@ static void carve(double *work, scratch *w)
     w->end_rate = w->end_values + NV;
     w->located = w->end_rate + NV;
     w->solver = work + SCRATCH_SIZE;
+    w->start_rate_exact = 0;
+    w->end_rate_exact = 0;
 }
 
 /* The dense-output state at step fraction theta, components [from, to). */
@@ -952,19 +957,18 @@ static int plan_dip(double f0, double r0, double f1, double r1, double h, double
     return DIP_SEARCH;
 }
 
-/* Folds an accepted step [t, t + h] into the extrema: its end point, then a
- * Brent search along the interpolant for every entry whose cubic Hermite
- * model (values and rates at both ends) has an interior minimum deep enough
- * to matter and, EXTREMA_DEPTH times deeper, to reach the running minimum;
- * located points become step rows. */
-static void account_step(double t, double h, const double *restrict x, const double *restrict p,
+/* After the step's end point has lowered the extrema: a Brent search along
+ * the interpolant for every entry whose cubic Hermite model (values and rates
+ * at both ends) has an interior minimum deep enough to matter and,
+ * EXTREMA_DEPTH times deeper, to reach the running minimum; located points
+ * become step rows. */
+static void search_step(double t, double h, const double *restrict x, const double *restrict p,
     const scratch *w, mm_N4_n3_q7_z7_extrema *extrema, mm_N4_n3_q7_z7_integrator_status *status,
     mm_N4_n3_q7_z7_samples *steps)
 {
     const double *f0 = w->start_values, *f1 = w->end_values, *r0 = w->start_rate, *r1 = w->end_rate;
     long rows = 0;
     int e;
-    lower_extrema(extrema, f1, t + h);
     for (e = 0; e < NE; ++e) {
         double theta = 0.0, bottom = 0.0, lo = 0.0, hi = 1.0, before, best;
         int plan = plan_dip(f0[e], r0[e], f1[e], r1[e], h, extrema->value[e], &theta, &bottom, &lo, &hi);
@@ -1011,6 +1015,69 @@ static void account_step(double t, double h, const double *restrict x, const dou
     }
 }
 
+/* The screen's reach over the largest dip of an entry of constant curvature
+ * (see may_search): a safety factor for the entries whose curvature changes
+ * within a step. */
+#define SCREEN_MARGIN 4.0
+
+/* Whether plan_dip could search any entry of the step [t, t + h] once the
+ * step's end has lowered the running minima, judged without the rates (one
+ * evaluation each, most of what the accounting costs).  An entry of constant
+ * curvature c dips below its lower end by at most c h^2 / 8, and only if its
+ * rate changes sign inside the step; its rate at the start r0 (or, if the
+ * step before was screened out too, that step's secant, half a step or more
+ * earlier) and this step's secant s then lie on both sides of zero, at least
+ * c h / 2 apart, so the dip is at most h (|r0| + |s|) / 4.  The reach is
+ * SCREEN_MARGIN times that; an entry is searched only if its dip beats
+ * EXTREMA_GAIN of its lower end and, EXTREMA_DEPTH times deeper, reaches the
+ * running minimum: an entry out of reach on both counts needs neither rate.
+ * A NaN anywhere keeps the step.  MMGEN_ACCOUNTING_NO_SCREEN keeps every
+ * step (the tests compare the two builds bit for bit). */
+static int may_search(double h, const scratch *w, const mm_N4_n3_q7_z7_extrema *extrema)
+{
+    const double *f0 = w->start_values, *f1 = w->end_values, *r0 = w->start_rate;
+    int e;
+#ifdef MMGEN_ACCOUNTING_NO_SCREEN
+    return 1;
+#endif
+    for (e = 0; e < NE; ++e) {
+        double ends = f0[e] < f1[e] ? f0[e] : f1[e];
+        double reach = 0.25 * SCREEN_MARGIN * (h * fabs(r0[e]) + fabs(f1[e] - f0[e]));
+        if (!(reach <= MM_N4_N3_Q7_Z7_EXTREMA_GAIN * fabs(ends))
+            && !(MM_N4_N3_Q7_Z7_EXTREMA_DEPTH * reach < ends - extrema->value[e])) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+/* Folds an accepted step [t, t + h] into the extrema: its end point, then,
+ * for a step that may_search keeps, the rates at both ends (the start's only
+ * now if the step before was screened out: the same point, derivative and
+ * difference step as then, so the same rate) and the searches.  A screened
+ * step's end rate is its secant, the bound the next step's screen takes. */
+static void account_step(double t, double h, const double *restrict x, const double *restrict p,
+    scratch *w, mm_N4_n3_q7_z7_extrema *extrema, mm_N4_n3_q7_z7_integrator_status *status,
+    mm_N4_n3_q7_z7_samples *steps)
+{
+    int e;
+    lower_extrema(extrema, w->end_values, t + h);
+    if (!may_search(h, w, extrema)) {
+        for (e = 0; e < NE; ++e) {
+            w->end_rate[e] = (w->end_values[e] - w->start_values[e]) / h;
+        }
+        w->end_rate_exact = 0;
+        return;
+    }
+    if (!w->start_rate_exact) {
+        extrema_rate(x, w->k[0], status->last_step, w->start_values, p, w, w->start_rate, status);
+        w->start_rate_exact = 1;
+    }
+    extrema_rate(w->end, w->k[6], h, w->end_values, p, w, w->end_rate, status);
+    w->end_rate_exact = 1;
+    search_step(t, h, x, p, w, extrema, status, steps);
+}
+
 /* Arrival of robot i inside the step: it fails the test at the start and
  * passes at the end; bisection on the interpolant for when it starts to. */
 static double locate_arrival(const mm_N4_n3_q7_z7_integrator_settings *settings, double t, double h,
@@ -1033,7 +1100,7 @@ static double locate_arrival(const mm_N4_n3_q7_z7_integrator_settings *settings,
  * and its derivative (w->k[0]) with the controls and avoidance values the call's
  * first evaluation left in w; and their rates, with the same difference step as
  * at the end of the last step, so chunks do not matter. */
-static void account_call_start(const double *restrict x, const double *restrict p, const scratch *w,
+static void account_call_start(const double *restrict x, const double *restrict p, scratch *w,
     mm_N4_n3_q7_z7_extrema *extrema, mm_N4_n3_q7_z7_integrator_status *status, int track)
 {
     if (track) {
@@ -1042,6 +1109,7 @@ static void account_call_start(const double *restrict x, const double *restrict 
     if (extrema) {
         extrema_rate(x, w->k[0], status->accepted ? status->last_step : status->h, w->start_values, p, w,
                      w->start_rate, status);
+        w->start_rate_exact = 1;
     }
 }
 
@@ -1442,6 +1510,7 @@ static void advance(const trial *tr, mm_N4_n3_q7_z7_integrator_status *status, d
         swap = w->start_rate;
         w->start_rate = w->end_rate;
         w->end_rate = swap;
+        w->start_rate_exact = w->end_rate_exact;
     }
     status->t = tr->t_new;
     status->last_step = tr->h;
@@ -1523,7 +1592,6 @@ int mm_N4_n3_q7_z7_integrate(const mm_N4_n3_q7_z7_integrator_settings *settings,
             write_step_row(steps, tr.t_new, tr.h, x, &w, tr.lyapunov_new, tr.scale_new);
         }
         if (extrema) {
-            extrema_rate(w.end, w.k[6], tr.h, w.end_values, p, &w, w.end_rate, status);
             account_step(tr.t, tr.h, x, p, &w, extrema, status, steps);
         }
         all = step_arrivals(settings, status, tr.t, tr.h, x, p, &w);
