@@ -1015,36 +1015,52 @@ static void search_step(double t, double h, const double *restrict x, const doub
     }
 }
 
-/* The screen's reach over the largest dip of an entry of constant curvature
- * (see may_search): a safety factor for the entries whose curvature changes
- * within a step. */
-#define SCREEN_MARGIN 4.0
+/* How far the screen lets an entry's true rates stray from those of its
+ * constant-curvature model (see may_search): SCREEN_MARGIN times the change
+ * of the modelled rate over the step, plus SCREEN_FLOOR of the rate's size. */
+#ifndef SCREEN_MARGIN
+#define SCREEN_MARGIN 1.0
+#endif
+#ifndef SCREEN_FLOOR
+#define SCREEN_FLOOR 0.25
+#endif
 
 /* Whether plan_dip could search any entry of the step [t, t + h] once the
  * step's end has lowered the running minima, judged without the rates (one
- * evaluation each, most of what the accounting costs).  An entry of constant
- * curvature c dips below its lower end by at most c h^2 / 8, and only if its
- * rate changes sign inside the step; its rate at the start r0 (or, if the
- * step before was screened out too, that step's secant, half a step or more
- * earlier) and this step's secant s then lie on both sides of zero, at least
- * c h / 2 apart, so the dip is at most h (|r0| + |s|) / 4.  The reach is
- * SCREEN_MARGIN times that; an entry is searched only if its dip beats
- * EXTREMA_GAIN of its lower end and, EXTREMA_DEPTH times deeper, reaches the
- * running minimum: an entry out of reach on both counts needs neither rate.
- * A NaN anywhere keeps the step.  MMGEN_ACCOUNTING_NO_SCREEN keeps every
- * step (the tests compare the two builds bit for bit). */
-static int may_search(double h, const scratch *w, const mm_N4_n3_q7_z7_extrema *extrema)
+ * evaluation each, most of what the accounting costs).  Each entry's model:
+ * constant curvature, through its values at both ends, with its rate at the
+ * start a0 (the exact one, or if the step before was screened out too, the
+ * rate between that step's secant and this one's, at the midpoints), so its
+ * end rate is a1 = 2 s - a0 (s the secant).  The rule's Hermite cubic is this
+ * parabola plus h (r0 - a0) H10 + h (r1 - a1) H11 (H the Hermite basis,
+ * |H| <= 4/27 on [0, 1]), so with both rate errors at most `spread` the
+ * cubic dips below the lower end by at most the parabola's dip (zero unless
+ * a0 < 0 < a1) plus 4/27 h spread for each inexact rate.  An entry is searched
+ * only if its dip beats EXTREMA_GAIN of its lower end and, EXTREMA_DEPTH times
+ * deeper, reaches the running minimum: an entry out of reach on both counts
+ * needs neither rate.  A NaN anywhere keeps the step.  MMGEN_ACCOUNTING_NO_SCREEN
+ * keeps every step (the tests compare the two builds bit for bit). */
+static int may_search(double h, double h_before, const scratch *w, const mm_N4_n3_q7_z7_extrema *extrema)
 {
     const double *f0 = w->start_values, *f1 = w->end_values, *r0 = w->start_rate;
+    const double inexact = w->start_rate_exact ? 1.0 : 2.0;
     int e;
 #ifdef MMGEN_ACCOUNTING_NO_SCREEN
     return 1;
 #endif
     for (e = 0; e < NE; ++e) {
         double ends = f0[e] < f1[e] ? f0[e] : f1[e];
-        double reach = 0.25 * SCREEN_MARGIN * (h * fabs(r0[e]) + fabs(f1[e] - f0[e]));
-        if (!(reach <= MM_N4_N3_Q7_Z7_EXTREMA_GAIN * fabs(ends))
-            && !(MM_N4_N3_Q7_Z7_EXTREMA_DEPTH * reach < ends - extrema->value[e])) {
+        double s = (f1[e] - f0[e]) / h;
+        double a0 = w->start_rate_exact ? r0[e] : r0[e] + (s - r0[e]) * (h_before / (h_before + h));
+        double a1 = 2.0 * s - a0;
+        double spread = SCREEN_MARGIN * fabs(a1 - a0) + SCREEN_FLOOR * (fabs(a0) + fabs(s));
+        double dip = 0.0;
+        if (a0 < 0.0 && a1 > 0.0) {
+            dip = (a0 * a0 < a1 * a1 ? a0 * a0 : a1 * a1) * h / (2.0 * (a1 - a0));
+        }
+        dip += inexact * (4.0 / 27.0) * h * spread;
+        if (!(dip <= MM_N4_N3_Q7_Z7_EXTREMA_GAIN * fabs(ends))
+            && !(MM_N4_N3_Q7_Z7_EXTREMA_DEPTH * dip < ends - extrema->value[e])) {
             return 1;
         }
     }
@@ -1055,14 +1071,15 @@ static int may_search(double h, const scratch *w, const mm_N4_n3_q7_z7_extrema *
  * for a step that may_search keeps, the rates at both ends (the start's only
  * now if the step before was screened out: the same point, derivative and
  * difference step as then, so the same rate) and the searches.  A screened
- * step's end rate is its secant, the bound the next step's screen takes. */
+ * step's end rate is its secant, from which the next step's screen models
+ * the rate at its start. */
 static void account_step(double t, double h, const double *restrict x, const double *restrict p,
     scratch *w, mm_N4_n3_q7_z7_extrema *extrema, mm_N4_n3_q7_z7_integrator_status *status,
     mm_N4_n3_q7_z7_samples *steps)
 {
     int e;
     lower_extrema(extrema, w->end_values, t + h);
-    if (!may_search(h, w, extrema)) {
+    if (!may_search(h, status->last_step, w, extrema)) {
         for (e = 0; e < NE; ++e) {
             w->end_rate[e] = (w->end_values[e] - w->start_values[e]) / h;
         }

@@ -3,11 +3,11 @@
 A step whose entries all stay out of reach of the dip rule (plan_dip) gets no rates, the one
 evaluation per step that most of the accounting costs.  The screen only decides which steps need
 them: the rule, the rates of the steps it keeps and every located point must stay what they are
-when every step gets its rates (the build with MMGEN_ACCOUNTING_NO_SCREEN), bit for bit.  A screen
-that drops steps the rule searches changes the account (planted: a reach from the secant alone,
-without the start rate, fails here).  Not caught: the late start rate taken with this step's h
-instead of status->last_step, whose 1e-6 relative change in the difference step moves no decision
-in these runs.
+when every step gets its rates (the build with MMGEN_ACCOUNTING_NO_SCREEN), bit for bit.  Planted
+and caught: the screen without its margins for the rates' errors (-DSCREEN_MARGIN=0 -DSCREEN_FLOOR=0,
+the constant-curvature model alone: the speed peak of (2, 2, 1, 1) seed 0 differs).  Not caught: a
+late start rate taken with this step's h instead of status->last_step (a 1e-6 relative change of
+the difference step that moves no decision in these runs).
 """
 from __future__ import annotations
 
@@ -52,5 +52,5 @@ def test_the_screen_saves_rates_and_changes_no_number(solver_dir, unscreened_dir
         # every kept step costs its end rate, and its start rate if the step before was screened out
         assert screened.statistics["located_evaluations"] <= every.statistics["located_evaluations"]
         saved += every.statistics["located_evaluations"] - screened.statistics["located_evaluations"]
-    assert saved > 0       # measured: 49 rates over the four runs
+    assert saved > 0       # measured: 75 rates over the four runs
 
