@@ -15,6 +15,10 @@ An interpreter for an older revision, without touching the repository:
     git archive 5c5a7ce | tar -x -C /tmp/old && python3 -m venv /tmp/venv-old \\
         && /tmp/venv-old/bin/pip install -e /tmp/old
     python benchmarks/accounting_revisions.py --before /tmp/venv-old/bin/python [SCENARIO.toml --end-time 10]
+
+The same revision with and without the accounting's screen (may_search), only the C differs:
+
+    python benchmarks/accounting_revisions.py --before python --before-cc "gcc -DMMGEN_ACCOUNTING_NO_SCREEN"
 """
 from __future__ import annotations
 
@@ -31,10 +35,10 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
-def one_round(python: str, cache: str, args, scenario_args: list) -> dict:
+def one_round(python: str, cache: str, args, scenario_args: list, cc: str | None = None) -> dict:
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder) / "round.json"
-        env = dict(os.environ, MMGEN_CACHE_DIR=cache)
+        env = dict(os.environ, MMGEN_CACHE_DIR=cache, **({"CC": cc} if cc else {}))
         subprocess.run([python, str(HERE / "simulation_benchmark.py"), *scenario_args, "--post-only",
                         "--repeat", str(args.repeat), "--json", str(out)],
                        check=True, env=env, stdout=subprocess.DEVNULL)
@@ -50,20 +54,24 @@ def main(argv=None) -> int:
     parser.add_argument("--end-time", type=float, default=None)
     parser.add_argument("--before", required=True, help="python with mmgen of the earlier revision")
     parser.add_argument("--after", default=sys.executable, help="python with mmgen of the later (default: this)")
+    parser.add_argument("--before-cc", default=None,
+                        help="$CC for the earlier side's builds, e.g. 'gcc -DMMGEN_ACCOUNTING_NO_SCREEN' with "
+                             "--before this python: the same revision without the accounting's screen")
     parser.add_argument("--alternations", type=int, default=3)
     parser.add_argument("--repeat", type=int, default=3, help="runs per revision per alternation")
     parser.add_argument("--out", default=str(HERE / "results" / "accounting.json"))
     args = parser.parse_args(argv)
     scenario_args = ([args.scenario] if args.scenario else []) + (
         ["--end-time", str(args.end_time)] if args.end_time is not None else [])
-    revisions = {"before": (args.before, "/tmp/mmgen-accounting-before"),
+    revisions = {"before": (args.before, "/tmp/mmgen-accounting-before" + ("-cc" if args.before_cc else "")),
                  "after": (args.after, "/tmp/mmgen-accounting-after")}
     runs = {name: [] for name in revisions}
     for turn in range(args.alternations):
         order = list(revisions) if turn % 2 == 0 else list(reversed(revisions))
         for name in order:
             python, cache = revisions[name]
-            runs[name].append(one_round(python, cache, args, scenario_args))
+            runs[name].append(one_round(python, cache, args, scenario_args,
+                                        args.before_cc if name == "before" else None))
             print(f"alternation {turn + 1}: {name} ratios "
                   + " ".join(f"{r:.2f}" for r in runs[name][-1]["ratios"]), flush=True)
     summary = {}
@@ -75,10 +83,17 @@ def main(argv=None) -> int:
         s = summary[name]
         print(f"{name:>6}: accounted {s['accounted_s']:.4f} s, without {s['unaccounted_s']:.4f} s, "
               f"median ratio x{s['ratio']:.2f}")
+    # the accounted integration, after over before, per alternation (both sides measured in it)
+    speedups = [statistics.median(b["accounted_s"]) / statistics.median(a["accounted_s"])
+                for b, a in zip(runs["before"], runs["after"])]
+    speedup = statistics.median(speedups)
+    print(f"accounted integration, before / after: x{speedup:.3f} "
+          f"(alternations: {' '.join(f'{x:.3f}' for x in speedups)})")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     record = {"command": " ".join(sys.argv), "scenario": runs["after"][0]["scenario"], "summary": summary,
-              "runs": runs}
+              "accounted_before_over_after": speedup, "alternation_speedups": speedups,
+              "load_average": os.getloadavg(), "runs": runs}
     for target, text in ((out, json.dumps(record, indent=1)), (out.with_suffix(".csv"), _csv(summary, record))):
         temporary = target.with_name(f".{target.name}.{os.getpid()}.tmp")
         temporary.write_text(text)

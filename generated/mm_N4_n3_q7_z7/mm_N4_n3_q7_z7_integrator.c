@@ -1043,22 +1043,24 @@ static void search_step(double t, double h, const double *restrict x, const doub
 static int may_search(double h, double h_before, const scratch *w, const mm_N4_n3_q7_z7_extrema *extrema)
 {
     const double *f0 = w->start_values, *f1 = w->end_values, *r0 = w->start_rate;
-    const double inexact = w->start_rate_exact ? 1.0 : 2.0;
+    /* divisions hoisted out of the loop: it runs over every entry of every step */
+    const double per_h = 1.0 / h;
+    const double toward = w->start_rate_exact ? 0.0 : h_before / (h_before + h);
+    const double error_dip = (w->start_rate_exact ? 1.0 : 2.0) * (4.0 / 27.0) * h;
     int e;
 #ifdef MMGEN_ACCOUNTING_NO_SCREEN
     return 1;
 #endif
     for (e = 0; e < NE; ++e) {
         double ends = f0[e] < f1[e] ? f0[e] : f1[e];
-        double s = (f1[e] - f0[e]) / h;
-        double a0 = w->start_rate_exact ? r0[e] : r0[e] + (s - r0[e]) * (h_before / (h_before + h));
+        double s = (f1[e] - f0[e]) * per_h;
+        double a0 = r0[e] + (s - r0[e]) * toward;
         double a1 = 2.0 * s - a0;
         double spread = SCREEN_MARGIN * fabs(a1 - a0) + SCREEN_FLOOR * (fabs(a0) + fabs(s));
-        double dip = 0.0;
+        double dip = error_dip * spread;
         if (a0 < 0.0 && a1 > 0.0) {
-            dip = (a0 * a0 < a1 * a1 ? a0 * a0 : a1 * a1) * h / (2.0 * (a1 - a0));
+            dip += (a0 * a0 < a1 * a1 ? a0 * a0 : a1 * a1) * h / (2.0 * (a1 - a0));
         }
-        dip += inexact * (4.0 / 27.0) * h * spread;
         if (!(dip <= MM_N4_N3_Q7_Z7_EXTREMA_GAIN * fabs(ends))
             && !(MM_N4_N3_Q7_Z7_EXTREMA_DEPTH * dip < ends - extrema->value[e])) {
             return 1;
@@ -1080,8 +1082,9 @@ static void account_step(double t, double h, const double *restrict x, const dou
     int e;
     lower_extrema(extrema, w->end_values, t + h);
     if (!may_search(h, status->last_step, w, extrema)) {
+        double per_h = 1.0 / h;
         for (e = 0; e < NE; ++e) {
-            w->end_rate[e] = (w->end_values[e] - w->start_values[e]) / h;
+            w->end_rate[e] = (w->end_values[e] - w->start_values[e]) * per_h;
         }
         w->end_rate_exact = 0;
         return;
