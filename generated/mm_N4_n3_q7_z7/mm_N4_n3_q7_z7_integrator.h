@@ -50,8 +50,10 @@
  * maxima (peak |control|, |speed|, |xdot|) are stored negated so that every
  * entry is a minimum.  Each accepted step contributes its end point; its
  * values and their time derivatives at both ends (the derivative by a
- * forward difference along the tangent, one evaluation per step) give a
- * cubic Hermite model of each quantity over the step.  Where that model has
+ * forward difference along the tangent, one evaluation per step end) give a
+ * cubic Hermite model of each quantity over the step.  A step in which no
+ * quantity could have such a minimum (bounded from the values alone, with
+ * margins for the rates' errors) gets no derivatives; the result is the same.  Where that model has
  * an interior minimum that lowers the value by more than EXTREMA_GAIN of
  * it, and that, EXTREMA_DEPTH times deeper than modelled, would reach the
  * running minimum, a Brent search (golden section with parabolic steps)
