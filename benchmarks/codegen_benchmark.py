@@ -370,7 +370,7 @@ def sympy_rhs(shape):
     xdot = []
     for i in range(N):
         theta = q_state[i][2:]
-        J = model.velocity_map(ops, sc.link_length, theta)
+        J = model.velocity_map(ops, sc.robot(i).link_length, theta)
         grad_q = [sp.diff(L, v) for v in q_state[i]]
         g = [sp.diff(L, e[i * (n + 2) + c]) for c in range(n + 2)]
         G = [model.sum_list([J[r][c] * grad_q[r] for r in range(n + 3)]) for c in range(n + 2)]

@@ -91,19 +91,10 @@ def _rows(layout, dims_text=True):
     return rows
 
 
-def _check_contiguous(layout, names):
-    """The robot kernel reads vmax, phi_max, wmax, limit_floor as one slice."""
-    expected = layout[names[0]].offset
-    for name in names:
-        if layout[name].offset != expected:
-            raise AssertionError(f"parameter layout: {name} must follow {names[0]} contiguously")
-        expected += layout[name].size
-
-
 def kernel_calls(shape: Shape) -> dict:
     """How often each kernel runs per right-hand side (for the op count)."""
     N, B = shape.N, shape.bodies
-    return {"radii": 1, "ellipse_frame": shape.q, "ellipse_scale": shape.q * B,
+    return {"radii": N, "ellipse_frame": shape.q, "ellipse_scale": shape.q * N * B,
             "rod_frame": shape.z, "robot_kinematics": N, "body_wall": N * B,
             "body_ellipse": N * B * shape.q, "body_rod": N * B * shape.z,
             "body_pair": shape.pairs * B * B, "robot_closure": N, "robot_plant": 0,
@@ -114,7 +105,7 @@ def kernel_calls(shape: Shape) -> dict:
 def single_state_work_size(shape: Shape, controller: str) -> int:
     """Doubles of scratch one state's evaluation uses (the layout in solver.c.j2)."""
     B = shape.bodies
-    return (B + 2 * shape.q * (1 + B) + 4 * shape.z + shape.N * (4 * B + 2)
+    return (shape.table_size + shape.N * (4 * B + 2)
             + (2 * shape.N * B if controller == "printed" else 0))
 
 
@@ -132,7 +123,6 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
     shape = config.shape
     backend = get_backend(config.backend)
     params = parameter_layout(shape)
-    _check_contiguous(params, ["vmax", "phi_max", "wmax", "limit_floor"])
     terms = terms_layout(shape)
     avoidance = avoidance_layout(shape)
 

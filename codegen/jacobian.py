@@ -124,5 +124,5 @@ def jacobian_work_size(shape: Shape) -> int:
     and adjoints of every robot), one seed, one zero seed and one column.
     """
     B, N, RS = shape.bodies, shape.N, shape.robot_state_size
-    nominal = B + 2 * shape.q * (1 + B) + 4 * shape.z + N * (4 * B + 2)
+    nominal = shape.table_size + N * (4 * B + 2)
     return nominal + N * (4 * B + 2) + 2 * RS + 2 * B + 1 + shape.state_size

@@ -173,13 +173,6 @@ def _body_pair(shape: Shape) -> KernelSpec:
         build)
 
 
-class _LimitsView:
-    """Adapts the robot kernel's ``limits`` input to model.limit_barriers."""
-
-    def __init__(self, link_length, limits, n):
-        self.link_length = link_length
-        self.vmax, self.phi_max = limits[0], limits[1]
-        self.wmax = limits[2:2 + n]
 
 
 def _robot_closure(shape: Shape, controller: str = "exact") -> KernelSpec:
@@ -191,8 +184,10 @@ def _robot_closure(shape: Shape, controller: str = "exact") -> KernelSpec:
         q = state[: n + 3]
         nu = state[n + 3:]
         e = a["kinetic"]                       # independent symbols, replaced by nu^2/2 below
-        limits = _LimitsView(ll, a["limits"], n)
-        floor = a["limits"][2 + n]
+        # the robot's own limits, read from their per-robot fields of p
+        limits = model.RobotGeometry(ll, None, None, a["vmax"][0], a["phi_max"][0], a["wmax"],
+                                     a["limit_floor"][0])
+        floor = limits.limit_floor
         theta = q[2:]
         F = model.target_attraction(q[0], q[1], a["target"])
         lim, U, S = model.limit_barriers(ops, e, theta, limits, a["beta"], a["xi"])
@@ -233,7 +228,8 @@ def _robot_closure(shape: Shape, controller: str = "exact") -> KernelSpec:
             "joint": S,
         }
 
-    inputs = (("state", shape.robot_state_size), ("link_length", B), ("limits", n + 3),
+    inputs = (("state", shape.robot_state_size), ("link_length", B), ("vmax", 1), ("phi_max", 1),
+              ("wmax", n), ("limit_floor", 1),
               ("target", 2), ("beta", n + 2), ("xi", 2 * n - 1), ("delta", n + 2),
               ("barrier", 1), ("adjoint", 2 * B))
     doc = "exact G = J^T grad_q L, g terms, controls of Theorem 1 and xdot of one robot"

@@ -226,7 +226,7 @@ def lane_kernels(kernels: list) -> list:
 def batch_work_size(shape, controller: str, terms_size: int) -> int:
     """Doubles of scratch the batch uses (the layout in solver_batch.c.j2)."""
     B, N, RS, NC, NJ = shape.bodies, shape.N, shape.robot_state_size, shape.n + 2, 2 * shape.n - 1
-    tables = B + 2 * shape.q * (1 + B) + 4 * shape.z
+    tables = shape.table_size
     per_lane = (N * (4 * B + 2) + (2 * N * B if controller == "printed" else 0)
                 + 3 * RS + 2 * NC + terms_size + 1 + NJ)
     return tables + LANES * per_lane

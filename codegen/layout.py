@@ -135,14 +135,19 @@ def parameter_layout(shape: Shape) -> Layout:
     N, n, q, z, B = shape.N, shape.n, shape.q, shape.z, shape.bodies
     fields = [
         Field("eta", (("axis", 2),), "workspace size: eta1 (x extent), eta2 (y extent)"),
-        Field("link_length", (("body", B),), "l_0 (platform length), l_1..l_n (link lengths)"),
-        Field("platform_width", (), "b_0, platform width"),
-        Field("clearance", (("k", 3),), "e1, e2 (platform clearances), e3 (gripper safety)"),
-        Field("vmax", (), "maximal platform speed |v| < vmax"),
-        Field("phi_max", (), "maximal steering angle (rad); |w_0| < vmax tan(phi_max) / l_0"),
-        Field("wmax", (("link", n),), "maximal angular speed of links 1..n"),
-        Field("limit_floor", (),
-              "eps >= 0 added to F_i in the speed- and joint-limit barriers; 0 is the paper's L"),
+        # Geometry and limits are per robot: a fleet may mix platforms, arms and speeds.
+        Field("link_length", (("robot", N), ("body", B)),
+              "per robot: l_0 (platform length), l_1..l_n (link lengths)"),
+        Field("platform_width", (("robot", N),), "per robot: b_0, platform width"),
+        Field("clearance", (("robot", N), ("k", 3)),
+              "per robot: e1, e2 (platform clearances), e3 (gripper safety)"),
+        Field("vmax", (("robot", N),), "per robot: maximal platform speed |v| < vmax"),
+        Field("phi_max", (("robot", N),),
+              "per robot: maximal steering angle (rad); |w_0| < vmax tan(phi_max) / l_0"),
+        Field("wmax", (("robot", N), ("link", n)), "per robot: maximal angular speed of links 1..n"),
+        Field("limit_floor", (("robot", N),),
+              "per robot: eps >= 0 added to F_i in the speed- and joint-limit barriers;"
+              " 0 is the paper's L"),
         Field("target", (("robot", N), ("axis", 2)), "target centre (p_i1, p_i2) per robot"),
         Field("ellipse", (("ellipse", q), ("k", 5)),
               "per ellipse: centre o_l1, o_l2, semi-axes A_l, B_l, rotation psi_l (rad)"),

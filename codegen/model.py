@@ -236,6 +236,32 @@ def limit_barriers(ops, kinetic, theta, geometry, beta, xi):
 
 # ----------------------------------------------------- parameter access
 
+class RobotGeometry:
+    """One robot's geometry and limits: the per-robot fields of p, read together.
+
+    A plain object (not a dataclass) so that its entries may be floats or
+    symbols of any backend.
+    """
+
+    __slots__ = ("link_length", "platform_width", "clearance", "vmax", "phi_max", "wmax", "limit_floor")
+
+    def __init__(self, link_length, platform_width, clearance, vmax, phi_max, wmax, limit_floor):
+        self.link_length = link_length      # l_0 (platform length), l_1..l_n
+        self.platform_width = platform_width
+        self.clearance = clearance          # e1, e2, e3
+        self.vmax = vmax
+        self.phi_max = phi_max
+        self.wmax = wmax                    # links 1..n
+        self.limit_floor = limit_floor
+
+    def radii(self, ops):
+        return protective_radii(ops, self.link_length, self.platform_width, self.clearance)
+
+    def speed_limits(self, ops):
+        """The bounds of v, w_0, w_1..w_n of this robot."""
+        return speed_limits(ops, self.vmax, self.phi_max, self.link_length[0], self.wmax)
+
+
 class ParameterView:
     """Typed view of a flat parameter vector p (floats or symbols).
 
@@ -259,33 +285,20 @@ class ParameterView:
     def eta(self):
         return self._vec("eta")
 
-    @property
-    def link_length(self):
-        return self._vec("link_length")
+    def robot(self, i) -> "RobotGeometry":
+        """Robot i's own geometry and limits (every robot of a fleet may differ)."""
+        return RobotGeometry(
+            link_length=self._vec("link_length", i),
+            platform_width=self._get("platform_width", i),
+            clearance=self._vec("clearance", i),
+            vmax=self._get("vmax", i),
+            phi_max=self._get("phi_max", i),
+            wmax=self._vec("wmax", i),
+            limit_floor=self._get("limit_floor", i),
+        )
 
-    @property
-    def platform_width(self):
-        return self._get("platform_width")
-
-    @property
-    def clearance(self):
-        return self._vec("clearance")
-
-    @property
-    def vmax(self):
-        return self._get("vmax")
-
-    @property
-    def phi_max(self):
-        return self._get("phi_max")
-
-    @property
-    def wmax(self):
-        return self._vec("wmax")
-
-    @property
-    def limit_floor(self):
-        return self._get("limit_floor")
+    def robots(self) -> list["RobotGeometry"]:
+        return [self.robot(i) for i in range(self.shape.N)]
 
     def target(self, i):
         return self._vec("target", i)
@@ -317,8 +330,9 @@ class ParameterView:
     def delta(self, i):
         return self._vec("delta", i)
 
-    def radii(self, ops):
-        return protective_radii(ops, self.link_length, self.platform_width, self.clearance)
+    def radii(self, ops, i):
+        """r_0..r_n of robot i's bodies, from its own geometry."""
+        return self.robot(i).radii(ops)
 
 
 def split_robot_state(shape: Shape, x, i):
@@ -331,7 +345,7 @@ def split_robot_state(shape: Shape, x, i):
 # ------------------------------------------------------ Lyapunov function
 
 def robot_obstacle_potential(ops, scenario, i, centres, radii, frames):
-    """Walls, ellipses and rods of robot i: (barrier sum, avoidance values)."""
+    """Walls, ellipses and rods of robot i (radii: its own r_0..r_n): (barrier sum, avoidance values)."""
     sh = scenario.shape
     eta1, eta2 = scenario.eta
     total = 0
@@ -374,17 +388,18 @@ def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p, centres=None):
     """
     sc = ParameterView(shape, p)
     N, n = shape.N, shape.n
-    radii = sc.radii(ops)
+    robots = sc.robots()
+    radii = [robot.radii(ops) for robot in robots]
     frames = [ellipse_frame(ops, sc.ellipse(l)[4]) for l in range(shape.q)]
     given = centres
     centres, attraction, barrier = [], [], []
     values = {"wall": [], "ellipse": [], "rod": [], "robot_pair": [], "speed": [], "joint": []}
     for i in range(N):
         x, y, theta = q_state[i][0], q_state[i][1], list(q_state[i][2:n + 3])
-        c = body_centres(ops, x, y, sc.link_length, theta) if given is None else given[i]
+        c = body_centres(ops, x, y, robots[i].link_length, theta) if given is None else given[i]
         centres.append(c)
         attraction.append(target_attraction(x, y, sc.target(i)))
-        total, W, E, R = robot_obstacle_potential(ops, sc, i, c, radii, frames)
+        total, W, E, R = robot_obstacle_potential(ops, sc, i, c, radii[i], frames)
         barrier.append(total)
         values["wall"].append(W)
         values["ellipse"].append(E)
@@ -394,7 +409,7 @@ def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p, centres=None):
         for m in range(n + 1):
             row = []
             for u in range(n + 1):
-                MO = pair_avoidance(*centres[i][m], radii[m], *centres[j][u], radii[u])
+                MO = pair_avoidance(*centres[i][m], radii[i][m], *centres[j][u], radii[j][u])
                 row.append(MO)
                 barrier[i] = barrier[i] + sc.phi(i, j, m, u) / MO
                 barrier[j] = barrier[j] + sc.phi(j, i, u, m) / MO
@@ -403,10 +418,10 @@ def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p, centres=None):
     L = 0
     for i in range(N):
         theta = list(q_state[i][2:n + 3])
-        lim, U, S = limit_barriers(ops, kinetic[i], theta, sc, sc.beta(i), sc.xi(i))
+        lim, U, S = limit_barriers(ops, kinetic[i], theta, robots[i], sc.beta(i), sc.xi(i))
         values["speed"].append(U)
         values["joint"].append(S)
-        L = L + robot_lyapunov(attraction[i], kinetic[i], barrier[i], lim, sc.limit_floor)
+        L = L + robot_lyapunov(attraction[i], kinetic[i], barrier[i], lim, robots[i].limit_floor)
     return L, values
 
 

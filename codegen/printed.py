@@ -123,17 +123,19 @@ def robot_views(ops, shape: Shape, x, p, centres=None):
     q_state, nu = model.split_state(shape, x)
     kinetic = [model.kinetic_variables(s) for s in nu]
     _, values = model.lyapunov_parts(ops, shape, q_state, kinetic, p, centres=centres)
-    radii = sc.radii(ops)
+    robots = sc.robots()
+    radii = [robot.radii(ops) for robot in robots]
     frames = [model.ellipse_frame(ops, sc.ellipse(l)[4]) for l in range(shape.q)]
     if centres is None:
-        centres = [model.body_centres(ops, q[0], q[1], sc.link_length, q[2:]) for q in q_state]
+        centres = [model.body_centres(ops, q[0], q[1], robots[i].link_length, q[2:])
+                   for i, q in enumerate(q_state)]
     F = [model.target_attraction(q[0], q[1], sc.target(i)) for i, q in enumerate(q_state)]
     views = []
     for i in range(N):
         bodies = []
         for m in range(n + 1):
             cx, cy = centres[i][m]
-            body = BodyView(cx, cy, radii[m], list(sc.alpha(i, m)), list(values["wall"][i][m]))
+            body = BodyView(cx, cy, radii[i][m], list(sc.alpha(i, m)), list(values["wall"][i][m]))
             for l in range(shape.q):
                 o1, o2, A, B, _psi = sc.ellipse(l)
                 body.ellipses.append(EllipseView(sc.gamma(i, m, l), values["ellipse"][i][m][l],
@@ -145,7 +147,7 @@ def robot_views(ops, shape: Shape, x, p, centres=None):
                                          c, d, a1, b1, a2, b2, q1, q2))
             bodies.append(body)
         views.append(RobotView(q_state[i][0], q_state[i][1], list(q_state[i][2:]), nu[i][0],
-                               list(nu[i][1:]), sc.target(i), F[i], sc.link_length, bodies,
+                               list(nu[i][1:]), sc.target(i), F[i], robots[i].link_length, bodies,
                                sc.beta(i), values["speed"][i], sc.xi(i), values["joint"][i],
                                sc.delta(i)))
     for pair, (i, j) in enumerate(robot_pairs(N)):

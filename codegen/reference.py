@@ -44,7 +44,7 @@ def full_functions(shape: Shape):
     xdot, u_all, grad_x = [], [], []
     for i in range(N):
         theta = q_state[i][2:]
-        J = model.velocity_map(ops, sc.link_length, theta)
+        J = model.velocity_map(ops, sc.robot(i).link_length, theta)
         gq = [grad_q[i * (n + 3) + r] for r in range(n + 3)]
         g = [grad_e[i * (n + 2) + c] for c in range(n + 2)]
         G = [model.sum_list([J[r][c] * gq[r] for r in range(n + 3)]) for c in range(n + 2)]

@@ -35,14 +35,19 @@ def _grid(shape: Shape):
     return columns, rows
 
 
-def random_parameters(shape: Shape, rng: np.random.Generator) -> np.ndarray:
-    """A parameter vector with the robots and obstacles in separate grid cells."""
+def random_parameters(shape: Shape, rng: np.random.Generator, fleet: bool = False) -> np.ndarray:
+    """A parameter vector with the robots and obstacles in separate grid cells.
+
+    ``fleet``: every robot gets its own lengths, clearances and speed limits
+    (otherwise all robots share GEOMETRY and the same limits)."""
     layout = parameter_layout(shape)
     p = np.zeros(layout.size)
 
     def put(name, value):
         f = layout[name]
-        p[f.slice()] = np.asarray(value, dtype=float).ravel()
+        value = np.asarray(value, dtype=float)
+        # the full field as given, or one robot's value for every robot
+        p[f.slice()] = value.ravel() if value.size == f.size else np.broadcast_to(value, f.extents).ravel()
 
     cell = _cell_size(shape)
     columns, rows = _grid(shape)
@@ -80,6 +85,17 @@ def random_parameters(shape: Shape, rng: np.random.Generator) -> np.ndarray:
     put("beta", rng.uniform(0.01, 0.1, (shape.N, shape.n + 2)))
     put("xi", rng.uniform(0.01, 0.1, (shape.N, 2 * shape.n - 1)))
     put("delta", rng.uniform(1.0, 2.0, (shape.N, shape.n + 2)))
+    if fleet:
+        # each robot its own geometry and limits (a general point of the per-robot fields),
+        # drawn last so that the draws above stay those of a uniform fleet; lengths only
+        # shrink from GEOMETRY, so every robot still fits its cell
+        N = shape.N
+        put("link_length", rng.uniform(0.8, 1.0, (N, B)) * ([GEOMETRY["l0"]] + [GEOMETRY["link"]] * shape.n))
+        put("platform_width", rng.uniform(0.8, 1.0, N) * GEOMETRY["b0"])
+        put("clearance", rng.uniform(0.8, 1.0, (N, 3)) * [GEOMETRY["e1"], GEOMETRY["e2"], GEOMETRY["e3"]])
+        put("vmax", rng.uniform(0.8, 1.2, N))
+        put("phi_max", rng.uniform(0.6, 0.8, N))
+        put("wmax", rng.uniform(0.8, 1.2, (N, shape.n)))
     return p
 
 
@@ -97,15 +113,16 @@ def random_robot_state(shape: Shape, p: np.ndarray, i: int, rng: np.random.Gener
     theta = [rng.uniform(-math.pi, math.pi), rng.uniform(-1.2, 1.2)]
     for _ in range(2, n + 1):
         theta.append(rng.choice([-1.0, 1.0]) * rng.uniform(0.3, math.pi - 0.3))
-    centres = model.body_centres(FloatOps, 0.0, 0.0, sc.link_length, theta)
+    robot = sc.robot(i)
+    centres = model.body_centres(FloatOps, 0.0, 0.0, robot.link_length, theta)
     mean = np.mean(np.array(centres), axis=0)
     cell = cell_centres(shape)[i]
     jitter = rng.uniform(-0.1, 0.1, 2) * _cell_size(shape)
     xy = cell + jitter - mean
-    vmax = sc.vmax
-    w0max = vmax * math.tan(sc.phi_max) / sc.link_length[0]
+    vmax = robot.vmax
+    w0max = vmax * math.tan(robot.phi_max) / robot.link_length[0]
     nu = [rng.uniform(-0.6, 0.6) * vmax, rng.uniform(-0.6, 0.6) * w0max]
-    nu += [rng.uniform(-0.6, 0.6) * w for w in sc.wmax]
+    nu += [rng.uniform(-0.6, 0.6) * w for w in robot.wmax]
     return np.array([xy[0], xy[1], *theta, *nu])
 
 
@@ -122,8 +139,8 @@ def random_state(shape: Shape, p: np.ndarray, rng: np.random.Generator, attempts
     raise SamplingError(f"no state inside the domain of L after {attempts} draws")
 
 
-def random_problem(shape: Shape, seed: int = 0, states: int = 1):
-    """(p, [x, ...]): a parameter vector and feasible states for it."""
+def random_problem(shape: Shape, seed: int = 0, states: int = 1, fleet: bool = False):
+    """(p, [x, ...]): a parameter vector and feasible states for it (``fleet``: robots of different sizes)."""
     rng = np.random.default_rng(seed)
-    p = random_parameters(shape, rng)
+    p = random_parameters(shape, rng, fleet)
     return p, [random_state(shape, p, rng) for _ in range(states)]

@@ -37,6 +37,20 @@ def _count(name: str, value, minimum: int) -> int:
     return value
 
 
+def _link_count(value, robots: int) -> int:
+    """n: one integer, or one per robot, which must (for now) all be the same."""
+    if isinstance(value, (tuple, list)):
+        counts = [_count(f"links (n) of robot {i + 1}", v, 1) for i, v in enumerate(value)]
+        if len(counts) != robots:
+            raise ShapeError(f"links (n): expected one count for every robot or {robots} (one per robot), "
+                             f"got {len(counts)}")
+        if len(set(counts)) > 1:
+            raise ShapeError(f"links (n) = {tuple(counts)}: robots with different numbers of links are not "
+                             "supported yet: every robot of a solver has the same n")
+        return counts[0]
+    return _count("links (n)", value, 1)
+
+
 @dataclass(frozen=True)
 class Shape:
     """N robots with n links each, q elliptical and z rod obstacles."""
@@ -48,7 +62,7 @@ class Shape:
 
     def __post_init__(self):
         object.__setattr__(self, "robots", _count("robots (N)", self.robots, 1))
-        object.__setattr__(self, "links", _count("links (n)", self.links, 1))
+        object.__setattr__(self, "links", _link_count(self.links, self.robots))
         object.__setattr__(self, "ellipses", _count("ellipses (q)", self.ellipses, 0))
         object.__setattr__(self, "rods", _count("rods (z)", self.rods, 0))
         problem = self._size_problem()
@@ -60,9 +74,9 @@ class Shape:
         avoidance values, state, work: the sizes layout.py and emit.py lay
         out; tests/test_shape_bounds.py holds them equal)."""
         N, n, q, z, B = self.robots, self.links, self.ellipses, self.rods, self.links + 1
-        tables = B + 2 * q * (1 + B) + 4 * z
+        tables = self.table_size
         return {
-            "parameters": 9 + B + n + 2 * N + 5 * q + 4 * z + N * B * (4 + q + z)
+            "parameters": 2 + N * (B + n + 7) + 2 * N + 5 * q + 4 * z + N * B * (4 + q + z)
                           + N * N * B * B + N * (4 * n + 3),
             "avoidance values": N * B * (4 + q + z) + N * (N - 1) // 2 * B * B + N * (3 * n + 1),
             "state": N * (2 * n + 5),
@@ -111,6 +125,14 @@ class Shape:
     def bodies(self) -> int:
         """Bodies per robot: the platform (m = 0) and n links."""
         return self.links + 1
+
+    @property
+    def table_size(self) -> int:
+        """Doubles of the tables that depend on p only (solver.c.j2's obstacle_tables):
+        radius[N][B] | frame[Q][2] | scale[Q][N][B][2] | rod_frame[Z][4]; the radii
+        and the grown ellipse axes are per robot because each robot has its own geometry."""
+        NB = self.robots * self.bodies
+        return NB + 2 * self.ellipses * (1 + NB) + 4 * self.rods
 
     @property
     def robot_state_size(self) -> int:

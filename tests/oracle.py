@@ -26,6 +26,10 @@ documented definition (README, the parameter table of the header):
   constant), so no special case is needed here.
 - the paper's phi_muij is indexed here as phi[i, j, m, u]: body m of robot i
   against body u of robot j, as the header documents; the j == i slots are unused.
+- per-robot geometry and limits (issue 21; the paper assumes one robot type "for
+  simplicity"): every robot i has its own l, b0, e, vmax, phimax, wmax and eps, so
+  its own radii r_im, speed limits and limit floor; MO pairs r_im with r_ju. A
+  Problem holds each either once (every robot the same) or per robot (leading axis N).
 
 Everything is plain Python/numpy on scalars that may be complex, so that
 ``gradient`` is the complex-step derivative (exact to rounding, no step-size
@@ -54,13 +58,14 @@ class Problem:
     N: int
     n: int
     eta: tuple                 # (eta1, eta2)
-    l: np.ndarray              # (n+1,) l_0 platform length, l_1..l_n link lengths
-    b0: float                  # platform width
-    e: tuple                   # (e1, e2, e3)
-    vmax: float
-    phimax: float
-    wmax: np.ndarray           # (n,) links 1..n
-    eps: float                 # limit_floor
+    # geometry and limits: one value for every robot, or one per robot (leading axis N)
+    l: np.ndarray              # (n+1,) or (N, n+1): l_0 platform length, l_1..l_n link lengths
+    b0: float                  # platform width, or (N,)
+    e: tuple                   # (e1, e2, e3), or (N, 3)
+    vmax: float                # or (N,)
+    phimax: float              # or (N,)
+    wmax: np.ndarray           # (n,) links 1..n, or (N, n)
+    eps: float                 # limit_floor, or (N,)
     target: np.ndarray         # (N, 2)
     ellipses: np.ndarray       # (q, 5): o1, o2, A, B, psi
     rods: np.ndarray           # (z, 4): a1, b1, a2, b2
@@ -96,20 +101,71 @@ class Problem:
     def with_(self, **changes):
         return replace(self, **changes)
 
+    def robot(self, i) -> "Robot":
+        """Robot i's geometry and limits (a per-robot field's row i, a uniform one as it is)."""
+        return Robot(**{key: _row(getattr(self, key), ndim, i) for key, ndim in ROBOT_FIELDS.items()})
+
+
+# field -> its number of dimensions for one robot
+ROBOT_FIELDS = {"l": 1, "b0": 0, "e": 1, "vmax": 0, "phimax": 0, "wmax": 1, "eps": 0}
+
+
+def _row(value, ndim, i):
+    array = np.asarray(value, dtype=float)
+    if array.ndim == ndim + 1:
+        array = array[i]
+    return float(array) if ndim == 0 else array.copy()
+
+
+@dataclass
+class Robot:
+    """One robot's geometry and limits, named as in the paper."""
+
+    l: np.ndarray
+    b0: float
+    e: np.ndarray
+    vmax: float
+    phimax: float
+    wmax: np.ndarray
+    eps: float
+
+    @property
+    def n(self):
+        return len(self.l) - 1
+
+
+def _one(R) -> Robot:
+    """The geometry functions take a Robot; a Problem is accepted when its robots are all alike."""
+    if isinstance(R, Robot):
+        return R
+    first = R.robot(0)
+    for i in range(1, R.N):
+        other = R.robot(i)
+        if any(np.any(np.asarray(getattr(first, k)) != np.asarray(getattr(other, k))) for k in ROBOT_FIELDS):
+            raise ValueError("the robots of this problem differ: pass P.robot(i)")
+    return first
+
 
 def pack(P: Problem) -> np.ndarray:
     """The parameter vector p in the field order the generated header documents."""
-    parts = [P.eta, P.l, [P.b0], P.e, [P.vmax], [P.phimax], P.wmax, [P.eps], P.target,
+    N = P.N
+
+    def per_robot(key, ndim):
+        return np.array([np.asarray(_row(getattr(P, key), ndim, i), float) for i in range(N)])
+
+    parts = [P.eta, per_robot("l", 1), per_robot("b0", 0), per_robot("e", 1), per_robot("vmax", 0),
+             per_robot("phimax", 0), per_robot("wmax", 1), per_robot("eps", 0), P.target,
              P.ellipses, P.rods, P.alpha, P.gamma, P.sigma, P.phi, P.beta, P.xi, P.delta]
     return np.concatenate([np.asarray(part, dtype=float).ravel() for part in parts])
 
 
 def unpack(shape, p, name="unpacked") -> Problem:
-    """The inverse of pack for shape (N, n, q, z): a Problem from a parameter vector."""
+    """The inverse of pack for shape (N, n, q, z): a Problem (geometry per robot) from a parameter vector."""
     N, n, q, z = shape
     B = n + 1
-    sizes = [("eta", (2,)), ("l", (B,)), ("b0", ()), ("e", (3,)), ("vmax", ()), ("phimax", ()), ("wmax", (n,)),
-             ("eps", ()), ("target", (N, 2)), ("ellipses", (q, 5)), ("rods", (z, 4)), ("alpha", (N, B, 4)),
+    sizes = [("eta", (2,)), ("l", (N, B)), ("b0", (N,)), ("e", (N, 3)), ("vmax", (N,)), ("phimax", (N,)),
+             ("wmax", (N, n)), ("eps", (N,)), ("target", (N, 2)), ("ellipses", (q, 5)), ("rods", (z, 4)),
+             ("alpha", (N, B, 4)),
              ("gamma", (N, B, q)), ("sigma", (N, B, z)), ("phi", (N, N, B, B)), ("beta", (N, n + 2)),
              ("xi", (N, 2 * n - 1)), ("delta", (N, n + 2))]
     p = np.asarray(p, dtype=float)
@@ -121,7 +177,7 @@ def unpack(shape, p, name="unpacked") -> Problem:
         start += size
     if start != p.size:
         raise ValueError(f"parameter vector of {p.size} values, the documented layout of {shape} holds {start}")
-    values["eta"], values["e"] = tuple(values["eta"]), tuple(values["e"])
+    values["eta"] = tuple(values["eta"])
     return Problem(N=N, n=n, name=name, **values)
 
 
@@ -168,8 +224,9 @@ def absolute_angles(theta):
     return out
 
 
-def body_centres(P: Problem, x, y, theta):
-    """Equations (2)-(3): x_im = x_i - sum_{k=m..n} l_k / 2^floor((m+1)/(k+1)) cos S_k."""
+def body_centres(R, x, y, theta):
+    """Equations (2)-(3): x_im = x_i - sum_{k=m..n} l_k / 2^floor((m+1)/(k+1)) cos S_k (R: the robot)."""
+    P = _one(R)
     S = absolute_angles(theta)
     centres = []
     for m in range(P.n + 1):
@@ -182,8 +239,9 @@ def body_centres(P: Problem, x, y, theta):
     return centres
 
 
-def radii(P: Problem):
-    """r_0 = sqrt((l_0 + 2 e1)^2 + (b_0 + 2 e2)^2) / 2, r_k = l_k / 2, r_n = l_n / 2 + e3."""
+def radii(R):
+    """r_0 = sqrt((l_0 + 2 e1)^2 + (b_0 + 2 e2)^2) / 2, r_k = l_k / 2, r_n = l_n / 2 + e3 (R: the robot)."""
+    P = _one(R)
     e1, e2, e3 = P.e
     r = [0.5 * math.sqrt((P.l[0] + 2 * e1) ** 2 + (P.b0 + 2 * e2) ** 2)]
     r += [P.l[k] / 2 for k in range(1, P.n)]
@@ -220,8 +278,9 @@ def pair_value(c_a, r_a, c_b, r_b):
     return 0.5 * ((c_a[0] - c_b[0]) ** 2 + (c_a[1] - c_b[1]) ** 2 - (r_a + r_b) ** 2)
 
 
-def speed_values(P: Problem, v, omega):
-    """U_i1, U_i2 (w_0 under vmax / rho_min, rho_min = l_0 / tan phi_max), U_i,m+2."""
+def speed_values(R, v, omega):
+    """U_i1, U_i2 (w_0 under vmax / rho_min, rho_min = l_0 / tan phi_max), U_i,m+2 (R: the robot)."""
+    P = _one(R)
     w0max = P.vmax / (P.l[0] / math.tan(P.phimax))
     values = [0.5 * (P.vmax - v) * (P.vmax + v), 0.5 * (w0max - omega[0]) * (w0max + omega[0])]
     values += [0.5 * (P.wmax[m - 1] - omega[m]) * (P.wmax[m - 1] + omega[m]) for m in range(1, P.n + 1)]
@@ -245,23 +304,23 @@ def robot_pairs(N):
 
 def avoidance(P: Problem, x, centres=None):
     """Every avoidance value by family (dict of nested lists), and the body centres used."""
-    r = radii(P)
+    r = [radii(P.robot(i)) for i in range(P.N)]          # each robot its own r_im
     if centres is None:
         centres = []
         for i in range(P.N):
             xi_, yi_, theta, _, _ = robot_state(P, x, i)
-            centres.append(body_centres(P, xi_, yi_, theta))
+            centres.append(body_centres(P.robot(i), xi_, yi_, theta))
     out = {"wall": [], "ellipse": [], "rod": [], "robot_pair": [], "speed": [], "joint": []}
     for i in range(P.N):
         _, _, theta, v, omega = robot_state(P, x, i)
-        out["wall"].append([walls(P, centres[i][m], r[m]) for m in range(P.B)])
-        out["ellipse"].append([[ellipse_value(centres[i][m], r[m], e) for e in P.ellipses]
+        out["wall"].append([walls(P, centres[i][m], r[i][m]) for m in range(P.B)])
+        out["ellipse"].append([[ellipse_value(centres[i][m], r[i][m], e) for e in P.ellipses]
                                for m in range(P.B)])
-        out["rod"].append([[rod_value(centres[i][m], r[m], k) for k in P.rods] for m in range(P.B)])
-        out["speed"].append(speed_values(P, v, omega))
+        out["rod"].append([[rod_value(centres[i][m], r[i][m], k) for k in P.rods] for m in range(P.B)])
+        out["speed"].append(speed_values(P.robot(i), v, omega))
         out["joint"].append(joint_values(P, theta))
     for i, j in robot_pairs(P.N):
-        out["robot_pair"].append([[pair_value(centres[i][m], r[m], centres[j][u], r[u])
+        out["robot_pair"].append([[pair_value(centres[i][m], r[i][m], centres[j][u], r[j][u])
                                    for u in range(P.B)] for m in range(P.B)])
     return out, centres
 
@@ -317,7 +376,7 @@ def lyapunov(P: Problem, x, centres=None, parts=False):
         V = F + 0.5 * (v ** 2 + sum(w ** 2 for w in omega))
         R_lim = sum(P.beta[i, r] / values["speed"][i][r] for r in range(P.n + 2))
         R_lim += sum(P.xi[i, s] / values["joint"][i][s] for s in range(2 * P.n - 1))
-        total += V + F * repulsion[i] + (F + P.eps) * R_lim
+        total += V + F * repulsion[i] + (F + P.robot(i).eps) * R_lim
         F_all.append(F)
         R_lim_all.append(R_lim)
     if parts:
@@ -355,8 +414,9 @@ def central_gradient(P: Problem, x, relative_step=1e-6):
 
 # ---------------------------------------------------------------- system (1) and Theorem 1
 
-def velocity_map(P: Problem, theta):
-    """Rows (x, y, th_0..th_n) of qdot = J (v, w_0..w_n), system (1)."""
+def velocity_map(R, theta):
+    """Rows (x, y, th_0..th_n) of qdot = J (v, w_0..w_n), system (1) (R: the robot)."""
+    P = _one(R)
     n = P.n
     S = absolute_angles(theta)
     J = np.zeros((n + 3, n + 2))
@@ -378,8 +438,8 @@ def g_terms(P: Problem, x):
     for i in range(P.N):
         xe, ye, _, v, omega = robot_state(P, x, i)
         F = 0.5 * ((xe - P.target[i, 0]) ** 2 + (ye - P.target[i, 1]) ** 2)
-        U = speed_values(P, v, omega)
-        out.append(np.array([1 + (F + P.eps) * P.beta[i, r] / U[r] ** 2 for r in range(P.n + 2)]))
+        U = speed_values(P.robot(i), v, omega)
+        out.append(np.array([1 + (F + P.robot(i).eps) * P.beta[i, r] / U[r] ** 2 for r in range(P.n + 2)]))
     return out
 
 
@@ -393,7 +453,7 @@ def controls_and_xdot(P: Problem, x, grad=None):
     for i in range(P.N):
         _, _, theta, v, omega = robot_state(P, x, i)
         nu = np.array([v] + list(omega))
-        J = velocity_map(P, theta)
+        J = velocity_map(P.robot(i), theta)
         G = J.T @ grad[i * s:i * s + n + 3]
         u = -(P.delta[i] * nu + G) / g[i]
         xdot[i * s:i * s + n + 3] = J @ nu
@@ -404,45 +464,58 @@ def controls_and_xdot(P: Problem, x, grad=None):
 
 # ---------------------------------------------------------------- random problems near the obstacles
 
-def random_problem(shape, seed, eps=None):
+def random_problem(shape, seed, eps=None, uniform=False):
     """A feasible problem where every ellipse and rod sits close to some body (so it matters).
 
-    Lengths, clearances, limits and every weight are distinct random numbers.
+    Lengths, clearances, limits and every weight are distinct random numbers, each
+    robot's own (``uniform``: one geometry and limits for all robots).
     Returns (problem, state).
     """
     N, n, q, z = shape
     rng = np.random.default_rng(seed)
     B = n + 1
-    l = np.concatenate([[rng.uniform(0.7, 1.1)], rng.uniform(0.3, 0.7, n)])
-    reach = l.sum() + 1.0
+    rows_of = 1 if uniform else N
+    l = np.concatenate([rng.uniform(0.7, 1.1, (rows_of, 1)), rng.uniform(0.3, 0.7, (rows_of, n))], axis=1)
+    reach = l.sum(axis=1).max() + 1.0
     cell = 2 * reach + 2.0
     columns = max(1, math.ceil(math.sqrt(N)))
     rows = math.ceil(N / columns)
     eta = (columns * cell + 1.0, rows * cell + 1.5)
-    wmax = rng.uniform(0.8, 2.0, n)
+    wmax = rng.uniform(0.8, 2.0, (rows_of, n))
+    eps_values = rng.uniform(0.2, 1.5, rows_of) if eps is None else np.full(rows_of, float(eps))
+
+    def own(values):      # per robot, or the one row of a uniform problem
+        return values[0] if uniform else values
+
     base = Problem(
-        N=N, n=n, eta=eta, l=l, b0=rng.uniform(0.4, 0.7), e=tuple(rng.uniform(0.02, 0.15, 3)),
-        vmax=rng.uniform(1.0, 3.0), phimax=rng.uniform(0.4, 0.9), wmax=wmax,
-        eps=float(rng.uniform(0.2, 1.5)) if eps is None else eps,
+        N=N, n=n, eta=eta, l=own(l), b0=own(rng.uniform(0.4, 0.7, rows_of)),
+        e=own(rng.uniform(0.02, 0.15, (rows_of, 3))),
+        vmax=own(rng.uniform(1.0, 3.0, rows_of)), phimax=own(rng.uniform(0.4, 0.9, rows_of)), wmax=own(wmax),
+        eps=own(eps_values),
         target=np.zeros((N, 2)), ellipses=np.zeros((0, 5)), rods=np.zeros((0, 4)),
         alpha=rng.uniform(0.01, 0.2, (N, B, 4)), gamma=rng.uniform(0.05, 1.0, (N, B, q)),
         sigma=rng.uniform(0.05, 1.0, (N, B, z)), phi=rng.uniform(0.01, 0.3, (N, N, B, B)),
         beta=rng.uniform(0.3, 3.0, (N, n + 2)), xi=rng.uniform(0.01, 0.3, (N, 2 * n - 1)),
         delta=rng.uniform(0.5, 3.0, (N, n + 2)))
-    r = radii(base)
-    w0max = base.vmax * math.tan(base.phimax) / l[0]
+    if uniform:
+        base = base.with_(b0=float(base.b0), e=tuple(base.e), vmax=float(base.vmax),
+                          phimax=float(base.phimax), eps=float(base.eps))
+    robots = [base.robot(i) for i in range(N)]
+    r = [radii(robot) for robot in robots]
     for _attempt in range(500):
         x = []
         for i in range(N):
+            robot = robots[i]
+            w0max = robot.vmax * math.tan(robot.phimax) / robot.l[0]
             centre = np.array([(i % columns + 0.5) * cell, (i // columns + 0.5) * cell])
             theta = [rng.uniform(-PI, PI), rng.uniform(-1.2, 1.2)]
             theta += [rng.choice([-1, 1]) * rng.uniform(0.3, PI - 0.3) for _ in range(2, n + 1)]
             xy = centre + rng.uniform(-0.5, 0.5, 2)
-            nu = [rng.uniform(-0.7, 0.7) * base.vmax, rng.uniform(-0.7, 0.7) * w0max]
-            nu += list(rng.uniform(-0.7, 0.7) * wmax)
+            nu = [rng.uniform(-0.7, 0.7) * robot.vmax, rng.uniform(-0.7, 0.7) * w0max]
+            nu += list(rng.uniform(-0.7, 0.7) * robot.wmax)
             x += [xy[0], xy[1], *theta, *nu]
         x = np.array(x)
-        centres = [body_centres(base, *robot_state(base, x, i)[:3]) for i in range(N)]
+        centres = [body_centres(robots[i], *robot_state(base, x, i)[:3]) for i in range(N)]
         ellipses = []
         for _ in range(q):
             i, m = rng.integers(N), rng.integers(B)
@@ -450,7 +523,7 @@ def random_problem(shape, seed, eps=None):
             t, s = rng.uniform(-PI, PI), rng.uniform(1.15, 1.8)
             u_ax = np.array([math.cos(psi), math.sin(psi)])
             v_ax = np.array([-math.sin(psi), math.cos(psi)])
-            offset = s * ((A + r[m]) * math.cos(t) * u_ax + (Bs + r[m]) * math.sin(t) * v_ax)
+            offset = s * ((A + r[i][m]) * math.cos(t) * u_ax + (Bs + r[i][m]) * math.sin(t) * v_ax)
             o = np.array(centres[i][m]) - offset
             ellipses.append([o[0], o[1], A, Bs, psi])
         rods = []
@@ -460,7 +533,7 @@ def random_problem(shape, seed, eps=None):
             d = np.array([math.cos(angle), math.sin(angle)])
             normal = np.array([-d[1], d[0]])
             along = rng.choice([rng.uniform(0.15, 0.85), rng.uniform(-0.6, -0.1), rng.uniform(1.1, 1.6)])
-            gap = rng.uniform(1.3, 2.2) * r[m]
+            gap = rng.uniform(1.3, 2.2) * r[i][m]
             start = np.array(centres[i][m]) - along * length * d - gap * normal
             rods.append([*start, *(start + length * d)])
         targets = []

@@ -213,4 +213,4 @@ def test_mmgen_layout_is_there_right_after_import_mmgen():
     """The README's `mmgen.layout.parameter_layout(...)`, in a fresh interpreter with nothing else imported."""
     proc = subprocess.run([sys.executable, "-c", "import mmgen; print(mmgen.layout.parameter_layout("
                            "mmgen.Shape(4, 3, 7, 7)).size)"], capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0 and proc.stdout.strip() == "691", proc.stderr
+    assert proc.returncode == 0 and proc.stdout.strip() == "733", proc.stderr

@@ -83,6 +83,20 @@ class UsageError(Exception):
     status = exits.USAGE
 
 
+def link_counts(text: str) -> int:
+    """--links: n, or n for each robot (``3,3,3,3``), which must all be the same n for now."""
+    parts = text.split(",")
+    counts = [positive_integer(part) for part in parts]
+    if len(set(counts)) > 1:
+        raise argparse.ArgumentTypeError(
+            f"robots with different numbers of links ({text}) are not supported yet: every robot of a "
+            "solver has the same n")
+    return counts[0]
+
+
+link_counts.__name__ = "links"
+
+
 class Parser(argparse.ArgumentParser):
     """An argparse parser whose errors are :class:`UsageError` (one line, exit 2), not SystemExit."""
 
@@ -94,8 +108,9 @@ def add_shape_arguments(parser, default_ellipses=7, default_rods=7):
     """--robots, --links, --ellipses, --rods: shared by every command that builds a solver."""
     parser.add_argument("--robots", "-N", type=positive_integer, default=4, metavar="N",
                         help="number of robots N (default 4)")
-    parser.add_argument("--links", "-n", type=positive_integer, default=3, metavar="n",
-                        help="links per robot n (default 3)")
+    parser.add_argument("--links", "-n", type=link_counts, default=3, metavar="n",
+                        help="links per robot n (default 3); one per robot, comma-separated, as long as "
+                             "they are equal (mixed link counts are not supported yet)")
     parser.add_argument("--ellipses", "-q", type=count, default=default_ellipses, metavar="q",
                         help=f"elliptical obstacles q (default {default_ellipses})")
     parser.add_argument("--rods", "-z", type=count, default=default_rods, metavar="z",

@@ -116,7 +116,7 @@ def run_check(shape: Shape, samples: int = DEFAULT_SAMPLES, seed: int = 0, *,
         progress("drawing states")
     p, states = sampling.random_problem(shape, seed=seed, states=samples)
     p = np.array(p, dtype=float)
-    p[parameter_layout(shape)["limit_floor"].offset] = 0.0     # the paper's L
+    p[parameter_layout(shape)["limit_floor"].slice()] = 0.0     # the paper's L, every robot
     states = np.array(states)
     with _solver_folder(output) as where:
         if progress:

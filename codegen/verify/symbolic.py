@@ -61,7 +61,8 @@ class SymbolicCheck:
         self.P = parameter_layout(shape)
         self.x = list(sp.symbols(f"x0:{shape.state_size}", real=True))
         self.p = list(sp.symbols(f"p0:{self.P.size}", real=True))
-        self.p[self.P["limit_floor"].offset] = sp.Integer(0)     # the paper's L
+        floor = self.P["limit_floor"]
+        self.p[floor.offset:floor.offset + floor.size] = [sp.Integer(0)] * floor.size   # the paper's L
         for family in without:                                  # weight families switched off
             for name in FAMILIES[family]:
                 f = self.P[name]
@@ -79,7 +80,7 @@ class SymbolicCheck:
         qv, _ = model.split_state(shape, list(x_value))
         for i in range(N):
             for m, (cx, cy) in enumerate(model.body_centres(FloatOps, qv[i][0], qv[i][1],
-                                                            sc.link_length, qv[i][2:])):
+                                                            sc.robot(i).link_length, qv[i][2:])):
                 point[self.C[i][m][0]], point[self.C[i][m][1]] = sp.Rational(cx), sp.Rational(cy)
         self.point = point
         self._regions = {}

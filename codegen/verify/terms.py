@@ -202,7 +202,7 @@ def _lite_views(shape: Shape, states, p):
         for i in range(shape.N):
             xe, ye, theta, v, omega = model.split_robot_state(shape, x, i)
             robots.append(printed.RobotView(xe, ye, list(theta), v, list(omega), sc.target(i), None,
-                                            sc.link_length, [], sc.beta(i), [], sc.xi(i), [],
+                                            sc.robot(i).link_length, [], sc.beta(i), [], sc.xi(i), [],
                                             sc.delta(i)))
         out.append(robots)
     return out

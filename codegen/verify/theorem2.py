@@ -43,7 +43,7 @@ def _printed_ldot(shape, states, xdot, term_sets, p, rates_fn):
         for i in range(shape.N):
             block, rate = x[i * rs:(i + 1) * rs], xdot[s][i * rs:(i + 1) * rs]
             t = _split_terms(shape, term_sets[s, i])
-            c = np.asarray(rates_fn(block[:n + 3], sc.link_length, rate[:n + 3])).ravel()
+            c = np.asarray(rates_fn(block[:n + 3], sc.robot(i).link_length, rate[:n + 3])).ravel()
             total += printed.ldot_robot(t["f_1"], t["f_2"], t["g_theta"], t["f_x"], t["f_y"], t["g_v"],
                                         t["g_omega"], list(rate[:n + 3]),
                                         [(c[2 * m], c[2 * m + 1]) for m in range(n + 1)],

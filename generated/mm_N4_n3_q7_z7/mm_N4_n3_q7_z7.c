@@ -11,7 +11,7 @@
  * the chain rule through the body centres, so the gradient, the g and G terms
  * and the controls are the exact derivative of the full L.
  *
- * Operations per right-hand side (kernel operations x calls): 12151.
+ * Operations per right-hand side (kernel operations x calls): 12694.
  */
 #include "mm_N4_n3_q7_z7.h"
 
@@ -415,7 +415,7 @@ static void k_body_pair(const double *restrict centre_a, const double *restrict 
 
 /* robot_closure: exact G = J^T grad_q L, g terms, controls of Theorem 1 and xdot of one robot.
  * 276 operations after CSE. */
-static void k_robot_closure(const double *restrict state, const double *restrict link_length, const double *restrict limits, const double *restrict target, const double *restrict beta, const double *restrict xi, const double *restrict delta, const double *restrict barrier, const double *restrict adjoint, double *restrict xdot, double *restrict gradient, double *restrict controls, double *restrict terms, double *restrict lyapunov, double *restrict speed, double *restrict joint)
+static void k_robot_closure(const double *restrict state, const double *restrict link_length, const double *restrict vmax, const double *restrict phi_max, const double *restrict wmax, const double *restrict limit_floor, const double *restrict target, const double *restrict beta, const double *restrict xi, const double *restrict delta, const double *restrict barrier, const double *restrict adjoint, double *restrict xdot, double *restrict gradient, double *restrict controls, double *restrict terms, double *restrict lyapunov, double *restrict speed, double *restrict joint)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7;
     double w8, w9, w10, w11, w12, w13, w14, w15;
@@ -505,7 +505,7 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w35 = 2.0 * w34;
     w36 = 0.5;
     w37 = beta[0];
-    w38 = limits[0];
+    w38 = vmax[0];
     w39 = w38 * w38;
     w39 = w36 * w39;
     w40 = w2 * w2;
@@ -514,7 +514,7 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     r0 = 1.0 / w39;
     w37 = w37 * r0;
     w41 = beta[1];
-    w42 = limits[1];
+    w42 = phi_max[0];
     w42 = tan(w42);
     w38 = w38 * w42;
     w38 = w38 / w19;
@@ -527,7 +527,7 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w41 = w41 * r1;
     w43 = w37 + w41;
     w44 = beta[2];
-    w45 = limits[2];
+    w45 = wmax[0];
     w45 = w45 * w45;
     w45 = w36 * w45;
     w46 = w22 * w22;
@@ -537,7 +537,7 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w44 = w44 * r2;
     w43 = w43 + w44;
     w47 = beta[3];
-    w48 = limits[3];
+    w48 = wmax[1];
     w48 = w48 * w48;
     w48 = w36 * w48;
     w49 = w23 * w23;
@@ -547,7 +547,7 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w47 = w47 * r3;
     w43 = w43 + w47;
     w50 = beta[4];
-    w51 = limits[4];
+    w51 = wmax[2];
     w51 = w51 * w51;
     w51 = w36 * w51;
     w52 = w24 * w24;
@@ -615,7 +615,7 @@ static void k_robot_closure(const double *restrict state, const double *restrict
     w73 = w73 * w73;
     w34 = w34 + w73;
     w34 = w36 * w34;
-    w73 = limits[5];
+    w73 = limit_floor[0];
     w73 = w34 + w73;
     w37 = w37 * w73;
     w37 = w58 + w37;
@@ -929,21 +929,26 @@ static void copy_values(double *restrict dst, const double *restrict src, int si
 }
 
 /* The tables that depend on p only, at the start of work:
- * radius[B] | frame[Q][2] | scale[Q][B][2] | rod_frame[Z][4]. */
+ * radius[N][B] | frame[Q][2] | scale[Q][N][B][2] | rod_frame[Z][4]
+ * (each robot has its own geometry, so its own radii and grown ellipse axes). */
 static void obstacle_tables(const double *restrict p, double *restrict work)
 {
-    enum { B = 4, Q = 7, Z = 7 };
+    enum { N = 4, B = 4, NB = 16, Q = 7, Z = 7 };
     double *restrict radius = work;
-    double *restrict frame = radius + B;
+    double *restrict frame = radius + NB;
     double *restrict scale = frame + 2 * Q;
+    double *restrict rod_frame = radius + NB + 2 * Q + 2 * Q * NB;
+    int i;
     int m;
-    double *restrict rod_frame = radius + B + 2 * Q + 2 * Q * B;
     int k;
-    k_radii(p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH, p + MM_N4_N3_Q7_Z7_P_CLEARANCE, radius);
+    for (i = 0; i < N; ++i) {
+        k_radii(p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * i, p + MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH + i, p + MM_N4_N3_Q7_Z7_P_CLEARANCE + 3 * i,
+                radius + B * i);
+    }
     for (k = 0; k < Q; ++k) {
         k_ellipse_frame(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k);
-        for (m = 0; m < B; ++m) {
-            k_ellipse_scale(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, radius + m, scale + 2 * (B * k + m));
+        for (m = 0; m < NB; ++m) {
+            k_ellipse_scale(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, radius + m, scale + 2 * (NB * k + m));
         }
     }
     for (k = 0; k < Z; ++k) {
@@ -956,17 +961,17 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
     double *restrict terms, double *restrict lyapunov, double *restrict avoidance,
     double *restrict work)
 {
-    enum { N = 4, B = 4, Q = 7, Z = 7,
-           RS = 11, NC = 5, NJ = 5,
-           NT = 24 };
-    /* work: radius[B] | frame[Q][2] | scale[Q][B][2] | rod_frame[Z][4] | centre[N][B][2]
+    enum { N = 4, B = 4, NB = 16, Q = 7,
+           Z = 7, RS = 11, NC = 5,
+           NJ = 5, NT = 24 };
+    /* work: radius[N][B] | frame[Q][2] | scale[Q][N][B][2] | rod_frame[Z][4] | centre[N][B][2]
      *       | attraction[N] | barrier[N] | adjoint[N][B][2]
      * The obstacle tables depend on p only; computing them once per call keeps
      * trigonometry and divisions out of the robot-body-obstacle loops. */
     double *restrict radius = work;
-    double *restrict frame = radius + B;
+    double *restrict frame = radius + NB;
     double *restrict scale = frame + 2 * Q;
-    double *restrict rod_frame = scale + 2 * Q * B;
+    double *restrict rod_frame = scale + 2 * Q * NB;
     double *restrict centre = rod_frame + 4 * Z;
     double *restrict attraction = centre + 2 * N * B;
     double *restrict barrier = attraction + N;
@@ -984,7 +989,7 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
 
     obstacle_tables(p, work);
     for (i = 0; i < N; ++i) {
-        k_robot_kinematics(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
+        k_robot_kinematics(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * i, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
                            centre + 2 * B * i, attraction + i);
         barrier[i] = 0.0;
         for (m = 0; m < 2 * B; ++m) {
@@ -997,7 +1002,7 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
         for (m = 0; m < B; ++m) {
             const double *restrict c = centre + 2 * (B * i + m);
             double *restrict adj = adjoint + 2 * (B * i + m);
-            k_body_wall(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * i + m),
+            k_body_wall(c, radius + B * i + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * i + m),
                         attraction + i, &value, grad, wall);
             barrier[i] += value;
             adj[0] += grad[0];
@@ -1007,7 +1012,7 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
                 copy_values(avoidance + MM_N4_N3_Q7_Z7_A_WALL + 4 * (B * i + m), wall, 4);
             }
             for (k = 0; k < Q; ++k) {
-                k_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (B * k + m),
+                k_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (NB * k + B * i + m),
                                p + MM_N4_N3_Q7_Z7_P_GAMMA + Q * (B * i + m) + k, attraction + i,
                                &value, grad, &single);
                 barrier[i] += value;
@@ -1019,7 +1024,7 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
                 }
             }
             for (k = 0; k < Z; ++k) {
-                k_body_rod(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
+                k_body_rod(c, radius + B * i + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
                            p + MM_N4_N3_Q7_Z7_P_SIGMA + Z * (B * i + m) + k, attraction + i,
                            &value, grad, &single);
                 barrier[i] += value;
@@ -1039,7 +1044,7 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
         for (j = i + 1; j < N; ++j, ++pair) {
             for (m = 0; m < B; ++m) {
                 for (u = 0; u < B; ++u) {
-                    k_body_pair(centre + 2 * (B * i + m), radius + m, centre + 2 * (B * j + u), radius + u,
+                    k_body_pair(centre + 2 * (B * i + m), radius + B * i + m, centre + 2 * (B * j + u), radius + B * j + u,
                                 p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * i + j) + m) + u,
                                 p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * j + i) + u) + m,
                                 attraction + i, attraction + j,
@@ -1071,8 +1076,9 @@ int mm_N4_n3_q7_z7_evaluate(const double *restrict x, const double *restrict p,
     /* Each robot: chain rule through its body centres, g, G, controls, xdot. */
     for (i = 0; i < N; ++i) {
         double *restrict robot_rate = xdot ? xdot + RS * i : robot_xdot;
-        k_robot_closure(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_VMAX,
-                        p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i, p + MM_N4_N3_Q7_Z7_P_BETA + NC * i,
+        k_robot_closure(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * i, p + MM_N4_N3_Q7_Z7_P_VMAX + i,
+                        p + MM_N4_N3_Q7_Z7_P_PHI_MAX + i, p + MM_N4_N3_Q7_Z7_P_WMAX + (NC - 2) * i,
+                        p + MM_N4_N3_Q7_Z7_P_LIMIT_FLOOR + i, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i, p + MM_N4_N3_Q7_Z7_P_BETA + NC * i,
                         p + MM_N4_N3_Q7_Z7_P_XI + NJ * i, p + MM_N4_N3_Q7_Z7_P_DELTA + NC * i,
                         barrier + i, adjoint + 2 * B * i,
                         robot_rate,
@@ -1505,19 +1511,19 @@ static void kl_body_pair(const double *restrict centre_a, const double *restrict
 /* robot_closure at LANES states: lane inputs state, barrier, adjoint and every output
  * as [element][lane]; the other inputs are shared.  3 loops over the
  * lanes: the library calls apart, so that the loops between them vectorize. */
-static void kl_robot_closure(const double *restrict state, const double *restrict link_length, const double *restrict limits, const double *restrict target, const double *restrict beta, const double *restrict xi, const double *restrict delta, const double *restrict barrier, const double *restrict adjoint, double *restrict xdot, double *restrict gradient, double *restrict controls, double *restrict terms, double *restrict lyapunov, double *restrict speed, double *restrict joint)
+static void kl_robot_closure(const double *restrict state, const double *restrict link_length, const double *restrict vmax, const double *restrict phi_max, const double *restrict wmax, const double *restrict limit_floor, const double *restrict target, const double *restrict beta, const double *restrict xi, const double *restrict delta, const double *restrict barrier, const double *restrict adjoint, double *restrict xdot, double *restrict gradient, double *restrict controls, double *restrict terms, double *restrict lyapunov, double *restrict speed, double *restrict joint)
 {
     int l;
     const double link_length_0 = link_length[0];
     const double link_length_1 = link_length[1];
     const double link_length_2 = link_length[2];
     const double link_length_3 = link_length[3];
-    const double limits_0 = limits[0];
-    const double limits_1 = limits[1];
-    const double limits_2 = limits[2];
-    const double limits_3 = limits[3];
-    const double limits_4 = limits[4];
-    const double limits_5 = limits[5];
+    const double vmax_0 = vmax[0];
+    const double phi_max_0 = phi_max[0];
+    const double wmax_0 = wmax[0];
+    const double wmax_1 = wmax[1];
+    const double wmax_2 = wmax[2];
+    const double limit_floor_0 = limit_floor[0];
     const double target_0 = target[0];
     const double target_1 = target[1];
     const double beta_0 = beta[0];
@@ -1543,26 +1549,26 @@ static void kl_robot_closure(const double *restrict state, const double *restric
     const double w35_1 = target_0;
     const double w36_1 = 0.5;
     const double w37_1 = beta_0;
-    const double w38_1 = limits_0;
+    const double w38_1 = vmax_0;
     const double w39_1 = w38_1 * w38_1;
     const double w39_2 = w36_1 * w39_1;
     const double w41_1 = beta_1;
-    const double w42_1 = limits_1;
+    const double w42_1 = phi_max_0;
     const double w42_2 = tan(w42_1);
     const double w38_2 = w38_1 * w42_2;
     const double w38_3 = w38_2 / w19_1;
     const double w38_4 = w38_3 * w38_3;
     const double w38_5 = w36_1 * w38_4;
     const double w44_1 = beta_2;
-    const double w45_1 = limits_2;
+    const double w45_1 = wmax_0;
     const double w45_2 = w45_1 * w45_1;
     const double w45_3 = w36_1 * w45_2;
     const double w47_1 = beta_3;
-    const double w48_1 = limits_3;
+    const double w48_1 = wmax_1;
     const double w48_2 = w48_1 * w48_1;
     const double w48_3 = w36_1 * w48_2;
     const double w50_1 = beta_4;
-    const double w51_1 = limits_4;
+    const double w51_1 = wmax_2;
     const double w51_2 = w51_1 * w51_1;
     const double w51_3 = w36_1 * w51_2;
     const double w53_1 = xi_0;
@@ -1574,7 +1580,7 @@ static void kl_robot_closure(const double *restrict state, const double *restric
     const double w63_1 = 1.5707963267948966;
     const double w58_5 = 1.0;
     const double w74_1 = target_1;
-    const double w73_4 = limits_5;
+    const double w73_4 = limit_floor_0;
     const double w66_4 = delta_1;
     const double w20_4 = w36_1 * w4_1;
     const double w10_4 = w36_1 * w13_1;
@@ -1989,13 +1995,13 @@ static void count_outside_lanes(int *restrict outside, const double *restrict va
 static int rhs_lanes(const double *restrict x, const double *restrict p, double *restrict xdot,
     const double *restrict tables, double *restrict lanes, int shared)
 {
-    enum { N = 4, B = 4, Q = 7, Z = 7,
-           RS = 11, SS = 44, NC = 5,
-           NJ = 5, NT = 24 };
+    enum { N = 4, B = 4, NB = 16, Q = 7,
+           Z = 7, RS = 11, SS = 44,
+           NC = 5, NJ = 5, NT = 24 };
     const double *restrict radius = tables;
-    const double *restrict frame = radius + B;
+    const double *restrict frame = radius + NB;
     const double *restrict scale = frame + 2 * Q;
-    const double *restrict rod_frame = radius + B + 2 * Q + 2 * Q * B;
+    const double *restrict rod_frame = radius + NB + 2 * Q + 2 * Q * NB;
     /* lanes: centre[N][B][2] | attraction[N] | barrier[N] | adjoint[N][B][2]
      *        | state[RS] | rate[RS] | gradient[RS] | controls[NC] | terms[NT] | lyapunov
      *        | speed[NC] | joint[NJ], each element as LANES lanes */
@@ -2027,7 +2033,7 @@ static int rhs_lanes(const double *restrict x, const double *restrict p, double 
                 state[LANES * j + l] = x[SS * l + RS * i + j];
             }
         }
-        kl_robot_kinematics(state, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
+        kl_robot_kinematics(state, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * i, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
                             centre + LANES * 2 * B * i, attraction + LANES * i);
         for (l = 0; l < LANES; ++l) {
             barrier[LANES * i + l] = 0.0;
@@ -2044,16 +2050,16 @@ static int rhs_lanes(const double *restrict x, const double *restrict p, double 
         for (m = 0; m < B; ++m) {
             const double *restrict c = centre + LANES * 2 * (B * i + m);
             double *restrict adj = adjoint + LANES * 2 * (B * i + m);
-            kl_body_wall(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * i + m), weight,
+            kl_body_wall(c, radius + B * i + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * i + m), weight,
                          sum, adj, wall);
             count_outside_lanes(outside, wall, 4);
             for (k = 0; k < Q; ++k) {
-                kl_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (B * k + m),
+                kl_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (NB * k + B * i + m),
                                 p + MM_N4_N3_Q7_Z7_P_GAMMA + Q * (B * i + m) + k, weight, sum, adj, single);
                 count_outside_lanes(outside, single, 1);
             }
             for (k = 0; k < Z; ++k) {
-                kl_body_rod(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
+                kl_body_rod(c, radius + B * i + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
                             p + MM_N4_N3_Q7_Z7_P_SIGMA + Z * (B * i + m) + k, weight, sum, adj, single);
                 count_outside_lanes(outside, single, 1);
             }
@@ -2065,8 +2071,8 @@ static int rhs_lanes(const double *restrict x, const double *restrict p, double 
         for (j = i + 1; j < N; ++j) {
             for (m = 0; m < B; ++m) {
                 for (u = 0; u < B; ++u) {
-                    kl_body_pair(centre + LANES * 2 * (B * i + m), radius + m,
-                                 centre + LANES * 2 * (B * j + u), radius + u,
+                    kl_body_pair(centre + LANES * 2 * (B * i + m), radius + B * i + m,
+                                 centre + LANES * 2 * (B * j + u), radius + B * j + u,
                                  p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * i + j) + m) + u,
                                  p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * j + i) + u) + m,
                                  attraction + LANES * i, attraction + LANES * j,
@@ -2085,8 +2091,9 @@ static int rhs_lanes(const double *restrict x, const double *restrict p, double 
                 state[LANES * j + l] = x[SS * l + RS * i + j];
             }
         }
-        kl_robot_closure(state, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_VMAX,
-                         p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i, p + MM_N4_N3_Q7_Z7_P_BETA + NC * i,
+        kl_robot_closure(state, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * i, p + MM_N4_N3_Q7_Z7_P_VMAX + i,
+                         p + MM_N4_N3_Q7_Z7_P_PHI_MAX + i, p + MM_N4_N3_Q7_Z7_P_WMAX + (NC - 2) * i,
+                         p + MM_N4_N3_Q7_Z7_P_LIMIT_FLOOR + i, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i, p + MM_N4_N3_Q7_Z7_P_BETA + NC * i,
                          p + MM_N4_N3_Q7_Z7_P_XI + NJ * i, p + MM_N4_N3_Q7_Z7_P_DELTA + NC * i,
                          barrier + LANES * i, adjoint + LANES * 2 * B * i,
                          rate, gradient, controls, terms, lyapunov, speed, joint);
@@ -2115,8 +2122,8 @@ int mm_N4_n3_q7_z7_rhs_batch(size_t count, const double *restrict x, const doubl
     double *restrict xdot, double *restrict work)
 {
     /* work: the obstacle tables of p (as in <prefix>_evaluate) | the lanes' values */
-    enum { N = 4, B = 4, Q = 7, Z = 7 };
-    double *restrict lanes = work + B + 2 * Q * (1 + B) + 4 * Z;
+    enum { N = 4, B = 4 };
+    double *restrict lanes = work + 282;   /* after the tables of obstacle_tables */
     size_t s = 0;
     int i, shared = 0, outside = 0;
 
@@ -2142,10 +2149,11 @@ int mm_N4_n3_q7_z7_rhs_batch(size_t count, const double *restrict x, const doubl
 int mm_N4_n3_q7_z7_plant_rhs(const double *restrict x, const double *restrict u, const double *restrict p,
     double *restrict xdot)
 {
-    enum { N = 4, RS = 11, NC = 5 };
+    enum { N = 4, B = 4, RS = 11,
+           NC = 5 };
     int i, bad = 0;
     for (i = 0; i < N; ++i) {
-        k_robot_plant(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, u + i * NC, xdot + i * RS);
+        k_robot_plant(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * i, u + i * NC, xdot + i * RS);
     }
     /* the kinematics is finite wherever x, u and the link lengths are: a NaN or an overflow
      * anywhere shows in xdot */

@@ -40,25 +40,29 @@
  *        6       1  v: platform translational speed
  *        7       4  omega[body]: angular velocities w_0..w_n
  *
- * PARAMETERS p[MM_N4_N3_Q7_Z7_PARAM_SIZE] (offset, size, meaning; arrays row-major):
+ * PARAMETERS p[MM_N4_N3_Q7_Z7_PARAM_SIZE] (offset, size, meaning; arrays row-major).
+ * Geometry and limits are per robot (a fleet may mix robots): robot i's
+ * link_length starts at MM_N4_N3_Q7_Z7_P_LINK_LENGTH + i*MM_N4_N3_Q7_Z7_BODIES, its wmax at
+ * MM_N4_N3_Q7_Z7_P_WMAX + i*MM_N4_N3_Q7_Z7_LINKS, its clearance at MM_N4_N3_Q7_Z7_P_CLEARANCE + 3*i, and
+ * its platform_width, vmax, phi_max, limit_floor at their offset + i.
  *        0       2  eta[axis]: workspace size: eta1 (x extent), eta2 (y extent)
- *        2       4  link_length[body]: l_0 (platform length), l_1..l_n (link lengths)
- *        6       1  platform_width: b_0, platform width
- *        7       3  clearance[k]: e1, e2 (platform clearances), e3 (gripper safety)
- *       10       1  vmax: maximal platform speed |v| < vmax
- *       11       1  phi_max: maximal steering angle (rad); |w_0| < vmax tan(phi_max) / l_0
- *       12       3  wmax[link]: maximal angular speed of links 1..n
- *       15       1  limit_floor: eps >= 0 added to F_i in the speed- and joint-limit barriers; 0 is the paper's L
- *       16       8  target[robot][axis]: target centre (p_i1, p_i2) per robot
- *       24      35  ellipse[ellipse][k]: per ellipse: centre o_l1, o_l2, semi-axes A_l, B_l, rotation psi_l (rad)
- *       59      28  rod[rod][k]: per rod: end points a_k1, b_k1, a_k2, b_k2
- *       87      64  alpha[robot][s]: wall weights alpha_is, s = 4m+1..4m+4 stored at 4m..4m+3 (left, lower, right, upper)
- *      151     112  gamma[robot][body][ellipse]: ellipse weights gamma_iml
- *      263     112  sigma[robot][body][rod]: rod weights sigma_imk
- *      375     256  phi[robot][other][body][other_body]: inter-robot weights phi_muij: body m of robot i against body u of robot j (entries with j == i are unused)
- *      631      20  beta[robot][r]: speed-limit weights beta_ir, r = 1..n+2
- *      651      20  xi[robot][p]: joint-limit weights xi_ip, p = 1..2n-1
- *      671      20  delta[robot][h]: convergence parameters delta_ih, h = 1..n+2
+ *        2      16  link_length[robot][body]: per robot: l_0 (platform length), l_1..l_n (link lengths)
+ *       18       4  platform_width[robot]: per robot: b_0, platform width
+ *       22      12  clearance[robot][k]: per robot: e1, e2 (platform clearances), e3 (gripper safety)
+ *       34       4  vmax[robot]: per robot: maximal platform speed |v| < vmax
+ *       38       4  phi_max[robot]: per robot: maximal steering angle (rad); |w_0| < vmax tan(phi_max) / l_0
+ *       42      12  wmax[robot][link]: per robot: maximal angular speed of links 1..n
+ *       54       4  limit_floor[robot]: per robot: eps >= 0 added to F_i in the speed- and joint-limit barriers; 0 is the paper's L
+ *       58       8  target[robot][axis]: target centre (p_i1, p_i2) per robot
+ *       66      35  ellipse[ellipse][k]: per ellipse: centre o_l1, o_l2, semi-axes A_l, B_l, rotation psi_l (rad)
+ *      101      28  rod[rod][k]: per rod: end points a_k1, b_k1, a_k2, b_k2
+ *      129      64  alpha[robot][s]: wall weights alpha_is, s = 4m+1..4m+4 stored at 4m..4m+3 (left, lower, right, upper)
+ *      193     112  gamma[robot][body][ellipse]: ellipse weights gamma_iml
+ *      305     112  sigma[robot][body][rod]: rod weights sigma_imk
+ *      417     256  phi[robot][other][body][other_body]: inter-robot weights phi_muij: body m of robot i against body u of robot j (entries with j == i are unused)
+ *      673      20  beta[robot][r]: speed-limit weights beta_ir, r = 1..n+2
+ *      693      20  xi[robot][p]: joint-limit weights xi_ip, p = 1..2n-1
+ *      713      20  delta[robot][h]: convergence parameters delta_ih, h = 1..n+2
  *
  * NAMED TERMS per robot (terms[i*MM_N4_N3_Q7_Z7_TERMS_PER_ROBOT + k]), derived from L:
  *        0       1  f_1: f_i1 = dL/dx_i with body centres held fixed
@@ -99,36 +103,36 @@
 #define MM_N4_N3_Q7_Z7_RODS 7
 #define MM_N4_N3_Q7_Z7_ROBOT_STATE_SIZE 11
 #define MM_N4_N3_Q7_Z7_STATE_SIZE 44
-#define MM_N4_N3_Q7_Z7_PARAM_SIZE 691
+#define MM_N4_N3_Q7_Z7_PARAM_SIZE 733
 #define MM_N4_N3_Q7_Z7_CONTROL_SIZE 20
 #define MM_N4_N3_Q7_Z7_TERMS_PER_ROBOT 24
 #define MM_N4_N3_Q7_Z7_TERMS_SIZE 96
 #define MM_N4_N3_Q7_Z7_AVOIDANCE_SIZE 424
-#define MM_N4_N3_Q7_Z7_WORK_SIZE 1262
+#define MM_N4_N3_Q7_Z7_WORK_SIZE 1442
 /* States mm_N4_n3_q7_z7_rhs_batch evaluates side by side. */
 #define MM_N4_N3_Q7_Z7_LANES 8
 /* SHA-256 of mm_N4_n3_q7_z7_layout.json: shape, backend, controller, every layout. */
-#define MM_N4_N3_Q7_Z7_LAYOUT_DIGEST "0dd940f45fc85101526185e36e13eb4d9f2ed9db16eca2b84cd8a3f488262a66"
+#define MM_N4_N3_Q7_Z7_LAYOUT_DIGEST "5db635b98dd97833173c01d651d0b005c00520e9722ab804572180dcce48958a"
 
 /* Parameter field offsets into p. */
 #define MM_N4_N3_Q7_Z7_P_ETA 0
 #define MM_N4_N3_Q7_Z7_P_LINK_LENGTH 2
-#define MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH 6
-#define MM_N4_N3_Q7_Z7_P_CLEARANCE 7
-#define MM_N4_N3_Q7_Z7_P_VMAX 10
-#define MM_N4_N3_Q7_Z7_P_PHI_MAX 11
-#define MM_N4_N3_Q7_Z7_P_WMAX 12
-#define MM_N4_N3_Q7_Z7_P_LIMIT_FLOOR 15
-#define MM_N4_N3_Q7_Z7_P_TARGET 16
-#define MM_N4_N3_Q7_Z7_P_ELLIPSE 24
-#define MM_N4_N3_Q7_Z7_P_ROD 59
-#define MM_N4_N3_Q7_Z7_P_ALPHA 87
-#define MM_N4_N3_Q7_Z7_P_GAMMA 151
-#define MM_N4_N3_Q7_Z7_P_SIGMA 263
-#define MM_N4_N3_Q7_Z7_P_PHI 375
-#define MM_N4_N3_Q7_Z7_P_BETA 631
-#define MM_N4_N3_Q7_Z7_P_XI 651
-#define MM_N4_N3_Q7_Z7_P_DELTA 671
+#define MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH 18
+#define MM_N4_N3_Q7_Z7_P_CLEARANCE 22
+#define MM_N4_N3_Q7_Z7_P_VMAX 34
+#define MM_N4_N3_Q7_Z7_P_PHI_MAX 38
+#define MM_N4_N3_Q7_Z7_P_WMAX 42
+#define MM_N4_N3_Q7_Z7_P_LIMIT_FLOOR 54
+#define MM_N4_N3_Q7_Z7_P_TARGET 58
+#define MM_N4_N3_Q7_Z7_P_ELLIPSE 66
+#define MM_N4_N3_Q7_Z7_P_ROD 101
+#define MM_N4_N3_Q7_Z7_P_ALPHA 129
+#define MM_N4_N3_Q7_Z7_P_GAMMA 193
+#define MM_N4_N3_Q7_Z7_P_SIGMA 305
+#define MM_N4_N3_Q7_Z7_P_PHI 417
+#define MM_N4_N3_Q7_Z7_P_BETA 673
+#define MM_N4_N3_Q7_Z7_P_XI 693
+#define MM_N4_N3_Q7_Z7_P_DELTA 713
 
 /* Avoidance family offsets into the avoidance array. */
 #define MM_N4_N3_Q7_Z7_A_WALL 0

@@ -6,7 +6,7 @@
 Standalone: needs numpy and libmm_N4_n3_q7_z7.so (built next to this file by
 mmgen, or by the Makefile).  Every method takes one state (shape
 (44,)) or a batch (shape (K, 44)) and
-the parameter vector p (shape (691,)).
+the parameter vector p (shape (733,)).
 
 Threads may share one Solver: the C functions keep their scratch in a work
 array the caller owns, and ctypes releases the GIL during a call, so each
@@ -34,35 +34,35 @@ NAME = "mm_N4_n3_q7_z7"
 SHAPE = {"robots": 4, "links": 3, "ellipses": 7, "rods": 7}
 STATE_SIZE = 44
 ROBOT_STATE_SIZE = 11
-PARAM_SIZE = 691
+PARAM_SIZE = 733
 CONTROL_SIZE = 20
 TERMS_PER_ROBOT = 24
 TERMS_SIZE = 96
 AVOIDANCE_SIZE = 424
-WORK_SIZE = 1262
+WORK_SIZE = 1442
 # SHA-256 of mm_N4_n3_q7_z7_layout.json; the library reports the one it was built from.
-LAYOUT_DIGEST = "0dd940f45fc85101526185e36e13eb4d9f2ed9db16eca2b84cd8a3f488262a66"
+LAYOUT_DIGEST = "5db635b98dd97833173c01d651d0b005c00520e9722ab804572180dcce48958a"
 CONTROLLER = "exact"
 # name -> (offset, dims): the parameter, term and avoidance layouts of the header.
 PARAMETERS = {
     "eta": (0, [2]),
-    "link_length": (2, [4]),
-    "platform_width": (6, []),
-    "clearance": (7, [3]),
-    "vmax": (10, []),
-    "phi_max": (11, []),
-    "wmax": (12, [3]),
-    "limit_floor": (15, []),
-    "target": (16, [4, 2]),
-    "ellipse": (24, [7, 5]),
-    "rod": (59, [7, 4]),
-    "alpha": (87, [4, 16]),
-    "gamma": (151, [4, 4, 7]),
-    "sigma": (263, [4, 4, 7]),
-    "phi": (375, [4, 4, 4, 4]),
-    "beta": (631, [4, 5]),
-    "xi": (651, [4, 5]),
-    "delta": (671, [4, 5]),
+    "link_length": (2, [4, 4]),
+    "platform_width": (18, [4]),
+    "clearance": (22, [4, 3]),
+    "vmax": (34, [4]),
+    "phi_max": (38, [4]),
+    "wmax": (42, [4, 3]),
+    "limit_floor": (54, [4]),
+    "target": (58, [4, 2]),
+    "ellipse": (66, [7, 5]),
+    "rod": (101, [7, 4]),
+    "alpha": (129, [4, 16]),
+    "gamma": (193, [4, 4, 7]),
+    "sigma": (305, [4, 4, 7]),
+    "phi": (417, [4, 4, 4, 4]),
+    "beta": (673, [4, 5]),
+    "xi": (693, [4, 5]),
+    "delta": (713, [4, 5]),
 }
 TERMS = {
     "f_1": (0, []),
@@ -84,7 +84,7 @@ AVOIDANCE = {
 }
 # d xdot / dx in compressed column storage (mm_N4_n3_q7_z7_jacobian.h; "jacobian" in the layout JSON).
 JACOBIAN_NNZ = 668
-JACOBIAN_WORK_SIZE = 321
+JACOBIAN_WORK_SIZE = 501
 
 # Raw addresses (c_void_p) rather than POINTER(c_double): ndarray.ctypes.data_as
 # costs microseconds per argument, more than the C rhs of a small solver.

@@ -1042,7 +1042,7 @@ static void tangent_body_pair(const double *restrict centre_a, const double *res
 
 /* tangent_robot_closure: directional derivative of robot_closure's xdot along d_state, d_barrier, d_adjoint.
  * 1048 operations after CSE. */
-static void tangent_robot_closure(const double *restrict state, const double *restrict link_length, const double *restrict limits, const double *restrict target, const double *restrict beta, const double *restrict xi, const double *restrict delta, const double *restrict barrier, const double *restrict adjoint, const double *restrict d_state, const double *restrict d_barrier, const double *restrict d_adjoint, double *restrict d_xdot)
+static void tangent_robot_closure(const double *restrict state, const double *restrict link_length, const double *restrict vmax, const double *restrict phi_max, const double *restrict wmax, const double *restrict limit_floor, const double *restrict target, const double *restrict beta, const double *restrict xi, const double *restrict delta, const double *restrict barrier, const double *restrict adjoint, const double *restrict d_state, const double *restrict d_barrier, const double *restrict d_adjoint, double *restrict d_xdot)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7;
     double w8, w9, w10, w11, w12, w13, w14, w15;
@@ -1177,7 +1177,7 @@ static void tangent_robot_closure(const double *restrict state, const double *re
     w38 = 2.0 * w3;
     w39 = 0.5;
     w40 = beta[0];
-    w41 = limits[0];
+    w41 = vmax[0];
     w42 = w41 * w41;
     w42 = w39 * w42;
     w43 = w29 * w29;
@@ -1196,7 +1196,7 @@ static void tangent_robot_closure(const double *restrict state, const double *re
     w50 = adjoint[0];
     w48 = w48 + w50;
     w51 = beta[1];
-    w52 = limits[1];
+    w52 = phi_max[0];
     w52 = tan(w52);
     w41 = w41 * w52;
     w41 = w41 / w4;
@@ -1209,7 +1209,7 @@ static void tangent_robot_closure(const double *restrict state, const double *re
     w51 = w51 * r1;
     w40 = w40 + w51;
     w52 = beta[2];
-    w53 = limits[2];
+    w53 = wmax[0];
     w53 = w53 * w53;
     w53 = w39 * w53;
     w54 = w12 * w12;
@@ -1219,7 +1219,7 @@ static void tangent_robot_closure(const double *restrict state, const double *re
     w52 = w52 * r2;
     w40 = w40 + w52;
     w54 = beta[3];
-    w55 = limits[3];
+    w55 = wmax[1];
     w55 = w55 * w55;
     w55 = w39 * w55;
     w56 = w20 * w20;
@@ -1229,7 +1229,7 @@ static void tangent_robot_closure(const double *restrict state, const double *re
     w54 = w54 * r3;
     w40 = w40 + w54;
     w56 = beta[4];
-    w57 = limits[4];
+    w57 = wmax[2];
     w57 = w57 * w57;
     w57 = w39 * w57;
     w58 = w27 * w27;
@@ -1296,7 +1296,7 @@ static void tangent_robot_closure(const double *restrict state, const double *re
     w76 = w76 * w76;
     w3 = w3 + w76;
     w3 = w39 * w3;
-    w76 = limits[5];
+    w76 = limit_floor[0];
     w3 = w3 + w76;
     w76 = w43 * w3;
     w76 = w63 + w76;
@@ -2276,17 +2276,17 @@ static void store_column(double *restrict jacobian, const double *restrict colum
 int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
     double *restrict jacobian, double *restrict work)
 {
-    enum { N = 4, B = 4, Q = 7, Z = 7,
-           RS = 11, NC = 5, NJ = 5,
-           NQ = 6 };
-    /* work: radius[B] | frame[Q][2] | scale[Q][B][2] | rod_frame[Z][4] | centre[N][B][2]
+    enum { N = 4, B = 4, NB = 16, Q = 7,
+           Z = 7, RS = 11, NC = 5,
+           NJ = 5, NQ = 6 };
+    /* work: radius[N][B] | frame[Q][2] | scale[Q][N][B][2] | rod_frame[Z][4] | centre[N][B][2]
      *       | attraction[N] | barrier[N] | adjoint[N][B][2]            (nominal, as in the rhs)
      *       | d_centre[N][B][2] | d_attraction[N] | d_barrier[N] | d_adjoint[N][B][2]
      *       | seed[RS] | zero[RS + 2 B + 1] | column[N][RS] */
     double *restrict radius = work;
-    double *restrict frame = radius + B;
+    double *restrict frame = radius + NB;
     double *restrict scale = frame + 2 * Q;
-    double *restrict rod_frame = scale + 2 * Q * B;
+    double *restrict rod_frame = scale + 2 * Q * NB;
     double *restrict centre = rod_frame + 4 * Z;
     double *restrict attraction = centre + 2 * N * B;
     double *restrict barrier = attraction + N;
@@ -2307,11 +2307,14 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
     /* The domain check of every other function, with its own use of work. */
     int outside = mm_N4_n3_q7_z7_evaluate(x, p, NULL, NULL, NULL, NULL, NULL, NULL, work);
 
-    k_radii(p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH, p + MM_N4_N3_Q7_Z7_P_CLEARANCE, radius);
+    for (i = 0; i < N; ++i) {
+        k_radii(p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * i, p + MM_N4_N3_Q7_Z7_P_PLATFORM_WIDTH + i, p + MM_N4_N3_Q7_Z7_P_CLEARANCE + 3 * i,
+                radius + B * i);
+    }
     for (k = 0; k < Q; ++k) {
         k_ellipse_frame(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k);
-        for (m = 0; m < B; ++m) {
-            k_ellipse_scale(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, radius + m, scale + 2 * (B * k + m));
+        for (m = 0; m < NB; ++m) {
+            k_ellipse_scale(p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, radius + m, scale + 2 * (NB * k + m));
         }
     }
     for (k = 0; k < Z; ++k) {
@@ -2319,7 +2322,7 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
     }
     clear(zero, RS + 2 * B + 1);
     for (i = 0; i < N; ++i) {
-        k_robot_kinematics(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
+        k_robot_kinematics(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * i, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i,
                            centre + 2 * B * i, attraction + i);
         barrier[i] = 0.0;
         clear(adjoint + 2 * B * i, 2 * B);
@@ -2329,13 +2332,13 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
         for (m = 0; m < B; ++m) {
             const double *restrict c = centre + 2 * (B * i + m);
             double *restrict adj = adjoint + 2 * (B * i + m);
-            k_body_wall(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * i + m),
+            k_body_wall(c, radius + B * i + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * i + m),
                         attraction + i, &value, grad, wall);
             barrier[i] += value;
             adj[0] += grad[0];
             adj[1] += grad[1];
             for (k = 0; k < Q; ++k) {
-                k_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (B * k + m),
+                k_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (NB * k + B * i + m),
                                p + MM_N4_N3_Q7_Z7_P_GAMMA + Q * (B * i + m) + k, attraction + i,
                                &value, grad, &single);
                 barrier[i] += value;
@@ -2343,7 +2346,7 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
                 adj[1] += grad[1];
             }
             for (k = 0; k < Z; ++k) {
-                k_body_rod(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
+                k_body_rod(c, radius + B * i + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
                            p + MM_N4_N3_Q7_Z7_P_SIGMA + Z * (B * i + m) + k, attraction + i,
                            &value, grad, &single);
                 barrier[i] += value;
@@ -2356,7 +2359,7 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
         for (j = i + 1; j < N; ++j) {
             for (m = 0; m < B; ++m) {
                 for (u = 0; u < B; ++u) {
-                    k_body_pair(centre + 2 * (B * i + m), radius + m, centre + 2 * (B * j + u), radius + u,
+                    k_body_pair(centre + 2 * (B * i + m), radius + B * i + m, centre + 2 * (B * j + u), radius + B * j + u,
                                 p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * i + j) + m) + u,
                                 p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * j + i) + u) + m,
                                 attraction + i, attraction + j,
@@ -2378,7 +2381,7 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
         /* Configuration columns: robot j's centres and F_j move. */
         for (col = 0; col < NQ; ++col) {
             seed[col] = 1.0;
-            tangent_robot_kinematics(xj, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * j, seed,
+            tangent_robot_kinematics(xj, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * j, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * j, seed,
                                d_centre + 2 * B * j, d_attraction + j);
             clear(d_barrier, N);
             clear(d_adjoint, 2 * N * B);
@@ -2386,13 +2389,13 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
                 const double *restrict c = centre + 2 * (B * j + m);
                 const double *restrict dc = d_centre + 2 * (B * j + m);
                 double *restrict d_adj = d_adjoint + 2 * (B * j + m);
-                tangent_body_wall(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * j + m),
+                tangent_body_wall(c, radius + B * j + m, p + MM_N4_N3_Q7_Z7_P_ETA, p + MM_N4_N3_Q7_Z7_P_ALPHA + 4 * (B * j + m),
                             attraction + j, dc, d_attraction + j, &d_value, d_grad);
                 d_barrier[j] += d_value;
                 d_adj[0] += d_grad[0];
                 d_adj[1] += d_grad[1];
                 for (k = 0; k < Q; ++k) {
-                    tangent_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (B * k + m),
+                    tangent_body_ellipse(c, p + MM_N4_N3_Q7_Z7_P_ELLIPSE + 5 * k, frame + 2 * k, scale + 2 * (NB * k + B * j + m),
                                    p + MM_N4_N3_Q7_Z7_P_GAMMA + Q * (B * j + m) + k, attraction + j,
                                    dc, d_attraction + j, &d_value, d_grad);
                     d_barrier[j] += d_value;
@@ -2400,7 +2403,7 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
                     d_adj[1] += d_grad[1];
                 }
                 for (k = 0; k < Z; ++k) {
-                    tangent_body_rod(c, radius + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
+                    tangent_body_rod(c, radius + B * j + m, p + MM_N4_N3_Q7_Z7_P_ROD + 4 * k, rod_frame + 4 * k,
                                p + MM_N4_N3_Q7_Z7_P_SIGMA + Z * (B * j + m) + k, attraction + j,
                                dc, d_attraction + j, &d_value, d_grad);
                     d_barrier[j] += d_value;
@@ -2416,7 +2419,7 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
                 }
                 for (m = 0; m < B; ++m) {
                     for (u = 0; u < B; ++u) {
-                        tangent_body_pair(centre + 2 * (B * a + m), radius + m, centre + 2 * (B * b + u), radius + u,
+                        tangent_body_pair(centre + 2 * (B * a + m), radius + B * a + m, centre + 2 * (B * b + u), radius + B * b + u,
                                     p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * a + b) + m) + u,
                                     p + MM_N4_N3_Q7_Z7_P_PHI + B * (B * (N * b + a) + u) + m,
                                     attraction + a, attraction + b,
@@ -2435,8 +2438,9 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
                 }
             }
             for (i = 0; i < N; ++i) {
-                tangent_robot_closure(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_VMAX,
-                                p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i, p + MM_N4_N3_Q7_Z7_P_BETA + NC * i,
+                tangent_robot_closure(x + i * RS, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * i, p + MM_N4_N3_Q7_Z7_P_VMAX + i,
+                                p + MM_N4_N3_Q7_Z7_P_PHI_MAX + i, p + MM_N4_N3_Q7_Z7_P_WMAX + (NC - 2) * i,
+                                p + MM_N4_N3_Q7_Z7_P_LIMIT_FLOOR + i, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * i, p + MM_N4_N3_Q7_Z7_P_BETA + NC * i,
                                 p + MM_N4_N3_Q7_Z7_P_XI + NJ * i, p + MM_N4_N3_Q7_Z7_P_DELTA + NC * i,
                                 barrier + i, adjoint + 2 * B * i,
                                 i == j ? seed : zero, d_barrier + i, d_adjoint + 2 * B * i,
@@ -2448,8 +2452,9 @@ int mm_N4_n3_q7_z7_jacobian(const double *restrict x, const double *restrict p,
         /* Speed columns: only robot j's closure kernel reads them. */
         for (col = NQ; col < RS; ++col) {
             seed[col] = 1.0;
-            tangent_robot_closure(xj, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH, p + MM_N4_N3_Q7_Z7_P_VMAX,
-                            p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * j, p + MM_N4_N3_Q7_Z7_P_BETA + NC * j,
+            tangent_robot_closure(xj, p + MM_N4_N3_Q7_Z7_P_LINK_LENGTH + B * j, p + MM_N4_N3_Q7_Z7_P_VMAX + j,
+                            p + MM_N4_N3_Q7_Z7_P_PHI_MAX + j, p + MM_N4_N3_Q7_Z7_P_WMAX + (NC - 2) * j,
+                            p + MM_N4_N3_Q7_Z7_P_LIMIT_FLOOR + j, p + MM_N4_N3_Q7_Z7_P_TARGET + 2 * j, p + MM_N4_N3_Q7_Z7_P_BETA + NC * j,
                             p + MM_N4_N3_Q7_Z7_P_XI + NJ * j, p + MM_N4_N3_Q7_Z7_P_DELTA + NC * j,
                             barrier + j, adjoint + 2 * B * j, seed, zero, zero,
                             column + RS * j);

@@ -37,7 +37,7 @@
 #include "mm_N4_n3_q7_z7.h"
 
 #define MM_N4_N3_Q7_Z7_JACOBIAN_NNZ 668
-#define MM_N4_N3_Q7_Z7_JACOBIAN_WORK_SIZE 321
+#define MM_N4_N3_Q7_Z7_JACOBIAN_WORK_SIZE 501
 
 #ifdef __cplusplus
 extern "C" {

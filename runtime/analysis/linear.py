@@ -185,7 +185,7 @@ def linear_analysis(scenario, x, solver, floors, where: str = "the given state")
     for floor in floors:
         if not floor >= 0.0:
             raise AnalysisError(f"limit floor {floor:g}: expected a number >= 0")
-        p[layout["limit_floor"].offset] = floor
+        p[layout["limit_floor"].slice()] = floor         # every robot's
         jacobian, xdot = solver.jacobian(x, p), solver.rhs(x, p)
         spectra.append(tuple(robot_spectrum(jacobian, xdot, shape, i, float(floor)) for i in range(shape.N)))
     rs, n = shape.robot_state_size, shape.n

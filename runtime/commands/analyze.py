@@ -168,7 +168,7 @@ def run(args) -> int:
         return status
     if args.on_target:
         x, where = on_target(scenario, x), where + ", every end-effector moved onto its target at rest"
-    own = float(scenario.view().limit_floor)
+    own = max(robot.limit_floor for robot in scenario.view().robots())    # one floor for every robot
     floor = args.floor if args.floor is not None else (own if own > 0 else NEW_SCENARIO_DEFAULTS.limit_floor)
     try:
         analysis = linear_analysis(scenario, x, solver, (0.0, floor), where=where)

@@ -63,7 +63,7 @@ class _AnimationFrames:
             pose = drawing.move(self.states[k])
             self.paths[i].set_data(*end_effector_path(self.workspace.shape, self.states[:k + 1], i))
             # the name floats above the platform's protective circle
-            self.labels[i].set_position(pose.centres[0] + [0.0, 1.1 * self.workspace.radii[0]])
+            self.labels[i].set_position(pose.centres[0] + [0.0, 1.1 * self.workspace.radii[i][0]])
         self.clock.set_text(self._clock_text(k))
         for artist in self.moving:
             self.ax.draw_artist(artist)

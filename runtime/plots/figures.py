@@ -41,7 +41,7 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
         ax.plot(*end_effector_path(shape, states, i), color=robot_colour(i, shape.N), linewidth=1.4, zorder=10)
         start = robot_pose(workspace, states[0], i)
         # the name sits above the starting platform, clear of its bodies
-        names.append(ax.annotate(robot_name(i), start.centres[0] + [0.0, workspace.radii[0]], xytext=(0, 8),
+        names.append(ax.annotate(robot_name(i), start.centres[0] + [0.0, workspace.radii[i][0]], xytext=(0, 8),
                                  textcoords="offset points",
                                  ha="center", va="center", fontsize=10, fontweight="bold", zorder=20,
                                  bbox=dict(boxstyle="round,pad=0.15", facecolor="white",

@@ -93,7 +93,7 @@ def robot_figures(result, i: int) -> list[tuple[str, Figure]]:
     name, r, t = robot_name(i), i + 1, line.t
     # the bounds the speed barriers U keep |v|, |w_0|, |w_m| under (the model's one definition)
     view = model.ParameterView(shape, [float(value) for value in np.asarray(result.scenario.parameters, float)])
-    bounds = [float(b) for b in model.speed_limits(math, view.vmax, view.phi_max, view.link_length[0], view.wmax)]
+    bounds = [float(b) for b in view.robot(i).speed_limits(math)]       # robot i's own limits
     return [
         (f"robot{r}_platform_velocities",
          _series(result, i, f"Velocities of the wheeled platform of {name}",

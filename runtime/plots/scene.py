@@ -27,9 +27,9 @@ class Workspace:
 
     shape: Shape
     eta: tuple
-    link_length: tuple
-    platform_width: float
-    radii: tuple
+    link_length: tuple           # per robot: (l_0, l_1..l_n) of robot i
+    platform_width: tuple        # per robot: b_0 of robot i
+    radii: tuple                 # per robot: (r_0..r_n) of robot i
     targets: np.ndarray          # (N, 2)
     target_radius: np.ndarray    # (N,)
     ellipses: np.ndarray         # (q, 5): o1, o2, A, B, psi
@@ -39,13 +39,13 @@ class Workspace:
     def from_scenario(cls, scenario) -> "Workspace":
         shape = scenario.shape
         view = scenario.view()
-        radii = model.protective_radii(FloatOps, view.link_length, view.platform_width, view.clearance)
+        robots = view.robots()         # each robot drawn with its own bodies
         return cls(
             shape=shape,
             eta=tuple(view.eta),
-            link_length=tuple(view.link_length),
-            platform_width=float(view.platform_width),
-            radii=tuple(radii),
+            link_length=tuple(tuple(float(v) for v in robot.link_length) for robot in robots),
+            platform_width=tuple(float(robot.platform_width) for robot in robots),
+            radii=tuple(tuple(float(r) for r in robot.radii(FloatOps)) for robot in robots),
             targets=np.array([view.target(i) for i in range(shape.N)], dtype=float).reshape(shape.N, 2),
             target_radius=np.asarray(scenario.target_radius, dtype=float).reshape(shape.N),
             ellipses=np.array([view.ellipse(l) for l in range(shape.q)], dtype=float).reshape(shape.q, 5),
@@ -64,7 +64,7 @@ class RobotPose:
 
 def robot_pose(workspace: Workspace, state, i: int) -> RobotPose:
     x, y, theta, _v, _omega = model.split_robot_state(workspace.shape, [float(s) for s in state], i)
-    centres = model.body_centres(FloatOps, x, y, workspace.link_length, theta)
+    centres = model.body_centres(FloatOps, x, y, workspace.link_length[i], theta)
     return RobotPose(np.array(centres, dtype=float), np.array(model.absolute_angles(theta), dtype=float),
                      np.array([x, y], dtype=float))
 
@@ -124,7 +124,7 @@ class RobotDrawing:
         self.workspace, self.i = workspace, i
         colour = robot_colour(i, workspace.shape.N)
         self.circles = [Circle((0, 0), r, facecolor=colour, edgecolor=colour, alpha=0.12 * alpha + 0.03,
-                               linewidth=0.8, zorder=zorder) for r in workspace.radii]
+                               linewidth=0.8, zorder=zorder) for r in workspace.radii[i]]
         self.platform = Polygon(np.zeros((4, 2)), closed=True, facecolor=colour, edgecolor="black",
                                 alpha=0.35 + 0.55 * alpha, linewidth=0.8, zorder=zorder + 0.1)
         (self.links,) = ax.plot([], [], color=colour, linewidth=2.2, alpha=0.35 + 0.65 * alpha,
@@ -138,9 +138,9 @@ class RobotDrawing:
         pose = robot_pose(self.workspace, state, self.i)
         for circle, centre in zip(self.circles, pose.centres):
             circle.set_center(centre)
-        self.platform.set_xy(platform_outline(pose.centres[0], pose.angles[0],
-                                              self.workspace.link_length[0], self.workspace.platform_width))
-        arm = link_polyline(pose, self.workspace.link_length)
+        length, width = self.workspace.link_length[self.i], self.workspace.platform_width[self.i]
+        self.platform.set_xy(platform_outline(pose.centres[0], pose.angles[0], length[0], width))
+        arm = link_polyline(pose, length)
         self.links.set_data(arm[:, 0], arm[:, 1])
         return pose
 

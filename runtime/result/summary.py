@@ -41,11 +41,11 @@ def limit_margin(shape, parameters, family: str, extremum) -> tuple[float, str]:
     The avoidance values are half differences of squares (U = (vmax^2 - v^2)/2); the model inverts
     them (model.speed_margin, model.joint_margin)."""
     field = avoidance_layout(shape)[family]
-    _, entry = np.unravel_index(extremum.index - field.offset, field.extents)
+    robot, entry = np.unravel_index(extremum.index - field.offset, field.extents)
     if family == "joint":
         return model.joint_margin(shape.n, int(entry), extremum.value), "rad"
     view = model.ParameterView(shape, [float(v) for v in np.asarray(parameters, float)])
-    limits = model.speed_limits(math, view.vmax, view.phi_max, view.link_length[0], view.wmax)
+    limits = view.robot(int(robot)).speed_limits(math)        # that robot's own limits
     unit = "units/time unit" if entry == 0 else "rad/time unit"          # v, or a turning rate
     return model.speed_margin(float(limits[entry]), extremum.value), unit
 

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from mmgen import model
-from mmgen.layout import avoidance_layout
+from mmgen.layout import avoidance_layout, robot_pairs
 from mmgen.mathops import FloatOps
 
 from mmgen.runtime.base.names import describe_avoidance
@@ -43,17 +43,18 @@ def _gradient_norm(shape, p, x, family, idx) -> float:
     """|d A / d (what closes)| at x, see the module docstring."""
     ops = FloatOps()
     view = model.ParameterView(shape, [float(v) for v in p])
-    radii = view.radii(ops)
     if family == "wall":
         return 1.0
     if family == "rod":
-        return radii[idx[1]]
+        return view.radii(ops, idx[0])[idx[1]]
     if family == "robot_pair":
-        return radii[idx[1]] + radii[idx[2]]
+        i, j = robot_pairs(shape.N)[idx[0]]
+        return view.radii(ops, i)[idx[1]] + view.radii(ops, j)[idx[2]]
     if family == "ellipse":
         i, m, l = idx
+        radii = view.radii(ops, i)
         xe, ye, theta, _, _ = model.split_robot_state(shape, list(x), i)
-        cx, cy = model.body_centres(ops, xe, ye, view.link_length, list(theta))[m]
+        cx, cy = model.body_centres(ops, xe, ye, view.robot(i).link_length, list(theta))[m]
         o1, o2, A, B, psi = view.ellipse(l)
         c, s = math.cos(psi), math.sin(psi)
         sa, sb = model.ellipse_scales(A, B, radii[m])

@@ -82,14 +82,14 @@ class DetourPlanner:
         view = model.ParameterView(shape, [float(v) for v in self.real_p])
         self.targets = np.array([view.target(i) for i in range(shape.N)], float)
         self.radius = np.asarray(scenario.target_radius, float)
-        self.length = float(np.sum(view.link_length))
+        robots = view.robots()        # each robot's own length and speed limits
+        self.lengths = [float(np.sum(robot.link_length)) for robot in robots]
         self.eta = np.array(view.eta, float)
         params = parameter_layout(shape)
         self.target = params["target"]
         self.rods = params["rod"].view(self.real_p).reshape(-1, 4)
         self.ellipses = params["ellipse"].view(self.real_p).reshape(-1, 5)
-        self.speed_limit = REST_SPEED * np.array(
-            [view.vmax, view.vmax * math.tan(view.phi_max) / view.link_length[0], *view.wmax], float)
+        self.speed_limits = [REST_SPEED * np.array(robot.speed_limits(math), float) for robot in robots]
         self.resting_since = [None] * shape.N
         self.rest_distance = [math.inf] * shape.N
         self.refused_at = [None] * shape.N          # rest start of an episode already refused
@@ -112,10 +112,10 @@ class DetourPlanner:
             robot = x[i * rs:(i + 1) * rs]
             target = self.targets[i] if i not in self.active else self.records[self.active[i]].waypoint
             distance = math.hypot(robot[0] - target[0], robot[1] - target[1])
-            if i in self.active and distance <= WAYPOINT_REACHED * self.length:
+            if i in self.active and distance <= WAYPOINT_REACHED * self.lengths[i]:
                 changed |= self._end(i, t, p, "reached the waypoint")
                 continue
-            slow = bool(np.all(np.abs(robot[n + 3:]) < self.speed_limit))
+            slow = bool(np.all(np.abs(robot[n + 3:]) < self.speed_limits[i]))
             if not slow or (i not in self.active and distance < self.radius[i]):
                 self.resting_since[i] = None
                 continue
@@ -162,9 +162,10 @@ class DetourPlanner:
             family = avoidance_layout(self.shape)[what["family"]]
             which = int(np.unravel_index(k - family.offset, family.extents)[2])
             obstacle = f"{what['family']} {which + 1}"
-            options = (self._rod_waypoints(which) if what["family"] == "rod"
-                       else self._ellipse_waypoints(which, self.targets[i]))
-            waypoint = self._shortest_admissible(options, position, self.targets[i])
+            length = self.lengths[i]
+            options = (self._rod_waypoints(which, length) if what["family"] == "rod"
+                       else self._ellipse_waypoints(which, self.targets[i], length))
+            waypoint = self._shortest_admissible(options, position, self.targets[i], length)
             how = None if waypoint is not None else f"no detour: no admissible waypoint round {obstacle}"
         else:
             how = f"no detour: held by {what['text']}, not by a rod or an ellipse"
@@ -187,13 +188,13 @@ class DetourPlanner:
         p[self.target.slice(i)] = self.targets[i]
         return True
 
-    def _rod_waypoints(self, rod: int) -> list:
+    def _rod_waypoints(self, rod: int, length: float) -> list:
         """Beyond each end of the rod, along it, by the robot's length."""
         a, b = self.rods[rod, :2], self.rods[rod, 2:]
         along = (b - a) / np.linalg.norm(b - a)
-        return [a - self.length * along, b + self.length * along]
+        return [a - length * along, b + length * along]
 
-    def _ellipse_waypoints(self, ellipse: int, target) -> list:
+    def _ellipse_waypoints(self, ellipse: int, target, length: float) -> list:
         """Beside the ellipse on either side of the line from its centre to the target, by its
         larger semi-axis plus the robot's length."""
         o1, o2, A, B, _ = self.ellipses[ellipse]
@@ -203,20 +204,20 @@ class DetourPlanner:
         if norm == 0.0:
             return []
         across = np.array([-towards[1], towards[0]]) / norm
-        reach = max(A, B) + self.length
+        reach = max(A, B) + length
         return [centre + reach * across, centre - reach * across]
 
-    def _shortest_admissible(self, options, position, target):
+    def _shortest_admissible(self, options, position, target, length: float):
         """The admissible waypoint on the shortest way from the end-effector to the target, or None."""
         ways = sorted(options, key=lambda w: np.linalg.norm(position - w) + np.linalg.norm(w - target))
-        return next((w for w in ways if self._admissible(w)), None)
+        return next((w for w in ways if self._admissible(w, length)), None)
 
-    def _admissible(self, w) -> bool:
+    def _admissible(self, w, length: float) -> bool:
         """Inside the workspace by the robot's length, clear of every rod and ellipse by half of it:
         the avoidance values of L (mmgen.model) of a disk of that radius at the waypoint, all > 0."""
         x, y = float(w[0]), float(w[1])
-        half = 0.5 * self.length
-        values = model.wall_avoidance(x, y, self.length, *self.eta)
+        half = 0.5 * length
+        values = model.wall_avoidance(x, y, length, *self.eta)
         values += [model.rod_avoidance(FloatOps, x, y, half, *rod) for rod in self.rods]
         values += [model.ellipse_avoidance(x, y, half, o1, o2, A, B, *model.ellipse_frame(FloatOps, psi))
                    for o1, o2, A, B, psi in self.ellipses]

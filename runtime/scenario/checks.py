@@ -193,9 +193,10 @@ class _Start:
             self.q_state, self.nu = model.split_state(shape, _doubles(scenario.initial_state))
             self.kinetic = [model.kinetic_variables(s) for s in self.nu]
             self.L, self.values = model.lyapunov_parts(QuietOps, shape, self.q_state, self.kinetic, self.p)
-            self.radii = self.view.radii(QuietOps)
-            self.centres = [model.body_centres(QuietOps, q[0], q[1], self.view.link_length, list(q[2:]))
-                            for q in self.q_state]
+            self.robots = self.view.robots()          # each robot's own geometry and limits
+            self.radii = [robot.radii(QuietOps) for robot in self.robots]
+            self.centres = [model.body_centres(QuietOps, q[0], q[1], self.robots[i].link_length, list(q[2:]))
+                            for i, q in enumerate(self.q_state)]
 
 
 _INPUTS = {
@@ -241,16 +242,16 @@ def _domain_problems(start: _Start) -> list[str]:
             for s, value in enumerate(values["wall"][i][m]):
                 if value <= 0:
                     problems.append(f"{body} starts outside the workspace: its protective circle "
-                                    f"(radius {fmt(radii[m])}) at {point(centres[i][m])} crosses the "
+                                    f"(radius {fmt(radii[i][m])}) at {point(centres[i][m])} crosses the "
                                     f"{sides[s]} = {fmt(value)} (must be > 0)")
             for l, value in enumerate(values["ellipse"][i][m]):
                 if value <= 0:
                     problems.append(f"{body} starts inside ellipse {l + 1} (grown by the body radius "
-                                    f"{fmt(radii[m])}): EO = {fmt(value)} (must be > 0)")
+                                    f"{fmt(radii[i][m])}): EO = {fmt(value)} (must be > 0)")
             for k, value in enumerate(values["rod"][i][m]):
                 if value <= 0:
                     problems.append(f"{body} starts on rod {k + 1}: its centre {point(centres[i][m])} is "
-                                    f"closer to the rod than its radius {fmt(radii[m])} "
+                                    f"closer to the rod than its radius {fmt(radii[i][m])} "
                                     f"(RO = {fmt(value)}, must be > 0)")
     for pair, (i, j) in enumerate(robot_pairs(shape.N)):
         for m in range(shape.bodies):
@@ -261,12 +262,13 @@ def _domain_problems(start: _Start) -> list[str]:
                     distance = np.hypot(a[0] - b[0], a[1] - b[1])
                     problems.append(f"robot {i + 1} {body_name(shape, m)} overlaps robot {j + 1} "
                                     f"{body_name(shape, u)}: centres {fmt(distance)} apart, "
-                                    f"radii sum {fmt(radii[m] + radii[u])} (MO = {fmt(value)}, must be > 0)")
-    with np.errstate(all="ignore"):
-        w0_max = view.vmax * np.tan(view.phi_max) / view.link_length[0]
-    limits = [("v", "vmax", view.vmax), ("omega[0] (w_0)", "vmax tan(phi_max) / l_0", w0_max)]
-    limits += [(f"omega[{m}] (w_{m})", f"wmax[{m - 1}]", view.wmax[m - 1]) for m in range(1, shape.n + 1)]
+                                    f"radii sum {fmt(radii[i][m] + radii[j][u])} (MO = {fmt(value)}, must be > 0)")
     for i in range(shape.N):
+        robot = start.robots[i]
+        with np.errstate(all="ignore"):
+            w0_max = robot.vmax * np.tan(robot.phi_max) / robot.link_length[0]
+        limits = [("v", "vmax", robot.vmax), ("omega[0] (w_0)", "vmax tan(phi_max) / l_0", w0_max)]
+        limits += [(f"omega[{m}] (w_{m})", f"wmax[{m - 1}]", robot.wmax[m - 1]) for m in range(1, shape.n + 1)]
         for r, value in enumerate(values["speed"][i]):
             if value <= 0:
                 label, limit_name, limit = limits[r]
@@ -345,8 +347,8 @@ def _lyapunov_problems(start: _Start) -> list[str]:
                      ("F_i R_i (attraction times the obstacle barriers)", F * barrier[i],
                       f"F_i = {fmt(F)}, R_i = {fmt(barrier[i])}{biggest(i, 'barrier')}"),
                      ("(F_i + limit_floor) R_i^lim (the speed and joint barriers)",
-                      (F + view.limit_floor) * limit[i],
-                      f"F_i + limit_floor = {fmt(F + view.limit_floor)}, R_i^lim = {fmt(limit[i])}"
+                      (F + start.robots[i].limit_floor) * limit[i],
+                      f"F_i + limit_floor = {fmt(F + start.robots[i].limit_floor)}, R_i^lim = {fmt(limit[i])}"
                       f"{biggest(i, 'limit')}")]
             for what, value, why in parts:
                 if not np.isfinite(value):
@@ -365,11 +367,11 @@ def start_problems(scenario: Scenario) -> list[str]:
 # ------------------------------------------------------------ 3. the targets
 
 def target_clearance_radius(scenario: Scenario) -> np.ndarray:
-    """rt_i + l_n + e3: the gripper's circle fits around any point of target disk i."""
+    """rt_i + l_n + e3 of robot i: its gripper's circle fits around any point of target disk i."""
     layout = parameter_layout(scenario.shape)
     p = np.asarray(scenario.parameters, dtype=float)
-    return (np.asarray(scenario.target_radius, float) + float(p[layout["link_length"].slice()][-1])
-            + float(p[layout["clearance"].slice()][2]))
+    return (np.asarray(scenario.target_radius, float) + layout["link_length"].view(p)[:, -1]
+            + layout["clearance"].view(p)[:, 2])
 
 
 def _closest(target, rod):

@@ -14,6 +14,9 @@ angles in radians):
 - ``[geometry]`` platform_length (l_0), platform_width (b_0), links
   (l_1..l_n), clearance (e1, e2, e3);
 - ``[limits]`` vmax, phi_max, wmax (one number or n), limit_floor (eps, default 0);
+- each geometry and limit value once for every robot, or as a list of N, one per
+  robot (a mixed fleet: ``vmax = [5.0, 5.0, 2.0]``, ``links = [[0.5, 0.5], [0.5, 0.5],
+  [0.3, 0.3]]``, ``wmax = [[5.0, 5.0], [5.0, 5.0], [3.0, 3.0]]``);
 - ``[weights]`` alpha, beta, gamma, sigma, phi, xi, delta for every robot,
   each as one number or in a longer form (see :func:`_weight_forms`);
 - ``[run]`` the :class:`RunSettings` fields and the default target_radius;
@@ -229,17 +232,14 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
 
     reader.keys(geometry, {"platform_length", "platform_width", "links", "clearance"}, "[geometry]")
     links_value = reader.required(geometry, "links", "[geometry]", "a list of n >= 1 link lengths l_1..l_n")
-    if links_value is not None and not (isinstance(links_value, list) and links_value):
-        reader.problem(f"[geometry] links: expected a list of n >= 1 link lengths l_1..l_n, "
-                       f"got {kind(links_value)}")
-        links_value = None
+    links_value = _link_lists(reader, links_value, len(robots))
     if not robots:
         reader.problem("no [[robot]] table: expected one per robot (N >= 1)")
     # Without the links or the robots the shape is not known; the file is read
     # on with a provisional one, so that its other problems are reported too.
     provisional = links_value is None or not robots
     try:
-        shape = Shape(max(1, len(robots)), len(links_value) if links_value is not None
+        shape = Shape(max(1, len(robots)), _link_count(links_value) if links_value is not None
                       else _links_from_robots(robots), len(ellipses), len(rods))
     except ShapeError as exc:
         reader.problem(f"the shape counted from the tables: {exc}")
@@ -259,34 +259,39 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     size = reader.required(workspace, "size", "[workspace]", "[eta1, eta2], the x and y extent")
     put("eta", reader.vector(size, 2, "[workspace] size", "eta1, eta2", **POSITIVE)
         if size is not None else [math.nan] * 2)
+    # geometry and limits: one value for every robot, or a list of N (one per robot)
+    each = _PerRobot(reader, N)
     l0 = reader.required(geometry, "platform_length", "[geometry]", "l_0, a number > 0")
-    put("link_length", [reader.number(l0, "[geometry] platform_length", **POSITIVE) if l0 is not None
-                        else math.nan]
-        + ([reader.number(v, f"[geometry] links[{k}]", **POSITIVE) for k, v in enumerate(links_value)]
-           if links_value is not None else [math.nan] * n))
+    platform = each.numbers(l0, "[geometry] platform_length", **POSITIVE)
+    if links_value is None:
+        arms = [[math.nan] * n] * N
+    elif isinstance(links_value[0], list):
+        arms = [[reader.number(v, f"[geometry] links robot {i + 1}[{k}]", **POSITIVE) for k, v in enumerate(row)]
+                for i, row in enumerate(links_value)]
+    else:
+        arms = [[reader.number(v, f"[geometry] links[{k}]", **POSITIVE) for k, v in enumerate(links_value)]] * N
+    put("link_length", [[platform[i]] + arms[i] for i in range(N)])
     b0 = reader.required(geometry, "platform_width", "[geometry]", "b_0, a number > 0")
-    put("platform_width", reader.number(b0, "[geometry] platform_width", **POSITIVE) if b0 is not None
-        else math.nan)
+    put("platform_width", each.numbers(b0, "[geometry] platform_width", **POSITIVE))
     clearance = reader.required(geometry, "clearance", "[geometry]", "[e1, e2, e3], numbers >= 0")
-    put("clearance", reader.vector(clearance, 3, "[geometry] clearance", "e1, e2, e3", **NONNEGATIVE)
-        if clearance is not None else [math.nan] * 3)
+    put("clearance", each.vectors(clearance, 3, "[geometry] clearance", "e1, e2, e3", **NONNEGATIVE))
 
-    # limits
     reader.keys(limits, {"vmax", "phi_max", "wmax", "limit_floor"}, "[limits]")
     vmax = reader.required(limits, "vmax", "[limits]", "a number > 0")
-    put("vmax", reader.number(vmax, "[limits] vmax", **POSITIVE) if vmax is not None else math.nan)
+    put("vmax", each.numbers(vmax, "[limits] vmax", **POSITIVE))
     phi_max = reader.required(limits, "phi_max", "[limits]", "the steering limit in (0, pi/2) rad")
-    put("phi_max", reader.number(phi_max, "[limits] phi_max", low=0.0, high=math.pi / 2,
-                                 what="a steering angle in (0, pi/2) rad")
-        if phi_max is not None else math.nan)
+    put("phi_max", each.numbers(phi_max, "[limits] phi_max", low=0.0, high=math.pi / 2,
+                                what="a steering angle in (0, pi/2) rad"))
     wmax = reader.required(limits, "wmax", "[limits]", f"a number > 0 or a list of {n}")
     if wmax is None:
-        put("wmax", [math.nan] * n)
+        put("wmax", [[math.nan] * n] * N)
+    elif isinstance(wmax, list) and wmax and all(isinstance(v, list) for v in wmax):
+        put("wmax", each.vectors(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE))
     elif isinstance(wmax, list):
-        put("wmax", reader.vector(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE))
+        put("wmax", [reader.vector(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE)] * N)
     else:
-        put("wmax", [reader.number(wmax, "[limits] wmax", **POSITIVE)] * n)
-    put("limit_floor", reader.number(limits.get("limit_floor", 0.0), "[limits] limit_floor", **NONNEGATIVE))
+        put("wmax", [[reader.number(wmax, "[limits] wmax", **POSITIVE)] * n] * N)
+    put("limit_floor", each.numbers(limits.get("limit_floor", 0.0), "[limits] limit_floor", **NONNEGATIVE))
 
     # obstacles
     for l, table in enumerate(ellipses):
@@ -420,6 +425,75 @@ def implementation_toml(implementation: Implementation) -> list[str]:
     return lines
 
 
+class _PerRobot:
+    """Reads a geometry or limit value written once (every robot) or as a list of N (one per robot)."""
+
+    def __init__(self, reader: _Reader, robots: int):
+        self.reader, self.N = reader, robots
+
+    def _rows(self, value, where: str, is_row) -> list | None:
+        """The N per-robot entries of ``value``, or None when it is one value for all."""
+        if not (isinstance(value, list) and value and all(is_row(v) for v in value)):
+            return None
+        if len(value) != self.N:
+            self.reader.problem(f"{where}: expected one value for every robot or a list of {self.N} (one per "
+                                f"robot), got a list of {len(value)}")
+            return [None] * self.N
+        return value
+
+    def numbers(self, value, where: str, **bounds) -> list[float]:
+        if value is None:
+            return [math.nan] * self.N
+        rows = self._rows(value, where, lambda v: not isinstance(v, (list, dict)))
+        if rows is None:
+            return [self.reader.number(value, where, **bounds)] * self.N
+        return [math.nan if v is None else self.reader.number(v, f"{where} robot {i + 1}", **bounds)
+                for i, v in enumerate(rows)]
+
+    def vectors(self, value, count: int, where: str, meaning: str, **bounds) -> list[list[float]]:
+        if value is None:
+            return [[math.nan] * count] * self.N
+        rows = self._rows(value, where, lambda v: isinstance(v, list))
+        if rows is None:
+            return [self.reader.vector(value, count, where, meaning, **bounds)] * self.N
+        return [[math.nan] * count if v is None else self.reader.vector(v, count, f"{where} robot {i + 1}",
+                                                                          meaning, **bounds)
+                for i, v in enumerate(rows)]
+
+
+def _link_lists(reader: _Reader, value, robots: int):
+    """[geometry] links: l_1..l_n for every robot, or a list of N such lists (None after a problem).
+
+    Robots with different numbers of links are refused here: the generator builds
+    one link count per solver (issue 21, item 2)."""
+    if value is None:
+        return None
+    if not (isinstance(value, list) and value):
+        reader.problem(f"[geometry] links: expected a list of n >= 1 link lengths l_1..l_n, got {kind(value)}")
+        return None
+    if not any(isinstance(v, list) for v in value):
+        return value
+    if not all(isinstance(v, list) and v for v in value):
+        reader.problem("[geometry] links: expected a list of link lengths l_1..l_n, or one such list per "
+                       "robot; got a list mixing numbers and lists")
+        return None
+    if robots and len(value) != robots:
+        reader.problem(f"[geometry] links: expected one list of link lengths for every robot or a list of "
+                       f"{robots} (one per robot), got a list of {len(value)}")
+        return None
+    counts = [len(v) for v in value]
+    if len(set(counts)) > 1:
+        listed = ", ".join(f"robot {i + 1}: {c}" for i, c in enumerate(counts))
+        reader.problem(f"[geometry] links: robots with different numbers of links ({listed}) are not "
+                       "supported yet: every robot of a solver has the same n")
+        return None
+    return value
+
+
+def _link_count(links_value) -> int:
+    return len(links_value[0]) if isinstance(links_value[0], list) else len(links_value)
+
+
 def _links_from_robots(robots) -> int:
     """n as the robots' theta lists give it (th_0..th_n), for reading on without [geometry] links."""
     for table in robots:
@@ -521,9 +595,19 @@ def _block(scenario: Scenario, name: str, i: int) -> np.ndarray:
     return p[parameter_layout(shape)[name].slice(i)].reshape(_weight_block_shape(shape, name))
 
 
+def _fleet_value(robots, value) -> str:
+    """One value when every robot has it (the uniform file of before), else a list of one per robot."""
+    values = [value(robot) for robot in robots]
+    if all(np.array_equal(np.asarray(v, float), np.asarray(values[0], float)) for v in values):
+        return _toml_value(values[0])
+    rows = ",\n".join("    " + _toml_value(v) for v in values)
+    return "[\n" + rows + ",\n]"
+
+
 def scenario_to_toml(scenario: Scenario) -> str:
     """The TOML text of ``scenario``; :func:`scenario_from_toml` reads it back exactly."""
     shape, view = scenario.shape, scenario.view()
+    robots = view.robots()
     n, rs = shape.n, shape.robot_state_size
     x0 = np.asarray(scenario.initial_state, float)
     out = ["# mmgen scenario: lengths in workspace units, angles in radians, times in time units.",
@@ -535,16 +619,17 @@ def scenario_to_toml(scenario: Scenario) -> str:
         out.append(f'description = """\n{_escape(scenario.description, newlines=True)}"""')
     out += ["", "[workspace]", f"size = {_toml_value(view.eta)}  # eta1 (x extent), eta2 (y extent)",
             "", "[geometry]",
-            f"platform_length = {_toml_value(view.link_length[0])}  # l_0",
-            f"platform_width = {_toml_value(view.platform_width)}  # b_0",
-            f"links = {_toml_value(view.link_length[1:])}  # l_1..l_{n}",
-            f"clearance = {_toml_value(view.clearance)}  # e1, e2 (platform), e3 (gripper)",
+            f"platform_length = {_fleet_value(robots, lambda r: r.link_length[0])}  # l_0",
+            f"platform_width = {_fleet_value(robots, lambda r: r.platform_width)}  # b_0",
+            f"links = {_fleet_value(robots, lambda r: r.link_length[1:])}  # l_1..l_{n}",
+            f"clearance = {_fleet_value(robots, lambda r: r.clearance)}  # e1, e2 (platform), e3 (gripper)",
             "", "[limits]",
-            f"vmax = {_toml_value(view.vmax)}  # |v| < vmax",
-            f"phi_max = {_toml_value(view.phi_max)}  # steering limit (rad): |w_0| < vmax tan(phi_max) / l_0",
-            f"wmax = {_toml_value(view.wmax)}  # |w_m| < wmax[m-1], m = 1..{n}",
-            f"limit_floor = {_toml_value(view.limit_floor)}  # eps added to F_i in the speed and joint "
-            "barriers; 0 = the paper's L"]
+            f"vmax = {_fleet_value(robots, lambda r: r.vmax)}  # |v| < vmax",
+            f"phi_max = {_fleet_value(robots, lambda r: r.phi_max)}  # steering limit (rad): "
+            "|w_0| < vmax tan(phi_max) / l_0",
+            f"wmax = {_fleet_value(robots, lambda r: r.wmax)}  # |w_m| < wmax[m-1], m = 1..{n}",
+            f"limit_floor = {_fleet_value(robots, lambda r: r.limit_floor)}  # eps added to F_i in the speed "
+            "and joint barriers; 0 = the paper's L"]
     shared, own = {}, {i: {} for i in range(shape.N)}
     for name in _WEIGHT_KEYS:
         if parameter_layout(shape)[name].size == 0:

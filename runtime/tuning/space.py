@@ -105,7 +105,8 @@ class SearchSpace:
     def start(self, scenario) -> list[float]:
         """The coordinates of the scenario's own setting (factor 1, its limit_floor), clipped to the bounds."""
         own = {name: 1.0 for name in WEIGHT_FAMILIES}
-        own["limit_floor"] = float(scenario.view().limit_floor)
+        # the search sets one floor for every robot; a fleet's own floors start it at their largest
+        own["limit_floor"] = max(robot.limit_floor for robot in scenario.view().robots())
         return [d.coordinate(own[d.name]) if own[d.name] > 0 else 0.0 for d in self.dimensions]
 
     def describe(self) -> list[str]:

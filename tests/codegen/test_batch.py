@@ -50,7 +50,7 @@ def problem(request, make_solver):
     shape_tuple, backend, controller = request.param
     shape = mmgen.Shape(*shape_tuple)
     solver = make_solver(*shape_tuple, backend=backend, controller=controller)
-    p, states = sampling.random_problem(shape, seed=3, states=max(COUNTS))
+    p, states = sampling.random_problem(shape, seed=3, states=max(COUNTS), fleet=True)
     return shape, solver, p, np.array(states)
 
 

@@ -40,7 +40,8 @@ def speeds_and_delta(shape, x, p):
 def with_floor(shape, p, floor):
     """p with limit_floor = floor: eps > 0 weights R^lim by F + eps (sampling.random_problem draws eps = 0)."""
     p = np.array(p, float)
-    p[parameter_layout(shape)["limit_floor"].offset] = floor
+    # each robot its own floor (robot i: floor (1 + i/4)), so a robot reading another's shows
+    p[parameter_layout(shape)["limit_floor"].slice()] = floor * (1 + 0.25 * np.arange(shape.N))
     return p
 
 
@@ -52,7 +53,7 @@ FLOORS = [0.0, 0.37]
 def test_gradient_matches_central_differences_of_float_model(make_solver, shape_tuple, floor):
     shape = mmgen.Shape(*shape_tuple)
     solver = make_solver(*shape_tuple)
-    p, states = sampling.random_problem(shape, seed=11, states=3)
+    p, states = sampling.random_problem(shape, seed=11, states=3, fleet=True)
     p = with_floor(shape, p, floor)
     for x in states:
         grad = solver.gradient(x, p)
@@ -74,7 +75,7 @@ def test_compiled_c_matches_unrolled_reference_to_1e12(make_solver, shape_tuple,
     shape = mmgen.Shape(*shape_tuple)
     solver = make_solver(*shape_tuple)
     full = reference.full_functions(shape)
-    p, states = sampling.random_problem(shape, seed=5, states=4)
+    p, states = sampling.random_problem(shape, seed=5, states=4, fleet=True)
     p = with_floor(shape, p, floor)
     for x in states:
         out = solver.evaluate(x, p)
@@ -143,7 +144,7 @@ def test_named_terms_are_consistent_with_the_gradient(make_solver):
         for i in range(shape.N):
             t = terms[i]
             q = x[i * rs:i * rs + n + 3]
-            J = np.array(model.velocity_map(FloatOps, sc.link_length, list(q[2:])), dtype=float)
+            J = np.array(model.velocity_map(FloatOps, sc.robot(i).link_length, list(q[2:])), dtype=float)
             G = np.concatenate([[t[layout["G_1"].offset]],
                                 t[layout["G_omega"].offset:][:shape.bodies]])
             assert relative(G, J.T @ grad[i, :n + 3]) < 1e-12
@@ -171,7 +172,7 @@ def test_state_outside_the_domain_is_reported(make_solver):
     p, (x,) = sampling.random_problem(shape, seed=1)
     assert solver.outside_count(x, p) == 0
     sc = model.ParameterView(shape, p)
-    centres = model.body_centres(FloatOps, x[0], x[1], sc.link_length, list(x[2:4]))
+    centres = model.body_centres(FloatOps, x[0], x[1], sc.robot(0).link_length, list(x[2:4]))
     ellipse = parameter_layout(shape)["ellipse"]
     p_bad = p.copy()
     p_bad[ellipse.offset:ellipse.offset + 2] = centres[0]     # ellipse centred on the platform

@@ -92,7 +92,8 @@ def test_cli_generates_compiles_and_reuses(tmp_path):
     fields = [(f["name"], f["offset"], f["size"]) for f in layout["parameters"]]
     names = ["eta", "link_length", "platform_width", "clearance", "vmax", "phi_max", "wmax", "limit_floor", "target",
              "ellipse", "rod", "alpha", "gamma", "sigma", "phi", "beta", "xi", "delta"]
-    sizes = [2, 3, 1, 3, 1, 1, 2, 1, 4, 5, 4, 24, 6, 6, 36, 8, 6, 8]     # N = 2, n = 2, q = z = 1, B = 3
+    # N = 2, n = 2, q = z = 1, B = 3; geometry and limits per robot
+    sizes = [2, 6, 2, 6, 2, 2, 4, 2, 4, 5, 4, 24, 6, 6, 36, 8, 6, 8]
     assert fields == [(name, sum(sizes[:k]), size) for k, (name, size) in enumerate(zip(names, sizes))]
     second = run_mmgen("--links", 2, "--robots", 2, "--ellipses", 1, "--rods", 1, "--output", out)
     assert second.returncode == 0

@@ -27,7 +27,8 @@ FLOORS = [0.0, 0.01]
 
 def with_floor(shape, p, floor):
     p = np.array(p, float)
-    p[parameter_layout(shape)["limit_floor"].offset] = floor
+    # each robot its own floor (robot i: floor (1 + i/4)), so a robot reading another's shows
+    p[parameter_layout(shape)["limit_floor"].slice()] = floor * (1 + 0.25 * np.arange(shape.N))
     return p
 
 
@@ -68,7 +69,7 @@ def test_jacobian_matches_casadi_and_central_differences(make_solver, references
     shape = Shape(*shape_tuple)
     solver = make_solver(*shape_tuple)
     function, _ = references(shape_tuple)
-    p, states = sampling.random_problem(shape, seed=11, states=3)
+    p, states = sampling.random_problem(shape, seed=11, states=3, fleet=True)
     p = with_floor(shape, p, floor)
     for x in states:
         J = solver.jacobian(x, p)
@@ -86,7 +87,7 @@ def test_sympy_backend_jacobian_matches_casadis(make_solver, references, shape_t
     shape = Shape(*shape_tuple)
     solver = make_solver(*shape_tuple, backend="sympy")
     function, _ = references(shape_tuple)
-    p, states = sampling.random_problem(shape, seed=23, states=2)
+    p, states = sampling.random_problem(shape, seed=23, states=2, fleet=True)
     for floor in FLOORS:
         p = with_floor(shape, p, floor)
         for x in states:

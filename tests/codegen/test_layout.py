@@ -34,7 +34,8 @@ def test_view_reshapes_and_writes_through():
     rod = layout["rod"]
     assert rod.view(p).shape == (1, 4) and list(rod.view(p)[0]) == list(range(rod.offset, rod.offset + 4))
     assert layout["alpha"].view(p, 1).shape == (4 * shape.bodies,)
-    assert layout["vmax"].view(p).shape == ()
+    assert layout["vmax"].view(p).shape == (2,) and layout["vmax"].view(p, 1).shape == ()
+    assert layout["link_length"].view(p, 1).shape == (shape.bodies,)
     p[layout["delta"].slice(1)] *= 0
     assert not p[layout["delta"].slice(1)].any() and p[layout["delta"].slice(0)].all()
 

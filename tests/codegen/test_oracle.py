@@ -226,7 +226,7 @@ def evaluated(make_solver):
 @pytest.mark.parametrize("shape,seed,eps", random_cases())
 def test_avoidance_lyapunov_and_gradient_match_the_oracle(evaluated, shape, seed, eps):
     P, x, _, out, grad = evaluated(shape, seed, eps)
-    assert (P.eps > 0) == (eps is None)
+    assert bool(np.all(np.asarray(P.eps) > 0)) == (eps is None)
     assert out["outside"] == 0
     np.testing.assert_allclose(out["avoidance"], oracle.flat_avoidance(P, x), rtol=1e-12, atol=1e-13)
     assert out["lyapunov"][0] == pytest.approx(oracle.lyapunov(P, x), rel=1e-12)
@@ -284,7 +284,7 @@ def oracle_terms(P, x, grad):
     rows = []
     for i in range(P.N):
         _, _, theta, _, _ = oracle.robot_state(P, x, i)
-        G = oracle.velocity_map(P, theta).T @ grad[i * s:i * s + n + 3]
+        G = oracle.velocity_map(P.robot(i), theta).T @ grad[i * s:i * s + n + 3]
         rows.append(np.concatenate([d_state[i * s:i * s + 2], d_centres[2 * i * B:2 * (i + 1) * B],
                                     d_state[i * s + 2:i * s + n + 3], g[i], G]))
     return np.concatenate(rows)

@@ -200,7 +200,7 @@ def test_printed_ldot_and_theorem2_rate():
 def test_the_views_read_the_oracles_quantities(shape, seed):
     P, x = oracle.random_problem(shape, seed=seed)
     values, centres = oracle.avoidance(P, x)
-    radii = oracle.radii(P)
+    radii = [oracle.radii(P.robot(i)) for i in range(P.N)]
     views = printed.robot_views(FloatOps, Shape(*P.shape), [float(v) for v in x], [float(v) for v in oracle.pack(P)])
     pairs = oracle.robot_pairs(P.N)
     assert len(views) == P.N
@@ -210,7 +210,7 @@ def test_the_views_read_the_oracles_quantities(shape, seed):
         assert list(view.theta) == list(theta) and list(view.omega) == list(omega)
         assert list(view.target) == list(P.target[i])
         assert close(view.F, 0.5 * ((xi_ - P.target[i][0]) ** 2 + (yi_ - P.target[i][1]) ** 2))
-        assert list(view.link_length) == list(P.l)
+        assert list(view.link_length) == list(P.robot(i).l)
         assert list(view.beta) == list(P.beta[i]) and list(view.xi) == list(P.xi[i])
         assert list(view.delta) == list(P.delta[i])
         assert all(close(a, b) for a, b in zip(view.U, values["speed"][i], strict=True))
@@ -218,7 +218,7 @@ def test_the_views_read_the_oracles_quantities(shape, seed):
         assert len(view.bodies) == P.B
         for m, body in enumerate(view.bodies):
             assert close(body.x, centres[i][m][0]) and close(body.y, centres[i][m][1])
-            assert close(body.radius, radii[m])
+            assert close(body.radius, radii[i][m])
             assert list(body.alpha) == list(P.alpha[i, m])
             assert all(close(a, b) for a, b in zip(body.W, values["wall"][i][m], strict=True))
             assert len(body.ellipses) == P.q and len(body.rods) == P.z

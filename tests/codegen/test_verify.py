@@ -138,7 +138,7 @@ def test_composition_gaps_are_the_numeric_difference(make_solver):
         for i in range(shape.N):
             t = verify.common._split_terms(shape, terms[i])
             _, _, theta, v, omega = mmgen.model.split_robot_state(shape, x, i)
-            view = printed.RobotView(0, 0, list(theta), v, list(omega), None, None, sc.link_length, [],
+            view = printed.RobotView(0, 0, list(theta), v, list(omega), None, None, sc.robot(i).link_length, [],
                                      [], [], [], [], sc.delta(i))
             formula = printed.composed_terms(FloatOps, view, t["f_1"], t["f_2"], t["f_x"], t["f_y"],
                                              t["g_theta"], t["g_v"], t["g_omega"])
@@ -148,7 +148,7 @@ def test_composition_gaps_are_the_numeric_difference(make_solver):
             values.update(zip(gaps.fy, t["f_y"]))
             values.update(zip(gaps.g[1:], t["g_theta"][1:]))
             values.update(zip(gaps.S, S))
-            values.update({sp.Symbol(f"l{k}", positive=True): sc.link_length[k] for k in range(shape.bodies)})
+            values.update({sp.Symbol(f"l{k}", positive=True): sc.robot(i).link_length[k] for k in range(shape.bodies)})
             for m in range(shape.bodies):
                 gap = float(gaps.gap(1 + m).xreplace(values))
                 assert gap == pytest.approx(t["G_omega"][m] - formula["G_omega"][m], rel=1e-9, abs=1e-12)

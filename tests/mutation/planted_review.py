@@ -56,8 +56,8 @@ REVIEW_BUGS = {
         "runtime/scenario/checks.py", "            for l, value in enumerate(values[\"ellipse\"][i][m]):\n                if value <= 0:",
         "            for l, value in enumerate(values[\"ellipse\"][i][m]):\n                if value < -1e300:", RULES),
     "w_0 limit in the message without l_0": (
-        "runtime/scenario/checks.py", "w0_max = view.vmax * np.tan(view.phi_max) / view.link_length[0]",
-        "w0_max = view.vmax * np.tan(view.phi_max)", RULES),
+        "runtime/scenario/checks.py", "w0_max = robot.vmax * np.tan(robot.phi_max) / robot.link_length[0]",
+        "w0_max = robot.vmax * np.tan(robot.phi_max)", RULES),
     "final error lost on load": (
         "runtime/result/files.py",
         "fields[key.owner][key.field] = _CODECS[key.kind][1](data[key.name]) if present else None",

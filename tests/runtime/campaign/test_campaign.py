@@ -284,13 +284,13 @@ def test_overrides_reach_the_run_array_ones_too(tmp_path, solver_dir):
     built = runs[0].scenario()
     view, base = built.view(), scenario.view()
     assert runs[0].run_id == "t1-000000" and built.settings.end_time == 4.0
-    assert view.limit_floor == 0.5
+    assert [robot.limit_floor for robot in view.robots()] == [0.5, 0.5]
     assert np.array_equal(field_values(built, "gamma"), np.full(4, 0.25))
     assert np.array_equal(field_values(built, "delta"),
                           2.0 * field_values(scenario, "delta"))
     row = run_campaign(runs, Store(tmp_path / "s"), solver_output=solver_dir).rows()[0]
     assert row["limit_floor"] == 0.5 and row["scale.delta"] == 2.0 and "gamma" not in row
-    assert base.limit_floor == NEW_SCENARIO_DEFAULTS.limit_floor       # the base is left as it was
+    assert [robot.limit_floor for robot in base.robots()] == [NEW_SCENARIO_DEFAULTS.limit_floor] * 2  # left as it was
 
 
 def test_row_is_the_whole_run(tmp_path, solver_dir):

@@ -74,7 +74,7 @@ def test_a_saved_run_is_analysed_at_its_final_state(saved, solver_dir):
         assert sorted(rates) == [0.0, NEW_SCENARIO_DEFAULTS.limit_floor]
         for floor, rate in rates.items():
             p = np.array(result.scenario.parameters, float)
-            p[parameter_layout(shape)["limit_floor"].offset] = floor
+            p[parameter_layout(shape)["limit_floor"].slice()] = floor
             assert rate == pytest.approx(central_rate(solver, x, p, i, rs), rel=1e-2)
 
 

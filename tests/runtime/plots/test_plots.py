@@ -418,7 +418,7 @@ def plots_family_name(family: str) -> str:
 
 def test_velocity_figures_draw_each_speed_limit_at_plus_and_minus(run):
     """The limits from the scenario, computed here: vmax, vmax tan(phi_max) / l_0 for w_0, wmax_m per link."""
-    view = run.scenario.view()
+    view = run.scenario.view().robot(0)                      # robot 1's own limits
     expected = {"platform_velocities": [view.vmax, view.vmax * math.tan(view.phi_max) / view.link_length[0]],
                 "link_velocities": list(view.wmax)}
     figures = dict(plots.robot_figures(run, 0))

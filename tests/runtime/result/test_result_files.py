@@ -70,7 +70,8 @@ def test_speed_and_joint_limits_are_reported_as_the_margin_left_in_their_units(s
     x = result.solution()(np.array([minima["speed"].time, minima["joint"].time]))
     speed, joint = minima["speed"], minima["joint"]
     robot, slot = divmod(speed.index - _layout(shape)["speed"].offset, n + 2)
-    limits = [view.vmax, view.vmax * np.tan(view.phi_max) / view.link_length[0], *view.wmax]
+    own = view.robot(int(robot))                              # that robot's own limits
+    limits = [own.vmax, own.vmax * np.tan(own.phi_max) / own.link_length[0], *own.wmax]
     margin = limits[slot] - abs(x[0][robot * rs + n + 3 + slot])
     unit = "units/time unit" if slot == 0 else "rad/time unit"
     line = next(line for line in text.splitlines() if line.lstrip().startswith("speed limits"))

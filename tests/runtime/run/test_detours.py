@@ -103,7 +103,7 @@ def test_a_robot_at_rest_against_a_rod_goes_round_it_and_arrives(runs):
 def test_the_detour_starts_after_the_rest_rule_holds_and_not_before(runs):
     scenario, without, result = runs
     (record,) = result.statistics["detours"]
-    view = scenario.view()
+    view = scenario.view().robot(record.robot - 1)           # the resting robot's own limits
     n = SHAPE.n
     limits = REST_SPEED * np.array([view.vmax, view.vmax * math.tan(view.phi_max) / view.link_length[0],
                                     *view.wmax])
@@ -407,7 +407,7 @@ def _planner(scenario, solver_dir, limit=1):
 def _rest_limits(scenario):
     """REST_SPEED of each speed limit, from the paper's constraints: vmax, vmax / rho_min with
     rho_min = l_0 / tan(phi_max), wmax_m."""
-    view = scenario.view()
+    view = scenario.view().robot(0)         # every robot of these scenarios has the same limits
     rho_min = view.link_length[0] / math.tan(view.phi_max)
     return REST_SPEED * np.array([view.vmax, view.vmax / rho_min, *view.wmax])
 
@@ -499,10 +499,11 @@ def test_the_admissible_waypoint_on_the_shorter_way_is_taken(solver_dir):
     planner.ellipses[:, :2], planner.ellipses[:, 2:4] = -100.0, 0.1
     near, far = np.array([6.0, 5.0]), np.array([9.0, 5.0])
     position, target = np.array([5.0, 5.0]), np.array([5.0, 6.0])
-    assert np.array_equal(planner._shortest_admissible([far, near], position, target), near)
-    assert np.array_equal(planner._shortest_admissible([near, far], position, target), near)
+    length = planner.lengths[0]                      # robot 1's length
+    assert np.array_equal(planner._shortest_admissible([far, near], position, target, length), near)
+    assert np.array_equal(planner._shortest_admissible([near, far], position, target, length), near)
     outside = np.array([0.5, 5.0])                   # closer to the wall than the robot's length
-    assert np.array_equal(planner._shortest_admissible([outside, far], position, target), far)
+    assert np.array_equal(planner._shortest_admissible([outside, far], position, target, length), far)
 
 
 def test_a_robot_at_rest_before_an_ellipse_gets_a_waypoint_beside_it(solver_dir):
@@ -531,14 +532,14 @@ def test_ellipse_waypoints_lie_across_the_way_to_the_target(solver_dir):
     o1, o2, A, B, _ = planner.ellipses[0]
     centre = np.array([o1, o2])
     for towards in (np.array([3.0, 4.0]), np.array([-0.6, 0.8]), np.array([1.0, 0.0])):
-        options = planner._ellipse_waypoints(0, centre + towards)
+        options = planner._ellipse_waypoints(0, centre + towards, 1.3)
         assert len(options) == 2
         for w in options:
             offset = w - centre
             assert abs(np.dot(offset, towards)) < 1e-12                       # across the way
-            assert np.linalg.norm(offset) == pytest.approx(max(A, B) + planner.length, rel=1e-14)
+            assert np.linalg.norm(offset) == pytest.approx(max(A, B) + 1.3, rel=1e-14)
         assert np.allclose(options[0] - centre, centre - options[1])         # one on each side
-    assert planner._ellipse_waypoints(0, centre) == []                       # no way to be across
+    assert planner._ellipse_waypoints(0, centre, 1.3) == []                  # no way to be across
 
 
 def test_a_run_that_takes_no_detour_is_the_same_run(solver_dir):

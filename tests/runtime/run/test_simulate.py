@@ -164,7 +164,7 @@ def test_limit_floor_variant_arrives_where_the_exact_form_collapses(solver_dir):
     shape_tuple, seed = CROSSING
     scenario = make_scenario(shape_tuple, seed, end_time=30.0)
     p = scenario.parameters.copy()
-    p[parameter_layout(scenario.shape)["limit_floor"].offset] = 0.01
+    p[parameter_layout(scenario.shape)["limit_floor"].slice()] = 0.01
     result = sim.simulate(dataclasses.replace(scenario, parameters=p), "c", solver_output=solver_dir)
     assert result.status == "arrived", result.message
 

@@ -78,7 +78,9 @@ def with_slot(field_name, index, value):
     """p of the base problem with one slot of the named oracle field set."""
     P = base_problem()
     current = getattr(P, field_name)
-    if np.ndim(current) == 0:
+    if field_name in oracle.ROBOT_FIELDS:      # geometry and limits: set robot `index[0]`'s own value
+        current = np.array([getattr(P.robot(i), field_name) for i in range(P.N)], dtype=float)
+    elif np.ndim(current) == 0:
         return P.with_(**{field_name: value})
     array = np.array(current, dtype=float)
     array[index] = value
@@ -87,14 +89,15 @@ def with_slot(field_name, index, value):
 
 RANGE_CASES = [
     ("eta", 1, 0.0, "parameter eta must be > 0: eta[axis=1] = 0"),
-    ("l", 2, -0.5, "parameter link_length must be > 0: link_length[body=2] = -0.5"),
-    ("b0", None, 0.0, "parameter platform_width must be > 0: platform_width = 0"),
-    ("e", 2, -0.1, "parameter clearance must be >= 0: clearance[k=2] = -0.1"),
-    ("vmax", None, math.nan, "parameter vmax must be > 0: vmax = nan"),
-    ("phimax", None, 1.6, "parameter phi_max must be (0, pi/2): phi_max = 1.6"),
-    ("phimax", None, 0.0, "parameter phi_max must be (0, pi/2): phi_max = 0"),
-    ("wmax", 1, 0.0, "parameter wmax must be > 0: wmax[link=1] = 0"),
-    ("eps", None, -1.0, "parameter limit_floor must be >= 0: limit_floor = -1"),
+    # geometry and limits are per robot: robot 2's (robot=1) value alone is named
+    ("l", (1, 2), -0.5, "parameter link_length must be > 0: link_length[robot=1,body=2] = -0.5"),
+    ("b0", 1, 0.0, "parameter platform_width must be > 0: platform_width[robot=1] = 0"),
+    ("e", (0, 2), -0.1, "parameter clearance must be >= 0: clearance[robot=0,k=2] = -0.1"),
+    ("vmax", 1, math.nan, "parameter vmax must be > 0: vmax[robot=1] = nan"),
+    ("phimax", 0, 1.6, "parameter phi_max must be (0, pi/2): phi_max[robot=0] = 1.6"),
+    ("phimax", 1, 0.0, "parameter phi_max must be (0, pi/2): phi_max[robot=1] = 0"),
+    ("wmax", (1, 1), 0.0, "parameter wmax must be > 0: wmax[robot=1,link=1] = 0"),
+    ("eps", 1, -1.0, "parameter limit_floor must be >= 0: limit_floor[robot=1] = -1"),
     ("target", (1, 0), math.inf, "parameter target must be finite: target[robot=1,axis=0] = inf"),
     ("ellipses", (0, 4), math.nan, "parameter ellipse must be finite: ellipse[ellipse=0,k=4] = nan"),
     ("rods", (0, 3), -math.inf, "parameter rod must be finite: rod[rod=0,k=3] = -inf"),
@@ -162,7 +165,8 @@ def test_rule_types():
 def test_values_are_checked_before_the_start():
     """A range problem hides the start's problems (they would repeat it in other words)."""
     P = base_problem(vmax=0.0)
-    assert validate(scenario(P, x=moved(0, speeds=[9.0, 0, 0, 0]))) == ["parameter vmax must be > 0: vmax = 0"]
+    assert validate(scenario(P, x=moved(0, speeds=[9.0, 0, 0, 0]))) == [
+        "parameter vmax must be > 0: vmax[robot=0] = 0, vmax[robot=1] = 0"]
 
 
 @pytest.mark.parametrize("name,value,message", [
@@ -368,9 +372,9 @@ def test_rule_joint_messages_name_the_right_link_of_three():
 def test_rule_phi_max_is_an_open_range_up_to_pi_over_2():
     """(0, pi/2) means just below pi/2 is in and pi/2 itself is out (a bound of pi/3 or pi would differ)."""
     for inside in (1.2, math.pi / 2 - 1e-9):
-        assert validate(scenario(with_slot("phimax", None, inside))) == [], inside
-    assert validate(scenario(with_slot("phimax", None, math.pi / 2))) == [
-        f"parameter phi_max must be (0, pi/2): phi_max = {fmt(math.pi / 2)}"]
+        assert validate(scenario(with_slot("phimax", 1, inside))) == [], inside
+    assert validate(scenario(with_slot("phimax", 1, math.pi / 2))) == [
+        f"parameter phi_max must be (0, pi/2): phi_max[robot=1] = {fmt(math.pi / 2)}"]
 
 
 def test_rule_a_wall_reached_exactly_is_outside():

@@ -97,7 +97,7 @@ def test_with_parameters_sets_weight_families_and_refuses_unknown_names():
 
 
 def test_with_parameters_names_the_extents_a_value_must_broadcast_to():
-    """gamma of the paper's shape is N x (n + 1) x q = 4 x 4 x 7; vmax is one number."""
+    """gamma of the paper's shape is N x (n + 1) x q = 4 x 4 x 7; vmax is one number per robot (4)."""
     scenario = paper_builder.paper_scenario()
     with pytest.raises(ScenarioError) as info:
         scenario.with_parameters(gamma=np.ones(5))
@@ -105,7 +105,7 @@ def test_with_parameters_names_the_extents_a_value_must_broadcast_to():
                                    "got shape (5,)"]
     with pytest.raises(ScenarioError) as info:
         scenario.with_parameters(vmax=[1.0, 2.0])
-    assert info.value.problems == ["parameter vmax: expected a number or an array that broadcasts to one number, "
+    assert info.value.problems == ["parameter vmax: expected a number or an array that broadcasts to 4, "
                                    "got shape (2,)"]
 
 

@@ -34,7 +34,8 @@ def test_random_builder_gets_the_defaults_and_the_paper_l_is_one_setting_away(sh
     assert floor_and_detours(old) == (0.0, 0)
     # the same layout and weights: only the floor and the detours differ
     np.testing.assert_array_equal(new.initial_state, old.initial_state)
-    floor = parameter_layout(shape)["limit_floor"].offset
+    floor = np.arange(parameter_layout(shape)["limit_floor"].slice().start,
+                      parameter_layout(shape)["limit_floor"].slice().stop)      # every robot's floor
     assert np.array_equal(np.delete(new.parameters, floor), np.delete(old.parameters, floor))
     assert new.settings.replace(detours=0) == old.settings
 

@@ -125,8 +125,8 @@ def test_base_document_loads_with_the_values_written():
     assert scenario.shape == mmgen.Shape(2, 2, 1, 1)
     view = scenario.view()
     assert view.eta == [20.0, 12.0]
-    assert view.link_length == [1.0, 0.5, 0.5]
-    assert view.wmax == [5.0, 5.0]
+    assert [robot.link_length for robot in view.robots()] == [[1.0, 0.5, 0.5]] * 2     # one value: every robot
+    assert [robot.wmax for robot in view.robots()] == [[5.0, 5.0]] * 2
     assert view.ellipse(0) == [10.0, 6.0, 1.0, 0.5, 0.3]
     assert view.rod(0) == [10.0, 1.0, 10.0, 2.5]
     # "all robots at once" and the per-robot override

@@ -196,7 +196,7 @@ def test_given_setting_is_candidate_zero_and_wins_when_optimal():
 def test_candidate_zero_runs_the_layouts_own_weights(stalling, solver_dir):
     """Trial 0 is the scenario as given (limit_floor 0, which the log-space cube cannot hold), not x0."""
     problem = _problem(stalling, solver_dir)
-    assert stalling.view().limit_floor == 0.0
+    assert all(robot.limit_floor == 0.0 for robot in stalling.view().robots())
     assert problem.space.settings(problem.space.start(stalling))["limit_floor"] > 0    # x0 is clipped
     run = tune(problem, LocalEvaluator(solver_dir), budget=3, seed=0)
     first = run.trials[0]

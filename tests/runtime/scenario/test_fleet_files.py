@@ -1,0 +1,151 @@
+"""Scenario files of a fleet whose robots differ in size and limits (issue 21, item 1).
+
+One value in [geometry] or [limits] means every robot (the files of before read
+as before); a list of N gives each robot its own.  Expected values are written
+here by hand from the document.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import oracle
+from mmgen.runtime.scenario import scenario_from_toml, scenario_to_toml
+
+from test_toml_format import base_document, edited, problems_of, to_toml
+
+
+def fleet_document() -> dict:
+    """The base document's two robots, robot 2 smaller and slower in every geometry and limit field."""
+    return edited(**{"geometry.platform_length": [1.0, 0.7], "geometry.platform_width": [0.6, 0.4],
+                     "geometry.links": [[0.5, 0.5], [0.3, 0.4]],
+                     "geometry.clearance": [[0.1, 0.1, 0.1], [0.05, 0.06, 0.07]],
+                     "limits.vmax": [5.0, 2.0], "limits.phi_max": [0.7, 0.5],
+                     "limits.wmax": [[5.0, 5.0], [3.0, 2.5]], "limits.limit_floor": [0.0, 0.2]})
+
+
+def test_each_robot_reads_its_own_geometry_and_limits():
+    view = scenario_from_toml(to_toml(fleet_document())).view()
+    one, two = view.robot(0), view.robot(1)
+    assert (one.link_length, one.platform_width, one.clearance) == ([1.0, 0.5, 0.5], 0.6, [0.1, 0.1, 0.1])
+    assert (two.link_length, two.platform_width, two.clearance) == ([0.7, 0.3, 0.4], 0.4, [0.05, 0.06, 0.07])
+    assert (one.vmax, one.phi_max, one.wmax, one.limit_floor) == (5.0, 0.7, [5.0, 5.0], 0.0)
+    assert (two.vmax, two.phi_max, two.wmax, two.limit_floor) == (2.0, 0.5, [3.0, 2.5], 0.2)
+
+
+def test_the_radii_of_each_robot_follow_its_own_geometry():
+    """r_0 = sqrt((l_0 + 2 e1)^2 + (b_0 + 2 e2)^2) / 2, r_1 = l_1 / 2, r_2 = l_2 / 2 + e3, by hand."""
+    scenario = scenario_from_toml(to_toml(fleet_document()))
+    P = oracle.unpack(scenario.shape.as_tuple(), scenario.parameters)
+    assert oracle.radii(P.robot(0)) == pytest.approx([0.5 * math.hypot(1.2, 0.8), 0.25, 0.35], rel=1e-15)
+    assert oracle.radii(P.robot(1)) == pytest.approx([0.5 * math.hypot(0.8, 0.52), 0.15, 0.27], rel=1e-15)
+
+
+def test_one_value_means_every_robot_as_before():
+    uniform = scenario_from_toml(to_toml(base_document()))
+    spelled_out = scenario_from_toml(to_toml(edited(**{
+        "geometry.platform_length": [1.0, 1.0], "geometry.links": [[0.5, 0.5], [0.5, 0.5]],
+        "limits.vmax": [5.0, 5.0], "limits.wmax": [[5.0, 5.0], [5.0, 5.0]]})))
+    assert np.array_equal(uniform.parameters, spelled_out.parameters)
+    # and the writer gives back the one-value form of before for a uniform fleet
+    text = scenario_to_toml(spelled_out)
+    assert "platform_length = 1.0  # l_0" in text and "links = [0.5, 0.5]  # l_1..l_2" in text
+    assert text == scenario_to_toml(uniform)
+
+
+def test_a_fleet_file_round_trips_exactly():
+    scenario = scenario_from_toml(to_toml(fleet_document()))
+    text = scenario_to_toml(scenario)
+    assert "vmax = [\n    5.0,\n    2.0,\n]" in text
+    again = scenario_from_toml(text)
+    assert np.array_equal(again.parameters, scenario.parameters)
+    assert scenario_to_toml(again) == text
+
+
+@pytest.mark.parametrize("path, value, message", [
+    ("limits.vmax", [5.0, 2.0, 1.0],
+     "[limits] vmax: expected one value for every robot or a list of 2 (one per robot), got a list of 3"),
+    ("limits.vmax", [5.0, -2.0], "[limits] vmax robot 2: expected a number > 0, got -2"),
+    ("limits.phi_max", [0.7, 2.0], "[limits] phi_max robot 2: expected a steering angle in (0, pi/2) rad, got 2"),
+    ("geometry.platform_width", [0.6, 0.0], "[geometry] platform_width robot 2: expected a number > 0, got 0"),
+    ("geometry.clearance", [[0.1, 0.1, 0.1], [0.1, 0.1]],
+     "[geometry] clearance robot 2: expected a list of 3 numbers (e1, e2, e3), got 2 numbers"),
+    ("limits.wmax", [[5.0, 5.0], [5.0, "fast"]], "[limits] wmax robot 2[1]: expected a number > 0, got the string 'fast'"),
+    ("limits.limit_floor", [0.0, -1.0], "[limits] limit_floor robot 2: expected a number >= 0, got -1"),
+    ("geometry.links", [[0.5, 0.5], [0.5, -0.5]], "[geometry] links robot 2[1]: expected a number > 0, got -0.5"),
+    ("geometry.links", [[0.5, 0.5], [0.5, 0.5], [0.5, 0.5]],
+     "[geometry] links: expected one list of link lengths for every robot or a list of 2 (one per robot), "
+     "got a list of 3"),
+])
+def test_a_bad_per_robot_value_names_the_robot_and_the_field(path, value, message):
+    assert message in problems_of(edited(**{path: value}))
+
+
+def test_robots_with_different_numbers_of_links_are_refused_in_one_line():
+    problems = problems_of(edited(**{"geometry.links": [[0.5, 0.5], [0.5]]}))
+    assert problems == ["[geometry] links: robots with different numbers of links (robot 1: 2, robot 2: 1) "
+                        "are not supported yet: every robot of a solver has the same n"]
+
+
+def test_the_start_check_uses_each_robots_own_limits():
+    """v = 3 is allowed for robot 1 (vmax 5) and refused for robot 2 (vmax 2), with robot 2's limit."""
+    doc = fleet_document()
+    doc["robot"][0]["v"] = 3.0
+    doc["robot"][1]["v"] = 3.0
+    problems = problems_of(doc)
+    assert problems == ["robot 2 v = 3: its size must be below vmax = 2"]
+
+
+def test_each_robot_is_drawn_with_its_own_bodies():
+    """Robot 2 of the fleet (l = (0.7, 0.3, 0.4), b0 = 0.4) at its start: heading pi, th = (pi, 0, pi/2),
+    end-effector (16, 9). By hand: link 2 along -y from (16, 9.4), link 1 along -x from (16.3, 9.4),
+    platform centre 0.35 beyond the front axle (16.3, 9.4): (16.65, 9.4)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from mmgen.runtime import plots
+
+    scenario = scenario_from_toml(to_toml(fleet_document()))
+    workspace = plots.Workspace.from_scenario(scenario)
+    figure = Figure()
+    FigureCanvasAgg(figure)
+    drawing = plots.RobotDrawing(figure.add_subplot(), workspace, 1, scenario.initial_state)
+    np.testing.assert_allclose([tuple(c.center) for c in drawing.circles],
+                               [(16.65, 9.4), (16.15, 9.4), (16.0, 9.2)], atol=1e-12)
+    np.testing.assert_allclose([c.radius for c in drawing.circles],
+                               [0.5 * math.hypot(0.8, 0.52), 0.15, 0.27], atol=1e-12)
+    corners = np.asarray(drawing.platform.get_xy())[:4]
+    np.testing.assert_allclose(sorted(map(tuple, corners.round(12))),
+                               [(16.3, 9.2), (16.3, 9.6), (17.0, 9.2), (17.0, 9.6)], atol=1e-12)
+
+
+def test_the_mixed_fleet_example_of_the_docs_arrives(tmp_path, solver_dir):
+    """examples/mixed_fleet.toml (docs/mixed_fleets.md): four robots of three sizes among the paper's
+    obstacles, run as a user runs it; every robot arrives and no avoidance value reaches 0."""
+    from mmgen.runtime.result import load_result
+    from support import REPO, run_mmgen
+
+    example = REPO / "examples" / "mixed_fleet.toml"
+    proc = run_mmgen("simulate", example, "-o", tmp_path / "fleet.npz", "--solver-dir", solver_dir, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    result = load_result(tmp_path / "fleet.npz")
+    assert result.status == "arrived", result.message              # measured: t = 67.26
+    assert all(values.min() > 0 for values in result.clearance.values())
+    view = result.scenario.view()
+    assert len({tuple(robot.link_length) for robot in view.robots()}) == 3     # three sizes of robot
+    assert [robot.vmax for robot in view.robots()] == [5.0, 5.0, 4.0, 3.0]
+
+
+def test_detours_use_each_robots_own_length_and_rest_speeds(solver_dir):
+    """A detour's waypoints lie a robot's length beyond a rod's end, and a robot rests below
+    REST_SPEED of its limits: robot 2's own (length 0.7 + 0.3 + 0.4, vmax 2, ...), not robot 1's."""
+    from mmgen.runtime.run.detours import REST_SPEED, DetourPlanner
+    from mmgen.runtime.solvers import load_solver
+
+    scenario = scenario_from_toml(to_toml(fleet_document()))
+    planner = DetourPlanner(scenario.shape, scenario, load_solver(scenario.shape, solver_dir), 1)
+    assert planner.lengths == pytest.approx([2.0, 1.4], rel=1e-15)
+    np.testing.assert_allclose(planner.speed_limits[1], REST_SPEED * np.array([2.0, 2.0 * math.tan(0.5) / 0.7,
+                                                                               3.0, 2.5]), rtol=1e-15)
