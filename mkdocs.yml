@@ -39,6 +39,7 @@ nav:
   - Home: index.md
   - Use:
       - Scenarios: scenarios.md
+      - Mixed fleets: mixed_fleets.md
       - Commands: commands.md
       - Simulation: simulation.md
       - Detours: detours.md
