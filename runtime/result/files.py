@@ -10,7 +10,10 @@ family, step-row column or account entry); :func:`write_npz` and
   ``format_version`` is read as version 1 if it has every version-1 key);
 - 2: ``format_version``, ``robot_clearance`` and ``steps_robot_clearance``
   (each robot's clearances per family at every sample and step row, what the
-  overview figure draws); a version-1 file reads with ``robot_clearance`` None.
+  overview figure draws); a version-1 file reads with ``robot_clearance`` None;
+- 3: the same keys, ``scenario_parameters`` in the layout of per-robot geometry and limits
+  (:data:`FLEET_FIELDS` one block per robot); an older file's single block is given to every
+  robot, so a run saved before mixed fleets reads as the same uniform scenario.
 """
 from __future__ import annotations
 
@@ -29,8 +32,11 @@ from mmgen.runtime.result.account import RunAccount
 from mmgen.runtime.result.detour import statistics_from_json, statistics_to_json
 from mmgen.runtime.result.solution import dense_from_rows
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 VERSION_KEY = "format_version"
+# The parameter fields that format 3 holds once per robot; formats 1 and 2 held one block for all
+# robots, in the same order of fields.
+FLEET_FIELDS = ("link_length", "platform_width", "clearance", "vmax", "phi_max", "wmax", "limit_floor")
 
 
 @dataclass(frozen=True)
@@ -165,6 +171,9 @@ def read_npz(path) -> dict:
             fields[key.owner][key.field] = _CODECS[key.kind][1](data[key.name]) if present else None
         if fields["scenario"]["implementation"] is None:
             fields["scenario"]["implementation"] = Implementation()
+        if version < 3 and isinstance(fields["scenario"]["shape"], Shape):
+            fields["scenario"]["parameters"] = _fleet_parameters(path, fields["scenario"]["shape"],
+                                                                 fields["scenario"]["parameters"])
         _check_sizes(path, fields, data)
         scenario = Scenario(**fields["scenario"])
         # the step columns in the order they were saved, the dense output made again from the rows
@@ -177,6 +186,24 @@ def read_npz(path) -> dict:
                 "steps": steps or None, "account": RunAccount.from_arrays(scenario.shape, data)}
 
 
+def _fleet_parameters(path, shape: Shape, old) -> np.ndarray:
+    """p of a format-1 or 2 file (one geometry and limits block for all robots) in today's layout."""
+    from mmgen.layout import parameter_layout
+
+    layout = parameter_layout(shape)
+    old = np.asarray(old, float)
+    sizes = [f.size // shape.N if f.name in FLEET_FIELDS else f.size for f in layout]
+    if old.shape != (sum(sizes),):
+        raise ValueError(f"{path}: scenario_parameters has shape {old.shape}, a file of format 1 or 2 of "
+                         f"{shape.name} holds ({sum(sizes)},)")
+    new, start = np.empty(layout.size), 0
+    for f, size in zip(layout, sizes):
+        block = old[start:start + size]
+        new[f.slice()] = np.tile(block, shape.N) if f.name in FLEET_FIELDS else block
+        start += size
+    return new
+
+
 def _check_sizes(path, fields: dict, data) -> None:
     """Refuse (ValueError, one line) a file whose arrays do not have its shape's sizes: a damaged or
     hand-edited file would otherwise fail deep inside the model with an IndexError, or be read wrong."""
@@ -187,8 +214,9 @@ def _check_sizes(path, fields: dict, data) -> None:
         raise ValueError(f"{path}: scenario_shape is not a shape (robots, links, ellipses, rods)")
     state = shape.state_size
     expected = {"scenario_parameters": (parameter_layout(shape).size,), "scenario_initial_state": (state,)}
+    held = {"scenario_parameters": fields["scenario"]["parameters"]}
     for name, size in expected.items():
-        if name in data.files and np.shape(data[name]) != size:
+        if name in data.files and np.shape(held.get(name, data[name])) != size:
             raise ValueError(f"{path}: {name} has shape {np.shape(data[name])}, {shape.name} needs {size}")
     for name in [n for n in data.files if n.startswith("steps_")] + ["states"]:
         if name not in data.files:

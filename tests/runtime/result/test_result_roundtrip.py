@@ -199,12 +199,22 @@ def _rewrite(source, target, drop=(), **replace):
     return target
 
 
+def _uniform_parameters(scenario) -> np.ndarray:
+    """p in the layout of formats 1 and 2: robot 1's block of each geometry and limit field, for all."""
+    from mmgen.layout import parameter_layout
+
+    fleet = {"link_length", "platform_width", "clearance", "vmax", "phi_max", "wmax", "limit_floor"}
+    p = np.asarray(scenario.parameters, float)
+    return np.concatenate([p[f.slice(0)] if f.name in fleet else p[f.slice()]
+                           for f in parameter_layout(scenario.shape)])
+
+
 def test_a_saved_run_holds_its_format_version_and_the_keys_of_the_one_table(solver_dir, tmp_path):
     from mmgen.runtime.result import files
 
     result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
     with np.load(result.save_npz(tmp_path / "run.npz")) as data:
-        assert int(data["format_version"]) == files.FORMAT_VERSION == 2
+        assert int(data["format_version"]) == files.FORMAT_VERSION == 3
         # every key but the optional ones (the implementation of a sampled run; an ideal run has none)
         assert {key.name for key in files.KEYS if not key.optional} <= set(data.files)
         assert "scenario_implementation" not in data.files
@@ -219,26 +229,27 @@ def test_a_file_without_a_version_reads_as_version_1(solver_dir, tmp_path):
     """Files written before the version was stored have no robot clearances: they read with None."""
     result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
     path = result.save_npz(tmp_path / "run.npz")
-    old = _rewrite(path, tmp_path / "v1.npz", drop=("format_version", "robot_clearance", "steps_robot_clearance"))
+    old = _rewrite(path, tmp_path / "v1.npz", drop=("format_version", "robot_clearance", "steps_robot_clearance"),
+                   scenario_parameters=_uniform_parameters(result.scenario))
     loaded = load_result(old)
     assert loaded.robot_clearance is None and "robot_clearance" not in loaded.steps
     expected = dataclasses.replace(result, robot_clearance=None,
                                    steps={k: v for k, v in result.steps.items() if k != "robot_clearance"})
     assert_same(expected, loaded)
-    # saved again, it is a version-2 file that still has no robot clearances, and reads the same
+    # saved again, it is a file of today's version that still has no robot clearances, and reads the same
     again = load_result(loaded.save_npz(tmp_path / "again.npz"))
     assert_same(expected, again)
     with np.load(tmp_path / "again.npz") as data:
-        assert int(data["format_version"]) == 2 and "robot_clearance" not in data.files
+        assert int(data["format_version"]) == 3 and "robot_clearance" not in data.files
 
 
 def test_a_file_of_a_later_version_or_without_a_key_of_its_version_is_refused(solver_dir, tmp_path):
     result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
     path = result.save_npz(tmp_path / "run.npz")
-    later = _rewrite(path, tmp_path / "v3.npz", format_version=np.int64(3))
-    with pytest.raises(ValueError, match="file format 3; this mmgen reads up to 2"):
+    later = _rewrite(path, tmp_path / "v4.npz", format_version=np.int64(4))
+    with pytest.raises(ValueError, match="file format 4; this mmgen reads up to 3"):
         load_result(later)
-    for version, drop in ((1, ("format_version", "message")), (2, ("scenario_settings",))):
+    for version, drop in ((1, ("format_version", "message")), (3, ("scenario_settings",))):
         broken = _rewrite(path, tmp_path / f"broken{version}.npz", drop=drop)
         with pytest.raises(ValueError, match=f"not a saved run of file format {version}: no {drop[-1]}"):
             load_result(broken)
