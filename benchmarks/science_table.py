@@ -3,7 +3,7 @@
 
     python benchmarks/science_table.py science/default science/default16 science/damping science/floor
     python benchmarks/science_table.py science/implementation-period science/implementation-limit \
-        science/implementation-noise --wide           # issue 19: rate, limits, noise
+        science/implementation-noise science/implementation-noise-high --by-setting   # issue 19
 
 Reads every folder's Parquet rows, groups them by setting (damping scale,
 limit floor) and cell (N, n), and prints one Markdown table per setting:
@@ -42,7 +42,7 @@ def setting_of(row) -> str:
     period = row.get("control_period")
     if period is not None:
         parts.append("continuous loop" if period == 0 else f"sampled T = {period:g}")
-    for key, label in (("accel_limit", "|u| <= {:g}"), ("noise_position", "position noise {:g}"),
+    for key, label in (("accel_limit", "accel limit {:g}"), ("noise_position", "position noise {:g}"),
                        ("noise_angle", "angle noise {:g}"), ("noise_speed", "speed noise {:g}"),
                        ("delay", "delay {:g}")):
         value = row.get(key)
@@ -83,6 +83,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folders", nargs="+")
     parser.add_argument("--target", type=int, default=200)
+    parser.add_argument("--by-setting", action="store_true",
+                        help="one table: a row per setting, a column per (N, n) (rate [CI] of runs, every failure mode)")
     parser.add_argument("--wide", action="store_true",
                         help="one table: a row per (N, n), a column per setting (rate [CI] of runs, main failure)")
     args = parser.parse_args(argv)
@@ -99,6 +101,8 @@ def main(argv=None) -> int:
             groups[(setting, row["N"], row["n"])].append(row)
     if args.wide:
         return wide(groups)
+    if args.by_setting:
+        return by_setting(groups)
     for setting in dict.fromkeys(k[0] for k in sorted(groups)):
         print(f"\n{setting}:\n")
         print("| N | n | q = z | runs | success [95% Wilson] | failure modes | median last arrival |")
@@ -141,6 +145,29 @@ def wide(groups) -> int:
             main = f"; {modes[0][0]} {modes[0][1]}" if modes else ""
             entries.append(f"{100 * k / total:.0f}% [{100 * low:.0f}, {100 * high:.0f}] of {total}{main}")
         print(f"| {N} | {n} | {q} | " + " | ".join(entries) + " |")
+    return 0
+
+
+def by_setting(groups) -> int:
+    settings = list(dict.fromkeys(k[0] for k in groups))          # in the order the folders hold them
+    cells = sorted({(N, n) for _, N, n in groups})
+    q = {(N, n): rows[0]["q"] for (_, N, n), rows in groups.items()}
+    print("| setting | " + " | ".join(f"({N},{n},{q[N, n]},{q[N, n]})" for N, n in cells) + " |")
+    print("|---|" + "---|" * len(cells))
+    for setting in settings:
+        entries = []
+        for N, n in cells:
+            rows = groups.get((setting, N, n))
+            if not rows:
+                entries.append("not run")
+                continue
+            k, total = sum(bool(r["success"]) for r in rows), len(rows)
+            low, high = wilson(k, total)
+            modes = Counter(failure_mode(r) for r in rows if not r["success"]).most_common()
+            text = ", ".join(f"{m} {c}" for m, c in modes)
+            entries.append(f"{100 * k / total:.0f}% [{100 * low:.0f}, {100 * high:.0f}] of {total}"
+                           + (f"; {text}" if text else ""))
+        print(f"| {setting} | " + " | ".join(entries) + " |")
     return 0
 
 
