@@ -54,6 +54,16 @@ class Key:
         return self.field if self.owner == "result" else f"scenario_{self.field}"
 
 
+def _shape(stored) -> Shape:
+    """The Shape a file stores: exactly four integers (robots, links, ellipses, rods); int() of a float
+    or a shorter array would read another shape (2.5 robots as 2, three entries with z = 0)."""
+    stored = np.asarray(stored)
+    if stored.shape != (4,) or stored.dtype.kind not in "iu":
+        raise ValueError(f"scenario_shape is {stored.tolist()}, not a shape (four integers: robots, links, "
+                         "ellipses, rods)")
+    return Shape(*[int(x) for x in stored])
+
+
 def _settings_json(settings) -> str:
     return json.dumps(asdict(settings) if is_dataclass(settings) else dict(vars(settings)))
 
@@ -69,7 +79,7 @@ _CODECS = {
               lambda a: None if np.all(np.isnan(a)) else a.copy()),
     "statistics": (lambda v, r: np.str_(json.dumps(statistics_to_json(v))),
                    lambda a: statistics_from_json(json.loads(str(a)))),
-    "shape": (lambda v, r: np.array(v.as_tuple(), dtype=np.int64), lambda a: Shape(*[int(x) for x in a])),
+    "shape": (lambda v, r: np.array(v.as_tuple(), dtype=np.int64), _shape),
     "settings": (lambda v, r: np.str_(_settings_json(v)), lambda a: RunSettings(**json.loads(str(a)))),
     # the [implementation] fields as JSON (accel_limit a number or a list); absent: the ideal loop
     "implementation": (lambda v, r: np.str_(json.dumps(_implementation_json(v))),
@@ -147,16 +157,24 @@ def write_npz(result, path) -> Path:
     return path
 
 
-def file_version(data) -> int:
-    """The format version of an opened .npz (1 for a file that does not store one)."""
-    return int(data[VERSION_KEY]) if VERSION_KEY in data.files else 1
+def file_version(data, path="the file") -> int:
+    """The format version of an opened .npz (1 for a file that does not store one).
+
+    A stored version that is not an integer >= 1 is refused: int() would read 2.5 as 2, and 0 or -1
+    would pass every 'since' test as a file of no keys."""
+    if VERSION_KEY not in data.files:
+        return 1
+    stored = data[VERSION_KEY]
+    if stored.shape != () or stored.dtype.kind not in "iu" or int(stored) < 1:
+        raise ValueError(f"{path}: {VERSION_KEY} is {stored!s}, not a file format (an integer >= 1)")
+    return int(stored)
 
 
 def read_npz(path) -> dict:
     """The fields of the :class:`SimulationResult` saved in ``path``, its scenario made again."""
     path = Path(path)
     with np.load(path, allow_pickle=False) as data:
-        version = file_version(data)
+        version = file_version(data, path)
         if version > FORMAT_VERSION:
             raise ValueError(f"{path}: saved run of file format {version}; this mmgen reads up to "
                              f"{FORMAT_VERSION}")
@@ -168,7 +186,12 @@ def read_npz(path) -> dict:
         fields = {"result": {}, "scenario": {}}
         for key in KEYS:
             present = key.name in data.files
-            fields[key.owner][key.field] = _CODECS[key.kind][1](data[key.name]) if present else None
+            try:
+                fields[key.owner][key.field] = _CODECS[key.kind][1](data[key.name]) if present else None
+            except ValueError as exc:
+                text = str(exc).splitlines()[0] if str(exc) else "cannot be read"
+                raise ValueError(f"{path}: {text}" if text.startswith(key.name) else
+                                 f"{path}: {key.name}: {text}") from None
         if fields["scenario"]["implementation"] is None:
             fields["scenario"]["implementation"] = Implementation()
         if version < 3 and isinstance(fields["scenario"]["shape"], Shape):
@@ -176,6 +199,7 @@ def read_npz(path) -> dict:
                                                                  fields["scenario"]["parameters"])
         _check_sizes(path, fields, data)
         scenario = Scenario(**fields["scenario"])
+        _check_values(path, scenario)
         # the step columns in the order they were saved, the dense output made again from the rows
         steps = {("dense" if name == "steps_dense_corrections" else name[len("steps_"):]): data[name].copy()
                  for name in data.files if name.startswith("steps_")}
@@ -191,7 +215,10 @@ def _fleet_parameters(path, shape: Shape, old) -> np.ndarray:
     from mmgen.layout import parameter_layout
 
     layout = parameter_layout(shape)
-    old = np.asarray(old, float)
+    old = np.asarray(old)
+    if old.dtype.kind not in "fiu":
+        raise ValueError(f"{path}: scenario_parameters holds {old.dtype} values, not real numbers")
+    old = old.astype(float)
     sizes = [f.size // shape.N if f.name in FLEET_FIELDS else f.size for f in layout]
     if old.shape != (sum(sizes),):
         raise ValueError(f"{path}: scenario_parameters has shape {old.shape}, a file of format 1 or 2 of "
@@ -228,6 +255,17 @@ def _check_sizes(path, fields: dict, data) -> None:
             raise ValueError(f"{path}: {name} has shape {values.shape}, {shape.name} needs (rows, {state})")
     if "steps_x" in data.files and len(data["steps_x"]) == 0:
         raise ValueError(f"{path}: steps_x has no rows: a saved run has at least its initial state")
+
+
+def _check_values(path, scenario) -> None:
+    """Refuse (ValueError, one line) a scenario whose values no run could have had: a nan in p read as
+    'the state is outside the domain of L', a target_radius of the wrong count was read as it came."""
+    from mmgen.runtime.scenario.checks import value_problems
+
+    problems = value_problems(scenario)
+    if problems:
+        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        raise ValueError(f"{path}: the saved scenario: {problems[0]}{more}")
 
 
 def _state_columns(shape: Shape) -> list[str]:
