@@ -285,7 +285,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     wmax = reader.required(limits, "wmax", "[limits]", f"a number > 0 or a list of {n}")
     if wmax is None:
         put("wmax", [[math.nan] * n] * N)
-    elif isinstance(wmax, list) and wmax and all(isinstance(v, list) for v in wmax):
+    elif isinstance(wmax, list) and any(isinstance(v, list) for v in wmax):     # per robot (an entry a list)
         put("wmax", each.vectors(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE))
     elif isinstance(wmax, list):
         put("wmax", [reader.vector(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE)] * N)
@@ -431,9 +431,12 @@ class _PerRobot:
     def __init__(self, reader: _Reader, robots: int):
         self.reader, self.N = reader, robots
 
-    def _rows(self, value, where: str, is_row) -> list | None:
-        """The N per-robot entries of ``value``, or None when it is one value for all."""
-        if not (isinstance(value, list) and value and all(is_row(v) for v in value)):
+    def _rows(self, value, where: str, per_robot: bool) -> list | None:
+        """The N per-robot entries of ``value``, or None when it is one value for all.
+
+        ``per_robot``: the value is written per robot (each entry is then checked as one robot's, so
+        ``vmax = [[5.0], 5, 4, 3]`` names robot 1 instead of calling the list of 4 not a number)."""
+        if not (isinstance(value, list) and value and per_robot):
             return None
         if len(value) != self.N:
             self.reader.problem(f"{where}: expected one value for every robot or a list of {self.N} (one per "
@@ -444,7 +447,7 @@ class _PerRobot:
     def numbers(self, value, where: str, **bounds) -> list[float]:
         if value is None:
             return [math.nan] * self.N
-        rows = self._rows(value, where, lambda v: not isinstance(v, (list, dict)))
+        rows = self._rows(value, where, True)       # one number is never a list
         if rows is None:
             return [self.reader.number(value, where, **bounds)] * self.N
         return [math.nan if v is None else self.reader.number(v, f"{where} robot {i + 1}", **bounds)
@@ -453,7 +456,7 @@ class _PerRobot:
     def vectors(self, value, count: int, where: str, meaning: str, **bounds) -> list[list[float]]:
         if value is None:
             return [[math.nan] * count] * self.N
-        rows = self._rows(value, where, lambda v: isinstance(v, list))
+        rows = self._rows(value, where, isinstance(value, list) and any(isinstance(v, list) for v in value))
         if rows is None:
             return [self.reader.vector(value, count, where, meaning, **bounds)] * self.N
         return [[math.nan] * count if v is None else self.reader.vector(v, count, f"{where} robot {i + 1}",
@@ -473,9 +476,14 @@ def _link_lists(reader: _Reader, value, robots: int):
         return None
     if not any(isinstance(v, list) for v in value):
         return value
-    if not all(isinstance(v, list) and v for v in value):
+    if not all(isinstance(v, list) for v in value):
         reader.problem("[geometry] links: expected a list of link lengths l_1..l_n, or one such list per "
                        "robot; got a list mixing numbers and lists")
+        return None
+    empty = [i + 1 for i, v in enumerate(value) if not v]
+    if empty:
+        reader.problem(f"[geometry] links robot {empty[0]}: expected a list of n >= 1 link lengths l_1..l_n, "
+                       "got a list of 0")
         return None
     if robots and len(value) != robots:
         reader.problem(f"[geometry] links: expected one list of link lengths for every robot or a list of "

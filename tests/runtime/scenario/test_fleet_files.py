@@ -78,9 +78,28 @@ def test_a_fleet_file_round_trips_exactly():
     ("geometry.links", [[0.5, 0.5], [0.5, 0.5], [0.5, 0.5]],
      "[geometry] links: expected one list of link lengths for every robot or a list of 2 (one per robot), "
      "got a list of 3"),
+    # the hostile pass of session 4: these named no robot, or said the wrong thing
+    ("limits.vmax", [[5.0], 2.0], "[limits] vmax robot 1: expected a number > 0, got a list of 1"),
+    ("limits.phi_max", [0.7, [0.5, 0.5]],
+     "[limits] phi_max robot 2: expected a steering angle in (0, pi/2) rad, got a list of 2"),
+    ("limits.wmax", [[5.0, 5.0], 3.0],
+     "[limits] wmax robot 2: expected a list of 2 numbers (w_1..w_n limits), got the number 3.0"),
+    ("geometry.links", [[0.5, 0.5], []],
+     "[geometry] links robot 2: expected a list of n >= 1 link lengths l_1..l_n, got a list of 0"),
+    ("geometry.links", [[], []],
+     "[geometry] links robot 1: expected a list of n >= 1 link lengths l_1..l_n, got a list of 0"),
 ])
 def test_a_bad_per_robot_value_names_the_robot_and_the_field(path, value, message):
     assert message in problems_of(edited(**{path: value}))
+
+
+def test_scenario_check_names_the_robot_of_a_list_where_a_number_belongs(tmp_path):
+    from support import run_mmgen
+
+    (tmp_path / "fleet.toml").write_text(to_toml(edited(**{"limits.vmax": [5.0, [2.0]]})))
+    proc = run_mmgen("scenario", "--check", "fleet.toml", cwd=tmp_path)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.strip() == "fleet.toml: [limits] vmax robot 2: expected a number > 0, got a list of 1"
 
 
 def test_robots_with_different_numbers_of_links_are_refused_in_one_line():
