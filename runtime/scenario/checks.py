@@ -131,10 +131,18 @@ def _field_problems(shape: Shape, layout, p: np.ndarray) -> list[str]:
             ok |= _unused_phi(shape)
         if not ok.all():
             bad = np.flatnonzero(~ok)
+            wording = "in (0, pi/2)" if rule == "(0, pi/2)" else rule
+            if values.size > 1 and bad.size == values.size and np.array_equal(values, values[:1].repeat(values.size),
+                                                                             equal_nan=True):
+                # one value for every robot (a [vary] value, a file's single number): say it once, not
+                # as 'vmax[robot=0] = -1, vmax[robot=1] = -1, vmax[robot=2] = -1 and 1 more'
+                problems.append(f"parameter {f.name} must be {wording}, got {fmt(values[0])} "
+                                f"(every one of its {values.size} entries)")
+                continue
             names = f.slot_names()
             first = ", ".join(f"{names[k]} = {fmt(values[k])}" for k in bad[:3])
             more = f" and {len(bad) - 3} more" if len(bad) > 3 else ""
-            problems.append(f"parameter {f.name} must be {rule}: {first}{more}")
+            problems.append(f"parameter {f.name} must be {wording}: {first}{more}")
     if layout["ellipse"].size:
         axes = layout["ellipse"].view(p)[:, 2:4]
         for l in np.flatnonzero(~(axes > 0).all(axis=1)):

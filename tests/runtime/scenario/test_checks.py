@@ -94,8 +94,8 @@ RANGE_CASES = [
     ("b0", 1, 0.0, "parameter platform_width must be > 0: platform_width[robot=1] = 0"),
     ("e", (0, 2), -0.1, "parameter clearance must be >= 0: clearance[robot=0,k=2] = -0.1"),
     ("vmax", 1, math.nan, "parameter vmax must be > 0: vmax[robot=1] = nan"),
-    ("phimax", 0, 1.6, "parameter phi_max must be (0, pi/2): phi_max[robot=0] = 1.6"),
-    ("phimax", 1, 0.0, "parameter phi_max must be (0, pi/2): phi_max[robot=1] = 0"),
+    ("phimax", 0, 1.6, "parameter phi_max must be in (0, pi/2): phi_max[robot=0] = 1.6"),
+    ("phimax", 1, 0.0, "parameter phi_max must be in (0, pi/2): phi_max[robot=1] = 0"),
     ("wmax", (1, 1), 0.0, "parameter wmax must be > 0: wmax[robot=1,link=1] = 0"),
     ("eps", 1, -1.0, "parameter limit_floor must be >= 0: limit_floor[robot=1] = -1"),
     ("target", (1, 0), math.inf, "parameter target must be finite: target[robot=1,axis=0] = inf"),
@@ -125,10 +125,18 @@ def test_rule_phi_of_a_robot_against_itself_is_unused():
 
 
 def test_rule_more_than_three_bad_entries_are_counted():
-    P = base_problem(gamma=np.zeros((2, 3, 1)))
-    assert validate(scenario(P)) == ["parameter gamma must be > 0: gamma[robot=0,body=0,ellipse=0] = 0, "
-                                     "gamma[robot=0,body=1,ellipse=0] = 0, gamma[robot=0,body=2,ellipse=0] = 0 "
+    P = base_problem(gamma=-np.arange(1.0, 7.0).reshape(2, 3, 1))
+    assert validate(scenario(P)) == ["parameter gamma must be > 0: gamma[robot=0,body=0,ellipse=0] = -1, "
+                                     "gamma[robot=0,body=1,ellipse=0] = -2, gamma[robot=0,body=2,ellipse=0] = -3 "
                                      "and 3 more"]
+
+
+def test_rule_one_bad_value_for_every_entry_is_said_once():
+    """A campaign's [vary] vmax = -1 sets every robot's: one clause, not four slot names (hostile pass,
+    session 4); one robot's bad value alone is still named by its slot."""
+    P = base_problem(gamma=np.zeros((2, 3, 1)))
+    assert validate(scenario(P)) == ["parameter gamma must be > 0, got 0 (every one of its 6 entries)"]
+    assert validate(scenario(with_slot("vmax", 1, -1.0))) == ["parameter vmax must be > 0: vmax[robot=1] = -1"]
 
 
 def test_rule_ellipse_semi_axes_and_rod_length():
@@ -166,7 +174,7 @@ def test_values_are_checked_before_the_start():
     """A range problem hides the start's problems (they would repeat it in other words)."""
     P = base_problem(vmax=0.0)
     assert validate(scenario(P, x=moved(0, speeds=[9.0, 0, 0, 0]))) == [
-        "parameter vmax must be > 0: vmax[robot=0] = 0, vmax[robot=1] = 0"]
+        "parameter vmax must be > 0, got 0 (every one of its 2 entries)"]
 
 
 @pytest.mark.parametrize("name,value,message", [
@@ -374,7 +382,7 @@ def test_rule_phi_max_is_an_open_range_up_to_pi_over_2():
     for inside in (1.2, math.pi / 2 - 1e-9):
         assert validate(scenario(with_slot("phimax", 1, inside))) == [], inside
     assert validate(scenario(with_slot("phimax", 1, math.pi / 2))) == [
-        f"parameter phi_max must be (0, pi/2): phi_max[robot=1] = {fmt(math.pi / 2)}"]
+        f"parameter phi_max must be in (0, pi/2): phi_max[robot=1] = {fmt(math.pi / 2)}"]
 
 
 def test_rule_a_wall_reached_exactly_is_outside():
