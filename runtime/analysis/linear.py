@@ -183,15 +183,18 @@ def linear_analysis(scenario, x, solver, floors, where: str = "the given state")
                             "the linearisation needs a state every barrier admits")
     spectra = []
     for floor in floors:
-        if not floor >= 0.0:
-            raise AnalysisError(f"limit floor {floor:g}: expected a number >= 0")
-        p[layout["limit_floor"].slice()] = floor         # every robot's
+        # one number for every robot, or one per robot (a fleet's own floors, each robot labelled with its own)
+        each = np.broadcast_to(np.asarray(floor, float), (shape.N,))
+        for value in each:
+            if not value >= 0.0:
+                raise AnalysisError(f"limit floor {value:g}: expected a number >= 0")
+        p[layout["limit_floor"].slice()] = each
         jacobian, xdot = solver.jacobian(x, p), solver.rhs(x, p)
-        spectra.append(tuple(robot_spectrum(jacobian, xdot, shape, i, float(floor)) for i in range(shape.N)))
+        spectra.append(tuple(robot_spectrum(jacobian, xdot, shape, i, float(each[i])) for i in range(shape.N)))
     rs, n = shape.robot_state_size, shape.n
     robots = x.reshape(shape.N, rs)
     targets = p[layout["target"].slice()].reshape(shape.N, 2)
-    return LinearAnalysis(scenario.name, shape, where, x, tuple(float(f) for f in floors), tuple(spectra),
+    return LinearAnalysis(scenario.name, shape, where, x, tuple(floors), tuple(spectra),
                           np.hypot(*(robots[:, :2] - targets).T), np.max(np.abs(robots[:, n + 3:]), axis=1))
 
 

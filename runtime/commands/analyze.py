@@ -31,7 +31,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--on-target", action="store_true",
                         help="move each end-effector onto its target with zero speeds first")
     parser.add_argument("--floor", type=rules.positive, default=None, metavar="EPS",
-                        help="the limit floor eps > 0 compared with eps = 0 (default: the scenario's "
+                        help="the limit floor eps > 0 of every robot compared with eps = 0 (default: each robot's "
                              "limit_floor if > 0, else the default of new scenarios)")
     parser.add_argument("--solver-dir", default=None, metavar="DIR",
                         help="folder of the compiled solvers (default: $MMGEN_CACHE_DIR or ~/.cache/mmgen/solvers)")
@@ -168,8 +168,11 @@ def run(args) -> int:
         return status
     if args.on_target:
         x, where = on_target(scenario, x), where + ", every end-effector moved onto its target at rest"
-    own = max(robot.limit_floor for robot in scenario.view().robots())    # one floor for every robot
-    floor = args.floor if args.floor is not None else (own if own > 0 else NEW_SCENARIO_DEFAULTS.limit_floor)
+    # each robot's own floor if > 0 (a fleet's robots may differ: the largest for all would report robot i
+    # at a floor it does not have), else the default of new scenarios; --floor sets every robot's
+    own = tuple(robot.limit_floor if robot.limit_floor > 0 else NEW_SCENARIO_DEFAULTS.limit_floor
+                for robot in scenario.view().robots())
+    floor = args.floor if args.floor is not None else (own[0] if len(set(own)) == 1 else own)
     try:
         analysis = linear_analysis(scenario, x, solver, (0.0, floor), where=where)
     except AnalysisError as exc:

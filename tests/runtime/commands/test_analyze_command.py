@@ -151,3 +151,30 @@ def test_bad_input_is_one_line_and_exit_2(saved, solver_dir, tmp_path, case):
     lines = [line for line in proc.stderr.splitlines() if not line.startswith("usage:") and line.strip()]
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert expected[case] in lines[0]
+
+
+def test_a_fleets_own_floors_are_each_robots_eps(saved, solver_dir, tmp_path):
+    """limit_floor = [0, 0.3]: robot 2 is analysed at its own 0.3 and robot 1 at the default of new
+    scenarios (its own is 0), each rate against central differences of the rhs with those floors.
+    Found by the hostile pass of session 4: the largest floor was given to every robot (robot 1 printed
+    'eps = 0.3', a floor it does not have)."""
+    from mmgen.runtime.result import load_result
+    from mmgen.runtime.scenario import NEW_SCENARIO_DEFAULTS, load_scenario, save_scenario
+    from mmgen.runtime.solvers import load_solver
+
+    folder, scenario_file, run_file = saved
+    fleet = load_scenario(scenario_file).with_parameters(limit_floor=[0.0, 0.3])
+    save_scenario(fleet, tmp_path / "fleet.toml")
+    proc = run_mmgen("analyze", tmp_path / "fleet.toml", "--state", run_file, "--solver-dir", solver_dir)
+    assert proc.returncode == 0, proc.stderr
+    default = NEW_SCENARIO_DEFAULTS.limit_floor
+    blocks = robot_blocks(proc.stdout)
+    assert [sorted(slowest_rates(block)) for block in blocks] == [[0.0, default], [0.0, 0.3]]
+    shape = fleet.shape
+    solver, rs = load_solver(shape, solver_dir), shape.robot_state_size
+    x = load_result(run_file).steps["x"][-1]
+    p = np.array(fleet.parameters, float)
+    p[parameter_layout(shape)["limit_floor"].slice()] = [default, 0.3]
+    for i, block in enumerate(blocks):
+        rate = slowest_rates(block)[[default, 0.3][i]]
+        assert rate == pytest.approx(central_rate(solver, x, p, i, rs), rel=1e-2)
