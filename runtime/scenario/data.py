@@ -377,10 +377,17 @@ class Scenario:
                                 f"{', '.join(f.name for f in layout)})")
                 continue
             f = layout[name]
+            extents = " x ".join(map(str, f.extents)) or "one number"
             try:
-                block = np.broadcast_to(np.asarray(value, float), f.extents if f.dims else ())
+                array = np.asarray(value, float)
             except (ValueError, TypeError):
-                extents = " x ".join(map(str, f.extents)) or "one number"
+                # not numbers at all ('a', a ragged list): say what it is, not a shape it has by accident
+                problems.append(f"parameter {name}: expected a number or an array of numbers that broadcasts "
+                                f"to {extents}, got {kind(value)}")
+                continue
+            try:
+                block = np.broadcast_to(array, f.extents if f.dims else ())
+            except ValueError:
                 problems.append(f"parameter {name}: expected a number or an array that broadcasts to "
                                 f"{extents}, got shape {np.shape(value)}")
                 continue

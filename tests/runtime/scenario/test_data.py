@@ -107,6 +107,12 @@ def test_with_parameters_names_the_extents_a_value_must_broadcast_to():
         scenario.with_parameters(vmax=[1.0, 2.0])
     assert info.value.problems == ["parameter vmax: expected a number or an array that broadcasts to 4, "
                                    "got shape (2,)"]
+    # a value that is not numbers says what it is (hostile pass, session 4: 'a' was 'got shape ()')
+    with pytest.raises(ScenarioError) as info:
+        scenario.with_parameters(vmax="a", platform_width=[0.5, [0.6]])
+    assert info.value.problems == [
+        "parameter vmax: expected a number or an array of numbers that broadcasts to 4, got the string 'a'",
+        "parameter platform_width: expected a number or an array of numbers that broadcasts to 4, got a list of 2"]
 
 
 def test_state_slot_names_are_the_documented_robot_block():
