@@ -288,7 +288,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     elif isinstance(wmax, list) and any(isinstance(v, list) for v in wmax):     # per robot (an entry a list)
         put("wmax", each.vectors(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE))
     elif isinstance(wmax, list):
-        put("wmax", [reader.vector(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE)] * N)
+        put("wmax", [each.flat(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE)] * N)
     else:
         put("wmax", [[reader.number(wmax, "[limits] wmax", **POSITIVE)] * n] * N)
     put("limit_floor", each.numbers(limits.get("limit_floor", 0.0), "[limits] limit_floor", **NONNEGATIVE))
@@ -453,12 +453,22 @@ class _PerRobot:
         return [math.nan if v is None else self.reader.number(v, f"{where} robot {i + 1}", **bounds)
                 for i, v in enumerate(rows)]
 
+    def flat(self, value, count: int, where: str, meaning: str, **bounds) -> list[float]:
+        """One list of ``count`` numbers for every robot; a flat list of N numbers (N != count) is most
+        likely meant per robot, and the per-robot form of a list field is a list of lists: say so."""
+        if (isinstance(value, list) and len(value) == self.N != count
+                and not any(isinstance(v, (list, dict)) for v in value)):
+            self.reader.problem(f"{where}: expected a list of {count} numbers ({meaning}) for every robot, got "
+                                f"{len(value)} numbers; one list per robot is a list of {self.N} lists")
+            return [math.nan] * count
+        return self.reader.vector(value, count, where, meaning, **bounds)
+
     def vectors(self, value, count: int, where: str, meaning: str, **bounds) -> list[list[float]]:
         if value is None:
             return [[math.nan] * count] * self.N
         rows = self._rows(value, where, isinstance(value, list) and any(isinstance(v, list) for v in value))
         if rows is None:
-            return [self.reader.vector(value, count, where, meaning, **bounds)] * self.N
+            return [self.flat(value, count, where, meaning, **bounds)] * self.N
         return [[math.nan] * count if v is None else self.reader.vector(v, count, f"{where} robot {i + 1}",
                                                                           meaning, **bounds)
                 for i, v in enumerate(rows)]

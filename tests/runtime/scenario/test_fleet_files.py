@@ -86,6 +86,9 @@ def test_a_fleet_file_round_trips_exactly():
      "[limits] wmax robot 2: expected a list of 2 numbers (w_1..w_n limits), got the number 3.0"),
     ("geometry.links", [[0.5, 0.5], []],
      "[geometry] links robot 2: expected a list of n >= 1 link lengths l_1..l_n, got a list of 0"),
+    ("geometry.clearance", [0.1, 0.05],
+     "[geometry] clearance: expected a list of 3 numbers (e1, e2, e3) for every robot, got 2 numbers; one list "
+     "per robot is a list of 2 lists"),
     ("geometry.links", [[], []],
      "[geometry] links robot 1: expected a list of n >= 1 link lengths l_1..l_n, got a list of 0"),
 ])
