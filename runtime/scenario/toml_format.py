@@ -285,10 +285,10 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     wmax = reader.required(limits, "wmax", "[limits]", f"a number > 0 or a list of {n}")
     if wmax is None:
         put("wmax", [[math.nan] * n] * N)
-    elif isinstance(wmax, list) and wmax and all(isinstance(v, list) for v in wmax):
+    elif isinstance(wmax, list) and any(isinstance(v, list) for v in wmax):     # per robot (an entry a list)
         put("wmax", each.vectors(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE))
     elif isinstance(wmax, list):
-        put("wmax", [reader.vector(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE)] * N)
+        put("wmax", [each.flat(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE)] * N)
     else:
         put("wmax", [[reader.number(wmax, "[limits] wmax", **POSITIVE)] * n] * N)
     put("limit_floor", each.numbers(limits.get("limit_floor", 0.0), "[limits] limit_floor", **NONNEGATIVE))
@@ -431,9 +431,12 @@ class _PerRobot:
     def __init__(self, reader: _Reader, robots: int):
         self.reader, self.N = reader, robots
 
-    def _rows(self, value, where: str, is_row) -> list | None:
-        """The N per-robot entries of ``value``, or None when it is one value for all."""
-        if not (isinstance(value, list) and value and all(is_row(v) for v in value)):
+    def _rows(self, value, where: str, per_robot: bool) -> list | None:
+        """The N per-robot entries of ``value``, or None when it is one value for all.
+
+        ``per_robot``: the value is written per robot (each entry is then checked as one robot's, so
+        ``vmax = [[5.0], 5, 4, 3]`` names robot 1 instead of calling the list of 4 not a number)."""
+        if not (isinstance(value, list) and value and per_robot):
             return None
         if len(value) != self.N:
             self.reader.problem(f"{where}: expected one value for every robot or a list of {self.N} (one per "
@@ -444,18 +447,28 @@ class _PerRobot:
     def numbers(self, value, where: str, **bounds) -> list[float]:
         if value is None:
             return [math.nan] * self.N
-        rows = self._rows(value, where, lambda v: not isinstance(v, (list, dict)))
+        rows = self._rows(value, where, True)       # one number is never a list
         if rows is None:
             return [self.reader.number(value, where, **bounds)] * self.N
         return [math.nan if v is None else self.reader.number(v, f"{where} robot {i + 1}", **bounds)
                 for i, v in enumerate(rows)]
 
+    def flat(self, value, count: int, where: str, meaning: str, **bounds) -> list[float]:
+        """One list of ``count`` numbers for every robot; a flat list of N numbers (N != count) is most
+        likely meant per robot, and the per-robot form of a list field is a list of lists: say so."""
+        if (isinstance(value, list) and len(value) == self.N != count
+                and not any(isinstance(v, (list, dict)) for v in value)):
+            self.reader.problem(f"{where}: expected a list of {count} numbers ({meaning}) for every robot, got "
+                                f"{len(value)} numbers; one list per robot is a list of {self.N} lists")
+            return [math.nan] * count
+        return self.reader.vector(value, count, where, meaning, **bounds)
+
     def vectors(self, value, count: int, where: str, meaning: str, **bounds) -> list[list[float]]:
         if value is None:
             return [[math.nan] * count] * self.N
-        rows = self._rows(value, where, lambda v: isinstance(v, list))
+        rows = self._rows(value, where, isinstance(value, list) and any(isinstance(v, list) for v in value))
         if rows is None:
-            return [self.reader.vector(value, count, where, meaning, **bounds)] * self.N
+            return [self.flat(value, count, where, meaning, **bounds)] * self.N
         return [[math.nan] * count if v is None else self.reader.vector(v, count, f"{where} robot {i + 1}",
                                                                           meaning, **bounds)
                 for i, v in enumerate(rows)]
@@ -473,9 +486,14 @@ def _link_lists(reader: _Reader, value, robots: int):
         return None
     if not any(isinstance(v, list) for v in value):
         return value
-    if not all(isinstance(v, list) and v for v in value):
+    if not all(isinstance(v, list) for v in value):
         reader.problem("[geometry] links: expected a list of link lengths l_1..l_n, or one such list per "
                        "robot; got a list mixing numbers and lists")
+        return None
+    empty = [i + 1 for i, v in enumerate(value) if not v]
+    if empty:
+        reader.problem(f"[geometry] links robot {empty[0]}: expected a list of n >= 1 link lengths l_1..l_n, "
+                       "got a list of 0")
         return None
     if robots and len(value) != robots:
         reader.problem(f"[geometry] links: expected one list of link lengths for every robot or a list of "
