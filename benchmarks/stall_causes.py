@@ -37,6 +37,8 @@ def cause(row, allowed: int) -> tuple[str, str]:
     robot, holder = stalled.group(1), stalled.group(3)
     holder = "wall" if holder.startswith("the") else holder
     own = [m.groups()[1:] for m in DETOUR.finditer(message) if m.group(1) == robot]
+    if allowed == 0:
+        return "stalled, no detours allowed", holder
     if any(m.group(1) == robot for m in NONE.finditer(message)):
         return "no admissible waypoint", holder
     if len(own) >= allowed:
