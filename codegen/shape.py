@@ -129,7 +129,7 @@ class Shape:
     @property
     def table_size(self) -> int:
         """Doubles of the tables that depend on p only (solver.c.j2's obstacle_tables):
-        radius[N][B] | frame[Q][2] | scale[Q][N][B][2] | rod_frame[Z][4]; the radii
+        ``radius[N][B] | frame[Q][2] | scale[Q][N][B][2] | rod_frame[Z][4]``; the radii
         and the grown ellipse axes are per robot because each robot has its own geometry."""
         NB = self.robots * self.bodies
         return NB + 2 * self.ellipses * (1 + NB) + 4 * self.rods
