@@ -143,6 +143,49 @@ class Shape:
     def state_size(self) -> int:
         return self.robots * self.robot_state_size
 
+    # Per-robot views of the shape: code above the generator indexes robots through these, so
+    # that it reads each robot's own block when robots have different numbers of links.
+    @property
+    def link_counts(self) -> tuple[int, ...]:
+        """n_i of every robot."""
+        return (self.links,) * self.robots
+
+    @property
+    def uniform(self) -> bool:
+        """Every robot has the same number of links."""
+        return len(set(self.link_counts)) == 1
+
+    @property
+    def max_links(self) -> int:
+        return max(self.link_counts)
+
+    def robot_links(self, i: int) -> int:
+        """n_i: robot i's links (0-based i)."""
+        return self.link_counts[i]
+
+    def robot_bodies(self, i: int) -> int:
+        """Robot i's bodies: its platform and n_i links."""
+        return self.link_counts[i] + 1
+
+    @property
+    def robot_state_sizes(self) -> tuple[int, ...]:
+        """2 n_i + 5 of every robot."""
+        return tuple(2 * n + 5 for n in self.link_counts)
+
+    @property
+    def robot_state_starts(self) -> tuple[int, ...]:
+        """Where robot i's block (x, y, th_0..th_n, v, w_0..w_n) starts in the state."""
+        starts, start = [], 0
+        for size in self.robot_state_sizes:
+            starts.append(start)
+            start += size
+        return tuple(starts)
+
+    def robot_state_slice(self, i: int) -> slice:
+        """Robot i's block of the flat state (0-based i)."""
+        start = self.robot_state_starts[i]
+        return slice(start, start + self.robot_state_sizes[i])
+
     @property
     def pairs(self) -> int:
         """Unordered robot pairs (i < j)."""
