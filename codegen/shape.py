@@ -7,6 +7,7 @@ parameter.
 from __future__ import annotations
 
 import os
+from bisect import bisect_right
 from dataclasses import dataclass
 
 # The generated C indexes its arrays with int.
@@ -187,6 +188,37 @@ class Shape:
         return slice(start, start + self.robot_state_sizes[i])
 
     @property
+    def robot_control_sizes(self) -> tuple[int, ...]:
+        """n_i + 2 controls of every robot: the platform's acceleration and n_i + 1 angular ones."""
+        return tuple(n + 2 for n in self.link_counts)
+
+    @property
+    def robot_control_starts(self) -> tuple[int, ...]:
+        """Where robot i's controls start in the flat control vector."""
+        starts, start = [], 0
+        for size in self.robot_control_sizes:
+            starts.append(start)
+            start += size
+        return tuple(starts)
+
+    def robot_control_slice(self, i: int) -> slice:
+        """Robot i's block of the flat control vector (0-based i)."""
+        start = self.robot_control_starts[i]
+        return slice(start, start + self.robot_control_sizes[i])
+
+    @property
+    def control_size(self) -> int:
+        return sum(self.robot_control_sizes)
+
+    def robot_of_state(self, k: int) -> tuple[int, int]:
+        """(robot, slot within its block) of flat state index k."""
+        return _locate(self.robot_state_starts, self.robot_state_sizes, k)
+
+    def robot_of_control(self, k: int) -> tuple[int, int]:
+        """(robot, slot within its block) of flat control index k."""
+        return _locate(self.robot_control_starts, self.robot_control_sizes, k)
+
+    @property
     def pairs(self) -> int:
         """Unordered robot pairs (i < j)."""
         return self.robots * (self.robots - 1) // 2
@@ -197,6 +229,14 @@ class Shape:
 
     def as_tuple(self) -> tuple[int, int, int, int]:
         return (self.robots, self.links, self.ellipses, self.rods)
+
+
+def _locate(starts, sizes, k: int) -> tuple[int, int]:
+    k = int(k)
+    if not 0 <= k < starts[-1] + sizes[-1]:
+        raise IndexError(f"index {k} outside 0..{starts[-1] + sizes[-1] - 1}")
+    robot = bisect_right(starts, k) - 1
+    return robot, k - starts[robot]
 
 
 def _physical_memory() -> int | None:
