@@ -166,8 +166,9 @@ def parameter_layout(shape: Shape) -> Layout:
     return Layout("parameters", fields)
 
 
-def robot_state_layout(shape: Shape) -> Layout:
-    n = shape.n
+def robot_state_layout(shape: Shape, robot: int = 0) -> Layout:
+    """Robot ``robot``'s block of the state (0-based; its own n_i links)."""
+    n = shape.robot_links(robot)
     return Layout("robot state", [
         Field("x", (), "end-effector x"),
         Field("y", (), "end-effector y"),

@@ -157,6 +157,11 @@ class Shape:
         return len(set(self.link_counts)) == 1
 
     @property
+    def links_label(self) -> str:
+        """n as a user writes it: "3", or "3,3,1,2" (one count a robot)."""
+        return str(self.link_counts[0]) if self.uniform else ",".join(map(str, self.link_counts))
+
+    @property
     def max_links(self) -> int:
         return max(self.link_counts)
 
@@ -186,6 +191,11 @@ class Shape:
         """Robot i's block of the flat state (0-based i)."""
         start = self.robot_state_starts[i]
         return slice(start, start + self.robot_state_sizes[i])
+
+    def robot_speed_slice(self, i: int) -> slice:
+        """(v, w_0..w_n) of robot i in the flat state: the last n_i + 2 slots of its block."""
+        block = self.robot_state_slice(i)
+        return slice(block.stop - self.robot_links(i) - 2, block.stop)
 
     @property
     def robot_control_sizes(self) -> tuple[int, ...]:

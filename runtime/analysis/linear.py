@@ -80,9 +80,9 @@ class LinearAnalysis:
     peak_speed: np.ndarray          # per robot, max |v|, |w_m|
 
 
-def coordinate_names(shape: Shape) -> list[str]:
-    """The names of one robot's state coordinates: x, y, th_0..th_n, v, w_0..w_n."""
-    n = shape.n
+def coordinate_names(shape: Shape, robot: int = 0) -> list[str]:
+    """The names of robot ``robot``'s state coordinates: x, y, th_0..th_n, v, w_0..w_n."""
+    n = shape.robot_links(robot)
     return ["x", "y"] + [f"th_{m}" for m in range(n + 1)] + ["v"] + [f"w_{m}" for m in range(n + 1)]
 
 
@@ -90,13 +90,13 @@ def on_target(scenario, x) -> np.ndarray:
     """``x`` with every end-effector moved onto its target and every speed zero (angles kept):
     the equilibrium of eps = 0 that an arriving run approaches."""
     shape = scenario.shape
-    rs, n = shape.robot_state_size, shape.n
     layout = parameter_layout(shape)
     targets = np.asarray(scenario.parameters, float)[layout["target"].slice()].reshape(shape.N, 2)
-    y = np.array(x, float).reshape(shape.N, rs)
-    y[:, :2] = targets
-    y[:, n + 3:] = 0.0
-    return y.ravel()
+    y = np.array(x, float)
+    for i, start in enumerate(shape.robot_state_starts):
+        y[start:start + 2] = targets[i]
+        y[start + shape.robot_links(i) + 3:start + shape.robot_state_sizes[i]] = 0.0
+    return y
 
 
 def _mix(vector, names) -> tuple:
@@ -140,12 +140,11 @@ def equilibrium_distances(values, vectors, xdot) -> np.ndarray:
 def robot_spectrum(jacobian, xdot, shape: Shape, robot: int, floor: float) -> RobotSpectrum:
     """The spectrum of robot ``robot``'s block of ``jacobian`` (d xdot / dx at a state where the
     rhs is ``xdot``)."""
-    rs = shape.robot_state_size
-    own = slice(robot * rs, (robot + 1) * rs)
+    own = shape.robot_state_slice(robot)
     block = jacobian[own, own]
     rows = np.array(jacobian[own], float)
     rows[:, own] = 0.0
-    names = coordinate_names(shape)
+    names = coordinate_names(shape, robot)
     scale = float(np.max(np.abs(scipy.linalg.matrix_balance(block, permute=False)[0]))) if block.any() else 0.0
     tolerance = ZERO_TOLERANCE * max(scale, np.finfo(float).tiny)
     values, vectors = np.linalg.eig(block)
@@ -191,11 +190,11 @@ def linear_analysis(scenario, x, solver, floors, where: str = "the given state")
         p[layout["limit_floor"].slice()] = each
         jacobian, xdot = solver.jacobian(x, p), solver.rhs(x, p)
         spectra.append(tuple(robot_spectrum(jacobian, xdot, shape, i, float(each[i])) for i in range(shape.N)))
-    rs, n = shape.robot_state_size, shape.n
-    robots = x.reshape(shape.N, rs)
+    starts = np.asarray(shape.robot_state_starts)
     targets = p[layout["target"].slice()].reshape(shape.N, 2)
+    speeds = [np.max(np.abs(x[shape.robot_speed_slice(i)])) for i in range(shape.N)]
     return LinearAnalysis(scenario.name, shape, where, x, tuple(floors), tuple(spectra),
-                          np.hypot(*(robots[:, :2] - targets).T), np.max(np.abs(robots[:, n + 3:]), axis=1))
+                          np.hypot(x[starts] - targets[:, 0], x[starts + 1] - targets[:, 1]), np.array(speeds))
 
 
 def _eigenvalue(value: complex) -> str:

@@ -32,11 +32,11 @@ def point(xy) -> str:
     return f"({fmt(xy[0])}, {fmt(xy[1])})"
 
 
-def body_name(shape: Shape, m: int) -> str:
-    """Body m of a robot: 0 the platform, 1..n the links, n the gripper."""
+def body_name(shape: Shape, i: int, m: int) -> str:
+    """Body m of robot i (0-based): 0 the platform, 1..n_i the links, n_i the gripper."""
     if m == 0:
         return "platform"
-    return f"link {m} (gripper)" if m == shape.n else f"link {m}"
+    return f"link {m} (gripper)" if m == shape.robot_links(i) else f"link {m}"
 
 
 def speed_name(r: int) -> str:
@@ -44,9 +44,9 @@ def speed_name(r: int) -> str:
     return {0: "v (platform speed)", 1: "w_0 (platform turning rate)"}.get(r, f"w_{r - 1} (link {r - 1})")
 
 
-def joint_name(shape: Shape, k: int) -> str:
-    """What joint-limit value k (S_i,k+1) keeps away from."""
-    if k == 2 * shape.n - 2:
+def joint_name(shape: Shape, i: int, k: int) -> str:
+    """What joint-limit value k (S_i,k+1) of robot i (0-based) keeps away from."""
+    if k == 2 * shape.robot_links(i) - 2:
         return "link 1 within +-pi/2 of the platform"
     m = 2 + k // 2
     return f"link {m} not straight (|th_{m}| > 0)" if k % 2 == 0 else f"link {m} not folded (|th_{m}| < pi)"
@@ -54,8 +54,8 @@ def joint_name(shape: Shape, k: int) -> str:
 
 def state_component_name(shape: Shape, j: int) -> str:
     """Component j of the flat state x, e.g. "robot 2 th_1"."""
-    i, k = divmod(j, shape.robot_state_size)
-    n = shape.n
+    i, k = shape.robot_of_state(j)
+    n = shape.robot_links(i)
     names = ["x", "y"] + [f"th_{m}" for m in range(n + 1)] + ["v"] + [f"w_{m}" for m in range(n + 1)]
     return f"robot {i + 1} {names[k]}"
 
@@ -75,19 +75,19 @@ def describe_avoidance(shape: Shape, index: int) -> dict:
     if family == "robot_pair":
         i, j = robot_pairs(shape.N)[idx[0]]
         return {"family": family, "robots": (i, j),
-                "text": f"robot {i + 1} {body_name(shape, idx[1])} against robot {j + 1} "
-                        f"{body_name(shape, idx[2])}"}
+                "text": f"robot {i + 1} {body_name(shape, i, idx[1])} against robot {j + 1} "
+                        f"{body_name(shape, j, idx[2])}"}
     i = idx[0]
     if family == "wall":
-        text = f"robot {i + 1} {body_name(shape, idx[1])} against the {WALL_SIDES[idx[2]]} wall"
+        text = f"robot {i + 1} {body_name(shape, i, idx[1])} against the {WALL_SIDES[idx[2]]} wall"
     elif family == "ellipse":
-        text = f"robot {i + 1} {body_name(shape, idx[1])} against ellipse {idx[2] + 1}"
+        text = f"robot {i + 1} {body_name(shape, i, idx[1])} against ellipse {idx[2] + 1}"
     elif family == "rod":
-        text = f"robot {i + 1} {body_name(shape, idx[1])} against rod {idx[2] + 1}"
+        text = f"robot {i + 1} {body_name(shape, i, idx[1])} against rod {idx[2] + 1}"
     elif family == "speed":
         text = f"robot {i + 1} speed limit on {speed_name(idx[1])}"
     else:
-        text = f"robot {i + 1} joint limit: {joint_name(shape, idx[1])}"
+        text = f"robot {i + 1} joint limit: {joint_name(shape, i, idx[1])}"
     return {"family": family, "robots": (i,), "text": text}
 
 

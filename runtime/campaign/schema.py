@@ -63,6 +63,7 @@ import numpy as np
 import pyarrow as pa
 
 from mmgen.layout import AVOIDANCE_FAMILIES
+from mmgen.runtime.result.account import speed_indices
 from mmgen.runtime.result.detour import taken_detours
 from mmgen.runtime.result.status import ROW_WORDS
 
@@ -154,7 +155,7 @@ def row_from_result(spec, result, run_time: float, worker: str, build_time: floa
     account = getattr(result, "account", None)
     row.update(_exact(shape, account) if account is not None else _sampled(shape, result))
     arrival = np.asarray(row.pop("_arrival"), dtype=float)
-    rs = shape.robot_state_size
+    starts = np.asarray(shape.robot_state_starts)
     states = np.asarray(result.states, dtype=float)
     x0 = np.asarray(scenario.initial_state, dtype=float)
     x_end = states[-1] if states.size else x0
@@ -164,8 +165,8 @@ def row_from_result(spec, result, run_time: float, worker: str, build_time: floa
                robots_arrived=int(np.isfinite(arrival).sum()), arrival_time=_floats(arrival),
                last_arrival=float(arrival.max()) if np.isfinite(arrival).all() else math.nan,
                final_error=_floats(result.final_error), min_clearance=min(obstacle) if obstacle else math.nan,
-               start_x=_floats(x0[0::rs]), start_y=_floats(x0[1::rs]),
-               final_x=_floats(x_end[0::rs]), final_y=_floats(x_end[1::rs]),
+               start_x=_floats(x0[starts]), start_y=_floats(x0[starts + 1]),
+               final_x=_floats(x_end[starts]), final_y=_floats(x_end[starts + 1]),
                workspace_x=float(eta[0]), workspace_y=float(eta[1]),
                detours_taken=len(taken_detours(result.statistics)),
                **_event(result.statistics.get("event")),
@@ -215,11 +216,11 @@ def _sampled(shape, result) -> dict:
         out[f"min_{family}"], out[f"min_{family}_time"] = float(values[k]), float(t[k])
     controls = np.asarray(result.controls, dtype=float)
     states = np.asarray(result.states, dtype=float)
-    ns, n = shape.n + 2, shape.n
     if controls.size:
-        peaks = np.abs(controls.reshape(len(controls), shape.N, ns)).max(axis=(0, 2))
-        rs = shape.robot_state_size
-        speeds = np.abs(states.reshape(len(states), shape.N, rs)[:, :, n + 3:]).max(axis=(0, 2))
+        control_peaks, speed_peaks = np.abs(controls).max(axis=0), np.abs(states[:, speed_indices(shape)]).max(axis=0)
+        starts = np.asarray(shape.robot_control_starts)      # the speeds in the controls' order
+        peaks = np.maximum.reduceat(control_peaks, starts)
+        speeds = np.maximum.reduceat(speed_peaks, starts)
     else:
         peaks = speeds = np.full(shape.N, math.nan)
     L = np.asarray(result.lyapunov, dtype=float)

@@ -250,7 +250,7 @@ def _run(args, received, stage) -> int:
             _error(line)
         return USAGE
     if not args.quiet:
-        print(f"simulating {scenario.name} (N={scenario.shape.N}, n={scenario.shape.n}, "
+        print(f"simulating {scenario.name} (N={scenario.shape.N}, n={scenario.shape.links_label}, "
               f"q={scenario.shape.q}, z={scenario.shape.z}) up to t = {scenario.settings.end_time:g} "
               f"with method {args.method}", file=sys.stderr)
     try:

@@ -27,7 +27,7 @@ def plot_overview(result, path: Path, dpi: float | None = None) -> Path:
     controls drawn and, in place of its clearances, a note that the file lacks them."""
     shape = result.scenario.shape
     line = timeline(result)
-    t, ns = line.t, shape.n + 2
+    t = line.t
     clearances = line.robot_clearance                 # (rows, N, families) or None
     groups = robot_family_groups(shape)               # per (robot, family): the values it is taken over
     layout = avoidance_layout(shape)
@@ -43,8 +43,8 @@ def plot_overview(result, path: Path, dpi: float | None = None) -> Path:
         row, column = divmod(i, columns)
         top = figure.add_subplot(grid[2 * row, column])
         low = figure.add_subplot(grid[2 * row + 1, column], sharex=top)
-        for r in range(ns):
-            values = np.abs(line.controls[:, i * ns + r])
+        for r in range(shape.robot_control_sizes[i]):
+            values = np.abs(line.controls[:, shape.robot_control_starts[i] + r])
             top.plot(t, np.where(values > 0, values, np.nan), linewidth=0.9, label=f"$u_{{{subscript(i + 1, r + 1)}}}$")
         top.set_yscale("log")
         top.set_title(f"{robot_name(i)}: |u| (log) and clearances", fontsize="small",

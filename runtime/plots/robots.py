@@ -65,8 +65,8 @@ def _control_peaks(result, i: int, components) -> list:
     account = getattr(result, "account", None)
     if account is None:
         return []
-    ns = result.scenario.shape.n + 2
-    k = i * ns + max(components, key=lambda r: account.control_peak[i * ns + r])
+    start = result.scenario.shape.robot_control_starts[i]
+    k = start + max(components, key=lambda r: account.control_peak[start + r])
     when = float(account.control_peak_time[k])
     line = timeline(result)
     sign = np.sign(np.interp(when, line.t, line.controls[:, k])) or 1.0
@@ -81,15 +81,15 @@ def robot_figures(result, i: int) -> list[tuple[str, Figure]]:
     mark the run's exact peak |u| of the figure's components.
     """
     shape = result.scenario.shape
-    n = shape.n
-    fields = robot_state_layout(shape)
+    n = shape.robot_links(i)
+    fields = robot_state_layout(shape, i)
     line = timeline(result)
-    block = line.states[:, i * shape.robot_state_size:(i + 1) * shape.robot_state_size]
+    block = line.states[:, shape.robot_state_slice(i)]
     theta = block[:, fields["theta"].slice()]
     v = block[:, fields["v"].index()]
     omega = block[:, fields["omega"].slice()]
     # controls per robot: (u_i1, u_i2, u_i3..u_i,n+2) = d/dt (v, w_0, w_1..w_n)
-    u = line.controls[:, i * (n + 2):(i + 1) * (n + 2)]
+    u = line.controls[:, shape.robot_control_slice(i)]
     name, r, t = robot_name(i), i + 1, line.t
     # the bounds the speed barriers U keep |v|, |w_0|, |w_m| under (the model's one definition)
     view = model.ParameterView(shape, [float(value) for value in np.asarray(result.scenario.parameters, float)])

@@ -71,8 +71,8 @@ def robot_pose(workspace: Workspace, state, i: int) -> RobotPose:
 
 def end_effector_path(shape, states, i: int):
     """(x(t), y(t)) of robot i's end-effector from the (K, state size) samples."""
-    fields = robot_state_layout(shape)
-    base = i * shape.robot_state_size
+    fields = robot_state_layout(shape, i)
+    base = shape.robot_state_starts[i]
     states = np.asarray(states)
     return states[:, base + fields["x"].index()], states[:, base + fields["y"].index()]
 

@@ -69,7 +69,7 @@ def check_run(result) -> None:
     t = np.asarray(result.t)
     if t.ndim != 1 or t.size == 0:
         raise ValueError("the run has no samples to draw (result.t is empty)")
-    expected = {"states": shape.state_size, "controls": shape.N * (shape.n + 2)}
+    expected = {"states": shape.state_size, "controls": shape.control_size}
     for name, width in expected.items():
         got = np.shape(getattr(result, name))
         if got != (t.size, width):

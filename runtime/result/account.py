@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -28,21 +29,23 @@ LYAPUNOV_RTOL = 64 * np.finfo(float).eps
 
 def extrema_size(shape: Shape) -> int:
     """Entries of the EXTREMA layout: robot-family minima, -|u|, -|speed|, -|xdot_i|."""
-    return shape.N * len(AVOIDANCE_FAMILIES) + 2 * shape.N * (shape.n + 2) + shape.N
+    return shape.N * len(AVOIDANCE_FAMILIES) + 2 * shape.control_size + shape.N
 
 
 def extrema_values(shape: Shape, x, xdot, controls, avoidance, groups=None) -> tuple[np.ndarray, np.ndarray]:
     """The EXTREMA layout at one state (see <prefix>_integrator.h), every entry minimised, and the
     avoidance index of each robot-family minimum (-1 for an empty family)."""
     groups = robot_family_groups(shape) if groups is None else groups
-    rs, ns = shape.robot_state_size, shape.n + 2
-    x = np.asarray(x, float).reshape(shape.N, rs)
-    xdot = np.asarray(xdot, float).reshape(shape.N, rs)
+    x, xdot = np.asarray(x, float), np.asarray(xdot, float)
     avoidance = np.asarray(avoidance, float)
     where = np.array([g[np.argmin(avoidance[g])] if g.size else -1 for g in groups], dtype=np.int64)
     minima = np.where(where >= 0, avoidance[np.maximum(where, 0)], np.inf)
-    values = np.concatenate([minima, -np.abs(np.asarray(controls, float)), -np.abs(x[:, rs - ns:]).ravel(),
-                             -np.sqrt(np.sum(xdot * xdot, axis=1))])
+    speeds = x[speed_indices(shape)]
+    if shape.uniform:    # one row a robot: the sum as every saved run's accounts took it
+        rates = np.sqrt(np.sum((xdot * xdot).reshape(shape.N, -1), axis=1))
+    else:
+        rates = np.sqrt([np.sum(xdot[shape.robot_state_slice(i)] ** 2) for i in range(shape.N)])
+    values = np.concatenate([minima, -np.abs(np.asarray(controls, float)), -np.abs(speeds), -rates])
     return values, where
 
 
@@ -57,13 +60,23 @@ class Extremum:
     robots: tuple            # 0-based robots it concerns
 
 
+@lru_cache(maxsize=64)
+def speed_indices(shape: Shape) -> np.ndarray:
+    """Where (v, w_0..w_n) of every robot lie in the flat state, robot after robot: the last
+    n_i + 2 slots of each robot's block, in the order of the controls that drive them."""
+    out = np.concatenate([np.arange(block.start, block.stop) for block in
+                          map(shape.robot_speed_slice, range(shape.N))])
+    out.flags.writeable = False
+    return out
+
+
 def _control_name(shape: Shape, k: int) -> str:
-    i, r = divmod(k, shape.n + 2)
+    i, r = shape.robot_of_control(k)
     return f"robot {i + 1} u_{i + 1},{r + 1}"
 
 
 def _speed_component_name(shape: Shape, k: int) -> str:
-    i, r = divmod(k, shape.n + 2)
+    i, r = shape.robot_of_control(k)
     return f"robot {i + 1} {speed_name(r).split(' ')[0]}"
 
 
@@ -128,7 +141,7 @@ class RunAccount:
     @classmethod
     def from_extrema(cls, shape: Shape, value, time, index, **scalars) -> "RunAccount":
         """From the integrators' EXTREMA layout (maxima stored negated) and robot-family indices."""
-        nf, nu = len(AVOIDANCE_FAMILIES), shape.N * (shape.n + 2)
+        nf, nu = len(AVOIDANCE_FAMILIES), shape.control_size
         value, time = np.asarray(value, float), np.asarray(time, float)
         cut = np.cumsum([shape.N * nf, nu, nu])
         clear, control, speed, rate = np.split(value, cut)
@@ -159,28 +172,27 @@ class RunAccount:
 
     def peak_control(self, robot: int) -> Extremum:
         """The largest |u_i,r| of robot i (0-based) over the run."""
-        ns = self.shape.n + 2
-        k = robot * ns + int(np.argmax(self.control_peak[robot * ns:(robot + 1) * ns]))
+        block = self.shape.robot_control_slice(robot)
+        k = block.start + int(np.argmax(self.control_peak[block]))
         return Extremum(float(self.control_peak[k]), float(self.control_peak_time[k]), k,
                         _control_name(self.shape, k), (robot,))
 
     def peak_speed(self, robot: int) -> Extremum:
         """The largest |v_i| or |w_im| of robot i (0-based) over the run."""
-        ns = self.shape.n + 2
-        k = robot * ns + int(np.argmax(self.speed_peak[robot * ns:(robot + 1) * ns]))
+        block = self.shape.robot_control_slice(robot)
+        k = block.start + int(np.argmax(self.speed_peak[block]))
         return Extremum(float(self.speed_peak[k]), float(self.speed_peak_time[k]), k,
                         _speed_component_name(self.shape, k), (robot,))
 
     def __post_init__(self):
-        nu, N = self.shape.N * (self.shape.n + 2), self.shape.N
+        nu, N = self.shape.control_size, self.shape.N
         for name, size in zip(self.EFFORT, (nu, N)):
             value = getattr(self, name)
             object.__setattr__(self, name, np.full(size, np.nan) if value is None else np.asarray(value, float))
 
     def effort(self, robot: int) -> float:
         """The integral of |u_i|^2 (every control of robot i, 0-based) over the run."""
-        ns = self.shape.n + 2
-        return float(np.sum(self.control_square_integral[robot * ns:(robot + 1) * ns]))
+        return float(np.sum(self.control_square_integral[self.shape.robot_control_slice(robot)]))
 
     def row(self) -> dict:
         """Flat scalars (one table row): the stable fields above, per family and per robot."""
@@ -221,5 +233,5 @@ def effort_of_steps(shape: Shape, t, controls) -> tuple[np.ndarray, np.ndarray]:
     t = np.asarray(t, float)
     u2 = np.asarray(controls, float) ** 2
     if t.size < 2:
-        return np.zeros(shape.N * (shape.n + 2)), np.zeros(shape.N)
+        return np.zeros(shape.control_size), np.zeros(shape.N)
     return np.sum(0.5 * (u2[1:] + u2[:-1]) * np.diff(t)[:, None], axis=0), np.zeros(shape.N)

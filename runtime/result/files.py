@@ -269,13 +269,13 @@ def _check_values(path, scenario) -> None:
 
 
 def _state_columns(shape: Shape) -> list[str]:
-    n = shape.n
-    names = ["x", "y"] + [f"th{m}" for m in range(n + 1)] + ["v"] + [f"w{m}" for m in range(n + 1)]
-    return [f"robot{i + 1}.{name}" for i in range(shape.N) for name in names]
+    def names(n):
+        return ["x", "y"] + [f"th{m}" for m in range(n + 1)] + ["v"] + [f"w{m}" for m in range(n + 1)]
+    return [f"robot{i + 1}.{name}" for i in range(shape.N) for name in names(shape.robot_links(i))]
 
 
 def _control_columns(shape: Shape) -> list[str]:
-    return [f"robot{i + 1}.u{r + 1}" for i in range(shape.N) for r in range(shape.n + 2)]
+    return [f"robot{i + 1}.u{r + 1}" for i in range(shape.N) for r in range(shape.robot_control_sizes[i])]
 
 
 def write_csv(result, directory) -> list[Path]:

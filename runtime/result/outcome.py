@@ -43,8 +43,8 @@ LOCAL_MINIMUM_GRADIENT = 1e-3
 
 
 def distance_to_target(shape, p_view, x):
-    rs = shape.robot_state_size
-    return np.array([math.hypot(x[i * rs] - p_view.target(i)[0], x[i * rs + 1] - p_view.target(i)[1])
+    starts = shape.robot_state_starts
+    return np.array([math.hypot(x[starts[i]] - p_view.target(i)[0], x[starts[i] + 1] - p_view.target(i)[1])
                      for i in range(shape.N)])
 
 
@@ -64,7 +64,7 @@ def _rejection_text(shape, rejection) -> tuple[str, dict]:
                     f"avoidance value there: {what['text']} ({rejection['value']:.3g})")
     elif reason == "error" and index >= 0:
         text = f"the local error of {state_component_name(shape, index)} could not be controlled"
-        failure.update(robots=[index // shape.robot_state_size + 1], where=state_component_name(shape, index))
+        failure.update(robots=[shape.robot_of_state(index)[0] + 1], where=state_component_name(shape, index))
     else:
         text = "the local error could not be controlled"
     if rejection.get("message"):
@@ -83,9 +83,9 @@ def _stalled_robots(shape, p_view, t, states, arrived, radius):
     window = t >= t[-1] - max(STALL_WINDOW * duration, STALL_MIN_WINDOW)
     if window.all() or not window.any():
         return [], []
-    rs = shape.robot_state_size
+    starts = np.asarray(shape.robot_state_starts)
     targets = np.array([p_view.target(i) for i in range(shape.N)])
-    distance = np.hypot(states[:, 0::rs][:, :shape.N] - targets[:, 0], states[:, 1::rs][:, :shape.N] - targets[:, 1])
+    distance = np.hypot(states[:, starts] - targets[:, 0], states[:, starts + 1] - targets[:, 1])
     before, recent = distance[~window].min(axis=0), distance[window].min(axis=0)
     farthest = distance[window].max(axis=0)
     stalled, swinging = [], []
@@ -115,10 +115,9 @@ def _settled_inside(shape, p_view, t, states, radius, robots) -> bool:
     window = t >= t[-1] - max(STALL_WINDOW * (t[-1] - t[0]), STALL_MIN_WINDOW)
     if window.all():                     # a run shorter than the window: not long enough to tell
         return False
-    rs = shape.robot_state_size
     for i in robots:
-        target = p_view.target(i)
-        d = np.hypot(states[window, i * rs] - target[0], states[window, i * rs + 1] - target[1])
+        target, start = p_view.target(i), shape.robot_state_starts[i]
+        d = np.hypot(states[window, start] - target[0], states[window, start + 1] - target[1])
         if not np.all(d < radius[i]):
             return False
     return True
@@ -134,8 +133,8 @@ def _blocking_obstacle(shape, avoidance, p, robot) -> str:
 
 def _configuration_gradient(shape, gradient, robot) -> float:
     """|dL/d(x, y, th_0..th_n)| of one robot."""
-    rs = shape.robot_state_size
-    return float(np.linalg.norm(np.asarray(gradient)[robot * rs:robot * rs + shape.n + 3]))
+    start = shape.robot_state_starts[robot]
+    return float(np.linalg.norm(np.asarray(gradient)[start:start + shape.robot_links(robot) + 3]))
 
 
 def describe_outcome(scenario, run, solver, final, distance) -> tuple[str, str, dict | None]:
@@ -180,7 +179,7 @@ def describe_outcome(scenario, run, solver, final, distance) -> tuple[str, str, 
         stalled, swinging = _stalled_robots(shape, p_view, solution["t"], np.asarray(solution["x"]), run.arrived,
                                             radius)
         pending = [i for i in range(shape.N) if not run.arrived[i]]
-        rs, n = shape.robot_state_size, shape.n
+        starts = shape.robot_state_starts
         if stalled:
             status = "stalled"
             start_gradient = solver.evaluate(np.asarray(scenario.initial_state, float), p)["gradient"]
@@ -194,14 +193,14 @@ def describe_outcome(scenario, run, solver, final, distance) -> tuple[str, str, 
                            f"no progress: held by {held} (|grad L| of its configuration still {ratio:.2g} of "
                            f"its start value, so not a local minimum)")
                 window = max(STALL_WINDOW * t_final, STALL_MIN_WINDOW)
-                parts.append(f"robot {i + 1} stalled at ({x_final[i * rs]:.3f}, {x_final[i * rs + 1]:.3f}), "
+                parts.append(f"robot {i + 1} stalled at ({x_final[starts[i]]:.3f}, {x_final[starts[i] + 1]:.3f}), "
                              f"{distance[i]:.3g} from its target, no closer over the last {window:.3g} time "
                              f"units: {verdict}")
             failure = {"stalled": [i + 1 for i, _ in stalled], "distance_to_target": distance.tolist()}
             message = f"time limit t = {t_final:g} reached; " + "; ".join(parts)
         elif _settled_inside(shape, p_view, solution["t"], np.asarray(solution["x"]), radius, pending):
             status = "settling"
-            parts = [f"robot {i + 1} largest speed {float(np.abs(x_final[i * rs + n + 3:(i + 1) * rs]).max()):.3g}"
+            parts = [f"robot {i + 1} largest speed {float(np.abs(x_final[shape.robot_speed_slice(i)]).max()):.3g}"
                      for i in pending]
             message = (f"time limit t = {t_final:g} reached with every robot inside its target disk, still "
                        f"moving faster than arrival_speed = {scenario.settings.arrival_speed:g}: "
@@ -210,7 +209,7 @@ def describe_outcome(scenario, run, solver, final, distance) -> tuple[str, str, 
             parts = []
             swings = {i: (closest, when) for i, closest, when in swinging}
             for i in pending:
-                speed = float(np.abs(x_final[i * rs + n + 3:(i + 1) * rs]).max())
+                speed = float(np.abs(x_final[shape.robot_speed_slice(i)]).max())
                 if distance[i] < radius[i]:
                     parts.append(f"robot {i + 1} (inside its target, largest speed {speed:.3g} >= "
                                  f"{scenario.settings.arrival_speed:g})")

@@ -43,7 +43,7 @@ def limit_margin(shape, parameters, family: str, extremum) -> tuple[float, str]:
     field = avoidance_layout(shape)[family]
     robot, entry = np.unravel_index(extremum.index - field.offset, field.extents)
     if family == "joint":
-        return model.joint_margin(shape.n, int(entry), extremum.value), "rad"
+        return model.joint_margin(shape.robot_links(int(robot)), int(entry), extremum.value), "rad"
     view = model.ParameterView(shape, [float(v) for v in np.asarray(parameters, float)])
     limits = view.robot(int(robot)).speed_limits(math)        # that robot's own limits
     unit = "units/time unit" if entry == 0 else "rad/time unit"          # v, or a turning rate
@@ -56,7 +56,7 @@ def summary_text(result) -> str:
     shape = sc.shape
     stats = result.statistics
     account = result.account
-    lines = [f"scenario {sc.name}: N={shape.N}, n={shape.n}, q={shape.q}, z={shape.z}; "
+    lines = [f"scenario {sc.name}: N={shape.N}, n={shape.links_label}, q={shape.q}, z={shape.z}; "
              f"method {result.method}; integration {result.wall_time:.3f} s"]
     if stats:
         rejected = stats.get("rejected_error")
@@ -75,7 +75,7 @@ def summary_text(result) -> str:
     for i in range(shape.N):
         control, speed = account.peak_control(i), account.peak_speed(i)
         lines.append(f"  {i + 1:>5}  {_arrival(result, i):>12}  {result.final_error[i]:>11.4g}  "
-                     f"{control.value:>8.4g} |u_{i + 1},{control.index % (shape.n + 2) + 1}| "
+                     f"{control.value:>8.4g} |u_{i + 1},{shape.robot_of_control(control.index)[1] + 1}| "
                      f"{_when(control.time)} {speed.value:>8.4g} "
                      f"{speed.text.split(' ', 2)[2]} (t = {speed.time:.5g})"
                      + (f"  {account.effort(i):>10.4g}  {account.saturated_time[i]:>9.4g}" if sampled else ""))

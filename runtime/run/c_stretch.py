@@ -104,8 +104,9 @@ def _names(function) -> dict:
 
 def interactions(shape: Shape) -> int:
     """Kernel calls of one rhs that couple two things: body-wall, body-obstacle, body-body."""
-    bodies = shape.n + 1
-    return shape.N * bodies * (1 + shape.q + shape.z) + shape.N * (shape.N - 1) // 2 * bodies * bodies
+    bodies = [shape.robot_bodies(i) for i in range(shape.N)]
+    return (sum(bodies) * (1 + shape.q + shape.z)
+            + sum(bodies[i] * bodies[j] for i in range(shape.N) for j in range(i + 1, shape.N)))
 
 
 def attempt_seconds(shape: Shape) -> float:
@@ -138,7 +139,7 @@ class RowBuffer:
     """Caller-owned rows for the C integrator, drained into chunks on demand."""
 
     def __init__(self, struct_type, shape: Shape, capacity: int, dense: bool = False):
-        self.widths = {"t": 0, "x": shape.state_size, "controls": shape.N * (shape.n + 2),
+        self.widths = {"t": 0, "x": shape.state_size, "controls": shape.control_size,
                        "lyapunov": 0, "lyapunov_scale": 0, "clearance": len(AVOIDANCE_FAMILIES)}
         if dense:
             self.widths["dense"] = 5 * shape.state_size

@@ -62,10 +62,10 @@ def _gradient_norm(shape, p, x, family, idx) -> float:
         return math.hypot(along * sa * c - across * sb * s, along * sa * s + across * sb * c)
     if family == "speed":
         i, r = idx
-        return max(abs(x[i * shape.robot_state_size + shape.n + 3 + r]), np.finfo(float).tiny)
+        return max(abs(x[shape.robot_state_starts[i] + shape.robot_links(i) + 3 + r]), np.finfo(float).tiny)
     i, k = idx                                        # joint: |th_m|, pi - |th_m|, or link 1's product
-    if k == 2 * shape.n - 2:
-        return max(abs(x[i * shape.robot_state_size + 3]), np.finfo(float).tiny)
+    if k == 2 * shape.robot_links(i) - 2:
+        return max(abs(x[shape.robot_state_starts[i] + 3]), np.finfo(float).tiny)
     return 1.0
 
 

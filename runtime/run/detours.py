@@ -105,11 +105,10 @@ class DetourPlanner:
 
     def after_chunk(self, t: float, x, p) -> bool:
         """Watch the state at time t; True: p changed, start again from (t, x)."""
-        rs, n = self.shape.robot_state_size, self.shape.n
         x = np.asarray(x, float)
         changed = False
         for i in range(self.shape.N):
-            robot = x[i * rs:(i + 1) * rs]
+            robot, n = x[self.shape.robot_state_slice(i)], self.shape.robot_links(i)
             target = self.targets[i] if i not in self.active else self.records[self.active[i]].waypoint
             distance = math.hypot(robot[0] - target[0], robot[1] - target[1])
             if i in self.active and distance <= WAYPOINT_REACHED * self.lengths[i]:
@@ -152,11 +151,11 @@ class DetourPlanner:
     # ---------------------------------------------------------- the decisions
 
     def _begin(self, i: int, t: float, x, p) -> bool:
-        rs = self.shape.robot_state_size
         out = self.solver.evaluate(x, p)
         k = pushing_hardest(self.shape, out["avoidance"], p, i)
         what = describe_avoidance(self.shape, k) if k >= 0 else {"family": "none", "text": "nothing"}
-        position = np.asarray(x[i * rs:i * rs + 2], float)
+        start = self.shape.robot_state_starts[i]
+        position = np.asarray(x[start:start + 2], float)
         obstacle = waypoint = None
         if what["family"] in ("rod", "ellipse"):
             family = avoidance_layout(self.shape)[what["family"]]

@@ -93,24 +93,22 @@ def hermite_searches(f0, r0, f1, r1, h: float, running) -> list[tuple[int, float
 def robot_arrival(shape: Shape, x, p_view, radius, speed_tolerance):
     """Per robot: end-effector within its target radius and every speed below the tolerance."""
     out = np.zeros(shape.N, dtype=bool)
-    n, rs = shape.n, shape.robot_state_size
     for i in range(shape.N):
         tx, ty = p_view.target(i)
-        robot = x[i * rs:(i + 1) * rs]
+        robot = x[shape.robot_state_slice(i)]
         inside = (robot[0] - tx) ** 2 + (robot[1] - ty) ** 2 < radius[i] ** 2
-        out[i] = inside and bool(np.all(np.abs(robot[n + 3:]) < speed_tolerance))
+        out[i] = inside and bool(np.all(np.abs(robot[shape.robot_links(i) + 3:]) < speed_tolerance))
     return out
 
 
 def joint_crossing(shape: Shape, a, b) -> int:
     """Avoidance index of |th_m| for the first th_m (m >= 2) changing sign from a to b, or -1."""
     layout = avoidance_layout(shape)
-    rs, nj = shape.robot_state_size, 2 * shape.n - 1
-    for i in range(shape.N):
-        for m in range(2, shape.n + 1):
-            j = i * rs + 2 + m
+    for i, start in enumerate(shape.robot_state_starts):
+        for m in range(2, shape.robot_links(i) + 1):
+            j = start + 2 + m
             if (a[j] > 0.0) != (b[j] > 0.0):
-                return layout["joint"].offset + nj * i + 2 * (m - 2)
+                return layout["joint"].index(i, 2 * (m - 2))
     return -1
 
 

@@ -37,6 +37,7 @@ import numpy as np
 
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout
 
+from mmgen.runtime.result.account import speed_indices
 from mmgen.runtime.result.solution import Solution
 from mmgen.runtime.result.terms import robot_clearances, robot_family_groups
 from mmgen.runtime.run import c_held
@@ -54,11 +55,9 @@ class SampledLoop:
         self.imp = scenario.implementation
         self.p = np.ascontiguousarray(scenario.parameters, dtype=float)
         self.plant = c_held.HeldPlant(solver, shape)
-        self.nc = shape.n + 2
-        self.limit = np.repeat(self.imp.limits(shape.N), self.nc)
+        self.limit = np.repeat(self.imp.limits(shape.N), shape.robot_control_sizes)
         self.sigma = self.imp.noise_scale(shape)
-        self.speed_index = np.concatenate([np.arange(shape.n + 3, shape.robot_state_size) + i * shape.robot_state_size
-                                           for i in range(shape.N)])
+        self.speed_index = speed_indices(shape)
 
         self.noisy, self.limited = bool(self.sigma.any()), bool(np.isfinite(self.limit).any())
         nx, nu = shape.state_size, self.limit.size
@@ -146,8 +145,7 @@ class SampledLoop:
         clipped = np.array([s[3] for s in segments])
         magnitude = np.abs(u)
         first = np.argmax(magnitude, axis=0)
-        robots = clipped.shape[1] // self.nc
-        any_clipped = clipped.reshape(len(duration), robots, self.nc).any(axis=2)
+        any_clipped = np.logical_or.reduceat(clipped, np.asarray(self.shape.robot_control_starts), axis=1)
         return {"peak": magnitude.max(axis=0), "peak_time": start[first],
                 "square_integral": (u * u * duration[:, None]).sum(axis=0),
                 "saturated_time": (clipped * duration[:, None]).sum(axis=0),
@@ -246,7 +244,6 @@ class SampledLoop:
         """The EXTREMA layout's minima over the step rows (step ends and the located event; not searched
         inside steps as the continuous integrator does)."""
         shape, t = self.shape, steps["t"]
-        rs, ns = shape.robot_state_size, shape.n + 2
         avoidance, x = steps["avoidance"], steps["x"]
         xdot = self._step_end_rates(steps)
         groups = robot_family_groups(shape)
@@ -255,10 +252,12 @@ class SampledLoop:
         # which avoidance value took each group's minimum, at the row where the minimum is
         where = np.array([g[np.argmin(avoidance[r, g])] if g.size else -1
                           for g, r in zip(groups, rows_of_minimum)], dtype=np.int64)
-        robots = x.reshape(len(t), shape.N, rs)
-        rates = xdot.reshape(len(t), shape.N, rs)
-        values = np.hstack([minima, -np.abs(steps["controls"]), -np.abs(robots[:, :, rs - ns:]).reshape(len(t), -1),
-                            -np.sqrt(np.sum(rates * rates, axis=2))])
+        if shape.uniform:    # one row a robot: the sum as every saved run's accounts took it
+            rates = np.sqrt(np.sum((xdot * xdot).reshape(len(t), shape.N, -1), axis=2))
+        else:
+            rates = np.sqrt(np.column_stack([np.sum(xdot[:, shape.robot_state_slice(i)] ** 2, axis=1)
+                                             for i in range(shape.N)]))
+        values = np.hstack([minima, -np.abs(steps["controls"]), -np.abs(x[:, speed_indices(shape)]), -rates])
         first = np.argmin(values, axis=0)            # the first row taking each minimum
         columns = np.arange(values.shape[1])
         return values[first, columns], t[first], where
@@ -276,16 +275,17 @@ class ArrivalWatch:
         self.radius2 = [float(r) * float(r) for r in radius]
         self.since = [math.nan] * shape.N
         self.arrived = [False] * shape.N
+        self.starts = shape.robot_state_starts
+        self.speeds = [shape.robot_speed_slice(i) for i in range(shape.N)]
 
     def watch(self, t: float, x: np.ndarray) -> bool:
         """Update with the true state x at the end t of a held interval; True when every robot has arrived.
         Plain floats: a few robots, called at every interval (numpy's per-call cost is larger here)."""
-        rs, first = self.shape.robot_state_size, self.shape.n + 3
         values = x.tolist()
         for i, (tx, ty) in enumerate(self.targets):
-            dx, dy = values[i * rs] - tx, values[i * rs + 1] - ty
-            holds = dx * dx + dy * dy < self.radius2[i] and max(map(abs, values[i * rs + first:(i + 1) * rs])) \
-                < self.speed
+            start, speeds = self.starts[i], self.speeds[i]
+            dx, dy = values[start] - tx, values[start + 1] - ty
+            holds = dx * dx + dy * dy < self.radius2[i] and max(map(abs, values[speeds])) < self.speed
             if not holds:
                 self.since[i] = math.nan
             elif math.isnan(self.since[i]):

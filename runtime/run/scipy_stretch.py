@@ -104,12 +104,12 @@ class ScipyIntegrator:
 
     def _row(self, t, y, p, controls=None, L=None, scale=None, avoidance=None) -> tuple:
         if controls is None:
-            controls = np.zeros(self.shape.N * (self.shape.n + 2))
+            controls = np.zeros(self.shape.control_size)
             _, L, scale, avoidance = self.evaluate(y, p, controls)
         return (t, np.array(y), controls.copy(), L, scale, family_minima(self.shape, avoidance))
 
     def _values_at(self, y, p) -> tuple[np.ndarray, np.ndarray]:
-        controls = np.zeros(self.shape.N * (self.shape.n + 2))
+        controls = np.zeros(self.shape.control_size)
         _, _, _, avoidance = self.evaluate(y, p, controls)
         return extrema_values(self.shape, y, self._xdot, controls, avoidance, self._groups)
 
@@ -159,7 +159,7 @@ class ScipyIntegrator:
     def run(self, scenario, progress=None, lyapunov_rtol=LYAPUNOV_RTOL, max_step=np.inf) -> Run:
         shape = self.shape
         s = scenario.settings
-        nu = shape.N * (shape.n + 2)
+        nu = shape.control_size
         p = np.ascontiguousarray(scenario.parameters, dtype=float)
         p_view = model.ParameterView(shape, [float(v) for v in p])
         radius = np.asarray(scenario.target_radius, float)

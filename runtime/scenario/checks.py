@@ -245,8 +245,8 @@ def _domain_problems(start: _Start) -> list[str]:
     sides = [f"{side} wall: {formula}" for side, formula in
              zip(WALL_SIDES, ("x_c - r", "y_c - r", "eta1 - (x_c + r)", "eta2 - (y_c + r)"))]
     for i in range(shape.N):
-        for m in range(shape.bodies):
-            body = f"robot {i + 1} {body_name(shape, m)}"
+        for m in range(shape.robot_bodies(i)):
+            body = f"robot {i + 1} {body_name(shape, i, m)}"
             for s, value in enumerate(values["wall"][i][m]):
                 if value <= 0:
                     problems.append(f"{body} starts outside the workspace: its protective circle "
@@ -262,21 +262,21 @@ def _domain_problems(start: _Start) -> list[str]:
                                     f"closer to the rod than its radius {fmt(radii[i][m])} "
                                     f"(RO = {fmt(value)}, must be > 0)")
     for pair, (i, j) in enumerate(robot_pairs(shape.N)):
-        for m in range(shape.bodies):
-            for u in range(shape.bodies):
+        for m in range(shape.robot_bodies(i)):
+            for u in range(shape.robot_bodies(j)):
                 value = values["robot_pair"][pair][m][u]
                 if value <= 0:
                     a, b = centres[i][m], centres[j][u]
                     distance = np.hypot(a[0] - b[0], a[1] - b[1])
-                    problems.append(f"robot {i + 1} {body_name(shape, m)} overlaps robot {j + 1} "
-                                    f"{body_name(shape, u)}: centres {fmt(distance)} apart, "
+                    problems.append(f"robot {i + 1} {body_name(shape, i, m)} overlaps robot {j + 1} "
+                                    f"{body_name(shape, j, u)}: centres {fmt(distance)} apart, "
                                     f"radii sum {fmt(radii[i][m] + radii[j][u])} (MO = {fmt(value)}, must be > 0)")
     for i in range(shape.N):
         robot = start.robots[i]
         with np.errstate(all="ignore"):
             w0_max = robot.vmax * np.tan(robot.phi_max) / robot.link_length[0]
         limits = [("v", "vmax", robot.vmax), ("omega[0] (w_0)", "vmax tan(phi_max) / l_0", w0_max)]
-        limits += [(f"omega[{m}] (w_{m})", f"wmax[{m - 1}]", robot.wmax[m - 1]) for m in range(1, shape.n + 1)]
+        limits += [(f"omega[{m}] (w_{m})", f"wmax[{m - 1}]", robot.wmax[m - 1]) for m in range(1, shape.robot_links(i) + 1)]
         for r, value in enumerate(values["speed"][i]):
             if value <= 0:
                 label, limit_name, limit = limits[r]
@@ -285,7 +285,7 @@ def _domain_problems(start: _Start) -> list[str]:
         theta = [float(t) for t in start.q_state[i][2:]]
         for k, value in enumerate(values["joint"][i]):
             if value <= 0:
-                problems.append(_joint_problem(i, theta, k, shape.n))
+                problems.append(_joint_problem(i, theta, k, shape.robot_links(i)))
     return problems
 
 
@@ -293,8 +293,8 @@ def _barrier_terms(start: _Start):
     """(robot, words, weight name, weight, value name, value) of every barrier term w / a of L."""
     shape, view, values = start.shape, start.view, start.values
     for i in range(shape.N):
-        for m in range(shape.bodies):
-            body = f"robot {i + 1} {body_name(shape, m)}"
+        for m in range(shape.robot_bodies(i)):
+            body = f"robot {i + 1} {body_name(shape, i, m)}"
             for s, a in enumerate(values["wall"][i][m]):
                 yield i, f"{body} against the {WALL_SIDES[s]} wall", "alpha", view.alpha(i, m)[s], "W", a
             for l, a in enumerate(values["ellipse"][i][m]):
@@ -304,12 +304,12 @@ def _barrier_terms(start: _Start):
         for r, a in enumerate(values["speed"][i]):
             yield i, f"robot {i + 1} speed limit on {speed_name(r)}", "beta", view.beta(i)[r], "U", a
         for k, a in enumerate(values["joint"][i]):
-            yield i, f"robot {i + 1} joint limit ({joint_name(shape, k)})", "xi", view.xi(i)[k], "S", a
+            yield i, f"robot {i + 1} joint limit ({joint_name(shape, i, k)})", "xi", view.xi(i)[k], "S", a
     for pair, (i, j) in enumerate(robot_pairs(shape.N)):
-        for m in range(shape.bodies):
-            for u in range(shape.bodies):
+        for m in range(shape.robot_bodies(i)):
+            for u in range(shape.robot_bodies(j)):
                 a = values["robot_pair"][pair][m][u]
-                text = f"robot {i + 1} {body_name(shape, m)} against robot {j + 1} {body_name(shape, u)}"
+                text = f"robot {i + 1} {body_name(shape, i, m)} against robot {j + 1} {body_name(shape, j, u)}"
                 yield i, text, "phi", view.phi(i, j, m, u), "MO", a
                 yield j, text, "phi", view.phi(j, i, u, m), "MO", a
 
@@ -539,9 +539,8 @@ def solver_start_problems(scenario: Scenario, solver) -> list[str]:
         problems.append(f"{describe_avoidance(shape, int(k))['text']}: the solver's avoidance value at the "
                         f"start is {out['avoidance'][k]} (must be finite)")
     controls = np.asarray(out["controls"], float)
-    per_robot = shape.n + 2
     for k in np.flatnonzero(~np.isfinite(controls)):
-        i, r = divmod(int(k), per_robot)
+        i, r = shape.robot_of_control(int(k))
         problems.append(f"robot {i + 1} control u_{r + 1} at the start is {controls[k]} (must be finite: "
                         f"a length, weight or angle is too large or too small for doubles)")
     if not problems:

@@ -253,11 +253,8 @@ class Implementation:
 
     def noise_scale(self, shape) -> np.ndarray:
         """Per state component, the standard deviation of its measurement noise."""
-        n, rs = shape.n, shape.robot_state_size
-        robot = np.concatenate([[self.noise_position] * 2, [self.noise_angle] * (n + 1),
-                                [self.noise_speed] * (n + 2)])
-        assert robot.size == rs
-        return np.tile(robot, shape.N)
+        return np.concatenate([[self.noise_position] * 2 + [self.noise_angle] * (n + 1) + [self.noise_speed] * (n + 2)
+                               for n in shape.link_counts])
 
     def replace(self, **changes) -> "Implementation":
         unknown = sorted(set(changes) - set(IMPLEMENTATION_KEYS))
@@ -289,7 +286,7 @@ def sample_row_bytes(shape: Shape) -> int:
     """Bytes of one saved grid sample: t, the state, the controls, L and its scale, the clearance of
     each avoidance family, overall and per robot (mmgen.runtime.result)."""
     families = len(AVOIDANCE_FAMILIES)
-    return 8 * (3 + shape.state_size + shape.N * (shape.n + 2) + families * (1 + shape.N))
+    return 8 * (3 + shape.state_size + shape.control_size + families * (1 + shape.N))
 
 
 def sample_rows(settings: "RunSettings") -> float:

@@ -335,7 +335,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     x0 = np.full(shape.state_size, math.nan)
     missing: dict[str, list[int]] = {}
     for i, table in enumerate(robots):
-        where = f"robot {i + 1}"
+        where, n = f"robot {i + 1}", shape.robot_links(i)
         reader.keys(table, _ROBOT_KEYS, where)
         position = reader.required(table, "position", where, "[x, y] of the end-effector")
         theta = reader.required(table, "theta", where, f"{n + 1} angles th_0..th_{n} (rad)")
@@ -346,7 +346,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
             if theta is not None else [math.nan] * (n + 1)
         state.append(reader.number(table.get("v", 0.0), f"{where} v"))
         state += reader.vector(table.get("omega", [0.0] * (n + 1)), n + 1, f"{where} omega", f"w_0..w_{n}")
-        x0[i * shape.robot_state_size:(i + 1) * shape.robot_state_size] = state
+        x0[shape.robot_state_slice(i)] = state
         put("target", reader.vector(target, 2, f"{where} target", "x, y") if target is not None
             else [math.nan] * 2, i)
         if "target_radius" in table:
@@ -626,7 +626,7 @@ def scenario_to_toml(scenario: Scenario) -> str:
     """The TOML text of ``scenario``; :func:`scenario_from_toml` reads it back exactly."""
     shape, view = scenario.shape, scenario.view()
     robots = view.robots()
-    n, rs = shape.n, shape.robot_state_size
+    n = shape.n
     x0 = np.asarray(scenario.initial_state, float)
     out = ["# mmgen scenario: lengths in workspace units, angles in radians, times in time units.",
            f"# Shape N={shape.N} robots, n={n} links, q={shape.q} ellipses, z={shape.z} rods "
@@ -671,7 +671,7 @@ def scenario_to_toml(scenario: Scenario) -> str:
         out.append(f"target_radius = {_toml_value(radius[0])}  # every robot's arrival disk")
     out += implementation_toml(scenario.implementation)
     for i in range(shape.N):
-        state = x0[i * rs:(i + 1) * rs]
+        state, n = x0[shape.robot_state_slice(i)], shape.robot_links(i)
         out += ["", "[[robot]]",
                 f"position = {_toml_value(state[:2])}  # end-effector",
                 f"theta = {_toml_value(state[2:n + 3])}  # th_0 heading, th_1..th_{n} relative",

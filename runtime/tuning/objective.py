@@ -111,8 +111,8 @@ def _float(value) -> float:
 def initial_errors(scenario) -> tuple:
     """Each robot's end-effector distance to its target at t = 0."""
     shape, view = scenario.shape, scenario.view()
-    x0, rs = np.asarray(scenario.initial_state, float), shape.robot_state_size
-    return tuple(math.dist(x0[i * rs:i * rs + 2], view.target(i)) for i in range(shape.N))
+    x0, starts = np.asarray(scenario.initial_state, float), shape.robot_state_starts
+    return tuple(math.dist(x0[starts[i]:starts[i] + 2], view.target(i)) for i in range(shape.N))
 
 
 def reference_clearances(outcome: RunOutcome | None, accel_limit: float | None = None) -> dict:

@@ -78,8 +78,8 @@ REVIEW_BUGS = {
         "runtime/result/account.py", "k = robot * ns + int(np.argmax(self.control_peak[",
         "k = robot * ns + int(np.argmin(self.control_peak[", RUNS),
     "rods numbered from 0 in messages": (
-        "runtime/base/names.py", 'text = f"robot {i + 1} {body_name(shape, idx[1])} against rod {idx[2] + 1}"',
-        'text = f"robot {i + 1} {body_name(shape, idx[1])} against rod {idx[2]}"', RUNS + RULES),
+        "runtime/base/names.py", 'text = f"robot {i + 1} {body_name(shape, i, idx[1])} against rod {idx[2] + 1}"',
+        'text = f"robot {i + 1} {body_name(shape, i, idx[1])} against rod {idx[2]}"', RUNS + RULES),
     "Wilson centre without the halved z^2": (
         "runtime/campaign/report.py", "centre = (p + z * z / (2 * total)) / denominator",
         "centre = (p + z * z / total) / denominator", ["test_campaign.py"]),
