@@ -4,6 +4,24 @@ One :class:`Layout` object per vector names every slot.  The generator reads
 offsets from it, the C header prints it as macros and a table, the Python
 wrapper and the scenario loader pack and unpack with it (``p[f.slice()]``,
 ``f.view(p)``).  Nothing else in the project computes an offset by hand.
+
+Robots with different numbers of links (a mixed shape, ``Shape(4, (3, 3, 1, 2))``):
+
+- p, the avoidance values and the named terms are PADDED: every per-robot field has
+  the extents of the largest robot (B = max_links + 1 bodies, max_links links), and
+  robot i uses the first B_i = n_i + 1 bodies (n_i links, n_i + 2 speeds, 2 n_i - 1
+  joints) of its block.  The other slots are padding: unused in p (the model and the
+  C never read them; a scenario writes 0 there), +inf in the avoidance values (no
+  constraint: never the closest, never outside) and 0 in the named terms.  Padding
+  was chosen over ragged fields because it keeps every field a rectangular array
+  (one offset rule, ``f.index(i, m)``, ``f.view(p)[i, :B_i]``), keeps the C's
+  index arithmetic as it is (the loops only stop at B_i), and leaves a uniform
+  shape's layouts, header and code byte-identical; it costs a few unused doubles.
+- the state x (and xdot, the gradient) and the controls u are RAGGED: robot i's
+  block is its own 2 n_i + 5 values starting at ``shape.robot_state_starts[i]``
+  (u: n_i + 2 values at ``shape.robot_control_starts[i]``), because they are the
+  integrator's vector, where a padded slot would be a state with no dynamics.
+  :func:`state_layout` has one field per robot (robot_1, robot_2, ...) then.
 """
 from __future__ import annotations
 
@@ -132,7 +150,8 @@ def parameter_layout(shape: Shape) -> Layout:
     built and checked with it four times, and making one took 0.06 ms of CPU at
     (4,3,7,7), a tenth of the whole budget of a campaign's scenario.
     """
-    N, n, q, z, B = shape.N, shape.n, shape.q, shape.z, shape.bodies
+    # padded to the largest robot (module docstring): robot i uses bodies 0..n_i of its blocks
+    N, n, q, z, B = shape.N, shape.max_links, shape.q, shape.z, shape.max_links + 1
     fields = [
         Field("eta", (("axis", 2),), "workspace size: eta1 (x extent), eta2 (y extent)"),
         # Geometry and limits are per robot: a fleet may mix platforms, arms and speeds.
@@ -166,8 +185,9 @@ def parameter_layout(shape: Shape) -> Layout:
     return Layout("parameters", fields)
 
 
-def robot_state_layout(shape: Shape) -> Layout:
-    n = shape.n
+def robot_state_layout(shape: Shape, i: int | None = None) -> Layout:
+    """One robot's block of x: robot i's (0-based), or every robot's of a uniform shape."""
+    n = shape.n if i is None else shape.robot_links(i)
     return Layout("robot state", [
         Field("x", (), "end-effector x"),
         Field("y", (), "end-effector y"),
@@ -179,7 +199,15 @@ def robot_state_layout(shape: Shape) -> Layout:
 
 
 def state_layout(shape: Shape) -> Layout:
-    """x = (x_1, ..., x_N), each robot's block laid out as robot_state_layout."""
+    """x = (x_1, ..., x_N), each robot's block laid out as robot_state_layout.
+
+    Mixed shape: one field per robot, ``robot_<i+1>`` of 2 n_i + 5 values, at
+    ``shape.robot_state_starts[i]``."""
+    if not shape.uniform:
+        return Layout("state", [
+            Field(f"robot_{i + 1}", (("k", size),), f"robot {i + 1} ({shape.robot_links(i)} links): x, y, "
+                  f"th_0..th_{shape.robot_links(i)}, v, w_0..w_{shape.robot_links(i)}")
+            for i, size in enumerate(shape.robot_state_sizes)])
     return Layout("state", [
         Field("robot", (("robot", shape.N), ("k", shape.robot_state_size)),
               "per robot: x, y, th_0..th_n, v, w_0..w_n"),
@@ -187,8 +215,8 @@ def state_layout(shape: Shape) -> Layout:
 
 
 def state_slot_names(shape: Shape) -> list[str]:
-    per_robot = robot_state_layout(shape).slot_names()
-    return [f"robot{i + 1}.{name}" for i in range(shape.N) for name in per_robot]
+    return [f"robot{i + 1}.{name}" for i in range(shape.N)
+            for name in robot_state_layout(shape, i).slot_names()]
 
 
 def terms_layout(shape: Shape) -> Layout:
@@ -199,8 +227,10 @@ def terms_layout(shape: Shape) -> Layout:
     f_i,2m+4; g_theta: direct partials in th_im (g_i0 = 0); g_v = g_i,n+1 and
     g_omega = g_i,n+m+2 (dL/dv = g_v v, dL/dw_m = g_omega_m w_m); G_1 and
     G_omega = G_i,m+2, the coefficients of v and w_m in dL/dt.
+    Padded to the largest robot (module docstring): robot i's slots of bodies
+    m > n_i are 0.
     """
-    B = shape.bodies
+    B = shape.max_links + 1
     return Layout("named terms (per robot)", [
         Field("f_1", (), "f_i1 = dL/dx_i with body centres held fixed"),
         Field("f_2", (), "f_i2 = dL/dy_i with body centres held fixed"),
@@ -214,8 +244,11 @@ def terms_layout(shape: Shape) -> Layout:
 
 
 def avoidance_layout(shape: Shape) -> Layout:
-    """Every avoidance function of L (each must stay > 0 inside the domain)."""
-    N, B, q, z, n = shape.N, shape.bodies, shape.q, shape.z, shape.n
+    """Every avoidance function of L (each must stay > 0 inside the domain).
+
+    Padded to the largest robot (module docstring): the slots of bodies, speeds and
+    joints a robot does not have hold +inf."""
+    N, B, q, z, n = shape.N, shape.max_links + 1, shape.q, shape.z, shape.max_links
     return Layout("avoidance functions", [
         Field("wall", (("robot", N), ("body", B), ("side", 4)),
               "W_i,4m+1..4m+4: left, lower, right, upper wall clearance"),

@@ -286,14 +286,18 @@ class ParameterView:
         return self._vec("eta")
 
     def robot(self, i) -> "RobotGeometry":
-        """Robot i's own geometry and limits (every robot of a fleet may differ)."""
+        """Robot i's own geometry and limits (every robot of a fleet may differ).
+
+        Its own n_i: l_0..l_{n_i} and wmax_1..wmax_{n_i}, the padding of a smaller
+        robot's blocks (layout.py) left out."""
+        n = self.shape.robot_links(i)
         return RobotGeometry(
-            link_length=self._vec("link_length", i),
+            link_length=self._vec("link_length", i)[:n + 1],
             platform_width=self._get("platform_width", i),
             clearance=self._vec("clearance", i),
             vmax=self._get("vmax", i),
             phi_max=self._get("phi_max", i),
-            wmax=self._vec("wmax", i),
+            wmax=self._vec("wmax", i)[:n],
             limit_floor=self._get("limit_floor", i),
         )
 
@@ -321,14 +325,15 @@ class ParameterView:
     def phi(self, i, j, m, u):
         return self._get("phi", i, j, m, u)
 
+    # robot i's own n_i + 2 (beta, delta) and 2 n_i - 1 (xi) weights, without the padding
     def beta(self, i):
-        return self._vec("beta", i)
+        return self._vec("beta", i)[:self.shape.robot_links(i) + 2]
 
     def xi(self, i):
-        return self._vec("xi", i)
+        return self._vec("xi", i)[:2 * self.shape.robot_links(i) - 1]
 
     def delta(self, i):
-        return self._vec("delta", i)
+        return self._vec("delta", i)[:self.shape.robot_links(i) + 2]
 
     def radii(self, ops, i):
         """r_0..r_n of robot i's bodies, from its own geometry."""
@@ -336,9 +341,9 @@ class ParameterView:
 
 
 def split_robot_state(shape: Shape, x, i):
-    """(x, y, theta[0..n], v, omega[0..n]) of robot i from the flat state."""
-    n, base = shape.n, i * shape.robot_state_size
-    xs = [x[base + k] for k in range(shape.robot_state_size)]
+    """(x, y, theta[0..n_i], v, omega[0..n_i]) of robot i from the flat state (its own block)."""
+    n, block = shape.robot_links(i), shape.robot_state_slice(i)
+    xs = [x[k] for k in range(block.start, block.stop)]
     return xs[0], xs[1], xs[2:n + 3], xs[n + 3], xs[n + 4:2 * n + 5]
 
 
@@ -387,7 +392,7 @@ def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p, centres=None):
     paper's f_i1, f_i2 (centres held fixed) and f_i,2m+3, f_i,2m+4.
     """
     sc = ParameterView(shape, p)
-    N, n = shape.N, shape.n
+    N = shape.N
     robots = sc.robots()
     radii = [robot.radii(ops) for robot in robots]
     frames = [ellipse_frame(ops, sc.ellipse(l)[4]) for l in range(shape.q)]
@@ -395,7 +400,7 @@ def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p, centres=None):
     centres, attraction, barrier = [], [], []
     values = {"wall": [], "ellipse": [], "rod": [], "robot_pair": [], "speed": [], "joint": []}
     for i in range(N):
-        x, y, theta = q_state[i][0], q_state[i][1], list(q_state[i][2:n + 3])
+        x, y, theta = q_state[i][0], q_state[i][1], list(q_state[i][2:])
         c = body_centres(ops, x, y, robots[i].link_length, theta) if given is None else given[i]
         centres.append(c)
         attraction.append(target_attraction(x, y, sc.target(i)))
@@ -405,10 +410,10 @@ def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p, centres=None):
         values["ellipse"].append(E)
         values["rod"].append(R)
     for i, j in robot_pairs(N):
-        block = []
-        for m in range(n + 1):
+        block = []       # body m of robot i (its n_i + 1) against body u of robot j (its n_j + 1)
+        for m in range(shape.robot_bodies(i)):
             row = []
-            for u in range(n + 1):
+            for u in range(shape.robot_bodies(j)):
                 MO = pair_avoidance(*centres[i][m], radii[i][m], *centres[j][u], radii[j][u])
                 row.append(MO)
                 barrier[i] = barrier[i] + sc.phi(i, j, m, u) / MO
@@ -417,7 +422,7 @@ def lyapunov_parts(ops, shape: Shape, q_state, kinetic, p, centres=None):
         values["robot_pair"].append(block)
     L = 0
     for i in range(N):
-        theta = list(q_state[i][2:n + 3])
+        theta = list(q_state[i][2:])
         lim, U, S = limit_barriers(ops, kinetic[i], theta, robots[i], sc.beta(i), sc.xi(i))
         values["speed"].append(U)
         values["joint"].append(S)
@@ -461,12 +466,35 @@ def avoidance_values(ops, shape: Shape, x, p):
     """Every avoidance function, flattened in avoidance_layout order."""
     q_state, nu = split_state(shape, x)
     _, values = lyapunov_parts(ops, shape, q_state, [kinetic_variables(s) for s in nu], p)
-    return flatten_avoidance(values)
+    return flatten_avoidance(values, shape)
 
 
-def flatten_avoidance(values):
+def pad_avoidance(values, shape: Shape):
+    """lyapunov_parts' values padded to avoidance_layout's rectangular blocks: the bodies,
+    speeds and joints a robot of a mixed fleet does not have get +inf (no constraint)."""
+    B, n, inf = shape.max_links + 1, shape.max_links, math.inf
+
+    def fill(rows, size, empty):
+        return list(rows) + [empty() for _ in range(size - len(rows))]
+
+    padded = {
+        "wall": [fill(W, B, lambda: [inf] * 4) for W in values["wall"]],
+        "ellipse": [fill(E, B, lambda: [inf] * shape.q) for E in values["ellipse"]],
+        "rod": [fill(R, B, lambda: [inf] * shape.z) for R in values["rod"]],
+        "robot_pair": [fill([fill(row, B, lambda: inf) for row in block], B, lambda: [inf] * B)
+                       for block in values["robot_pair"]],
+        "speed": [fill(U, n + 2, lambda: inf) for U in values["speed"]],
+        "joint": [fill(S, 2 * n - 1, lambda: inf) for S in values["joint"]],
+    }
+    return padded
+
+
+def flatten_avoidance(values, shape: Shape | None = None):
+    """The avoidance values in avoidance_layout order (a mixed shape's padded with +inf)."""
     from .layout import AVOIDANCE_FAMILIES
 
+    if shape is not None and not shape.uniform:
+        values = pad_avoidance(values, shape)
     flat = []
 
     def walk(item):

@@ -27,26 +27,30 @@ def full_functions(shape: Shape):
       'avoidance' (x, p) -> every avoidance value (avoidance layout order)
     """
     ops = CasadiOps()
-    N, n = shape.N, shape.n
+    N, counts = shape.N, shape.link_counts
     x = ca.SX.sym("x", shape.state_size)
     p = ca.SX.sym("p", parameter_layout(shape).size)
-    e = ca.SX.sym("e", N * (n + 2))
+    # e: robot i's n_i + 2 kinetic variables, one robot after the other (its own n_i)
+    e_starts = [sum(n + 2 for n in counts[:i]) for i in range(N)]
+    e = ca.SX.sym("e", sum(n + 2 for n in counts))
     q_state, nu = model.split_state(shape, [x[k] for k in range(shape.state_size)])
-    kinetic = [[e[i * (n + 2) + r] for r in range(n + 2)] for i in range(N)]
+    kinetic = [[e[e_starts[i] + r] for r in range(counts[i] + 2)] for i in range(N)]
     p_list = [p[k] for k in range(p.shape[0])]
     L, values = model.lyapunov_parts(ops, shape, q_state, kinetic, p_list)
     sc = model.ParameterView(shape, p_list)
-    q_index = [i * shape.robot_state_size + k for i in range(N) for k in range(n + 3)]
+    q_index = [shape.robot_state_starts[i] + k for i in range(N) for k in range(counts[i] + 3)]
+    q_starts = [sum(n + 3 for n in counts[:i]) for i in range(N)]
     q_vec = ca.vertcat(*[x[k] for k in q_index])
     grad_q = ca.gradient(L, q_vec)
     grad_e = ca.gradient(L, e)
     substitution = ca.vertcat(*[v for s in nu for v in model.kinetic_variables(s)])
     xdot, u_all, grad_x = [], [], []
     for i in range(N):
+        n = counts[i]
         theta = q_state[i][2:]
         J = model.velocity_map(ops, sc.robot(i).link_length, theta)
-        gq = [grad_q[i * (n + 3) + r] for r in range(n + 3)]
-        g = [grad_e[i * (n + 2) + c] for c in range(n + 2)]
+        gq = [grad_q[q_starts[i] + r] for r in range(n + 3)]
+        g = [grad_e[e_starts[i] + c] for c in range(n + 2)]
         G = [model.sum_list([J[r][c] * gq[r] for r in range(n + 3)]) for c in range(n + 2)]
         delta = sc.delta(i)
         u = [-(delta[c] * nu[i][c] + G[c]) / g[c] for c in range(n + 2)]
@@ -58,7 +62,7 @@ def full_functions(shape: Shape):
     def close(expr):
         return ca.substitute(ca.vertcat(*[ca.SX(v) for v in expr]), e, substitution)
 
-    avoid = close(model.flatten_avoidance(values))
+    avoid = close(model.flatten_avoidance(values, shape))
     return {
         "lyapunov": ca.Function("lyapunov", [x, p], [close([L])], ["x", "p"], ["L"]),
         "gradient": ca.Function("gradient", [x, p], [close(grad_x)], ["x", "p"], ["grad"]),

@@ -37,26 +37,35 @@ def _count(name: str, value, minimum: int) -> int:
     return value
 
 
-def _link_count(value, robots: int) -> int:
-    """n: one integer, or one per robot, which must (for now) all be the same."""
+def _link_count(value, robots: int):
+    """n: one integer, or one per robot; a tuple whose entries are all equal is that
+    integer, so a uniform shape is the same object however it was written."""
     if isinstance(value, (tuple, list)):
-        counts = [_count(f"links (n) of robot {i + 1}", v, 1) for i, v in enumerate(value)]
+        counts = tuple(_count(f"links (n) of robot {i + 1}", v, 1) for i, v in enumerate(value))
         if len(counts) != robots:
             raise ShapeError(f"links (n): expected one count for every robot or {robots} (one per robot), "
                              f"got {len(counts)}")
-        if len(set(counts)) > 1:
-            raise ShapeError(f"links (n) = {tuple(counts)}: robots with different numbers of links are not "
-                             "supported yet: every robot of a solver has the same n")
-        return counts[0]
+        return counts[0] if len(set(counts)) == 1 else counts
     return _count("links (n)", value, 1)
+
+
+def _uniform_only(what: str, views: str) -> TypeError:
+    """The error of a uniform-only view asked of a mixed shape: a programming error
+    (code not yet ported to per-robot blocks), never a user message."""
+    return TypeError(f"Shape.{what} is undefined when robots have different numbers of links: "
+                     f"use the per-robot views ({views})")
 
 
 @dataclass(frozen=True)
 class Shape:
-    """N robots with n links each, q elliptical and z rod obstacles."""
+    """N robots with n links each (or n_i links for robot i), q elliptical and z rod obstacles.
+
+    ``links`` is an int for a uniform fleet, a tuple (n_1, ..., n_N) with at least two
+    different entries for a mixed one (robots with different numbers of links).
+    """
 
     robots: int
-    links: int
+    links: int | tuple
     ellipses: int = 0
     rods: int = 0
 
@@ -73,13 +82,15 @@ class Shape:
         """Lengths of the arrays a solver of this shape indexes (parameters,
         avoidance values, state, work: the sizes layout.py and emit.py lay
         out; tests/test_shape_bounds.py holds them equal)."""
-        N, n, q, z, B = self.robots, self.links, self.ellipses, self.rods, self.links + 1
+        # A mixed fleet's per-robot fields are padded to the largest robot (layout.py), so
+        # they have the sizes of the uniform shape with n = max_links; the state is ragged.
+        N, n, q, z, B = self.robots, self.max_links, self.ellipses, self.rods, self.max_links + 1
         tables = self.table_size
         return {
             "parameters": 2 + N * (B + n + 7) + 2 * N + 5 * q + 4 * z + N * B * (4 + q + z)
                           + N * N * B * B + N * (4 * n + 3),
             "avoidance values": N * B * (4 + q + z) + N * (N - 1) // 2 * B * B + N * (3 * n + 1),
-            "state": N * (2 * n + 5),
+            "state": self.state_size,
             "work": max(tables + N * (4 * B + 2) + 2 * N * B,     # one state (printed: the larger)
                         tables + BATCH_LANES * (N * (4 * B + 2) + 2 * N * B + 3 * (2 * n + 5)
                                                 + 2 * (n + 2) + (4 + 5 * B) + 1 + (2 * n - 1))),
@@ -87,10 +98,11 @@ class Shape:
 
     def _size_problem(self) -> str | None:
         """Why a solver of this shape cannot be built or run (None if it can)."""
-        label = f"shape N={self.robots}, n={self.links}, q={self.ellipses}, z={self.rods}"
-        if self.links > MAX_LINKS:
+        links = self.links if self.uniform else ",".join(map(str, self.links))
+        label = f"shape N={self.robots}, n={links}, q={self.ellipses}, z={self.rods}"
+        if self.max_links > MAX_LINKS:
             return (f"{label} is too large: links (n) must be <= {MAX_LINKS} (the generated "
-                    f"kernels grow as n^2, about {4 * self.links ** 2:.2g} operations per robot, "
+                    f"kernels grow as n^2, about {4 * self.max_links ** 2:.2g} operations per robot, "
                     "and compiling them needs about 5 GB at 256 links)")
         sizes = self.array_sizes()
         name, largest = max(sizes.items(), key=lambda item: item[1])
@@ -111,6 +123,8 @@ class Shape:
 
     @property
     def n(self) -> int:
+        if not self.uniform:
+            raise _uniform_only("n", "robot_links(i), link_counts, max_links")
         return self.links
 
     @property
@@ -124,40 +138,69 @@ class Shape:
     @property
     def bodies(self) -> int:
         """Bodies per robot: the platform (m = 0) and n links."""
+        if not self.uniform:
+            raise _uniform_only("bodies", "robot_bodies(i), max_links + 1")
         return self.links + 1
 
     @property
     def table_size(self) -> int:
         """Doubles of the tables that depend on p only (solver.c.j2's obstacle_tables):
         ``radius[N][B] | frame[Q][2] | scale[Q][N][B][2] | rod_frame[Z][4]``; the radii
-        and the grown ellipse axes are per robot because each robot has its own geometry."""
-        NB = self.robots * self.bodies
+        and the grown ellipse axes are per robot because each robot has its own geometry
+        (B = max_links + 1: a smaller robot's block is padded, as in p)."""
+        NB = self.robots * (self.max_links + 1)
         return NB + 2 * self.ellipses * (1 + NB) + 4 * self.rods
 
     @property
     def robot_state_size(self) -> int:
         """(x, y, th_0..th_n, v, w_0..w_n): 2n + 5."""
+        if not self.uniform:
+            raise _uniform_only("robot_state_size", "robot_state_sizes, robot_state_slice(i)")
         return 2 * self.links + 5
 
     @property
     def state_size(self) -> int:
-        return self.robots * self.robot_state_size
+        """The sum of the robots' blocks 2 n_i + 5 (closed form when uniform: N may be huge)."""
+        if self.uniform:
+            return self.robots * (2 * self.links + 5)
+        return sum(self.robot_state_sizes)
 
     # Per-robot views of the shape: code above the generator indexes robots through these, so
     # that it reads each robot's own block when robots have different numbers of links.
     @property
     def link_counts(self) -> tuple[int, ...]:
         """n_i of every robot."""
-        return (self.links,) * self.robots
+        return self.links if isinstance(self.links, tuple) else (self.links,) * self.robots
 
     @property
     def uniform(self) -> bool:
-        """Every robot has the same number of links."""
-        return len(set(self.link_counts)) == 1
+        """Every robot has the same number of links (then ``links`` is an int)."""
+        return not isinstance(self.links, tuple)
+
+    @property
+    def distinct_link_counts(self) -> tuple[int, ...]:
+        """The different n_i, ascending: one robot kernel is generated for each."""
+        return tuple(sorted(set(self.link_counts)))
+
+    @property
+    def control_size(self) -> int:
+        """The sum of the robots' control blocks n_i + 2."""
+        if self.uniform:
+            return self.robots * (self.links + 2)
+        return sum(n + 2 for n in self.link_counts)
+
+    @property
+    def robot_control_starts(self) -> tuple[int, ...]:
+        """Where robot i's controls (u_i1..u_i,n_i+2) start in u."""
+        starts, start = [], 0
+        for n in self.link_counts:
+            starts.append(start)
+            start += n + 2
+        return tuple(starts)
 
     @property
     def max_links(self) -> int:
-        return max(self.link_counts)
+        return self.links if self.uniform else max(self.links)
 
     def robot_links(self, i: int) -> int:
         """n_i: robot i's links (0-based i)."""
@@ -193,9 +236,11 @@ class Shape:
 
     @property
     def name(self) -> str:
-        return f"mm_N{self.robots}_n{self.links}_q{self.ellipses}_z{self.rods}"
+        links = self.links if self.uniform else "-".join(map(str, self.links))
+        return f"mm_N{self.robots}_n{links}_q{self.ellipses}_z{self.rods}"
 
-    def as_tuple(self) -> tuple[int, int, int, int]:
+    def as_tuple(self) -> tuple:
+        """(N, links, q, z): ``Shape(*shape.as_tuple()) == shape``; links is a tuple when mixed."""
         return (self.robots, self.links, self.ellipses, self.rods)
 
 

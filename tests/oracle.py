@@ -30,6 +30,12 @@ documented definition (README, the parameter table of the header):
   simplicity"): every robot i has its own l, b0, e, vmax, phimax, wmax and eps, so
   its own radii r_im, speed limits and limit floor; MO pairs r_im with r_ju. A
   Problem holds each either once (every robot the same) or per robot (leading axis N).
+- robots with different numbers of links (issue 21, item 2): ``n`` is then a tuple
+  (n_1, ..., n_N) and robot i has n_i links, n_i + 1 bodies, n_i + 2 speeds and 2 n_i - 1
+  joints, all its sums running over its own. The arrays hold the largest robot's
+  extents (B = max n_i + 1), as the header documents the padded layout; robot i's
+  entries past its own count are padding, never read here, written 0 by
+  random_problem, and +inf in flat_avoidance (the header's value for them).
 
 Everything is plain Python/numpy on scalars that may be complex, so that
 ``gradient`` is the complex-step derivative (exact to rounding, no step-size
@@ -56,7 +62,7 @@ class Problem:
     """One problem, every quantity named as in the paper (0-based indices)."""
 
     N: int
-    n: int
+    n: int | tuple             # links of every robot, or (n_1, ..., n_N)
     eta: tuple                 # (eta1, eta2)
     # geometry and limits: one value for every robot, or one per robot (leading axis N)
     l: np.ndarray              # (n+1,) or (N, n+1): l_0 platform length, l_1..l_n link lengths
@@ -79,8 +85,30 @@ class Problem:
     name: str = field(default="oracle problem")
 
     @property
+    def counts(self):
+        """n_i of every robot."""
+        return tuple(self.n) if isinstance(self.n, (tuple, list)) else (self.n,) * self.N
+
+    def links(self, i):
+        return self.counts[i]
+
+    @property
+    def nmax(self):
+        return max(self.counts)
+
+    @property
     def B(self):
-        return self.n + 1
+        """Bodies of the largest robot: the extent of the (padded) per-body arrays."""
+        return self.nmax + 1
+
+    @property
+    def starts(self):
+        """Where robot i's 2 n_i + 5 state values start."""
+        out, start = [], 0
+        for n in self.counts:
+            out.append(start)
+            start += 2 * n + 5
+        return out
 
     @property
     def q(self):
@@ -96,14 +124,20 @@ class Problem:
 
     @property
     def robot_size(self):
+        if len(set(self.counts)) > 1:
+            raise TypeError("robots of different sizes: use P.starts and P.links(i)")
         return 2 * self.n + 5
 
     def with_(self, **changes):
         return replace(self, **changes)
 
     def robot(self, i) -> "Robot":
-        """Robot i's geometry and limits (a per-robot field's row i, a uniform one as it is)."""
-        return Robot(**{key: _row(getattr(self, key), ndim, i) for key, ndim in ROBOT_FIELDS.items()})
+        """Robot i's geometry and limits (a per-robot field's row i, a uniform one as it is),
+        cut to its own n_i links."""
+        R = Robot(**{key: _row(getattr(self, key), ndim, i) for key, ndim in ROBOT_FIELDS.items()})
+        n = self.links(i)
+        R.l, R.wmax = R.l[:n + 1], R.wmax[:n]
+        return R
 
 
 # field -> its number of dimensions for one robot
@@ -161,7 +195,8 @@ def pack(P: Problem) -> np.ndarray:
 
 def unpack(shape, p, name="unpacked") -> Problem:
     """The inverse of pack for shape (N, n, q, z): a Problem (geometry per robot) from a parameter vector."""
-    N, n, q, z = shape
+    N, links, q, z = shape
+    n = max(links) if isinstance(links, (tuple, list)) else links       # the padded extents
     B = n + 1
     sizes = [("eta", (2,)), ("l", (N, B)), ("b0", (N,)), ("e", (N, 3)), ("vmax", (N,)), ("phimax", (N,)),
              ("wmax", (N, n)), ("eps", (N,)), ("target", (N, 2)), ("ellipses", (q, 5)), ("rods", (z, 4)),
@@ -178,14 +213,14 @@ def unpack(shape, p, name="unpacked") -> Problem:
     if start != p.size:
         raise ValueError(f"parameter vector of {p.size} values, the documented layout of {shape} holds {start}")
     values["eta"] = tuple(values["eta"])
-    return Problem(N=N, n=n, name=name, **values)
+    return Problem(N=N, n=links, name=name, **values)
 
 
 def robot_state(P: Problem, x, i):
-    """(x_i, y_i, [th_i0..th_in], v_i, [w_i0..w_in]) from the flat state."""
-    s = P.robot_size
-    r = list(x[i * s:(i + 1) * s])
-    n = P.n
+    """(x_i, y_i, [th_i0..th_in], v_i, [w_i0..w_in]) from the flat state (robot i's own n)."""
+    n = P.links(i)
+    start = P.starts[i]
+    r = list(x[start:start + 2 * n + 5])
     return r[0], r[1], r[2:n + 3], r[n + 3], r[n + 4:2 * n + 5]
 
 
@@ -290,7 +325,8 @@ def speed_values(R, v, omega):
 def joint_values(P: Problem, theta):
     """S_2m-3 = |th_m|, S_2m-2 = pi - |th_m| for m = 2..n; S_2n-1 = (pi/2 - th_1)(pi/2 + th_1)/2."""
     values = []
-    for m in range(2, P.n + 1):
+    n = len(theta) - 1              # the robot's own links
+    for m in range(2, n + 1):
         values += [_abs(theta[m]), PI - _abs(theta[m])]
     values.append(0.5 * (PI / 2 - theta[1]) * (PI / 2 + theta[1]))
     return values
@@ -313,15 +349,16 @@ def avoidance(P: Problem, x, centres=None):
     out = {"wall": [], "ellipse": [], "rod": [], "robot_pair": [], "speed": [], "joint": []}
     for i in range(P.N):
         _, _, theta, v, omega = robot_state(P, x, i)
-        out["wall"].append([walls(P, centres[i][m], r[i][m]) for m in range(P.B)])
+        bodies = P.links(i) + 1
+        out["wall"].append([walls(P, centres[i][m], r[i][m]) for m in range(bodies)])
         out["ellipse"].append([[ellipse_value(centres[i][m], r[i][m], e) for e in P.ellipses]
-                               for m in range(P.B)])
-        out["rod"].append([[rod_value(centres[i][m], r[i][m], k) for k in P.rods] for m in range(P.B)])
+                               for m in range(bodies)])
+        out["rod"].append([[rod_value(centres[i][m], r[i][m], k) for k in P.rods] for m in range(bodies)])
         out["speed"].append(speed_values(P.robot(i), v, omega))
         out["joint"].append(joint_values(P, theta))
     for i, j in robot_pairs(P.N):
         out["robot_pair"].append([[pair_value(centres[i][m], r[i][m], centres[j][u], r[j][u])
-                                   for u in range(P.B)] for m in range(P.B)])
+                                   for u in range(P.links(j) + 1)] for m in range(P.links(i) + 1)])
     return out, centres
 
 
@@ -329,16 +366,30 @@ FAMILIES = ("wall", "ellipse", "rod", "robot_pair", "speed", "joint")
 
 
 def flat_avoidance(P: Problem, x):
-    """The avoidance values in the header's order (families as above, row-major)."""
+    """The avoidance values in the header's order (families as above, row-major; the slots
+    of bodies, speeds and joints a smaller robot does not have are +inf)."""
     values, _ = avoidance(P, x)
+    B, n, inf = P.B, P.nmax, math.inf
+
+    def pad(rows, size, empty):
+        return list(rows) + [empty] * (size - len(rows))
+
+    padded = {
+        "wall": [pad(W, B, [inf] * 4) for W in values["wall"]],
+        "ellipse": [pad(E, B, [inf] * P.q) for E in values["ellipse"]],
+        "rod": [pad(R, B, [inf] * P.z) for R in values["rod"]],
+        "robot_pair": [pad([pad(row, B, inf) for row in block], B, [inf] * B) for block in values["robot_pair"]],
+        "speed": [pad(U, n + 2, inf) for U in values["speed"]],
+        "joint": [pad(S, 2 * n - 1, inf) for S in values["joint"]],
+    }
     return np.array([v.real if isinstance(v, complex) else v
-                     for family in FAMILIES for v in np.ravel(np.asarray(values[family], dtype=complex))]).real
+                     for family in FAMILIES for v in np.ravel(np.asarray(padded[family], dtype=complex))]).real
 
 
 def family_slices(P: Problem):
     sizes = {"wall": P.N * P.B * 4, "ellipse": P.N * P.B * P.q, "rod": P.N * P.B * P.z,
-             "robot_pair": len(robot_pairs(P.N)) * P.B * P.B, "speed": P.N * (P.n + 2),
-             "joint": P.N * (2 * P.n - 1)}
+             "robot_pair": len(robot_pairs(P.N)) * P.B * P.B, "speed": P.N * (P.nmax + 2),
+             "joint": P.N * (2 * P.nmax - 1)}
     out, start = {}, 0
     for family in FAMILIES:
         out[family] = slice(start, start + sizes[family])
@@ -359,13 +410,13 @@ def lyapunov(P: Problem, x, centres=None, parts=False):
     values, centres = avoidance(P, x, centres)
     repulsion = [0.0] * P.N
     for i in range(P.N):
-        for m in range(P.B):
+        for m in range(P.links(i) + 1):
             repulsion[i] += sum(P.alpha[i, m, s] / values["wall"][i][m][s] for s in range(4))
             repulsion[i] += sum(P.gamma[i, m, l] / values["ellipse"][i][m][l] for l in range(P.q))
             repulsion[i] += sum(P.sigma[i, m, k] / values["rod"][i][m][k] for k in range(P.z))
     for pair, (i, j) in enumerate(robot_pairs(P.N)):
-        for m in range(P.B):
-            for u in range(P.B):
+        for m in range(P.links(i) + 1):
+            for u in range(P.links(j) + 1):
                 MO = values["robot_pair"][pair][m][u]
                 repulsion[i] += P.phi[i, j, m, u] / MO      # body m of i against body u of j
                 repulsion[j] += P.phi[j, i, u, m] / MO      # and the same pair seen from j
@@ -374,8 +425,9 @@ def lyapunov(P: Problem, x, centres=None, parts=False):
         xe, ye, _, v, omega = robot_state(P, x, i)
         F = 0.5 * ((xe - P.target[i, 0]) ** 2 + (ye - P.target[i, 1]) ** 2)
         V = F + 0.5 * (v ** 2 + sum(w ** 2 for w in omega))
-        R_lim = sum(P.beta[i, r] / values["speed"][i][r] for r in range(P.n + 2))
-        R_lim += sum(P.xi[i, s] / values["joint"][i][s] for s in range(2 * P.n - 1))
+        n = P.links(i)
+        R_lim = sum(P.beta[i, r] / values["speed"][i][r] for r in range(n + 2))
+        R_lim += sum(P.xi[i, s] / values["joint"][i][s] for s in range(2 * n - 1))
         total += V + F * repulsion[i] + (F + P.robot(i).eps) * R_lim
         F_all.append(F)
         R_lim_all.append(R_lim)
@@ -439,7 +491,8 @@ def g_terms(P: Problem, x):
         xe, ye, _, v, omega = robot_state(P, x, i)
         F = 0.5 * ((xe - P.target[i, 0]) ** 2 + (ye - P.target[i, 1]) ** 2)
         U = speed_values(P.robot(i), v, omega)
-        out.append(np.array([1 + (F + P.robot(i).eps) * P.beta[i, r] / U[r] ** 2 for r in range(P.n + 2)]))
+        out.append(np.array([1 + (F + P.robot(i).eps) * P.beta[i, r] / U[r] ** 2
+                             for r in range(P.links(i) + 2)]))
     return out
 
 
@@ -447,17 +500,17 @@ def controls_and_xdot(P: Problem, x, grad=None):
     """Theorem 1's u = -(delta nu + G) / g and the closed-loop xdot of system (1)."""
     grad = gradient(P, x) if grad is None else grad
     x = np.asarray(x, dtype=float)
-    s, n = P.robot_size, P.n
     g = g_terms(P, x)
     u_all, xdot = [], np.empty(x.size)
     for i in range(P.N):
+        n, s0 = P.links(i), P.starts[i]
         _, _, theta, v, omega = robot_state(P, x, i)
         nu = np.array([v] + list(omega))
         J = velocity_map(P.robot(i), theta)
-        G = J.T @ grad[i * s:i * s + n + 3]
-        u = -(P.delta[i] * nu + G) / g[i]
-        xdot[i * s:i * s + n + 3] = J @ nu
-        xdot[i * s + n + 3:(i + 1) * s] = u
+        G = J.T @ grad[s0:s0 + n + 3]
+        u = -(P.delta[i][:n + 2] * nu + G) / g[i]
+        xdot[s0:s0 + n + 3] = J @ nu
+        xdot[s0 + n + 3:s0 + 2 * n + 5] = u
         u_all.append(u)
     return np.concatenate(u_all), xdot
 
@@ -468,10 +521,15 @@ def random_problem(shape, seed, eps=None, uniform=False):
     """A feasible problem where every ellipse and rod sits close to some body (so it matters).
 
     Lengths, clearances, limits and every weight are distinct random numbers, each
-    robot's own (``uniform``: one geometry and limits for all robots).
+    robot's own (``uniform``: one geometry and limits for all robots).  ``shape``'s n may
+    be a tuple of link counts; a smaller robot's padding is 0.
     Returns (problem, state).
     """
-    N, n, q, z = shape
+    N, links, q, z = shape
+    counts = tuple(links) if isinstance(links, (tuple, list)) else (links,) * N
+    if len(set(counts)) == 1:
+        links = counts[0]
+    n = max(counts)
     rng = np.random.default_rng(seed)
     B = n + 1
     rows_of = 1 if uniform else N
@@ -488,7 +546,7 @@ def random_problem(shape, seed, eps=None, uniform=False):
         return values[0] if uniform else values
 
     base = Problem(
-        N=N, n=n, eta=eta, l=own(l), b0=own(rng.uniform(0.4, 0.7, rows_of)),
+        N=N, n=links, eta=eta, l=own(l), b0=own(rng.uniform(0.4, 0.7, rows_of)),
         e=own(rng.uniform(0.02, 0.15, (rows_of, 3))),
         vmax=own(rng.uniform(1.0, 3.0, rows_of)), phimax=own(rng.uniform(0.4, 0.9, rows_of)), wmax=own(wmax),
         eps=own(eps_values),
@@ -500,6 +558,8 @@ def random_problem(shape, seed, eps=None, uniform=False):
     if uniform:
         base = base.with_(b0=float(base.b0), e=tuple(base.e), vmax=float(base.vmax),
                           phimax=float(base.phimax), eps=float(base.eps))
+    if len(set(counts)) > 1:
+        base = _zero_padding(base, counts)
     robots = [base.robot(i) for i in range(N)]
     r = [radii(robot) for robot in robots]
     for _attempt in range(500):
@@ -509,7 +569,7 @@ def random_problem(shape, seed, eps=None, uniform=False):
             w0max = robot.vmax * math.tan(robot.phimax) / robot.l[0]
             centre = np.array([(i % columns + 0.5) * cell, (i // columns + 0.5) * cell])
             theta = [rng.uniform(-PI, PI), rng.uniform(-1.2, 1.2)]
-            theta += [rng.choice([-1, 1]) * rng.uniform(0.3, PI - 0.3) for _ in range(2, n + 1)]
+            theta += [rng.choice([-1, 1]) * rng.uniform(0.3, PI - 0.3) for _ in range(2, robot.n + 1)]
             xy = centre + rng.uniform(-0.5, 0.5, 2)
             nu = [rng.uniform(-0.7, 0.7) * robot.vmax, rng.uniform(-0.7, 0.7) * w0max]
             nu += list(rng.uniform(-0.7, 0.7) * robot.wmax)
@@ -518,7 +578,8 @@ def random_problem(shape, seed, eps=None, uniform=False):
         centres = [body_centres(robots[i], *robot_state(base, x, i)[:3]) for i in range(N)]
         ellipses = []
         for _ in range(q):
-            i, m = rng.integers(N), rng.integers(B)
+            i = rng.integers(N)
+            m = rng.integers(counts[i] + 1)
             A, Bs, psi = rng.uniform(0.3, 1.2), rng.uniform(0.3, 1.2), rng.uniform(-PI, PI)
             t, s = rng.uniform(-PI, PI), rng.uniform(1.15, 1.8)
             u_ax = np.array([math.cos(psi), math.sin(psi)])
@@ -528,7 +589,8 @@ def random_problem(shape, seed, eps=None, uniform=False):
             ellipses.append([o[0], o[1], A, Bs, psi])
         rods = []
         for _ in range(z):
-            i, m = rng.integers(N), rng.integers(B)
+            i = rng.integers(N)
+            m = rng.integers(counts[i] + 1)
             angle, length = rng.uniform(-PI, PI), rng.uniform(0.5, 2.0)
             d = np.array([math.cos(angle), math.sin(angle)])
             normal = np.array([-d[1], d[0]])
@@ -545,3 +607,22 @@ def random_problem(shape, seed, eps=None, uniform=False):
         if flat_avoidance(P, x).min() > 1e-3:
             return P, x
     raise RuntimeError(f"no feasible oracle problem for shape {shape}, seed {seed}")
+
+
+def _zero_padding(P: Problem, counts) -> Problem:
+    """P with every entry past robot i's own n_i (the padding of a mixed fleet's arrays) set to 0."""
+    out = {key: np.array(getattr(P, key), dtype=float) for key in
+           ("l", "wmax", "alpha", "gamma", "sigma", "phi", "beta", "xi", "delta")}
+    for i, n in enumerate(counts):
+        if out["l"].ndim == 2:
+            out["l"][i, n + 1:] = 0.0
+            out["wmax"][i, n:] = 0.0
+        out["alpha"][i, n + 1:] = 0.0
+        out["gamma"][i, n + 1:] = 0.0
+        out["sigma"][i, n + 1:] = 0.0
+        out["phi"][i, :, n + 1:, :] = 0.0
+        out["phi"][:, i, :, n + 1:] = 0.0
+        out["beta"][i, n + 2:] = 0.0
+        out["xi"][i, 2 * n - 1:] = 0.0
+        out["delta"][i, n + 2:] = 0.0
+    return P.with_(**out)

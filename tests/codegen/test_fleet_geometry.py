@@ -185,12 +185,10 @@ def test_a_link_count_per_robot_that_is_the_same_is_the_uniform_shape():
 
 
 @pytest.mark.parametrize("links, message", [
-    ((3, 3, 1, 2), "links (n) = (3, 3, 1, 2): robots with different numbers of links are not supported yet: "
-                   "every robot of a solver has the same n"),
     ((3, 3), "links (n): expected one count for every robot or 4 (one per robot), got 2"),
     ((3, 0, 3, 3), "links (n) of robot 2 must be an integer >= 1, got 0"),
 ])
-def test_mixed_link_counts_are_refused_in_one_line(links, message):
+def test_bad_link_counts_per_robot_are_refused_in_one_line(links, message):
     from mmgen.shape import Shape, ShapeError
 
     with pytest.raises(ShapeError) as info:
@@ -198,16 +196,11 @@ def test_mixed_link_counts_are_refused_in_one_line(links, message):
     assert str(info.value) == message
 
 
-def test_the_command_refuses_mixed_links_and_generates_the_uniform_shape_from_a_list(tmp_path):
-    """--links 3,3,1,2: exit 2 and one line; --links 3,3,3,3: the checked-in generated/ solver, byte for byte."""
+def test_the_command_generates_the_uniform_shape_from_a_list_of_equal_link_counts(tmp_path):
+    """--links 3,3,3,3: the checked-in generated/ solver, byte for byte (mixed counts:
+    tests/codegen/test_mixed_links.py)."""
     from support import REPO, run_mmgen
 
-    proc = run_mmgen("--links", "3,3,1,2", "--robots", "4", "--no-compile", cwd=tmp_path)
-    assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == [
-        "mmgen: error: argument --links/-n: robots with different numbers of links (3,3,1,2) are not supported "
-        "yet: every robot of a solver has the same n"]
-    assert not (tmp_path / "generated").exists()
     proc = run_mmgen("--links", "3,3,3,3", "--robots", "4", "--no-compile", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     name = "mm_N4_n3_q7_z7"
