@@ -22,7 +22,7 @@ and the controls of Theorem 1 are exact.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 from . import model, printed
@@ -175,9 +175,11 @@ def _body_pair(shape: Shape) -> KernelSpec:
 
 
 
-def _robot_closure(shape: Shape, controller: str = "exact") -> KernelSpec:
+def _robot_closure(shape: Shape, controller: str = "exact", terms=None) -> KernelSpec:
+    """``terms``: the named-terms layout it writes (a mixed fleet's, padded to its largest
+    robot: the slots of the bodies this robot lacks are 0); default ``shape``'s own."""
     n, B = shape.n, shape.bodies
-    terms = terms_layout(shape)
+    terms = terms or terms_layout(shape)
 
     def build(ops, grad, a):
         state, ll = a["state"], a["link_length"]
@@ -217,7 +219,7 @@ def _robot_closure(shape: Shape, controller: str = "exact") -> KernelSpec:
         named[terms["g_v"].offset] = g[0]
         named[terms["G_1"].offset] = G[0]
         if controller == "printed":
-            u, named = _printed_closure(ops, shape, a, F, U, S)
+            u, named = _printed_closure(ops, shape, a, F, U, S, terms)
         return {
             "xdot": qdot + u,
             "gradient": list(grad_q) + [nu[c] * g[c] for c in range(n + 2)],
@@ -263,8 +265,27 @@ def _robot_plant(shape: Shape) -> KernelSpec:
         (("xdot", shape.robot_state_size),), build)
 
 
+def _per_link_count(shape: Shape, make) -> list[KernelSpec]:
+    """The robot kernels ``make(robot_shape)``: one (named as today) for a uniform shape, one
+    per distinct link count n_k of a mixed one, named <kernel>_n<k> and built at n = n_k (the
+    loops call robot i's own; every body kernel is shared)."""
+    if shape.uniform:
+        return [make(shape)]
+    specs = []
+    for k in shape.distinct_link_counts:
+        spec = make(Shape(shape.N, k, shape.q, shape.z))
+        specs.append(replace(spec, name=f"{spec.name}_n{k}"))
+    return specs
+
+
+def robot_kernel_name(shape: Shape, name: str, links: int) -> str:
+    """The C kernel (without k_) that runs ``name`` for a robot of ``links`` links."""
+    return name if shape.uniform else f"{name}_n{links}"
+
+
 def kernel_specs(shape: Shape, controller: str = "exact") -> list[KernelSpec]:
-    specs = [_radii(shape), _robot_kinematics(shape), _body_wall(shape)]
+    specs = (_per_link_count(shape, _radii) + _per_link_count(shape, _robot_kinematics)
+             + [_body_wall(shape)])
     if shape.q:
         specs += [_ellipse_frame(shape), _ellipse_scale(shape), _body_ellipse(shape)]
     if shape.z:
@@ -273,8 +294,9 @@ def kernel_specs(shape: Shape, controller: str = "exact") -> list[KernelSpec]:
         specs.append(_body_pair(shape))
     if controller == "printed":
         specs += _printed_body_kernels(shape)
-    specs.append(_robot_closure(shape, controller))
-    specs.append(_robot_plant(shape))
+    terms = terms_layout(shape)
+    specs += _per_link_count(shape, lambda robot: _robot_closure(robot, controller, terms))
+    specs += _per_link_count(shape, _robot_plant)
     return specs
 
 
@@ -343,14 +365,13 @@ def _printed_body_kernels(shape: Shape) -> list[KernelSpec]:
     return specs
 
 
-def _printed_closure(ops, shape: Shape, a, F, U, S):
+def _printed_closure(ops, shape: Shape, a, F, U, S, terms):
     """(controls, named terms) of one robot from the printed equations.
 
     ``a['barrier']`` is the robot's sum_s alpha/W + sum_m (gamma/EO + sigma/RO
     + phi/MO), ``a['printed_adjoint']`` its printed f_i,2m+3, f_i,2m+4 per body.
     """
     n, B = shape.n, shape.bodies
-    terms = terms_layout(shape)
     state = a["state"]
     q, nu = state[: n + 3], state[n + 3:]
     view = printed.RobotView(q[0], q[1], list(q[2:]), nu[0], list(nu[1:]), a["target"], F,

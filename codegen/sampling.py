@@ -24,7 +24,7 @@ class SamplingError(RuntimeError):
 
 
 def _cell_size(shape: Shape) -> float:
-    reach = GEOMETRY["l0"] + shape.n * GEOMETRY["link"]
+    reach = GEOMETRY["l0"] + shape.max_links * GEOMETRY["link"]
     return 2.0 * reach + 1.5
 
 
@@ -39,8 +39,11 @@ def random_parameters(shape: Shape, rng: np.random.Generator, fleet: bool = Fals
     """A parameter vector with the robots and obstacles in separate grid cells.
 
     ``fleet``: every robot gets its own lengths, clearances and speed limits
-    (otherwise all robots share GEOMETRY and the same limits)."""
+    (otherwise all robots share GEOMETRY and the same limits).  Robots with different numbers
+    of links: the fields padded to the largest robot (layout.py) are drawn as for it, then
+    each robot's padding is set to 0 (no draw is added: a uniform shape's p is unchanged)."""
     layout = parameter_layout(shape)
+    n = shape.max_links
     p = np.zeros(layout.size)
 
     def put(name, value):
@@ -52,12 +55,12 @@ def random_parameters(shape: Shape, rng: np.random.Generator, fleet: bool = Fals
     cell = _cell_size(shape)
     columns, rows = _grid(shape)
     put("eta", [columns * cell, rows * cell])
-    put("link_length", [GEOMETRY["l0"]] + [GEOMETRY["link"]] * shape.n)
+    put("link_length", [GEOMETRY["l0"]] + [GEOMETRY["link"]] * n)
     put("platform_width", GEOMETRY["b0"])
     put("clearance", [GEOMETRY["e1"], GEOMETRY["e2"], GEOMETRY["e3"]])
     put("vmax", 1.0)
     put("phi_max", 0.7)
-    put("wmax", [1.0] * shape.n)
+    put("wmax", [1.0] * n)
     put("limit_floor", 0.0)
     centres = cell_centres(shape)
     obstacles = centres[shape.N:]
@@ -77,26 +80,40 @@ def random_parameters(shape: Shape, rng: np.random.Generator, fleet: bool = Fals
         d = half * np.array([math.cos(angle), math.sin(angle)])
         rods.append([c[0] - d[0], c[1] - d[1], c[0] + d[0], c[1] + d[1]])
     put("rod", rods)
-    B = shape.bodies
+    B = n + 1
     put("alpha", rng.uniform(0.01, 0.1, (shape.N, 4 * B)))
     put("gamma", rng.uniform(0.0, 1.0, (shape.N, B, shape.q)))
     put("sigma", rng.uniform(0.0, 1.0, (shape.N, B, shape.z)))
     put("phi", rng.uniform(0.01, 0.1, (shape.N, shape.N, B, B)))
-    put("beta", rng.uniform(0.01, 0.1, (shape.N, shape.n + 2)))
-    put("xi", rng.uniform(0.01, 0.1, (shape.N, 2 * shape.n - 1)))
-    put("delta", rng.uniform(1.0, 2.0, (shape.N, shape.n + 2)))
+    put("beta", rng.uniform(0.01, 0.1, (shape.N, n + 2)))
+    put("xi", rng.uniform(0.01, 0.1, (shape.N, 2 * n - 1)))
+    put("delta", rng.uniform(1.0, 2.0, (shape.N, n + 2)))
     if fleet:
         # each robot its own geometry and limits (a general point of the per-robot fields),
         # drawn last so that the draws above stay those of a uniform fleet; lengths only
         # shrink from GEOMETRY, so every robot still fits its cell
         N = shape.N
-        put("link_length", rng.uniform(0.8, 1.0, (N, B)) * ([GEOMETRY["l0"]] + [GEOMETRY["link"]] * shape.n))
+        put("link_length", rng.uniform(0.8, 1.0, (N, B)) * ([GEOMETRY["l0"]] + [GEOMETRY["link"]] * n))
         put("platform_width", rng.uniform(0.8, 1.0, N) * GEOMETRY["b0"])
         put("clearance", rng.uniform(0.8, 1.0, (N, 3)) * [GEOMETRY["e1"], GEOMETRY["e2"], GEOMETRY["e3"]])
         put("vmax", rng.uniform(0.8, 1.2, N))
         put("phi_max", rng.uniform(0.6, 0.8, N))
-        put("wmax", rng.uniform(0.8, 1.2, (N, shape.n)))
+        put("wmax", rng.uniform(0.8, 1.2, (N, n)))
+    if not shape.uniform:
+        _zero_padding(shape, p)
     return p
+
+
+def _zero_padding(shape: Shape, p: np.ndarray) -> None:
+    """Every slot of p past robot i's own n_i links (the padding of a mixed fleet) set to 0."""
+    layout = parameter_layout(shape)
+    for i, n in enumerate(shape.link_counts):
+        for name, used in (("link_length", n + 1), ("wmax", n), ("beta", n + 2), ("xi", 2 * n - 1),
+                           ("delta", n + 2), ("alpha", 4 * (n + 1)), ("gamma", n + 1), ("sigma", n + 1)):
+            layout[name].view(p, i)[used:] = 0.0
+        phi = layout["phi"].view(p)
+        phi[i, :, n + 1:, :] = 0.0
+        phi[:, i, :, n + 1:] = 0.0
 
 
 def cell_centres(shape: Shape) -> list:
@@ -108,7 +125,7 @@ def cell_centres(shape: Shape) -> list:
 
 def random_robot_state(shape: Shape, p: np.ndarray, i: int, rng: np.random.Generator) -> np.ndarray:
     """Robot i somewhere in its own cell, angles away from the singularities."""
-    n = shape.n
+    n = shape.robot_links(i)
     sc = model.ParameterView(shape, p)
     theta = [rng.uniform(-math.pi, math.pi), rng.uniform(-1.2, 1.2)]
     for _ in range(2, n + 1):

@@ -44,11 +44,11 @@ def run(args) -> int:
 
     try:
         shape = Shape(args.robots, args.links, args.ellipses, args.rods)    # before any work
+        config = CodegenConfig(shape, args.backend, args.controller)
     except ShapeError as exc:
         raise UsageError(str(exc)) from None
     try:
-        check_output_folder(args.output if args.output is not None else default_output(),
-                            CodegenConfig(shape, args.backend, args.controller).prefix)
+        check_output_folder(args.output if args.output is not None else default_output(), config.prefix)
     except OutputPathError as exc:
         raise UsageError(exc.line("--output" if args.output is not None else "the default output")) from None
     progress = Progress()
@@ -67,8 +67,12 @@ def run(args) -> int:
     progress.done()
     sh = report.config.shape
     t = report.timings
-    print(f"solver {report.config.prefix}: N={sh.N} robots, n={sh.n} links, q={sh.q} ellipses, "
+    links = f"n={sh.n} links" if sh.uniform else f"n={','.join(map(str, sh.links))} links (robot by robot)"
+    print(f"solver {report.config.prefix}: N={sh.N} robots, {links}, q={sh.q} ellipses, "
           f"z={sh.z} rods; backend {report.config.backend}, controller {report.config.controller}")
+    if not sh.uniform:
+        print("  robots with different numbers of links: the solver (evaluate, rhs, controls, ...) only; "
+              "its integrators, held loop, Jacobian and Python wrapper are not generated yet")
     print(f"  state size {sh.state_size}, {report.operations} operations per right-hand side")
     for path, size, changed in report.files:
         print(f"  {'wrote' if changed else 'kept '} {path}  ({_size(size)})")

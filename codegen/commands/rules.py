@@ -83,15 +83,11 @@ class UsageError(Exception):
     status = exits.USAGE
 
 
-def link_counts(text: str) -> int:
-    """--links: n, or n for each robot (``3,3,3,3``), which must all be the same n for now."""
-    parts = text.split(",")
-    counts = [positive_integer(part) for part in parts]
-    if len(set(counts)) > 1:
-        raise argparse.ArgumentTypeError(
-            f"robots with different numbers of links ({text}) are not supported yet: every robot of a "
-            "solver has the same n")
-    return counts[0]
+def link_counts(text: str):
+    """--links: n, or n for each robot (``3,3,1,2``: a tuple, which Shape checks against --robots;
+    all equal is that n)."""
+    counts = tuple(positive_integer(part) for part in text.split(","))
+    return counts[0] if len(set(counts)) == 1 else counts
 
 
 link_counts.__name__ = "links"
@@ -109,8 +105,8 @@ def add_shape_arguments(parser, default_ellipses=7, default_rods=7):
     parser.add_argument("--robots", "-N", type=positive_integer, default=4, metavar="N",
                         help="number of robots N (default 4)")
     parser.add_argument("--links", "-n", type=link_counts, default=3, metavar="n",
-                        help="links per robot n (default 3); one per robot, comma-separated, as long as "
-                             "they are equal (mixed link counts are not supported yet)")
+                        help="links per robot n (default 3), or one per robot, comma-separated "
+                             "(3,3,1,2: robots with different numbers of links)")
     parser.add_argument("--ellipses", "-q", type=count, default=default_ellipses, metavar="q",
                         help=f"elliptical obstacles q (default {default_ellipses})")
     parser.add_argument("--rods", "-z", type=count, default=default_rods, metavar="z",

@@ -51,6 +51,9 @@ def _validate(args):
         shape = Shape(args.robots, args.links, args.ellipses, args.rods)
     except ShapeError as exc:
         raise UsageError(str(exc)) from None
+    if not shape.uniform:
+        raise UsageError(f"--links {','.join(map(str, shape.links))}: robots with different numbers of links "
+                         "are not checked by mmgen verify yet (mmgen generate builds their solver)")
     if args.steps < 0:
         raise UsageError(f"--steps must be an integer >= 0, got {args.steps}")
     if args.samples > max_samples(shape):

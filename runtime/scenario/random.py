@@ -23,7 +23,7 @@ from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
 
 from mmgen.runtime.scenario.checks import solver_feasible, validate
-from mmgen.runtime.scenario.data import Scenario, ScenarioError
+from mmgen.runtime.scenario.data import Scenario, ScenarioError, refuse_mixed_links
 from mmgen.runtime.scenario.paper import GEOMETRY, LIMITS, SETTINGS, assemble
 from mmgen.runtime.scenario.defaults import NEW_SCENARIO_DEFAULTS, ScenarioDefaults
 
@@ -51,6 +51,7 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100,
     the check is then :func:`solver_feasible`, the same verdict in a fraction
     of the time; without it the model runs in Python (no compiler needed).
     """
+    refuse_mixed_links(shape)               # the Scenario's own refusal, before shape.n below
     rng = np.random.default_rng(seed)
     n = shape.n
     reach = GEOMETRY["platform_length"] + n * GEOMETRY["link"]

@@ -197,3 +197,222 @@ def test_robots_that_do_not_interact_are_each_their_own_single_robot_problem(mix
         total += float(g["lyapunov"](xs, ps))
     assert float(f["lyapunov"](x, p)) == pytest.approx(total, rel=1e-14)
 
+
+# ------------------------------------------------------------------ the generated C
+
+class MixedLibrary:
+    """The compiled solver of a mixed shape, called through ctypes (its wrapper is not generated yet)."""
+
+    def __init__(self, report):
+        import ctypes
+
+        self.prefix = report.config.prefix
+        self.lib = ctypes.CDLL(str(report.library))
+        size = {name: getattr(self.lib, f"{self.prefix}_{name}_size") for name in
+                ("work", "state", "param", "control", "terms", "avoidance")}
+        for function in size.values():
+            function.restype = ctypes.c_long
+        self.size = {name: int(function()) for name, function in size.items()}
+        self.work = np.zeros(self.size["work"])
+
+    @staticmethod
+    def _ptr(array):
+        import ctypes
+
+        return array.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+    def evaluate(self, x, p):
+        out = {"xdot": np.full(self.size["state"], np.nan), "gradient": np.full(self.size["state"], np.nan),
+               "controls": np.full(self.size["control"], np.nan), "terms": np.full(self.size["terms"], np.nan),
+               "lyapunov": np.full(1, np.nan), "avoidance": np.full(self.size["avoidance"], np.nan)}
+        x, p = np.ascontiguousarray(x, float), np.ascontiguousarray(p, float)
+        outside = getattr(self.lib, f"{self.prefix}_evaluate")(
+            self._ptr(x), self._ptr(p), *[self._ptr(out[k]) for k in
+                                         ("xdot", "gradient", "controls", "terms", "lyapunov", "avoidance")],
+            self._ptr(self.work))
+        return outside, out
+
+    def rhs_batch(self, xs, p):
+        import ctypes
+
+        xs, p = np.ascontiguousarray(xs, float), np.ascontiguousarray(p, float)
+        out = np.full(xs.shape, np.nan)
+        function = getattr(self.lib, f"{self.prefix}_rhs_batch")
+        outside = function(ctypes.c_size_t(xs.shape[0]), self._ptr(xs), self._ptr(p), self._ptr(out),
+                           self._ptr(self.work))
+        return outside, out
+
+    def plant_rhs(self, x, u, p):
+        x, u, p = (np.ascontiguousarray(a, float) for a in (x, u, p))
+        out = np.full(x.size, np.nan)
+        bad = getattr(self.lib, f"{self.prefix}_plant_rhs")(self._ptr(x), self._ptr(u), self._ptr(p), self._ptr(out))
+        return bad, out
+
+
+@pytest.fixture(scope="module")
+def mixed_libraries(tmp_path_factory):
+    import mmgen
+
+    folder = tmp_path_factory.mktemp("mixed")
+    return {shape: MixedLibrary(mmgen.generate(*shape, output=folder)) for shape in MIXED}
+
+
+def test_the_mixed_solver_is_generated_deterministically_and_compiles_warning_free(tmp_path):
+    import subprocess
+
+    from mmgen.build import find_compiler
+    from mmgen.emit import CodegenConfig, render
+    from mmgen.shape import Shape
+
+    config = CodegenConfig(Shape(4, (3, 3, 1, 2), 7, 7))
+    files = render(config).files
+    assert files == render(config).files
+    assert sorted(files) == ["mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7_layout.json"]
+    source = files["mm_N4_n3_3_1_2_q7_z7.c"]
+    # one robot kernel per distinct link count, the body kernels once
+    for name in ("radii", "robot_kinematics", "robot_closure", "robot_plant"):
+        assert [f"static void k_{name}_n{k}(" in source for k in (1, 2, 3)] == [True] * 3
+        assert f"static void k_{name}(" not in source
+    assert source.count("static void k_body_pair(") == 1
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    proc = subprocess.run([find_compiler(), "-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-c",
+                           "mm_N4_n3_3_1_2_q7_z7.c", "-o", "solver.o"], cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_the_header_says_where_each_robot_starts():
+    from mmgen.emit import CodegenConfig, render
+    from mmgen.shape import Shape
+
+    files = render(CodegenConfig(Shape(4, (3, 3, 1, 2), 7, 7))).files
+    header = files["mm_N4_n3_3_1_2_q7_z7.h"]
+    for i, (links, start, control) in enumerate(zip((3, 3, 1, 2), (0, 11, 22, 29), (0, 5, 10, 13))):
+        assert f"#define MM_N4_N3_3_1_2_Q7_Z7_ROBOT{i}_LINKS {links}\n" in header
+        assert f"#define MM_N4_N3_3_1_2_Q7_Z7_ROBOT{i}_STATE_START {start}\n" in header
+        assert f"#define MM_N4_N3_3_1_2_Q7_Z7_ROBOT{i}_CONTROL_START {control}\n" in header
+    assert "#define MM_N4_N3_3_1_2_Q7_Z7_STATE_SIZE 38\n" in header
+    assert "#define MM_N4_N3_3_1_2_Q7_Z7_CONTROL_SIZE 17\n" in header
+    import json
+
+    layout = json.loads(files["mm_N4_n3_3_1_2_q7_z7_layout.json"])
+    assert layout["shape"]["links"] == [3, 3, 1, 2]
+    assert [(b["state_start"], b["state_size"]) for b in layout["state"]] == [(0, 11), (11, 11), (22, 7), (29, 9)]
+
+
+@pytest.mark.parametrize("shape_tuple", MIXED, ids=lambda s: "N{}_n{}".format(s[0], "-".join(map(str, s[1]))))
+def test_the_compiled_mixed_solver_equals_the_oracle(mixed_libraries, shape_tuple):
+    """xdot, the gradient, the controls, L and every avoidance value (the padding +inf) at
+    random fleets of different robots; each robot's terms past its own bodies are 0."""
+    library = mixed_libraries[shape_tuple]
+    for seed in (1, 2):
+        P, x = oracle.random_problem(shape_tuple, seed=seed)
+        p = oracle.pack(P)
+        assert library.size["param"] == p.size and library.size["state"] == x.size
+        outside, out = library.evaluate(x, p)
+        assert outside == 0
+        grad = oracle.gradient(P, x)
+        u, xdot = oracle.controls_and_xdot(P, x, grad)
+        assert relative(out["xdot"], xdot) < 1e-11
+        assert relative(out["gradient"], grad) < 1e-12
+        assert relative(out["controls"], u) < 1e-11
+        assert out["lyapunov"][0] == pytest.approx(oracle.lyapunov(P, x), rel=1e-13)
+        avoid = oracle.flat_avoidance(P, x)
+        assert np.array_equal(np.isinf(out["avoidance"]), np.isinf(avoid))
+        finite = np.isfinite(avoid)
+        assert relative(out["avoidance"][finite], avoid[finite]) < 1e-13
+
+
+def test_the_mixed_batch_and_plant_are_the_single_calls_and_system_1(mixed_libraries):
+    shape_tuple = MIXED[1]
+    library = mixed_libraries[shape_tuple]
+    states, p = [], None
+    for seed in range(3):
+        P, x = oracle.random_problem(shape_tuple, seed=seed)
+        p = oracle.pack(P) if p is None else p
+        states.append(x)
+    P0 = oracle.unpack((4, (3, 3, 1, 2), 3, 3), p)
+    outside, batch = library.rhs_batch(np.array(states), p)
+    for k, x in enumerate(states):
+        single_outside, single = library.evaluate(x, p)
+        assert np.array_equal(batch[k], single["xdot"])
+        assert outside >= (single_outside != 0)
+    x = states[0]
+    u = np.linspace(-1.0, 1.0, library.size["control"])
+    bad, xdot = library.plant_rhs(x, u, p)
+    assert bad == 0
+    start, control = 0, 0
+    for i, n in enumerate((3, 3, 1, 2)):
+        _, _, theta, v, omega = oracle.robot_state(P0, x, i)
+        J = oracle.velocity_map(P0.robot(i), theta)
+        assert relative(xdot[start:start + n + 3], J @ np.array([v] + list(omega))) < 1e-14
+        assert np.array_equal(xdot[start + n + 3:start + 2 * n + 5], u[control:control + n + 2])
+        start, control = start + 2 * n + 5, control + n + 2
+
+
+def test_a_nan_in_the_padding_of_p_counts_as_outside(mixed_libraries):
+    from mmgen.layout import parameter_layout
+    from mmgen.shape import Shape
+
+    shape_tuple = MIXED[1]
+    library = mixed_libraries[shape_tuple]
+    P, x = oracle.random_problem(shape_tuple, seed=4)
+    p = oracle.pack(P)
+    assert library.evaluate(x, p)[0] == 0
+    padding = parameter_layout(Shape(*shape_tuple))["link_length"].index(2, 3)   # robot 3 has 1 link
+    p[padding] = np.nan
+    assert library.evaluate(x, p)[0] > 0
+
+
+# ------------------------------------------------------------------ the commands
+
+def test_mmgen_generates_a_mixed_fleet_from_links_per_robot(tmp_path):
+    """As a user runs it: the solver's files, and the note that the rest is not generated yet."""
+    from support import run_mmgen
+
+    proc = run_mmgen("generate", "--links", "3,3,1,2", "--robots", "4", "--no-compile", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0].startswith("solver mm_N4_n3_3_1_2_q7_z7: N=4 robots, n=3,3,1,2 links (robot by robot)")
+    assert "its integrators, held loop, Jacobian and Python wrapper are not generated yet" in lines[1]
+    assert lines[2].startswith("  state size 38, ")
+    folder = tmp_path / "generated" / "mm_N4_n3_3_1_2_q7_z7"
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7_layout.json"]
+
+
+@pytest.mark.parametrize("args, line", [
+    (("--links", "3,3,1", "--robots", "4"),
+     "mmgen: error: links (n): expected one count for every robot or 4 (one per robot), got 3"),
+    (("--links", "3,1", "--robots", "2", "--controller", "printed"),
+     "mmgen: error: controller printed: robots with different numbers of links (3,1) are generated with the "
+     "exact controller only (for now)"),
+    (("verify", "--links", "2,1", "--robots", "2"),
+     "mmgen verify: error: --links 2,1: robots with different numbers of links are not checked by mmgen verify "
+     "yet (mmgen generate builds their solver)"),
+    (("scenario", "--random", "-N", "4", "-n", "3,3,1,2"),
+     "mmgen scenario: error: robots with different numbers of links: the generator supports them (mmgen "
+     "generate), the runtime does not yet (links 3,3,1,2)"),
+])
+def test_what_is_not_there_yet_for_a_mixed_fleet_is_refused_in_one_line(tmp_path, args, line):
+    from support import run_mmgen
+
+    proc = run_mmgen(*args, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().splitlines() == [line]
+    assert not (tmp_path / "generated").exists()
+
+
+def test_the_runtime_refuses_a_mixed_shape_where_a_scenario_is_built():
+    """The one refusal of the runtime (until its port): Scenario itself and the random builder."""
+    from mmgen.runtime.scenario.data import Scenario, ScenarioError
+    from mmgen.runtime.scenario.random import random_scenario
+    from mmgen.shape import Shape
+
+    shape = Shape(2, (2, 1))
+    with pytest.raises(ScenarioError) as info:
+        random_scenario(shape, 0)
+    assert str(info.value) == ("robots with different numbers of links: the generator supports them "
+                               "(mmgen generate), the runtime does not yet (links 2,1)")
+    with pytest.raises(ScenarioError):
+        Scenario("mixed", "", shape, np.zeros(10), np.zeros(16), np.full(2, 0.2))
