@@ -17,7 +17,7 @@ import jinja2
 from . import __version__
 from . import integrator_interface
 from .backends import get_backend
-from .jacobian import NOMINAL, jacobian_sparsity, jacobian_specs, jacobian_work_size
+from .jacobian import NOMINAL, base_name, jacobian_sparsity, jacobian_specs, jacobian_work_size
 from .kernels import kernel_specs, robot_kernel_name
 from .lanes import LANES, batch_work_size, lane_kernels
 from .layout import avoidance_layout, parameter_layout, robot_state_layout, terms_layout
@@ -48,11 +48,13 @@ JACOBIAN_TEMPLATES = [
     ("jacobian.c.j2", "{prefix}_jacobian.c"),
 ]
 # Robots with different numbers of links (issue 21 item 2, in progress): the solver
-# (evaluate, rhs, controls ... and a batch of single calls) is generated; the wrapper,
-# the integrators, the held loop and the Jacobian are not yet.
+# (evaluate, rhs, controls ... and a batch of single calls) and its Jacobian are generated;
+# the wrapper, the integrators and the held loop are not yet.
 MIXED_TEMPLATES = [
     ("solver.h.j2", "{prefix}.h"),
     ("solver.c.j2", "{prefix}.c"),
+    ("jacobian.h.j2", "{prefix}_jacobian.h"),
+    ("jacobian.c.j2", "{prefix}_jacobian.c"),
 ]
 
 
@@ -168,7 +170,7 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
             progress(f"deriving kernel {spec.name}")
         kernels.append(backend.derive(spec, shape))
     jacobian_kernels = []
-    if config.controller == "exact" and shape.uniform:
+    if config.controller == "exact":
         for spec in jacobian_specs(shape):
             if progress:
                 progress(f"deriving kernel {spec.name}")
@@ -234,7 +236,7 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "work_size": work_size,
         "layout_digest": hashlib.sha256(layout_text.encode()).hexdigest(),
         "jacobian_kernels": jacobian_kernels,
-        "nominal_kernels": [k for k in kernels if k.name in NOMINAL],
+        "nominal_kernels": [k for k in kernels if base_name(k.name) in NOMINAL],
         "jacobian_nnz": len(rows),
         "jacobian_work_size": jacobian_work_size(shape) if jacobian_kernels else 0,
         "jacobian_colind": colind,

@@ -41,9 +41,15 @@ NOMINAL = ("radii", "ellipse_frame", "ellipse_scale", "rod_frame", "robot_kinema
            "body_wall", "body_ellipse", "body_rod", "body_pair")
 
 
+def base_name(name: str) -> str:
+    """A kernel's name without the _n<k> of a mixed fleet's robot kernels (kernels._per_link_count)."""
+    head, _, tail = name.rpartition("_n")
+    return head if head and tail.isdigit() else name
+
+
 def tangent_spec(spec: KernelSpec) -> KernelSpec:
     """``spec`` with seeds d_<input> and outputs d_<output>, the directional derivatives."""
-    seeded, wanted = TANGENTS[spec.name]
+    seeded, wanted = TANGENTS[base_name(spec.name)]
     sizes = dict(spec.inputs)
     out_sizes = dict(spec.outputs)
 
@@ -78,11 +84,11 @@ def _directional(grad, expr, variables, seeds):
 
 def jacobian_specs(shape: Shape) -> list[KernelSpec]:
     """The tangent kernels of the exact controller's closed loop."""
-    return [tangent_spec(spec) for spec in kernel_specs(shape, "exact") if spec.name in TANGENTS]
+    return [tangent_spec(spec) for spec in kernel_specs(shape, "exact") if base_name(spec.name) in TANGENTS]
 
 
 def _robot_rows(shape: Shape, i, rows):
-    return [i * shape.robot_state_size + r for r in rows]
+    return [shape.robot_state_starts[i] + r for r in rows]
 
 
 def jacobian_sparsity(shape: Shape):
@@ -96,21 +102,22 @@ def jacobian_sparsity(shape: Shape):
     - a speed (v, w_0..w_n): the rows x_dot, y_dot and, for w_m, th_m_dot of
       robot j, and every control row of robot j (g and G read all of e_j).
     Everything else is a structural zero: no other robot's speeds reach a
-    robot's controls.
+    robot's controls.  Each robot's block is its own (n_i, ragged state).
     """
-    n, RS, N = shape.n, shape.robot_state_size, shape.N
-    controls = list(range(n + 3, RS))
+    N = shape.N
+    controls = [list(range(n + 3, 2 * n + 5)) for n in shape.link_counts]      # robot i's control rows
     colind, rows = [0], []
     for j in range(N):
-        for k in range(RS):
+        n = shape.robot_links(j)
+        for k in range(2 * n + 5):
             if k < n + 3:
-                own = ([0, 1] if k >= 2 else []) + controls
+                own = ([0, 1] if k >= 2 else []) + controls[j]
                 column = []
                 for i in range(N):
-                    column += _robot_rows(shape, i, own if i == j else controls)
+                    column += _robot_rows(shape, i, own if i == j else controls[i])
             else:
                 c = k - (n + 3)                  # 0: v, 1 + m: w_m
-                own = [0, 1] + ([2 + c - 1] if c >= 1 else []) + controls
+                own = [0, 1] + ([2 + c - 1] if c >= 1 else []) + controls[j]
                 column = _robot_rows(shape, j, own)
             rows += column
             colind.append(len(rows))
@@ -123,6 +130,7 @@ def jacobian_work_size(shape: Shape) -> int:
     The nominal tables of the rhs, their tangents (centres, F, barrier sums
     and adjoints of every robot), one seed, one zero seed and one column.
     """
-    B, N, RS = shape.bodies, shape.N, shape.robot_state_size
+    # a mixed fleet: its blocks padded to the largest robot, the scratch state of the largest
+    B, N, RS = shape.max_links + 1, shape.N, 2 * shape.max_links + 5
     nominal = shape.table_size + N * (4 * B + 2)
     return nominal + N * (4 * B + 2) + 2 * RS + 2 * B + 1 + shape.state_size

@@ -242,6 +242,28 @@ class MixedLibrary:
                            self._ptr(self.work))
         return outside, out
 
+    def jacobian(self, x, p):
+        """(outside, dense d xdot / dx, the library's CSC pattern (colind, row))."""
+        import ctypes
+
+        lib, prefix = self.lib, self.prefix
+        getattr(lib, f"{prefix}_jacobian_sparsity").restype = ctypes.POINTER(ctypes.c_long)
+        getattr(lib, f"{prefix}_jacobian_nnz").restype = ctypes.c_long
+        getattr(lib, f"{prefix}_jacobian_work_size").restype = ctypes.c_long
+        nnz = getattr(lib, f"{prefix}_jacobian_nnz")()
+        pattern = getattr(lib, f"{prefix}_jacobian_sparsity")()
+        nrow, ncol = pattern[0], pattern[1]
+        colind = [pattern[2 + k] for k in range(ncol + 1)]
+        row = [pattern[3 + ncol + k] for k in range(nnz)]
+        values = np.full(nnz, np.nan)
+        work = np.zeros(getattr(lib, f"{prefix}_jacobian_work_size")())
+        x, p = np.ascontiguousarray(x, float), np.ascontiguousarray(p, float)
+        outside = getattr(lib, f"{prefix}_jacobian")(self._ptr(x), self._ptr(p), self._ptr(values), self._ptr(work))
+        dense = np.zeros((nrow, ncol))
+        for c in range(ncol):
+            dense[row[colind[c]:colind[c + 1]], c] = values[colind[c]:colind[c + 1]]
+        return outside, dense, (colind, row)
+
     def plant_rhs(self, x, u, p):
         x, u, p = (np.ascontiguousarray(a, float) for a in (x, u, p))
         out = np.full(x.size, np.nan)
@@ -267,7 +289,8 @@ def test_the_mixed_solver_is_generated_deterministically_and_compiles_warning_fr
     config = CodegenConfig(Shape(4, (3, 3, 1, 2), 7, 7))
     files = render(config).files
     assert files == render(config).files
-    assert sorted(files) == ["mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7_layout.json"]
+    assert sorted(files) == ["mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7_jacobian.c",
+                             "mm_N4_n3_3_1_2_q7_z7_jacobian.h", "mm_N4_n3_3_1_2_q7_z7_layout.json"]
     source = files["mm_N4_n3_3_1_2_q7_z7.c"]
     # one robot kernel per distinct link count, the body kernels once
     for name in ("radii", "robot_kinematics", "robot_closure", "robot_plant"):
@@ -276,9 +299,10 @@ def test_the_mixed_solver_is_generated_deterministically_and_compiles_warning_fr
     assert source.count("static void k_body_pair(") == 1
     for name, text in files.items():
         (tmp_path / name).write_text(text)
-    proc = subprocess.run([find_compiler(), "-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-c",
-                           "mm_N4_n3_3_1_2_q7_z7.c", "-o", "solver.o"], cwd=tmp_path, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
+    for source in ("mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7_jacobian.c"):
+        proc = subprocess.run([find_compiler(), "-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-c",
+                               source, "-o", source + ".o"], cwd=tmp_path, capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
 
 
 def test_the_header_says_where_each_robot_starts():
@@ -350,6 +374,50 @@ def test_the_mixed_batch_and_plant_are_the_single_calls_and_system_1(mixed_libra
         start, control = start + 2 * n + 5, control + n + 2
 
 
+@pytest.mark.parametrize("shape_tuple", MIXED, ids=lambda s: "N{}_n{}".format(s[0], "-".join(map(str, s[1]))))
+def test_the_mixed_jacobian_against_central_differences_of_the_compiled_rhs(mixed_libraries, shape_tuple):
+    """Every entry, and the pattern: per robot blocks (a column of robot j's speeds reaches only
+    robot j's rows), the one jacobian.py documents."""
+    from mmgen.jacobian import jacobian_sparsity
+    from mmgen.shape import Shape
+
+    from mmgen.sampling import random_problem
+
+    library = mixed_libraries[shape_tuple]
+    shape = Shape(*shape_tuple)
+    # sampling's problems (obstacles a cell away, as test_jacobian.py's): the oracle's, with
+    # obstacles at the bodies, have entries of 1e7 where central differences lose 1e-5
+    p, (x,) = random_problem(shape, seed=11, fleet=True)
+    outside, J, (colind, row) = library.jacobian(x, p)
+    assert outside == 0
+    assert (colind, row) == tuple(jacobian_sparsity(shape))
+    central = np.empty_like(J)
+    for k in range(x.size):
+        h = 1e-6 * max(1.0, abs(x[k]))
+        up, down = x.copy(), x.copy()
+        up[k] += h
+        down[k] -= h
+        central[:, k] = (library.evaluate(up, p)[1]["xdot"] - library.evaluate(down, p)[1]["xdot"]) / (2 * h)
+    import casadi as ca
+
+    from mmgen.layout import parameter_layout
+    from mmgen.reference import full_functions
+
+    xs, ps = ca.SX.sym("x", shape.state_size), ca.SX.sym("p", parameter_layout(shape).size)
+    exact = np.array(ca.Function("J", [xs, ps], [ca.jacobian(full_functions(shape)["rhs"](xs, ps), xs)])(x, p))
+    scale = np.max(np.abs(exact))
+    # the model's unrolled rhs differentiated by CasADi: the same mathematics, to round-off
+    assert np.max(np.abs(J - exact)) <= 1e-10 * scale
+    # central differences: truncation O(h^2) plus round-off / h, 1e-5 of the largest entry
+    assert np.max(np.abs(J - central)) <= 1e-5 * scale
+    outside_pattern = np.ones_like(J, dtype=bool)
+    for c in range(x.size):
+        outside_pattern[row[colind[c]:colind[c + 1]], c] = False
+    assert np.all(central[outside_pattern] == 0.0)
+    last = shape.robot_state_slice(shape.N - 1)
+    assert not J[:last.start, last.start + shape.robot_links(shape.N - 1) + 3:].any()   # its speeds
+
+
 def test_a_nan_in_the_padding_of_p_counts_as_outside(mixed_libraries):
     from mmgen.layout import parameter_layout
     from mmgen.shape import Shape
@@ -374,11 +442,12 @@ def test_mmgen_generates_a_mixed_fleet_from_links_per_robot(tmp_path):
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert lines[0].startswith("solver mm_N4_n3_3_1_2_q7_z7: N=4 robots, n=3,3,1,2 links (robot by robot)")
-    assert "its integrators, held loop, Jacobian and Python wrapper are not generated yet" in lines[1]
+    assert "its integrators, held loop and Python wrapper are not generated yet" in lines[1]
     assert lines[2].startswith("  state size 38, ")
     folder = tmp_path / "generated" / "mm_N4_n3_3_1_2_q7_z7"
     assert sorted(p.name for p in folder.iterdir()) == [
-        "mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7_layout.json"]
+        "mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7_jacobian.c",
+        "mm_N4_n3_3_1_2_q7_z7_jacobian.h", "mm_N4_n3_3_1_2_q7_z7_layout.json"]
 
 
 @pytest.mark.parametrize("args, line", [
