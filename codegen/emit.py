@@ -48,11 +48,12 @@ JACOBIAN_TEMPLATES = [
     ("jacobian.c.j2", "{prefix}_jacobian.c"),
 ]
 # Robots with different numbers of links (issue 21 item 2, in progress): the solver
-# (evaluate, rhs, controls ... and a batch of single calls) and its Jacobian are generated;
-# the wrapper, the integrators and the held loop are not yet.
+# (evaluate, rhs, controls ... and a batch of single calls), its Jacobian and its Python
+# wrapper are generated; the integrators and the held loop are not yet.
 MIXED_TEMPLATES = [
     ("solver.h.j2", "{prefix}.h"),
     ("solver.c.j2", "{prefix}.c"),
+    ("wrapper.py.j2", "{prefix}.py"),
     ("jacobian.h.j2", "{prefix}_jacobian.h"),
     ("jacobian.c.j2", "{prefix}_jacobian.c"),
 ]

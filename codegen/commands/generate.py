@@ -71,8 +71,8 @@ def run(args) -> int:
     print(f"solver {report.config.prefix}: N={sh.N} robots, {links}, q={sh.q} ellipses, "
           f"z={sh.z} rods; backend {report.config.backend}, controller {report.config.controller}")
     if not sh.uniform:
-        print("  robots with different numbers of links: the solver (evaluate, rhs, controls, ...) and its "
-              "Jacobian only; its integrators, held loop and Python wrapper are not generated yet")
+        print("  robots with different numbers of links: the solver (evaluate, rhs, controls, ...), its "
+              "Jacobian and Python wrapper only; its integrators and held loop are not generated yet")
     print(f"  state size {sh.state_size}, {report.operations} operations per right-hand side")
     for path, size, changed in report.files:
         print(f"  {'wrote' if changed else 'kept '} {path}  ({_size(size)})")

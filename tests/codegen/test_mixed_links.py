@@ -289,8 +289,9 @@ def test_the_mixed_solver_is_generated_deterministically_and_compiles_warning_fr
     config = CodegenConfig(Shape(4, (3, 3, 1, 2), 7, 7))
     files = render(config).files
     assert files == render(config).files
-    assert sorted(files) == ["mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7_jacobian.c",
-                             "mm_N4_n3_3_1_2_q7_z7_jacobian.h", "mm_N4_n3_3_1_2_q7_z7_layout.json"]
+    assert sorted(files) == ["mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7.py",
+                             "mm_N4_n3_3_1_2_q7_z7_jacobian.c", "mm_N4_n3_3_1_2_q7_z7_jacobian.h",
+                             "mm_N4_n3_3_1_2_q7_z7_layout.json"]
     source = files["mm_N4_n3_3_1_2_q7_z7.c"]
     # one robot kernel per distinct link count, the body kernels once
     for name in ("radii", "robot_kinematics", "robot_closure", "robot_plant"):
@@ -418,6 +419,34 @@ def test_the_mixed_jacobian_against_central_differences_of_the_compiled_rhs(mixe
     assert not J[:last.start, last.start + shape.robot_links(shape.N - 1) + 3:].any()   # its speeds
 
 
+def test_the_python_wrapper_of_a_mixed_solver(tmp_path, mixed_libraries):
+    """mmgen.solver at a mixed shape: its methods give the C's values (called through ctypes
+    here directly), its constants the ragged blocks, and a state of the wrong size one line."""
+    import mmgen
+
+    shape_tuple = MIXED[1]
+    solver = mmgen.solver(*shape_tuple, output=tmp_path)
+    module = solver.module
+    assert module.SHAPE["links"] == [3, 3, 1, 2] and module.STATE_SIZE == 38 and module.CONTROL_SIZE == 17
+    assert module.ROBOT_STATE_STARTS == (0, 11, 22, 29) and module.ROBOT_CONTROL_STARTS == (0, 5, 10, 13)
+    assert not hasattr(module, "ROBOT_STATE_SIZE")
+    P, x = oracle.random_problem(shape_tuple, seed=6)
+    p = oracle.pack(P)
+    _, direct = mixed_libraries[shape_tuple].evaluate(x, p)
+    assert np.array_equal(solver.rhs(x, p), direct["xdot"])
+    assert np.array_equal(solver.rhs(np.array([x, x]), p)[1], direct["xdot"])
+    assert np.array_equal(solver.controls(x, p), direct["controls"])
+    assert np.array_equal(solver.gradient(x, p), direct["gradient"])
+    assert np.array_equal(solver.avoidance(x, p), direct["avoidance"])
+    out = np.zeros(38)
+    solver.bind(p).rhs(x, out)
+    assert np.array_equal(out, direct["xdot"])
+    assert np.array_equal(solver.jacobian(x, p), mixed_libraries[shape_tuple].jacobian(x, p)[1])
+    with pytest.raises(module.SolverInputError) as info:
+        solver.rhs(np.zeros(50), p)
+    assert "\n" not in str(info.value) and "(38,)" in str(info.value)
+
+
 def test_a_nan_in_the_padding_of_p_counts_as_outside(mixed_libraries):
     from mmgen.layout import parameter_layout
     from mmgen.shape import Shape
@@ -442,12 +471,12 @@ def test_mmgen_generates_a_mixed_fleet_from_links_per_robot(tmp_path):
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert lines[0].startswith("solver mm_N4_n3_3_1_2_q7_z7: N=4 robots, n=3,3,1,2 links (robot by robot)")
-    assert "its integrators, held loop and Python wrapper are not generated yet" in lines[1]
+    assert "its integrators and held loop are not generated yet" in lines[1]
     assert lines[2].startswith("  state size 38, ")
     folder = tmp_path / "generated" / "mm_N4_n3_3_1_2_q7_z7"
     assert sorted(p.name for p in folder.iterdir()) == [
-        "mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7_jacobian.c",
-        "mm_N4_n3_3_1_2_q7_z7_jacobian.h", "mm_N4_n3_3_1_2_q7_z7_layout.json"]
+        "mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7.py",
+        "mm_N4_n3_3_1_2_q7_z7_jacobian.c", "mm_N4_n3_3_1_2_q7_z7_jacobian.h", "mm_N4_n3_3_1_2_q7_z7_layout.json"]
 
 
 @pytest.mark.parametrize("args, line", [
