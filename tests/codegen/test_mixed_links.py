@@ -514,3 +514,41 @@ def test_the_runtime_refuses_a_mixed_shape_where_a_scenario_is_built():
                                "(mmgen generate), the runtime does not yet (links 2,1)")
     with pytest.raises(ScenarioError):
         Scenario("mixed", "", shape, np.zeros(10), np.zeros(16), np.full(2, 0.2))
+
+
+def test_compiled_robots_that_do_not_interact_are_each_their_own_single_robot_solver(tmp_path, mixed_libraries):
+    """phi = 0: robot i's block of the mixed solver's xdot, gradient and controls is the
+    single-robot solver's of its own n_i (compiled from its own uniform shape) to round-off."""
+    import mmgen
+
+    shape_tuple = MIXED[0]
+    library = mixed_libraries[shape_tuple]
+    P, x = oracle.random_problem(shape_tuple, seed=8)
+    P = P.with_(phi=np.zeros_like(P.phi))
+    _, mixed = library.evaluate(x, oracle.pack(P))
+    start, control = 0, 0
+    for i, n in enumerate(shape_tuple[1]):
+        single = _single_robot(P, i)
+        solver = mmgen.solver(1, n, shape_tuple[2], shape_tuple[3], output=tmp_path)
+        block, u_block = slice(start, start + 2 * n + 5), slice(control, control + n + 2)
+        ps, xs = oracle.pack(single), x[block]
+        assert relative(mixed["xdot"][block], solver.rhs(xs, ps)) < 1e-14, f"robot {i + 1}"
+        assert relative(mixed["gradient"][block], solver.gradient(xs, ps)) < 1e-14, f"robot {i + 1}"
+        assert relative(mixed["controls"][u_block], solver.controls(xs, ps)) < 1e-14, f"robot {i + 1}"
+        start, control = block.stop, u_block.stop
+
+
+def test_a_mixed_solver_does_not_depend_on_the_process(tmp_path, monkeypatch):
+    """The same bytes under two hash seeds (the distinct link counts are sorted, not a set's order)."""
+    from support import run_mmgen
+
+    files = []
+    for seed in ("0", "1"):
+        monkeypatch.setenv("PYTHONHASHSEED", seed)
+        folder = tmp_path / seed
+        folder.mkdir()
+        proc = run_mmgen("--links", "2,3,1", "--robots", "3", "-q", "1", "-z", "1", "--no-compile", cwd=folder)
+        assert proc.returncode == 0, proc.stderr
+        solver = folder / "generated" / "mm_N3_n2_3_1_q1_z1"
+        files.append({path.name: path.read_bytes() for path in sorted(solver.iterdir())})
+    assert files[0] == files[1] and len(files[0]) == 6
