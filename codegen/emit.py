@@ -47,18 +47,6 @@ JACOBIAN_TEMPLATES = [
     ("jacobian.h.j2", "{prefix}_jacobian.h"),
     ("jacobian.c.j2", "{prefix}_jacobian.c"),
 ]
-# Robots with different numbers of links (issue 21 item 2, in progress): the solver
-# (evaluate, rhs, controls ... and a batch of single calls), its Jacobian and its Python
-# wrapper are generated; the integrators and the held loop are not yet.
-MIXED_TEMPLATES = [
-    ("solver.h.j2", "{prefix}.h"),
-    ("solver.c.j2", "{prefix}.c"),
-    ("wrapper.py.j2", "{prefix}.py"),
-    ("jacobian.h.j2", "{prefix}_jacobian.h"),
-    ("jacobian.c.j2", "{prefix}_jacobian.c"),
-]
-
-
 @dataclass(frozen=True)
 class CodegenConfig:
     """Everything that decides the generated text (and nothing else does)."""
@@ -244,8 +232,7 @@ def render(config: CodegenConfig, progress=None) -> GeneratedSolver:
         "jacobian_row": rows,
     }
     env = _environment()
-    templates = (FILE_TEMPLATES + (JACOBIAN_TEMPLATES if jacobian_kernels else [])
-                 if shape.uniform else MIXED_TEMPLATES)
+    templates = FILE_TEMPLATES + (JACOBIAN_TEMPLATES if jacobian_kernels else [])
     files = {
         target.format(prefix=prefix): env.get_template(template).render(context)
         for template, target in templates

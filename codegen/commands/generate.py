@@ -70,9 +70,6 @@ def run(args) -> int:
     links = f"n={sh.n} links" if sh.uniform else f"n={','.join(map(str, sh.links))} links (robot by robot)"
     print(f"solver {report.config.prefix}: N={sh.N} robots, {links}, q={sh.q} ellipses, "
           f"z={sh.z} rods; backend {report.config.backend}, controller {report.config.controller}")
-    if not sh.uniform:
-        print("  robots with different numbers of links: the solver (evaluate, rhs, controls, ...), its "
-              "Jacobian and Python wrapper only; its integrators and held loop are not generated yet")
     print(f"  state size {sh.state_size}, {report.operations} operations per right-hand side")
     for path, size, changed in report.files:
         print(f"  {'wrote' if changed else 'kept '} {path}  ({_size(size)})")

@@ -6,7 +6,11 @@
 - the model at mixed shapes against tests/oracle.py (written from the paper, here
   with each robot's own n_i), against central differences of its own L, and a
   fleet whose robots do not interact (phi = 0, far apart) against each robot's
-  single-robot problem.
+  single-robot problem;
+- the generated C at mixed shapes, compiled and run: the solver against the oracle,
+  the Jacobian against CasADi and central differences, the wrapper, the closed-loop
+  integrator against solve_ivp (and its extrema per robot), the held plant;
+- the commands: mmgen generate at a mixed shape, and what refuses one in a line.
 """
 from __future__ import annotations
 
@@ -17,6 +21,9 @@ import oracle
 from support import relative
 
 MIXED = [(3, (3, 1, 2), 2, 2), (4, (3, 3, 1, 2), 3, 3)]
+# what the generator writes for a solver of the exact controller, uniform or mixed
+SOLVER_FILES = (".c", ".h", ".py", "_held.c", "_held.h", "_integrator.c", "_integrator.h", "_jacobian.c",
+                "_jacobian.h", "_layout.json")
 
 
 # ------------------------------------------------------------------ the shape
@@ -289,9 +296,7 @@ def test_the_mixed_solver_is_generated_deterministically_and_compiles_warning_fr
     config = CodegenConfig(Shape(4, (3, 3, 1, 2), 7, 7))
     files = render(config).files
     assert files == render(config).files
-    assert sorted(files) == ["mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7.py",
-                             "mm_N4_n3_3_1_2_q7_z7_jacobian.c", "mm_N4_n3_3_1_2_q7_z7_jacobian.h",
-                             "mm_N4_n3_3_1_2_q7_z7_layout.json"]
+    assert sorted(files) == sorted(f"mm_N4_n3_3_1_2_q7_z7{suffix}" for suffix in SOLVER_FILES)
     source = files["mm_N4_n3_3_1_2_q7_z7.c"]
     # one robot kernel per distinct link count, the body kernels once
     for name in ("radii", "robot_kinematics", "robot_closure", "robot_plant"):
@@ -300,7 +305,7 @@ def test_the_mixed_solver_is_generated_deterministically_and_compiles_warning_fr
     assert source.count("static void k_body_pair(") == 1
     for name, text in files.items():
         (tmp_path / name).write_text(text)
-    for source in ("mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7_jacobian.c"):
+    for source in sorted(name for name in files if name.endswith(".c")):
         proc = subprocess.run([find_compiler(), "-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-c",
                                source, "-o", source + ".o"], cwd=tmp_path, capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
@@ -471,12 +476,10 @@ def test_mmgen_generates_a_mixed_fleet_from_links_per_robot(tmp_path):
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert lines[0].startswith("solver mm_N4_n3_3_1_2_q7_z7: N=4 robots, n=3,3,1,2 links (robot by robot)")
-    assert "its integrators and held loop are not generated yet" in lines[1]
-    assert lines[2].startswith("  state size 38, ")
+    assert lines[1].startswith("  state size 38, ")
     folder = tmp_path / "generated" / "mm_N4_n3_3_1_2_q7_z7"
-    assert sorted(p.name for p in folder.iterdir()) == [
-        "mm_N4_n3_3_1_2_q7_z7.c", "mm_N4_n3_3_1_2_q7_z7.h", "mm_N4_n3_3_1_2_q7_z7.py",
-        "mm_N4_n3_3_1_2_q7_z7_jacobian.c", "mm_N4_n3_3_1_2_q7_z7_jacobian.h", "mm_N4_n3_3_1_2_q7_z7_layout.json"]
+    assert sorted(p.name for p in folder.iterdir()) == sorted(f"mm_N4_n3_3_1_2_q7_z7{suffix}"
+                                                              for suffix in SOLVER_FILES)
 
 
 @pytest.mark.parametrize("args, line", [
@@ -551,4 +554,155 @@ def test_a_mixed_solver_does_not_depend_on_the_process(tmp_path, monkeypatch):
         assert proc.returncode == 0, proc.stderr
         solver = folder / "generated" / "mm_N3_n2_3_1_q1_z1"
         files.append({path.name: path.read_bytes() for path in sorted(solver.iterdir())})
-    assert files[0] == files[1] and len(files[0]) == 6
+    assert files[0] == files[1] and len(files[0]) == len(SOLVER_FILES)
+
+
+# ------------------------------------------------------------------ the integrator of a mixed fleet
+
+def _integrator_types(N):
+    """Settings, Status, Samples, Extrema as ctypes structures, from mmgen.integrator_interface
+    (the description the integrator header renders them from)."""
+    import ctypes
+
+    from mmgen.integrator_interface import C_TYPES, STRUCTS
+
+    types = []
+    for struct in STRUCTS:
+        fields = []
+        for f in struct.fields():
+            name, pointer = C_TYPES[f.ctype]
+            ctype = ctypes.POINTER(getattr(ctypes, name)) if pointer else getattr(ctypes, name)
+            fields.append((f.name, ctype * f.count(N) if f.extent else ctype))
+        types.append(type(struct.name.capitalize(), (ctypes.Structure,), {"_fields_": fields}))
+    return types
+
+
+def _rows(Samples, capacity, state, controls, families):
+    import ctypes
+
+    arrays = {"t": np.empty(capacity), "x": np.empty((capacity, state)), "controls": np.empty((capacity, controls)),
+              "lyapunov": np.empty(capacity), "lyapunov_scale": np.empty(capacity),
+              "clearance": np.empty((capacity, families))}
+    rows = Samples()
+    rows.capacity, rows.count = capacity, 0
+    for name, array in arrays.items():
+        setattr(rows, name, array.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+    return rows, arrays
+
+
+def test_the_c_integrator_runs_a_mixed_fleet_as_scipy_integrates_its_rhs(tmp_path):
+    """Samples against solve_ivp of the wrapper's rhs; every robot's peak speeds and rate in the
+    extrema are its own slots' (a robot read at another's offset shows)."""
+    import ctypes
+
+    import mmgen
+    from scipy.integrate import solve_ivp
+
+    from mmgen.layout import AVOIDANCE_FAMILIES
+    from mmgen.sampling import random_problem
+
+    shape_tuple = (3, (3, 1, 2), 1, 1)
+    shape = mmgen.Shape(*shape_tuple)
+    solver = mmgen.solver(*shape_tuple, output=tmp_path)
+    lib, name = ctypes.CDLL(str(solver.report.library)), solver.report.config.prefix
+    Settings, Status, Samples, Extrema = _integrator_types(shape.N)
+    p, (x0,) = random_problem(shape, seed=2, fleet=True)
+    settings = Settings(end_time=1.0, output_interval=0.25, rtol=1e-10, atol=1e-12, min_step=1e-12,
+                        lyapunov_rtol=1e6, arrival_speed=1e-3)
+    for i in range(shape.N):
+        settings.target_radius[i] = 0.2
+    status = Status()
+    double_p = ctypes.POINTER(ctypes.c_double)
+    work_size = getattr(lib, f"{name}_integrator_work_size")
+    work_size.restype = ctypes.c_long
+    work = np.zeros(work_size())
+    x = np.array(x0)
+    start, integrate = getattr(lib, f"{name}_integrator_start"), getattr(lib, f"{name}_integrate")
+    start.argtypes = [ctypes.POINTER(Settings), ctypes.POINTER(Status), ctypes.c_double, double_p, double_p, double_p]
+    integrate.argtypes = [ctypes.POINTER(Settings), ctypes.POINTER(Status), double_p, double_p, ctypes.c_long,
+                          ctypes.POINTER(Samples), ctypes.POINTER(Samples), ctypes.POINTER(Extrema), double_p]
+    families, extrema_size = len(AVOIDANCE_FAMILIES), shape.N * len(AVOIDANCE_FAMILIES) + 2 * shape.control_size + shape.N
+    samples, sample_rows = _rows(Samples, 64, shape.state_size, shape.control_size, families)
+    steps, step_rows = _rows(Samples, 100_000, shape.state_size, shape.control_size, families)   # kept alive
+    value, when = np.full(extrema_size, np.inf), np.full(extrema_size, np.nan)
+    index = np.full(shape.N * families, -1, dtype=np.int_)
+    extrema = Extrema(value.ctypes.data_as(double_p), when.ctypes.data_as(double_p),
+                      index.ctypes.data_as(ctypes.POINTER(ctypes.c_long)))
+
+    def ptr(a):
+        return a.ctypes.data_as(double_p)
+    assert start(ctypes.byref(settings), ctypes.byref(status), 0.0, ptr(x), ptr(p), ptr(work)) == 0
+    for _ in range(100):
+        code = integrate(ctypes.byref(settings), ctypes.byref(status), ptr(x), ptr(p), 0, ctypes.byref(samples),
+                         ctypes.byref(steps), ctypes.byref(extrema), ptr(work))
+        if code != 0:
+            break
+    assert status.t == 1.0 and samples.count == 5, (code, status.t, samples.count)
+    t = sample_rows["t"][:5]
+    assert np.allclose(t, [0.0, 0.25, 0.5, 0.75, 1.0])
+    reference = solve_ivp(lambda _, y: solver.rhs(y, p), (0.0, 1.0), x0, t_eval=t, rtol=1e-12, atol=1e-13,
+                          method="DOP853")
+    assert np.max(np.abs(sample_rows["x"][:5] - reference.y.T)) < 1e-7
+    assert np.array_equal(sample_rows["controls"][2], solver.controls(sample_rows["x"][2], p))
+    # extrema: robot i's peak |v|, |w_0..w_n| at X_SPEED + control_start[i], its |xdot_i| at X_RATE + i,
+    # each the largest over the step rows (which hold the located extrema) of its own slots
+    x_speed = shape.N * families + shape.control_size
+    x_rate = x_speed + shape.control_size
+    rows = step_rows["x"][:steps.count]
+    for i in range(shape.N):
+        n, block = shape.robot_links(i), shape.robot_state_slice(i)
+        speeds = np.abs(rows[:, block.start + n + 3:block.stop]).max(axis=0)
+        peak = -value[x_speed + shape.robot_control_starts[i]:x_speed + shape.robot_control_starts[i] + n + 2]
+        assert relative(peak, speeds) < 1e-12, f"robot {i + 1}"
+        rates = max(np.linalg.norm(solver.rhs(row, p)[block]) for row in rows)
+        assert -value[x_rate + i] == pytest.approx(rates, rel=1e-6), f"robot {i + 1}"
+
+
+def test_the_held_interval_of_a_mixed_fleet(tmp_path):
+    """The plant with u held, against solve_ivp of the wrapper's plant_rhs; and a joint of the
+    2-link robot driven through th_2 = 0 is the event, named by its own joint slot."""
+    import ctypes
+
+    import mmgen
+    from scipy.integrate import solve_ivp
+
+    from mmgen.layout import avoidance_layout
+    from mmgen.sampling import random_problem
+
+    shape_tuple = (3, (3, 1, 2), 1, 1)
+    shape = mmgen.Shape(*shape_tuple)
+    solver = mmgen.solver(*shape_tuple, output=tmp_path)
+    lib, name = ctypes.CDLL(str(solver.report.library)), solver.report.config.prefix
+    held = getattr(lib, f"{name}_held_interval")
+    double_p, long_p = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_long)
+    held.argtypes = [double_p, ctypes.c_double, double_p, double_p, double_p, ctypes.c_double, ctypes.c_double,
+                     double_p, ctypes.c_long, long_p, double_p, double_p, double_p, long_p, long_p, double_p]
+    size = getattr(lib, f"{name}_held_work_size")
+    size.restype = ctypes.c_long
+    work = np.zeros(size())
+    p, (x0,) = random_problem(shape, seed=4, fleet=True)
+    u = np.linspace(-0.2, 0.2, shape.control_size)
+
+    def run(x, t_end):
+        t, h = ctypes.c_double(0.0), ctypes.c_double(0.0)
+        count, event = ctypes.c_long(0), ctypes.c_long(-1)
+        counters = np.zeros(4, dtype=np.int_)
+        x = np.array(x)
+        code = held(ctypes.byref(t), t_end, x.ctypes.data_as(double_p), u.ctypes.data_as(double_p),
+                    p.ctypes.data_as(double_p), 1e-11, 1e-13, ctypes.byref(h), 0, ctypes.byref(count), None, None,
+                    None, counters.ctypes.data_as(long_p), ctypes.byref(event), work.ctypes.data_as(double_p))
+        return code, t.value, x, event.value
+
+    code, t, x, _ = run(x0, 0.3)
+    assert code == 0 and t == 0.3
+    reference = solve_ivp(lambda _, y: solver.plant_rhs(y, u, p), (0.0, 0.3), x0, rtol=1e-12, atol=1e-13,
+                          method="DOP853")
+    assert np.max(np.abs(x - reference.y[:, -1])) < 1e-8
+    # robot 3 (2 links: x, y, th_0..th_2, v, w_0..w_2): th_2 = 0.01, w_2 = -0.5 (and its held u):
+    # th_2 crosses 0 near t = 0.02
+    x1 = np.array(x0)
+    block = shape.robot_state_slice(2)
+    x1[block.start + 4], x1[block.start + 8] = 0.01, -0.5
+    code, t, _, event = run(x1, 0.3)
+    assert code == 1 and 0.01 < t < 0.03
+    assert event == avoidance_layout(shape)["joint"].index(2, 0)
