@@ -626,3 +626,16 @@ def _zero_padding(P: Problem, counts) -> Problem:
         out["xi"][i, 2 * n - 1:] = 0.0
         out["delta"][i, n + 2:] = 0.0
     return P.with_(**out)
+
+
+def single_robot(P: Problem, i) -> Problem:
+    """Robot i of P as a problem of its own: its own geometry, weights and obstacles (no other robot,
+    so no phi: the single-robot problem a fleet without coupling splits into)."""
+    n = P.links(i)
+    R = P.robot(i)
+    return Problem(
+        N=1, n=n, eta=P.eta, l=R.l, b0=R.b0, e=tuple(R.e), vmax=R.vmax, phimax=R.phimax, wmax=R.wmax, eps=R.eps,
+        target=P.target[i:i + 1], ellipses=P.ellipses, rods=P.rods, alpha=P.alpha[i:i + 1, :n + 1],
+        gamma=P.gamma[i:i + 1, :n + 1], sigma=P.sigma[i:i + 1, :n + 1],
+        phi=np.zeros((1, 1, n + 1, n + 1)), beta=P.beta[i:i + 1, :n + 2], xi=P.xi[i:i + 1, :2 * n - 1],
+        delta=P.delta[i:i + 1, :n + 2])
