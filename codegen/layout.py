@@ -265,6 +265,54 @@ def avoidance_layout(shape: Shape) -> Layout:
 AVOIDANCE_FAMILIES = ("wall", "ellipse", "rod", "robot_pair", "speed", "joint")
 
 
+# How many leading entries of robot i's block of a padded field it uses, per body count B_i = n_i + 1.
+_USED_PARAMETERS = {"link_length": lambda n: n + 1, "wmax": lambda n: n, "alpha": lambda n: 4 * (n + 1),
+                    "beta": lambda n: n + 2, "xi": lambda n: 2 * n - 1, "delta": lambda n: n + 2}
+_USED_AVOIDANCE = {"speed": lambda n: n + 2, "joint": lambda n: 2 * n - 1}
+
+
+def _padding(layout: Layout, shape: Shape, used: dict, bodies: tuple, pair_field: str) -> tuple[int, ...]:
+    """Flat indices of the padding (module docstring) of ``layout``'s per-robot fields."""
+    out = []
+    counts = shape.link_counts
+    for f in layout:
+        if f.size == 0:
+            continue
+        for i, n in enumerate(counts):
+            if f.name in used:
+                block = f.slice(i)
+                out += range(block.start + used[f.name](n), block.stop)
+            elif f.name in bodies:                       # [robot][body][...]: bodies past n_i
+                for m in range(n + 1, shape.max_links + 1):
+                    block = f.slice(i, m)
+                    out += range(block.start, block.stop)
+        if f.name == pair_field:
+            pairs = [(i, j) for i in range(shape.N) for j in range(shape.N)] if f.name == "phi" \
+                else robot_pairs(shape.N)
+            for k, (i, j) in enumerate(pairs):
+                for m in range(shape.max_links + 1):
+                    for u in range(shape.max_links + 1):
+                        if m > counts[i] or u > counts[j]:
+                            out.append(f.index(i, j, m, u) if f.name == "phi" else f.index(k, m, u))
+    return tuple(sorted(out))
+
+
+@lru_cache(maxsize=64)
+def parameter_padding(shape: Shape) -> tuple[int, ...]:
+    """Flat indices of p that a mixed fleet pads (unused: 0 in files and builders); () if uniform."""
+    if shape.uniform:
+        return ()
+    return _padding(parameter_layout(shape), shape, _USED_PARAMETERS, ("gamma", "sigma"), "phi")
+
+
+@lru_cache(maxsize=64)
+def avoidance_padding(shape: Shape) -> tuple[int, ...]:
+    """Flat indices of the avoidance values that a mixed fleet pads (+inf); () if uniform."""
+    if shape.uniform:
+        return ()
+    return _padding(avoidance_layout(shape), shape, _USED_AVOIDANCE, ("wall", "ellipse", "rod"), "robot_pair")
+
+
 def robot_pairs(N: int) -> list[tuple[int, int]]:
     """Unordered pairs (i, j), i < j, in the order the avoidance layout uses."""
     return [(i, j) for i in range(N) for j in range(i + 1, N)]

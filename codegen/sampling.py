@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from . import model
-from .layout import parameter_layout
+from .layout import parameter_layout, parameter_padding
 from .mathops import FloatOps
 from .shape import Shape
 
@@ -106,14 +106,7 @@ def random_parameters(shape: Shape, rng: np.random.Generator, fleet: bool = Fals
 
 def _zero_padding(shape: Shape, p: np.ndarray) -> None:
     """Every slot of p past robot i's own n_i links (the padding of a mixed fleet) set to 0."""
-    layout = parameter_layout(shape)
-    for i, n in enumerate(shape.link_counts):
-        for name, used in (("link_length", n + 1), ("wmax", n), ("beta", n + 2), ("xi", 2 * n - 1),
-                           ("delta", n + 2), ("alpha", 4 * (n + 1)), ("gamma", n + 1), ("sigma", n + 1)):
-            layout[name].view(p, i)[used:] = 0.0
-        phi = layout["phi"].view(p)
-        phi[i, :, n + 1:, :] = 0.0
-        phi[:, i, :, n + 1:] = 0.0
+    p[list(parameter_padding(shape))] = 0.0
 
 
 def cell_centres(shape: Shape) -> list:

@@ -249,7 +249,11 @@ def account_by_brute_force(result, solver, spacing=1e-3, fine=1e-5, halo=1.5e-3)
     shape = result.scenario.shape
     p = np.asarray(result.scenario.parameters, float)
     families = [f for f in avoidance_layout(shape) if f.size]
-    rs, ns = shape.robot_state_size, shape.n + 2
+    # each robot's block, from its own link count (a mixed fleet's blocks differ): the state
+    # (x, y, th_0..th_n, v, w_0..w_n) then the controls (n + 2)
+    sizes = [2 * n + 5 for n in shape.link_counts]
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    control_starts = np.concatenate([[0], np.cumsum([n + 2 for n in shape.link_counts])[:-1]])
     solution = result.solution()
     t0, t1 = result.steps["t"][0], result.steps["t"][-1]
 
@@ -260,9 +264,11 @@ def account_by_brute_force(result, solver, spacing=1e-3, fine=1e-5, halo=1.5e-3)
             out = solver.evaluate(x, p)
             avoidance = np.asarray(out["avoidance"])
             k = [f.offset + int(np.argmin(avoidance[f.offset:f.offset + f.size])) for f in families]
-            rates = np.linalg.norm(np.asarray(out["xdot"]).reshape(shape.N, rs), axis=1)
-            speeds = np.abs(x.reshape(shape.N, rs)[:, rs - ns:]).max(axis=1)
-            controls = np.abs(np.asarray(out["controls"]).reshape(shape.N, ns)).max(axis=1)
+            xdot, u = np.asarray(out["xdot"]), np.abs(np.asarray(out["controls"]))
+            rates = np.array([np.linalg.norm(xdot[a:a + size]) for a, size in zip(starts, sizes)])
+            speeds = np.array([np.abs(x[a + n + 3:a + size]).max()
+                               for a, size, n in zip(starts, sizes, shape.link_counts)])
+            controls = np.array([u[a:a + n + 2].max() for a, n in zip(control_starts, shape.link_counts)])
             values.append(np.concatenate([avoidance[k], -controls, -speeds, -rates]))
             where.append(k)
         return np.array(values), np.array(where)

@@ -113,7 +113,7 @@ def arrow_schema(columns=()) -> pa.Schema:
 
 def _identity(spec, shape) -> dict:
     row = {"run_id": spec.run_id, "run_index": spec.index, "replicate": spec.replicate, "seed": spec.seed,
-           "N": shape.N, "n": shape.n, "q": shape.q, "z": shape.z, "method": spec.method}
+           "N": shape.N, "n": shape.max_links, "q": shape.q, "z": shape.z, "method": spec.method}
     for name, value in spec.values:
         if name not in FIXED:
             row[name] = value

@@ -5,7 +5,8 @@ A campaign file (TOML; ``mmgen campaign --example`` writes a commented one):
 - ``name``, ``description``, ``seed`` (the campaign's entropy, default 0);
 - ``[base]`` exactly one of ``scenario = "FILE.toml"`` (relative to the
   campaign file), ``paper = true`` or ``random = {robots, links, ellipses,
-  rods}`` (``ellipses_per_robot`` / ``rods_per_robot`` instead of the counts
+  rods}`` (``links`` one integer, or a list of one per robot: a mixed fleet, whose
+  rows' ``n`` column holds the largest; ``ellipses_per_robot`` / ``rods_per_robot`` instead of the counts
   scale the obstacles with N, hence with the workspace, which random layouts
   size to hold 2N + q + z cells; ``limit_floor`` and ``detours`` in the table
   set what the layouts get instead of the defaults of new scenarios, which a
@@ -236,6 +237,15 @@ def _read_random_base(value, problems) -> dict:
                 problems.append(f"[base] random {key}: expected a number >= 0, got {_kind(v)}")
             else:
                 out[key] = float(v)
+        elif key == "links" and isinstance(v, list):      # a mixed fleet: one link count per robot
+            if not v or not all(is_integer(n) and n >= 1 for n in v):
+                problems.append(f"[base] random links: expected an integer >= 1 or a list of them (one per "
+                                f"robot), got {_kind(v)}" + ("" if not v else f" {v}"))
+            elif not is_integer(value.get("robots")) or len(v) != value["robots"]:
+                problems.append(f"[base] random links: a list of {len(v)} link counts (one per robot) needs "
+                                f"robots = {len(v)}, got {_kind(value.get('robots'))}")
+            else:
+                out[key] = tuple(v)
         else:
             low = 1 if key in ("robots", "links") else 0
             if not is_integer(v) or v < low:

@@ -68,6 +68,11 @@ def run(args) -> int:
     scenario, status = _load(args.scenario)
     if scenario is None:
         return status
+    if not scenario.shape.uniform:
+        # the file's shape line and the C example's check of it (examples/closed_loop.c) know one n
+        raise UsageError(f"{args.scenario}: robots with different numbers of links "
+                         f"({scenario.shape.links_label}): export-params writes fleets of one link count "
+                         "only so far (a C program can still use the mixed solver: docs/mixed_fleets.md)")
     end_time = scenario.settings.end_time if args.end_time is None else args.end_time
     if args.step > end_time:
         raise UsageError(f"--step {args.step:g} is longer than the end time {end_time:g}")

@@ -107,7 +107,7 @@ def _check(path: str, solver_dir) -> int:
             print(f"{where}: {len(exc.problems)} problems", file=sys.stderr)
         return exc.exit_status
     sh = scenario.shape
-    print(f"{path}: ok, scenario {scenario.name!r} (N={sh.N}, n={sh.n}, q={sh.q}, z={sh.z}) starts inside "
+    print(f"{path}: ok, scenario {scenario.name!r} (N={sh.N}, n={sh.links_label}, q={sh.q}, z={sh.z}) starts inside "
           f"the domain of L, L, the controls and every avoidance value are finite there, and every target "
           f"is reachable")
     return DONE
@@ -151,7 +151,7 @@ def run(args) -> int:
 
     sh = scenario.shape
     return _write(scenario_to_toml(scenario), args,
-                  f"scenario {scenario.name!r} (N={sh.N}, n={sh.n}, q={sh.q}, z={sh.z})")
+                  f"scenario {scenario.name!r} (N={sh.N}, n={sh.links_label}, q={sh.q}, z={sh.z})")
 
 
 def _write(text: str, args, what: str) -> int:

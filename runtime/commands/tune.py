@@ -224,7 +224,7 @@ def _run_scenario(args, source, output, report, journal) -> int:
         problem = ScenarioProblem(scenario, space, reference, step_cap(args))
         if not quiet:
             sh = scenario.shape
-            print(f"tuning {scenario.name} (N={sh.N}, n={sh.n}, q={sh.q}, z={sh.z}): {len(space)} families, "
+            print(f"tuning {scenario.name} (N={sh.N}, n={sh.links_label}, q={sh.q}, z={sh.z}): {len(space)} families, "
                   f"budget {args.budget}, seed {args.seed}; given weights: {baseline.status}"
                   + (f", all arrived by t = {baseline.arrival:.4g}" if baseline.arrived else ""), file=sys.stderr)
         try:

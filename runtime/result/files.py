@@ -13,7 +13,9 @@ family, step-row column or account entry); :func:`write_npz` and
   overview figure draws); a version-1 file reads with ``robot_clearance`` None;
 - 3: the same keys, ``scenario_parameters`` in the layout of per-robot geometry and limits
   (:data:`FLEET_FIELDS` one block per robot); an older file's single block is given to every
-  robot, so a run saved before mixed fleets reads as the same uniform scenario.
+  robot, so a run saved before mixed fleets reads as the same uniform scenario;
+- 4: the same keys, and ``scenario_links`` (n_i of every robot) when the robots have different
+  numbers of links; ``scenario_shape`` then holds (robots, the largest n_i, ellipses, rods).
 """
 from __future__ import annotations
 
@@ -32,7 +34,8 @@ from mmgen.runtime.result.account import RunAccount
 from mmgen.runtime.result.detour import statistics_from_json, statistics_to_json
 from mmgen.runtime.result.solution import dense_from_rows
 
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
+LINKS_KEY = "scenario_links"
 VERSION_KEY = "format_version"
 # The parameter fields that format 3 holds once per robot; formats 1 and 2 held one block for all
 # robots, in the same order of fields.
@@ -79,7 +82,8 @@ _CODECS = {
               lambda a: None if np.all(np.isnan(a)) else a.copy()),
     "statistics": (lambda v, r: np.str_(json.dumps(statistics_to_json(v))),
                    lambda a: statistics_from_json(json.loads(str(a)))),
-    "shape": (lambda v, r: np.array(v.as_tuple(), dtype=np.int64), _shape),
+    # a mixed fleet's n_i are in scenario_links (write_npz); its scenario_shape holds the largest
+    "shape": (lambda v, r: np.array((v.N, v.max_links, v.q, v.z), dtype=np.int64), _shape),
     "settings": (lambda v, r: np.str_(_settings_json(v)), lambda a: RunSettings(**json.loads(str(a)))),
     # the [implementation] fields as JSON (accel_limit a number or a list); absent: the ideal loop
     "implementation": (lambda v, r: np.str_(json.dumps(_implementation_json(v))),
@@ -152,6 +156,9 @@ def write_npz(result, path) -> Path:
             arrays[f"steps_{name}"] = np.asarray(values, float)
     if result.account is not None:
         arrays.update(result.account.to_arrays())
+    shape = result.scenario.shape
+    if not shape.uniform:
+        arrays[LINKS_KEY] = np.array(shape.link_counts, dtype=np.int64)
     with atomic_path(path) as temporary, open(temporary, "wb") as handle:
         np.savez(handle, **arrays)       # uncompressed: doubles barely compress, and zlib cost 4x the run
     return path
@@ -194,6 +201,8 @@ def read_npz(path) -> dict:
                                  f"{path}: {key.name}: {text}") from None
         if fields["scenario"]["implementation"] is None:
             fields["scenario"]["implementation"] = Implementation()
+        if LINKS_KEY in data.files:
+            fields["scenario"]["shape"] = _mixed_shape(path, fields["scenario"]["shape"], data[LINKS_KEY])
         if version < 3 and isinstance(fields["scenario"]["shape"], Shape):
             fields["scenario"]["parameters"] = _fleet_parameters(path, fields["scenario"]["shape"],
                                                                  fields["scenario"]["parameters"])
@@ -208,6 +217,16 @@ def read_npz(path) -> dict:
         return {**fields["result"], "scenario": scenario,
                 "clearance": {str(f): data[f"clearance_{f}"].copy() for f in data["families"]},
                 "steps": steps or None, "account": RunAccount.from_arrays(scenario.shape, data)}
+
+
+def _mixed_shape(path, shape: Shape, links) -> Shape:
+    """The shape of a file that stores each robot's link count (format 4, a mixed fleet)."""
+    links = np.asarray(links)
+    if links.shape != (shape.N,) or links.dtype.kind not in "iu" or links.min() < 1 \
+            or int(links.max()) != shape.max_links:
+        raise ValueError(f"{path}: {LINKS_KEY} is {links.tolist()}, not the link counts of {shape.N} robots "
+                         f"(integers >= 1, the largest {shape.max_links} as scenario_shape says)")
+    return Shape(shape.N, tuple(int(n) for n in links), shape.q, shape.z)
 
 
 def _fleet_parameters(path, shape: Shape, old) -> np.ndarray:

@@ -75,7 +75,7 @@ def obstacle_weights(shape: Shape, p) -> np.ndarray:
     params = parameter_layout(shape)
     layout = avoidance_layout(shape)
     p = np.asarray(p, float)
-    N, B = shape.N, shape.bodies
+    N, B = shape.N, shape.max_links + 1           # p and the avoidance values are padded alike
     field = lambda name: p[params[name].slice()]  # noqa: E731
     weights = np.zeros(layout.size)
     weights[layout["wall"].slice()] = field("alpha")

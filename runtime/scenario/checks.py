@@ -25,7 +25,7 @@ from functools import lru_cache
 import numpy as np
 
 from mmgen import model
-from mmgen.layout import parameter_layout, robot_pairs
+from mmgen.layout import avoidance_padding, parameter_layout, parameter_padding, robot_pairs
 from mmgen.shape import Shape
 
 from mmgen.runtime.base.names import (WALL_SIDES, body_name, describe_avoidance, fmt, joint_name, point, speed_name,
@@ -69,21 +69,31 @@ def _array(value, what: str, problems: list) -> np.ndarray | None:
 def _rule_slots(shape: Shape) -> dict:
     """rule -> indices of p its fields hold (the unused phi entries of a robot against itself left out)."""
     layout = parameter_layout(shape)
+    unused = _unused_parameters(shape)
     slots = {rule: [] for rule in set(_RULES.values())}
     for f in layout:
         indices = np.arange(f.slice().start, f.slice().stop)
-        if f.name == "phi":
-            indices = indices[~_unused_phi(shape)]
-        slots[_RULES[f.name]].append(indices)
+        slots[_RULES[f.name]].append(indices[~unused[f.slice()]])
     slots = {rule: np.concatenate(parts) if parts else np.zeros(0, int) for rule, parts in slots.items()}
     slots["every"] = np.concatenate(list(slots.values()))
     return slots
 
 
 @lru_cache(maxsize=64)
+def _unused_parameters(shape: Shape) -> np.ndarray:
+    """Which entries of p are unused (any value): phi of a robot against itself, and the padding of
+    a mixed fleet (the bodies, links, speeds and joints a robot does not have)."""
+    unused = np.zeros(parameter_layout(shape).size, bool)
+    unused[parameter_layout(shape)["phi"].slice()] = _unused_phi(shape)
+    unused[list(parameter_padding(shape))] = True
+    unused.flags.writeable = False
+    return unused
+
+
+@lru_cache(maxsize=64)
 def _unused_phi(shape: Shape) -> np.ndarray:
     """Which entries of the flat phi field are a robot against itself (unused, any value)."""
-    N, B = shape.N, shape.bodies
+    N, B = shape.N, shape.max_links + 1
     unused = np.zeros((N, N, B, B), bool)
     for i in range(N):
         unused[i, i] = True
@@ -127,8 +137,7 @@ def _field_problems(shape: Shape, layout, p: np.ndarray) -> list[str]:
             ok &= values >= 0
         elif rule == "(0, pi/2)":
             ok &= (values > 0) & (values < math.pi / 2)
-        if f.name == "phi":      # entries of a robot against itself are unused
-            ok |= _unused_phi(shape)
+        ok |= _unused_parameters(shape)[f.slice()]      # phi of a robot against itself, padding
         if not ok.all():
             bad = np.flatnonzero(~ok)
             wording = "in (0, pi/2)" if rule == "(0, pi/2)" else rule
@@ -218,7 +227,8 @@ _INPUTS = {
 
 
 def _nonfinite_avoidance(start: _Start) -> list[str]:
-    values = np.asarray(model.flatten_avoidance(start.values), dtype=float)
+    values = np.asarray(model.flatten_avoidance(start.values, start.shape), dtype=float)
+    values[list(avoidance_padding(start.shape))] = 1.0      # a mixed fleet's padding: +inf, no constraint
     problems = []
     for k in np.flatnonzero(np.isnan(values) | (values == np.inf)):     # -inf is outside: _domain_problems
         what = describe_avoidance(start.shape, int(k))
@@ -514,6 +524,9 @@ def solver_feasible(scenario: Scenario, solver) -> bool:
     p = np.asarray(scenario.parameters, dtype=float)
     with np.errstate(all="ignore"):
         values = solver.avoidance(x, p)
+        padding = avoidance_padding(scenario.shape)
+        if padding:                                  # a mixed fleet's padding: +inf, no constraint
+            values[list(padding)] = 1.0
         if not (np.isfinite(values) & (values > 0)).all() or not math.isfinite(solver.lyapunov(x, p)):
             return False
     if not targets_clear(scenario):
@@ -535,7 +548,10 @@ def solver_start_problems(scenario: Scenario, solver) -> list[str]:
     problems = []
     if not np.isfinite(out["lyapunov"]).all():
         problems.append(f"L(x(0)) computed by the solver is {float(np.ravel(out['lyapunov'])[0])} (must be finite)")
-    for k in np.flatnonzero(~np.isfinite(out["avoidance"])):
+    avoidance = np.array(out["avoidance"], float)
+    if avoidance_padding(shape):                             # a mixed fleet's padding: +inf, no constraint
+        avoidance[list(avoidance_padding(shape))] = 1.0
+    for k in np.flatnonzero(~np.isfinite(avoidance)):
         problems.append(f"{describe_avoidance(shape, int(k))['text']}: the solver's avoidance value at the "
                         f"start is {out['avoidance'][k]} (must be finite)")
     controls = np.asarray(out["controls"], float)

@@ -38,17 +38,6 @@ class ScenarioError(ValueError):
         super().__init__("\n".join(prefix + p for p in self.problems))
 
 
-MIXED_LINKS_REFUSAL = ("robots with different numbers of links: the generator supports them "
-                       "(mmgen generate), the runtime does not yet")
-
-
-def refuse_mixed_links(shape) -> None:
-    """The runtime's one refusal of a mixed fleet (issue 21 item 2: the generator has them,
-    the scenario, run and result code still reads one n): a one-line ScenarioError (exit 2)."""
-    if isinstance(shape, Shape) and not shape.uniform:
-        raise ScenarioError([f"{MIXED_LINKS_REFUSAL} (links {','.join(map(str, shape.links))})"])
-
-
 # ------------------------------------------------------------ run settings
 
 POSITIVE = dict(low=0.0)
@@ -362,9 +351,6 @@ class Scenario:
     implementation: Implementation = field(default_factory=Implementation)
     # set by checks.validate on a scenario with no problem; a copy made by dataclasses.replace starts unset
     validated: bool = field(default=False, init=False, repr=False, compare=False)
-
-    def __post_init__(self):
-        refuse_mixed_links(self.shape)      # every scenario is built here
 
     def view(self) -> model.ParameterView:
         """Typed access to the parameters (targets, ellipses, weights ...)."""

@@ -49,7 +49,7 @@ import math
 
 import numpy as np
 
-from mmgen.layout import parameter_layout
+from mmgen.layout import parameter_layout, parameter_padding
 from mmgen.shape import Shape
 
 from mmgen.runtime.scenario.checks import validate
@@ -145,6 +145,11 @@ def assemble(shape: Shape, *, name: str, description: str, size, geometry: dict,
 
     ``delta`` defaults to :func:`overdamped_delta` of each robot's initial distance.
     """
+    if not shape.uniform:
+        return _assemble_mixed(shape, name=name, description=description, size=size, geometry=geometry,
+                               limits=limits, starts=starts, targets=targets, ellipses=ellipses, rods=rods,
+                               gamma=gamma, sigma=sigma, alpha=alpha, phi=phi, xi=xi, level=level, delta=delta,
+                               limit_floor=limit_floor, target_radius=target_radius, settings=settings)
     N, n = shape.N, shape.n
     layout = parameter_layout(shape)
     p = np.zeros(layout.size)
@@ -179,6 +184,56 @@ def assemble(shape: Shape, *, name: str, description: str, size, geometry: dict,
     put("delta", delta)
     x0 = []
     for start in starts:
+        x0 += list(start) + [0.0] * (n + 2)
+    return Scenario(name=name, description=description, shape=shape, parameters=p,
+                    initial_state=np.array(x0, float), target_radius=np.full(N, float(target_radius)),
+                    settings=settings)
+
+
+def _assemble_mixed(shape: Shape, *, name, description, size, geometry, limits, starts, targets, ellipses, rods,
+                    gamma, sigma, alpha, phi, xi, level, delta, limit_floor, target_radius, settings) -> Scenario:
+    """:func:`assemble` for robots with different numbers of links: every robot has the design
+    values' geometry and limits with its own n_i (one link length and one wmax for every link), its
+    own beta and delta; p's padding (codegen/layout.py) is 0."""
+    N, counts = shape.N, shape.link_counts
+    layout = parameter_layout(shape)
+    p = np.zeros(layout.size)
+
+    def put(field, value):
+        layout[field].view(p)[...] = value
+
+    def padded(values, size):
+        return list(values) + [0.0] * (size - len(values))
+
+    if np.ndim(geometry["link"]) or np.ndim(limits["wmax"]):
+        raise ValueError("a mixed fleet's design values give one link length and one wmax for every link")
+    B = shape.max_links + 1
+    put("eta", size)
+    put("link_length", [padded([geometry["platform_length"]] + [geometry["link"]] * n, B) for n in counts])
+    put("platform_width", geometry["platform_width"])
+    put("clearance", geometry["clearance"])
+    put("vmax", limits["vmax"])
+    put("phi_max", limits["phi_max"])
+    put("wmax", [padded([limits["wmax"]] * n, B - 1) for n in counts])
+    put("limit_floor", limit_floor)
+    put("target", np.asarray(targets, float).reshape(N, 2))
+    put("ellipse", np.asarray(ellipses, float).reshape(shape.q, 5))
+    put("rod", np.asarray(rods, float).reshape(shape.z, 4))
+    put("alpha", alpha)
+    put("gamma", gamma)
+    put("sigma", sigma)
+    put("phi", phi)
+    put("beta", [padded(speed_barrier_weights(speed_limits(limits["vmax"], limits["phi_max"],
+                                                           geometry["platform_length"], [limits["wmax"]] * n),
+                                              level), B + 1) for n in counts])
+    put("xi", xi)
+    if delta is None:
+        distance = [math.dist(s[:2], t) for s, t in zip(starts, targets)]
+        delta = [[overdamped_delta(d, limits["vmax"], n, level)] * (n + 2) for d, n in zip(distance, counts)]
+    put("delta", [padded(row, B + 1) for row in delta])
+    p[list(parameter_padding(shape))] = 0.0
+    x0 = []
+    for start, n in zip(starts, counts):
         x0 += list(start) + [0.0] * (n + 2)
     return Scenario(name=name, description=description, shape=shape, parameters=p,
                     initial_state=np.array(x0, float), target_radius=np.full(N, float(target_radius)),

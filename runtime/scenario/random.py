@@ -23,7 +23,7 @@ from mmgen.mathops import FloatOps
 from mmgen.shape import Shape
 
 from mmgen.runtime.scenario.checks import solver_feasible, validate
-from mmgen.runtime.scenario.data import Scenario, ScenarioError, refuse_mixed_links
+from mmgen.runtime.scenario.data import Scenario, ScenarioError
 from mmgen.runtime.scenario.paper import GEOMETRY, LIMITS, SETTINGS, assemble
 from mmgen.runtime.scenario.defaults import NEW_SCENARIO_DEFAULTS, ScenarioDefaults
 
@@ -51,9 +51,8 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100,
     the check is then :func:`solver_feasible`, the same verdict in a fraction
     of the time; without it the model runs in Python (no compiler needed).
     """
-    refuse_mixed_links(shape)               # the Scenario's own refusal, before shape.n below
     rng = np.random.default_rng(seed)
-    n = shape.n
+    n = shape.max_links                      # the cells hold the largest robot
     reach = GEOMETRY["platform_length"] + n * GEOMETRY["link"]
     cell = 2.0 * reach + 2.0
     cells = 2 * shape.N + shape.q + shape.z
@@ -61,7 +60,7 @@ def random_scenario(shape: Shape, seed: int = 0, attempts: int = 100,
     rows = max(1, math.ceil(cells / columns))
     size = (columns * cell, rows * cell)
     name = f"random-{shape.name}-seed{seed}"
-    description = (f"Random feasible scenario of shape N={shape.N}, n={n}, q={shape.q}, z={shape.z}, "
+    description = (f"Random feasible scenario of shape N={shape.N}, n={shape.links_label}, q={shape.q}, z={shape.z}, "
                    f"seed {seed}\n(mmgen scenario --random), weights by the paper scenario's rules.")
     scenario = None
     for _ in range(attempts):
@@ -86,7 +85,7 @@ def _draw(shape: Shape, rng, cell, columns, rows, size, name, description, defau
     is how choice picks; the arrays of bounds draw their values in row-major
     order, as one call per obstacle would.
     """
-    N, n = shape.N, shape.n
+    N = shape.N
     cells = 2 * N + shape.q + shape.z
     order = rng.permutation(columns * rows)[:cells]
     centres = np.empty((cells, 2))
@@ -96,7 +95,7 @@ def _draw(shape: Shape, rng, cell, columns, rows, size, name, description, defau
     for i in range(N):
         heading = _uniform(rng, -math.pi, math.pi)
         arm = [_uniform(rng, -0.6, 0.6)]
-        for _ in range(2, n + 1):
+        for _ in range(2, shape.robot_links(i) + 1):
             sign = _SIGNS[rng.integers(2)]
             arm.append(sign * _uniform(rng, 0.5, 1.3))
         starts.append(_robot_in_cell(centres[i], heading, arm, cell, rng))
@@ -115,8 +114,8 @@ def _draw(shape: Shape, rng, cell, columns, rows, size, name, description, defau
     low = np.nextafter(0.0, 1.0)
     return assemble(shape, name=name, description=description, size=size, geometry=GEOMETRY, limits=LIMITS,
                     starts=starts, targets=targets, ellipses=ellipses, rods=rods,
-                    gamma=_uniform(rng, low, 1.0, (N, shape.bodies, shape.q)),
-                    sigma=_uniform(rng, low, 1.0, (N, shape.bodies, shape.z)),
+                    gamma=_uniform(rng, low, 1.0, (N, shape.max_links + 1, shape.q)),
+                    sigma=_uniform(rng, low, 1.0, (N, shape.max_links + 1, shape.z)),
                     limit_floor=defaults.limit_floor, settings=SETTINGS.replace(detours=defaults.detours))
 
 

@@ -16,7 +16,10 @@ angles in radians):
 - ``[limits]`` vmax, phi_max, wmax (one number or n), limit_floor (eps, default 0);
 - each geometry and limit value once for every robot, or as a list of N, one per
   robot (a mixed fleet: ``vmax = [5.0, 5.0, 2.0]``, ``links = [[0.5, 0.5], [0.5, 0.5],
-  [0.3, 0.3]]``, ``wmax = [[5.0, 5.0], [5.0, 5.0], [3.0, 3.0]]``);
+  [0.3, 0.3]]``, ``wmax = [[5.0, 5.0], [5.0, 5.0], [3.0, 3.0]]``); the lists of
+  ``links`` may differ in length (robots with different numbers of links: then
+  wmax is one number or one list per robot, and a weight given in ``[weights]``
+  must fit every robot's n, e.g. one number);
 - ``[weights]`` alpha, beta, gamma, sigma, phi, xi, delta for every robot,
   each as one number or in a longer form (see :func:`_weight_forms`);
 - ``[run]`` the :class:`RunSettings` fields and the default target_radius;
@@ -169,10 +172,12 @@ def _numeric_array(value):
     return array
 
 
-def _weight_forms(shape: Shape, name: str):
-    """Accepted written shapes of weight ``name`` for one robot, each with its expansion
-    to the robot's full block (the first form, one number, sets every entry)."""
-    B, n, q, z, N = shape.bodies, shape.n, shape.q, shape.z, shape.N
+def _weight_forms(shape: Shape, name: str, robot: int = 0):
+    """Accepted written shapes of weight ``name`` for robot ``robot`` (0-based; its own n_i links),
+    each with its expansion to the robot's own block (the first form, one number, sets every
+    entry).  A mixed fleet's phi is one number or the whole padded block (:func:`_pad_block`)."""
+    n, q, z, N = shape.robot_links(robot), shape.q, shape.z, shape.N
+    B = n + 1
     if name == "alpha":
         full = (B, 4)
         forms = [((4,), "4 numbers (left, lower, right, upper wall; every body)",
@@ -190,27 +195,101 @@ def _weight_forms(shape: Shape, name: str):
         full = (B, count)
         forms = [((count,), f"{count} numbers (one per {what}, every body)", lambda a: np.tile(a, (B, 1))),
                  ((B, count), f"{B} rows of {count} (body x {what})", lambda a: a)]
-    else:  # phi: body m of this robot against body u of another
+    elif shape.uniform:  # phi: body m of this robot against body u of another
         full = (N, B, B)
         forms = [((B, B), f"{B} rows of {B} (this robot's body x the other's body; every other robot)",
                   lambda a: np.broadcast_to(a, (N, B, B)).copy()),
                  ((N, B, B), f"{N} blocks of {B} x {B} (other robot x body x body)", lambda a: a)]
+    else:                # a mixed fleet's phi: one number, or per other robot j a block B_i x B_j
+        return [((), "one number (every entry)", lambda a: _pad_block(shape, "phi", robot, [
+            np.full((B, shape.robot_bodies(j)), float(a)) for j in range(N)]))]
     return [((), "one number (every entry)", lambda a: np.full(full, float(a)))] + forms
 
 
-def _weight_block_shape(shape: Shape, name: str) -> tuple:
-    """The full per-robot block of weight ``name`` (what the one-number form expands to)."""
-    return _weight_forms(shape, name)[0][2](np.float64(0)).shape
+def _pad_block(shape: Shape, name: str, robot: int, block: np.ndarray) -> np.ndarray:
+    """Robot ``robot``'s own block of weight ``name`` in p's padded layout (the identity for a
+    uniform fleet; a mixed fleet's padding is 0: codegen/layout.py)."""
+    if shape.uniform:
+        return block
+    field = parameter_layout(shape)[name]
+    out = np.zeros(field.extents[1:])
+    if name == "phi":                                           # a list of N blocks B_i x B_j, or padded
+        for j, own in enumerate(block):
+            own = np.asarray(own, float)[:shape.robot_bodies(robot), :shape.robot_bodies(j)]
+            out[j, :own.shape[0], :own.shape[1]] = own
+        return out
+    block = np.asarray(block, float)
+    if block.ndim == 2 and out.ndim == 2:                       # gamma, sigma: bodies x obstacles
+        out[:block.shape[0]] = block
+    else:                                                       # alpha (4 per body), beta, xi, delta
+        out[:block.size] = block.ravel()
+    return out
 
 
-def _read_weights(reader: _Reader, table: dict, shape: Shape, where: str) -> dict:
-    reader.keys(table, _WEIGHT_KEYS, where)
+def _own_block(shape: Shape, name: str, robot: int, padded: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`_pad_block`: robot ``robot``'s own block out of its padded one."""
+    padded = np.asarray(padded, float).reshape(parameter_layout(shape)[name].extents[1:])
+    if shape.uniform:
+        return padded.reshape(_weight_block_shape(shape, name))
+    if name == "phi":
+        return [padded[j, :shape.robot_bodies(robot), :shape.robot_bodies(j)] for j in range(shape.N)]
+    own = _weight_block_shape(shape, name, robot)
+    if padded.ndim == 2:
+        return padded[:own[0]]
+    return padded[:math.prod(own)].reshape(own)
+
+
+def _weight_block_shape(shape: Shape, name: str, robot: int = 0) -> tuple:
+    """The full block of weight ``name`` of robot ``robot`` (what the one-number form expands to)."""
+    return np.shape(_weight_forms(shape, name, robot)[0][2](np.float64(0)))
+
+
+def _read_weights(reader: _Reader, table: dict, shape: Shape, where: str, robot: int = 0,
+                  check_keys: bool = True) -> dict:
+    """Weight name -> robot ``robot``'s own block, for the weights ``table`` gives."""
+    if check_keys:
+        reader.keys(table, _WEIGHT_KEYS, where)
     values = {}
     for name in _WEIGHT_KEYS:
-        if name in table:
-            values[name] = reader.weight(table[name], _weight_forms(shape, name), f"{where} {name}",
+        if name == "phi" and name in table and not shape.uniform and isinstance(table[name], list):
+            values[name] = _mixed_phi(reader, table[name], shape, robot, f"{where} phi")
+        elif name in table:
+            values[name] = reader.weight(table[name], _weight_forms(shape, name, robot), f"{where} {name}",
                                          **POSITIVE)
     return values
+
+
+def _mixed_phi(reader: _Reader, value: list, shape: Shape, robot: int, where: str) -> np.ndarray:
+    """A mixed fleet's phi of robot ``robot`` written as N blocks, block j of B_i rows of B_j (robot
+    j's bodies), in p's padded layout; robot ``robot``'s own block (j = i) is not used."""
+    N, B = shape.N, shape.robot_bodies(robot)
+    if len(value) != N:
+        reader.problem(f"{where}: expected one number, or {N} blocks (one per robot j, B_i x B_j: this robot's "
+                       f"body x robot j's body), got a list of {len(value)}")
+        return _pad_block(shape, "phi", robot, [np.full((B, shape.robot_bodies(j)), math.nan) for j in range(N)])
+    blocks = []
+    for j, block in enumerate(value):
+        expected = (B, shape.robot_bodies(j))
+        form = [(expected, f"{expected[0]} rows of {expected[1]} (this robot's body x robot {j + 1}'s body)",
+                 lambda a: a)]
+        if j == robot:               # itself: not in L, any value (one number or the block)
+            form = [((), "one number", lambda a, e=expected: np.full(e, float(a)))] + form
+        blocks.append(reader.weight(block, form, f"{where}[{j}]", **POSITIVE))
+    return _pad_block(shape, "phi", robot, blocks)
+
+
+def _shared_weights(reader: _Reader, table: dict, shape: Shape) -> list[dict]:
+    """[weights] as each robot reads it: once for a uniform fleet, once per link count for a mixed
+    one (a weight's written forms depend on n), each robot taking its link count's."""
+    if shape.uniform:
+        return [_read_weights(reader, table, shape, "[weights]")] * shape.N
+    reader.keys(table, _WEIGHT_KEYS, "[weights]")
+    by_count = {}
+    for i, n in enumerate(shape.link_counts):
+        if n not in by_count:
+            by_count[n] = _read_weights(reader, table, shape, f"[weights] (robots of {n} link{'s' * (n > 1)})", i,
+                                        check_keys=False)
+    return [by_count[n] for n in shape.link_counts]
 
 
 def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
@@ -244,7 +323,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     except ShapeError as exc:
         reader.problem(f"the shape counted from the tables: {exc}")
         raise ScenarioError(reader.problems, source) from None
-    N, n = shape.N, shape.n
+    N, counts = shape.N, shape.link_counts
     layout = parameter_layout(shape)
     p = np.full(layout.size, math.nan)
 
@@ -264,13 +343,13 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     l0 = reader.required(geometry, "platform_length", "[geometry]", "l_0, a number > 0")
     platform = each.numbers(l0, "[geometry] platform_length", **POSITIVE)
     if links_value is None:
-        arms = [[math.nan] * n] * N
+        arms = [[math.nan] * n for n in counts]
     elif isinstance(links_value[0], list):
         arms = [[reader.number(v, f"[geometry] links robot {i + 1}[{k}]", **POSITIVE) for k, v in enumerate(row)]
                 for i, row in enumerate(links_value)]
     else:
         arms = [[reader.number(v, f"[geometry] links[{k}]", **POSITIVE) for k, v in enumerate(links_value)]] * N
-    put("link_length", [[platform[i]] + arms[i] for i in range(N)])
+    put("link_length", [_padded([platform[i]] + arms[i], shape.max_links + 1) for i in range(N)])
     b0 = reader.required(geometry, "platform_width", "[geometry]", "b_0, a number > 0")
     put("platform_width", each.numbers(b0, "[geometry] platform_width", **POSITIVE))
     clearance = reader.required(geometry, "clearance", "[geometry]", "[e1, e2, e3], numbers >= 0")
@@ -282,15 +361,20 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     phi_max = reader.required(limits, "phi_max", "[limits]", "the steering limit in (0, pi/2) rad")
     put("phi_max", each.numbers(phi_max, "[limits] phi_max", low=0.0, high=math.pi / 2,
                                 what="a steering angle in (0, pi/2) rad"))
-    wmax = reader.required(limits, "wmax", "[limits]", f"a number > 0 or a list of {n}")
+    wmax = reader.required(limits, "wmax", "[limits]", "a number > 0, a list of n or one list per robot")
     if wmax is None:
-        put("wmax", [[math.nan] * n] * N)
+        rows = [[math.nan] * n for n in counts]
     elif isinstance(wmax, list) and any(isinstance(v, list) for v in wmax):     # per robot (an entry a list)
-        put("wmax", each.vectors(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE))
+        rows = each.vectors(wmax, counts, "[limits] wmax", "w_1..w_n limits", **POSITIVE)
+    elif isinstance(wmax, list) and not shape.uniform:
+        reader.problem(f"[limits] wmax: the robots have different numbers of links ({shape.links_label}): "
+                       "expected one number for every link of every robot, or one list per robot")
+        rows = [[math.nan] * n for n in counts]
     elif isinstance(wmax, list):
-        put("wmax", [each.flat(wmax, n, "[limits] wmax", "w_1..w_n limits", **POSITIVE)] * N)
+        rows = [each.flat(wmax, shape.n, "[limits] wmax", "w_1..w_n limits", **POSITIVE)] * N
     else:
-        put("wmax", [[reader.number(wmax, "[limits] wmax", **POSITIVE)] * n] * N)
+        rows = [[reader.number(wmax, "[limits] wmax", **POSITIVE)] * n for n in counts]
+    put("wmax", [_padded(row, shape.max_links) for row in rows])
     put("limit_floor", each.numbers(limits.get("limit_floor", 0.0), "[limits] limit_floor", **NONNEGATIVE))
 
     # obstacles
@@ -330,7 +414,7 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
     implementation = read_implementation(implementation_table, N, reader.problems)
 
     # weights for every robot, then each robot
-    defaults = _read_weights(reader, weights, shape, "[weights]")
+    shared = _shared_weights(reader, weights, shape)
     radius = np.full(N, math.nan)
     x0 = np.full(shape.state_size, math.nan)
     missing: dict[str, list[int]] = {}
@@ -360,13 +444,13 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
         if not isinstance(own, dict):
             reader.problem(f"{where} weights: expected a table [robot.weights], got {kind(own)}")
             own = {}
-        own = _read_weights(reader, own, shape, f"{where} [robot.weights]")
+        own = _read_weights(reader, own, shape, f"{where} [robot.weights]", i)
         for name in _WEIGHT_KEYS:
-            value = own.get(name, defaults.get(name))
+            value = own.get(name, shared[i].get(name))
             if value is None:
                 missing.setdefault(name, []).append(i + 1)
-                value = np.full(_weight_block_shape(shape, name), math.nan)
-            put(name, value, i)
+                value = np.full(_weight_block_shape(shape, name, i), math.nan)
+            put(name, _pad_block(shape, name, i, value), i)
     for name, which in missing.items():
         needed = not ((name == "gamma" and shape.q == 0) or (name == "sigma" and shape.z == 0)
                       or (name == "phi" and N == 1))
@@ -463,22 +547,22 @@ class _PerRobot:
             return [math.nan] * count
         return self.reader.vector(value, count, where, meaning, **bounds)
 
-    def vectors(self, value, count: int, where: str, meaning: str, **bounds) -> list[list[float]]:
+    def vectors(self, value, count, where: str, meaning: str, **bounds) -> list[list[float]]:
+        """``count`` numbers per robot (an int, or one count per robot: a mixed fleet's wmax)."""
+        counts = [count] * self.N if isinstance(count, int) else list(count)
         if value is None:
-            return [[math.nan] * count] * self.N
+            return [[math.nan] * c for c in counts]
         rows = self._rows(value, where, isinstance(value, list) and any(isinstance(v, list) for v in value))
         if rows is None:
-            return [self.flat(value, count, where, meaning, **bounds)] * self.N
-        return [[math.nan] * count if v is None else self.reader.vector(v, count, f"{where} robot {i + 1}",
-                                                                          meaning, **bounds)
-                for i, v in enumerate(rows)]
+            return [self.flat(value, counts[0], where, meaning, **bounds)] * self.N
+        return [[math.nan] * c if v is None else self.reader.vector(v, c, f"{where} robot {i + 1}", meaning, **bounds)
+                for i, (v, c) in enumerate(zip(rows, counts))]
 
 
 def _link_lists(reader: _Reader, value, robots: int):
     """[geometry] links: l_1..l_n for every robot, or a list of N such lists (None after a problem).
 
-    Robots with different numbers of links are refused here: the generator builds
-    one link count per solver (issue 21, item 2)."""
+    The lists may differ in length: robots with different numbers of links."""
     if value is None:
         return None
     if not (isinstance(value, list) and value):
@@ -499,17 +583,17 @@ def _link_lists(reader: _Reader, value, robots: int):
         reader.problem(f"[geometry] links: expected one list of link lengths for every robot or a list of "
                        f"{robots} (one per robot), got a list of {len(value)}")
         return None
-    counts = [len(v) for v in value]
-    if len(set(counts)) > 1:
-        listed = ", ".join(f"robot {i + 1}: {c}" for i, c in enumerate(counts))
-        reader.problem(f"[geometry] links: robots with different numbers of links ({listed}) are not "
-                       "supported yet: every robot of a solver has the same n")
-        return None
     return value
 
 
-def _link_count(links_value) -> int:
-    return len(links_value[0]) if isinstance(links_value[0], list) else len(links_value)
+def _link_count(links_value):
+    """n, or n_i per robot (a Shape normalises equal counts to one)."""
+    return tuple(map(len, links_value)) if isinstance(links_value[0], list) else len(links_value)
+
+
+def _padded(values, size: int) -> list:
+    """``values`` followed by zeros up to ``size``: a mixed fleet's padding in p (codegen/layout.py)."""
+    return list(values) + [0.0] * (size - len(values))
 
 
 def _links_from_robots(robots) -> int:
@@ -577,6 +661,8 @@ def toml_string(text: str) -> str:
 def _toml_value(value) -> str:
     if isinstance(value, str):
         return toml_string(value)
+    if isinstance(value, list) and len({np.shape(v) for v in value}) > 1:    # ragged: a mixed fleet's phi
+        return "[\n" + ",\n".join("    " + _toml_value(v) for v in value) + ",\n]"
     array = np.asarray(value)
     if array.ndim == 0:
         item = array.item()
@@ -608,9 +694,18 @@ def _compress(block: np.ndarray, forms):
 
 
 def _block(scenario: Scenario, name: str, i: int) -> np.ndarray:
+    """Robot i's own block of weight ``name`` (a mixed fleet's padding left out)."""
     shape = scenario.shape
     p = np.asarray(scenario.parameters, float)
-    return p[parameter_layout(shape)[name].slice(i)].reshape(_weight_block_shape(shape, name))
+    return _own_block(shape, name, i, p[parameter_layout(shape)[name].slice(i)])
+
+
+def _mixed_phi_value(blocks):
+    """A mixed fleet robot's phi as written: one number when every entry is the same, else its blocks."""
+    values = np.concatenate([np.ravel(b) for b in blocks])
+    if values.size and np.all(values == values[0]):
+        return np.asarray(values[0])
+    return [np.asarray(b) for b in blocks]
 
 
 def _fleet_value(robots, value) -> str:
@@ -626,7 +721,7 @@ def scenario_to_toml(scenario: Scenario) -> str:
     """The TOML text of ``scenario``; :func:`scenario_from_toml` reads it back exactly."""
     shape, view = scenario.shape, scenario.view()
     robots = view.robots()
-    n = shape.n
+    n = shape.links_label
     x0 = np.asarray(scenario.initial_state, float)
     out = ["# mmgen scenario: lengths in workspace units, angles in radians, times in time units.",
            f"# Shape N={shape.N} robots, n={n} links, q={shape.q} ellipses, z={shape.z} rods "
@@ -639,26 +734,36 @@ def scenario_to_toml(scenario: Scenario) -> str:
             "", "[geometry]",
             f"platform_length = {_fleet_value(robots, lambda r: r.link_length[0])}  # l_0",
             f"platform_width = {_fleet_value(robots, lambda r: r.platform_width)}  # b_0",
-            f"links = {_fleet_value(robots, lambda r: r.link_length[1:])}  # l_1..l_{n}",
+            f"links = {_fleet_value(robots, lambda r: r.link_length[1:])}  # l_1..l_{n if shape.uniform else 'n'}",
             f"clearance = {_fleet_value(robots, lambda r: r.clearance)}  # e1, e2 (platform), e3 (gripper)",
             "", "[limits]",
             f"vmax = {_fleet_value(robots, lambda r: r.vmax)}  # |v| < vmax",
             f"phi_max = {_fleet_value(robots, lambda r: r.phi_max)}  # steering limit (rad): "
             "|w_0| < vmax tan(phi_max) / l_0",
-            f"wmax = {_fleet_value(robots, lambda r: r.wmax)}  # |w_m| < wmax[m-1], m = 1..{n}",
+            f"wmax = {_fleet_value(robots, lambda r: r.wmax)}  # |w_m| < wmax[m-1], m = 1..{n if shape.uniform else 'n'}",
             f"limit_floor = {_fleet_value(robots, lambda r: r.limit_floor)}  # eps added to F_i in the speed "
             "and joint barriers; 0 = the paper's L"]
     shared, own = {}, {i: {} for i in range(shape.N)}
     for name in _WEIGHT_KEYS:
         if parameter_layout(shape)[name].size == 0:
             continue
-        forms = _weight_forms(shape, name)
         blocks = [_block(scenario, name, i) for i in range(shape.N)]
-        if all(np.array_equal(b, blocks[0]) for b in blocks):
-            shared[name] = _compress(blocks[0], forms)
+        if shape.uniform:
+            forms = _weight_forms(shape, name)
+            if all(np.array_equal(b, blocks[0]) for b in blocks):
+                shared[name] = _compress(blocks[0], forms)
+            else:
+                for i, b in enumerate(blocks):
+                    own[i][name] = _compress(b, forms)
+            continue
+        # a mixed fleet reads [weights] per link count: shared only as one number that fits every robot
+        written = [_mixed_phi_value(b) if name == "phi" else np.asarray(_compress(b, _weight_forms(shape, name, i)))
+                   for i, b in enumerate(blocks)]
+        if all(np.ndim(w) == 0 for w in written) and all(np.array_equal(w, written[0]) for w in written):
+            shared[name] = written[0]
         else:
-            for i, b in enumerate(blocks):
-                own[i][name] = _compress(b, forms)
+            for i, w in enumerate(written):
+                own[i][name] = w
     notes = {"alpha": "walls", "beta": "speed limits v, w_0, w_1..w_n", "gamma": "ellipses",
              "sigma": "rods", "phi": "other robots", "xi": "joint limits", "delta": "convergence, h = 1..n+2"}
     out += ["", "[weights]  # every robot; a robot's [robot.weights] overrides"]

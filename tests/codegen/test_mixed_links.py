@@ -214,9 +214,6 @@ def test_mmgen_generates_a_mixed_fleet_from_links_per_robot(tmp_path):
     (("verify", "--links", "2,1", "--robots", "2"),
      "mmgen verify: error: --links 2,1: robots with different numbers of links are not checked by mmgen verify "
      "yet (mmgen generate builds their solver)"),
-    (("scenario", "--random", "-N", "4", "-n", "3,3,1,2"),
-     "mmgen scenario: error: robots with different numbers of links: the generator supports them (mmgen "
-     "generate), the runtime does not yet (links 3,3,1,2)"),
 ])
 def test_what_is_not_there_yet_for_a_mixed_fleet_is_refused_in_one_line(tmp_path, args, line):
     from support import run_mmgen
@@ -225,18 +222,3 @@ def test_what_is_not_there_yet_for_a_mixed_fleet_is_refused_in_one_line(tmp_path
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.strip().splitlines() == [line]
     assert not (tmp_path / "generated").exists()
-
-
-def test_the_runtime_refuses_a_mixed_shape_where_a_scenario_is_built():
-    """The one refusal of the runtime (until its port): Scenario itself and the random builder."""
-    from mmgen.runtime.scenario.data import Scenario, ScenarioError
-    from mmgen.runtime.scenario.random import random_scenario
-    from mmgen.shape import Shape
-
-    shape = Shape(2, (2, 1))
-    with pytest.raises(ScenarioError) as info:
-        random_scenario(shape, 0)
-    assert str(info.value) == ("robots with different numbers of links: the generator supports them "
-                               "(mmgen generate), the runtime does not yet (links 2,1)")
-    with pytest.raises(ScenarioError):
-        Scenario("mixed", "", shape, np.zeros(10), np.zeros(16), np.full(2, 0.2))

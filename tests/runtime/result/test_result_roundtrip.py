@@ -214,7 +214,7 @@ def test_a_saved_run_holds_its_format_version_and_the_keys_of_the_one_table(solv
 
     result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
     with np.load(result.save_npz(tmp_path / "run.npz")) as data:
-        assert int(data["format_version"]) == files.FORMAT_VERSION == 3
+        assert int(data["format_version"]) == files.FORMAT_VERSION == 4
         # every key but the optional ones (the implementation of a sampled run; an ideal run has none)
         assert {key.name for key in files.KEYS if not key.optional} <= set(data.files)
         assert "scenario_implementation" not in data.files

@@ -105,10 +105,54 @@ def test_scenario_check_names_the_robot_of_a_list_where_a_number_belongs(tmp_pat
     assert proc.stderr.strip() == "fleet.toml: [limits] vmax robot 2: expected a number > 0, got a list of 1"
 
 
-def test_robots_with_different_numbers_of_links_are_refused_in_one_line():
-    problems = problems_of(edited(**{"geometry.links": [[0.5, 0.5], [0.5]]}))
-    assert problems == ["[geometry] links: robots with different numbers of links (robot 1: 2, robot 2: 1) "
-                        "are not supported yet: every robot of a solver has the same n"]
+def test_robots_with_different_numbers_of_links_need_their_own_weights_and_limits():
+    """A 2-link and a 1-link robot: the base document's shared beta (4 numbers), a flat wmax list and
+    robot 2's delta (4) fit robot 1 only; each problem names the link count or the robot."""
+    problems = problems_of(edited(**{"geometry.links": [[0.5, 0.5], [0.5]], "limits.wmax": [5.0, 5.0],
+                                     "robot.1.theta": [math.pi, 0.0]}))
+    assert "[limits] wmax: the robots have different numbers of links (2,1): expected one number for every " \
+           "link of every robot, or one list per robot" in problems
+    assert any(p.startswith("[weights] (robots of 1 link) beta: expected one number (every entry); or 3 numbers")
+               for p in problems), problems
+    assert any(p.startswith("robot 2 [robot.weights] delta: expected one number (every entry); or 3 numbers")
+               for p in problems), problems
+    assert not any(p.startswith("[weights] (robots of 2 links)") for p in problems), problems
+
+
+def mixed_document() -> dict:
+    """The base document with robot 2 a 1-link robot: its own links, wmax, theta, beta and delta."""
+    return edited(**{"geometry.links": [[0.5, 0.5], [0.4]], "limits.wmax": [[5.0, 4.0], [3.0]],
+                     "weights.beta": 60.0, "robot.1.theta": [math.pi, 0.0],
+                     "robot.1.weights": {"delta": [20.0, 25.0, 30.0], "beta": [50.0, 40.0, 30.0]}})
+
+
+def test_a_file_of_robots_with_different_numbers_of_links_reads_each_robot_as_written():
+    from mmgen.layout import parameter_layout, parameter_padding
+
+    scenario = scenario_from_toml(to_toml(mixed_document()))
+    shape, view = scenario.shape, scenario.view()
+    assert (shape.N, shape.links, shape.q, shape.z) == (2, (2, 1), 1, 1)
+    one, two = view.robot(0), view.robot(1)
+    assert (one.link_length, one.wmax) == ([1.0, 0.5, 0.5], [5.0, 4.0])
+    assert (two.link_length, two.wmax) == ([1.0, 0.4], [3.0])
+    layout, p = parameter_layout(shape), np.asarray(scenario.parameters)
+    # p is padded to the 2-link robot: robot 2's third body, second link, fourth speed ... are 0
+    assert layout["link_length"].view(p).tolist() == [[1.0, 0.5, 0.5], [1.0, 0.4, 0.0]]
+    assert layout["beta"].view(p).tolist() == [[60.0] * 4, [50.0, 40.0, 30.0, 0.0]]
+    assert layout["delta"].view(p).tolist() == [[30.0] * 4, [20.0, 25.0, 30.0, 0.0]]
+    assert layout["gamma"].view(p)[1].tolist() == [[0.5], [0.5], [0.0]]
+    assert np.all(p[list(parameter_padding(shape))] == 0.0) and len(parameter_padding(shape)) > 0
+    # the state is ragged: (x, y, th_0..th_2, v, w_0..w_2) then (x, y, th_0, th_1, v, w_0, w_1)
+    assert shape.robot_state_starts == (0, 9) and scenario.initial_state.size == 16
+    assert scenario.initial_state[9:].tolist() == [16.0, 9.0, math.pi, 0.0, 0.0, 0.0, 0.0]
+
+
+def test_a_mixed_fleet_is_written_back_exactly():
+    scenario = scenario_from_toml(to_toml(mixed_document()))
+    again = scenario_from_toml(scenario_to_toml(scenario))
+    assert again.shape == scenario.shape
+    assert np.array_equal(again.parameters, scenario.parameters)
+    assert np.array_equal(again.initial_state, scenario.initial_state)
 
 
 def test_the_start_check_uses_each_robots_own_limits():
