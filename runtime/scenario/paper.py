@@ -143,78 +143,34 @@ def assemble(shape: Shape, *, name: str, description: str, size, geometry: dict,
              target_radius: float = TARGET_RADIUS, settings: RunSettings = SETTINGS) -> Scenario:
     """A Scenario from the design values; ``starts`` are (x, y, th_0, th_1..th_n) per robot.
 
-    ``delta`` defaults to :func:`overdamped_delta` of each robot's initial distance.
+    ``delta`` defaults to :func:`overdamped_delta` of each robot's initial distance.  Robots with
+    different numbers of links each get the design values with their own n_i (one link length
+    and one wmax for every link), their own beta and delta; p's padding (codegen/layout.py) is 0.
     """
-    if not shape.uniform:
-        return _assemble_mixed(shape, name=name, description=description, size=size, geometry=geometry,
-                               limits=limits, starts=starts, targets=targets, ellipses=ellipses, rods=rods,
-                               gamma=gamma, sigma=sigma, alpha=alpha, phi=phi, xi=xi, level=level, delta=delta,
-                               limit_floor=limit_floor, target_radius=target_radius, settings=settings)
-    N, n = shape.N, shape.n
+    N, counts, B = shape.N, shape.link_counts, shape.max_links + 1
     layout = parameter_layout(shape)
     p = np.zeros(layout.size)
 
     def put(field, value):      # numpy's broadcasting into the field's block, seen in its extents
         layout[field].view(p)[...] = value
 
-    links = [geometry["link"]] * n if np.ndim(geometry["link"]) == 0 else list(geometry["link"])
-    wmax = [limits["wmax"]] * n if np.ndim(limits["wmax"]) == 0 else list(limits["wmax"])
-    put("eta", size)
-    put("link_length", [geometry["platform_length"]] + links)
-    put("platform_width", geometry["platform_width"])
-    put("clearance", geometry["clearance"])
-    put("vmax", limits["vmax"])
-    put("phi_max", limits["phi_max"])
-    put("wmax", wmax)
-    put("limit_floor", limit_floor)
-    put("target", np.asarray(targets, float).reshape(N, 2))
-    put("ellipse", np.asarray(ellipses, float).reshape(shape.q, 5))
-    put("rod", np.asarray(rods, float).reshape(shape.z, 4))
-    put("alpha", alpha)
-    put("gamma", gamma)
-    put("sigma", sigma)
-    put("phi", phi)
-    beta = speed_barrier_weights(speed_limits(limits["vmax"], limits["phi_max"],
-                                              geometry["platform_length"], wmax), level)
-    put("beta", np.tile(beta, (N, 1)))
-    put("xi", xi)
-    if delta is None:
-        distance = [math.dist(s[:2], t) for s, t in zip(starts, targets)]
-        delta = [[overdamped_delta(d, limits["vmax"], n, level)] * (n + 2) for d in distance]
-    put("delta", delta)
-    x0 = []
-    for start in starts:
-        x0 += list(start) + [0.0] * (n + 2)
-    return Scenario(name=name, description=description, shape=shape, parameters=p,
-                    initial_state=np.array(x0, float), target_radius=np.full(N, float(target_radius)),
-                    settings=settings)
-
-
-def _assemble_mixed(shape: Shape, *, name, description, size, geometry, limits, starts, targets, ellipses, rods,
-                    gamma, sigma, alpha, phi, xi, level, delta, limit_floor, target_radius, settings) -> Scenario:
-    """:func:`assemble` for robots with different numbers of links: every robot has the design
-    values' geometry and limits with its own n_i (one link length and one wmax for every link), its
-    own beta and delta; p's padding (codegen/layout.py) is 0."""
-    N, counts = shape.N, shape.link_counts
-    layout = parameter_layout(shape)
-    p = np.zeros(layout.size)
-
-    def put(field, value):
-        layout[field].view(p)[...] = value
-
     def padded(values, size):
         return list(values) + [0.0] * (size - len(values))
 
-    if np.ndim(geometry["link"]) or np.ndim(limits["wmax"]):
+    def per_link(value, n):
+        return [value] * n if np.ndim(value) == 0 else list(value)
+
+    if not shape.uniform and (np.ndim(geometry["link"]) or np.ndim(limits["wmax"])):
         raise ValueError("a mixed fleet's design values give one link length and one wmax for every link")
-    B = shape.max_links + 1
+    links = [per_link(geometry["link"], n) for n in counts]
+    wmax = [per_link(limits["wmax"], n) for n in counts]
     put("eta", size)
-    put("link_length", [padded([geometry["platform_length"]] + [geometry["link"]] * n, B) for n in counts])
+    put("link_length", [padded([geometry["platform_length"]] + arm, B) for arm in links])
     put("platform_width", geometry["platform_width"])
     put("clearance", geometry["clearance"])
     put("vmax", limits["vmax"])
     put("phi_max", limits["phi_max"])
-    put("wmax", [padded([limits["wmax"]] * n, B - 1) for n in counts])
+    put("wmax", [padded(w, B - 1) for w in wmax])
     put("limit_floor", limit_floor)
     put("target", np.asarray(targets, float).reshape(N, 2))
     put("ellipse", np.asarray(ellipses, float).reshape(shape.q, 5))
@@ -224,14 +180,14 @@ def _assemble_mixed(shape: Shape, *, name, description, size, geometry, limits, 
     put("sigma", sigma)
     put("phi", phi)
     put("beta", [padded(speed_barrier_weights(speed_limits(limits["vmax"], limits["phi_max"],
-                                                           geometry["platform_length"], [limits["wmax"]] * n),
-                                              level), B + 1) for n in counts])
+                                                           geometry["platform_length"], w), level), B + 1)
+                 for w in wmax])
     put("xi", xi)
     if delta is None:
         distance = [math.dist(s[:2], t) for s, t in zip(starts, targets)]
         delta = [[overdamped_delta(d, limits["vmax"], n, level)] * (n + 2) for d, n in zip(distance, counts)]
-    put("delta", [padded(row, B + 1) for row in delta])
-    p[list(parameter_padding(shape))] = 0.0
+    put("delta", delta if shape.uniform else [padded(row, B + 1) for row in delta])
+    p[list(parameter_padding(shape))] = 0.0        # none when uniform
     x0 = []
     for start, n in zip(starts, counts):
         x0 += list(start) + [0.0] * (n + 2)
