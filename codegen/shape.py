@@ -6,6 +6,7 @@ parameter.
 """
 from __future__ import annotations
 
+import numbers
 import os
 from bisect import bisect_right
 from dataclasses import dataclass
@@ -29,6 +30,8 @@ class ShapeError(ValueError):
 
 
 def _count(name: str, value, minimum: int) -> int:
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        value = int(value)                   # a count read from a numpy array is a count
     if isinstance(value, bool) or not isinstance(value, int):
         if isinstance(value, float) and value.is_integer():
             value = int(value)

@@ -86,8 +86,8 @@ class UsageError(Exception):
 def link_counts(text: str):
     """--links: n, or n for each robot (``3,3,1,2``: a tuple, which Shape checks against --robots;
     all equal is that n)."""
-    counts = tuple(positive_integer(part) for part in text.split(","))
-    return counts[0] if len(set(counts)) == 1 else counts
+    counts = tuple(positive_integer(part.strip()) for part in text.split(","))
+    return counts[0] if len(counts) == 1 else counts        # a list's length is Shape's to check
 
 
 link_counts.__name__ = "links"

@@ -167,7 +167,9 @@ def effort_lines(rows) -> list:
 
 
 def _values(spec, row) -> str:
-    parts = [f"N={row['N']}, n={row['n']}, q={row['q']}, z={row['z']}"]
+    links = spec.base_shape.get("links") if isinstance(getattr(spec, "base_shape", None), dict) else None
+    n = ",".join(map(str, links)) if isinstance(links, tuple) else row["n"]      # a mixed fleet's own counts
+    parts = [f"N={row['N']}, n={n}, q={row['q']}, z={row['z']}"]
     if row.get("seed") is not None:
         parts.append(f"seed {row['seed']}")
     parts += [f"{a.column} = {_fmt(row.get(a.column))}" for a in spec.axes

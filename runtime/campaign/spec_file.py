@@ -159,8 +159,13 @@ def campaign_from_toml(text: str | bytes, source: str = "<string>", base_dir=Non
         varied = {a.key for a in axes if a.kind == "shape"}
         written = base["random"] if isinstance(base["random"], dict) else {}
         for key in ("robots", "links"):
-            if key not in written and key not in varied:
+            if key not in written and key not in varied and not (key == "robots" and isinstance(
+                    written.get("links"), list)):              # a links list says robots is missing itself
                 problems.append(f"[base] random: missing {key!r} (an integer >= 1, or vary it in [vary])")
+        if isinstance(written.get("links"), list) and varied & {"robots", "links"}:
+            problems.append(f"[vary] {' and '.join(sorted(varied & {'robots', 'links'}))}: [base] random links "
+                            "is a mix (one link count per robot); a campaign does not vary a mix yet: give "
+                            "links one integer to vary robots or links")
         for key in ("ellipses", "rods"):
             if key in varied and f"{key}_per_robot" in base_shape:
                 problems.append(f"[base] random {key}_per_robot: {key} is varied in [vary]; give one of the two")
@@ -241,9 +246,12 @@ def _read_random_base(value, problems) -> dict:
             if not v or not all(is_integer(n) and n >= 1 for n in v):
                 problems.append(f"[base] random links: expected an integer >= 1 or a list of them (one per "
                                 f"robot), got {_kind(v)}" + ("" if not v else f" {v}"))
-            elif not is_integer(value.get("robots")) or len(v) != value["robots"]:
+            elif "robots" not in value:
                 problems.append(f"[base] random links: a list of {len(v)} link counts (one per robot) needs "
-                                f"robots = {len(v)}, got {_kind(value.get('robots'))}")
+                                f"robots = {len(v)} in the table")
+            elif not is_integer(value["robots"]) or len(v) != value["robots"]:
+                problems.append(f"[base] random links: a list of {len(v)} link counts (one per robot) needs "
+                                f"robots = {len(v)}, got {_kind(value['robots'])}")
             else:
                 out[key] = tuple(v)
         else:

@@ -52,10 +52,10 @@ def plot_workspace(result, path: Path, dpi: float | None = None) -> Path:
     handles = environment_legend_handles(workspace)
     waypoints = taken_detours(getattr(result, "statistics", None))
     for r in waypoints:
-        colour = robot_colour(r["robot"] - 1, shape.N)
-        ax.plot(*r["waypoint"], marker="P", color=colour, markersize=8, markeredgecolor="black",
+        colour = robot_colour(r.robot - 1, shape.N)
+        ax.plot(*r.waypoint, marker="P", color=colour, markersize=8, markeredgecolor="black",
                 markeredgewidth=0.6, linestyle="none", zorder=30)
-        ax.annotate(f"W{r['robot']}", r["waypoint"], xytext=(6, 4), textcoords="offset points", fontsize=7,
+        ax.annotate(f"W{r.robot}", r.waypoint, xytext=(6, 4), textcoords="offset points", fontsize=7,
                     color=colour, zorder=31)
     if waypoints:
         handles.append(Line2D([], [], marker="P", color="0.5", markeredgecolor="black", linestyle="none",

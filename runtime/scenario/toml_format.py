@@ -261,7 +261,7 @@ def _read_weights(reader: _Reader, table: dict, shape: Shape, where: str, robot:
 
 def _mixed_phi(reader: _Reader, value: list, shape: Shape, robot: int, where: str) -> np.ndarray:
     """A mixed fleet's phi of robot ``robot`` written as N blocks, block j of B_i rows of B_j (robot
-    j's bodies), in p's padded layout; robot ``robot``'s own block (j = i) is not used."""
+    j's bodies) or one number, in p's padded layout; robot ``robot``'s own block (j = i) is not used."""
     N, B = shape.N, shape.robot_bodies(robot)
     if len(value) != N:
         reader.problem(f"{where}: expected one number, or {N} blocks (one per robot j, B_i x B_j: this robot's "
@@ -270,10 +270,10 @@ def _mixed_phi(reader: _Reader, value: list, shape: Shape, robot: int, where: st
     blocks = []
     for j, block in enumerate(value):
         expected = (B, shape.robot_bodies(j))
-        form = [(expected, f"{expected[0]} rows of {expected[1]} (this robot's body x robot {j + 1}'s body)",
+        # one number fills the block (the first form: what a bad block reads as, NaN, after its problem)
+        form = [((), "one number", lambda a, e=expected: np.full(e, float(a))),
+                (expected, f"{expected[0]} rows of {expected[1]} (this robot's body x robot {j + 1}'s body)",
                  lambda a: a)]
-        if j == robot:               # itself: not in L, any value (one number or the block)
-            form = [((), "one number", lambda a, e=expected: np.full(e, float(a)))] + form
         blocks.append(reader.weight(block, form, f"{where}[{j}]", **POSITIVE))
     return _pad_block(shape, "phi", robot, blocks)
 
@@ -580,8 +580,8 @@ def _link_lists(reader: _Reader, value, robots: int):
                        "got a list of 0")
         return None
     if robots and len(value) != robots:
-        reader.problem(f"[geometry] links: expected one list of link lengths for every robot or a list of "
-                       f"{robots} (one per robot), got a list of {len(value)}")
+        reader.problem(f"[geometry] links: expected a flat list l_1..l_n (every robot) or {robots} lists (one "
+                       f"per robot), got {len(value)} list{'s' * (len(value) > 1)}")
         return None
     return value
 
@@ -596,13 +596,15 @@ def _padded(values, size: int) -> list:
     return list(values) + [0.0] * (size - len(values))
 
 
-def _links_from_robots(robots) -> int:
-    """n as the robots' theta lists give it (th_0..th_n), for reading on without [geometry] links."""
-    for table in robots:
-        theta = table.get("theta")
-        if isinstance(theta, list) and len(theta) >= 2:
-            return len(theta) - 1
-    return 1
+def _links_from_robots(robots):
+    """n_i as each robot's theta list gives it (th_0..th_n), for reading on without usable [geometry]
+    links: the other fields are then checked against the counts the robots were written with."""
+    counts = [len(t["theta"]) - 1 if isinstance(t.get("theta"), list) and len(t["theta"]) >= 2 else None
+              for t in robots]
+    known = [c for c in counts if c is not None]
+    if not known:
+        return 1
+    return tuple(known[0] if c is None else c for c in counts) if len(counts) > 1 else known[0]
 
 
 # ------------------------------------------------------------ reading a file
@@ -759,7 +761,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
         # a mixed fleet reads [weights] per link count: shared only as one number that fits every robot
         written = [_mixed_phi_value(b) if name == "phi" else np.asarray(_compress(b, _weight_forms(shape, name, i)))
                    for i, b in enumerate(blocks)]
-        if all(np.ndim(w) == 0 for w in written) and all(np.array_equal(w, written[0]) for w in written):
+        scalars = [not isinstance(w, list) and np.ndim(w) == 0 for w in written]      # a list: phi's blocks
+        if all(scalars) and all(np.array_equal(w, written[0]) for w in written):
             shared[name] = written[0]
         else:
             for i, w in enumerate(written):

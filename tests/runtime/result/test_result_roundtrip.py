@@ -240,14 +240,14 @@ def test_a_file_without_a_version_reads_as_version_1(solver_dir, tmp_path):
     again = load_result(loaded.save_npz(tmp_path / "again.npz"))
     assert_same(expected, again)
     with np.load(tmp_path / "again.npz") as data:
-        assert int(data["format_version"]) == 3 and "robot_clearance" not in data.files
+        assert int(data["format_version"]) == files.FORMAT_VERSION and "robot_clearance" not in data.files
 
 
 def test_a_file_of_a_later_version_or_without_a_key_of_its_version_is_refused(solver_dir, tmp_path):
     result = sim.simulate(crossing_scenario(end_time=1.0), "c", solver_output=solver_dir)
     path = result.save_npz(tmp_path / "run.npz")
-    later = _rewrite(path, tmp_path / "v4.npz", format_version=np.int64(4))
-    with pytest.raises(ValueError, match="file format 4; this mmgen reads up to 3"):
+    later = _rewrite(path, tmp_path / "v5.npz", format_version=np.int64(5))
+    with pytest.raises(ValueError, match="file format 5; this mmgen reads up to 4"):
         load_result(later)
     for version, drop in ((1, ("format_version", "message")), (3, ("scenario_settings",))):
         broken = _rewrite(path, tmp_path / f"broken{version}.npz", drop=drop)

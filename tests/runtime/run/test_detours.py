@@ -584,3 +584,22 @@ def test_a_detour_record_is_declared_and_reads_back_from_its_plain_form():
     assert statistics_from_json(json.loads(json.dumps(statistics_to_json(statistics)))) == statistics
     assert taken.with_end("rested on the way", ended=5.0) == dataclasses.replace(taken, how="rested on the way",
                                                                                  ended=5.0)
+
+
+def test_the_workspace_figure_of_a_run_that_took_a_detour_marks_its_waypoint(runs, tmp_path, monkeypatch):
+    """The figure reads the run's detour records (it raised on them once: records are not dicts)."""
+    from matplotlib.axes import Axes
+
+    from mmgen.runtime.plots import figures
+    from mmgen.runtime.result.detour import taken_detours
+
+    _, _, with_detours = runs
+    taken = taken_detours(with_detours.statistics)
+    assert taken
+    labels = []
+    annotate = Axes.annotate
+    monkeypatch.setattr(Axes, "annotate", lambda ax, text, xy, *a, **k: (labels.append((text, tuple(xy))),
+                                                                          annotate(ax, text, xy, *a, **k))[1])
+    path = figures.plot_workspace(with_detours, tmp_path / "workspace.png")
+    assert path.stat().st_size > 10_000
+    assert [(f"W{r.robot}", tuple(r.waypoint)) for r in taken] == [l for l in labels if l[0].startswith("W")]

@@ -103,3 +103,50 @@ def test_the_cli_builds_checks_and_runs_a_mixed_fleet(tmp_path):
     assert load_result(tmp_path / "run.npz").scenario.shape == MIXED
     exported = run_mmgen("export-params", "fleet.toml", "-o", "fleet.params", cwd=tmp_path)
     assert exported.returncode == 2 and exported.stderr.count("\n") == 1 and "3,1,2" in exported.stderr
+
+
+@pytest.mark.parametrize("vary, line", [
+    ('links = [1, 2]', "[vary] links: [base] random links is a mix (one link count per robot); a campaign does "
+                       "not vary a mix yet: give links one integer to vary robots or links"),
+    ('robots = [2, 3]', "[vary] robots: [base] random links is a mix (one link count per robot); a campaign does "
+                        "not vary a mix yet: give links one integer to vary robots or links"),
+])
+def test_a_campaign_does_not_silently_replace_a_mix(tmp_path, vary, line):
+    (tmp_path / "c.toml").write_text(f"""name = "mix"
+[base]
+random = {{ robots = 2, links = [3, 1], ellipses = 1, rods = 1 }}
+[vary]
+seed = [1, 2]
+{vary}
+""")
+    proc = run_mmgen("campaign", "c.toml", "-o", "out", "-w", "0", "-q", cwd=tmp_path)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert line in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_campaign_of_a_fixed_mix_runs_and_shows_each_run_again(tmp_path):
+    (tmp_path / "c.toml").write_text("""name = "mix"
+[base]
+random = { robots = 3, links = [3, 1, 2], ellipses = 3, rods = 2, detours = 2 }
+[vary]
+seed = [11, 12]
+[run]
+end_time = 40.0
+arrival_speed = 0.01
+""")
+    proc = run_mmgen("campaign", "c.toml", "-o", "out", "-w", "0", "-q", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    import pandas as pd
+
+    rows = pd.read_parquet(tmp_path / "out" / "runs")
+    assert rows["n"].tolist() == [3, 3] and rows["N"].tolist() == [3, 3]
+    assert "n=3,1,2" in (tmp_path / "out" / "report.md").read_text()
+    shown = run_mmgen("campaign", "show", "out", "000000", "-o", "again.toml", cwd=tmp_path)
+    assert shown.returncode == 0, shown.stderr
+    again = scenario_from_toml((tmp_path / "again.toml").read_text())
+    assert again.shape == MIXED
+    rerun = sim.simulate(again, "c")
+    first = rows.sort_values("run_index").iloc[0]
+    assert rerun.status == first["status"] and np.array_equal(
+        np.asarray(rerun.arrival_time, float), np.asarray(first["arrival_time"], float))

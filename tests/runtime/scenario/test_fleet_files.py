@@ -76,8 +76,7 @@ def test_a_fleet_file_round_trips_exactly():
     ("limits.limit_floor", [0.0, -1.0], "[limits] limit_floor robot 2: expected a number >= 0, got -1"),
     ("geometry.links", [[0.5, 0.5], [0.5, -0.5]], "[geometry] links robot 2[1]: expected a number > 0, got -0.5"),
     ("geometry.links", [[0.5, 0.5], [0.5, 0.5], [0.5, 0.5]],
-     "[geometry] links: expected one list of link lengths for every robot or a list of 2 (one per robot), "
-     "got a list of 3"),
+     "[geometry] links: expected a flat list l_1..l_n (every robot) or 2 lists (one per robot), got 3 lists"),
     # the hostile pass of session 4: these named no robot, or said the wrong thing
     ("limits.vmax", [[5.0], 2.0], "[limits] vmax robot 1: expected a number > 0, got a list of 1"),
     ("limits.phi_max", [0.7, [0.5, 0.5]],
@@ -121,8 +120,7 @@ def test_robots_with_different_numbers_of_links_need_their_own_weights_and_limit
 
 def mixed_document() -> dict:
     """The base document with robot 2 a 1-link robot: its own links, wmax, theta, beta and delta."""
-    return edited(**{"geometry.links": [[0.5, 0.5], [0.4]], "limits.wmax": [[5.0, 4.0], [3.0]],
-                     "weights.beta": 60.0, "robot.1.theta": [math.pi, 0.0],
+    return edited(**{**_mixed_edits(),
                      "robot.1.weights": {"delta": [20.0, 25.0, 30.0], "beta": [50.0, 40.0, 30.0]}})
 
 
@@ -215,3 +213,38 @@ def test_detours_use_each_robots_own_length_and_rest_speeds(solver_dir):
     assert planner.lengths == pytest.approx([2.0, 1.4], rel=1e-15)
     np.testing.assert_allclose(planner.speed_limits[1], REST_SPEED * np.array([2.0, 2.0 * math.tan(0.5) / 0.7,
                                                                                3.0, 2.5]), rtol=1e-15)
+
+
+def test_a_mixed_fleets_phi_blocks_of_the_wrong_shape_are_refused_in_words():
+    """Robot 2 (1 link, 2 bodies) against robot 1 (3 bodies): a block of 2 rows of 3, not 3 x 3."""
+    problems = problems_of(edited(**{**_mixed_edits(), "robot.1.weights": {
+        "delta": [20.0, 25.0, 30.0], "beta": [50.0, 40.0, 30.0],
+        "phi": [[[0.1] * 3] * 3, 0.1]}}))
+    assert problems == ["robot 2 [robot.weights] phi[0]: expected one number; or 2 rows of 3 (this robot's body x "
+                        "robot 1's body); got an array of shape 3 x 3"]
+
+
+def test_a_mixed_fleet_with_phi_blocks_of_their_own_values_is_written_back_exactly():
+    blocks = [[[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]], [[0.7, 0.8], [0.9, 1.0]]]     # robot 2 x robot 1, x itself
+    scenario = scenario_from_toml(to_toml(edited(**{**_mixed_edits(), "robot.1.weights": {
+        "delta": [20.0, 25.0, 30.0], "beta": [50.0, 40.0, 30.0], "phi": blocks}})))
+    from mmgen.layout import parameter_layout
+
+    phi = parameter_layout(scenario.shape)["phi"].view(np.asarray(scenario.parameters))
+    assert phi[1, 0, :2, :3].tolist() == blocks[0] and phi[1, 0, 2].tolist() == [0.0, 0.0, 0.0]
+    again = scenario_from_toml(scenario_to_toml(scenario))
+    assert np.array_equal(again.parameters, scenario.parameters)
+
+
+def test_a_bad_links_list_is_said_once_the_rest_checked_against_each_robots_theta():
+    """links of robot 2 empty: the other fields are read against the counts the thetas were written
+    with (2 and 1), so only the links line is said."""
+    doc = mixed_document()
+    doc["geometry"]["links"] = [[0.5, 0.5], []]
+    assert problems_of(doc) == ["[geometry] links robot 2: expected a list of n >= 1 link lengths l_1..l_n, "
+                                "got a list of 0"]
+
+
+def _mixed_edits() -> dict:
+    return {"geometry.links": [[0.5, 0.5], [0.4]], "limits.wmax": [[5.0, 4.0], [3.0]], "weights.beta": 60.0,
+            "robot.1.theta": [math.pi, 0.0]}
