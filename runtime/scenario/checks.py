@@ -386,10 +386,12 @@ def start_problems(scenario: Scenario) -> list[str]:
 
 def target_clearance_radius(scenario: Scenario) -> np.ndarray:
     """rt_i + l_n + e3 of robot i: its gripper's circle fits around any point of target disk i."""
-    layout = parameter_layout(scenario.shape)
+    shape = scenario.shape
+    layout = parameter_layout(shape)
     p = np.asarray(scenario.parameters, dtype=float)
-    return (np.asarray(scenario.target_radius, float) + layout["link_length"].view(p)[:, -1]
-            + layout["clearance"].view(p)[:, 2])
+    # each robot's own last link: a mixed fleet's shorter arms end before the padded block does
+    gripper = layout["link_length"].view(p)[np.arange(shape.N), list(shape.link_counts)]
+    return np.asarray(scenario.target_radius, float) + gripper + layout["clearance"].view(p)[:, 2]
 
 
 def _closest(target, rod):

@@ -251,7 +251,8 @@ def _read_weights(reader: _Reader, table: dict, shape: Shape, where: str, robot:
         reader.keys(table, _WEIGHT_KEYS, where)
     values = {}
     for name in _WEIGHT_KEYS:
-        if name == "phi" and name in table and not shape.uniform and isinstance(table[name], list):
+        if name == "phi" and name in table and not shape.uniform and isinstance(table[name], list) \
+                and not where.startswith("[weights]"):     # [weights]: one number (a list would read per robot)
             values[name] = _mixed_phi(reader, table[name], shape, robot, f"{where} phi")
         elif name in table:
             values[name] = reader.weight(table[name], _weight_forms(shape, name, robot), f"{where} {name}",

@@ -248,3 +248,25 @@ def test_a_bad_links_list_is_said_once_the_rest_checked_against_each_robots_thet
 def _mixed_edits() -> dict:
     return {"geometry.links": [[0.5, 0.5], [0.4]], "limits.wmax": [[5.0, 4.0], [3.0]], "weights.beta": 60.0,
             "robot.1.theta": [math.pi, 0.0]}
+
+
+def test_a_shorter_robots_target_needs_room_for_its_own_last_link():
+    """Robot 2 of the mixed document: one link of 0.4, e3 = 0.1, target radius 0.2: its target needs
+    0.2 + 0.4 + 0.1 = 0.7 from every wall (by hand), not 0.3 (the padded slot past its arm is 0)."""
+    from mmgen.runtime.scenario import target_clearance_radius
+
+    doc = mixed_document()
+    scenario = scenario_from_toml(to_toml(doc))
+    assert target_clearance_radius(scenario).tolist() == pytest.approx([0.2 + 0.5 + 0.1, 0.2 + 0.4 + 0.1])
+    doc["robot"][1]["target"] = [0.65, 9.0]
+    assert any("robot 2" in p and "0.7" in p for p in problems_of(doc)), problems_of(doc)
+
+
+def test_a_mixed_fleets_shared_phi_is_one_number():
+    """A list in [weights] phi would read as one block per other robot for every robot, where every
+    other list of N in a file is one value per robot: it is refused."""
+    doc = mixed_document()
+    doc["weights"]["phi"] = [0.1, 0.2]
+    problems = problems_of(doc)
+    assert problems and all(p.startswith("[weights] (robots of") and " phi: expected one number" in p
+                            for p in problems), problems
