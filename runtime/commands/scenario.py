@@ -130,7 +130,9 @@ def run(args) -> int:
         from mmgen.shape import Shape, ShapeError
 
         try:
-            shape = Shape(4 if args.robots is None else args.robots, 3 if args.links is None else args.links,
+            # a list of link counts says how many robots when --robots is not given
+            robots = (len(args.links) if isinstance(args.links, tuple) else 4) if args.robots is None else args.robots
+            shape = Shape(robots, 3 if args.links is None else args.links,
                           7 if args.ellipses is None else args.ellipses, 7 if args.rods is None else args.rods)
         except ShapeError as exc:
             raise UsageError(str(exc)) from None
