@@ -33,7 +33,8 @@ LAYERS = [
     ("commands", r"mmgen\.runtime\.commands(\.[\w.]+)?"),
 ]
 # Inside the scenario package the modules read in this order, too.
-SCENARIO_ORDER = ["data", "checks", "toml_format", "defaults", "paper", "random", "params_file"]
+SCENARIO_ORDER = ["data", "checks", "weight_blocks", "toml_writer", "toml_format", "defaults", "paper", "random",
+                  "params_file"]
 COMMAND_LAYERS = {"code generation commands", "commands"}
 
 

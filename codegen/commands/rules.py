@@ -86,7 +86,7 @@ class UsageError(Exception):
 def link_counts(text: str):
     """--links: n, or n for each robot (``3,3,1,2``: a tuple, which Shape checks against --robots;
     all equal is that n)."""
-    counts = tuple(positive_integer(part.strip()) for part in text.split(","))
+    counts = tuple(positive_integer(part) for part in text.split(","))     # ASCII decimals only, as every count
     return counts[0] if len(counts) == 1 else counts        # a list's length is Shape's to check
 
 

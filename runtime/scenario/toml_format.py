@@ -39,12 +39,11 @@ then, when those are sound, the physics with the model
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, fields
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 
-from mmgen.fileio import atomic_write_text
 from mmgen.layout import parameter_layout
 from mmgen.shape import Shape, ShapeError
 
@@ -52,14 +51,15 @@ from mmgen.runtime.base import toml_read
 from mmgen.paths import shown_path
 from mmgen.runtime.base.names import fmt, inside, interval, kind, point
 from mmgen.runtime.scenario.checks import validate
-from mmgen.runtime.scenario.data import (IMPLEMENTATION_KEYS, IMPLEMENTATION_RULES, NONNEGATIVE, POSITIVE,
-                                         SETTING_RULES, Implementation, RunSettings, Scenario, ScenarioError,
-                                         as_real, implementation_problem, rule_problem, setting_problem)
+from mmgen.runtime.scenario.data import (IMPLEMENTATION_KEYS, NONNEGATIVE, POSITIVE, SETTING_RULES,
+                                         Implementation, RunSettings, Scenario, ScenarioError, as_real,
+                                         implementation_problem, rule_problem, setting_problem)
+from mmgen.runtime.scenario.weight_blocks import WEIGHT_KEYS, pad_block, weight_block_shape, weight_forms
 
 _TOP_KEYS = {"name", "description", "workspace", "geometry", "limits", "weights", "run", "implementation",
              "robot", "ellipse", "rod",
              "tuning"}      # what mmgen tune searches; read and checked by mmgen.runtime.tuning.space
-_WEIGHT_KEYS = ("alpha", "beta", "gamma", "sigma", "phi", "xi", "delta")
+_WEIGHT_KEYS = WEIGHT_KEYS
 _ROBOT_KEYS = {"position", "theta", "v", "omega", "target", "target_radius", "weights"}
 RUN_KEYS = tuple(f.name for f in fields(RunSettings)) + ("target_radius",)     # the [run] table
 TARGET_RADIUS = POSITIVE
@@ -172,78 +172,6 @@ def _numeric_array(value):
     return array
 
 
-def _weight_forms(shape: Shape, name: str, robot: int = 0):
-    """Accepted written shapes of weight ``name`` for robot ``robot`` (0-based; its own n_i links),
-    each with its expansion to the robot's own block (the first form, one number, sets every
-    entry).  A mixed fleet's phi is one number or the whole padded block (:func:`_pad_block`)."""
-    n, q, z, N = shape.robot_links(robot), shape.q, shape.z, shape.N
-    B = n + 1
-    if name == "alpha":
-        full = (B, 4)
-        forms = [((4,), "4 numbers (left, lower, right, upper wall; every body)",
-                  lambda a: np.tile(a, (B, 1))),
-                 ((B, 4), f"{B} rows of 4 (body x wall side)", lambda a: a)]
-    elif name in ("beta", "delta"):
-        full = (n + 2,)
-        label = "speed limits of v, w_0, w_1..w_n" if name == "beta" else "h = 1..n+2: v, w_0, w_1..w_n"
-        forms = [((n + 2,), f"{n + 2} numbers ({label})", lambda a: a)]
-    elif name == "xi":
-        full = (2 * n - 1,)
-        forms = [((2 * n - 1,), f"{2 * n - 1} numbers (joint limits p = 1..2n-1)", lambda a: a)]
-    elif name in ("gamma", "sigma"):
-        count, what = (q, "ellipse") if name == "gamma" else (z, "rod")
-        full = (B, count)
-        forms = [((count,), f"{count} numbers (one per {what}, every body)", lambda a: np.tile(a, (B, 1))),
-                 ((B, count), f"{B} rows of {count} (body x {what})", lambda a: a)]
-    elif shape.uniform:  # phi: body m of this robot against body u of another
-        full = (N, B, B)
-        forms = [((B, B), f"{B} rows of {B} (this robot's body x the other's body; every other robot)",
-                  lambda a: np.broadcast_to(a, (N, B, B)).copy()),
-                 ((N, B, B), f"{N} blocks of {B} x {B} (other robot x body x body)", lambda a: a)]
-    else:                # a mixed fleet's phi: one number, or per other robot j a block B_i x B_j
-        return [((), "one number (every entry)", lambda a: _pad_block(shape, "phi", robot, [
-            np.full((B, shape.robot_bodies(j)), float(a)) for j in range(N)]))]
-    return [((), "one number (every entry)", lambda a: np.full(full, float(a)))] + forms
-
-
-def _pad_block(shape: Shape, name: str, robot: int, block: np.ndarray) -> np.ndarray:
-    """Robot ``robot``'s own block of weight ``name`` in p's padded layout (the identity for a
-    uniform fleet; a mixed fleet's padding is 0: codegen/layout.py)."""
-    if shape.uniform:
-        return block
-    field = parameter_layout(shape)[name]
-    out = np.zeros(field.extents[1:])
-    if name == "phi":                                           # a list of N blocks B_i x B_j, or padded
-        for j, own in enumerate(block):
-            own = np.asarray(own, float)[:shape.robot_bodies(robot), :shape.robot_bodies(j)]
-            out[j, :own.shape[0], :own.shape[1]] = own
-        return out
-    block = np.asarray(block, float)
-    if block.ndim == 2 and out.ndim == 2:                       # gamma, sigma: bodies x obstacles
-        out[:block.shape[0]] = block
-    else:                                                       # alpha (4 per body), beta, xi, delta
-        out[:block.size] = block.ravel()
-    return out
-
-
-def _own_block(shape: Shape, name: str, robot: int, padded: np.ndarray) -> np.ndarray:
-    """The inverse of :func:`_pad_block`: robot ``robot``'s own block out of its padded one."""
-    padded = np.asarray(padded, float).reshape(parameter_layout(shape)[name].extents[1:])
-    if shape.uniform:
-        return padded.reshape(_weight_block_shape(shape, name))
-    if name == "phi":
-        return [padded[j, :shape.robot_bodies(robot), :shape.robot_bodies(j)] for j in range(shape.N)]
-    own = _weight_block_shape(shape, name, robot)
-    if padded.ndim == 2:
-        return padded[:own[0]]
-    return padded[:math.prod(own)].reshape(own)
-
-
-def _weight_block_shape(shape: Shape, name: str, robot: int = 0) -> tuple:
-    """The full block of weight ``name`` of robot ``robot`` (what the one-number form expands to)."""
-    return np.shape(_weight_forms(shape, name, robot)[0][2](np.float64(0)))
-
-
 def _read_weights(reader: _Reader, table: dict, shape: Shape, where: str, robot: int = 0,
                   check_keys: bool = True) -> dict:
     """Weight name -> robot ``robot``'s own block, for the weights ``table`` gives."""
@@ -255,7 +183,7 @@ def _read_weights(reader: _Reader, table: dict, shape: Shape, where: str, robot:
                 and not where.startswith("[weights]"):     # [weights]: one number (a list would read per robot)
             values[name] = _mixed_phi(reader, table[name], shape, robot, f"{where} phi")
         elif name in table:
-            values[name] = reader.weight(table[name], _weight_forms(shape, name, robot), f"{where} {name}",
+            values[name] = reader.weight(table[name], weight_forms(shape, name, robot), f"{where} {name}",
                                          **POSITIVE)
     return values
 
@@ -267,7 +195,7 @@ def _mixed_phi(reader: _Reader, value: list, shape: Shape, robot: int, where: st
     if len(value) != N:
         reader.problem(f"{where}: expected one number, or {N} blocks (one per robot j, B_i x B_j: this robot's "
                        f"body x robot j's body), got a list of {len(value)}")
-        return _pad_block(shape, "phi", robot, [np.full((B, shape.robot_bodies(j)), math.nan) for j in range(N)])
+        return pad_block(shape, "phi", robot, [np.full((B, shape.robot_bodies(j)), math.nan) for j in range(N)])
     blocks = []
     for j, block in enumerate(value):
         expected = (B, shape.robot_bodies(j))
@@ -276,7 +204,7 @@ def _mixed_phi(reader: _Reader, value: list, shape: Shape, robot: int, where: st
                 (expected, f"{expected[0]} rows of {expected[1]} (this robot's body x robot {j + 1}'s body)",
                  lambda a: a)]
         blocks.append(reader.weight(block, form, f"{where}[{j}]", **POSITIVE))
-    return _pad_block(shape, "phi", robot, blocks)
+    return pad_block(shape, "phi", robot, blocks)
 
 
 def _shared_weights(reader: _Reader, table: dict, shape: Shape) -> list[dict]:
@@ -450,8 +378,8 @@ def parse_scenario(data: dict, source: str = "scenario") -> Scenario:
             value = own.get(name, shared[i].get(name))
             if value is None:
                 missing.setdefault(name, []).append(i + 1)
-                value = np.full(_weight_block_shape(shape, name, i), math.nan)
-            put(name, _pad_block(shape, name, i, value), i)
+                value = np.full(weight_block_shape(shape, name, i), math.nan)
+            put(name, pad_block(shape, name, i, value), i)
     for name, which in missing.items():
         needed = not ((name == "gamma" and shape.q == 0) or (name == "sigma" and shape.z == 0)
                       or (name == "phi" and N == 1))
@@ -496,18 +424,6 @@ def read_implementation(table: dict, robots: int, problems: list) -> Implementat
     except ScenarioError as exc:        # what the fields ask for together (effects need a sampled loop)
         problems += exc.problems
         return Implementation()
-
-
-def implementation_toml(implementation: Implementation) -> list[str]:
-    """The [implementation] table of a scenario file: none for the ideal loop, so its files stay as they were."""
-    if implementation.ideal:
-        return []
-    lines = ["", "[implementation]"]
-    for name in IMPLEMENTATION_KEYS:
-        value = getattr(implementation, name)
-        value = list(value) if isinstance(value, tuple) else value
-        lines.append(f"{name} = {_toml_value(value)}  # {IMPLEMENTATION_RULES[name][1]}")
-    return lines
 
 
 class _PerRobot:
@@ -638,171 +554,6 @@ def load_scenario(path) -> Scenario:
     return scenario_from_toml(decode_scenario(read_scenario_bytes(path), source), source)
 
 
-# ------------------------------------------------------------ TOML writing
-
-def _escape(text: str, newlines: bool = False) -> str:
-    """``text`` inside a TOML basic string: backslash, quote and every control character but tab
-    escaped (TOML forbids them raw), newlines kept raw only in a multi-line string."""
-    out = []
-    for ch in text:
-        if ch in '\\"':
-            out.append("\\" + ch)
-        elif ch == "\t" or (ch == "\n" and newlines):
-            out.append(ch)
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    return "".join(out)
-
-
-def toml_string(text: str) -> str:
-    """``text`` as a TOML basic string, quotes included (every writer of TOML here uses it)."""
-    return '"' + _escape(text) + '"'
-
-
-def _toml_value(value) -> str:
-    if isinstance(value, str):
-        return toml_string(value)
-    if isinstance(value, list) and len({np.shape(v) for v in value}) > 1:    # ragged: a mixed fleet's phi
-        return "[\n" + ",\n".join("    " + _toml_value(v) for v in value) + ",\n]"
-    array = np.asarray(value)
-    if array.ndim == 0:
-        item = array.item()
-        if isinstance(item, (bool, np.bool_)):
-            return "true" if item else "false"
-        if isinstance(item, int):
-            return str(item)
-        return repr(float(item))
-    if array.ndim >= 2 and array.size > 8:      # one row per line, readable and diffable
-        rows = ",\n".join("    " + _toml_value(row) for row in array)
-        return "[\n" + rows + ",\n]"
-    return "[" + ", ".join(_toml_value(v) for v in array) + "]"
-
-
-def _compress(block: np.ndarray, forms):
-    """The smallest written form of one robot's weight block that expands back to it exactly."""
-    for shape, _, expand in forms:
-        if shape == ():
-            candidate = np.asarray(block.ravel()[0]) if block.size else None
-        elif len(shape) < block.ndim and block.shape[-len(shape):] == shape:
-            candidate = block.reshape(-1, *shape)[0]
-        elif block.shape == shape:
-            candidate = block
-        else:
-            continue
-        if candidate is not None and np.array_equal(expand(np.asarray(candidate, float)), block):
-            return candidate
-    return block
-
-
-def _block(scenario: Scenario, name: str, i: int) -> np.ndarray:
-    """Robot i's own block of weight ``name`` (a mixed fleet's padding left out)."""
-    shape = scenario.shape
-    p = np.asarray(scenario.parameters, float)
-    return _own_block(shape, name, i, p[parameter_layout(shape)[name].slice(i)])
-
-
-def _mixed_phi_value(blocks):
-    """A mixed fleet robot's phi as written: one number when every entry is the same, else its blocks."""
-    values = np.concatenate([np.ravel(b) for b in blocks])
-    if values.size and np.all(values == values[0]):
-        return np.asarray(values[0])
-    return [np.asarray(b) for b in blocks]
-
-
-def _fleet_value(robots, value) -> str:
-    """One value when every robot has it (the uniform file of before), else a list of one per robot."""
-    values = [value(robot) for robot in robots]
-    if all(np.array_equal(np.asarray(v, float), np.asarray(values[0], float)) for v in values):
-        return _toml_value(values[0])
-    rows = ",\n".join("    " + _toml_value(v) for v in values)
-    return "[\n" + rows + ",\n]"
-
-
-def scenario_to_toml(scenario: Scenario) -> str:
-    """The TOML text of ``scenario``; :func:`scenario_from_toml` reads it back exactly."""
-    shape, view = scenario.shape, scenario.view()
-    robots = view.robots()
-    n = shape.links_label
-    x0 = np.asarray(scenario.initial_state, float)
-    out = ["# mmgen scenario: lengths in workspace units, angles in radians, times in time units.",
-           f"# Shape N={shape.N} robots, n={n} links, q={shape.q} ellipses, z={shape.z} rods "
-           "(counted from the tables below).",
-           f"name = {_toml_value(scenario.name)}"]
-    if scenario.description:
-        # a multi-line basic string: the newline after the opening quotes is not part of it
-        out.append(f'description = """\n{_escape(scenario.description, newlines=True)}"""')
-    out += ["", "[workspace]", f"size = {_toml_value(view.eta)}  # eta1 (x extent), eta2 (y extent)",
-            "", "[geometry]",
-            f"platform_length = {_fleet_value(robots, lambda r: r.link_length[0])}  # l_0",
-            f"platform_width = {_fleet_value(robots, lambda r: r.platform_width)}  # b_0",
-            f"links = {_fleet_value(robots, lambda r: r.link_length[1:])}  # l_1..l_{n if shape.uniform else 'n'}",
-            f"clearance = {_fleet_value(robots, lambda r: r.clearance)}  # e1, e2 (platform), e3 (gripper)",
-            "", "[limits]",
-            f"vmax = {_fleet_value(robots, lambda r: r.vmax)}  # |v| < vmax",
-            f"phi_max = {_fleet_value(robots, lambda r: r.phi_max)}  # steering limit (rad): "
-            "|w_0| < vmax tan(phi_max) / l_0",
-            f"wmax = {_fleet_value(robots, lambda r: r.wmax)}  # |w_m| < wmax[m-1], m = 1..{n if shape.uniform else 'n'}",
-            f"limit_floor = {_fleet_value(robots, lambda r: r.limit_floor)}  # eps added to F_i in the speed "
-            "and joint barriers; 0 = the paper's L"]
-    shared, own = {}, {i: {} for i in range(shape.N)}
-    for name in _WEIGHT_KEYS:
-        if parameter_layout(shape)[name].size == 0:
-            continue
-        blocks = [_block(scenario, name, i) for i in range(shape.N)]
-        if shape.uniform:
-            forms = _weight_forms(shape, name)
-            if all(np.array_equal(b, blocks[0]) for b in blocks):
-                shared[name] = _compress(blocks[0], forms)
-            else:
-                for i, b in enumerate(blocks):
-                    own[i][name] = _compress(b, forms)
-            continue
-        # a mixed fleet reads [weights] per link count: shared only as one number that fits every robot
-        written = [_mixed_phi_value(b) if name == "phi" else np.asarray(_compress(b, _weight_forms(shape, name, i)))
-                   for i, b in enumerate(blocks)]
-        scalars = [not isinstance(w, list) and np.ndim(w) == 0 for w in written]      # a list: phi's blocks
-        if all(scalars) and all(np.array_equal(w, written[0]) for w in written):
-            shared[name] = written[0]
-        else:
-            for i, w in enumerate(written):
-                own[i][name] = w
-    notes = {"alpha": "walls", "beta": "speed limits v, w_0, w_1..w_n", "gamma": "ellipses",
-             "sigma": "rods", "phi": "other robots", "xi": "joint limits", "delta": "convergence, h = 1..n+2"}
-    out += ["", "[weights]  # every robot; a robot's [robot.weights] overrides"]
-    out += [f"{name} = {_toml_value(value)}  # {notes[name]}" for name, value in shared.items()]
-    settings = asdict(scenario.settings)
-    radius = np.asarray(scenario.target_radius, float)
-    common_radius = bool(np.all(radius == radius[0]))
-    out += ["", "[run]"] + [f"{key} = {_toml_value(value)}" for key, value in settings.items()]
-    if common_radius:
-        out.append(f"target_radius = {_toml_value(radius[0])}  # every robot's arrival disk")
-    out += implementation_toml(scenario.implementation)
-    for i in range(shape.N):
-        state, n = x0[shape.robot_state_slice(i)], shape.robot_links(i)
-        out += ["", "[[robot]]",
-                f"position = {_toml_value(state[:2])}  # end-effector",
-                f"theta = {_toml_value(state[2:n + 3])}  # th_0 heading, th_1..th_{n} relative",
-                f"v = {_toml_value(state[n + 3])}",
-                f"omega = {_toml_value(state[n + 4:])}",
-                f"target = {_toml_value(view.target(i))}"]
-        if not common_radius:
-            out.append(f"target_radius = {_toml_value(radius[i])}")
-        if own[i]:
-            out += ["", "[robot.weights]"] + [f"{name} = {_toml_value(value)}" for name, value in own[i].items()]
-    for l in range(shape.q):
-        o1, o2, A, B, psi = view.ellipse(l)
-        out += ["", "[[ellipse]]", f"centre = {_toml_value([o1, o2])}", f"semi_axes = {_toml_value([A, B])}",
-                f"rotation = {_toml_value(psi)}"]
-    for k in range(shape.z):
-        a1, b1, a2, b2 = view.rod(k)
-        out += ["", "[[rod]]", f"start = {_toml_value([a1, b1])}", f"end = {_toml_value([a2, b2])}"]
-    return "\n".join(out) + "\n"
-
-
-def save_scenario(scenario: Scenario, path) -> Path:
-    """Write ``scenario`` as TOML to ``path``, atomically (the old file or the new one, never a part)."""
-    path = Path(path)
-    atomic_write_text(path, scenario_to_toml(scenario))
-    return path
+# the writer, where the readers of before import it from
+from mmgen.runtime.scenario.toml_writer import (implementation_toml, save_scenario, scenario_to_toml,  # noqa: E402
+                                                toml_string)

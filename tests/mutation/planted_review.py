@@ -88,7 +88,7 @@ REVIEW_BUGS = {
         "    return failures + float(np.mean([run_cost(o, reference) for o in outcomes])) / WORST",
         "    return float(np.mean([run_cost(o, reference) for o in outcomes])) / WORST", ["test_tuning.py"]),
     "ellipse rotation written in degrees": (
-        "runtime/scenario/toml_format.py", 'f"rotation = {_toml_value(psi)}"]',
+        "runtime/scenario/toml_writer.py", 'f"rotation = {_toml_value(psi)}"]',
         'f"rotation = {_toml_value(psi * 180 / 3.141592653589793)}"]', RULES + ["test_result_roundtrip.py"]),
     "arrival radius compared with a squared distance": (
         "templates/integrator_accounting.c.j2", "int r, now = dx * dx + dy * dy < radius * radius;",

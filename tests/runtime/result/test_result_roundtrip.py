@@ -240,7 +240,7 @@ def test_a_file_without_a_version_reads_as_version_1(solver_dir, tmp_path):
     again = load_result(loaded.save_npz(tmp_path / "again.npz"))
     assert_same(expected, again)
     with np.load(tmp_path / "again.npz") as data:
-        assert int(data["format_version"]) == files.FORMAT_VERSION and "robot_clearance" not in data.files
+        assert int(data["format_version"]) == 4 and "robot_clearance" not in data.files
 
 
 def test_a_file_of_a_later_version_or_without_a_key_of_its_version_is_refused(solver_dir, tmp_path):
@@ -249,7 +249,7 @@ def test_a_file_of_a_later_version_or_without_a_key_of_its_version_is_refused(so
     later = _rewrite(path, tmp_path / "v5.npz", format_version=np.int64(5))
     with pytest.raises(ValueError, match="file format 5; this mmgen reads up to 4"):
         load_result(later)
-    for version, drop in ((1, ("format_version", "message")), (3, ("scenario_settings",))):
+    for version, drop in ((1, ("format_version", "message")), (4, ("scenario_settings",))):
         broken = _rewrite(path, tmp_path / f"broken{version}.npz", drop=drop)
         with pytest.raises(ValueError, match=f"not a saved run of file format {version}: no {drop[-1]}"):
             load_result(broken)
