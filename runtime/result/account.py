@@ -40,12 +40,8 @@ def extrema_values(shape: Shape, x, xdot, controls, avoidance, groups=None) -> t
     avoidance = np.asarray(avoidance, float)
     where = np.array([g[np.argmin(avoidance[g])] if g.size else -1 for g in groups], dtype=np.int64)
     minima = np.where(where >= 0, avoidance[np.maximum(where, 0)], np.inf)
-    speeds = x[speed_indices(shape)]
-    if shape.uniform:    # one row a robot: the sum as every saved run's accounts took it
-        rates = np.sqrt(np.sum((xdot * xdot).reshape(shape.N, -1), axis=1))
-    else:
-        rates = np.sqrt([np.sum(xdot[shape.robot_state_slice(i)] ** 2) for i in range(shape.N)])
-    values = np.concatenate([minima, -np.abs(np.asarray(controls, float)), -np.abs(speeds), -rates])
+    values = np.concatenate([minima, -np.abs(np.asarray(controls, float)), -np.abs(x[speed_indices(shape)]),
+                             -robot_rates(shape, xdot)])
     return values, where
 
 
@@ -68,6 +64,15 @@ def speed_indices(shape: Shape) -> np.ndarray:
                           map(shape.robot_speed_slice, range(shape.N))])
     out.flags.writeable = False
     return out
+
+
+def robot_rates(shape: Shape, xdot) -> np.ndarray:
+    """|xdot_i| of every robot: of one state (N values) or of each row of a (rows, state size) array."""
+    xdot = np.asarray(xdot, float)
+    if shape.uniform:    # one row a robot: the sum as every saved run's accounts took it
+        return np.sqrt(np.sum((xdot * xdot).reshape(*xdot.shape[:-1], shape.N, -1), axis=-1))
+    return np.sqrt(np.stack([np.sum(xdot[..., shape.robot_state_slice(i)] ** 2, axis=-1)
+                             for i in range(shape.N)], axis=-1))
 
 
 def _control_name(shape: Shape, k: int) -> str:

@@ -37,7 +37,7 @@ import numpy as np
 
 from mmgen.layout import AVOIDANCE_FAMILIES, avoidance_layout
 
-from mmgen.runtime.result.account import speed_indices
+from mmgen.runtime.result.account import robot_rates, speed_indices
 from mmgen.runtime.result.solution import Solution
 from mmgen.runtime.result.terms import robot_clearances, robot_family_groups
 from mmgen.runtime.run import c_held
@@ -252,12 +252,8 @@ class SampledLoop:
         # which avoidance value took each group's minimum, at the row where the minimum is
         where = np.array([g[np.argmin(avoidance[r, g])] if g.size else -1
                           for g, r in zip(groups, rows_of_minimum)], dtype=np.int64)
-        if shape.uniform:    # one row a robot: the sum as every saved run's accounts took it
-            rates = np.sqrt(np.sum((xdot * xdot).reshape(len(t), shape.N, -1), axis=2))
-        else:
-            rates = np.sqrt(np.column_stack([np.sum(xdot[:, shape.robot_state_slice(i)] ** 2, axis=1)
-                                             for i in range(shape.N)]))
-        values = np.hstack([minima, -np.abs(steps["controls"]), -np.abs(x[:, speed_indices(shape)]), -rates])
+        values = np.hstack([minima, -np.abs(steps["controls"]), -np.abs(x[:, speed_indices(shape)]),
+                            -robot_rates(shape, xdot)])
         first = np.argmin(values, axis=0)            # the first row taking each minimum
         columns = np.arange(values.shape[1])
         return values[first, columns], t[first], where

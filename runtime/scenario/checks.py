@@ -226,9 +226,18 @@ _INPUTS = {
 }
 
 
+def _without_padding(shape: Shape, values) -> np.ndarray:
+    """The avoidance values with a mixed fleet's padding (+inf: no constraint, codegen/layout.py) read
+    as a clear 1.0, so that the finite and > 0 tests see only the robots' own values."""
+    values = np.array(values, dtype=float)
+    padding = avoidance_padding(shape)
+    if padding:
+        values[list(padding)] = 1.0
+    return values
+
+
 def _nonfinite_avoidance(start: _Start) -> list[str]:
-    values = np.asarray(model.flatten_avoidance(start.values, start.shape), dtype=float)
-    values[list(avoidance_padding(start.shape))] = 1.0      # a mixed fleet's padding: +inf, no constraint
+    values = _without_padding(start.shape, model.flatten_avoidance(start.values, start.shape))
     problems = []
     for k in np.flatnonzero(np.isnan(values) | (values == np.inf)):     # -inf is outside: _domain_problems
         what = describe_avoidance(start.shape, int(k))
@@ -525,10 +534,7 @@ def solver_feasible(scenario: Scenario, solver) -> bool:
     x = np.asarray(scenario.initial_state, dtype=float)
     p = np.asarray(scenario.parameters, dtype=float)
     with np.errstate(all="ignore"):
-        values = solver.avoidance(x, p)
-        padding = avoidance_padding(scenario.shape)
-        if padding:                                  # a mixed fleet's padding: +inf, no constraint
-            values[list(padding)] = 1.0
+        values = _without_padding(scenario.shape, solver.avoidance(x, p))
         if not (np.isfinite(values) & (values > 0)).all() or not math.isfinite(solver.lyapunov(x, p)):
             return False
     if not targets_clear(scenario):
@@ -550,10 +556,7 @@ def solver_start_problems(scenario: Scenario, solver) -> list[str]:
     problems = []
     if not np.isfinite(out["lyapunov"]).all():
         problems.append(f"L(x(0)) computed by the solver is {float(np.ravel(out['lyapunov'])[0])} (must be finite)")
-    avoidance = np.array(out["avoidance"], float)
-    if avoidance_padding(shape):                             # a mixed fleet's padding: +inf, no constraint
-        avoidance[list(avoidance_padding(shape))] = 1.0
-    for k in np.flatnonzero(~np.isfinite(avoidance)):
+    for k in np.flatnonzero(~np.isfinite(_without_padding(shape, out["avoidance"]))):
         problems.append(f"{describe_avoidance(shape, int(k))['text']}: the solver's avoidance value at the "
                         f"start is {out['avoidance'][k]} (must be finite)")
     controls = np.asarray(out["controls"], float)
