@@ -50,6 +50,20 @@ def relative(a, b) -> float:
     return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
 
 
+def central_differences(f, x, relative_step=1e-6) -> np.ndarray:
+    """(f(x + h e_k) - f(x - h e_k)) / 2h for every k, h = relative_step * max(1, |x_k|): the
+    derivative of a scalar f (a vector) or of a vector f (its columns), by nothing but f."""
+    x = np.asarray(x, dtype=float)
+    columns = []
+    for k in range(x.size):
+        h = relative_step * max(1.0, abs(x[k]))
+        up, down = x.copy(), x.copy()
+        up[k] += h
+        down[k] -= h
+        columns.append((np.asarray(f(up), float) - np.asarray(f(down), float)) / (2 * h))
+    return np.stack(columns, axis=-1)
+
+
 def mmgen_command(*args) -> list:
     script = Path(sys.executable).parent / "mmgen"
     command = [str(script)] if script.exists() else [sys.executable, "-m", "mmgen.runtime.commands"]

@@ -14,7 +14,7 @@ import mmgen
 from mmgen import model, reference, sampling
 from mmgen.layout import parameter_layout, terms_layout
 from mmgen.mathops import FloatOps
-from support import relative
+from support import central_differences, relative
 
 SHAPES = [(1, 1, 0, 0), (2, 2, 1, 1), (3, 1, 2, 2), (4, 3, 7, 7)]
 
@@ -57,13 +57,7 @@ def test_gradient_matches_central_differences_of_float_model(make_solver, shape_
     p = with_floor(shape, p, floor)
     for x in states:
         grad = solver.gradient(x, p)
-        fd = np.empty_like(x)
-        for k in range(x.size):
-            h = 1e-6 * max(1.0, abs(x[k]))
-            up, down = x.copy(), x.copy()
-            up[k] += h
-            down[k] -= h
-            fd[k] = (float_lyapunov(shape, up, p) - float_lyapunov(shape, down, p)) / (2 * h)
+        fd = central_differences(lambda z: float_lyapunov(shape, z, p), x)
         # Central differences carry O(h^2) truncation and O(eps L / h) round-off.
         assert relative(grad, fd) < 1e-6, (shape_tuple, relative(grad, fd))
         assert solver.lyapunov(x, p) == pytest.approx(float_lyapunov(shape, x, p), rel=1e-13)

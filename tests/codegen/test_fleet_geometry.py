@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import oracle
-from support import relative
+from support import central_differences, relative
 
 from test_oracle import split_families
 
@@ -165,13 +165,7 @@ def test_gradient_of_a_fleet_of_different_robots_against_central_differences(mak
     solver = make_solver(*P.shape)
     p = oracle.pack(P)
     grad = solver.gradient(x, p)
-    central = np.empty(x.size)
-    for k in range(x.size):
-        h = 1e-6 * max(1.0, abs(x[k]))
-        up, down = x.copy(), x.copy()
-        up[k] += h
-        down[k] -= h
-        central[k] = (solver.lyapunov(up, p) - solver.lyapunov(down, p)) / (2 * h)
+    central = central_differences(lambda z: solver.lyapunov(z, p), x)
     assert relative(central, grad) < 1e-7
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import oracle
-from support import relative
+from support import central_differences, relative
 
 MIXED = [(3, (3, 1, 2), 2, 2), (4, (3, 3, 1, 2), 3, 3)]
 # what the generator writes for a solver of the exact controller, uniform or mixed
@@ -157,14 +157,7 @@ def test_the_model_gradient_at_a_mixed_shape_against_central_differences_of_its_
 
     shape, P, x, f = mixed_problem
     p = list(oracle.pack(P))
-    central = np.empty(x.size)
-    for k in range(x.size):
-        h = 1e-6 * max(1.0, abs(x[k]))
-        up, down = x.copy(), x.copy()
-        up[k] += h
-        down[k] -= h
-        central[k] = (model.lyapunov(FloatOps(), shape, list(up), p)
-                      - model.lyapunov(FloatOps(), shape, list(down), p)) / (2 * h)
+    central = central_differences(lambda z: model.lyapunov(FloatOps(), shape, list(z), p), x)
     assert relative(central, np.array(f["gradient"](x, p)).ravel()) < 1e-6
 
 def test_robots_that_do_not_interact_are_each_their_own_single_robot_problem(mixed_problem):

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import oracle
-from support import relative
+from support import central_differences, relative
 
 MIXED = [(3, (3, 1, 2), 2, 2), (4, (3, 3, 1, 2), 3, 3)]
 # what the generator writes for a solver of the exact controller, uniform or mixed
@@ -212,13 +212,7 @@ def test_the_mixed_jacobian_against_central_differences_of_the_compiled_rhs(mixe
     outside, J, (colind, row) = library.jacobian(x, p)
     assert outside == 0
     assert (colind, row) == tuple(jacobian_sparsity(shape))
-    central = np.empty_like(J)
-    for k in range(x.size):
-        h = 1e-6 * max(1.0, abs(x[k]))
-        up, down = x.copy(), x.copy()
-        up[k] += h
-        down[k] -= h
-        central[:, k] = (library.evaluate(up, p)[1]["xdot"] - library.evaluate(down, p)[1]["xdot"]) / (2 * h)
+    central = central_differences(lambda z: library.evaluate(z, p)[1]["xdot"], x)
     import casadi as ca
 
     from mmgen.layout import parameter_layout
